@@ -57,7 +57,7 @@ from click.testing import CliRunner
 from seamtrack.camera import CameraError
 from seamtrack.cli import main
 from seamtrack.cli.run_cmd import _controller
-from seamtrack.control.commands import Decision, Drive, Move
+from seamtrack.messages import Decision, Drive, Move
 from seamtrack.mission import MissionParams, run_mission
 from seamtrack.robot.config import load_robot_config
 from seamtrack.robot.motion import MoveTuning
@@ -79,7 +79,7 @@ def _mission(link: str, noise: str, seed: int, params: MissionParams = SHORT):
 
 
 def _case(rec) -> str:
-    return getattr(rec.measurement, "case", "none")
+    return rec.measurement.case
 
 
 # one plant tick at the speed a move closes at, gain x tolerance (robot/motion.py, MoveTuning)
@@ -112,7 +112,7 @@ def test_serial_link_gives_the_direct_result_noise_free():
     xy_tol, yaw_tol = 1e-4, 1e-6  # f32 commands (module docstring), then one closing tick per move
     for a, b in zip(direct.records, serial.records):
         # the same plant under the same commands: the same truth and the same decisions
-        assert _dxy(a.truth[0], b.truth[0]) <= xy_tol and _dyaw(a.truth[0], b.truth[0]) <= yaw_tol
+        assert _dxy(a.truth.pose, b.truth.pose) <= xy_tol and _dyaw(a.truth.pose, b.truth.pose) <= yaw_tol
         assert a.measurement.case == b.measurement.case
         assert len(a.decision.actions) == len(b.decision.actions)
         for u, v in zip(a.decision.actions, b.decision.actions):
@@ -136,7 +136,7 @@ def test_serial_link_gives_the_direct_result_with_slip_noise():
         assert [type(x) for x in a.decision.actions] == [type(x) for x in b.decision.actions]
         assert (a.decision.search, a.decision.finished, a.decision.lost) == \
                (b.decision.search, b.decision.finished, b.decision.lost)
-        assert _dxy(a.truth[0], b.truth[0]) <= 0.5 and _dyaw(a.truth[0], b.truth[0]) <= math.radians(0.3)
+        assert _dxy(a.truth.pose, b.truth.pose) <= 0.5 and _dyaw(a.truth.pose, b.truth.pose) <= math.radians(0.3)
         assert _dxy(a.odometry.pose, b.odometry.pose) <= 0.5
         assert _dyaw(a.odometry.pose, b.odometry.pose) <= math.radians(0.3)
 

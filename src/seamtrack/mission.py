@@ -15,25 +15,18 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
-from typing import Any, Callable, Protocol
+from typing import Any, Callable
 
 import numpy as np
 
 from seamtrack.camera import Camera, CameraError
-from seamtrack.control.commands import Decision, Drive, Move
-from seamtrack.geometry import Pose2
+from seamtrack.control.controller import Controller
+from seamtrack.messages import Decision, Measurement, Move, Truth, Twist
 from seamtrack.robot.base import Base, LinkError, Odometry
 from seamtrack.sensor.model import SensorHead
 from seamtrack.vision.measure import measure
 
 __all__ = ["MissionParams", "ImageRecord", "RunResult", "run_mission", "Controller"]
-
-
-class Controller(Protocol):
-    name: str
-    continuous: bool
-
-    def decide(self, m, pose: Pose2) -> Decision: ...
 
 
 @dataclass(frozen=True)
@@ -66,10 +59,10 @@ class ImageRecord:
 
     index: int
     t_s: float
-    measurement: Any
+    measurement: Measurement
     odometry: Odometry
     decision: Decision
-    truth: Any = None  # simulation only: whatever the observer returned
+    truth: Truth | None = None  # simulation only: what the observer says was true at the capture
     vision_ms: float = math.nan
     control_ms: float = math.nan
 
@@ -105,7 +98,7 @@ def _execute(base: Base, decision: Decision, params: MissionParams) -> None:
             base.move(action.forward_mm, action.left_mm, action.yaw)
             if not base.wait_until_idle(params.move_timeout_s):
                 raise LinkError(f"a move did not finish within {params.move_timeout_s:g} s")
-        elif isinstance(action, Drive):
+        elif isinstance(action, Twist):
             base.drive(action.vx, action.vy, action.omega)
         else:
             raise TypeError(f"unknown action {action!r}")
@@ -113,14 +106,14 @@ def _execute(base: Base, decision: Decision, params: MissionParams) -> None:
 
 def run_mission(camera: Camera, base: Base, controller: Controller, head: SensorHead, *,
                 params: MissionParams = MissionParams(),
-                observer: Callable[[], Any] | None = None,
+                observer: Callable[[], Truth] | None = None,
                 on_image: Callable[[ImageRecord], None] | None = None,
                 on_frame: Callable[[ImageRecord, Any], None] | None = None,
-                measure_fn: Callable = measure) -> RunResult:
+                measure_fn: Callable[..., Measurement] = measure) -> RunResult:
     """Run the tracking loop until it ends; never raises for a fault, Ctrl-C or a lost seam.
 
-    ``observer`` (simulation only) is called at each capture and its value is
-    stored beside the record; ``on_image`` is called with every record as it is
+    ``observer`` (simulation only) is called at each capture and the
+    :class:`Truth` it returns is stored beside the record; ``on_image`` is called with every record as it is
     made (progress display, the results database); ``on_frame`` with every
     record and the camera :class:`Frame` it was measured from (the run's log,
     which keeps the pixels; the record does not).

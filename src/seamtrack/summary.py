@@ -1,6 +1,6 @@
 """A run's figures: the summary object, the per-image table and the charts.
 
-With simulation truth (records carry ``(true_pose, Truth)``) the truth-based
+With simulation truth (each record's :class:`~seamtrack.messages.Truth`) the truth-based
 figures are computed through :mod:`seamtrack.evaluate`; without it (hardware,
 replay) those fields are ``None``.
 """
@@ -36,7 +36,7 @@ def _deg_stats(st: dict) -> dict:
 def _evaluations(result: RunResult, world, b_mm: float):
     from seamtrack.evaluate import evaluate_pose
 
-    return [evaluate_pose(world, r.truth[0], b_mm) if r.truth is not None else None for r in result.records]
+    return [evaluate_pose(world, r.truth.pose, b_mm) if r.truth is not None else None for r in result.records]
 
 
 def _counted(evals) -> list[bool]:
@@ -53,8 +53,9 @@ def _readings(result: RunResult, world):
     for r in result.records:
         if r.truth is None:
             continue
-        pose, truth = r.truth
-        for line in getattr(r.measurement, "seams", ()):
+        truth = r.truth
+        pose = truth.pose
+        for line in r.measurement.seams:
             for c in line.crossings:
                 if c.gap_mm is None or c.flush_mm is None:
                     continue
@@ -69,10 +70,11 @@ def _readings(result: RunResult, world):
 
 
 def summarize(result: RunResult, meta: RunMeta, world=None) -> dict:
-    """The summary object of issue 5 (truth-based fields None without a world)."""
+    """A run's summary: how it ended, its straight-run errors, gap and flush
+    errors, coverage and corners (truth-based fields None without a world)."""
     from seamtrack.evaluate import corners_passed, coverage, stats
 
-    cases = [getattr(r.measurement, "case", "none") for r in result.records]
+    cases = [r.measurement.case for r in result.records]
     summary = {
         "world": meta.world, "controller": meta.controller, "noise": meta.noise, "seed": meta.seed,
         "completed": result.completed, "lost": result.lost, "ended": result.ended, "reason": result.reason,
@@ -86,7 +88,7 @@ def summarize(result: RunResult, meta: RunMeta, world=None) -> dict:
     if truth_ok:
         evals = _evaluations(result, world, meta.b_mm)
         straight = [(r, e) for r, e, c in zip(result.records, evals, _counted(evals)) if c and e.straight]
-        true_xy = np.array([r.truth[0].xy for r in result.records if r.truth is not None])
+        true_xy = np.array([r.truth.pose.xy for r in result.records if r.truth is not None])
         summary["path_mm"] = float(np.linalg.norm(np.diff(true_xy, axis=0), axis=1).sum()) if len(true_xy) > 1 else 0.0
         summary["straight"] = {
             "images": len(straight),
@@ -96,7 +98,7 @@ def summarize(result: RunResult, meta: RunMeta, world=None) -> dict:
         }
         meas_l, meas_t = [], []
         for r, _ in straight:
-            seams = getattr(r.measurement, "seams", ())
+            seams = r.measurement.seams
             if seams:
                 meas_l.append(seams[0].offset_mm)
                 if seams[0].theta is not None:
@@ -134,10 +136,9 @@ def image_rows(result: RunResult, world=None, b_mm: float = 70.0) -> list[dict]:
     rows = []
     for r, e, c in zip(result.records, evals, counted):
         m = r.measurement
-        seams = getattr(m, "seams", ())
-        first = seams[0] if seams else None
+        first = m.seams[0] if m.seams else None
         row = {
-            "index": r.index, "t_s": round(r.t_s, 4), "case": getattr(m, "case", "none"),
+            "index": r.index, "t_s": round(r.t_s, 4), "case": m.case,
             "theta_deg": None if first is None or first.theta is None else math.degrees(first.theta),
             "offset_mm": None if first is None else first.offset_mm,
             "offset_at_o_mm": None if first is None else first.offset_at_o_mm,
@@ -147,7 +148,7 @@ def image_rows(result: RunResult, world=None, b_mm: float = 70.0) -> list[dict]:
             "vision_ms": round(r.vision_ms, 3), "control_ms": round(r.control_ms, 3),
         }
         if r.truth is not None:
-            pose = r.truth[0]
+            pose = r.truth.pose
             row.update({"true_x_mm": pose.x, "true_y_mm": pose.y, "true_yaw_deg": math.degrees(pose.yaw)})
         if e is not None:
             row.update({"position_error_mm": e.position_error_mm, "position_error_at_o_mm": e.position_error_at_o_mm,

@@ -39,3 +39,4 @@ def test_after_a_turn_ended_on_odometry_the_next_leg_keeps_what_was_seen_of_it()
     n_seen = len(m.next.points)
     m.advance(np.array([0.0, 0.0]), DOWN)
     assert len(m.current.points) == n_seen
+

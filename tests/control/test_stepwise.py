@@ -1,28 +1,27 @@
 """The stepwise controller's adjustments on constructed measurements (DESIGN.md section 3)."""
 
 import math
-from dataclasses import dataclass
 
 import pytest
 
-from seamtrack.control.commands import Move
 from seamtrack.control.stepwise import StepwiseController, StepwiseParams, double_seam_adjustment, single_seam_adjustment
 from seamtrack.geometry import Pose2
+from seamtrack.messages import Measurement, Move, SeamLine
+from seamtrack.messages.examples import measurement, straight_line
 
 B = 70.0
 deg = math.radians
 
 
-@dataclass(frozen=True)
-class Line:
-    theta: float | None
-    offset_mm: float
+def Line(theta: float, offset_mm: float) -> SeamLine:
+    """The straight seam at theta whose offset at the image centre (x = b) is ``offset_mm``."""
+    return straight_line(theta, offset_mm - B * math.cos(theta) / math.sin(theta), b_mm=B)
 
 
-@dataclass(frozen=True)
-class M:
-    case: str
-    seams: tuple = ()
+def M(case: str, seams: tuple = ()) -> Measurement:
+    m = measurement(*seams)
+    assert m.case == case  # what the stripes cross decides the case, as in the vision
+    return m
 
 
 def apply_moves(pose: Pose2, moves) -> Pose2:
@@ -104,8 +103,9 @@ def test_no_seam_searches_ccw_90_then_cw_180_then_stops():
 def test_a_search_that_finds_the_seam_makes_the_single_seam_adjustment():
     c = StepwiseController(StepwiseParams())
     c.decide(M("none"), Pose2())
-    d = c.decide(M("single", (Line(deg(100.0), 4.0),)), Pose2())
-    assert not d.search and d.actions[:-1] == single_seam_adjustment(deg(100.0), 4.0, B)
+    line = Line(deg(100.0), 4.0)
+    d = c.decide(M("single", (line,)), Pose2())
+    assert not d.search and d.actions[:-1] == single_seam_adjustment(line.theta, line.offset_mm, B)
 
 
 def test_on_an_open_seam_a_failed_search_is_its_end():

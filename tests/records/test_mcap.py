@@ -57,7 +57,7 @@ def test_transforms_chain_world_odom_base_camera_in_metres(short_run):
 
     wo, q = last.transforms[0].translation, last.transforms[0].rotation
     yaw = 2 * math.atan2(q.z, q.w)
-    true = result.records[-1].truth[0]
+    true = result.records[-1].truth.pose
     x = wo.x + math.cos(yaw) * ob.x - math.sin(yaw) * ob.y
     y = wo.y + math.sin(yaw) * ob.x + math.cos(yaw) * ob.y
     assert (x, y) == pytest.approx((true.x / 1000, true.y / 1000), abs=1e-6)

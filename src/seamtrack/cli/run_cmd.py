@@ -73,7 +73,7 @@ class _Progress:
         if self._last is not None:
             self.path += float(math.hypot(*(xy - self._last)))
         self._last = xy
-        case = getattr(rec.measurement, "case", "?")
+        case = rec.measurement.case
         self.progress.update(self.task, info=f"image {rec.index + 1}  {self.path / 1000:.2f} m  {case:<6}  "
                                              f"t={rec.t_s:.1f} s  {rec.decision.note[:40]}")
 

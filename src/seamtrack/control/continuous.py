@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from seamtrack.control.commands import Decision, Drive
+from seamtrack.messages import Decision, Drive, Measurement
 from seamtrack.control.seam_map import LineObs, SeamMap, corners_of, observations_of
 from seamtrack.geometry import Pose2, fit_line, wrap_angle
 
@@ -85,13 +85,13 @@ class ContinuousController:
         self._t = 0.0  # the map's clock: pictures seen (25 a second at the reference frame rate)
 
     # ------------------------------------------------------------------
-    def decide(self, m, pose: Pose2) -> Decision:
+    def decide(self, m: Measurement, pose: Pose2) -> Decision:
         d = self._decide(m, pose)
-        drives = [a for a in d.actions if isinstance(a, Drive)]
-        self._last_omega = drives[-1].omega if drives else 0.0
+        drive = d.drive
+        self._last_omega = drive.omega if drive is not None else 0.0
         return d
 
-    def _decide(self, m, pose: Pose2) -> Decision:
+    def _decide(self, m: Measurement, pose: Pose2) -> Decision:
         p = self.p
         self._t += 1.0
         self._track_heading(pose)

@@ -19,8 +19,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from seamtrack.geometry import Pose2, fit_line, wrap_angle
+from seamtrack.messages import Measurement, SeamLine
 
-__all__ = ["LineObs", "Leg", "SeamMap", "observations_of"]
+__all__ = ["LineObs", "Leg", "SeamMap", "observations_of", "corners_of"]
 
 
 @dataclass(frozen=True)
@@ -29,7 +30,8 @@ class LineObs:
 
     ``direction`` is a unit vector (forward-pointing as the robot saw it) or
     None when the picture gave no direction; ``points`` are the line's
-    stripe crossings (odom, mm), at least one.
+    stripe crossings (odom, mm), at least one. ``t_s`` is the picture's time
+    on the controller's clock.
     """
 
     direction: np.ndarray | None
@@ -39,7 +41,7 @@ class LineObs:
     ambient: bool = False  # seen in the ambient image only (no stripe crosses it): points less sure
 
 
-def observations_of(m, pose: Pose2, t_s: float) -> list[LineObs]:
+def observations_of(m: Measurement, pose: Pose2, t_s: float) -> list[LineObs]:
     """The seam lines of a Measurement, placed in the odom frame through ``pose``.
 
     A line a stripe crosses gives its crossings as points; a line seen only
@@ -47,32 +49,27 @@ def observations_of(m, pose: Pose2, t_s: float) -> list[LineObs]:
     of the stretch seen, and is marked ``ambient``.
     """
     out = []
-    for line in getattr(m, "seams", ()):
+    for line in m.seams:
         d = None
         if line.theta is not None:
             phi = math.pi / 2 - line.theta
             d = pose.rotate(np.array([math.cos(phi), math.sin(phi)]))
-        pts_b = [(c.x_mm, c.y_mm) for c in getattr(line, "crossings", ())]
+        pts_b = [(c.x_mm, c.y_mm) for c in line.crossings]
         ambient = not pts_b
         if ambient:
             if d is None:
                 continue
-            ext = getattr(line, "extent", None)
-            pts_b = [tuple(p) for p in ext if p is not None] if ext else []
-            if not pts_b and getattr(line, "point", None) is not None:
-                pts_b = [tuple(line.point)]
-            if not pts_b:
-                continue
+            ext = line.extent
+            pts_b = [tuple(p) for p in ext] if ext else [tuple(line.point)]
         pts = pose.apply(np.array(pts_b, dtype=float))
-        q = getattr(line, "quality", 1.0)
-        out.append(LineObs(d, pts, t_s, float(q) if isinstance(q, (int, float)) else 1.0, ambient))
+        out.append(LineObs(d, pts, t_s, 1.0, ambient))  # every line alike, as before
     return out
 
 
-def corners_of(m, pose: Pose2) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+def corners_of(m: Measurement, pose: Pose2) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
     """The corners a Measurement located, in the odom frame: (point, travel in, travel out)."""
     out = []
-    for c in getattr(m, "corners", ()) or ():
+    for c in m.corners:
         out.append((pose.apply(np.array(c.point, dtype=float)), pose.rotate(np.array(c.travel_in, dtype=float)),
                     pose.rotate(np.array(c.travel_out, dtype=float))))
     return out

@@ -42,7 +42,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from seamtrack.control.commands import Decision, Move
+from seamtrack.messages import Decision, Measurement, Move
 from seamtrack.geometry import Pose2, wrap_angle
 
 __all__ = ["StepwiseParams", "StepwiseController", "single_seam_adjustment", "double_seam_adjustment"]
@@ -107,7 +107,7 @@ class StepwiseController:
         self._adjusted = False  # made its first adjustment (and step) already
 
     # ------------------------------------------------------------------
-    def decide(self, m, pose: Pose2) -> Decision:
+    def decide(self, m: Measurement, pose: Pose2) -> Decision:
         p = self.params
         self._images += 1
         self._track_heading(pose)

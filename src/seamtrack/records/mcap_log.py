@@ -256,7 +256,7 @@ class RunLog:
         t_ns = int(round((self.epoch_s + rec.t_s) * 1e9))
         ts = self._stamp(rec.t_s)
         m = rec.measurement
-        seams = getattr(m, "seams", ())
+        seams = m.seams
         # image ----------------------------------------------------------------
         with_image = rec.index % self.image_every == 0
         if with_image:
@@ -282,7 +282,7 @@ class RunLog:
         # annotations ------------------------------------------------------------
         points, circles, texts = [], [], []
         stripe_colour = Color(r=0.0, g=1.0, b=1.0, a=0.8)
-        for st in getattr(m, "stripes", ()):
+        for st in m.stripes:
             px = st.pixels[::4]  # every 4th lit column: the stripe's shape, at a quarter of the cost
             points.append(PointsAnnotation(timestamp=ts, type=PointsAnnotationType.Points, thickness=2.0,
                                            outline_color=stripe_colour,
@@ -303,7 +303,7 @@ class RunLog:
                                                 diameter=14.0, thickness=2.0,
                                                 outline_color=self._verdict_colour(c.gap_mm, c.flush_mm)))
         first = seams[0] if seams else None
-        label = f"#{rec.index} {getattr(m, 'case', '?')}"
+        label = f"#{rec.index} {m.case}"
         if first is not None:
             if first.theta is not None:
                 label += f"  θ {math.degrees(first.theta):.2f}°"
@@ -321,7 +321,7 @@ class RunLog:
                                   rotation=Quaternion(x=q[0], y=q[1], z=q[2], w=q[3]))
 
         if rec.truth is not None:
-            T_wo = rec.truth[0] @ odo.inverse()
+            T_wo = rec.truth.pose @ odo.inverse()
             w_o = tf("world", "odom", T_wo.x, T_wo.y, 0.0, _quat_z(T_wo.yaw))
         else:
             w_o = tf("world", "odom", 0.0, 0.0, 0.0, (0.0, 0.0, 0.0, 1.0))
@@ -356,7 +356,7 @@ class RunLog:
         gaps = [c.gap_mm for s in seams[:1] for c in s.crossings if c.gap_mm is not None]
         flushes = [c.flush_mm for s in seams[:1] for c in s.crossings if c.flush_mm is not None]
         self._log("/seam/measurement", {
-            "index": rec.index, "case": getattr(m, "case", "none"), "n_seams": len(seams),
+            "index": rec.index, "case": m.case, "n_seams": len(seams),
             "theta_deg": None if first is None or first.theta is None else _r(math.degrees(first.theta)),
             "l_mm": None if first is None else _r(first.offset_mm),
             "l_at_o_mm": None if first is None else _r(first.offset_at_o_mm),
@@ -376,7 +376,7 @@ class RunLog:
         self._log("/robot/command", {"index": rec.index, "actions": decision_json(d), "note": d.note,
                                      "search": d.search, "finished": d.finished, "lost": d.lost}, t_ns)
         if self.simulated and rec.truth is not None:
-            pose, truth = rec.truth
+            truth = rec.truth
             ts0 = truth.seams[0] if truth.seams else None
             self._log("/seam/truth", {
                 "index": rec.index, "case": truth.case,

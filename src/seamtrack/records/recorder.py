@@ -56,7 +56,7 @@ def measurement_json(m) -> dict:
 def image_row(rec, path_mm: float, evaluation: dict | None = None) -> dict:
     """The images row of one record."""
     m, odo, d = rec.measurement, rec.odometry, rec.decision
-    seams = getattr(m, "seams", ())
+    seams = m.seams
     first = seams[0] if seams else None
     quality = None
     if first is not None and first.crossings:
@@ -64,17 +64,18 @@ def image_row(rec, path_mm: float, evaluation: dict | None = None) -> dict:
     row = {
         "idx": rec.index, "t_s": rec.t_s, "odom_x_mm": odo.pose.x, "odom_y_mm": odo.pose.y,
         "odom_yaw_rad": odo.pose.yaw, "odom_sigma_xy_mm": odo.sigma_xy_mm, "path_mm": path_mm,
-        "case_": getattr(m, "case", "none"), "reason": getattr(m, "reason", "") or None, "n_seams": len(seams),
+        "case_": m.case, "reason": m.reason or None, "n_seams": len(seams),
         "theta_rad": None if first is None else first.theta,
         "offset_mm": None if first is None else first.offset_mm,
         "offset_at_o_mm": None if first is None else first.offset_at_o_mm,
         "quality": quality, "command": json.dumps(decision_json(d)), "note": d.note, "search": int(d.search),
         "finished": int(d.finished), "lost": int(d.lost), "vision_ms": _finite(rec.vision_ms),
         "control_ms": _finite(rec.control_ms),
-        "measurement": json.dumps(measurement_json(m), separators=(",", ":")) if hasattr(m, "to_json") else None,
+        "measurement": json.dumps(measurement_json(m), separators=(",", ":")),
     }
     if rec.truth is not None:
-        pose, truth = rec.truth
+        truth = rec.truth
+        pose = truth.pose
         row.update({"true_x_mm": pose.x, "true_y_mm": pose.y, "true_yaw_rad": pose.yaw, "true_case": truth.case})
         if truth.seams:
             ts = truth.seams[0]
@@ -128,7 +129,7 @@ class Recorder:
         if self._last_xy is not None:
             self._path_mm += float(np.hypot(*(xy - self._last_xy)))
         self._last_xy = xy
-        evaluation = self.evaluate(rec.truth[0]) if (self.evaluate is not None and rec.truth is not None) else None
+        evaluation = self.evaluate(rec.truth.pose) if (self.evaluate is not None and rec.truth is not None) else None
         row = image_row(rec, self._path_mm, evaluation)
         readings = self._readings(rec)
         self.store.add_image(self.run_id, row, readings)
@@ -161,12 +162,13 @@ class Recorder:
         return legs
 
     def _readings(self, rec) -> list[dict]:
-        seams = getattr(rec.measurement, "seams", ())
+        seams = rec.measurement.seams
         if not seams:
             return []
         pose = rec.odometry.pose
         c_, s_ = math.cos(pose.yaw), math.sin(pose.yaw)
-        true_pose, truth = rec.truth if rec.truth is not None else (None, None)
+        truth = rec.truth
+        true_pose = truth.pose if truth is not None else None
         odom_legs = self._odom_legs(rec, seams) if self.locate is None or true_pose is None else None
         out = []
         for k, line in enumerate(seams):

@@ -47,6 +47,8 @@ from functools import cached_property
 
 import numpy as np
 
+from seamtrack.messages.commands import Twist  # the one body-velocity type (defined there)
+
 __all__ = [
     "WHEEL_NAMES",
     "Twist",
@@ -59,43 +61,6 @@ __all__ = [
 
 #: Wheel order used by every array of four wheel values, and on the wire.
 WHEEL_NAMES = ("front_left", "front_right", "rear_left", "rear_right")
-
-
-@dataclass(frozen=True)
-class Twist:
-    """A body-frame velocity: ``vx``, ``vy`` in mm/s, ``omega`` in rad/s.
-
-    Also used for a body-frame displacement over one step (mm, mm, rad).
-    """
-
-    vx: float = 0.0
-    vy: float = 0.0
-    omega: float = 0.0
-
-    def __post_init__(self) -> None:
-        for name in ("vx", "vy", "omega"):
-            value = float(getattr(self, name))
-            if not math.isfinite(value):
-                raise ValueError(f"Twist.{name} must be finite, got {value!r}")
-            object.__setattr__(self, name, value)
-
-    def array(self) -> np.ndarray:
-        return np.array([self.vx, self.vy, self.omega])
-
-    @classmethod
-    def from_array(cls, a) -> "Twist":
-        return cls(float(a[0]), float(a[1]), float(a[2]))
-
-    def scaled(self, factor: float) -> "Twist":
-        return Twist(self.vx * factor, self.vy * factor, self.omega * factor)
-
-    @property
-    def speed(self) -> float:
-        """Translational speed |(vx, vy)|, mm/s."""
-        return math.hypot(self.vx, self.vy)
-
-    def is_zero(self) -> bool:
-        return self.vx == 0.0 and self.vy == 0.0 and self.omega == 0.0
 
 
 @dataclass(frozen=True)

@@ -24,6 +24,7 @@ import numpy as np
 from scipy import ndimage
 
 from seamtrack.geometry import Pose2, Rigid3
+from seamtrack.messages.commands import Twist
 from seamtrack.sensor.model import Camera, SensorHead
 from seamtrack.sim.noise import NoiseProfile, perturb_head, profile
 from seamtrack.sim.world import World
@@ -40,13 +41,8 @@ _HALO_SIGMA_MM = 0.4
 _TILE = 2048
 
 
-@dataclass(frozen=True)
-class Motion:
-    """Body-frame velocity during the exposure (mm/s, mm/s, rad/s)."""
-
-    vx: float = 0.0
-    vy: float = 0.0
-    omega: float = 0.0
+#: The body-frame velocity during the exposure (mm/s, mm/s, rad/s): the project's one body-velocity type.
+Motion = Twist
 
 
 @lru_cache(maxsize=8)

@@ -19,7 +19,7 @@ from seamtrack.sim.camera import SimCamera
 from seamtrack.sim.noise import profile as noise_profile
 from seamtrack.sim.render import Motion, Renderer
 from seamtrack.sim.slip_base import SlipBase, SlipPlant
-from seamtrack.sim.truth import truth_at
+from seamtrack.sim.truth import Truth, truth_at
 from seamtrack.sim.world import World
 
 __all__ = ["SimRig", "build_sim_rig"]
@@ -33,7 +33,7 @@ class SimRig:
     base: Base
     camera: SimCamera
     plant: SlipPlant
-    observer: Callable[[], tuple]
+    observer: Callable[[], Truth]  # the truth of the moment (its pose the robot's true pose)
     _closers: list = field(default_factory=list)
 
     def close(self) -> None:
@@ -91,12 +91,11 @@ def build_sim_rig(world: World, head: SensorHead, robot: RobotConfig, *, noise: 
 
     def motion() -> Motion:
         tw = geometry.forward(plant.wheel_speeds)
-        return Motion(tw.vx, tw.vy, tw.omega)
+        return tw
 
     camera = SimCamera(renderer, lambda: plant.true_pose, motion=motion, clock=base.now_s)
 
-    def observer():
-        pose = plant.true_pose
-        return pose, truth_at(world, renderer.true_head, pose, b_mm=head.image_centre_x_mm)
+    def observer() -> Truth:
+        return truth_at(world, renderer.true_head, plant.true_pose, b_mm=head.image_centre_x_mm)
 
     return SimRig(world, head, renderer, base, camera, plant, observer, closers)

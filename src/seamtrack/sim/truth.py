@@ -11,72 +11,17 @@ seam minus the one on its left.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 
 from seamtrack.geometry import Pose2, Rigid3
+from seamtrack.messages.truth import Truth, TruthCrossing, TruthSeam  # the record's types live there
 from seamtrack.sensor.model import LaserPlane, SensorHead
 from seamtrack.sim.world import Arc, Segment, Seam, World
 
 __all__ = ["TruthCrossing", "TruthSeam", "Truth", "truth_at", "stripe_trace"]
 
 _TRACE_STEP_MM = 0.5
-
-
-@dataclass(frozen=True)
-class TruthCrossing:
-    stripe: str
-    x_mm: float  # base frame
-    y_mm: float
-    gap_mm: float
-    flush_mm: float
-    s_mm: float  # arc length along the seam
-
-
-@dataclass(frozen=True)
-class TruthSeam:
-    seam: str
-    leg: int
-    theta: float  # radians
-    offset_mm: float  # at the image centre x = b
-    offset_at_o_mm: float
-    crossings: tuple[TruthCrossing, ...]
-
-    @property
-    def theta_deg(self) -> float:
-        return math.degrees(self.theta)
-
-
-@dataclass(frozen=True)
-class Truth:
-    pose: Pose2
-    case: str
-    seams: tuple[TruthSeam, ...]
-
-    def crossing_near(self, stripe: str, y_mm: float, tol_mm: float = 3.0) -> TruthCrossing | None:
-        """The true crossing of ``stripe`` nearest to y (base frame), within ``tol_mm``:
-        what a measured crossing is compared with."""
-        best = None
-        for s in self.seams:
-            for c in s.crossings:
-                if c.stripe == stripe and abs(c.y_mm - y_mm) <= tol_mm:
-                    if best is None or abs(c.y_mm - y_mm) < abs(best.y_mm - y_mm):
-                        best = c
-        return best
-
-    def to_json(self) -> dict:
-        return {
-            "pose": {"x_mm": self.pose.x, "y_mm": self.pose.y, "yaw_deg": math.degrees(self.pose.yaw)},
-            "case": self.case,
-            "seams": [
-                {"theta_deg": s.theta_deg, "offset_mm": s.offset_mm, "offset_at_o_mm": s.offset_at_o_mm,
-                 "seam": s.seam, "leg": s.leg,
-                 "crossings": [{"stripe": c.stripe, "y_mm": c.y_mm, "gap_mm": c.gap_mm, "flush_mm": c.flush_mm}
-                               for c in s.crossings]}
-                for s in self.seams
-            ],
-        }
 
 
 def stripe_trace(world: World, T_wb: Rigid3, laser: LaserPlane, step_mm: float = _TRACE_STEP_MM) -> np.ndarray:

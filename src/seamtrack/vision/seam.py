@@ -34,6 +34,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from seamtrack.messages.measurement import CrossingQuality  # defined there (it travels on a Crossing)
 from seamtrack.sensor.model import SensorHead
 from seamtrack.vision.calib import StripeBand
 from seamtrack.vision.profile import Profile
@@ -60,23 +61,6 @@ _MIN_AMBIENT_DN = 8.0  # fainter ambient light than this (DN) does not move an e
 # (px): the hole's ends are where the stripe's centres give out, a pixel or
 # two short of the walls on either side, not always equally.
 _FLANK_MISS_PX = 3.0
-
-
-@dataclass(frozen=True)
-class CrossingQuality:
-    """How much a crossing can be trusted.
-
-    ``contrast`` is 1 - floor / panel level of the break; ``n_left`` and
-    ``n_right`` the points used in each panel's fit; ``fit_rms_mm`` the fit's
-    RMS residual; ``score`` a summary in [0, 1] (1: clean, both panels fully
-    seen, residuals at the noise of a good stripe).
-    """
-
-    contrast: float
-    n_left: int
-    n_right: int
-    fit_rms_mm: float
-    score: float
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,100 @@
+"""What a controller tells the mission to do with the base (body frame, mm, rad, s)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+__all__ = ["Twist", "Drive", "Move", "Action", "Decision"]
+
+
+@dataclass(frozen=True)
+class Twist:
+    """A body-frame velocity: ``vx``, ``vy`` in mm/s, ``omega`` in rad/s.
+
+    The one body-velocity type of the project: a controller's command to hold
+    a velocity until the next frame (:data:`Drive`), the Mecanum kinematics'
+    body twist, the simulated camera's motion during an exposure. Also used
+    for a body-frame displacement over one step (mm, mm, rad).
+    """
+
+    vx: float = 0.0
+    vy: float = 0.0
+    omega: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name, value in (("vx", self.vx), ("vy", self.vy), ("omega", self.omega)):
+            value = float(value)
+            if not math.isfinite(value):
+                raise ValueError(f"Twist.{name} must be finite, got {value!r}")
+            object.__setattr__(self, name, value)
+
+    def array(self) -> np.ndarray:
+        return np.array([self.vx, self.vy, self.omega])
+
+    @classmethod
+    def from_array(cls, a: Any) -> Twist:
+        return cls(float(a[0]), float(a[1]), float(a[2]))
+
+    def scaled(self, factor: float) -> Twist:
+        return Twist(self.vx * factor, self.vy * factor, self.omega * factor)
+
+    @property
+    def speed(self) -> float:
+        """Translational speed |(vx, vy)|, mm/s."""
+        return math.hypot(self.vx, self.vy)
+
+    def is_zero(self) -> bool:
+        return self.vx == 0.0 and self.vy == 0.0 and self.omega == 0.0
+
+
+#: A controller's command "hold this body velocity until the next frame": a :class:`Twist`.
+Drive = Twist
+
+
+@dataclass(frozen=True)
+class Move:
+    """A relative move in the body frame, run to completion before the next
+    picture: forward and left in mm, yaw in rad (CCW positive). One of the
+    three is non-zero: a straight move, a sideways move or a turn in place."""
+
+    forward_mm: float = 0.0
+    left_mm: float = 0.0
+    yaw: float = 0.0
+    why: str = ""
+
+    def __post_init__(self) -> None:
+        if not all(math.isfinite(v) for v in (self.forward_mm, self.left_mm, self.yaw)):
+            raise ValueError("a move must be finite")
+
+
+#: One thing the base is told to do: a move run to its end, or a velocity held.
+Action = Move | Twist
+
+
+@dataclass(frozen=True)
+class Decision:
+    """A controller's answer to one picture.
+
+    ``actions`` are carried out in order; ``search`` marks a blind search
+    rotation (the no-seam case). ``finished`` ends the run as planned (back
+    at the start of a closed seam, or at the end of an open one); ``lost``
+    ends it because the seam could not be found again. ``info`` holds the
+    controller's own figures for the record (named, mm and rad).
+    """
+
+    actions: tuple[Action, ...] = ()
+    finished: bool = False
+    lost: bool = False
+    search: bool = False
+    note: str = ""
+    info: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def drive(self) -> Twist | None:
+        """The last velocity command among the actions, or None."""
+        drives = [a for a in self.actions if isinstance(a, Twist)]
+        return drives[-1] if drives else None
