@@ -1,6 +1,6 @@
 """Issue 6's comparison: the continuous tracker against the stepwise method, printed as one JSON object.
 
-    python benchmarks/bench_tracking.py [--seeds N] [--quick]
+    python benchmarks/bench_tracking.py [--seeds N] [--quick] [--workers N] [--only SECTION] [--controllers C]
 
 Sections:
 
@@ -30,6 +30,9 @@ Sections:
   two cores; ``load_avg_1min`` shows what else was running.
 
 ``--quick``: seeds 1-2 everywhere (worlds still seed 1), for trying it out.
+``--only reference --controllers continuous --seeds 3 --workers 1`` is a
+reduced run (what changes only the continuous tracker needs on a busy
+machine): it prints the sections it ran, ``partial``, and ``pass: null``.
 Two worker processes (``ProcessPoolExecutor(max_workers=2)``); each job
 returns its run's summary (without the long ``cases`` list). With OpenCV on
 one thread a continuous run on paper-sawtooth takes about 2.5 min of wall
@@ -55,6 +58,7 @@ import numpy as np
 
 REF_WORLD = "paper-sawtooth"
 OTHER_WORLDS = ("straight", "curve", "curved-skin")
+SECTIONS = ("reference", "harsh", "no_ambient", "worlds")
 CORNER_RADIUS_MM = 100.0  # a search image "at a corner": O within this of a sharp corner
 
 # issue 6's bounds
@@ -100,7 +104,7 @@ def run_job(job: dict) -> dict:
         at_corners = 0
         for r in result.records:
             if r.decision.search and r.truth is not None and corners:
-                xy = np.asarray(r.truth[0].xy, float)
+                xy = np.asarray(r.truth.pose.xy, float)
                 if min(float(np.hypot(*(xy - c))) for c in corners) <= CORNER_RADIUS_MM:
                     at_corners += 1
         summary["searches_at_corners"] = at_corners
@@ -201,7 +205,18 @@ def main() -> None:
     ap = argparse.ArgumentParser(description="Issue 6: continuous tracker vs the stepwise method (JSON).")
     ap.add_argument("--seeds", type=int, default=10, help="seeds 1..N on the reference test piece (default 10)")
     ap.add_argument("--quick", action="store_true", help="seeds 1-2 only, for trying it")
+    ap.add_argument("--workers", type=int, default=2, help="worker processes (default 2, the machine's cores)")
+    ap.add_argument("--only", action="append", choices=SECTIONS, default=None,
+                    help="run only this section (repeatable); the output then says partial: true")
+    ap.add_argument("--controllers", default="continuous,stepwise",
+                    help="controllers of the reference section, comma-separated (default both)")
     args = ap.parse_args()
+    if args.workers < 1:
+        ap.error("--workers must be at least 1")
+    sections = tuple(args.only) if args.only else SECTIONS
+    ref_controllers = tuple(c for c in args.controllers.split(",") if c)
+    if not set(ref_controllers) <= {"continuous", "stepwise"} or not ref_controllers:
+        ap.error("--controllers takes continuous and/or stepwise")
     n_ref = 2 if args.quick else args.seeds
     n_side = min(5, n_ref)
 
@@ -209,14 +224,19 @@ def main() -> None:
         return {"section": section, "controller": controller, "world": world, "noise": noise, "seed": seed,
                 "ambient": ambient}
 
-    jobs = [job(c, seed=s) for s in range(1, n_ref + 1) for c in ("continuous", "stepwise")]
-    jobs += [job("continuous", noise="harsh", seed=s, section="harsh") for s in range(1, n_side + 1)]
-    jobs += [job("continuous", seed=s, ambient=False, section="no_ambient") for s in range(1, n_side + 1)]
-    jobs += [job("continuous", world=w, seed=1, section="worlds") for w in OTHER_WORLDS]
+    jobs = []
+    if "reference" in sections:
+        jobs += [job(c, seed=s) for s in range(1, n_ref + 1) for c in ref_controllers]
+    if "harsh" in sections:
+        jobs += [job("continuous", noise="harsh", seed=s, section="harsh") for s in range(1, n_side + 1)]
+    if "no_ambient" in sections:
+        jobs += [job("continuous", seed=s, ambient=False, section="no_ambient") for s in range(1, n_side + 1)]
+    if "worlds" in sections:
+        jobs += [job("continuous", world=w, seed=1, section="worlds") for w in OTHER_WORLDS]
 
     load0 = os.getloadavg()[0]
     t0 = time.perf_counter()
-    with ProcessPoolExecutor(max_workers=2, initializer=_init_worker) as pool:
+    with ProcessPoolExecutor(max_workers=args.workers, initializer=_init_worker) as pool:
         results = list(pool.map(run_job, jobs))
     wall = time.perf_counter() - t0
 
@@ -259,7 +279,7 @@ def main() -> None:
     out = {
         "benchmark": "tracking",
         "quick": args.quick,
-        "machine": {"python": platform.python_version(), "cpus": os.cpu_count(), "workers": 2,
+        "machine": {"python": platform.python_version(), "cpus": os.cpu_count(), "workers": args.workers,
                     "load_avg_1min_at_start": round(load0, 2), "load_avg_1min_at_end": round(os.getloadavg()[0], 2)},
         "wall_s": round(wall, 1),
         "same_for_both": {"mission_params": asdict(MissionParams()),
@@ -278,8 +298,16 @@ def main() -> None:
         "worlds": {w: _section(pick("worlds", world=w)) for w in OTHER_WORLDS},
         "frame_cost_ms": frame_cost,
     }
-    out["pass"] = bool(out["reference"]["pass"] and out["harsh"]["pass"] and out["no_ambient"]["pass"]
-                       and all(v["pass"] for v in out["worlds"].values()) and frame_cost["pass"])
+    if sections != SECTIONS or ref_controllers != ("continuous", "stepwise"):
+        # a reduced run: only what was run is reported, and it says so (its pass is no verdict)
+        for name in SECTIONS:
+            if name not in sections:
+                out.pop(name)
+        out["partial"] = {"sections": list(sections), "reference_controllers": list(ref_controllers)}
+        out["pass"] = None
+    else:
+        out["pass"] = bool(out["reference"]["pass"] and out["harsh"]["pass"] and out["no_ambient"]["pass"]
+                           and all(v["pass"] for v in out["worlds"].values()) and frame_cost["pass"])
     print(json.dumps(out, indent=2, default=float))
 
 
