@@ -70,3 +70,13 @@ def test_an_acute_corner_seen_ahead_slows_it_down_before_the_corner():
     # it plans to stop the stripes' centre on the corner, 42.5 mm ahead: sqrt(2 a d) + 2 < full speed
     assert speeds[-1] < 150.0
 
+
+def test_of_two_lines_on_the_seam_it_steers_on_the_one_the_stripes_show_better():
+    # two readings of the leg 4 mm apart in one picture (within the map's same-line tolerance): a dim,
+    # half-seen pair of crossings listed first and a clean pair second; the clean one is steered on,
+    # wherever it is listed
+    for order in (1, -1):
+        c = settled_controller()
+        dim, clean = line(2.0, quality=0.2), line(-2.0, quality=0.9)
+        d = drive_of(c.decide(measurement(*(dim, clean)[::order]), Pose2()))
+        assert d.vy < -0.5  # towards the clean line, right of O

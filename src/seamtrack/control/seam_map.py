@@ -21,7 +21,7 @@ import numpy as np
 from seamtrack.geometry import Pose2, fit_line, wrap_angle
 from seamtrack.messages import Measurement, SeamLine
 
-__all__ = ["LineObs", "Leg", "SeamMap", "observations_of", "corners_of"]
+__all__ = ["LineObs", "Leg", "SeamMap", "observations_of", "corners_of", "line_weight"]
 
 
 @dataclass(frozen=True)
@@ -31,7 +31,8 @@ class LineObs:
     ``direction`` is a unit vector (forward-pointing as the robot saw it) or
     None when the picture gave no direction; ``points`` are the line's
     stripe crossings (odom, mm), at least one. ``t_s`` is the picture's time
-    on the controller's clock.
+    on the controller's clock (s). ``weight`` is the stripe evidence for the
+    line (:func:`line_weight`).
     """
 
     direction: np.ndarray | None
@@ -39,6 +40,21 @@ class LineObs:
     t_s: float
     weight: float = 1.0
     ambient: bool = False  # seen in the ambient image only (no stripe crosses it): points less sure
+
+
+def line_weight(line: SeamLine) -> float:
+    """How much one picture's seam line counts: the stripe evidence for it.
+
+    The sum of its crossings' quality scores (each in [0, 1], the vision's
+    own figure for how cleanly a stripe showed the gap: the break's contrast,
+    both panels seen, the fit's residuals at a good stripe's noise). A line
+    both stripes cross cleanly weighs 2, a line one stripe crosses cleanly 1,
+    a crossing on a dim or half-seen stripe less. A line seen only in the
+    ambient image (the next leg ahead, the last one behind) has no crossing to
+    vouch for where it lies and weighs 0: it may show where the seam goes, but
+    where the stripes measure it, it is always preferred.
+    """
+    return float(sum(c.quality.score for c in line.crossings))
 
 
 def observations_of(m: Measurement, pose: Pose2, t_s: float) -> list[LineObs]:
@@ -62,7 +78,7 @@ def observations_of(m: Measurement, pose: Pose2, t_s: float) -> list[LineObs]:
             ext = line.extent
             pts_b = [tuple(p) for p in ext] if ext else [tuple(line.point)]
         pts = pose.apply(np.array(pts_b, dtype=float))
-        out.append(LineObs(d, pts, t_s, 1.0, ambient))  # every line alike, as before
+        out.append(LineObs(d, pts, t_s, line_weight(line), ambient))
     return out
 
 
