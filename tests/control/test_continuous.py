@@ -5,7 +5,7 @@ import math
 
 import pytest
 
-from seamtrack.control.continuous import ContinuousController, ContinuousParams
+from seamtrack.control.continuous import ContinuousController, ContinuousParams, Mode
 from seamtrack.geometry import Pose2
 from seamtrack.messages import Drive
 from seamtrack.messages.examples import measurement, seam_line, straight_line
@@ -47,7 +47,7 @@ def test_it_corrects_sideways_and_in_heading_at_once_towards_the_seam(y, psi, si
 def test_off_the_seam_at_first_it_lines_up_before_driving_on():
     c = ContinuousController(ContinuousParams())
     d = drive_of(c.decide(measurement(line(-40.0, 20.0)), Pose2()))
-    assert c.mode == "acquire" and d.vx == 0.0
+    assert c.mode is Mode.ACQUIRE and d.vx == 0.0
     assert d.vy < 0 and d.omega > 0
 
 

@@ -21,11 +21,7 @@ def _controller(name: str, head, closed: bool, limits):
         return StepwiseController(StepwiseParams(b_mm=head.image_centre_x_mm, closed_seam=closed))
     from seamtrack.control.continuous import ContinuousController, ContinuousParams
 
-    xs = [l.x_mm for l in head.lasers]
-    return ContinuousController(ContinuousParams(
-        closed_seam=closed, stripe_x_mm=min(xs), pivot_x_mm=0.5 * (min(xs) + max(xs)),
-        speed=limits.max_speed_mm_s, accel=limits.max_accel_mm_s2, omega_max=limits.max_yaw_rate,
-        yaw_accel=limits.max_yaw_accel))
+    return ContinuousController(ContinuousParams.from_head(head, limits, closed_seam=closed))
 
 
 def declared_edge_break(world):

@@ -12,53 +12,211 @@ when the seam ends without a next leg in sight does it search, briefly and
 near where the seam was last seen (a bounded turn either way); if that
 fails it stops — at the end of an open seam that is the end of the run.
 
-Modes: ``acquire`` (first sight: steer onto the seam line), ``follow``,
-``turn`` (in place at a corner), ``to_end`` (the leg ended ahead with no next
-leg known: run up to its last point), ``search``.
+It is a state machine (:class:`Mode`), one handler per mode:
+
+``ACQUIRE``
+    First sight: line up on the seam in place (sideways and turning), creep
+    on once nearly there, go once settled → ``FOLLOW``.
+``FOLLOW``
+    Steer along the mapped seam at speed; a corner located ahead is run up
+    to (the stripes' centre stopping over it) → ``TURN``; the leg seen to
+    end with no next leg known → ``TO_END``.
+``TURN``
+    Turn in place about the corner under the stripes' centre until the next
+    leg lies square under the stripes → ``FOLLOW`` on the next leg.
+``TO_END``
+    Run up to the last point seen of the leg; there → ``SEARCH``.
+``SEARCH``
+    A bounded search round where the seam was last seen; a corner found
+    → ``TURN``; nothing → the run ends (lost on a closed seam, finished on
+    an open one).
+
+Every tuning number is a field of :class:`ContinuousParams`, with its reason;
+the stripes' positions come from the sensor head (:meth:`ContinuousParams.from_head`).
 """
 
 from __future__ import annotations
 
+import enum
 import math
-from dataclasses import dataclass
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
-from seamtrack.messages import Decision, Drive, Measurement
 from seamtrack.control.seam_map import LineObs, SeamMap, corners_of, observations_of
 from seamtrack.geometry import Pose2, fit_line, wrap_angle
+from seamtrack.messages import Decision, Drive, Measurement
 
-__all__ = ["ContinuousParams", "ContinuousController"]
+__all__ = ["ContinuousController", "ContinuousParams", "Mode"]
+
+_deg = math.radians
+
+
+class Mode(enum.Enum):
+    """What the continuous tracker is doing (see the module docstring)."""
+
+    ACQUIRE = "acquire"
+    FOLLOW = "follow"
+    TURN = "turn"
+    TO_END = "to_end"
+    SEARCH = "search"
 
 
 @dataclass(frozen=True)
 class ContinuousParams:
-    """Gains and limits of the continuous tracker (mm, rad, s)."""
+    """Gains, limits and thresholds of the continuous tracker (mm, rad, s).
 
+    The defaults are the reference robot's and head's; :meth:`from_head`
+    takes the stripes from a sensor head and the speeds from the base's
+    motion limits, which is how a run builds it.
+    """
+
+    # --- motion limits (the base's: from_head takes them from its MotionLimits) ---
     speed: float = 120.0  # forward speed on straight runs (mm/s)
-    approach_speed: float = 30.0  # forward speed while closing in on the seam at first sight
-    accel: float = 250.0  # deceleration planned into a corner (mm/s^2)
-    omega_max: float = math.radians(60.0)  # turn rate at corners (rad/s)
-    yaw_accel: float = math.radians(180.0)  # angular deceleration planned into a turn (rad/s^2)
-    k_lateral: float = 4.0  # 1/s: sideways speed per mm of lateral error
+    accel: float = 250.0  # deceleration planned into a corner or a leg's end (mm/s^2)
+    omega_max: float = _deg(60.0)  # turn rate at corners (rad/s)
+    yaw_accel: float = _deg(180.0)  # angular deceleration planned into the end of a turn (rad/s^2)
+    max_speed_lateral: float = 80.0  # sideways speed bound while steering (mm/s)
+    # --- the head: where the stripes are (from_head takes them from the head) ---
+    stripe_xs_mm: tuple[float, ...] = (65.0, 70.0)  # each stripe's distance ahead of O
+    # --- the camera: the controller's clock ticks once a picture ---
+    frame_period_s: float = 0.04  # time between pictures, the mission's frame period
+    # --- steering gains ---
+    k_lateral: float = 4.0  # 1/s: sideways speed per mm of lateral error (closes it in ~0.25 s)
     k_heading: float = 4.0  # 1/s: yaw rate per rad of heading error
-    k_corner: float = 3.0  # 1/s: holding O on the corner while turning
-    window_mm: float = 35.0  # half-length of the map window fitted round O
-    stripe_x_mm: float = 65.0  # the rear stripe's distance ahead of O
-    pivot_x_mm: float = 67.5  # the stripes' centre: what turns about a corner
+    k_corner: float = 3.0  # 1/s: pull of the corner back under the stripes while turning (and O while searching)
+    # --- the map ---
+    window_mm: float = 35.0  # half-length of the map window fitted round O: a few stripe spacings, short of a bend
+    steady_turn_rate: float = _deg(8.0)  # turning slower than this, odometry keeps up with the camera: its points map
+    next_leg_fades_s: float = 1.0  # a next leg not seen again for this long is forgotten (a glimpse at one corner
+    #                                 is no guide to the next one): 120 mm of travel at full speed
+    extrapolate_points: int = 40  # at first sight, the last points seen that the line ahead is fitted to
+    extrapolate_min_points: int = 4  # ... at least this many ...
+    extrapolate_min_spread_mm: float = 8.0  # ... spread over more than the stripes' 5 mm, or the direction seen is used
+    across_cos: float = 0.2  # a line closer than acos(0.2) = 78 deg to across the robot: its lateral error is read at O
+    # --- first sight (ACQUIRE) ---
+    approach_speed: float = 30.0  # forward speed while closing in on the seam (mm/s)
+    settled_lateral_mm: float = 0.3  # lined up: O this close to the seam line (the stripes' noise, ~0.1 mm, x 3) ...
+    settled_heading: float = _deg(0.3)  # ... and the heading this close to it: then full speed
+    approach_lateral_mm: float = 1.0  # nearly lined up (creep on at approach_speed): this close ...
+    approach_heading: float = _deg(1.0)  # ... and this well aligned; further off it lines up standing
+    acquire_lateral_fraction: float = 0.5  # sideways limit while lining up, of max_speed_lateral, and ...
+    acquire_turn_slowdown: float = 3.0  # ... turn-rate limit omega_max / this: the stripes must keep the seam in view
+    start_lateral_mm: float = 1.0  # "once round" is measured from the first point where O is on the seam within this
+    # --- bends ---
+    bend_window_mm: tuple[float, float] = (-20.0, 10.0)  # map points from 20 mm behind O to 10 mm past the stripes
+    bend_min_points: int = 12  # ... at least this many, ...
+    bend_min_span_mm: float = 40.0  # ... spanning this far, decide whether O-to-stripes is straight
+    bend_fit_rms_mm: float = 0.3  # a parabola fitting them this well (the points' scatter) ...
+    bend_min_curvature: float = 1.0 / 2000.0  # ... with a radius under 2 m is a real bend: steer on the map, not the view
+    curvature_lookahead_mm: float = 30.0  # the map's direction this far ahead of O gives the curvature fed forward
+    curvature_floor: float = 1.0 / 5000.0  # flatter than a 5 m radius is straight (the map's noise)
+    # --- corners ---
+    corner_creep_speed: float = 2.0  # mm/s above the stopping speed, so that the run-up never stalls short of it
+    at_corner_mm: float = 0.5  # the stripes' centre within this of the corner (along the leg): turn
     late_turn_mm: float = 30.0  # a corner seen this far behind the stripes' centre is turned about from there
+    far_corner_factor: float = 3.0  # a corner further than this x late_turn_mm from its place (odometry drift): turn about O
     min_leg_mm: float = 20.0  # a corner closer than this to the last one is the last one seen again
+    corner_turns: tuple[float, float] = (_deg(10.0), _deg(160.0))  # turns believed (corners of 170 to 20 deg)
+    corner_behind_mm: float = 5.0  # a corner more than this behind O is no corner ahead
+    corner_past_last_mm: float = 90.0  # a corner further than this past the leg's last point seen is a line far off
+    corner_min_pictures: int = 2  # one odd line (a stripe lying along a gap, say) is no corner
+    # --- turning (TURN) ---
+    next_leg_within: float = _deg(30.0)  # a line within this of the next leg's travel is the next leg
+    next_leg_square: float = _deg(15.0)  # ... and once this square under the stripes, it says how far is left to turn
+    turn_done: float = _deg(0.5)  # heading error on the next leg at which the turn is over
+    turn_gain: float = 4.0  # 1/s: turn rate per rad left near the end of a turn ...
+    turn_min_rate: float = 0.02  # ... plus this (rad/s), so that it never stalls short of the end
+    # --- the leg's end (TO_END) ---
+    end_margin_mm: float = 8.0  # stripes this far past the last seen point: the leg has ended ...
+    end_unseen_pictures: int = 2  # ... if they have not seen it in this many pictures running
+    end_reached_mm: float = 1.0  # O this close to the leg's last point: there, search
+    # --- searching (SEARCH) ---
+    search_turn: float = _deg(150.0)  # bounded search: 90 deg each way, then this far each way
+    search_first_turn: float = _deg(90.0)  # the stripes, 65 mm out, see a leg leaving O within ~45 deg of the heading
+    search_done: float = _deg(2.0)  # a sweep within this of its target is done
+    search_gain: float = 2.0  # 1/s: turn rate per rad left of a sweep
+    search_min_rate: float = 0.15  # rad/s: the slowest sweep (the last degrees still turn)
     search_reach_mm: float = 110.0  # a corner found by a search lies within this of where it began
-    end_margin_mm: float = 8.0  # stripes this far past the last seen point: the leg has ended
-    search_turn: float = math.radians(150.0)  # bounded search: this far each way
+    # --- closing the loop ---
     closed_seam: bool = True
-    close_turn_tol: float = math.radians(30.0)
-    close_overrun_mm: float = 60.0
-    max_speed_lateral: float = 80.0
+    close_turn_tol: float = _deg(30.0)  # back at the start: turned once round within this, heading within this
+    close_overrun_mm: float = 60.0  # ... and past the start by more than odometry drifts in a loop
 
     def __post_init__(self) -> None:
         if not (self.speed > 0 and self.accel > 0 and self.omega_max > 0):
             raise ValueError("speed, accel and omega_max must be positive")
+        if not self.stripe_xs_mm or min(self.stripe_xs_mm) <= 0:
+            raise ValueError("the stripes must lie ahead of O (stripe_xs_mm all > 0)")
+        if not self.frame_period_s > 0:
+            raise ValueError("frame_period_s must be positive")
+
+    @property
+    def stripe_x_mm(self) -> float:
+        """The rear stripe's distance ahead of O: where the leg is seen to end."""
+        return min(self.stripe_xs_mm)
+
+    @property
+    def pivot_x_mm(self) -> float:
+        """The stripes' centre ahead of O: what turns about a corner, and where the seam
+        is first expected."""
+        return 0.5 * (min(self.stripe_xs_mm) + max(self.stripe_xs_mm))
+
+    @classmethod
+    def from_head(cls, head: Any, limits: Any, *, closed_seam: bool = True, frame_period_s: float = 0.04,
+                  **overrides: Any) -> ContinuousParams:
+        """The tracker for a sensor head (its stripes' x) on a base with these motion
+        limits (:class:`seamtrack.robot.mecanum.MotionLimits`: speed, acceleration,
+        turn rate and angular acceleration), at the camera's frame period."""
+        return cls(stripe_xs_mm=tuple(float(l.x_mm) for l in head.lasers), speed=float(limits.max_speed_mm_s),
+                   accel=float(limits.max_accel_mm_s2), omega_max=float(limits.max_yaw_rate),
+                   yaw_accel=float(limits.max_yaw_accel), closed_seam=closed_seam, frame_period_s=frame_period_s,
+                   **overrides)
+
+
+@dataclass(frozen=True)
+class _Steer:
+    """Where the seam lies against O this picture: lateral error at O (mm, left +),
+    heading error (rad), curvature fed forward (1/mm), the leg's direction of
+    travel (odom), and whether the line steered on is local (seen now or fitted round O)."""
+
+    y0: float
+    psi: float
+    curvature: float
+    direction: np.ndarray
+    local: bool
+
+
+@dataclass
+class _Search:
+    """A bounded search under way: its sweeps (relative to the heading it began at),
+    the one being turned, how far it has turned, and where it began (odom)."""
+
+    targets: tuple[float, ...]
+    centre: np.ndarray
+    yaw: float
+    i: int = 0
+    turned: float = 0.0
+
+
+@dataclass
+class _State:
+    """What the tracker carries from one picture to the next (besides the map)."""
+
+    corner: tuple[np.ndarray, np.ndarray, float] | None = None  # (point, travel, turn) run up to / turned at
+    search: _Search | None = None
+    last_yaw: float | None = None
+    turned: float = 0.0  # unwrapped heading change since the start point (odometry)
+    start_xy: np.ndarray | None = None
+    start_heading: np.ndarray | None = None
+    unseen: int = 0  # pictures running in which the stripes saw nothing of the current leg
+    seen_now: LineObs | None = None  # the line of this picture on the current leg, steered on
+    pivot_body: np.ndarray | None = None  # where the corner is held in the body frame while turning
+    frame_obs: list[LineObs] = field(default_factory=list)
+    last_omega: float = 0.0
+    pictures: int = 0  # the controller's clock: pictures seen
 
 
 class ContinuousController:
@@ -69,307 +227,382 @@ class ContinuousController:
 
     def __init__(self, params: ContinuousParams = ContinuousParams()) -> None:
         self.p = params
-        self.map = SeamMap()
-        self.mode = "acquire"
-        self._corner = None  # (point, travel, turn) being run up to / turned at
-        self._search = None  # (target angles, index, centre point)
-        self._last_yaw = None
-        self._turned = 0.0
-        self._start_xy = None
-        self._start_heading = None
-        self._unseen = 0
-        self._seen_now = None
-        self._pivot_body = None
-        self._frame_obs = []
-        self._last_omega = 0.0
-        self._t = 0.0  # the map's clock: pictures seen (25 a second at the reference frame rate)
+        # the clock ticks by frame periods: "not seen for longer than next_leg_fades_s" to the nearest picture
+        self.map = SeamMap(next_fades=params.next_leg_fades_s + 0.5 * params.frame_period_s)
+        self.mode = Mode.ACQUIRE
+        self._s = _State()
+        self._handlers: dict[Mode, Callable[[Pose2], Decision]] = {
+            Mode.ACQUIRE: self._on_acquire, Mode.FOLLOW: self._on_follow, Mode.TURN: self._on_turn,
+            Mode.TO_END: self._on_to_end, Mode.SEARCH: self._on_search,
+        }
+
+    @property
+    def t_s(self) -> float:
+        """The controller's clock (s): pictures seen times the frame period."""
+        return self._s.pictures * self.p.frame_period_s
 
     # ------------------------------------------------------------------
     def decide(self, m: Measurement, pose: Pose2) -> Decision:
         d = self._decide(m, pose)
         drive = d.drive
-        self._last_omega = drive.omega if drive is not None else 0.0
+        self._s.last_omega = drive.omega if drive is not None else 0.0
         return d
 
     def _decide(self, m: Measurement, pose: Pose2) -> Decision:
-        p = self.p
-        self._t += 1.0
+        p, s = self.p, self._s
+        s.pictures += 1
         self._track_heading(pose)
-        obs = observations_of(m, pose, self._t)
-        self._frame_obs = obs
+        obs = observations_of(m, pose, self.t_s)
+        s.frame_obs = obs
         if self.map.current is None:
             return self._first_sight(obs, pose)
         # points seen while turning in place (at a corner, searching) or lining up at first
         # sight (sideways and turning, where Mecanum odometry is at its worst) go apart:
         # odometry lags the camera then, and they would bend the map; following a bend is
         # steady driving
-        steady = self.mode in ("follow", "to_end") or (self.mode != "acquire"
-                                                         and abs(self._last_omega) < math.radians(8.0))
-        assigned = self.map.add(obs, steady=steady, now=self._t)
-        if self.mode != "turn":
+        steady = self.mode in (Mode.FOLLOW, Mode.TO_END) or (
+            self.mode is not Mode.ACQUIRE and abs(s.last_omega) < p.steady_turn_rate)
+        assigned = self.map.add(obs, steady=steady, now=self.t_s)
+        if self.mode is not Mode.TURN:
             self.map.observe_corners(corners_of(m, pose))
-        self._unseen = 0 if any(not o.ambient for o in assigned["on_current"]) else self._unseen + 1
+        s.unseen = 0 if any(not o.ambient for o in assigned["on_current"]) else s.unseen + 1
         seen = [o for o in assigned["on_current"] if o.direction is not None and not o.ambient]
-        self._seen_now = max(seen, key=lambda o: o.weight) if seen else None
+        s.seen_now = max(seen, key=lambda o: o.weight) if seen else None
         if self._back_at_start(pose):
             return Decision((Drive(),), finished=True, note="back at the start after once round")
-        if self.mode == "search":
-            return self._searching(pose)
-        # once turning, the corner stays as it was when the turn began (the picture then says
-        # when the turn is done, see _turning): lines seen mid-turn, with the stripes across both
-        # legs at once, are the least sure of all
-        corner = self.map.corner() if self.mode != "turn" else None
-        if corner is not None and self._plausible(corner, pose):
-            self._corner = corner
-            if self.mode in ("follow", "to_end", "acquire"):
-                self.mode = "follow"
-        if self.mode == "turn" or (self._corner is not None and self._at(self._corner[0], pose)):
-            return self._turning(pose)
-        return self._following(pose)
+        if self.mode in (Mode.ACQUIRE, Mode.FOLLOW, Mode.TO_END):
+            # once turning, the corner stays as it was when the turn began (the picture then says
+            # when the turn is done, see _on_turn): lines seen mid-turn, with the stripes across both
+            # legs at once, are the least sure of all
+            corner = self.map.corner()
+            if corner is not None and self._plausible(corner, pose):
+                s.corner = corner
+                self.mode = Mode.FOLLOW
+        return self._handlers[self.mode](pose)
 
     # --- the modes ----------------------------------------------------
     def _first_sight(self, obs: list[LineObs], pose: Pose2) -> Decision:
         with_dir = [o for o in obs if o.direction is not None and not o.ambient]
         if not with_dir:
+            if self.mode is Mode.SEARCH:
+                return self._on_search(pose)  # the search at the start goes on
             return self._start_search(pose, note="no seam in sight at the start")
         # the most aligned line: the one to follow (a second one is a corner ahead)
         best = max(with_dir, key=lambda o: abs(float(o.direction @ pose.heading)))
         self.map.start(best, pose.heading, steady=False)  # lining up comes next: see _decide
         self.map.add([o for o in obs if o is not best], steady=False)
-        self._seen_now = best
-        return self._following(pose)
+        self._s.seen_now = best
+        self._s.search = None
+        self.mode = Mode.ACQUIRE
+        return self._on_acquire(pose)
 
-    def _target_line(self, pose: Pose2):
+    def _on_acquire(self, pose: Pose2) -> Decision:
+        """Line up on the seam in place, creep on when nearly there, go when settled."""
+        p = self.p
+        st = self._steering(pose)
+        settled = abs(st.y0) < p.settled_lateral_mm and abs(st.psi) < p.settled_heading
+        if settled:
+            speed = p.speed
+        else:
+            near = abs(st.y0) < p.approach_lateral_mm and abs(st.psi) < p.approach_heading
+            speed = p.approach_speed if near else 0.0
+        note = "follow"
+        ended = self._leg_end(pose, st, speed)
+        if isinstance(ended, Decision):
+            return ended
+        if ended is not None:
+            speed, note = ended
+        elif settled:
+            self.mode = Mode.FOLLOW
+        self._mark_start(pose, st)
+        return self._drive(st, speed, note)
+
+    def _on_follow(self, pose: Pose2) -> Decision:
+        """Along the mapped seam at speed; up to a corner located ahead, and round it."""
+        p, s = self.p, self._s
+        if s.corner is not None and self._at(s.corner[0], pose):
+            self.mode = Mode.TURN
+            return self._on_turn(pose)
+        st = self._steering(pose)
+        speed, note = p.speed, "follow"
+        if s.corner is not None:
+            c = s.corner[0]
+            # run up until the stripes' centre is over the corner (then turn about it)
+            ahead = float((c - pose.xy) @ st.direction) - p.pivot_x_mm
+            # the fastest speed that still stops there (seen late, just past it: back up onto it)
+            speed = math.copysign(min(speed, math.sqrt(2 * p.accel * abs(ahead)) + p.corner_creep_speed), ahead)
+            note = f"corner in {ahead:.0f} mm, turn {math.degrees(s.corner[2]):+.0f} deg"
+        else:
+            ended = self._leg_end(pose, st, speed)
+            if isinstance(ended, Decision):
+                return ended
+            if ended is not None:
+                speed, note = ended
+        self._mark_start(pose, st)
+        return self._drive(st, speed, note)
+
+    def _on_to_end(self, pose: Pose2) -> Decision:
+        """Up to the last point seen of a leg that ended with no next leg in sight."""
+        st = self._steering(pose)
+        speed, note = self.p.speed, "follow"
+        ended = self._leg_end(pose, st, speed)
+        if isinstance(ended, Decision):
+            return ended
+        if ended is not None:
+            speed, note = ended
+        return self._drive(st, speed, note)
+
+    def _on_turn(self, pose: Pose2) -> Decision:
+        """Turn onto the next leg about the corner under the stripes' centre: the
+        stripes stay on the seam through the turn, so no part of the next leg
+        goes unmeasured, and O swings round onto the next leg's line."""
+        p, s = self.p, self._s
+        assert s.corner is not None
+        c, travel, turn = s.corner
+        target = math.atan2(travel[1], travel[0])
+        rem = float(wrap_angle(target - pose.yaw))
+        # once a stripe crosses the next leg nearly square, the picture says how far is left to
+        # turn better than odometry does (its heading drifts with every turn in place)
+        seen = None
+        for o in s.frame_obs:
+            if o.direction is None or o.ambient or float(o.direction @ travel) <= math.cos(p.next_leg_within):
+                continue
+            psi = self._errors(pose, o.points.mean(axis=0), o.direction)[1]
+            if abs(psi) < p.next_leg_square:
+                seen, rem = o, psi
+                travel = o.direction / np.linalg.norm(o.direction)  # within next_leg_within of it: the same way
+                s.corner = (c, travel, turn)
+                break
+        if abs(rem) < p.turn_done:
+            # the line the stripes cross now is the next leg: the map restarts it from there
+            self.map.advance(c, travel, seen=seen)
+            s.corner = None
+            s.pivot_body = None
+            s.seen_now = None  # what this picture showed was sorted against the old leg
+            self.mode = Mode.FOLLOW
+            return self._on_follow(pose)
+        # the fastest turn rate that still stops on the new heading
+        omega = math.copysign(min(p.omega_max, math.sqrt(2 * p.yaw_accel * abs(rem)),
+                                  p.turn_gain * abs(rem) + p.turn_min_rate), rem)
+        pivot = pose.inverse().apply(c)  # the corner in the body frame
+        if math.hypot(pivot[0] - p.pivot_x_mm, pivot[1]) > p.far_corner_factor * p.late_turn_mm:
+            pivot = np.array([0.0, 0.0])  # a corner far off (odometry has drifted): turn about O
+            s.pivot_body = pivot
+        if s.pivot_body is None:
+            # where the corner lies under the stripes as the turn begins: held there through it
+            s.pivot_body = np.array([min(max(pivot[0], p.pivot_x_mm - p.late_turn_mm), p.pivot_x_mm), 0.0])
+        # velocity of O that keeps the corner still while turning at omega, plus a pull of the
+        # corner back to its place under the stripes
+        vx = omega * pivot[1] + p.k_corner * (pivot[0] - s.pivot_body[0])
+        vy = -omega * pivot[0] + p.k_corner * (pivot[1] - s.pivot_body[1])
+        return Decision((Drive(float(vx), float(vy), omega),),
+                        note=f"turning at the corner, {math.degrees(rem):+.1f} deg to go")
+
+    def _start_search(self, pose: Pose2, note: str) -> Decision:
+        # turn either way in widening sweeps (relative to the heading at the start of the search)
+        p = self.p
+        self._s.search = _Search((p.search_first_turn, -p.search_first_turn, p.search_turn, -p.search_turn),
+                                 pose.xy.copy(), pose.yaw)
+        self.mode = Mode.SEARCH
+        return self._on_search(pose, note)
+
+    def _on_search(self, pose: Pose2, note: str = "searching") -> Decision:
+        p, s = self.p, self._s
+        sr = s.search
+        assert sr is not None
+        if self.map.next is not None:
+            corner = self.map.corner()
+            # the stripes sweep a circle 65-70 mm round O: a corner much further from where the
+            # search began was not found by it (a line seen elsewhere, or two lines crossing far off)
+            if corner is not None and math.dist(corner[0], sr.centre) <= p.search_reach_mm:
+                s.corner = corner
+                s.search = None
+                self.mode = Mode.TURN
+                return self._on_turn(pose)
+        sr.turned += float(wrap_angle(pose.yaw - sr.yaw))
+        sr.yaw = pose.yaw
+        rem = sr.targets[sr.i] - sr.turned
+        if abs(rem) < p.search_done:
+            sr.i += 1
+            if sr.i >= len(sr.targets):
+                if p.closed_seam:
+                    return Decision((Drive(),), lost=True, note="bounded search found no seam: lost")
+                return Decision((Drive(),), finished=True, note="the seam has ended (bounded search found nothing)")
+            rem = sr.targets[sr.i] - sr.turned
+        omega = float(np.clip(p.search_gain * rem, -p.omega_max, p.omega_max))
+        if abs(omega) < p.search_min_rate:
+            omega = math.copysign(p.search_min_rate, rem)
+        hold = pose.inverse().rotate(sr.centre - pose.xy) * p.k_corner
+        return Decision((Drive(float(hold[0]), float(hold[1]), omega),), search=True, note=note)
+
+    # --- steering -----------------------------------------------------
+    def _target_line(self, pose: Pose2) -> tuple[np.ndarray, np.ndarray, bool]:
         """The seam line to steer O onto: fitted to the map round O, else the
         line ahead extrapolated back (at first sight)."""
+        p = self.p
         leg = self.map.current
-        fit = leg.local_fit(pose.xy, self.p.window_mm)
+        assert leg is not None
+        fit = leg.local_fit(pose.xy, p.window_mm)
         if fit is not None:
             return fit[0], fit[1], True
-        pts = np.asarray((leg.points + leg.unsteady)[-40:]).reshape(-1, 2)
-        d = leg.recent_direction() if leg.directions else leg.direction
-        if len(pts) >= 4:
+        pts = np.asarray((leg.points + leg.unsteady)[-p.extrapolate_points:]).reshape(-1, 2)
+        d = leg.recent_direction() if leg.directions else None
+        if d is None:
+            d = leg.direction
+        if len(pts) >= p.extrapolate_min_points:
             f = fit_line(pts)
-            if f and np.ptp(pts @ d) > 8.0:
+            if f and np.ptp(pts @ d) > p.extrapolate_min_spread_mm:
                 d2 = f.direction if f.direction @ d >= 0 else -f.direction
                 return f.point, d2, False
         if len(pts) == 0:
-            return pose.xy + self.p.pivot_x_mm * pose.heading, d, False
+            return pose.xy + p.pivot_x_mm * pose.heading, d, False
         return pts.mean(axis=0), d, False
 
-    def _errors(self, pose: Pose2, point, direction):
+    def _errors(self, pose: Pose2, point: np.ndarray, direction: np.ndarray) -> tuple[float, float]:
         """Lateral offset of the line at O (left +) and heading error (rad), body frame."""
         inv = pose.inverse()
         pb = inv.apply(point)
         db = inv.rotate(direction)
         psi = math.atan2(db[1], db[0])
-        y0 = pb[1] - pb[0] * math.tan(psi) if abs(math.cos(psi)) > 0.2 else pb[1]
+        y0 = pb[1] - pb[0] * math.tan(psi) if abs(math.cos(psi)) > self.p.across_cos else pb[1]
         return y0, psi
 
-    def _following(self, pose: Pose2) -> Decision:
-        p = self.p
-        leg = self.map.current
+    def _steering(self, pose: Pose2) -> _Steer:
+        """The errors to steer on this picture."""
         point, direction, local = self._target_line(pose)
         y0, psi = self._errors(pose, point, direction)
         curvature = 0.0
-        now = self._seen_now if self._corner is None else None
-        if now is not None and (self.mode == "acquire" or self._straight_ahead(pose)):
+        now = self._s.seen_now if self._s.corner is None else None
+        if now is not None and (self.mode is Mode.ACQUIRE or self._straight_ahead(pose)):
             # the seam from O to the stripes is straight: steer on the line seen in this very
             # picture, with no odometry between seeing and steering
+            assert now.direction is not None  # seen_now is chosen among lines with a direction
             y0, psi = self._errors(pose, now.points.mean(axis=0), now.direction)
             local = True
         else:
             # a bend between O and the stripes (or no line in this picture): steer on the map at O
             curvature = self._curvature(pose, direction)
-        # on first sight, line up on the seam in place (sideways and turning), then go
-        settled = abs(y0) < 0.3 and abs(psi) < math.radians(0.3)
-        if self.mode != "acquire" or settled:
-            speed = p.speed
-        else:
-            speed = p.approach_speed if (abs(y0) < 1.0 and abs(psi) < math.radians(1.0)) else 0.0
-        note = "follow"
-        last = leg.last_point()
-        stripes_at = float((pose.xy - last) @ leg.direction) + p.stripe_x_mm if last is not None else 0.0
-        if self._corner is not None:
-            c = self._corner[0]
-            # run up until the stripes' centre is over the corner (then turn about it)
-            ahead = float((c - pose.xy) @ direction) - p.pivot_x_mm
-            # the fastest speed that still stops there (seen late, just past it: back up onto it)
-            speed = math.copysign(min(speed, math.sqrt(2 * p.accel * abs(ahead)) + 2.0), ahead)
-            note = f"corner in {ahead:.0f} mm, turn {math.degrees(self._corner[2]):+.0f} deg"
-        elif last is not None and stripes_at > p.end_margin_mm and self._unseen > 1:
-            # the stripes are past the last point seen on this leg and see nothing of it: it ends there
-            self.mode = "to_end"
-            ahead = float((last - pose.xy) @ direction)
-            speed = min(speed, math.sqrt(2 * p.accel * max(ahead, 0.0)))
-            note = f"leg ends {ahead:.0f} mm ahead"
-            if ahead < 1.0:
-                return self._start_search(pose, note="the leg ended with no next leg in sight")
-        elif self.mode == "acquire" and settled:
-            self.mode = "follow"
-        if self.mode == "follow" and self._start_xy is None and local and abs(y0) < 1.0:
-            self._start_xy = pose.xy.copy()
-            self._start_heading = pose.heading.copy()
-            self._turned = 0.0
-        vx = speed * max(math.cos(psi), 0.0) if speed >= 0 else speed
+        return _Steer(y0, psi, curvature, direction, local)
+
+    def _drive(self, st: _Steer, speed: float, note: str) -> Decision:
+        """The velocity command: forward at ``speed`` (less as the heading error grows),
+        sideways and in yaw on the errors, within the limits of the mode it ends in."""
+        p = self.p
+        vx = speed * max(math.cos(st.psi), 0.0) if speed >= 0 else speed
         # first sight: line up gently (the stripes must keep the seam in view)
-        vy_max = p.max_speed_lateral if self.mode != "acquire" else 0.5 * p.max_speed_lateral
-        w_max = p.omega_max if self.mode != "acquire" else p.omega_max / 3
-        vy = float(np.clip(p.k_lateral * y0, -vy_max, vy_max))
-        omega = float(np.clip(p.k_heading * psi + vx * curvature, -w_max, w_max))
-        return Decision((Drive(vx, vy, omega),), note=note, info={"lateral_mm": y0, "heading": psi})
+        lining_up = self.mode is Mode.ACQUIRE
+        vy_max = p.max_speed_lateral * (p.acquire_lateral_fraction if lining_up else 1.0)
+        w_max = p.omega_max / p.acquire_turn_slowdown if lining_up else p.omega_max
+        vy = float(np.clip(p.k_lateral * st.y0, -vy_max, vy_max))
+        omega = float(np.clip(p.k_heading * st.psi + vx * st.curvature, -w_max, w_max))
+        return Decision((Drive(vx, vy, omega),), note=note, info={"lateral_mm": st.y0, "heading": st.psi})
+
+    def _leg_end(self, pose: Pose2, st: _Steer, speed: float) -> tuple[float, str] | Decision | None:
+        """Whether the leg has ended ahead with no next leg known: then TO_END, and the
+        (speed, note) that runs up to its last point, or the search once there; else None."""
+        p = self.p
+        leg = self.map.current
+        assert leg is not None
+        last = leg.last_point()
+        if last is None:
+            return None
+        stripes_at = float((pose.xy - last) @ leg.direction) + p.stripe_x_mm
+        if not (stripes_at > p.end_margin_mm and self._s.unseen >= p.end_unseen_pictures):
+            return None
+        # the stripes are past the last point seen on this leg and see nothing of it: it ends there
+        self.mode = Mode.TO_END
+        ahead = float((last - pose.xy) @ st.direction)
+        speed = min(speed, math.sqrt(2 * p.accel * max(ahead, 0.0)))
+        if ahead < p.end_reached_mm:
+            return self._start_search(pose, note="the leg ended with no next leg in sight")
+        return speed, f"leg ends {ahead:.0f} mm ahead"
 
     def _straight_ahead(self, pose: Pose2) -> bool:
         """Whether the seam from just behind O to the stripes may be taken as
         straight: unless the map shows a coherent bend there (a parabola fits
         the steady points well and its curvature is that of a real bend)."""
+        p = self.p
         leg = self.map.current
+        assert leg is not None
         pts = np.asarray(leg.points[-400:])
-        if len(pts) < 12:
+        if len(pts) < p.bend_min_points:
             return True
         d = leg.direction
         rel = pts - pose.xy
         s = rel @ d
-        sel = (s > -20.0) & (s < self.p.stripe_x_mm + 10.0)
-        if sel.sum() < 12 or np.ptp(s[sel]) < 40.0:
+        sel = (s > p.bend_window_mm[0]) & (s < p.stripe_x_mm + p.bend_window_mm[1])
+        if sel.sum() < p.bend_min_points or np.ptp(s[sel]) < p.bend_min_span_mm:
             return True
         u = s[sel]
         w = rel[sel] @ np.array([-d[1], d[0]])
         coef, res, *_ = np.polyfit(u, w, 2, full=True)
         rms = math.sqrt(float(res[0]) / sel.sum()) if len(res) else 0.0
         kappa = 2.0 * coef[0]
-        return not (rms < 0.3 and abs(kappa) > 1.0 / 2000.0)
+        return not (rms < p.bend_fit_rms_mm and abs(kappa) > p.bend_min_curvature)
 
-    def _curvature(self, pose: Pose2, direction) -> float:
+    def _curvature(self, pose: Pose2, direction: np.ndarray) -> float:
         """Signed curvature of the mapped seam just ahead of O (1/mm), 0 on a straight leg."""
+        p = self.p
         leg = self.map.current
-        ahead = leg.local_fit(pose.xy + 30.0 * direction, self.p.window_mm)
+        assert leg is not None
+        ahead = leg.local_fit(pose.xy + p.curvature_lookahead_mm * direction, p.window_mm)
         if ahead is None:
             return 0.0
         dpsi = math.atan2(direction[0] * ahead[1][1] - direction[1] * ahead[1][0], float(direction @ ahead[1]))
-        kappa = dpsi / 30.0
-        return kappa if abs(kappa) > 1.0 / 5000.0 else 0.0
+        kappa = dpsi / p.curvature_lookahead_mm
+        return kappa if abs(kappa) > p.curvature_floor else 0.0
 
-    def _at(self, c, pose: Pose2) -> bool:
+    # --- bookkeeping ----------------------------------------------------
+    def _at(self, c: np.ndarray, pose: Pose2) -> bool:
         """The stripes' centre has reached the corner (along the leg), or has just
         passed it (a corner seen late): turn about it from there."""
         leg = self.map.current
+        assert leg is not None
         ahead = float((c - pose.xy) @ leg.direction) - self.p.pivot_x_mm
-        return -self.p.late_turn_mm <= ahead <= 0.5
+        return -self.p.late_turn_mm <= ahead <= self.p.at_corner_mm
 
-    def _turning(self, pose: Pose2) -> Decision:
-        """Turn onto the next leg about the corner under the stripes' centre: the
-        stripes stay on the seam through the turn, so no part of the next leg
-        goes unmeasured, and O swings round onto the next leg's line."""
-        p = self.p
-        self.mode = "turn"
-        c, travel, turn = self._corner
-        target = math.atan2(travel[1], travel[0])
-        rem = float(wrap_angle(target - pose.yaw))
-        # once a stripe crosses the next leg nearly square, the picture says how far is left to
-        # turn better than odometry does (its heading drifts with every turn in place)
-        seen = None
-        for o in self._frame_obs:
-            if o.direction is None or o.ambient or float(o.direction @ travel) <= math.cos(math.radians(30.0)):
-                continue
-            psi = self._errors(pose, o.points.mean(axis=0), o.direction)[1]
-            if abs(psi) < math.radians(15.0):
-                seen, rem = o, psi
-                travel = o.direction / np.linalg.norm(o.direction)  # within 30° of it: the same way
-                self._corner = (c, travel, turn)
-                break
-        if abs(rem) < math.radians(0.5):
-            # the line the stripes cross now is the next leg: the map restarts it from there
-            self.map.advance(c, travel, seen=seen)
-            self._corner = None
-            self._pivot_body = None
-            self._seen_now = None  # what this picture showed was sorted against the old leg
-            self.mode = "follow"
-            return self._following(pose)
-        # the fastest turn rate that still stops on the new heading
-        omega = math.copysign(min(p.omega_max, math.sqrt(2 * p.yaw_accel * abs(rem)), 4.0 * abs(rem) + 0.02), rem)
-        pivot = pose.inverse().apply(c)  # the corner in the body frame
-        if math.hypot(pivot[0] - p.pivot_x_mm, pivot[1]) > 3 * p.late_turn_mm:
-            pivot = np.array([0.0, 0.0])  # a corner far off (odometry has drifted): turn about O
-            self._pivot_body = pivot
-        if self._pivot_body is None:
-            # where the corner lies under the stripes as the turn begins: held there through it
-            self._pivot_body = np.array([min(max(pivot[0], p.pivot_x_mm - p.late_turn_mm), p.pivot_x_mm), 0.0])
-        # velocity of O that keeps the corner still while turning at omega, plus a pull of the
-        # corner back to its place under the stripes
-        vx = omega * pivot[1] + p.k_corner * (pivot[0] - self._pivot_body[0])
-        vy = -omega * pivot[0] + p.k_corner * (pivot[1] - self._pivot_body[1])
-        return Decision((Drive(float(vx), float(vy), omega),),
-                        note=f"turning at the corner, {math.degrees(rem):+.1f} deg to go")
-
-    def _start_search(self, pose: Pose2, note: str) -> Decision:
-        # turn either way in widening sweeps (relative to the heading at the start of the
-        # search): the stripes, 65 mm out, see a leg leaving O within about 45° of the heading
-        wide = self.p.search_turn
-        self._search = {"targets": [math.radians(90.0), -math.radians(90.0), wide, -wide], "i": 0,
-                        "turned": 0.0, "yaw": pose.yaw, "centre": pose.xy.copy()}
-        self.mode = "search"
-        return self._searching(pose, note)
-
-    def _searching(self, pose: Pose2, note: str = "searching") -> Decision:
-        p = self.p
-        if self.map.next is not None:
-            corner = self.map.corner()
-            # the stripes sweep a circle 65-70 mm round O: a corner much further from where the
-            # search began was not found by it (a line seen elsewhere, or two lines crossing far off)
-            if corner is not None and math.dist(corner[0], self._search["centre"]) <= p.search_reach_mm:
-                self._corner = corner
-                self.mode = "turn"
-                self._search = None
-                return self._turning(pose)
-        sr = self._search
-        sr["turned"] += float(wrap_angle(pose.yaw - sr["yaw"]))
-        sr["yaw"] = pose.yaw
-        rem = sr["targets"][sr["i"]] - sr["turned"]
-        if abs(rem) < math.radians(2.0):
-            sr["i"] += 1
-            if sr["i"] >= len(sr["targets"]):
-                if p.closed_seam:
-                    return Decision((Drive(),), lost=True, note="bounded search found no seam: lost")
-                return Decision((Drive(),), finished=True, note="the seam has ended (bounded search found nothing)")
-            rem = sr["targets"][sr["i"]] - sr["turned"]
-        omega = float(np.clip(2.0 * rem, -p.omega_max, p.omega_max))
-        if abs(omega) < 0.15:
-            omega = math.copysign(0.15, rem)
-        hold = pose.inverse().rotate(sr["centre"] - pose.xy) * p.k_corner
-        return Decision((Drive(float(hold[0]), float(hold[1]), omega),), search=True, note=note)
-
-    # --- bookkeeping ----------------------------------------------------
-    def _plausible(self, corner, pose: Pose2) -> bool:
+    def _plausible(self, corner: tuple[np.ndarray, np.ndarray, float], pose: Pose2) -> bool:
         """A corner must lie ahead of O (or at it) and near the end of what was seen of the leg."""
+        p = self.p
         c, travel, turn = corner
         leg = self.map.current
-        # corners from about 30° to 170° (turns of 10° to 150°, with margin); never back the way we came
-        if not math.radians(10.0) <= abs(turn) <= math.radians(160.0):
+        assert leg is not None
+        # never back the way we came
+        if not p.corner_turns[0] <= abs(turn) <= p.corner_turns[1]:
             return False
-        if leg.start is not None and float((c - leg.start) @ leg.direction) < self.p.min_leg_mm:
+        if leg.start is not None and float((c - leg.start) @ leg.direction) < p.min_leg_mm:
             return False  # the corner this leg began at, seen again round the stripes
         last = leg.last_point()
         ahead = float((c - pose.xy) @ leg.direction)
         past_last = float((c - last) @ leg.direction) if last is not None else 0.0
-        # two pictures at least: one odd line (a stripe lying along a gap, say) is no corner
         seen = max(len(self.map.corner_seen), len(self.map.next.directions) if self.map.next is not None else 0)
-        return ahead > -5.0 and past_last < 90.0 and seen >= 2
+        return ahead > -p.corner_behind_mm and past_last < p.corner_past_last_mm and seen >= p.corner_min_pictures
+
+    def _mark_start(self, pose: Pose2, st: _Steer) -> None:
+        """The first point where O follows the seam closely: "once round" is measured from it."""
+        s = self._s
+        if self.mode is Mode.FOLLOW and s.start_xy is None and st.local and abs(st.y0) < self.p.start_lateral_mm:
+            s.start_xy = pose.xy.copy()
+            s.start_heading = pose.heading.copy()
+            s.turned = 0.0
 
     def _track_heading(self, pose: Pose2) -> None:
-        if self._last_yaw is not None:
-            self._turned += float(wrap_angle(pose.yaw - self._last_yaw))
-        self._last_yaw = pose.yaw
+        s = self._s
+        if s.last_yaw is not None:
+            s.turned += float(wrap_angle(pose.yaw - s.last_yaw))
+        s.last_yaw = pose.yaw
 
     def _back_at_start(self, pose: Pose2) -> bool:
-        p = self.p
-        if not p.closed_seam or self._start_xy is None or self.mode != "follow":
+        p, s = self.p, self._s
+        if not p.closed_seam or s.start_xy is None or self.mode is not Mode.FOLLOW:
             return False
-        if abs(self._turned) < 2 * math.pi - p.close_turn_tol:
+        if abs(s.turned) < 2 * math.pi - p.close_turn_tol:
             return False
-        h = self._start_heading
+        h = s.start_heading
+        assert h is not None
         if float(pose.heading @ h) < math.cos(p.close_turn_tol):
             return False
-        ahead = float((self._start_xy - pose.xy) @ h)
+        ahead = float((s.start_xy - pose.xy) @ h)
         # past the start by more than odometry drifts in a loop, so the readings close it
         return ahead <= -p.close_overrun_mm
+
