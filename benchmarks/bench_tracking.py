@@ -1,4 +1,4 @@
-"""Issue 6's comparison: the continuous tracker against the stepwise method, printed as one JSON object.
+"""The continuous tracker against the stepwise reference method, printed as one JSON object.
 
     python benchmarks/bench_tracking.py [--seeds N] [--quick] [--workers N] [--only SECTION] [--controllers C]
 
@@ -15,7 +15,8 @@ Sections:
   (min and mean), blind-search images (all, and those taken with O within
   100 mm of a corner — the complement of the straight-run definition). Then
   the ratio of mean simulated times (continuous / stepwise) and the pass/fail
-  of every bound issue 6 sets on this comparison.
+  of every bound the project holds its own tracker to on this comparison
+  (the README's table: far better than the reference method, in a third of its time).
 - ``harsh``: continuous, ``harsh`` profile, seeds 1..5: completed, straight-run
   position error max <= 2 mm.
 - ``no_ambient``: continuous, stripes alone (ambient light filtered out),
@@ -61,7 +62,8 @@ OTHER_WORLDS = ("straight", "curve", "curved-skin")
 SECTIONS = ("reference", "harsh", "no_ambient", "worlds")
 CORNER_RADIUS_MM = 100.0  # a search image "at a corner": O within this of a sharp corner
 
-# issue 6's bounds
+# the bounds the continuous tracker is held to (README): straight-run errors well inside the
+# reference method's published 5.81 mm / 3.52°, a third of the stepwise method's time, full coverage
 POS_MAX_MM, POS_RMS_MM = 1.0, 0.3
 ANG_MAX_DEG, ANG_RMS_DEG = 0.5, 0.2
 TIME_RATIO_MAX = 1.0 / 3.0
@@ -202,7 +204,7 @@ def _section(runs: list[dict], **bounds) -> dict:
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description="Issue 6: continuous tracker vs the stepwise method (JSON).")
+    ap = argparse.ArgumentParser(description="The continuous tracker vs the stepwise method (JSON).")
     ap.add_argument("--seeds", type=int, default=10, help="seeds 1..N on the reference test piece (default 10)")
     ap.add_argument("--quick", action="store_true", help="seeds 1-2 only, for trying it")
     ap.add_argument("--workers", type=int, default=2, help="worker processes (default 2, the machine's cores)")

@@ -1,4 +1,4 @@
-"""The mission loop (issue 5): serial link = direct link, the reference run completes, faults stop the wheels.
+"""The mission loop: serial link = direct link, the reference run completes, faults stop the wheels.
 
 Why the serial and the direct runs are compared with the tolerances below
 (docs/protocol.md, seamtrack/robot/protocol.py):
