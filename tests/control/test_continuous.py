@@ -80,3 +80,31 @@ def test_of_two_lines_on_the_seam_it_steers_on_the_one_the_stripes_show_better()
         dim, clean = line(2.0, quality=0.2), line(-2.0, quality=0.9)
         d = drive_of(c.decide(measurement(*(dim, clean)[::order]), Pose2()))
         assert d.vy < -0.5  # towards the clean line, right of O
+
+
+def _turn_as_told(c: ContinuousController, m, pictures: int):
+    """Feed the same picture, turning the pose as each decision says, one frame period a picture."""
+    pose, decisions = Pose2(), []
+    for _ in range(pictures):
+        d = c.decide(m, pose)
+        decisions.append(d)
+        if d.lost or d.finished:
+            break
+        pose = Pose2(pose.x, pose.y, pose.yaw + drive_of(d).omega * c.p.frame_period_s)
+    return decisions, pose
+
+
+def test_with_no_seam_at_the_start_the_bounded_search_ends_and_the_run_is_lost():
+    c = ContinuousController(ContinuousParams())
+    # the sweeps: +90, -90, +150, -150 deg from the start heading, 810 deg of turning in all, at most
+    # omega_max (60 deg/s): at least 13.5 s; slower near each sweep's end
+    decisions, _ = _turn_as_told(c, measurement(), pictures=2000)
+    assert decisions[-1].lost and all(d.search for d in decisions[:-1])
+    assert 810.0 / 60.0 <= len(decisions) * c.p.frame_period_s <= 3 * 810.0 / 60.0
+
+
+def test_a_seam_found_by_the_search_at_the_start_is_acquired():
+    c = ContinuousController(ContinuousParams())
+    _, pose = _turn_as_told(c, measurement(), pictures=10)
+    d = c.decide(measurement(line(-5.0, 3.0)), pose)
+    assert c.mode is Mode.ACQUIRE and not d.search
