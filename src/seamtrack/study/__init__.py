@@ -1,0 +1,1 @@
+"""Measurement-system studies: crossed gage R&R, bias and linearity."""
