@@ -98,3 +98,24 @@ def test_an_unbiased_linear_gauge_shows_no_significant_bias():
     ref = np.linspace(0.5, 1.5, 10)
     bl = bias_linearity(ref[:, None] + rng.normal(0, 0.002, (10, 9)), ref)
     assert abs(bl.bias_mm) < 4 * 0.002 / math.sqrt(90)
+
+
+def test_range_and_mean_limits_follow_the_control_chart_constants():
+    from seamtrack.study.charts import mean_limits, range_limits
+
+    x = np.zeros((4, 2, 3))
+    x[:, :, 1] = 0.3  # every subgroup's range is 0.3
+    ranges, rbar, lcl, ucl = range_limits(x)
+    assert np.allclose(ranges, 0.3) and rbar == pytest.approx(0.3)
+    assert ucl == pytest.approx(2.574 * 0.3) and lcl == 0.0  # D4, D3 for subgroups of 3
+    _, grand, mlcl, mucl = mean_limits(x)
+    assert grand == pytest.approx(0.1) and mucl - grand == pytest.approx(1.023 * 0.3)  # A2 for 3
+
+
+def test_study_charts_are_inline_svg():
+    from seamtrack.study.charts import study_charts
+
+    rng = np.random.default_rng(1)
+    charts = study_charts(_study(rng, p=5, o=2, r=2), quantity="gap")
+    assert set(charts) == {"range", "mean", "interaction", "spread"}
+    assert all(svg.startswith("<svg") and svg.rstrip().endswith("</svg>") for svg in charts.values())
