@@ -119,3 +119,13 @@ def test_study_charts_are_inline_svg():
     charts = study_charts(_study(rng, p=5, o=2, r=2), quantity="gap")
     assert set(charts) == {"range", "mean", "interaction", "spread"}
     assert all(svg.startswith("<svg") and svg.rstrip().endswith("</svg>") for svg in charts.values())
+
+
+def test_repeatability_agrees_with_the_type_a_uncertainty_that_made_it():
+    from seamtrack.study.analysis import analyse_quantity
+
+    rng = np.random.default_rng(8)
+    q = analyse_quantity("gap", _study(rng, sd_rep=0.01), tolerance_mm=1.0, type_a_u_mm=np.full(90, 0.01))
+    assert q.repeatability_check["agrees"]
+    q = analyse_quantity("gap", _study(rng, sd_rep=0.01), tolerance_mm=1.0, type_a_u_mm=np.full(90, 0.003))
+    assert not q.repeatability_check["agrees"]  # readings that claim a third of their real scatter
