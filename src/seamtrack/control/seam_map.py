@@ -14,14 +14,19 @@ Pure data and geometry: no image, no simulator.
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 from dataclasses import dataclass, field
+from typing import TypedDict
 
 import numpy as np
 
 from seamtrack.geometry import Pose2, fit_line, wrap_angle
 from seamtrack.messages import Measurement, SeamLine
 
-__all__ = ["LineObs", "Leg", "SeamMap", "observations_of", "corners_of", "line_weight"]
+__all__ = ["LineObs", "Leg", "SeamMap", "Assigned", "Corner", "observations_of", "corners_of", "line_weight"]
+
+#: A corner located on the map (odom frame): its point, the next leg's direction of travel, the turn (rad).
+Corner = tuple[np.ndarray, np.ndarray, float]
 
 
 @dataclass(frozen=True)
@@ -91,6 +96,16 @@ def corners_of(m: Measurement, pose: Pose2) -> list[tuple[np.ndarray, np.ndarray
     return out
 
 
+class Assigned(TypedDict):
+    """Where a picture's lines went (:meth:`SeamMap.add`): how many onto the current leg,
+    the next one, or neither, and the lines on the current leg themselves."""
+
+    current: int
+    next: int
+    other: int
+    on_current: list[LineObs]
+
+
 def _angle_between_lines(a: np.ndarray, b: np.ndarray) -> float:
     """Unsigned angle between two undirected lines, in [0, pi/2]."""
     c = abs(float(a @ b))
@@ -102,9 +117,9 @@ class Leg:
     """A leg of the seam: its travel direction and the points seen on it (odom)."""
 
     direction: np.ndarray  # unit, direction of travel
-    points: list = field(default_factory=list)  # (x, y) odom, seen while driving steadily
-    unsteady: list = field(default_factory=list)  # (x, y) odom, seen while turning fast
-    directions: list = field(default_factory=list)  # unit vectors seen, oriented to `direction`
+    points: list[tuple[float, float]] = field(default_factory=list)  # (x, y) odom, seen while driving steadily
+    unsteady: list[tuple[float, float]] = field(default_factory=list)  # (x, y) odom, seen while turning fast
+    directions: list[np.ndarray] = field(default_factory=list)  # unit vectors seen, oriented to `direction`
     start: np.ndarray | None = None  # the corner it was entered at (None: the first leg)
     last_seen: float = -math.inf  # time (the observations' clock) it was last seen
 
@@ -200,11 +215,11 @@ class SeamMap:
             n = np.array([-d[1], d[0]])
         return bool(np.all(np.abs((obs.points - ref) @ n) <= tol))
 
-    def add(self, observations: list[LineObs], *, steady: bool = True, now: float | None = None) -> dict:
+    def add(self, observations: list[LineObs], *, steady: bool = True, now: float | None = None) -> Assigned:
         """Place a picture's lines; returns how many went where, and the
         picture's lines on the current leg (``"on_current"``). ``now`` is the
         picture's time on the observations' clock (default: theirs)."""
-        assigned = {"current": 0, "next": 0, "other": 0, "on_current": []}
+        assigned: Assigned = {"current": 0, "next": 0, "other": 0, "on_current": []}
         if self.current is None:
             return assigned
         previous = self.done_legs[-1] if self.done_legs else None
@@ -235,7 +250,7 @@ class SeamMap:
         leg.add(obs, True)
         return leg
 
-    def observe_corners(self, corners) -> None:
+    def observe_corners(self, corners: Iterable[tuple[np.ndarray, np.ndarray, np.ndarray]]) -> None:
         """Corners the vision located: kept when they end the current leg."""
         if self.current is None:
             return
@@ -245,7 +260,7 @@ class SeamMap:
         if len(self.corner_seen) > 50:
             del self.corner_seen[:-50]
 
-    def corner(self):
+    def corner(self) -> Corner | None:
         """(corner point, next leg's travel direction, turn angle) once a next
         leg is known, else None. The travel direction points from the corner
         towards where the next leg was seen."""
