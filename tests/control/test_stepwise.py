@@ -143,3 +143,13 @@ def test_the_run_ends_back_at_the_start_after_once_round():
             break
     assert finished_at is not None
     assert math.hypot(finished_at[0] - 50.0, finished_at[1]) <= 50.0
+
+
+def test_a_line_only_the_rear_stripe_crosses_is_moved_to_by_that_crossing():
+    # direction unknown and no crossing on the image-centre stripe: the vision gives no offset there
+    from seamtrack.messages.examples import seam_line
+
+    line = seam_line([("a", 65.0, 6.0)])
+    assert line.theta is None and line.offset_mm is None
+    d = StepwiseController(StepwiseParams()).decide(M("single", (line,)), Pose2())
+    assert d.actions[0] == Move(left_mm=6.0, why="single: seam to the image centre")

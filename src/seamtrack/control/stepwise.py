@@ -42,7 +42,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from seamtrack.messages import Decision, Measurement, Move
+from seamtrack.messages import Decision, Measurement, Move, SeamLine
 from seamtrack.geometry import Pose2, wrap_angle
 
 __all__ = ["StepwiseParams", "StepwiseController", "single_seam_adjustment", "double_seam_adjustment"]
@@ -86,6 +86,17 @@ def double_seam_adjustment(theta: float, l_mm: float, b_mm: float) -> tuple[Move
     return tuple(m for m in moves if m.left_mm or m.yaw or m.forward_mm)
 
 
+def _offset(line: SeamLine, b_mm: float) -> float:
+    """The line's offset l at the image centre; where the vision could not give it (its
+    direction unknown and only the rear stripe crossing it), the lateral position of the
+    crossing nearest the image centre: the only l there is, and what the method moves by."""
+    if line.offset_mm is not None:
+        return line.offset_mm
+    if line.crossings:
+        return min(line.crossings, key=lambda c: abs(c.x_mm - b_mm)).y_mm
+    return line.point[1]
+
+
 class StepwiseController:
     """The reference method's 8-step loop, one picture at a time.
 
@@ -121,14 +132,14 @@ class StepwiseController:
         if m.case == "double":
             line = m.seams[0]
             if line.theta is not None:
-                moves = double_seam_adjustment(line.theta, line.offset_mm, p.b_mm)
+                moves = double_seam_adjustment(line.theta, _offset(line, p.b_mm), p.b_mm)
                 return self._then_step(moves, "double")
             known = [s for s in m.seams if s.theta is not None]
             line = known[0] if known else m.seams[0]
-            return self._then_step(single_seam_adjustment(line.theta, line.offset_mm, p.b_mm),
+            return self._then_step(single_seam_adjustment(line.theta, _offset(line, p.b_mm), p.b_mm),
                                    "double read as single (next leg's direction unknown)")
         line = m.seams[0]
-        return self._then_step(single_seam_adjustment(line.theta, line.offset_mm, p.b_mm), "single")
+        return self._then_step(single_seam_adjustment(line.theta, _offset(line, p.b_mm), p.b_mm), "single")
 
     # ------------------------------------------------------------------
     def _then_step(self, moves, note: str) -> Decision:
