@@ -111,3 +111,31 @@ def test_an_image_and_its_readings_are_committed_together(tmp_path):
         with pytest.raises(sqlite3.IntegrityError):
             st.add_image(rid, _image(0), [_reading(0), {**_reading(0), "stripe": None}])  # NOT NULL fails
         assert st.images(rid) == [] and st.readings(rid) == []
+
+
+def test_a_zero_byte_file_is_a_new_database_not_a_foreign_one(tmp_path):
+    # what a process killed while creating the database leaves (issue 11, item 16)
+    p = tmp_path / "new.db"
+    p.touch()
+    with Store(p) as st:  # reading: an empty database, nothing written
+        assert st.runs() == []
+        with pytest.raises(UnknownRun, match="no runs yet"):
+            st.run(1)
+    assert p.read_bytes() == b""
+    with Store(p, create=True) as st:  # recording: made as if new
+        assert st.schema_version == SCHEMA_VERSION
+        assert st.begin_run(_info()) == 1
+
+
+def test_reading_a_zero_byte_database_lists_no_runs(tmp_path):
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    p = tmp_path / "new.db"
+    p.touch()
+    env_src = str(Path(__file__).parents[2] / "src")
+    out = subprocess.run([sys.executable, "-m", "seamtrack", "runs", "--db", str(p)], capture_output=True, text=True,
+                         env={"PYTHONPATH": env_src, "PATH": "/usr/bin:/bin"}, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert "no runs in" in out.stdout

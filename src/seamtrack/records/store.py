@@ -17,6 +17,7 @@ import json
 import os
 import socket
 import sqlite3
+import time
 from dataclasses import dataclass
 from datetime import datetime, timezone
 from pathlib import Path
@@ -215,8 +216,10 @@ class Store:
             raise StoreError(f"no results database at {self.path}")
         if create and self.path.exists() and not self.path.is_file():
             raise StoreError(f"{self.path} is not a file")
+        self._timeout_s = 10.0
+        self.empty = False
         try:
-            self.conn = sqlite3.connect(str(self.path), timeout=10.0, isolation_level=None,
+            self.conn = sqlite3.connect(str(self.path), timeout=self._timeout_s, isolation_level=None,
                                         check_same_thread=False)
         except sqlite3.Error as exc:
             raise StoreError(f"cannot open the database {self.path}: {exc}") from None
@@ -231,42 +234,89 @@ class Store:
             raise
 
     # --- opening, versions -------------------------------------------------
-    def _prepare(self, create: bool) -> None:
-        c = self.conn
-        app = c.execute("PRAGMA application_id").fetchone()[0]
-        version = c.execute("PRAGMA user_version").fetchone()[0]
-        n_tables = c.execute("SELECT count(*) FROM sqlite_master").fetchone()[0]
-        if app != APPLICATION_ID:
-            if n_tables or not create:
-                raise StoreError(f"{self.path} is not a seamtrack results database")
-            version = 0
-        if version > SCHEMA_VERSION:
+    def _state(self) -> tuple[int, int, int]:
+        """(application id, schema version, number of schema objects), read in ONE statement so
+        that the three are of the same moment (another process may be creating the file)."""
+        row = self.conn.execute(
+            "SELECT (SELECT application_id FROM pragma_application_id), "
+            "(SELECT user_version FROM pragma_user_version), (SELECT count(*) FROM sqlite_master)").fetchone()
+        return int(row[0]), int(row[1]), int(row[2])
+
+    def _refuse(self, app: int, version: int, n_objects: int) -> None:
+        """Raise if a file in this state is not ours to use (foreign, or newer)."""
+        if app != APPLICATION_ID and n_objects:
+            raise StoreError(f"{self.path} is not a seamtrack results database")
+        if app == APPLICATION_ID and version > SCHEMA_VERSION:
             raise StoreError(f"{self.path} has schema version {version}, newer than this seamtrack reads "
                              f"({SCHEMA_VERSION}): upgrade seamtrack")
+
+    def _prepare(self, create: bool) -> None:
+        """Check the file, and (``create``) make or migrate it, safely against any number of
+        processes doing the same at once.
+
+        A file with no schema at all (a new file, or the 0-byte file a process killed while
+        creating it leaves) is a new database: made when recording, read as empty otherwise.
+        Making it: the journal is switched to WAL first, outside any transaction (SQLite cannot
+        switch inside one; concurrent switches are retried while another process holds the
+        lock), then the schema is made or migrated under ``BEGIN EXCLUSIVE``, the state read
+        again inside that transaction: the one process that finds it new makes it, the others
+        find it made. Each step is all-or-nothing, so a kill at any moment leaves either a new
+        (empty) file or a whole one.
+        """
+        c = self.conn
+        c.execute(f"PRAGMA busy_timeout = {int(self._timeout_s * 1000)}")
+        app, version, n_objects = self._state()
+        self._refuse(app, version, n_objects)
+        self.empty = n_objects == 0
+        if not create:
+            if not self.empty:
+                c.execute("PRAGMA foreign_keys = ON")
+            return
+        self._set_wal()
+        c.execute("BEGIN EXCLUSIVE")
+        committed = False
+        try:
+            app, version, n_objects = self._state()  # again: what the winner of the race left
+            self._refuse(app, version, n_objects)
+            if app != APPLICATION_ID:
+                version = 0
+            if version < SCHEMA_VERSION:
+                # statement by statement: executescript() would COMMIT half-way
+                for v in range(version + 1, SCHEMA_VERSION + 1):
+                    for stmt in _statements(MIGRATIONS[v]):
+                        c.execute(stmt)
+                c.execute(f"PRAGMA application_id = {APPLICATION_ID}")
+                c.execute(f"PRAGMA user_version = {SCHEMA_VERSION}")
+            c.execute("COMMIT")
+            committed = True
+        finally:
+            if not committed:  # whatever stopped it (the exception goes on): no half-made schema
+                c.execute("ROLLBACK")
+        self.empty = False
         c.execute("PRAGMA foreign_keys = ON")
-        c.execute("PRAGMA busy_timeout = 10000")
-        if version < SCHEMA_VERSION:
-            self._migrate(version)
-        if c.execute("PRAGMA journal_mode").fetchone()[0].lower() != "wal":
-            c.execute("PRAGMA journal_mode = WAL")
         # WAL + NORMAL: a commit survives the process being killed (SIGKILL);
         # only a power cut can lose the last commits, never the file's integrity.
         c.execute("PRAGMA synchronous = NORMAL")
 
-    def _migrate(self, version: int) -> None:
+    def _set_wal(self) -> None:
+        """Switch the journal to WAL (persistent in the file), retrying while another process
+        holds the lock: the switch needs the file to itself and does not wait on busy_timeout."""
         c = self.conn
-        c.execute("BEGIN IMMEDIATE")
-        try:
-            # statement by statement: executescript() would COMMIT half-way
-            for v in range(version + 1, SCHEMA_VERSION + 1):
-                for stmt in _statements(MIGRATIONS[v]):
-                    c.execute(stmt)
-            c.execute(f"PRAGMA application_id = {APPLICATION_ID}")
-            c.execute(f"PRAGMA user_version = {SCHEMA_VERSION}")
-            c.execute("COMMIT")
-        except BaseException:
-            c.execute("ROLLBACK")
-            raise
+        deadline = time.monotonic() + self._timeout_s
+        delay = 0.001
+        while True:
+            try:
+                mode = c.execute("PRAGMA journal_mode").fetchone()[0].lower()
+                if mode == "wal" or c.execute("PRAGMA journal_mode = WAL").fetchone()[0].lower() == "wal":
+                    return
+            except sqlite3.OperationalError as exc:
+                if "locked" not in str(exc) and "busy" not in str(exc):
+                    raise
+            if time.monotonic() > deadline:
+                raise StoreError(f"{self.path}: could not switch the journal to WAL within "
+                                 f"{self._timeout_s:g} s (another process holds the database)")
+            time.sleep(delay)
+            delay = min(2 * delay, 0.05)
 
     @property
     def schema_version(self) -> int:
@@ -322,6 +372,8 @@ class Store:
     def runs(self) -> list[dict]:
         """Every run, newest first, with its image and reading counts and its state
         (``ended``, or ``running`` / ``killed`` for a run that never ended)."""
+        if self.empty:
+            return []
         rows = self.conn.execute(
             "SELECT r.*, (SELECT count(*) FROM images i WHERE i.run_id = r.id) AS n_images, "
             "(SELECT count(*) FROM readings g WHERE g.run_id = r.id) AS n_readings "
@@ -329,6 +381,8 @@ class Store:
         return [self._run_dict(r) for r in rows]
 
     def run(self, run_id: int) -> dict:
+        if self.empty:
+            raise UnknownRun(f"no run {run_id} in {self.path} (a new database: no runs yet)")
         r = self.conn.execute(
             "SELECT r.*, (SELECT count(*) FROM images i WHERE i.run_id = r.id) AS n_images, "
             "(SELECT count(*) FROM readings g WHERE g.run_id = r.id) AS n_readings "
@@ -352,10 +406,14 @@ class Store:
         return d
 
     def images(self, run_id: int) -> list[dict]:
+        if self.empty:
+            return []
         rows = self.conn.execute("SELECT * FROM images WHERE run_id = ? ORDER BY idx", (run_id,)).fetchall()
         return [dict(r) for r in rows]
 
     def readings(self, run_id: int) -> list[dict]:
+        if self.empty:
+            return []
         rows = self.conn.execute("SELECT * FROM readings WHERE run_id = ? ORDER BY image_idx, line, stripe",
                                  (run_id,)).fetchall()
         return [dict(r) for r in rows]
