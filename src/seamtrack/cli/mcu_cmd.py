@@ -7,7 +7,7 @@ import time
 
 import click
 
-from seamtrack.cli import CliError, main
+from seamtrack.cli import SEED, CliError, main
 from seamtrack.cli.render_cmd import load_robot_or_fail
 
 
@@ -16,7 +16,7 @@ from seamtrack.cli.render_cmd import load_robot_or_fail
               help="Robot file (default: the reference robot; see seamtrack/data/robot.toml).")
 @click.option("--profile", type=click.Choice(["ideal", "realistic", "harsh"]), default="realistic",
               show_default=True, help="Wheel-slip profile of the simulated robot.")
-@click.option("--seed", type=int, default=0, show_default=True, help="Seed of the slip model.")
+@click.option("--seed", type=SEED, default=0, show_default=True, help="Seed of the slip model.")
 @click.option("--clock", type=click.Choice(["realtime", "lockstep"]), default="realtime", show_default=True,
               help="realtime: behaves like hardware (connect with mode=hardware); lockstep: simulated time "
                    "advances only on SIM_STEP (connect with mode=lockstep).")

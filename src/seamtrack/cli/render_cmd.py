@@ -8,7 +8,7 @@ from pathlib import Path
 
 import click
 
-from seamtrack.cli import CliError, main
+from seamtrack.cli import SEED, CliError, main
 from seamtrack.configfile import ConfigError
 
 
@@ -83,7 +83,7 @@ def worlds_command() -> None:
               help="Also write the ground truth of the pose as JSON.")
 @click.option("--noise", type=click.Choice(["ideal", "realistic", "harsh"]), default="realistic",
               show_default=True)
-@click.option("--seed", type=int, default=0, show_default=True, help="Seed of the noise and calibration error.")
+@click.option("--seed", type=SEED, default=0, show_default=True, help="Seed of the noise and calibration error.")
 @click.option("--sensor", "sensor_path", default=None, type=click.Path(dir_okay=False),
               help="Sensor head file (default: the reference head; see `seamtrack sensor`).")
 @click.option("--preview", "preview_path", default=None, type=click.Path(dir_okay=False, path_type=Path),

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import click
 
-from seamtrack.cli import EDGE_BREAK_HELP, CliError, EdgeBreakType, main
+from seamtrack.cli import EDGE_BREAK_HELP, SEED, CliError, EdgeBreakType, main
 from seamtrack.cli.render_cmd import load_robot_or_fail, load_sensor_or_fail, load_world_or_fail
 from seamtrack.cli.runs_cmd import default_log_every, recording_options, sensor_text_of, start_recording
 
@@ -83,7 +83,7 @@ class _Progress:
               help="Built-in world or world file (simulation).")
 @click.option("--controller", type=click.Choice(["stepwise", "continuous"]), default="stepwise", show_default=True)
 @click.option("--noise", type=click.Choice(["ideal", "realistic", "harsh"]), default="realistic", show_default=True)
-@click.option("--seed", type=int, default=1, show_default=True)
+@click.option("--seed", type=SEED, default=1, show_default=True)
 @click.option("--link", type=click.Choice(["direct", "serial"]), default="direct", show_default=True,
               help="serial: the simulated base behind a virtual MCU on a pseudo-terminal.")
 @click.option("--camera", "camera_spec", default="sim", show_default=True, help="sim, folder:DIR or opencv:SPEC")

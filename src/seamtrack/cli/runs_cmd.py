@@ -18,7 +18,7 @@ from pathlib import Path
 import click
 
 from seamtrack import __version__
-from seamtrack.cli import CliError, main
+from seamtrack.cli import COUNT, PORT, RUN_ID, CliError, main
 from seamtrack.configfile import ConfigError
 
 __all__ = ["Recording", "start_recording", "db_option", "tolerances_option"]
@@ -301,7 +301,7 @@ def _write_atomic(path: Path, text: str) -> None:
 
 
 @main.command("report")
-@click.argument("run_id", type=int)
+@click.argument("run_id", type=RUN_ID)
 @db_option
 @click.option("--out", "out_path", default=None, type=click.Path(dir_okay=False, path_type=Path),
               help="The report file (default report-RUN_ID.html).")
@@ -332,7 +332,7 @@ _EXPORT_COLUMNS = ("run_id", "image_idx", "line", "stripe", "seam", "leg", "leg_
 
 
 @main.command("export")
-@click.argument("run_id", type=int)
+@click.argument("run_id", type=RUN_ID)
 @db_option
 @click.option("--csv", "csv_path", required=True, type=click.Path(dir_okay=False, path_type=Path),
               help="The CSV file to write (one row per reading).")
@@ -362,7 +362,7 @@ def export_command(run_id, db_path, csv_path, tolerances_path) -> None:
 @click.option("--sensor", "sensor_path", default=None, type=click.Path(dir_okay=False),
               help="Measure with this calibration instead of the one in the log.")
 @click.option("--json", "as_json", is_flag=True, help="Print the comparison as one JSON object.")
-@click.option("--limit", type=int, default=None, help="Only the first N images.")
+@click.option("--limit", type=COUNT, default=None, help="Only the first N images.")
 def replay_command(log_path, sensor_path, as_json, limit) -> None:
     """Measure a run's logged images again with the current vision and report what changed.
 
@@ -424,7 +424,7 @@ def db_check_command(db_path) -> None:
 
 
 def live_option(f):
-    f = click.option("--live-port", type=int, default=8765, show_default=True,
+    f = click.option("--live-port", type=PORT, default=8765, show_default=True,
                      help="Port of the live Foxglove WebSocket.")(f)
     f = click.option("--live-host", default="127.0.0.1", show_default=True,
                      help="Address the live server binds to (localhost unless told otherwise).")(f)
@@ -437,7 +437,7 @@ def recording_options(f):
     f = live_option(f)
     f = click.option("--mcap", "mcap_path", default=None, type=click.Path(dir_okay=False, path_type=Path),
                      help="The run's MCAP log (default OUT/run.mcap).")(f)
-    f = click.option("--log-every", type=click.IntRange(min=1), default=None,
+    f = click.option("--log-every", type=COUNT, default=None,
                      help="Log the camera frame of every N-th image only (the rest of the log is kept for all). "
                           "Default: every image of a stop-and-go run, every 5th (5 a second) of a continuous one, "
                           "whose 25 frames a second would cost more to encode than to measure.")(f)
