@@ -53,14 +53,28 @@ class Camera(abc.ABC):
 
 def _to_mono(image: np.ndarray) -> np.ndarray:
     if image.ndim == 3:
-        image = cv2.cvtColor(image, cv2.COLOR_BGR2GRAY)
+        n = image.shape[2]
+        if n in (1, 2):  # grey (and alpha)
+            return np.ascontiguousarray(image[:, :, 0])
+        image = cv2.cvtColor(image, cv2.COLOR_BGRA2GRAY if n == 4 else cv2.COLOR_BGR2GRAY)
     return image
 
 
 class FolderCamera(Camera):
-    """Replays the images of a folder in name order (a recorded run, or test data)."""
+    """Replays the images of a folder in name order (a recorded run, or test data).
 
-    def __init__(self, folder: str | Path, *, period_s: float = 0.04) -> None:
+    Each file's header is read and checked before its pixels are decoded
+    (:func:`seamtrack.image_file.decode_frame`: no decompression bomb is
+    decoded). A file that cannot be read stops the camera with a
+    :class:`CameraError` naming it; with ``skip_unreadable`` it is skipped
+    instead and counted (:attr:`skipped`: the files and why), for the run's
+    summary to say.
+    """
+
+    def __init__(self, folder: str | Path, *, period_s: float = 0.04, skip_unreadable: bool = False,
+                 max_pixels: int | None = None) -> None:
+        from seamtrack.image_file import MAX_FRAME_PIXELS
+
         self.folder = Path(folder)
         if not self.folder.is_dir():
             raise CameraError(f"no folder {self.folder}")
@@ -68,18 +82,36 @@ class FolderCamera(Camera):
         if not self.files:
             raise CameraError(f"no images in {self.folder}")
         self.period_s = period_s
+        self.skip_unreadable = skip_unreadable
+        self.max_pixels = MAX_FRAME_PIXELS if max_pixels is None else max_pixels
+        #: (file, why) of every file skipped as unreadable (``skip_unreadable``)
+        self.skipped: list[tuple[str, str]] = []
         self._next = 0
 
+    def _read(self, path: Path) -> np.ndarray:
+        from seamtrack.image_file import ImageFileError, decode_frame
+
+        try:
+            data = path.read_bytes()
+        except OSError as exc:
+            raise CameraError(f"cannot read image {path}: {exc.strerror or exc}") from None
+        try:
+            return _to_mono(decode_frame(data, max_pixels=self.max_pixels))
+        except ImageFileError as exc:
+            raise CameraError(f"cannot read image {path}: {exc}") from None
+
     def capture(self) -> Frame | None:
-        if self._next >= len(self.files):
-            return None
-        path = self.files[self._next]
-        t = self._next * self.period_s
-        self._next += 1
-        image = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
-        if image is None:
-            raise CameraError(f"cannot read image {path}")
-        return Frame(_to_mono(image), t, str(path))
+        while self._next < len(self.files):
+            path = self.files[self._next]
+            t = self._next * self.period_s
+            self._next += 1
+            try:
+                return Frame(self._read(path), t, str(path))
+            except CameraError as exc:
+                if not self.skip_unreadable:
+                    raise
+                self.skipped.append((str(path), str(exc)))
+        return None
 
 
 class OpenCVCamera(Camera):
@@ -109,11 +141,12 @@ class OpenCVCamera(Camera):
         self._cap.release()
 
 
-def open_camera_spec(spec: str) -> Camera:
-    """``folder:DIR`` or ``opencv:SPEC`` (the simulated camera is made by the mission)."""
+def open_camera_spec(spec: str, *, skip_unreadable: bool = False) -> Camera:
+    """``folder:DIR`` or ``opencv:SPEC`` (the simulated camera is made by the mission);
+    ``skip_unreadable``: a folder camera skips (and counts) files it cannot read."""
     kind, _, rest = spec.partition(":")
     if kind == "folder" and rest:
-        return FolderCamera(rest)
+        return FolderCamera(rest, skip_unreadable=skip_unreadable)
     if kind == "opencv" and rest:
         return OpenCVCamera(rest)
     raise CameraError(f"unknown camera {spec!r}: expected sim, folder:DIR or opencv:SPEC")

@@ -67,3 +67,26 @@ def test_bad_edge_break_is_one_line_exit_2(frames, spec):
     seam, _, _ = frames
     res = CliRunner().invoke(main, ["measure", "--edge-break", spec, str(seam)])
     assert res.exit_code == 2 and "edge break" in res.output and "Traceback" not in res.output
+
+
+def test_a_png_header_bomb_is_one_line_and_never_decoded(tmp_path):
+    # issue 11, item 13: 40 000 x 40 000 gave an OpenCV traceback, 30 000 x 30 000 was decoded (GBs) first
+    import importlib.util
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    spec = importlib.util.spec_from_file_location("_imf", Path(__file__).parents[1] / "test_image_file.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    paths = []
+    for side in (30_000, 40_000):
+        p = tmp_path / f"bomb{side}.png"
+        p.write_bytes(mod.png_bomb(side, side))
+        paths.append(str(p))
+    src = str(Path(__file__).parents[2] / "src")
+    out = subprocess.run([sys.executable, "-m", "seamtrack", "measure", *paths], capture_output=True, text=True,
+                         env={"PYTHONPATH": src, "PATH": "/usr/bin:/bin"}, timeout=120)
+    assert out.returncode == 2 and "Traceback" not in out.stderr, out.stderr
+    errors = out.stderr.strip().splitlines()
+    assert len(errors) == 2 and all(e.startswith("Error: cannot measure") and "not decoded" in e for e in errors)

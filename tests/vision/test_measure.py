@@ -144,3 +144,35 @@ def test_vision_never_imports_the_simulator():
             "bad = [m for m in sys.modules if m.startswith('seamtrack.sim')]; "
             "sys.exit(1 if bad else 0)")
     assert subprocess.run([sys.executable, "-c", code]).returncode == 0
+
+
+# --- input checks of issue 11, item 16 ------------------------------------------------------------
+def test_no_head_is_a_clear_type_error(head):
+    with pytest.raises(TypeError, match="head must be a SensorHead"):
+        measure(np.zeros((head.camera.height, head.camera.width), np.uint16), None)
+
+
+def test_an_np_matrix_is_measured_as_its_array(head, render_frame, seam_pose):
+    img, _, _ = render_frame("straight", seam_pose("straight", 400.0, 10.0, 0.0), "realistic", 0)
+    want = measure(img, head).to_json()
+    got = measure(np.asmatrix(img), head).to_json()
+    for m in (want, got):
+        m.pop("timing_ms", None)
+    assert got == want
+
+
+def test_a_masked_array_is_refused_unless_nothing_is_masked(head, render_frame, seam_pose):
+    img, _, _ = render_frame("straight", seam_pose("straight", 400.0, 10.0, 0.0), "realistic", 0)
+    mask = np.zeros(img.shape, bool)
+    assert measure(np.ma.masked_array(img, mask), head).case == measure(img, head).case
+    mask[100:110, 500:520] = True
+    with pytest.raises(ValueError, match="masked"):
+        measure(np.ma.masked_array(img, mask), head)
+
+
+def test_pixels_above_the_heads_bit_depth_are_refused(head, render_frame, seam_pose):
+    # a 10-bit frame scaled to 16 bits (a camera set to 16-bit output, the head file saying 10)
+    img, _, _ = render_frame("straight", seam_pose("straight", 400.0, 10.0, 0.0), "realistic", 0)
+    assert int(img.max()) <= head.camera.max_value
+    with pytest.raises(ValueError, match=f"above the head's {head.camera.bit_depth}-bit camera"):
+        measure((img.astype(np.uint32) * 64).astype(np.uint16), head)

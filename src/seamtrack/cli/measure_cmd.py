@@ -11,19 +11,21 @@ import click
 from seamtrack.cli import EDGE_BREAK_HELP, CliError, EdgeBreakType, main
 
 
-def _read_image(path: str):
-    """A camera frame from an image file (raw pixel values), or a one-line reason it cannot be."""
-    import cv2
-    import numpy as np
+def _read_image(path: str, shape: tuple[int, int]):
+    """A camera frame from an image file (raw pixel values), or a one-line reason it cannot be.
+    The header is checked first (size against the head's camera, ``shape`` (H, W)): nothing is
+    decoded that cannot be a frame of this head."""
+    from seamtrack.image_file import ImageFileError, decode_frame
 
     try:
         with open(path, "rb") as fh:
             data = fh.read()
     except OSError as exc:
         return None, f"cannot read {path}: {exc.strerror or exc}"
-    img = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_UNCHANGED) if data else None
-    if img is None:
-        return None, f"cannot read {path}: not an image file OpenCV can decode"
+    try:
+        img = decode_frame(data, shape=shape)
+    except ImageFileError as exc:
+        return None, f"cannot measure {path}: {exc}"
     if img.ndim == 3:
         return None, f"cannot measure {path}: a {img.shape[2]}-channel image, expected a single-channel camera frame"
     return img, ""
@@ -62,7 +64,7 @@ def measure_command(images: tuple[str, ...], sensor_path: str | None, as_json: b
         raise CliError(str(exc)) from None
     failed = []
     for path in images:
-        img, why = _read_image(path)
+        img, why = _read_image(path, (head.camera.height, head.camera.width))
         if img is not None:
             try:
                 m = measure(img, head, use_ambient=not no_ambient, edge_break=edge_break)

@@ -87,6 +87,9 @@ class _Progress:
 @click.option("--link", type=click.Choice(["direct", "serial"]), default="direct", show_default=True,
               help="serial: the simulated base behind a virtual MCU on a pseudo-terminal.")
 @click.option("--camera", "camera_spec", default="sim", show_default=True, help="sim, folder:DIR or opencv:SPEC")
+@click.option("--skip-unreadable", is_flag=True,
+              help="folder camera: skip image files it cannot read (counted in the summary) instead of "
+                   "stopping the run at the first.")
 @click.option("--base", "base_spec", default="sim", show_default=True, help="sim or serial:DEVICE")
 @click.option("--ambient/--no-ambient", default=True, show_default=True,
               help="Simulation: --no-ambient filters the ambient light out (stripes alone).")
@@ -100,7 +103,7 @@ class _Progress:
               help="The run's folder (default runs/WORLD-CONTROLLER-NOISE-sSEED).")
 @click.option("--json", "as_json", is_flag=True, help="Print the summary as one JSON object.")
 @recording_options
-def run_command(world_name, controller, noise, seed, link, camera_spec, base_spec, ambient, seam, edge_break,
+def run_command(world_name, controller, noise, seed, link, camera_spec, skip_unreadable, base_spec, ambient, seam, edge_break,
                 sensor_path, robot_path, out_dir, as_json, db_path, tolerances_path, record, write_log, log_every, mcap_path,
                 live, live_host, live_port) -> None:
     """Follow a seam and measure its gap and flush (default: the reference experiment in simulation)."""
@@ -149,7 +152,7 @@ def run_command(world_name, controller, noise, seed, link, camera_spec, base_spe
             if kind != "serial" or not device:
                 raise CliError(f"unknown base {base_spec!r}: expected sim or serial:DEVICE")
             try:
-                camera = open_camera_spec(camera_spec)
+                camera = open_camera_spec(camera_spec, skip_unreadable=skip_unreadable)
             except CameraError as exc:
                 raise CliError(str(exc)) from None
             try:
@@ -194,6 +197,9 @@ def run_command(world_name, controller, noise, seed, link, camera_spec, base_spe
                    seed if simulated else None, head.image_centre_x_mm)
     summary = summarize(result, meta, world)
     summary["edge_break"] = str(edge_break)  # what the gaps were corrected for (wall to wall)
+    skipped = getattr(camera, "skipped", None)
+    if skipped is not None:  # a folder camera: the files it could not read and skipped
+        summary["camera_skipped"] = {"files": len(skipped), "first": [f"{f}: {why}" for f, why in skipped[:5]]}
     write_run_folder(out_dir, result, summary, world, head.image_centre_x_mm,
                      start_pose=world.start if world is not None else None)
     warning = recording.finish(result, summary)
@@ -226,4 +232,8 @@ def _print_summary(s: dict, out_dir: Path) -> None:
                    f"{_fmt(s['flush_error_mm']['p95'], ' mm', 3)}")
     if s.get("corners"):
         click.echo(f"  corners passed {s['corners']['passed']} of {s['corners']['total']}")
+    if s.get("camera_skipped", {}).get("files"):
+        sk = s["camera_skipped"]
+        click.echo(f"  {sk['files']} unreadable image file{'s' if sk['files'] != 1 else ''} skipped "
+                   f"(--skip-unreadable), the first: {sk['first'][0]}")
     click.echo(f"  written to {out_dir}/")

@@ -352,8 +352,24 @@ def _r(x, nd: int = 4):
 
 # ---------------------------------------------------------------------------
 def _check_image(image, head: SensorHead) -> np.ndarray:
+    """The frame as a plain (H, W) array, or a TypeError/ValueError that says what is wrong.
+
+    A masked array is refused unless nothing in it is masked (the vision has no notion of
+    missing pixels: it would read the values under the mask); an ``np.matrix`` is read as its
+    array; pixel values above the head's bit depth are refused (a camera set to another depth
+    than the head file says, or a frame scaled to 16 bits: measuring it would be wrong by that
+    scale, silently)."""
+    if not isinstance(head, SensorHead):
+        raise TypeError(f"head must be a SensorHead (the calibrated sensor head), got {type(head).__name__}")
     if not isinstance(image, np.ndarray):
         raise TypeError(f"image must be a numpy array of shape (H, W), got {type(image).__name__}")
+    if isinstance(image, np.ma.MaskedArray):
+        if np.ma.getmaskarray(image).any():
+            raise ValueError("image is a masked array with masked pixels: the vision cannot leave pixels out; "
+                             "pass a plain array (image.filled(0) to blacken them)")
+        image = np.ma.getdata(image)
+    if type(image) is not np.ndarray:  # np.matrix and other subclasses: their plain array
+        image = np.asarray(image).view(np.ndarray)
     if image.ndim == 3 and image.shape[2] == 1:
         image = image[:, :, 0]
     if image.ndim != 2:
@@ -364,6 +380,12 @@ def _check_image(image, head: SensorHead) -> np.ndarray:
     if image.shape != (cam.height, cam.width):
         raise ValueError(f"image shape {image.shape} does not match the sensor's camera "
                          f"({cam.height}, {cam.width})")
+    if image.dtype == np.uint16 and cam.max_value < 65535:
+        top = int(image.max())
+        if top > cam.max_value:
+            raise ValueError(f"image has pixel values up to {top}, above the head's {cam.bit_depth}-bit camera "
+                             f"(at most {cam.max_value}): the camera's bit depth is not the head file's, or the "
+                             "frame was scaled")
     return image
 
 
