@@ -232,3 +232,20 @@ def test_a_fault_in_the_first_capture_still_stops_the_base():
                              observer=rig.observer)
     assert result.ended == "fault" and result.records == []
     assert base.calls == ["stop"]
+
+
+# --- a run that never sees a seam (issue 11, item 16) ------------------------------------------
+@pytest.mark.parametrize("controller", ["stepwise", "continuous"])
+def test_a_run_that_never_sees_a_seam_ends_lost_saying_so_not_finished(controller):
+    # seamless skin: the stepwise search ends at once ("the seam has ended"); the continuous
+    # tracker waits for a seam that never comes. Neither finished anything.
+    world = load_world("plain")
+    params = MissionParams(no_seam_timeout_s=2.0)
+    with build_sim_rig(world, HEAD, ROBOT, noise="realistic", seed=1) as rig:
+        ctl = _controller(controller, HEAD, False, ROBOT.limits)
+        r = run_mission(rig.camera, rig.base, ctl, HEAD, params=params, observer=rig.observer)
+    assert all(rec.measurement.case == "none" for rec in r.records)
+    assert r.ended == "lost" and not r.completed
+    assert r.reason.startswith(f"no seam seen in any of the {len(r.records)} images")
+    if controller == "continuous":  # its wait ends at the first frame past the timeout (simulated clock)
+        assert params.no_seam_timeout_s < r.records[-1].t_s <= params.no_seam_timeout_s + params.frame_period_s + 1e-6

@@ -54,10 +54,16 @@ class MissionParams:
     move_timeout_s: float = 60.0
     max_images: int = 20000
     max_time_s: float = 3600.0
+    #: a run that has seen no seam in any image for this long (the robot's clock) ends ``lost``:
+    #: nothing to follow (placed off the seam, a seamless skin, a head that sees nothing); a
+    #: start-up search (the stepwise 90°/180° turns: under 10 s) fits well inside it
+    no_seam_timeout_s: float = 30.0
 
     def __post_init__(self) -> None:
         if not (self.frame_period_s > 0 and 0 <= self.latency_s < self.frame_period_s):
             raise ValueError("need frame_period_s > 0 and 0 <= latency_s < frame_period_s")
+        if not self.no_seam_timeout_s > 0:
+            raise ValueError("need no_seam_timeout_s > 0")
 
 
 @dataclass(frozen=True)
@@ -111,6 +117,12 @@ def _execute(base: Base, decision: Decision, params: MissionParams) -> None:
             raise TypeError(f"unknown action {action!r}")
 
 
+def _no_seam_reason(result: RunResult, note: str) -> str:
+    n = len(result.records)
+    return (f"no seam seen in any of the {n} image{'s' if n != 1 else ''} (nothing to follow: the robot off "
+            f"the seam, a seamless skin, or a head that sees nothing); the controller: {note}")
+
+
 def run_mission(camera: Camera, base: Base, controller: Controller, head: SensorHead, *,
                 params: MissionParams = MissionParams(),
                 observer: Callable[[], Any] | None = None,
@@ -128,6 +140,7 @@ def run_mission(camera: Camera, base: Base, controller: Controller, head: Sensor
     result = RunResult(controller=controller.name)
     t_wall = time.perf_counter()
     t0 = base.now_s()
+    seen_seam = False  # has any image shown a seam? a run that never saw one did not finish anything
     try:
         while True:
             if len(result.records) >= params.max_images or base.now_s() - t0 > params.max_time_s:
@@ -147,14 +160,19 @@ def run_mission(camera: Camera, base: Base, controller: Controller, head: Sensor
             rec = ImageRecord(len(result.records), base.now_s() - t0, m, odom, decision, truth,
                               (tc - tv) * 1000.0, (te - tc) * 1000.0)
             result.records.append(rec)
+            seen_seam = seen_seam or getattr(m, "case", "none") != "none"
             if on_image is not None:
                 on_image(rec)
             if on_frame is not None:
                 on_frame(rec, frame)
             if decision.finished or decision.lost:
                 base.stop()
-                result.ended = "finished" if decision.finished else "lost"
-                result.reason = decision.note
+                result.ended = "finished" if decision.finished and seen_seam else "lost"
+                result.reason = decision.note if seen_seam else _no_seam_reason(result, decision.note)
+                break
+            if not seen_seam and rec.t_s > params.no_seam_timeout_s:
+                base.stop()
+                result.ended, result.reason = "lost", _no_seam_reason(result, decision.note)
                 break
             if controller.continuous:
                 base.wait(params.latency_s)
