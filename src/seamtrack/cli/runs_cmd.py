@@ -403,6 +403,11 @@ def replay_command(log_path, sensor_path, as_json, limit) -> None:
                 click.echo(f"  max |Δ{k}| {v:g}")
         for d in res["first_differences"]:
             click.echo(f"  image {d['index']}: {', '.join(d['fields'][:6])}")
+        if res.get("cut"):
+            cut = res["cut"]
+            click.echo(f"  note: {cut['describe']}" + (f"; {cut['unpaired']} image(s) without their logged result "
+                                                       "not compared" if cut["unpaired"] else "")
+                       + f" (seamtrack log recover {log_path} writes a complete copy)")
     if res["different"]:
         raise SystemExit(1)
 

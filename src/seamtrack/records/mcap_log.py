@@ -37,12 +37,25 @@ from __future__ import annotations
 
 import json
 import math
+import threading
 import time
 from pathlib import Path
 
 import numpy as np
 
-__all__ = ["RunLog", "TOPICS", "SIM_TOPICS", "require_foxglove"]
+__all__ = ["RunLog", "TOPICS", "SIM_TOPICS", "require_foxglove", "CHUNK_BYTES", "FLUSH_EVERY_S"]
+
+#: Target uncompressed size of the log's chunks. A chunk reaches the file only when it is
+#: finished, so this and :data:`FLUSH_EVERY_S` bound what a kill (SIGKILL, a power cut) can
+#: cost the log: a logged frame with its image is about 0.55 MB before compression, so a chunk
+#: closes every second image at the latest.
+CHUNK_BYTES = 1 << 20
+#: The open chunk is finished and written out at least this often (wall time) while anything
+#: is in it, at a frame boundary: a kill loses at most the frames logged in the last
+#: FLUSH_EVERY_S seconds (and the one being logged). Each flush ends a chunk early, which costs
+#: a little compression on fast runs; once a second is negligible against a chunk's ~0.3 s fill
+#: time on a continuous run (docs/records.md).
+FLUSH_EVERY_S = 1.0
 
 TOPICS = {
     "/camera/image": "foxglove.CompressedImage",
@@ -132,10 +145,13 @@ class RunLog:
 
     def __init__(self, path: Path | None, *, head, sensor_toml: str, meta: dict, tolerances=None,
                  live: tuple[str, int] | None = None, world_seams=None, epoch_s: float | None = None,
-                 image_every: int = 1) -> None:
+                 image_every: int = 1, flush_every_s: float = FLUSH_EVERY_S) -> None:
         if image_every < 1:
             raise ValueError("image_every must be at least 1")
+        if not (math.isfinite(flush_every_s) and flush_every_s > 0):
+            raise ValueError("flush_every_s must be a positive number of seconds")
         self.image_every = image_every
+        self.flush_every_s = flush_every_s
         fg = require_foxglove()
         from foxglove import channels as ch
 
@@ -149,14 +165,23 @@ class RunLog:
         self.server = None
         self.error: BaseException | None = None
         self.counts: dict[str, int] = {}
+        # the mission's thread logs a frame holding this lock; the flusher finishes the open
+        # chunk holding it, so a chunk ends between frames, never inside one
+        self._lock = threading.Lock()
+        self._dirty = False
+        self._closing = threading.Event()
+        self._flusher: threading.Thread | None = None
+        self.flushes = 0
         if path is not None:
             path.parent.mkdir(parents=True, exist_ok=True)
-            opts = fg.mcap.MCAPWriteOptions(compression=fg.mcap.MCAPCompression.Zstd, compression_level=1)
+            opts = fg.mcap.MCAPWriteOptions(compression=fg.mcap.MCAPCompression.Zstd, compression_level=1,
+                                            chunk_size=CHUNK_BYTES)
             self.writer = fg.open_mcap(str(path), allow_overwrite=True, context=self.ctx, writer_options=opts)
             md = {k: str(v) for k, v in meta.items() if v is not None}
             md["epoch_s"] = repr(self.epoch_s)
             self.writer.write_metadata("seamtrack", md)
             self.writer.write_metadata("seamtrack.sensor", {"toml": sensor_toml})
+            self.writer.flush()  # the run's description on disk before its first frame
         if live is not None:
             host, port = live
             self.server = fg.start_server(name="seamtrack", host=host, port=port, context=self.ctx)
@@ -178,6 +203,23 @@ class RunLog:
             self._log_world(world_seams)
         self._last_map_point = None
         self._q_base_cam = None
+        if self.writer is not None:
+            self._flusher = threading.Thread(target=self._flush_loop, name="mcap-flush", daemon=True)
+            self._flusher.start()
+
+    def _flush_loop(self) -> None:
+        """Every ``flush_every_s``: finish the open chunk if a frame went into it since the last."""
+        while not self._closing.wait(self.flush_every_s):
+            with self._lock:
+                if not self._dirty or self.writer is None or self.error is not None:
+                    continue
+                try:
+                    self.writer.flush()
+                except Exception as exc:  # noqa: BLE001 - kept for close() to raise, like a logging failure
+                    self.error = exc
+                    continue
+                self._dirty = False
+                self.flushes += 1
 
     @property
     def port(self) -> int | None:
@@ -202,12 +244,18 @@ class RunLog:
         if self.error is not None:
             return
         try:
-            self._log_image(rec, frame.image)
+            with self._lock:
+                self._log_image(rec, frame.image)
+                self._dirty = True
         except BaseException as exc:  # noqa: BLE001 - the log must never stop the mission
             self.error = exc
 
     def close(self) -> None:
         """Finish the file, stop the server; raises what logging hit."""
+        self._closing.set()
+        if self._flusher is not None:
+            self._flusher.join()
+            self._flusher = None
         if self.writer is not None:
             self.writer.close()
             self.writer = None

@@ -5,6 +5,10 @@ A regression check for vision changes: the log keeps every camera frame
 runs the current vision on the same pixels with the calibration kept in the
 log and reports every field that changed.
 
+The log is read from the front (:mod:`seamtrack.records.mcap_read`), so a killed
+run's log replays too: every image up to its last finished chunk, and the
+result says what was cut (``complete``, ``cut``).
+
 The vision and the sensor loader are passed in (``measure_fn``,
 ``load_head``): this module reads the log and compares plain data.
 """
@@ -18,7 +22,7 @@ from typing import Callable
 
 import numpy as np
 
-__all__ = ["replay", "read_log", "diff_json", "ReplayError"]
+__all__ = ["replay", "read_log", "diff_json", "ReplayError", "LoggedFrames"]
 
 #: Numbers in the logged results are rounded (to 1e-4 mm, 1e-3 degree): a
 #: difference below this is no difference.
@@ -50,54 +54,82 @@ def diff_json(a, b, path: str = "") -> list[tuple[str, object, object]]:
     return [] if a == b else [(path, a, b)]
 
 
+class LoggedFrames:
+    """The frames of a log, read from the front (a killed run's log too): iterate for
+    (index, image, logged measurement); afterwards :attr:`cut` says what was cut (None: the
+    file is complete) and :attr:`unpaired` counts images or results whose partner was lost."""
+
+    def __init__(self, log, decode_image: Callable) -> None:
+        self._log = log
+        self._decode_image = decode_image
+        self.unpaired = 0
+
+    @property
+    def cut(self):
+        return self._log.cut
+
+    def __iter__(self):
+        from mcap.records import Channel, Message, Schema
+
+        path = self._log.path
+        # an image and its raw result share a log time (one per image); pair them by it
+        images: dict[int, bytes] = {}
+        raws: dict[int, dict] = {}
+        schemas: dict[int, Schema] = {}
+        topics: dict[int, Channel] = {}
+        for rec in self._log.records():
+            if isinstance(rec, Schema):
+                schemas[rec.id] = rec
+            elif isinstance(rec, Channel):
+                topics[rec.id] = rec
+            elif isinstance(rec, Message) and rec.channel_id in topics:
+                ch = topics[rec.channel_id]
+                t = rec.log_time
+                if ch.topic == "/seam/raw":
+                    raws[t] = json.loads(rec.data)
+                elif ch.topic == "/camera/image":
+                    images[t] = self._decode_image(ch, schemas.get(ch.schema_id), rec.data, t)
+                else:
+                    continue
+                if t in images and t in raws:
+                    raw = raws.pop(t)
+                    yield raw.pop("index"), images.pop(t), raw
+        self.unpaired = len(images) + len(raws)
+
+
 def read_log(path: Path):
-    """(metadata dict of name -> dict, iterator of (index, image, logged measurement))."""
+    """(metadata dict of name -> dict, :class:`LoggedFrames`), from a whole log or a killed run's
+    (read from the front with the stream reader: everything up to the last finished chunk)."""
     try:
-        from mcap.reader import make_reader
         from mcap_protobuf.decoder import DecoderFactory
+
+        from seamtrack.records.mcap_read import LogFile, LogReadError
     except ImportError as exc:
         raise ReplayError('replay needs the mcap and mcap-protobuf-support packages: pip install foxglove-sdk mcap mcap-protobuf-support') \
             from exc
     import cv2
+    from mcap.records import Metadata
 
-    fh = open(path, "rb")
-    try:
-        reader = make_reader(fh)
-        metadata = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
-    except Exception as exc:  # noqa: BLE001 - whatever the reader raises, the file is not a usable log
-        fh.close()
-        raise ReplayError(f"{path} is not a readable MCAP log ({exc.__class__.__name__}: {exc})") from None
+    log = LogFile(path)
+    try:  # first pass: the metadata (without decompressing the chunks)
+        metadata = {m.name: dict(m.metadata) for m in log.records(break_chunks=False) if isinstance(m, Metadata)}
+    except LogReadError as exc:
+        raise ReplayError(f"{path} is not a readable MCAP log ({exc})") from None
+    factory = DecoderFactory()
+    decoders: dict[int, Callable] = {}
 
-    def frames():
-        # an image and its raw result share a log time (one per image); pair them by it
-        images: dict[int, np.ndarray] = {}
-        raws: dict[int, dict] = {}
-        factory = DecoderFactory()
-        decoders: dict[int, Callable] = {}
-        try:
-            for schema, channel, message in reader.iter_messages(topics=["/camera/image", "/seam/raw"],
-                                                                 log_time_order=True):
-                t = message.log_time
-                if channel.topic == "/seam/raw":
-                    raws[t] = json.loads(message.data)
-                else:
-                    if channel.id not in decoders:
-                        dec = factory.decoder_for(channel.message_encoding, schema)
-                        if dec is None:
-                            raise ReplayError(f"{path}: /camera/image is not a protobuf CompressedImage")
-                        decoders[channel.id] = dec
-                    decoded = decoders[channel.id](message.data)
-                    img = cv2.imdecode(np.frombuffer(decoded.data, np.uint8), cv2.IMREAD_UNCHANGED)
-                    if img is None:
-                        raise ReplayError(f"{path}: the image logged at {t} ns cannot be decoded")
-                    images[t] = img
-                if t in images and t in raws:
-                    raw = raws.pop(t)
-                    yield raw.pop("index"), images.pop(t), raw
-        finally:
-            fh.close()
+    def decode_image(channel, schema, data: bytes, t: int) -> np.ndarray:
+        if channel.id not in decoders:
+            dec = factory.decoder_for(channel.message_encoding, schema) if schema is not None else None
+            if dec is None:
+                raise ReplayError(f"{path}: /camera/image is not a protobuf CompressedImage")
+            decoders[channel.id] = dec
+        img = cv2.imdecode(np.frombuffer(decoders[channel.id](data).data, np.uint8), cv2.IMREAD_UNCHANGED)
+        if img is None:
+            raise ReplayError(f"{path}: the image logged at {t} ns cannot be decoded")
+        return img
 
-    return metadata, frames()
+    return metadata, LoggedFrames(log, decode_image)
 
 
 def replay(path: Path, *, measure_fn: Callable, load_head: Callable[[str], object], limit: int | None = None) -> dict:
@@ -114,8 +146,10 @@ def replay(path: Path, *, measure_fn: Callable, load_head: Callable[[str], objec
     n = same = case_changes = 0
     max_abs: dict[str, float] = {"theta_deg": 0.0, "offset_mm": 0.0, "gap_mm": 0.0, "flush_mm": 0.0, "y_mm": 0.0}
     first: list[dict] = []
+    stopped_early = False
     for idx, image, logged in frames:
         if limit is not None and n >= limit:
+            stopped_early = True
             break
         m = measure_fn(image, head, **extra)
         now = m.to_json()
@@ -134,8 +168,11 @@ def replay(path: Path, *, measure_fn: Callable, load_head: Callable[[str], objec
         if len(first) < 20:
             first.append({"index": idx, "fields": [p for p, _, _ in diffs],
                           "logged_case": logged.get("case"), "case": now.get("case")})
+    cut = None if stopped_early else frames.cut  # known only where the file was read to its end
     if n == 0:
-        raise ReplayError(f"{path} holds no images to replay")
+        raise ReplayError(f"{path} holds no images to replay" + (f" ({cut.describe()})" if cut else ""))
     return {"log": str(path), "run": metadata.get("seamtrack", {}), "images": n, "identical": same,
             "different": n - same, "case_changes": case_changes, "max_abs_diff": max_abs,
-            "first_differences": first}
+            "first_differences": first, "complete": None if stopped_early else cut is None,
+            "cut": None if cut is None else {**cut.to_json(), "describe": cut.describe(),
+                                             "unpaired": frames.unpaired}}
