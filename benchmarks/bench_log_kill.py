@@ -1,0 +1,126 @@
+"""What a kill costs the run's MCAP log: SIGKILL at random moments of recorded runs (JSON).
+
+    PYTHONPATH=src python benchmarks/bench_log_kill.py [--kills 6] [--seed 1]
+
+Each kill starts a recorded simulated run (the same recording path as
+`seamtrack run`: database and log) in a child process, which prints each
+frame's index and the time (CLOCK_MONOTONIC, shared by the processes) as its
+logging returns; the child is killed with SIGKILL at a random moment, 2-12 s
+after its first frame. The log is then read as replay reads it (from the
+front: every finished chunk) and compared with what was logged:
+
+- ``lost``: frames logged before the kill that the log does not hold;
+- ``max_lost_age_s``: how long before the kill the oldest lost frame was
+  logged: the seconds of frames the kill cost. The writer finishes its open
+  chunk every ``FLUSH_EVERY_S`` (records/mcap_log.py), so this should stay
+  under that interval plus the flusher's wake-up delay on a loaded machine;
+- ``replayed_is_prefix``: the frames read are 0..k-1, none missing in between.
+
+For the stepwise reference run (every image logged) and a continuous run
+(every 5th frame's image). The simulator runs faster than real time, which
+makes this a harder test than the robot: more frames are logged per second.
+Timing on this shared 2-core machine is noisy.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import random
+import signal
+import subprocess
+import sys
+import tempfile
+import textwrap
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).parents[1]
+sys.path.insert(0, str(ROOT / "src"))
+
+from seamtrack.records.mcap_log import CHUNK_BYTES, FLUSH_EVERY_S  # noqa: E402
+from seamtrack.records.mcap_read import LogFile  # noqa: E402
+
+_CHILD = textwrap.dedent("""
+    import sys, time
+    from pathlib import Path
+    sys.path.insert(0, {tests!r})
+    import conftest
+    from seamtrack.cli import runs_cmd
+
+    real = runs_cmd.Recording.on_frame
+
+    def on_frame(self, rec, frame):
+        real(self, rec, frame)
+        print(rec.index, time.monotonic(), flush=True)
+
+    runs_cmd.Recording.on_frame = on_frame
+    conftest.record_short_run(Path({tmp!r}), images=20000, log=True, controller={controller!r})
+""")
+
+
+def _frames_on_disk(path: Path) -> list[int]:
+    topics: dict[int, str] = {}
+    out = []
+    for r in LogFile(path).records():
+        name = type(r).__name__
+        if name == "Channel":
+            topics[r.id] = r.topic
+        elif name == "Message" and topics.get(r.channel_id) == "/robot/command":
+            out.append(json.loads(r.data)["index"])
+    return out
+
+
+def one_kill(controller: str, delay_s: float, tmp: Path) -> dict:
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT / "src"), os.environ.get("PYTHONPATH", "")])}
+    code = _CHILD.format(tests=str(ROOT / "tests" / "records"), tmp=str(tmp), controller=controller)
+    child = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
+                             text=True, env=env)
+    logged: list[tuple[int, float]] = []
+    first = child.stdout.readline().split()
+    logged.append((int(first[0]), float(first[1])))
+    os.set_blocking(child.stdout.fileno(), False)
+    kill_at = logged[0][1] + delay_s
+    while time.monotonic() < kill_at and child.poll() is None:
+        time.sleep(0.01)
+    t_kill = time.monotonic()
+    child.send_signal(signal.SIGKILL)
+    child.wait(timeout=30)
+    os.set_blocking(child.stdout.fileno(), True)
+    for line in child.stdout.read().splitlines():
+        if line.strip():
+            i, t = line.split()
+            logged.append((int(i), float(t)))
+    on_disk = set(_frames_on_disk(tmp / "run.mcap"))
+    lost = [(i, t) for i, t in logged if i not in on_disk]
+    return {"controller": controller, "kill_after_s": round(delay_s, 3), "frames_logged": len(logged),
+            "frames_on_disk": len(on_disk), "lost": len(lost),
+            "max_lost_age_s": round(max((t_kill - t for _, t in lost), default=0.0), 3),
+            "replayed_is_prefix": sorted(on_disk) == list(range(len(on_disk)))}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--kills", type=int, default=6, help="kills per controller")
+    ap.add_argument("--seed", type=int, default=1, help="seed of the kill moments")
+    args = ap.parse_args()
+    rng = random.Random(args.seed)
+    runs = []
+    for controller in ("stepwise", "continuous"):
+        for _ in range(args.kills):
+            with tempfile.TemporaryDirectory() as d:
+                runs.append(one_kill(controller, rng.uniform(2.0, 12.0), Path(d)))
+    by = {c: [r for r in runs if r["controller"] == c] for c in ("stepwise", "continuous")}
+    print(json.dumps({
+        "benchmark": "log_kill", "host": platform.node(), "python": platform.python_version(),
+        "flush_every_s": FLUSH_EVERY_S, "chunk_bytes": CHUNK_BYTES,
+        "summary": {c: {"kills": len(v), "worst_lost_age_s": max(r["max_lost_age_s"] for r in v),
+                        "worst_lost_frames": max(r["lost"] for r in v),
+                        "all_prefix": all(r["replayed_is_prefix"] for r in v)} for c, v in by.items()},
+        "runs": runs}, indent=1))
+
+
+if __name__ == "__main__":
+    main()
