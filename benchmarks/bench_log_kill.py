@@ -16,8 +16,9 @@ front: every finished chunk) and compared with what was logged:
   under that interval plus the flusher's wake-up delay on a loaded machine;
 - ``replayed_is_prefix``: the frames read are 0..k-1, none missing in between.
 
-For the stepwise reference run (every image logged) and a continuous run
-(every 5th frame's image). The simulator runs faster than real time, which
+For the stepwise reference run (every image logged), a continuous run
+(every 5th frame's image), and a continuous run logging no images, where a
+chunk takes ~20 s to fill and the flusher alone bounds the loss. The simulator runs faster than real time, which
 makes this a harder test than the robot: more frames are logged per second.
 Timing on this shared 2-core machine is noisy.
 """
@@ -57,8 +58,18 @@ _CHILD = textwrap.dedent("""
         print(rec.index, time.monotonic(), flush=True)
 
     runs_cmd.Recording.on_frame = on_frame
+    if {log_every!r} is not None:  # frames logged without their image: chunks fill slowly
+        real_start = runs_cmd.start_recording
+        runs_cmd.start_recording = lambda **kw: real_start(**{{**kw, "log_every": {log_every!r}}})
     conftest.record_short_run(Path({tmp!r}), images=20000, log=True, controller={controller!r})
 """)
+
+
+#: case -> (controller, log every n-th frame's image; None: as `seamtrack run` does). The third
+#: logs no image (the first frame's only): a chunk then takes ~20 s to fill, so what bounds the
+#: loss is the flusher alone, as on a slow real-time run.
+CASES = {"stepwise": ("stepwise", None), "continuous": ("continuous", None),
+         "continuous-no-images": ("continuous", 10**9)}
 
 
 def _frames_on_disk(path: Path) -> list[int]:
@@ -73,9 +84,11 @@ def _frames_on_disk(path: Path) -> list[int]:
     return out
 
 
-def one_kill(controller: str, delay_s: float, tmp: Path) -> dict:
+def one_kill(case: str, delay_s: float, tmp: Path) -> dict:
+    controller, log_every = CASES[case]
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT / "src"), os.environ.get("PYTHONPATH", "")])}
-    code = _CHILD.format(tests=str(ROOT / "tests" / "records"), tmp=str(tmp), controller=controller)
+    code = _CHILD.format(tests=str(ROOT / "tests" / "records"), tmp=str(tmp), controller=controller,
+                         log_every=log_every)
     child = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
                              text=True, env=env)
     logged: list[tuple[int, float]] = []
@@ -95,7 +108,7 @@ def one_kill(controller: str, delay_s: float, tmp: Path) -> dict:
             logged.append((int(i), float(t)))
     on_disk = set(_frames_on_disk(tmp / "run.mcap"))
     lost = [(i, t) for i, t in logged if i not in on_disk]
-    return {"controller": controller, "kill_after_s": round(delay_s, 3), "frames_logged": len(logged),
+    return {"case": case, "kill_after_s": round(delay_s, 3), "frames_logged": len(logged),
             "frames_on_disk": len(on_disk), "lost": len(lost),
             "max_lost_age_s": round(max((t_kill - t for _, t in lost), default=0.0), 3),
             "replayed_is_prefix": sorted(on_disk) == list(range(len(on_disk)))}
@@ -108,11 +121,11 @@ def main() -> None:
     args = ap.parse_args()
     rng = random.Random(args.seed)
     runs = []
-    for controller in ("stepwise", "continuous"):
+    for case in CASES:
         for _ in range(args.kills):
             with tempfile.TemporaryDirectory() as d:
-                runs.append(one_kill(controller, rng.uniform(2.0, 12.0), Path(d)))
-    by = {c: [r for r in runs if r["controller"] == c] for c in ("stepwise", "continuous")}
+                runs.append(one_kill(case, rng.uniform(2.0, 12.0), Path(d)))
+    by = {c: [r for r in runs if r["case"] == c] for c in CASES}
     print(json.dumps({
         "benchmark": "log_kill", "host": platform.node(), "python": platform.python_version(),
         "flush_every_s": FLUSH_EVERY_S, "chunk_bytes": CHUNK_BYTES,

@@ -152,6 +152,7 @@ def test_no_head_is_a_clear_type_error(head):
         measure(np.zeros((head.camera.height, head.camera.width), np.uint16), None)
 
 
+@pytest.mark.filterwarnings("ignore:the matrix subclass:PendingDeprecationWarning")
 def test_an_np_matrix_is_measured_as_its_array(head, render_frame, seam_pose):
     img, _, _ = render_frame("straight", seam_pose("straight", 400.0, 10.0, 0.0), "realistic", 0)
     want = measure(img, head).to_json()
