@@ -71,9 +71,8 @@ class LoggedFrames:
     def __iter__(self):
         from mcap.records import Channel, Message, Schema
 
-        path = self._log.path
         # an image and its raw result share a log time (one per image); pair them by it
-        images: dict[int, bytes] = {}
+        images: dict[int, np.ndarray] = {}
         raws: dict[int, dict] = {}
         schemas: dict[int, Schema] = {}
         topics: dict[int, Channel] = {}
