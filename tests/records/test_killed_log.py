@@ -48,7 +48,9 @@ def _images_in_finished_chunks(path: Path) -> list[int]:
     mcap library's own stream reader (independently of seamtrack's reader)."""
     import json
 
-    from mcap.exceptions import EndOfFile
+    import struct
+
+    from mcap.exceptions import McapError
     from mcap.records import Channel, Chunk, Message
     from mcap.stream_reader import StreamReader, breakup_chunk
 
@@ -64,8 +66,8 @@ def _images_in_finished_chunks(path: Path) -> list[int]:
                             images.add(r.log_time)
                         elif topics.get(r.channel_id) == "/seam/raw":
                             raws[r.log_time] = json.loads(r.data)["index"]
-        except EndOfFile:
-            pass
+        except (McapError, struct.error, ValueError):
+            pass  # the unfinished chunk: cut short, or still carrying the writer's placeholder length
     return sorted(i for t, i in raws.items() if t in images)
 
 
