@@ -55,3 +55,36 @@ def test_a_colour_frame_with_alpha_is_made_grey(tmp_path):
     cv2.imwrite(str(tmp_path / "a.png"), np.full((4, 4, 4), 200, np.uint8))
     img = FolderCamera(tmp_path).capture().image
     assert img.shape == (4, 4) and img.dtype == np.uint8
+
+
+@pytest.mark.timeout(120)
+def test_a_run_on_a_folder_camera_skipping_unreadable_files_says_how_many(tmp_path):
+    # the robot's code path: folder camera, serial link to a virtual MCU on a pty (real time)
+    import json
+    import math
+
+    from click.testing import CliRunner
+
+    from seamtrack.cli import main
+    from seamtrack.geometry import Pose2
+    from seamtrack.robot.config import load_robot_config
+    from seamtrack.sensor.model import reference_head
+    from seamtrack.sim.mcu import VirtualMcu
+    from seamtrack.sim.render import Renderer
+    from seamtrack.sim.slip_base import SlipPlant
+    from seamtrack.sim.world_file import load_world
+
+    frames = tmp_path / "frames"
+    frames.mkdir()
+    r = Renderer(load_world("straight"), reference_head(), "realistic", seed=1)
+    for i, x in enumerate((300.0, 350.0)):
+        cv2.imwrite(str(frames / f"{2 * i:02d}.png"), r.render(Pose2(x, 0.0, math.radians(2.0))))
+    (frames / "01.png").write_bytes(png_bomb(40_000, 40_000))
+    with VirtualMcu(SlipPlant(load_robot_config(None), profile="ideal"), clock="realtime") as mcu:
+        res = CliRunner().invoke(main, ["run", "--camera", f"folder:{frames}", "--base", f"serial:{mcu.device}",
+                                        "--skip-unreadable", "--no-record", "--no-log", "--out", str(tmp_path / "o"),
+                                        "--json"])
+    assert res.exit_code == 0, res.output
+    s = json.loads(res.stdout.strip().splitlines()[-1])
+    assert s["images"] == 2
+    assert s["camera_skipped"]["files"] == 1 and "01.png" in s["camera_skipped"]["first"][0]
