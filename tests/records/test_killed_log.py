@@ -181,3 +181,26 @@ def test_the_writer_flushes_its_open_chunk_within_the_flush_interval(tmp_path):
 
     assert commands_on_disk(0.2) == len(frames) == 3
     assert commands_on_disk(1000.0) == 0  # without the flush the open chunk would die with the process
+
+
+def test_what_was_cut_is_said_for_each_way_a_log_can_end(short_run, tmp_path):
+    """A complete log reads whole; cut at any byte past its header, it reads up to the last
+    record before the cut and says so; before the header it is not an MCAP file."""
+    from seamtrack.records.mcap_read import LogFile, LogReadError
+
+    _, mcap, _, _ = short_run
+    data = Path(mcap).read_bytes()
+    whole = LogFile(mcap)
+    n_whole = sum(1 for _ in whole.records())
+    assert whole.cut is None and whole.complete
+    rng = random.Random(7)
+    for at in sorted(rng.sample(range(100, len(data) - 1), 12)):
+        p = tmp_path / "cut.mcap"
+        p.write_bytes(data[:at])
+        lf = LogFile(p)
+        n = sum(1 for _ in lf.records())
+        assert lf.cut is not None and 0 < lf.cut.read_bytes <= at == lf.cut.file_bytes
+        assert n <= n_whole and "cut short" in lf.cut.describe()
+    (tmp_path / "head.mcap").write_bytes(data[:5])
+    with pytest.raises(LogReadError, match="not an MCAP file"):
+        list(LogFile(tmp_path / "head.mcap").records())

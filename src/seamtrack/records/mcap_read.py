@@ -136,6 +136,8 @@ def _why(exc: Exception, pos: int, end: int) -> str:
         return "the file ends between records, before its footer (no summary section)"
     if name == "EndOfFile" or isinstance(exc, (struct.error, EOFError)):
         return "a record cut off by the end of the file"
+    if name == "RecordLengthLimitExceeded":  # the writer streams a chunk out, its length patched at its end
+        return "an unfinished chunk (its length runs past the end of the file)"
     if name == "CRCValidationError":
         return "a chunk that fails its CRC"
     return f"a record that cannot be read ({name}: {exc})"
