@@ -82,7 +82,8 @@ def test_a_run_on_a_folder_camera_skipping_unreadable_files_says_how_many(tmp_pa
     (frames / "01.png").write_bytes(png_bomb(40_000, 40_000))
     with VirtualMcu(SlipPlant(load_robot_config(None), profile="ideal"), clock="realtime") as mcu:
         res = CliRunner().invoke(main, ["run", "--camera", f"folder:{frames}", "--base", f"serial:{mcu.device}",
-                                        "--skip-unreadable", "--no-record", "--no-log", "--out", str(tmp_path / "o"),
+                                        "--skip-unreadable", "--controller", "continuous", "--no-record", "--no-log",
+                                        "--out", str(tmp_path / "o"),
                                         "--json"])
     assert res.exit_code == 0, res.output
     s = json.loads(res.stdout.strip().splitlines()[-1])
