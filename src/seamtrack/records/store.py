@@ -353,13 +353,15 @@ class Store:
         """One image and its readings, committed together (one transaction)."""
         c = self.conn
         c.execute("BEGIN")
+        committed = False
         try:
             c.execute(_INSERT_IMAGE, (run_id, *(image.get(k) for k in _IMAGE_COLUMNS)))
             c.executemany(_INSERT_READING, [(run_id, *(r.get(k) for k in _READING_COLUMNS)) for r in readings])
             c.execute("COMMIT")
-        except BaseException:
-            c.execute("ROLLBACK")
-            raise
+            committed = True
+        finally:
+            if not committed:  # whatever stopped it (the exception goes on): not half an image
+                c.execute("ROLLBACK")
 
     def end_run(self, run_id: int, ended: str, reason: str, summary: dict | None = None) -> None:
         self.conn.execute("UPDATE runs SET ended_utc = ?, ended = ?, reason = ?, summary = ? WHERE id = ?",
