@@ -153,7 +153,7 @@ def run_mission(camera: Camera, base: Base, controller: Controller, head: Sensor
             rec = ImageRecord(len(result.records), base.now_s() - t0, m, odom, decision, truth,
                               (tc - tv) * 1000.0, (te - tc) * 1000.0)
             result.records.append(rec)
-            seen_seam = seen_seam or getattr(m, "case", "none") != "none"
+            seen_seam = seen_seam or m.case != "none"
             if on_image is not None:
                 on_image(rec)
             if on_frame is not None:
