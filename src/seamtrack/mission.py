@@ -7,11 +7,20 @@ apart from anything the controller sees.
 
 The loop ends when the controller says the run is finished, when the seam is
 lost for good, on a link or camera fault (the wheels stopped first), when the
-camera has no more frames, or on Ctrl-C (the wheels stopped, the record kept).
+camera has no more frames, or on a stop request (the wheels stopped, the record
+kept).
+
+Stop requests come through a :class:`~seamtrack.stopping.StopSwitch` (``stop=``):
+while the loop runs, the switch has ``base.emergency_stop`` armed, so a request —
+from a signal's watcher thread, whatever this thread is blocked in — puts the stop
+on the wire at once; the loop polls the flag between its steps and ends
+``interrupted``. This loop is the one place that catches ``KeyboardInterrupt`` (for
+callers that install no signal handling): nothing else may swallow it.
 """
 
 from __future__ import annotations
 
+import contextlib
 import math
 import time
 from dataclasses import dataclass, field
@@ -24,6 +33,7 @@ from seamtrack.control.commands import Decision, Drive, Move
 from seamtrack.geometry import Pose2
 from seamtrack.robot.base import Base, LinkError, Odometry
 from seamtrack.sensor.model import SensorHead
+from seamtrack.stopping import StopSwitch
 from seamtrack.vision.measure import measure
 
 __all__ = ["MissionParams", "ImageRecord", "RunResult", "run_mission", "Controller"]
@@ -116,20 +126,32 @@ def run_mission(camera: Camera, base: Base, controller: Controller, head: Sensor
                 observer: Callable[[], Any] | None = None,
                 on_image: Callable[[ImageRecord], None] | None = None,
                 on_frame: Callable[[ImageRecord, Any], None] | None = None,
-                measure_fn: Callable = measure) -> RunResult:
+                measure_fn: Callable = measure, stop: StopSwitch | None = None) -> RunResult:
     """Run the tracking loop until it ends; never raises for a fault, Ctrl-C or a lost seam.
 
     ``observer`` (simulation only) is called at each capture and its value is
     stored beside the record; ``on_image`` is called with every record as it is
     made (progress display, the results database); ``on_frame`` with every
     record and the camera :class:`Frame` it was measured from (the run's log,
-    which keeps the pixels; the record does not).
+    which keeps the pixels; the record does not). ``stop``: the run's stop switch (module
+    notes); a request made before the call ends the run before its first image.
     """
     result = RunResult(controller=controller.name)
     t_wall = time.perf_counter()
     t0 = base.now_s()
+
+    def stopping() -> bool:
+        if stop is not None and stop.requested:
+            result.ended, result.reason = "interrupted", stop.reason
+            return True
+        return False
+
+    armed = stop.armed(base.emergency_stop) if stop is not None else contextlib.nullcontext()
+    armed.__enter__()
     try:
         while True:
+            if stopping():
+                break
             if len(result.records) >= params.max_images or base.now_s() - t0 > params.max_time_s:
                 result.ended, result.reason = "limit", "image or time limit reached"
                 break
@@ -151,6 +173,8 @@ def run_mission(camera: Camera, base: Base, controller: Controller, head: Sensor
                 on_image(rec)
             if on_frame is not None:
                 on_frame(rec, frame)
+            if stopping():
+                break
             if decision.finished or decision.lost:
                 base.stop()
                 result.ended = "finished" if decision.finished else "lost"
@@ -163,19 +187,26 @@ def run_mission(camera: Camera, base: Base, controller: Controller, head: Sensor
             else:
                 _execute(base, decision, params)
                 base.wait(params.image_time_s)
+    except KeyboardInterrupt:
+        result.ended, result.reason = "interrupted", "stopped by the operator (Ctrl-C)"
+        if stop is not None:
+            stop.request(result.reason, signum=2)
     except LinkError as exc:
         result.ended, result.reason = "fault", str(exc)
     except CameraError as exc:
         result.ended, result.reason = "fault", f"camera: {exc}"
-    except KeyboardInterrupt:
-        result.ended, result.reason = "interrupted", "stopped by the operator (Ctrl-C)"
     except Exception as exc:  # noqa: BLE001 - a bug must still stop the wheels and keep the record
         result.ended, result.reason = "fault", f"internal error: {type(exc).__name__}: {exc}"
     finally:
+        # A stop request outranks the fault it caused (a motion command refused after
+        # the emergency stop): the run ended because it was asked to.
+        if result.ended in ("", "fault"):
+            stopping()
         try:
             base.stop()
         except Exception:  # noqa: BLE001 - stopping must never hide how the run ended
             pass
+        armed.__exit__(None, None, None)
     result.sim_time_s = base.now_s() - t0
     result.wall_time_s = time.perf_counter() - t_wall
     return result

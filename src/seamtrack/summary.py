@@ -159,8 +159,8 @@ def image_rows(result: RunResult, world=None, b_mm: float = 70.0) -> list[dict]:
 
 
 def write_run_folder(folder: Path, result: RunResult, summary: dict, world=None, b_mm: float = 70.0,
-                     start_pose=None) -> list[Path]:
-    """summary.json, images.csv and the charts; returns the files written."""
+                     start_pose=None, *, charts: bool = True) -> list[Path]:
+    """summary.json, images.csv and (``charts``) the charts; returns the files written."""
     folder.mkdir(parents=True, exist_ok=True)
     written = []
     p = folder / "summary.json"
@@ -178,6 +178,8 @@ def write_run_folder(folder: Path, result: RunResult, summary: dict, world=None,
         w.writeheader()
         w.writerows(rows)
     written.append(p)
+    if not charts:
+        return written
     from seamtrack.charts import draw_run_charts
 
     readings = _readings(result, world) if world is not None else []

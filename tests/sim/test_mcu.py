@@ -193,3 +193,78 @@ def test_an_absurd_move_is_refused():
     fw = _firmware()
     (reply,) = fw.receive(P.Move(forward_mm=1e6, seq=1))
     assert isinstance(reply, P.Nack) and reply.reason == P.NackReason.BAD_VALUE
+
+
+# --- the sequence rule (docs/protocol.md section 5; issue 11 item 15) ---
+
+def _fed(fw, seconds, first_seq):
+    """Let ``seconds`` pass with a fresh HEARTBEAT every 100 ms (the ramp to rest takes 0.5 s,
+    longer than the watchdog: the host keeps feeding it, as docs/protocol.md section 7 says)."""
+    for i in range(round(seconds / 0.1)):
+        fw.receive(P.Heartbeat(seq=(first_seq + i) & 0xFFFF))
+        fw.advance(0.1)
+
+def test_a_new_payload_under_the_last_seq_is_refused_not_acknowledged():
+    """Old code: a VELOCITY 0 with the seq of the last VELOCITY 100 was ACKed and not executed."""
+    fw = _firmware()
+    fw.receive(P.Velocity(vx=100.0, seq=5))
+    fw.advance(0.2)
+    replies = fw.receive(P.Velocity(vx=0.0, seq=5))
+    assert [type(m) for m in replies] == [P.Nack] and replies[0].reason == P.NackReason.SEQUENCE
+    assert fw.sequence_refusals == 1
+
+
+def test_a_frame_re_sent_forever_does_not_feed_the_watchdog():
+    """Old code: the same VELOCITY frame re-sent every 100 ms kept the robot driving for ever."""
+    fw = _firmware()
+    frame = P.Velocity(vx=100.0, seq=9)
+    fw.receive(frame)
+    for _ in range(10):  # 1 s of repeats, each well inside the watchdog time of the last
+        fw.advance(0.1)
+        fw.receive(frame)
+    assert fw.faults & P.Fault.WATCHDOG and not fw.wheel_speeds.any()
+
+
+def test_an_older_velocity_replayed_after_a_stop_does_not_run_again():
+    fw = _firmware()
+    go = P.Velocity(vx=100.0, seq=20)
+    fw.receive(go)
+    fw.advance(0.2)
+    fw.receive(P.Stop(seq=21))
+    _fed(fw, 1.0, 22)  # ramped to rest
+    assert fw.state == P.MotorState.IDLE
+    x0 = fw.drivetrain.encoder_pose.x
+    (reply,) = fw.receive(go)  # the old frame again, e.g. a late retry
+    assert isinstance(reply, P.Nack) and reply.reason == P.NackReason.SEQUENCE
+    _fed(fw, 0.2, 100)
+    # executed, it would have driven about 6 mm in 0.2 s (300 mm/s² ramp); at rest, not one count
+    assert fw.state == P.MotorState.IDLE and abs(fw.drivetrain.encoder_pose.x - x0) < CFG.mm_per_count
+
+
+@pytest.mark.parametrize("stop_seq", [30, 29, 30 - 0x4000], ids=["same-seq", "older", "far-older"])
+def test_a_stop_is_executed_whatever_its_seq(stop_seq):
+    fw = _firmware()
+    fw.receive(P.Velocity(vx=100.0, seq=30))
+    fw.advance(0.2)
+    replies = fw.receive(P.Stop(seq=stop_seq & 0xFFFF))
+    assert any(isinstance(m, P.Ack) and m.ack_type == P.Stop.TYPE for m in replies)
+    _fed(fw, 1.0, 31)
+    assert fw.state == P.MotorState.IDLE and not fw.faults
+
+
+def test_a_repeated_stop_is_still_a_stop():
+    fw = _firmware()
+    stop = P.Stop(seq=40)
+    fw.receive(stop)
+    fw.receive(P.Velocity(vx=100.0, seq=41))
+    fw.advance(0.2)
+    fw.receive(stop)  # an old STOP frame again: it stops
+    _fed(fw, 1.0, 42)
+    assert fw.state == P.MotorState.IDLE and not fw.faults
+
+
+def test_sequence_numbers_wrap():
+    fw = _firmware()
+    fw.receive(P.Velocity(vx=50.0, seq=0xFFFF))
+    (ack,) = [m for m in fw.receive(P.Velocity(vx=60.0, seq=0)) if isinstance(m, (P.Ack, P.Nack))]
+    assert isinstance(ack, P.Ack)

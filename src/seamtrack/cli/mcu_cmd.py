@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import time
 
 import click
 
@@ -34,16 +33,18 @@ def mcu_command(robot_path: str | None, profile: str, seed: int, clock: str, dur
         mcu = VirtualMcu(SlipPlant(config, profile=profile, seed=seed), clock=clock)
     except OSError as exc:
         raise CliError(f"cannot create a pseudo-terminal: {exc}") from None
-    with mcu:
-        click.echo(mcu.device)
-        click.echo(f"virtual MCU for robot {config.name!r} ({clock} clock, {profile} slip, seed {seed}) "
-                   f"on {mcu.device}; Ctrl-C to stop", err=True)
-        try:
-            end = None if duration_s is None else time.monotonic() + duration_s
-            while end is None or time.monotonic() < end:
-                time.sleep(0.1 if end is None else min(0.1, max(0.0, end - time.monotonic())))
-        except KeyboardInterrupt:
-            pass
-        pose = mcu.plant.true_pose
-        click.echo(f"stopped; true pose x={pose.x:.1f} mm y={pose.y:.1f} mm yaw={math.degrees(pose.yaw):.2f} deg",
-                   err=True)
+    from seamtrack.stopping import StopSwitch, install_stop_signals
+
+    stop = StopSwitch()  # Ctrl-C, SIGTERM or SIGHUP end it (no KeyboardInterrupt to catch)
+    uninstall = install_stop_signals(stop)
+    try:
+        with mcu:
+            click.echo(mcu.device)
+            click.echo(f"virtual MCU for robot {config.name!r} ({clock} clock, {profile} slip, seed {seed}) "
+                       f"on {mcu.device}; Ctrl-C to stop", err=True)
+            stop.wait(duration_s)
+    finally:
+        uninstall()
+    pose = mcu.plant.true_pose
+    click.echo(f"stopped; true pose x={pose.x:.1f} mm y={pose.y:.1f} mm yaw={math.degrees(pose.yaw):.2f} deg",
+               err=True)

@@ -103,7 +103,16 @@ class _Progress:
 def run_command(world_name, controller, noise, seed, link, camera_spec, base_spec, ambient, seam, edge_break,
                 sensor_path, robot_path, out_dir, as_json, db_path, tolerances_path, record, write_log, log_every, mcap_path,
                 live, live_host, live_port) -> None:
-    """Follow a seam and measure its gap and flush (default: the reference experiment in simulation)."""
+    """Follow a seam and measure its gap and flush (default: the reference experiment in simulation).
+
+    Exit status: 0 completed and passed, 2 bad input, 3 inspection failed, 4 not completed,
+    5 fault, 128+n stopped by signal n (130 Ctrl-C, 143 SIGTERM); see docs/stopping.md."""
+    from seamtrack.stopping import StopSwitch, install_stop_signals
+
+    # First of all: from here on Ctrl-C, SIGTERM and SIGHUP stop the run cleanly (docs/stopping.md).
+    stop = StopSwitch()
+    click.get_current_context().call_on_close(install_stop_signals(stop))
+    from seamtrack.exit_codes import run_exit_code
     from seamtrack.mission import MissionParams, run_mission
     from seamtrack.summary import RunMeta, summarize, write_run_folder
     from seamtrack.vision.measure import measure
@@ -177,7 +186,7 @@ def run_command(world_name, controller, noise, seed, link, camera_spec, base_spe
             try:
                 result = run_mission(camera, base, ctl, head, params=params, observer=observer, on_image=on_image,
                                      measure_fn=functools.partial(measure, edge_break=edge_break),
-                                     on_frame=recording.on_frame)
+                                     on_frame=recording.on_frame, stop=stop)
             except BaseException:
                 recording.abort()
                 raise
@@ -194,16 +203,24 @@ def run_command(world_name, controller, noise, seed, link, camera_spec, base_spe
                    seed if simulated else None, head.image_centre_x_mm)
     summary = summarize(result, meta, world)
     summary["edge_break"] = str(edge_break)  # what the gaps were corrected for (wall to wall)
+    warning = recording.finish(result, summary)  # the wheels are stopped: the run's row is ended first
+    # After a stop request, finish quickly: the summary and the table, not the charts
+    # (seamtrack report draws them from the database). Further requests only set the flag.
+    charts = not stop.requested
     write_run_folder(out_dir, result, summary, world, head.image_centre_x_mm,
-                     start_pose=world.start if world is not None else None)
-    warning = recording.finish(result, summary)
+                     start_pose=world.start if world is not None else None, charts=charts)
+    code = run_exit_code(result.ended, recording.verdict, stop.signum if result.ended == "interrupted" else None)
     if as_json:
-        click.echo(json.dumps({**summary, **recording.describe()}))
+        click.echo(json.dumps({**summary, **recording.describe(), "verdict": recording.verdict, "exit_code": code}))
     else:
         _print_summary(summary, out_dir)
         click.echo(recording.describe_line())
     if warning:
         click.echo(f"Warning: {warning}", err=True)
+    if not charts:
+        click.echo("Note: stopped on request: the charts were not drawn (seamtrack report draws them).", err=True)
+    if code:
+        click.get_current_context().exit(code)
 
 
 def _fmt(v, unit="", nd=2):

@@ -64,6 +64,7 @@ class Recording:
 
     def __init__(self, store, run_id: int, recorder, log, db_path: Path) -> None:
         self.store, self.run_id, self.recorder, self.log, self.db_path = store, run_id, recorder, log, db_path
+        self.verdict: str | None = None  # the inspection's verdict, once finish() judged it
 
     def on_image(self, rec) -> None:
         if self.recorder is None:
@@ -116,7 +117,10 @@ class Recording:
                 warning = str(exc)
         if self.store is not None:
             self.store.end_run(self.run_id, result.ended, result.reason, summary)
-            self.store.close()
+            try:
+                self.verdict = _verdict_of(self.store, self.store.run(self.run_id))
+            finally:
+                self.store.close()
         return warning
 
 
@@ -199,6 +203,8 @@ def start_recording(*, db_path: Path | None, record: bool, tolerances_path, mcap
     store = recorder = None
     run_id = None
     db = _db(db_path)
+    if mcap_path is not None:
+        _check_writable(mcap_path)  # before the run row: a bad --mcap leaves no row behind
     polylines = _seam_polylines(world) if world is not None else None
     if record:
         store = _open(db_path, create=True)
@@ -222,13 +228,28 @@ def start_recording(*, db_path: Path | None, record: bool, tolerances_path, mcap
         try:
             log = RunLog(mcap_path, head=head, sensor_toml=sensor_text, meta=meta, tolerances=tol, live=live,
                          world_seams=polylines, image_every=log_every)
-        except ImportError as exc:
-            raise CliError(str(exc)) from None
-        except (OSError, RuntimeError) as exc:
-            raise CliError(f"cannot open the log: {exc}") from None
+        except (ImportError, OSError, RuntimeError) as exc:
+            text = str(exc) if isinstance(exc, ImportError) else f"cannot open the log: {exc}"
+            if store is not None:  # what the check above could not foresee (a live port in use): say so in the row
+                store.end_run(run_id, "error", text)
+                store.close()
+            raise CliError(text) from None
         if live is not None:
             click.echo(f"serving the run live on ws://{live[0]}:{log.port} (open it in Foxglove)", err=True)
     return Recording(store, run_id, recorder, log, db)
+
+
+def _check_writable(path: Path) -> None:
+    """CliError unless the log file can be created (its folder made, the file opened for writing)."""
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        existed = path.exists()
+        with open(path, "ab"):
+            pass
+        if not existed:
+            path.unlink()
+    except OSError as exc:
+        raise CliError(f"cannot open the log: {path}: {exc.strerror or exc}") from None
 
 
 # --- runs ----------------------------------------------------------------------------------------

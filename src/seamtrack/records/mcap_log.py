@@ -147,7 +147,7 @@ class RunLog:
         self.ctx = fg.Context()
         self.writer = None
         self.server = None
-        self.error: BaseException | None = None
+        self.error: Exception | None = None
         self.counts: dict[str, int] = {}
         if path is not None:
             path.parent.mkdir(parents=True, exist_ok=True)
@@ -198,12 +198,14 @@ class RunLog:
     # --- the mission's hook ---------------------------------------------------
     def on_frame(self, rec, frame) -> None:
         """Log one image and its record (``mission.run_mission(on_frame=...)``); a failure is kept
-        for :meth:`close` to raise, and the log stops there: it must never stop the mission."""
+        for :meth:`close` to raise, and the log stops there: it must never stop the mission.
+        Only errors are kept: a KeyboardInterrupt or SystemExit goes on to the mission's
+        stop path (docs/stopping.md), never swallowed here."""
         if self.error is not None:
             return
         try:
             self._log_image(rec, frame.image)
-        except BaseException as exc:  # noqa: BLE001 - the log must never stop the mission
+        except Exception as exc:  # noqa: BLE001 - a failing log must never stop the mission
             self.error = exc
 
     def close(self) -> None:

@@ -23,6 +23,12 @@ Semantics every implementation keeps
   :class:`MotionFault`) from the next ``move``, ``drive``, ``wait`` or
   ``wait_until_idle``; ``status``, ``odometry``, ``now_s`` and ``stop`` never
   raise because of a fault, so the mission can always stop and report.
+- ``emergency_stop`` is the one call that may come from another thread while
+  the mission's thread is inside any other call (a signal's watcher thread,
+  docs/stopping.md): it puts the stop on its way at once and latches a halt,
+  after which ``move`` and ``drive`` raise :class:`Halted`; ``stop``, ``wait``
+  and the rest still work, so the mission can let the ramp to rest run and
+  report.
 """
 
 from __future__ import annotations
@@ -36,7 +42,7 @@ import numpy as np
 from seamtrack.geometry import Pose2
 from seamtrack.robot.mecanum import MotionLimits, Twist
 
-__all__ = ["BaseState", "Odometry", "BaseStatus", "Base", "LinkError", "MotionFault", "MotionLimits",
+__all__ = ["BaseState", "Odometry", "BaseStatus", "Base", "LinkError", "MotionFault", "Halted", "MotionLimits",
            "Twist"]
 
 
@@ -48,6 +54,10 @@ class LinkError(RuntimeError):
 class MotionFault(LinkError):
     """The base is up but in a fault state (e.g. a latched controller fault, or a
     simulated robot that left the skin)."""
+
+
+class Halted(LinkError):
+    """A motion command after :meth:`Base.emergency_stop`: refused, the robot was stopped on request."""
 
 
 class BaseState(enum.Enum):
@@ -111,6 +121,12 @@ class Base(abc.ABC):
     @abc.abstractmethod
     def stop(self) -> None:
         """Ramp to rest at the deceleration limits; cancels a move. Never raises for a fault."""
+
+    @abc.abstractmethod
+    def emergency_stop(self) -> None:
+        """Stop now, from any thread, while another thread may be inside any other call;
+        never blocks on the mission's thread and never raises. Latches a halt: ``move`` and
+        ``drive`` raise :class:`Halted` from then on."""
 
     @abc.abstractmethod
     def wait(self, dt_s: float) -> None:

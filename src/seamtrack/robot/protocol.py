@@ -65,6 +65,8 @@ __all__ = [
     "Decoder",
     "DecoderStats",
     "LinkSettings",
+    "Freshness",
+    "freshness",
 ]
 
 PROTOCOL_VERSION = 1
@@ -150,6 +152,7 @@ class NackReason(enum.IntEnum):
     FAULTED = 3        #: motion refused while a fault is latched
     UNSUPPORTED = 4    #: known but not available here (SIM_STEP on hardware or a real-time clock)
     FAULT_PERSISTS = 5 #: CLEAR_FAULT refused: the cause is still present
+    SEQUENCE = 6       #: the seq repeats the last command's with other content, or is older than it
 
 
 _F32 = struct.Struct("<f")
@@ -316,6 +319,29 @@ class SimStep(Message):
     LAYOUT: ClassVar[str] = "I"
     _SPEC: ClassVar[tuple] = (("dt_us", _U32, 1),)
     dt_us: int = 0
+
+
+class Freshness(enum.Enum):
+    """What a command's seq makes it, against the last fresh command (docs/protocol.md section 5)."""
+
+    FRESH = "fresh"        #: newer than the last: execute, remember, feed the watchdog
+    REPEAT = "repeat"      #: the very frame again (a retry): answer again, do not execute
+    CONFLICT = "conflict"  #: the last seq with other content: refuse (NACK SEQUENCE)
+    STALE = "stale"        #: older than the last: refuse (NACK SEQUENCE)
+
+
+def freshness(last: "Message | None", msg: "Message") -> Freshness:
+    """Classify ``msg`` against ``last``, the last command accepted as fresh (None: none yet).
+
+    Sequence numbers are u16 and wrap: ``msg`` is newer when (seq - last seq) mod 65536 is in
+    [1, 32767]. The STOP exception (always executed) is the caller's, not this function's.
+    """
+    if last is None:
+        return Freshness.FRESH
+    d = (msg.seq - last.seq) & 0xFFFF
+    if d == 0:
+        return Freshness.REPEAT if msg == last else Freshness.CONFLICT
+    return Freshness.FRESH if d < 0x8000 else Freshness.STALE
 
 
 # --- MCU -> host ---------------------------------------------------------------------

@@ -21,12 +21,23 @@ never talks to the wrong kind of MCU by accident.
 Every command is acknowledged; one not acknowledged within
 ``ack_timeout_s`` is re-sent with the same sequence number (the MCU executes a
 repeated seq only once) up to ``retries`` times, then :class:`LinkError` is
-raised naming the port, the command and how long it waited.
+raised naming the port, the command and how long it waited. Frames go out in
+seq order (the seq is taken and the frame written under one lock), as the
+MCU's sequence rule asks (docs/protocol.md section 5).
+
+:meth:`SerialBase.emergency_stop` may be called from any thread while the
+mission's thread is inside any other call: it writes a STOP frame to the
+port's file descriptor at once, taking no lock the mission's thread may hold,
+and refuses every motion command after it. :meth:`SerialBase.close` stops and
+keeps the link fed until the wheels are at rest, so that closing never trips
+the MCU's watchdog.
 """
 
 from __future__ import annotations
 
 import enum
+import itertools
+import os
 import threading
 import time
 from dataclasses import replace
@@ -35,7 +46,7 @@ import numpy as np
 import serial
 
 from seamtrack.geometry import Pose2
-from seamtrack.robot.base import (Base, BaseState, BaseStatus, LinkError, MotionFault, Odometry,
+from seamtrack.robot.base import (Base, BaseState, BaseStatus, Halted, LinkError, MotionFault, Odometry,
                                   check_duration)
 from seamtrack.robot.config import RobotConfig
 from seamtrack.robot.mecanum import Twist, limit_twist
@@ -78,6 +89,10 @@ class SerialBase(Base):
         the host sees is at most this old).
     """
 
+    #: The longest :meth:`close` waits for the ramp to rest (the reference robot needs
+    #: max_speed / max_accel = 0.5 s).
+    close_timeout_s: float = 2.0
+
     def __init__(self, url: str, config: RobotConfig, *, mode: LinkMode | str,
                  sim_chunk_s: float = 0.01) -> None:
         try:
@@ -100,8 +115,11 @@ class SerialBase(Base):
         self._decoder = Decoder()
         self._lock = threading.RLock()
         self._cond = threading.Condition(self._lock)
-        self._write_lock = threading.Lock()
+        self._write_lock = threading.RLock()  # held from taking a seq to writing its frame
+        self._counter = itertools.count(1)  # next(...) is atomic: any thread may take a seq
         self._seq = 0
+        self._halted = False
+        self.emergency_stops = 0
         self._pending: dict[int, Ack | Nack | None] = {}
         self._error = ""
         self._closed = False
@@ -129,7 +147,13 @@ class SerialBase(Base):
     # --- opening ---
     def _handshake(self) -> None:
         try:
-            self._request(Heartbeat(), what="the opening HEARTBEAT")
+            for jump in (0x8000, 1, None):
+                reply = self._request(Heartbeat(), what="the opening HEARTBEAT", accept_nack=True)
+                if not (isinstance(reply, Nack) and reply.reason == NackReason.SEQUENCE) or jump is None:
+                    break
+                # The MCU remembers a previous session's last seq, and ours looks older
+                # (docs/protocol.md section 5): jump ahead of it.
+                self._counter = itertools.count(self._seq + jump + 1)
         except LinkError as exc:
             raise LinkError(f"no motor controller answers on {self.url!r}: {exc} — is it powered, "
                             f"connected and at {self.link.baudrate} baud?") from None
@@ -154,15 +178,48 @@ class SerialBase(Base):
             self._thread.start()
 
     # --- the wire ---
-    def _write(self, message: Message) -> None:
-        data = encode(message)
+    def _write(self, message: Message, *, stamp: bool = False) -> Message:
+        """Write one frame; with ``stamp``, give it the next seq first, under the same lock,
+        so that frames leave in seq order whichever thread sends them."""
         try:
             with self._write_lock:
-                self._port.write(data)
+                if stamp:
+                    message = self._stamp(message)
+                self._port.write(encode(message))
                 self._last_tx = time.monotonic()
         except (serial.SerialException, OSError) as exc:
             self._fail(f"the link on {self.url!r} is down: writing failed ({exc})")
             raise LinkError(self._error) from None
+        return message
+
+    def emergency_stop(self) -> None:
+        """Put a STOP on the wire now, from any thread; refuse motion commands from here on.
+
+        Takes no lock: a STOP is executed by the MCU whatever its seq (docs/protocol.md
+        section 5), and a frame it cuts into on the wire costs only that frame (its
+        delimiters resynchronise the receiver), whose retry the halt then refuses.
+        """
+        self._halted = True
+        self.emergency_stops += 1
+        if self._closed:
+            return
+        data = encode(Stop(seq=next(self._counter) & 0xFFFF))
+        try:
+            fd = self._port.fileno()
+        except (AttributeError, OSError, serial.SerialException, ValueError):
+            fd = None
+        try:
+            if fd is not None:
+                os.write(fd, data)
+            else:
+                self._port.write(data)
+        except (OSError, serial.SerialException):
+            pass  # the link is gone: the MCU's watchdog stops the wheels
+
+    @property
+    def halted(self) -> bool:
+        """True after :meth:`emergency_stop`: motion commands are refused."""
+        return self._halted
 
     def _fail(self, text: str) -> None:
         with self._cond:
@@ -234,34 +291,49 @@ class SerialBase(Base):
                 break
             if now - self._last_tx >= self.link.heartbeat_s:
                 try:
-                    self._write(self._stamp(Heartbeat()))
+                    self._write(Heartbeat(), stamp=True)
                 except LinkError:
                     break
 
     def _stamp(self, message: Message) -> Message:
-        with self._lock:
-            self._seq = (self._seq + 1) & 0xFFFF
-            return replace(message, seq=self._seq)
+        self._seq = next(self._counter) & 0xFFFF
+        return replace(message, seq=self._seq)
+
+    def _check_halt(self, message: Message) -> None:
+        if self._halted and isinstance(message, (Velocity, Move)):
+            raise Halted(f"the serial base on {self.url!r} was stopped on request: motion refused")
 
     def _request(self, message: Message, *, accept_nack: bool = False, what: str = "") -> Ack | Nack:
         """Send a command and wait for its ACK/NACK, re-sending on silence."""
         if self._error:
             raise LinkError(self._error)
-        message = self._stamp(message)
-        what = what or f"{type(message).__name__.upper()} (seq {message.seq})"
-        with self._lock:
-            self._pending[message.seq] = None
+        self._check_halt(message)
         tries = self.link.retries + 1
         reply: Ack | Nack | None = None
-        try:
-            for _ in range(tries):
+        with self._write_lock:  # seq taken, registered and written in one go: frames leave in seq order
+            message = self._stamp(message)
+            with self._lock:
+                self._pending[message.seq] = None
+            try:
                 self._write(message)
+            except LinkError:
+                with self._lock:
+                    self._pending.pop(message.seq, None)
+                raise
+        what = what or f"{type(message).__name__.upper()} (seq {message.seq})"
+        try:
+            for attempt in range(tries):
+                if attempt:
+                    self._check_halt(message)  # no motion re-sent after a stop request
+                    self._write(message)
                 reply = self._await(message.seq, time.monotonic() + self._ack_timeout)
                 if reply is not None:
                     break
         finally:
             with self._lock:
                 self._pending.pop(message.seq, None)
+        if isinstance(reply, Nack) and reply.reason == NackReason.SEQUENCE:
+            self._check_halt(message)
         if reply is None:
             if self._error:
                 raise LinkError(self._error)
@@ -437,7 +509,15 @@ class SerialBase(Base):
             pass
 
     def close(self) -> None:
+        """STOP, keep the link fed until the wheels are at rest (at most ``close_timeout_s``),
+        then close the port: going silent while the MCU still ramps down would trip its
+        watchdog and latch a fault after every session (docs/protocol.md section 7)."""
         if self._closed:
             return
         self.stop()
+        try:
+            if not self._error:
+                self.wait_until_idle(self.close_timeout_s)
+        except LinkError:
+            pass  # a fault or a dead link: nothing more to wait for
         self._shutdown()

@@ -5,7 +5,8 @@ messages and elapsed time, and returns the messages to send. It runs the
 same control loop as the simulated base (:class:`~seamtrack.sim.slip_base.DriveTrain`:
 motion controller, PWM, first-order motors, encoders) over a
 :class:`~seamtrack.sim.slip_base.SlipPlant`, plus what the link needs:
-acknowledgements, duplicate suppression, periodic reports, the watchdog and
+acknowledgements, the sequence rule (retries answered once, stale and
+conflicting frames refused, a STOP always executed), periodic reports, the watchdog and
 latched faults — docs/protocol.md is its specification.
 
 :class:`VirtualMcu` puts it on a pty (``os.openpty``) served by a thread, so
@@ -35,6 +36,7 @@ from seamtrack.robot.mecanum import MotionLimits, Twist
 from seamtrack.robot.protocol import (
     HOST_TO_MCU, Ack, Battery, ClearFault, Decoder, Fault, Heartbeat, Message, MotorState, Move, Nack,
     NackReason, Odometry, SetLimits, SimStep, Status, Stop, UnknownMessage, Velocity, encode,
+    Freshness, freshness,
 )
 from seamtrack.sim.slip_base import DriveTrain, SlipPlant
 
@@ -83,7 +85,8 @@ class Firmware:
         self.move_seq = 0
         self._tx_seq = 0
         self._silence_s = 0.0
-        self._last_cmd: tuple[int, int] | None = None
+        self._last_cmd: Message | None = None  # the last fresh command (its seq and content)
+        self.sequence_refusals = 0
         self._last_reply: list[Message] = []
         self._last_status: tuple | None = None
         self._next_report = {"odometry": 0, "status": 0, "battery": 0}
@@ -144,14 +147,20 @@ class Firmware:
                          seq=self._seq())]
         if not isinstance(msg, HOST_TO_MCU):
             return []  # our own kind of message (a loopback, a second MCU): not a command
-        if not isinstance(msg, SimStep):
-            self._silence_s = 0.0  # any valid command or heartbeat feeds the watchdog
-        key = (msg.seq, msg.TYPE)
-        if key == self._last_cmd:
+        # The sequence rule (docs/protocol.md section 5): only a fresh command is executed,
+        # remembered and feeds the watchdog; a STOP is executed whatever its seq.
+        kind = freshness(self._last_cmd, msg)
+        if kind is Freshness.REPEAT and not isinstance(msg, Stop):
             # A retry of what we just executed (our ACK was lost): answer again, do not act again.
             return [r for r in self._last_reply if isinstance(r, (Ack, Nack))]
+        if kind in (Freshness.CONFLICT, Freshness.STALE) and not isinstance(msg, Stop):
+            self.sequence_refusals += 1
+            return [self._nack(msg, NackReason.SEQUENCE)]
         out = self._execute(msg)
-        self._last_cmd, self._last_reply = key, out
+        if kind is Freshness.FRESH:
+            if not isinstance(msg, SimStep):
+                self._silence_s = 0.0  # a fresh command or heartbeat feeds the watchdog
+            self._last_cmd, self._last_reply = msg, out
         return out
 
     def _ack(self, msg: Message) -> Ack:

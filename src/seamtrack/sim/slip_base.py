@@ -83,7 +83,7 @@ from typing import Callable
 import numpy as np
 
 from seamtrack.geometry import Pose2
-from seamtrack.robot.base import (Base, BaseState, BaseStatus, MotionFault, Odometry,
+from seamtrack.robot.base import (Base, BaseState, BaseStatus, Halted, MotionFault, Odometry,
                                   check_duration)
 from seamtrack.robot.config import RobotConfig
 from seamtrack.robot.mecanum import Twist, integrate_twist, limit_twist
@@ -338,6 +338,8 @@ class SlipBase(Base):
         # the serial base does, so both bases' odometry behave alike.
         self._odom_every = max(1, round(0.01 / step_s))
         self._closed = False
+        self._halted = False  # set by emergency_stop (any thread); acted on at the next tick
+        self._halt_applied = False
 
     # --- simulation only ---
     @property
@@ -357,20 +359,34 @@ class SlipBase(Base):
         if self.plant.fault:
             raise MotionFault(f"simulated base stopped: {self.plant.fault}")
 
+    def _check_halt(self) -> None:
+        if self._halted:
+            raise Halted("the simulated base was stopped on request: motion refused")
+
     def move(self, forward_mm: float, left_mm: float, yaw: float) -> None:
         self._check()
+        self._check_halt()
         target = Twist(forward_mm, left_mm, yaw)  # validates finiteness
         self.drivetrain.move(target.vx, target.vy, target.omega)
 
     def drive(self, vx: float, vy: float, omega: float) -> None:
         self._check()
+        self._check_halt()
         self.drivetrain.controller.set_velocity(limit_twist(Twist(vx, vy, omega), self.limits,
                                                             self.config.geometry))
 
     def stop(self) -> None:
         self.drivetrain.controller.stop()
 
+    def emergency_stop(self) -> None:
+        """Simulated time passes only on the mission's thread: the stop takes effect before
+        the next tick, so no simulated time passes between the request and the ramp."""
+        self._halted = True
+
     def _tick(self) -> None:
+        if self._halted and not self._halt_applied:
+            self.drivetrain.controller.stop()
+            self._halt_applied = True
         self.drivetrain.step(self.step_s)
         self._ticks += 1
         if self._ticks % self._odom_every == 0 or self.plant.fault:
