@@ -183,3 +183,97 @@ def test_odometry_time_survives_the_mcu_clock_wrapping(lockstep):
     t0 = base.odometry().t_s
     base.wait(0.1)
     assert base.odometry().t_s - t0 == pytest.approx(0.1, abs=0.011)
+
+
+# --- stopping and closing (issue 11 items 1, 14, 15) ---
+
+def _tap(mcu):
+    seen: list[tuple[float, object]] = []
+    mcu.on_receive = lambda t, m: seen.append((t, m))
+    return seen
+
+
+@pytest.mark.timeout(20)
+def test_an_emergency_stop_from_another_thread_reaches_the_mcu_while_the_mission_thread_steps(lockstep):
+    """The mission's thread is inside wait() (exchanging SIM_STEPs) when another thread asks
+    for the stop: the STOP goes out at once, motion is refused after it, the wheels come to rest."""
+    import threading
+
+    from seamtrack.robot.base import Halted
+    from seamtrack.robot.protocol import Stop, Velocity
+
+    base, mcu = lockstep
+    seen = _tap(mcu)
+    base.drive(100.0, 0.0, 0.0)
+    threading.Timer(0.05, base.emergency_stop).start()
+    base.wait(1.0)  # 1 s of simulated time; the STOP lands somewhere inside it
+    stops = [t for t, m in seen if isinstance(m, Stop)]
+    assert stops, "no STOP reached the MCU"
+    assert not [m for t, m in seen if isinstance(m, Velocity) and t > stops[0]]
+    with pytest.raises(Halted):
+        base.drive(50.0, 0.0, 0.0)
+    with pytest.raises(Halted):
+        base.move(10.0, 0.0, 0.0)
+    base.wait(1.0)  # the ramp to rest (0.5 s), fed by heartbeats
+    assert base.status().state is BaseState.IDLE and not mcu.firmware.faults
+
+
+@pytest.mark.timeout(20)
+def test_an_emergency_stop_is_written_while_the_mission_thread_is_blocked_in_hardware_mode():
+    import threading
+
+    from seamtrack.robot.protocol import Stop
+
+    with VirtualMcu(SlipPlant(CFG, profile="ideal"), clock="realtime") as mcu:
+        seen = _tap(mcu)
+        with SerialBase(mcu.device, CFG, mode=LinkMode.HARDWARE) as base:
+            base.drive(100.0, 0.0, 0.0)
+            t_asked = []
+            timer = threading.Timer(0.2, lambda: (t_asked.append(time.monotonic()), base.emergency_stop()))
+            timer.start()
+            base.wait(1.0)  # blocked here all along
+            timer.join()
+            stops = [t for t, m in seen if isinstance(m, Stop) and t >= t_asked[0]]
+            assert stops and stops[0] < t_asked[0] + 1.0  # long before this wait() returned
+            assert base.halted
+
+
+@pytest.mark.timeout(20)
+def test_closing_waits_for_the_ramp_so_the_watchdog_does_not_trip():
+    """Old code: close() sent STOP and went silent while the MCU still ramped down; 250 ms later
+    the watchdog braked and latched a fault, after every run on the robot's code path."""
+    with VirtualMcu(SlipPlant(CFG, profile="ideal"), clock="realtime") as mcu:
+        base = SerialBase(mcu.device, CFG, mode=LinkMode.HARDWARE)
+        base.drive(CFG.limits.max_speed_mm_s, 0.0, 0.0)
+        base.wait(0.6)  # at full speed: the ramp to rest takes max_speed / max_accel = 0.5 s
+        base.close()
+        time.sleep(CFG.link.watchdog_s + 0.5)  # what the watchdog would need to trip after a silent close
+        with mcu.locked():
+            assert not mcu.firmware.faults, mcu.firmware.faults
+            assert mcu.firmware.state is not None and not mcu.firmware.drivetrain.busy
+
+
+@pytest.mark.timeout(20)
+def test_a_lockstep_close_leaves_the_robot_at_rest():
+    plant = SlipPlant(CFG, profile="ideal")
+    with VirtualMcu(plant, clock="lockstep") as mcu:
+        base = SerialBase(mcu.device, CFG, mode=LinkMode.LOCKSTEP)
+        base.drive(CFG.limits.max_speed_mm_s, 0.0, 0.0)
+        base.wait(0.6)
+        base.close()
+        with mcu.locked():
+            assert not mcu.firmware.drivetrain.busy and not mcu.firmware.faults
+
+
+@pytest.mark.timeout(20)
+def test_a_host_opens_even_when_the_mcu_remembers_a_later_seq_from_a_previous_session():
+    from seamtrack.robot.protocol import Heartbeat
+
+    with VirtualMcu(SlipPlant(CFG, profile="ideal"), clock="lockstep") as mcu:
+        for last in (2, 40_000, 0x8001):
+            with mcu.locked():  # a previous host's last command was `last`
+                mcu.firmware._last_cmd = None
+                mcu.firmware.receive(Heartbeat(seq=last))
+            with SerialBase(mcu.device, CFG, mode=LinkMode.LOCKSTEP) as base:
+                base.move(10.0, 0.0, 0.0)
+                assert base.wait_until_idle(5.0)

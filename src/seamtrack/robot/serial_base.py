@@ -149,11 +149,14 @@ class SerialBase(Base):
         try:
             for jump in (0x8000, 1, None):
                 reply = self._request(Heartbeat(), what="the opening HEARTBEAT", accept_nack=True)
-                if not (isinstance(reply, Nack) and reply.reason == NackReason.SEQUENCE) or jump is None:
+                if not (isinstance(reply, Nack) and reply.reason == NackReason.SEQUENCE):
                     break
-                # The MCU remembers a previous session's last seq, and ours looks older
-                # (docs/protocol.md section 5): jump ahead of it.
-                self._counter = itertools.count(self._seq + jump + 1)
+                if jump is None:
+                    raise LinkError(f"the motor controller on {self.url!r} refuses every sequence number")
+                # The MCU remembers a previous session's last seq, and ours looks older or the
+                # same (docs/protocol.md section 5): half the circle ahead is fresh (or, from a
+                # conflict, the next one is).
+                self._counter = itertools.count(self._seq + jump)
         except LinkError as exc:
             raise LinkError(f"no motor controller answers on {self.url!r}: {exc} — is it powered, "
                             f"connected and at {self.link.baudrate} baud?") from None

@@ -263,6 +263,9 @@ class VirtualMcu:
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self.muted = False  # test hook: a hung MCU that reads but never answers
+        #: observer hook (tests, benchmarks): called on the MCU's thread with (monotonic time the
+        #: bytes were read, message) for every frame decoded, before the firmware handles it
+        self.on_receive = None
         self.bytes_dropped = 0
 
     @property
@@ -324,6 +327,7 @@ class VirtualMcu:
             try:
                 ready, _, _ = select.select([self._master], [], [], timeout)
                 data = os.read(self._master, 4096) if ready else b""
+                t_read = time.monotonic()
             except BlockingIOError:
                 data = b""
             except OSError as exc:
@@ -334,6 +338,8 @@ class VirtualMcu:
             out: list[Message] = []
             with self._lock:
                 for msg in self._decoder.feed(data):
+                    if self.on_receive is not None:
+                        self.on_receive(t_read, msg)
                     out += fw.receive(msg)
                 if self.clock == "realtime":
                     now = time.monotonic()
