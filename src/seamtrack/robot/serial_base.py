@@ -315,6 +315,10 @@ class SerialBase(Base):
         reply: Ack | Nack | None = None
         with self._write_lock:  # seq taken, registered and written in one go: frames leave in seq order
             message = self._stamp(message)
+            # Checked again once the seq is taken: an emergency STOP takes its seq after setting
+            # the halt, so a motion command numbered after the STOP always sees the halt here,
+            # and one numbered before it is stale at the MCU if it arrives after the STOP.
+            self._check_halt(message)
             with self._lock:
                 self._pending[message.seq] = None
             try:
