@@ -232,3 +232,43 @@ def test_a_fault_in_the_first_capture_still_stops_the_base():
                              observer=rig.observer)
     assert result.ended == "fault" and result.records == []
     assert base.calls == ["stop"]
+
+
+# --- stop requests (issue 11 items 1, 3) ----------------------------------------------------------
+
+@pytest.mark.parametrize("link", ["direct", "serial"])
+def test_a_stop_request_while_an_image_is_logged_ends_the_run_and_stops_the_wheels(link):
+    """The request comes from inside the log's hook (where a Ctrl-C was once swallowed): the
+    emergency stop acts at once, the loop ends at its next check, the images so far are kept."""
+    from seamtrack.stopping import StopSwitch
+
+    stop = StopSwitch()
+
+    def on_frame(rec, frame):
+        if rec.index == 4:
+            stop.request("test: stop while logging")
+
+    with build_sim_rig(WORLD, HEAD, ROBOT, noise="realistic", seed=1, link=link) as rig:
+        base = SpyBase(rig.base)
+        result = run_mission(rig.camera, base, DriveForward(), HEAD, observer=rig.observer, on_frame=on_frame,
+                             stop=stop)
+        assert result.ended == "interrupted" and result.reason == "test: stop while logging"
+        assert [r.index for r in result.records] == list(range(5))
+        # no motion command after the request: the last drive came before image 4 was logged
+        assert base.calls.count("drive") == 4 and base.calls[-1] == "stop"
+        rig.base.wait(1.0)  # the ramp to rest
+        p0 = rig.plant.true_pose
+        rig.base.wait(1.0)
+        assert _dxy(p0, rig.plant.true_pose) < 1e-3
+
+
+def test_a_stop_requested_before_the_mission_never_moves_the_robot():
+    from seamtrack.stopping import StopSwitch
+
+    stop = StopSwitch()
+    stop.request("asked during set-up")
+    with build_sim_rig(WORLD, HEAD, ROBOT, noise="ideal", seed=1) as rig:
+        base = SpyBase(rig.base)
+        result = run_mission(rig.camera, base, DriveForward(), HEAD, observer=rig.observer, stop=stop)
+    assert result.ended == "interrupted" and result.records == []
+    assert "drive" not in base.calls and "move" not in base.calls
