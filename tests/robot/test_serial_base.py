@@ -195,21 +195,30 @@ def _tap(mcu):
 
 @pytest.mark.timeout(20)
 def test_an_emergency_stop_from_another_thread_reaches_the_mcu_while_the_mission_thread_steps(lockstep):
-    """The mission's thread is inside wait() (exchanging SIM_STEPs) when another thread asks
-    for the stop: the STOP goes out at once, motion is refused after it, the wheels come to rest."""
-    import threading
-
+    """The mission's thread is inside wait() (exchanging SIM_STEPs) when another thread (here the
+    MCU's own, at its 20th SIM_STEP: deterministic) asks for the stop: the STOP goes out at
+    once, no motion command follows it, motion is refused after it, the wheels come to rest."""
     from seamtrack.robot.base import Halted
-    from seamtrack.robot.protocol import Stop, Velocity
+    from seamtrack.robot.protocol import SimStep, Stop, Velocity
 
     base, mcu = lockstep
-    seen = _tap(mcu)
+    seen: list[tuple[int, object]] = []
+    steps = {"n": 0}
+
+    def tap(t, m):
+        seen.append(m)
+        if isinstance(m, SimStep):
+            steps["n"] += 1
+            if steps["n"] == 20:
+                base.emergency_stop()
+
+    mcu.on_receive = tap
     base.drive(100.0, 0.0, 0.0)
-    threading.Timer(0.05, base.emergency_stop).start()
-    base.wait(1.0)  # 1 s of simulated time; the STOP lands somewhere inside it
-    stops = [t for t, m in seen if isinstance(m, Stop)]
-    assert stops, "no STOP reached the MCU"
-    assert not [m for t, m in seen if isinstance(m, Velocity) and t > stops[0]]
+    base.wait(1.0)  # 100 SIM_STEPs; the STOP lands after the 20th
+    kinds = [type(m) for m in seen]
+    assert Stop in kinds, "no STOP reached the MCU"
+    assert Velocity not in kinds[kinds.index(Stop):]
+    assert kinds.index(Stop) < len(kinds) - 50  # it went out while wait() was still stepping
     with pytest.raises(Halted):
         base.drive(50.0, 0.0, 0.0)
     with pytest.raises(Halted):
