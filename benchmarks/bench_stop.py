@@ -67,6 +67,12 @@ _WORKER = textwrap.dedent(r'''
     install_stop_signals(StopSwitch())  # a signal that lands between runs is harmless
     phases = {}
     real_init, real_close, real_run = serial_base.SerialBase.__init__, serial_base.SerialBase.close, mission.run_mission
+    real_estop = serial_base.SerialBase.emergency_stop
+
+    def estop(self):
+        t = time.monotonic()
+        real_estop(self)
+        phases.setdefault("estop_written", []).append((t, time.monotonic()))
 
     def init(self, *a, **k):
         real_init(self, *a, **k)
@@ -86,6 +92,7 @@ _WORKER = textwrap.dedent(r'''
             phases["mission_end"] = time.monotonic()
 
     serial_base.SerialBase.__init__, serial_base.SerialBase.close, mission.run_mission = init, close, run
+    serial_base.SerialBase.emergency_stop = estop
     device, frames, work = sys.argv[1], sys.argv[2], Path(sys.argv[3])
     print(json.dumps({"ready": True}), flush=True)
     for line in sys.stdin:
@@ -228,7 +235,9 @@ def main() -> None:
         open_s = sorted(p["base_closed"] - p["base_open"] for p in ph)[len(ph) // 2]
         whole = sorted(p["done"] - p["start"] for p in ph)[len(ph) // 2]
 
-        latencies, results = [], []
+        latencies, results, to_call, to_mcu = [], [], [], []
+        ended_counts: dict[str, int] = {}
+        other_reasons: list[str] = []
         counts = {"moving": 0, "idle": 0, "not_sent": 0}
         problems: list[dict] = []
         while len(results) < args.signals:
@@ -259,11 +268,20 @@ def main() -> None:
                      "closing" if t_sig < p.get("base_closed", 1e18) else "writing")
             rec = {"signal": signal.Signals(signum).name, "phase": phase, "moving": moving,
                    "code": done["code"], "ended": done["ended"], "summary": done["summary"]}
+            ended_counts[done["ended"] or "open"] = ended_counts.get(done["ended"] or "open", 0) + 1
+            if done["ended"] not in ("interrupted", None) and len(other_reasons) < 5:
+                other_reasons.append(f"{phase}: {done['ended']}: {done.get('reason')}")
             if moving:
                 counts["moving"] += 1
                 rec["latency_ms"] = (first_stop[0] - t_sig) * 1000.0 if first_stop else None
                 if first_stop:
                     latencies.append(rec["latency_ms"])
+                    # where the time went: signal -> the worker's watcher calls emergency_stop, and
+                    # the frame written -> read by the MCU's thread (here, on the same loaded machine)
+                    calls = [c for c in p.get("estop_written", []) if c[0] >= t_sig]
+                    if calls:
+                        to_call.append((calls[0][0] - t_sig) * 1000.0)
+                        to_mcu.append((first_stop[0] - calls[0][1]) * 1000.0)
             else:
                 counts["idle"] += 1
             expected_code = (128 + signum) if done["ended"] == "interrupted" else None
@@ -287,6 +305,12 @@ def main() -> None:
         "by_phase": by_phase,
         "latency_ms": {"median": _pct(latencies, 0.5), "p95": _pct(latencies, 0.95), "p99": _pct(latencies, 0.99),
                        "max": max(latencies) if latencies else None},
+        "latency_split_ms": {
+            "signal_to_emergency_stop_call": {"median": _pct(to_call, 0.5), "p95": _pct(to_call, 0.95),
+                                              "max": max(to_call) if to_call else None},
+            "frame_written_to_read_by_mcu": {"median": _pct(to_mcu, 0.5), "p95": _pct(to_mcu, 0.95),
+                                             "max": max(to_mcu) if to_mcu else None}},
+        "runs_ended": ended_counts, "other_endings": other_reasons,
         "bound_ms": BOUND_MS, "within_bound": bool(latencies) and max(latencies) <= BOUND_MS,
         "motion_executable_after_stop": sum(p.get("motion_after_signal", 0) for p in problems),
         "late_motion_refused_as_stale": counts.get("late_motion_refused_as_stale", 0),
