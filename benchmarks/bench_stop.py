@@ -312,6 +312,7 @@ def main() -> None:
                                              "max": max(to_mcu) if to_mcu else None}},
         "runs_ended": ended_counts, "other_endings": other_reasons,
         "bound_ms": BOUND_MS, "within_bound": bool(latencies) and max(latencies) <= BOUND_MS,
+        "over_bound": sum(v > BOUND_MS for v in latencies),
         "motion_executable_after_stop": sum(p.get("motion_after_signal", 0) for p in problems),
         "late_motion_refused_as_stale": counts.get("late_motion_refused_as_stale", 0),
         "runs_with_a_problem": len(problems), "problems": problems[:10],
