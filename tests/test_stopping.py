@@ -154,8 +154,9 @@ def test_the_log_lets_a_keyboard_interrupt_through():
     """Issue 11 item 1: RunLog.on_frame turned a Ctrl-C into a 'log error' and the robot drove on."""
     from seamtrack.records.mcap_log import RunLog
 
-    log = RunLog.__new__(RunLog)
+    log = RunLog.__new__(RunLog)  # no file: only the hook's error handling is under test
     log.error = None
+    log._lock = threading.Lock()
 
     def interrupted(rec, image):
         raise KeyboardInterrupt
