@@ -85,7 +85,7 @@ def test_a_run_on_a_folder_camera_skipping_unreadable_files_says_how_many(tmp_pa
                                         "--skip-unreadable", "--controller", "continuous", "--no-record", "--no-log",
                                         "--out", str(tmp_path / "o"),
                                         "--json"])
-    assert res.exit_code == 0, res.output
+    assert res.exit_code == 4, res.output  # the folder ran out of frames: not completed (docs/stopping.md)
     s = json.loads(res.stdout.strip().splitlines()[-1])
     assert s["images"] == 2
     assert s["camera_skipped"]["files"] == 1 and "01.png" in s["camera_skipped"]["first"][0]
