@@ -11,7 +11,13 @@ Stages (each timed in :attr:`Measurement.timing`):
 4. ``lines`` — crossings joined into seam lines, their direction followed in
    the ambient image (:mod:`seamtrack.vision.ambient`), θ, offsets, gap; then
    the dark lines of the ambient image that no stripe crosses, and the
-   corners where one line stops and another leaves.
+   corners where one line stops and another leaves;
+5. ``gate`` (timed with ``lines``) — the crossing gate
+   (:mod:`seamtrack.vision.gate`): a crossing whose figures no laser
+   falling into a real gap can give on this head (outside the height
+   window, panels that are no surfaces, a break the ambient light shows
+   bright) is refused, into :attr:`Measurement.refused`; only what passes
+   counts toward the case and is a reading.
 
 The case follows DESIGN.md section 3 and is decided by the STRIPES alone:
 ``double`` where some stripe crosses two or more seam lines, ``single`` where
@@ -55,6 +61,7 @@ import numpy as np
 from seamtrack.sensor.model import SensorHead
 from seamtrack.vision.ambient import AmbientLine, ambient_level, fan_direction, find_dark_lines, trace_dark_line
 from seamtrack.vision.calib import vision_geometry
+from seamtrack.vision.gate import CrossingGate, apply_gate
 from seamtrack.vision.profile import Profile, make_profile
 from seamtrack.vision.seam import SHARP, CrossingQuality, EdgeBreak, StripeCrossing, _med, find_crossings, gap_across
 from seamtrack.vision.stripes import extract_stripe
@@ -313,6 +320,9 @@ class Measurement:
     timing : Timing
     ambient_level : float
         Median brightness of the frame (DN): whether ambient evidence was there.
+    refused : tuple of (Crossing, str)
+        Crossings the stages found that the crossing gate refused, with why
+        (:mod:`seamtrack.vision.gate`): not counted anywhere, kept for the log.
     """
 
     case: str
@@ -322,6 +332,7 @@ class Measurement:
     timing: Timing = field(default_factory=Timing, repr=False)
     ambient_level: float = 0.0
     corners: tuple[Corner, ...] = ()
+    refused: tuple = ()
 
     def __bool__(self) -> bool:
         return self.case != "none"
@@ -342,6 +353,8 @@ class Measurement:
             out["corners"] = [c.to_json() for c in self.corners]
         if self.reason:
             out["reason"] = self.reason
+        if self.refused:
+            out["refused"] = [dict(c.to_json(), why=why) for c, why in self.refused]
         out["timing_ms"] = self.timing.to_json()
         return out
 
@@ -425,9 +438,11 @@ def measure(image: np.ndarray, head: SensorHead, *, use_ambient: bool = True,
     t3 = time.perf_counter()
 
     def done(case, seams, reason="", level=0.0, corners=()):
+        m = Measurement(case, tuple(seams), reason, logs, Timing(), level, tuple(corners))
+        # the last stage: only crossings a laser falling into a real gap can give are kept
+        m = apply_gate(m, image, head, CrossingGate(float(z_min_mm), float(z_max_mm)))
         t4 = time.perf_counter()
-        return Measurement(case, tuple(seams), reason, logs,
-                           Timing(t1 - t0, t2 - t1, t3 - t2, t4 - t3, t4 - t0), level, tuple(corners))
+        return replace(m, timing=Timing(t1 - t0, t2 - t1, t3 - t2, t4 - t3, t4 - t0))
 
     if all(p.n_lit == 0 for p in profiles):
         return done("none", (), _why_no_laser(image, max_value))
