@@ -10,14 +10,40 @@ from __future__ import annotations
 
 import math
 import tomllib
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-__all__ = ["ConfigError", "Section", "load_toml"]
+__all__ = ["ConfigError", "Problem", "Section", "load_toml", "raise_problems"]
 
 
 class ConfigError(ValueError):
     """A configuration or world file that cannot be used; the message says why."""
+
+
+@dataclass(frozen=True)
+class Problem:
+    """One thing wrong with a loaded object, by the file's own field name
+    (``seam[0].points_mm``, ``camera.cx``) and what is wrong with it.
+
+    The whole-object checks (``check_head``, ``check_world``) return these, so
+    that a loader, a schema or a CLI can report them as it likes.
+    """
+
+    field: str
+    message: str
+
+    def __str__(self) -> str:
+        return f"{self.field}: {self.message}"
+
+
+def raise_problems(label: str, problems) -> None:
+    """Raise a :class:`ConfigError` for the first problem (``label: field: message``),
+    saying how many more there are; do nothing when there are none."""
+    problems = list(problems)
+    if problems:
+        more = f" (and {len(problems) - 1} more problem{'s' if len(problems) > 2 else ''})" if len(problems) > 1 else ""
+        raise ConfigError(f"{label}: {problems[0]}{more}")
 
 
 def load_toml(path: str | Path, *, text: str | None = None) -> "Section":

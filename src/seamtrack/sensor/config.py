@@ -6,7 +6,8 @@ import math
 from importlib import resources
 from pathlib import Path
 
-from seamtrack.configfile import ConfigError, load_toml
+from seamtrack.configfile import ConfigError, load_toml, raise_problems
+from seamtrack.sensor.checks import check_head
 from seamtrack.sensor.model import Camera, LaserPlane, SensorHead, camera_looking_down
 
 __all__ = ["load_sensor_config", "default_sensor_path", "default_sensor_text", "ConfigError"]
@@ -80,6 +81,8 @@ def load_sensor_config(path: str | Path | None) -> SensorHead:
         sec.finish()
     doc.finish()
     try:
-        return SensorHead(camera=camera, T_base_cam=T_base_cam, lasers=tuple(lasers), name=name)
+        head = SensorHead(camera=camera, T_base_cam=T_base_cam, lasers=tuple(lasers), name=name)
     except ValueError as exc:
         raise ConfigError(f"{doc.error('laser', str(exc))}") from None
+    raise_problems(doc._label, check_head(head))  # the head as a whole (sensor/checks.py)
+    return head

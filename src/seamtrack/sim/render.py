@@ -124,13 +124,15 @@ class Renderer:
         self._vignette = _vignetting(cam, self.noise.vignetting) if self.noise.vignetting > 0 else None
         self._texture = _texture(world.skin.texture_seed, world.skin.texture)
         self._ripples = {l.name: _ripple(self.rng, self.noise.power_ripple) for l in self.true_head.lasers}
-        self._gap_tables = [self._table(s.gap, s.length) for s in world.seams]
-        self._flush_tables = [self._table(s.flush, s.length) for s in world.seams]
 
     @staticmethod
-    def _table(var, length: float):
-        s = np.arange(0.0, length + 2.0, 1.0, dtype=np.float32)
-        return s, var(s).astype(np.float32)
+    def _along(var, s: np.ndarray) -> np.ndarray:
+        """A seam's gap or flush at arc lengths ``s`` (float32): sampled every millimetre over
+        the stretch in view only and interpolated, so the cost follows the view, not the seam."""
+        if s.size == 0:
+            return np.zeros(0, np.float32)
+        grid = np.arange(math.floor(float(s.min())), math.floor(float(s.max())) + 2.0, 1.0, dtype=np.float32)
+        return np.interp(s, grid, var(grid).astype(np.float32)).astype(np.float32)
 
     # ------------------------------------------------------------------
     def camera_pose(self, pose: Pose2) -> Rigid3:
@@ -177,13 +179,13 @@ class Renderer:
                 continue
             d = fld.distance[idx]
             sk = fld.s[idx]
-            g = np.interp(sk, *self._gap_tables[k]).astype(np.float32)
+            g = self._along(seam.gap, sk)
             ek = np.abs(d) - 0.5 * g
             drop, _ = seam.edge.drop(np.maximum(ek, 0.0))
             if edges_only:
                 h[idx] = -drop
             else:
-                f = np.interp(sk, *self._flush_tables[k]).astype(np.float32)
+                f = self._along(seam.flush, sk)
                 h[idx] = np.where(d < 0, 0.5 * f, -0.5 * f) - drop
             shade[idx], gap[idx] = seam.edge.pixel_shade(ek, float(fp))
         return h, shade, gap

@@ -153,8 +153,10 @@ def truth_at(world: World, head: SensorHead, pose: Pose2, *, b_mm: float | None 
     for las in head.lasers:
         trace = stripe_trace(world, T_wb, las)
         trace_b = T_bw.apply(trace)
+        lo, hi = trace[:, :2].min(axis=0), trace[:, :2].max(axis=0)
         for k, seam in enumerate(world.seams):
-            for piece in seam.pieces:
+            for i in seam.pieces_near((lo[0], lo[1], hi[0], hi[1]), 1.0):
+                piece = seam.pieces[i]
                 for fi, s in _intersections(trace[:, :2], piece):
                     i = int(fi)
                     frac = fi - i

@@ -16,11 +16,13 @@ This module is simulation only: ground truth lives here.
 
 from __future__ import annotations
 
+import bisect
 import math
 from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
+import shapely
 
 from seamtrack.geometry import Pose2, Rigid3
 
@@ -43,7 +45,11 @@ class Variation:
     terms: tuple[tuple[float, float, float], ...] = ()
 
     def __post_init__(self) -> None:
-        for a, lam, _ in self.terms:
+        if not math.isfinite(self.mean):
+            raise ValueError("variation mean must be a finite number")
+        for a, lam, ph in self.terms:
+            if not (math.isfinite(a) and math.isfinite(lam) and math.isfinite(ph)):
+                raise ValueError("variation amplitude, wavelength and phase must be finite numbers")
             if not lam > 0:
                 raise ValueError("variation wavelength must be positive")
         object.__setattr__(self, "terms", tuple(tuple(float(v) for v in t) for t in self.terms))
@@ -349,12 +355,29 @@ class Seam:
         edges = [0.0] + bounds + [self.length]
         return edges[leg], edges[leg + 1]
 
+    @cached_property
+    def _piece_ends(self) -> list[float]:
+        return [p.s0 + p.length for p in self.pieces]
+
+    @cached_property
+    def _piece_index(self) -> shapely.STRtree:
+        """An R-tree of the pieces' bounding boxes: which pieces are near a place is a
+        query whose cost does not grow with the seam's length."""
+        boxes = np.array([p.bbox() for p in self.pieces], dtype=float)
+        return shapely.STRtree(shapely.box(boxes[:, 0], boxes[:, 1], boxes[:, 2], boxes[:, 3]))
+
+    def pieces_near(self, box: tuple[float, float, float, float], margin_mm: float = 0.0) -> list[int]:
+        """Indices (in travel order) of the pieces whose bounding box, grown by ``margin_mm``,
+        meets ``box`` (x0, y0, x1, y1)."""
+        x0, y0, x1, y1 = box
+        hits = self._piece_index.query(shapely.box(x0 - margin_mm, y0 - margin_mm, x1 + margin_mm,
+                                                   y1 + margin_mm))
+        return sorted(int(i) for i in hits)
+
     def piece_at(self, s: float):
         s = s % self.length if self.closed else min(max(s, 0.0), self.length)
-        for p in self.pieces:
-            if s <= p.s0 + p.length + 1e-9:
-                return p, s
-        return self.pieces[-1], s
+        k = bisect.bisect_left(self._piece_ends, s - 1e-9)
+        return self.pieces[min(k, len(self.pieces) - 1)], s
 
     def point_at(self, s: float) -> np.ndarray:
         p, s = self.piece_at(s)
@@ -542,11 +565,9 @@ class World:
         seam_idx = np.full(px.shape, -1, dtype=np.int16)
         for k, seam in enumerate(self.seams):
             normals = seam.vertex_normals
-            for piece, (n0, n1) in zip(seam.pieces, normals):
-                if near is not None:
-                    bx0, by0, bx1, by1 = piece.bbox()
-                    if bx1 < near[0] - 20 or bx0 > near[2] + 20 or by1 < near[1] - 20 or by0 > near[3] + 20:
-                        continue
+            which = range(len(seam.pieces)) if near is None else seam.pieces_near(near, 20.0)
+            for i in which:
+                piece, (n0, n1) = seam.pieces[i], normals[i]
                 d, s, on, t = piece.field(px, py)
                 unsigned = np.abs(d)
                 sgn = d

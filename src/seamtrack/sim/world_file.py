@@ -13,9 +13,10 @@ from pathlib import Path
 
 import numpy as np
 
-from seamtrack.configfile import ConfigError, Section, load_toml
+from seamtrack.configfile import ConfigError, Section, load_toml, raise_problems
 from seamtrack.geometry import Pose2
 from seamtrack.sim.world import EdgeProfile, RivetRow, Seam, Skin, Variation, World
+from seamtrack.sim.world_checks import MAX_VERTICES, MIN_WAVELENGTH_MM, check_world
 
 __all__ = ["builtin_worlds", "load_world", "parse_world", "ConfigError"]
 
@@ -52,8 +53,11 @@ def _variation(sec: Section, key: str, default_mean: float) -> Variation:
         if (not isinstance(t, list) or len(t) != 3
                 or not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in t)):
             raise v.error(f"variation[{i}]", "expected [amplitude_mm, wavelength_mm, phase_deg]")
-        if not t[1] > 0:
-            raise v.error(f"variation[{i}]", "wavelength_mm must be positive")
+        if not all(math.isfinite(x) for x in t):
+            raise v.error(f"variation[{i}]", f"expected finite numbers, got {t!r}")
+        if not t[1] >= MIN_WAVELENGTH_MM:
+            raise v.error(f"variation[{i}]", f"wavelength_mm must be at least {MIN_WAVELENGTH_MM:g} mm "
+                                             f"(gap and flush vary slowly along a seam), got {t[1]!r}")
         terms.append((float(t[0]), float(t[1]), math.radians(float(t[2]))))
     v.finish()
     return Variation(mean, tuple(terms))
@@ -86,6 +90,8 @@ def parse_world(doc: Section) -> World:
     for sec in doc.tables("seam"):
         sname = sec.string("name", f"seam{len(seams) + 1}")
         points = sec.points("points_mm", min_count=2)
+        if len(points) > MAX_VERTICES:
+            raise sec.error("points_mm", f"at most {MAX_VERTICES} vertices, got {len(points)}")
         closed = sec.boolean("closed", False)
         raw_fillet = sec._get("fillet_mm", 0.0, False)
         if isinstance(raw_fillet, list):
@@ -120,7 +126,9 @@ def parse_world(doc: Section) -> World:
         st.finish()
     doc.finish()
     try:
-        return World(name=name, skin=skin, seams=tuple(seams), rivets=tuple(rivets), start=start,
-                     description=description)
+        world = World(name=name, skin=skin, seams=tuple(seams), rivets=tuple(rivets), start=start,
+                      description=description)
     except ValueError as exc:
         raise ConfigError(f"{doc._label}: {exc}") from None
+    raise_problems(doc._label, check_world(world))
+    return world

@@ -58,6 +58,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from seamtrack.sensor.checks import window_problems
 from seamtrack.sensor.model import SensorHead
 from seamtrack.vision.ambient import AmbientLine, ambient_level, fan_direction, find_dark_lines, trace_dark_line
 from seamtrack.vision.calib import vision_geometry
@@ -380,6 +381,26 @@ def _check_image(image, head: SensorHead) -> np.ndarray:
     return image
 
 
+# The widest break along a stripe find_crossings takes for a gap (mm).
+_MAX_BREAK_MM = 36.0
+
+
+def _check_window(head: SensorHead, z_min_mm, z_max_mm, min_gap_mm) -> None:
+    """ValueError, saying which and why, for a height window or narrowest gap that cannot be."""
+    for name, v in (("z_min_mm", z_min_mm), ("z_max_mm", z_max_mm), ("min_gap_mm", min_gap_mm)):
+        if isinstance(v, bool) or not isinstance(v, (int, float, np.floating, np.integer)) or not math.isfinite(v):
+            raise ValueError(f"{name} must be a finite number, got {v!r}")
+    if not z_min_mm <= 0.0 <= z_max_mm or not z_max_mm > z_min_mm:
+        raise ValueError(f"the height window z_min_mm..z_max_mm ({z_min_mm:g}..{z_max_mm:g}) must hold the "
+                         "nominal skin (z = 0) with z_min_mm < z_max_mm")
+    if not 0.0 < min_gap_mm < _MAX_BREAK_MM:
+        raise ValueError(f"min_gap_mm must be above 0 and below {_MAX_BREAK_MM:g} mm, got {min_gap_mm!r}")
+    problems = window_problems(head, float(z_min_mm), float(z_max_mm), None)
+    if problems:
+        raise ValueError(f"the height window {z_min_mm:g}..{z_max_mm:g} mm cannot be searched with this head: "
+                         f"{problems[0]}")
+
+
 def measure(image: np.ndarray, head: SensorHead, *, use_ambient: bool = True,
             z_min_mm: float = -2.5, z_max_mm: float = 2.5, min_gap_mm: float = 0.15,
             edge_break: EdgeBreak | str = SHARP) -> Measurement:
@@ -395,9 +416,14 @@ def measure(image: np.ndarray, head: SensorHead, *, use_ambient: bool = True,
         Use the ambient-lit skin (the gap's dark line) for the seams' directions.
         Off, only the stripes are used (a head that filters ambient light out).
     z_min_mm, z_max_mm : float
-        Heights of the skin (base frame) the stripes are searched for.
+        Heights of the skin (base frame) the stripes are searched for; the
+        window must hold the nominal skin (z = 0), and over all of it each
+        stripe must stay in view and clear of its neighbour
+        (:func:`seamtrack.sensor.checks.window_problems`). Crossings whose
+        panels lie outside it are refused by the gate.
     min_gap_mm : float
-        Narrowest break along a stripe taken for a gap.
+        Narrowest break along a stripe taken for a gap (above 0, below 36 mm,
+        the widest break taken for one).
     edge_break : EdgeBreak or str
         How the panels' edges are broken, from the part's drawing (or its
         callout, ``"R0.1"``, see :meth:`EdgeBreak.parse`): a model of
@@ -414,12 +440,14 @@ def measure(image: np.ndarray, head: SensorHead, *, use_ambient: bool = True,
     ------
     TypeError, ValueError
         If ``image`` is not a single-channel integer image of the camera's size,
-        or ``edge_break`` a callout that is not one.
+        ``edge_break`` a callout that is not one, or the height window or
+        ``min_gap_mm`` one that cannot be.
     """
     t0 = time.perf_counter()
     if isinstance(edge_break, str):
         edge_break = EdgeBreak.parse(edge_break)
     image = _check_image(image, head)
+    _check_window(head, z_min_mm, z_max_mm, min_gap_mm)
     geo = vision_geometry(head, float(z_min_mm), float(z_max_mm))
     cam = head.camera
     max_value = min(cam.max_value, int(np.iinfo(image.dtype).max))
