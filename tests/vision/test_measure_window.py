@@ -27,4 +27,4 @@ def test_absurd_window_or_min_gap_is_refused_with_a_clear_message(head, kw, why)
 
 def test_a_sensible_window_is_accepted(head):
     img = np.zeros((head.camera.height, head.camera.width), np.uint16)
-    assert measure(img, head, z_min_mm=-1.0, z_max_mm=4.0, min_gap_mm=0.3).case == "none"
+    assert measure(img, head, z_min_mm=-1.0, z_max_mm=3.0, min_gap_mm=0.3).case == "none"
