@@ -2,7 +2,9 @@
 
 :class:`Recorder` is the mission's ``on_image`` hook: each record becomes an
 images row and one readings row per stripe crossing, committed before the
-mission moves on. It reads the records by their attributes (what
+mission moves on. The crossings are those that passed the vision's crossing
+gate (``seamtrack.vision.gate``); what it refused is no reading and is never
+judged, but is kept in the images row's ``measurement`` JSON (``refused``). It reads the records by their attributes (what
 ``seamtrack.mission.ImageRecord`` and the vision's ``Measurement`` carry) and
 imports neither.
 

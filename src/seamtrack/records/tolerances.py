@@ -1,7 +1,8 @@
 """Tolerances of a seam inspection and the verdicts they give.
 
-A reading (one stripe crossing one seam) is judged on its gap and on its
-flush; a seam leg on all of its readings; a run on all of its legs. Verdicts
+A reading (one stripe crossing one seam, that passed the vision's crossing
+gate: what the gate refuses is no reading, see ``seamtrack.vision.gate``) is
+judged on its gap and on its flush; a seam leg on all of its readings; a run on all of its legs. Verdicts
 are computed from the stored measurements and the tolerances, never stored
 apart from them, so a run can be judged again against other tolerances.
 
