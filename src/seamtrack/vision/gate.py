@@ -99,8 +99,8 @@ def _bilinear_rows(image: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.ndarra
     out = np.full(u.shape, np.nan)
     if ok.any():
         f = u[ok] - u0[ok]
-        img = image.astype(np.float64, copy=False)
-        out[ok] = img[r[ok], u0[ok]] * (1 - f) + img[r[ok], u0[ok] + 1] * f
+        rr, uu = r[ok], u0[ok]
+        out[ok] = image[rr, uu].astype(np.float64) * (1 - f) + image[rr, uu + 1].astype(np.float64) * f
     return out
 
 
