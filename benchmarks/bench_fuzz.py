@@ -38,8 +38,9 @@ frames of every message type with random fields, each fed to
 
 A corrupt frame is accepted if the decoder returns a message that differs
 from the one sent (bound: 0). A CRC-16 leaves about 1 in 65 536 random
-errors of 4 bits or more (an even number) undetected: the expected number of
-such acceptances, were the CRC the only check, is printed beside the count.
+errors of an even number of 4 or more bits undetected: the expected number
+of such acceptances among the bit-flip frames, were the CRC the only check,
+is printed beside the count.
 A last check streams 10**5 frames, intact and corrupt mixed (half the
 corrupt ones without their closing delimiter), through one decoder in
 chunks: every message out must be one that was sent, and no intact frame
@@ -215,9 +216,10 @@ def fuzz_decoder(n_frames: int, seed: int, n_stream: int) -> dict:
                     examples.append({"kind": kind, "sent": repr(msg), "got": repr(g), "bytes": data.hex()})
         prev, prev_msg = frame, msg
     intact = res["intact"]
-    # were the CRC the only check: random errors of 4+ bits in a bit-flip or burst frame pass it
-    # with probability ~2**-16 (odd-weight errors and bursts of <= 16 bits always fail it)
-    crc_only = round((res["bitflip"]["frames"] * 0.5) / 65536.0, 2)
+    # were the CRC the only check: a bit-flip frame with an even number of 4 or more flipped bits
+    # (4, 6 or 8 of the 1-8 drawn: 3/8 of them) passes it with probability ~2**-16; odd numbers of
+    # flipped bits and bursts of up to 16 bits always fail it
+    crc_only = round(res["bitflip"]["frames"] * (3 / 8) / 65536.0, 2)
     stream = _stream_check(rng, n_stream)
     return {"by_kind": res,
             "total": {"frames": n_frames, "accepted_corrupt": sum(r["accepted_corrupt"] for r in res.values()),
