@@ -37,10 +37,10 @@ frames of every message type with random fields, each fed to
   has the wrong length for its type or a NaN / infinite float.
 
 A corrupt frame is accepted if the decoder returns a message that differs
-from the one sent (bound: 0). A CRC-16 leaves about 1 in 65 536 random
-errors of an even number of 4 or more bits undetected: the expected number
-of such acceptances among the bit-flip frames, were the CRC the only check,
-is printed beside the count.
+from the one sent (bound: 0). The frame's CRC-32 leaves about 1 in 2**32
+random corruptions undetected (and none of up to five bits, nor any burst of
+up to 32): the expected number of such acceptances among all the corrupt
+frames, were the CRC the only check, is printed beside the count.
 A last check streams 10**5 frames, intact and corrupt mixed (half the
 corrupt ones without their closing delimiter), through one decoder in
 chunks: every message out must be one that was sent, and no intact frame
@@ -182,7 +182,7 @@ def _bad_values(rng: np.random.Generator, frame: bytes) -> bytes:
         else:
             payload = payload + bytes(rng.integers(0, 256, int(rng.integers(1, 5)), dtype=np.uint8))
     new = bytes(header) + bytes(payload)
-    new += struct.pack("<H", P.crc16(new))
+    new += struct.pack("<I", P.frame_crc(new))
     return b"\x00" + cobs.encode(new) + b"\x00"
 
 
@@ -216,10 +216,10 @@ def fuzz_decoder(n_frames: int, seed: int, n_stream: int) -> dict:
                     examples.append({"kind": kind, "sent": repr(msg), "got": repr(g), "bytes": data.hex()})
         prev, prev_msg = frame, msg
     intact = res["intact"]
-    # were the CRC the only check: a bit-flip frame with an even number of 4 or more flipped bits
-    # (4, 6 or 8 of the 1-8 drawn: 3/8 of them) passes it with probability ~2**-16; odd numbers of
-    # flipped bits and bursts of up to 16 bits always fail it
-    crc_only = round(res["bitflip"]["frames"] * (3 / 8) / 65536.0, 2)
+    # were the CRC the only check: a corrupt frame passes a 32-bit CRC with probability ~2**-32
+    # (bit flips of 6-8 bits and the byte-level kinds; 1-5 flipped bits and bursts up to 32 always fail it)
+    corrupt = sum(r["frames"] for k, r in res.items() if k not in ("intact", "crc-valid-bad-values"))
+    crc_only = corrupt / 2.0**32
     stream = _stream_check(rng, n_stream)
     return {"by_kind": res,
             "total": {"frames": n_frames, "accepted_corrupt": sum(r["accepted_corrupt"] for r in res.values()),

@@ -68,7 +68,7 @@ def test_bytes_split_anywhere_decode_the_same(m, cut):
 
 
 def test_crc_check_value():
-    assert P.crc16(b"123456789") == 0x29B1
+    assert P.frame_crc(b"123456789") == 0x0376E6E7  # the CRC-32/MPEG-2 check value
 
 
 def test_every_message_type_has_its_documented_payload_length():
@@ -92,24 +92,24 @@ def test_every_single_bit_flip_is_rejected(m):
 
 def _frame(version, type_byte, seq, payload):
     body = struct.pack("<BBH", version, type_byte, seq) + payload
-    return b"\x00" + cobs.encode(body + struct.pack("<H", P.crc16(body))) + b"\x00"
+    return b"\x00" + cobs.encode(body + struct.pack("<I", P.frame_crc(body))) + b"\x00"
 
 
 def test_another_protocol_version_is_dropped_and_counted():
     d = P.Decoder()
-    assert d.feed(_frame(2, P.Stop.TYPE, 1, b"")) == []
+    assert d.feed(_frame(P.PROTOCOL_VERSION + 1, P.Stop.TYPE, 1, b"")) == []
     assert d.stats.version_errors == 1
 
 
 def test_a_known_type_with_a_wrong_length_is_dropped_and_counted():
     d = P.Decoder()
-    assert d.feed(_frame(1, P.Velocity.TYPE, 1, b"\x00" * 8)) == []
+    assert d.feed(_frame(P.PROTOCOL_VERSION, P.Velocity.TYPE, 1, b"\x00" * 8)) == []
     assert d.stats.length_errors == 1
 
 
 def test_a_nan_in_an_intact_frame_is_dropped_and_counted():
     d = P.Decoder()
-    assert d.feed(_frame(1, P.Velocity.TYPE, 1, struct.pack("<fff", float("nan"), 0, 0))) == []
+    assert d.feed(_frame(P.PROTOCOL_VERSION, P.Velocity.TYPE, 1, struct.pack("<fff", float("nan"), 0, 0))) == []
     assert d.stats.value_errors == 1
 
 

@@ -12,7 +12,7 @@ Frame (before byte stuffing), all multi-byte fields little-endian::
     1       1     message type
     2       2     sequence number, u16
     4       n     payload, fixed length per type
-    4+n     2     CRC-16/IBM-3740 of bytes 0 .. 3+n, u16
+    4+n     4     CRC-32/MPEG-2 of bytes 0 .. 3+n, u32
 
 The frame is COBS-encoded (no zero byte inside) and sent between two 0x00
 delimiters. A receiver splits on 0x00 and ignores empty pieces; the leading
@@ -35,7 +35,7 @@ from dataclasses import KW_ONLY, dataclass, field, fields
 from typing import ClassVar
 
 from cobs import cobs
-from crc import Calculator, Crc16
+from crc import Calculator, Configuration
 
 __all__ = [
     "PROTOCOL_VERSION",
@@ -61,7 +61,7 @@ __all__ = [
     "HOST_TO_MCU",
     "MCU_TO_HOST",
     "encode",
-    "crc16",
+    "frame_crc",
     "Decoder",
     "DecoderStats",
     "LinkSettings",
@@ -69,9 +69,11 @@ __all__ = [
     "freshness",
 ]
 
-PROTOCOL_VERSION = 1
+#: 2: the frame check became a CRC-32 (version 1's CRC-16 let about 1 in 65 536 random
+#: corruptions of 4 or more bits through; see docs/protocol.md section 2).
+PROTOCOL_VERSION = 2
 HEADER_SIZE = 4
-CRC_SIZE = 2
+CRC_SIZE = 4
 #: Largest payload of any message type (the decoder rejects longer frames outright).
 MAX_PAYLOAD = 48
 #: Largest encoded frame, COBS overhead included, delimiter excluded.
@@ -114,12 +116,19 @@ class LinkSettings:
                              f"the watchdog time ({self.watchdog_s}) so that one lost heartbeat is survived")
 
 
-_CRC = Calculator(Crc16.IBM_3740, optimized=True)
+#: CRC-32/MPEG-2: the STM32 hardware CRC unit's own polynomial and initial value.
+_CRC32_MPEG2 = Configuration(width=32, polynomial=0x04C11DB7, init_value=0xFFFFFFFF, final_xor_value=0,
+                             reverse_input=False, reverse_output=False)
+_CRC = Calculator(_CRC32_MPEG2, optimized=True)
 
 
-def crc16(data: bytes) -> int:
-    """CRC-16/IBM-3740 (a.k.a. CCITT-FALSE): poly 0x1021, init 0xFFFF, no reflection,
-    xorout 0; ``crc16(b"123456789") == 0x29B1``."""
+def frame_crc(data: bytes) -> int:
+    """CRC-32/MPEG-2 of a frame's header and payload: poly 0x04C11DB7, init 0xFFFFFFFF, no
+    reflection, xorout 0; ``frame_crc(b"123456789") == 0x0376E6E7``.
+
+    A 32-bit check leaves about 1 in 4.3e9 random corruptions undetected (a 16-bit one,
+    1 in 65 536: at this link's frame rates, one a few hours); it detects every error of
+    up to 5 bits and every burst of up to 32 in frames of this length."""
     return _CRC.checksum(bytes(data))
 
 
@@ -447,7 +456,7 @@ def encode(message: Message) -> bytes:
     """One complete frame on the wire: 0x00 + COBS(header + payload + CRC) + 0x00."""
     type_byte = message.type_byte if isinstance(message, UnknownMessage) else message.TYPE
     body = struct.pack("<BBH", PROTOCOL_VERSION, type_byte, message.seq) + message.payload()
-    body += struct.pack("<H", crc16(body))
+    body += struct.pack("<I", frame_crc(body))
     return b"\x00" + cobs.encode(body) + b"\x00"
 
 
@@ -515,8 +524,8 @@ class Decoder:
         if len(body) < HEADER_SIZE + CRC_SIZE:
             self.stats.short += 1
             return None
-        (crc,) = struct.unpack_from("<H", body, len(body) - CRC_SIZE)
-        if crc16(body[:-CRC_SIZE]) != crc:
+        (crc,) = struct.unpack_from("<I", body, len(body) - CRC_SIZE)
+        if frame_crc(body[:-CRC_SIZE]) != crc:
             self.stats.crc_errors += 1
             return None
         version, type_byte, seq = struct.unpack_from("<BBH", body, 0)
