@@ -112,6 +112,26 @@ class Section:
             raise self.error(key, f"expected {length} numbers, got {len(value)}")
         return [float(v) for v in value]
 
+    def keys(self) -> list[str]:
+        """The table's keys, in file order."""
+        return list(self._data)
+
+    def strings(self, key: str) -> list[str]:
+        value = self._get(key, None, True)
+        if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
+            raise self.error(key, f"expected a list of strings, got {value!r}")
+        return list(value)
+
+    def matrix(self, key: str) -> list[list[float]]:
+        """A list of equally long lists of finite numbers."""
+        value = self._get(key, None, True)
+        ok = isinstance(value, list) and all(
+            isinstance(r, list) and all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+                                        for v in r) for r in value)
+        if not ok or len({len(r) for r in value}) > 1:
+            raise self.error(key, "expected rows of numbers, all of one length")
+        return [[float(v) for v in r] for r in value]
+
     def points(self, key: str, *, min_count: int = 2) -> list[tuple[float, float]]:
         value = self._get(key, None, True)
         ok = isinstance(value, list) and all(

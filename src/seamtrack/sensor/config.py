@@ -8,6 +8,7 @@ from pathlib import Path
 
 from seamtrack.configfile import ConfigError, load_toml
 from seamtrack.sensor.model import Camera, LaserPlane, SensorHead, camera_looking_down
+from seamtrack.sensor.uncertainty import HeadUncertainty
 
 __all__ = ["load_sensor_config", "default_sensor_path", "default_sensor_text", "ConfigError"]
 
@@ -18,6 +19,31 @@ def default_sensor_text() -> str:
 
 def default_sensor_path() -> Path:
     return Path(str(resources.files("seamtrack").joinpath("data/sensor.toml")))
+
+
+def _uncertainty(doc) -> HeadUncertainty | None:
+    """The optional [uncertainty] table of a calibrated head (see sensor.head_file)."""
+    if not doc.has("uncertainty"):
+        return None
+    sec = doc.table("uncertainty")
+    std = []
+    for key in sec.keys():
+        if key == "covariance":
+            continue
+        std.append((key, sec.number(key, min=0.0)))
+    names: tuple[str, ...] = ()
+    matrix: tuple[tuple[float, ...], ...] = ()
+    if sec.has("covariance"):
+        cov = sec.table("covariance")
+        names = tuple(cov.strings("names"))
+        rows = cov.matrix("matrix")
+        matrix = tuple(tuple(r) for r in rows)
+        cov.finish()
+    sec.finish()
+    try:
+        return HeadUncertainty(tuple(std), names, matrix)
+    except ValueError as exc:
+        raise doc.error("uncertainty", str(exc)) from None
 
 
 def load_sensor_config(path: str | Path | None) -> SensorHead:
@@ -78,8 +104,10 @@ def load_sensor_config(path: str | Path | None) -> SensorHead:
         except ValueError as exc:
             raise ConfigError(f"{sec.error('name', str(exc))}") from None
         sec.finish()
+    uncertainty = _uncertainty(doc)
     doc.finish()
     try:
-        return SensorHead(camera=camera, T_base_cam=T_base_cam, lasers=tuple(lasers), name=name)
+        return SensorHead(camera=camera, T_base_cam=T_base_cam, lasers=tuple(lasers), name=name,
+                          uncertainty=uncertainty)
     except ValueError as exc:
         raise ConfigError(f"{doc.error('laser', str(exc))}") from None

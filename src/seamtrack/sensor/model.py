@@ -20,6 +20,7 @@ import cv2
 import numpy as np
 
 from seamtrack.geometry import Rigid3, rotation_xyz
+from seamtrack.sensor.uncertainty import HeadUncertainty
 
 __all__ = ["Camera", "LaserPlane", "SensorHead", "camera_looking_down"]
 
@@ -197,6 +198,8 @@ class SensorHead:
     T_base_cam: Rigid3
     lasers: tuple[LaserPlane, ...]
     name: str = "reference"
+    #: a calibrated head's parameter uncertainties (its file's optional [uncertainty] table)
+    uncertainty: HeadUncertainty | None = field(default=None, compare=False, repr=False)
 
     def __post_init__(self) -> None:
         if len(self.lasers) < 1:

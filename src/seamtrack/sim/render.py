@@ -324,6 +324,20 @@ class Renderer:
         k /= k.sum()
         return cv2.filter2D(img, -1, k, borderType=cv2.BORDER_REPLICATE)
 
+    def optics(self, img: np.ndarray) -> np.ndarray:
+        """What the lens does to a sharp irradiance image (H, W): vignetting, then its blur
+        (for scenes drawn outside :meth:`irradiance`, e.g. calibration targets)."""
+        img = np.asarray(img, np.float32)
+        if self._vignette is not None:
+            img = img * self._vignette
+        if self.noise.psf_px > 0:
+            img = cv2.GaussianBlur(img, (0, 0), self.noise.psf_px)
+        return img
+
+    def expose(self, img: np.ndarray) -> np.ndarray:
+        """Irradiance after the optics (H, W) -> the camera's pixels, with this profile's sensor noise."""
+        return self._sensor(np.asarray(img, np.float32))
+
     def _sensor(self, img: np.ndarray) -> np.ndarray:
         """Irradiance -> pixel values: shot and read noise, quantisation, saturation."""
         cam = self.true_head.camera
