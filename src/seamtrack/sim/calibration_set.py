@@ -11,9 +11,9 @@ hand's accuracy: +-1 mm along, +-3 mm across, +-1 deg):
   strongly tilted views);
 - ``laser`` (laser on, half exposure so that the stripes on the white print
   do not saturate): the blank band under the stripes with the plate's face
-  at -2.5, 0, 1.5 and 3 mm (the robot stood on 4 mm and 1.5 mm gauge blocks,
-  the plate on the skin, on a 1.5 mm spacer), rolled +-1.5 deg, pitched
-  +-4 deg, turned +-5 deg;
+  from -2.5 to 3 mm (the robot stood on 4, 2.5 and 1.5 mm gauge blocks, the
+  plate on the skin or on a 1.5 mm spacer), rolled +-1.5 deg, pitched +-3
+  to 4 deg, turned +-5 deg (16 views);
 - ``turn`` and ``drive`` (laser off): the plate flat on the skin, the
   simulated slipping base turning in place in 4.5 deg steps to +-18 deg, then
   driving straight in 4 mm steps to +-12 mm, each image with the base's
@@ -106,6 +106,19 @@ def _laser_placements(head: SensorHead, t: float) -> list[tuple[Placement, str]]
                     f"band under the stripes, rolled {roll:+g} deg, robot on 1.5 mm blocks"))
     for pitch in (4.0, -4.0):
         out.append((Placement(_stripe_mid_x(head, t), 0.0, t, pitch_deg=pitch), f"band under the stripes, pitched {pitch:+g} deg"))
+    z = t - 4.0 + 1.5
+    for roll in (1.5, -1.5):
+        out.append((Placement(_stripe_mid_x(head, z), 0.0, z, roll_deg=roll, support_mm=4.0),
+                    f"band under the stripes, rolled {roll:+g} deg, robot on 4 mm blocks, plate on a 1.5 mm spacer"))
+    z = t + 1.5
+    for pitch in (4.0, -4.0):
+        out.append((Placement(_stripe_mid_x(head, z), 0.0, z, pitch_deg=pitch),
+                    f"band under the stripes, pitched {pitch:+g} deg, plate on a 1.5 mm spacer"))
+    z = t - 2.5
+    out.append((Placement(_stripe_mid_x(head, z), 0.0, z, support_mm=2.5), "band under the stripes, robot on 2.5 mm blocks"))
+    z = t - 4.0
+    out.append((Placement(_stripe_mid_x(head, z), 0.0, z, pitch_deg=3.0, support_mm=4.0),
+                "band under the stripes, pitched +3 deg, robot on 4 mm blocks"))
     for yaw, z, support in ((5.0, t - 4.0, 4.0), (-5.0, t + 1.5, 0.0)):
         out.append((Placement(_stripe_mid_x(head, z), 0.0, z, yaw_deg=yaw, support_mm=support),
                     f"band under the stripes, turned {yaw:+g} deg"))
@@ -223,6 +236,10 @@ def simulate_set(out: Path, *, nominal: SensorHead, robot: RobotConfig, seed: in
         f"(uniform within: focal {tolerances.focal_frac:.1%}, principal point {tolerances.principal_px:g} px,\n"
         f"mount {tolerances.mount_mm:g} mm / {tolerances.mount_deg:g} deg, lasers {tolerances.laser_mm:g} mm / "
         f"{tolerances.laser_deg:g} deg).")), encoding="utf-8")
+    (out / "true_head_drive_frame.toml").write_text(head_toml(head_in_drive_frame(true_head, angle), comment=(
+        f"The TRUE head of this set with its x axis along the direction this base really drives\n"
+        f"({math.degrees(angle):+.4f} deg from its body's x axis: the rollers' creep). Tracking works in this\n"
+        "frame and calibration measures it: compare a calibrated head with this file.")), encoding="utf-8")
     truth = {
         "seed": seed, "noise": noise, "tolerances": asdict(tolerances),
         "drive_direction_deg": math.degrees(angle),

@@ -63,14 +63,16 @@ def _skin_guard(world: World) -> Callable[[Pose2], str]:
 
 
 def build_sim_rig(world: World, head: SensorHead, robot: RobotConfig, *, noise: str = "realistic", seed: int = 1,
-                  link: str = "direct", ambient: bool = True, start: Pose2 | None = None) -> SimRig:
-    """Everything a simulated mission needs, seeded."""
+                  link: str = "direct", ambient: bool = True, start: Pose2 | None = None,
+                  true_head: SensorHead | None = None) -> SimRig:
+    """Everything a simulated mission needs, seeded. ``true_head`` is the head that renders
+    (default: ``head`` off by the noise profile's calibration residuals)."""
     start = start if start is not None else (world.start or Pose2())
     prof = noise_profile(noise)
     if not ambient:
         # a band-pass filter in front of the lens: the ambient light all but gone
         prof = replace(prof, ambient=prof.ambient * 0.02)
-    renderer = Renderer(world, head, prof, seed)
+    renderer = Renderer(world, head, prof, seed, true_head=true_head)
     guard = _skin_guard(world)
     closers = []
     if link == "direct":

@@ -1,0 +1,244 @@
+"""Calibration from simulated ChArUco sets against the true head that rendered them.
+
+Usage::
+
+    python benchmarks/bench_calibration.py [--seeds 1-10] [--noise realistic] [--work DIR]
+                                           [--vision-frames N] [--missions 1-5]
+
+Prints one JSON object. For each seed, ``seamtrack calibrate simulate`` makes a
+complete set (a head built off the drawing by the build tolerances of
+sim/targets.py, the plate rendered by ray casting at 3x3 sub-pixels with the
+renderer's optics and noise, the mount moves made by the simulated slipping
+base), and the set is calibrated as ``seamtrack calibrate all`` does it. The
+result is judged against the TRUE head expressed in the frame whose x axis is
+the direction that base really drives (``true_head_drive_frame.toml``: what
+tracking works in and what the calibration defines the yaw against):
+
+- ``mapping_mm``: the pixel -> skin mapping of each stripe over the whole
+  image and the +-2.5 mm height window (seamtrack.calibration.compare), p95
+  and max; bounds 0.02 mm (p95) and 0.04 mm (max), per seed;
+- ``yaw_vs_drive_deg``: the mount's yaw against the real driving direction;
+  bound 0.05 deg;
+- every parameter's error beside its reported standard deviation, and the
+  fraction of (seed, parameter) pairs the 2-sigma interval covers (about
+  95 % is what a true uncertainty gives). Parameters the set does not fit
+  (k3, held at the drawing's value) are left out of the coverage.
+
+``--vision-frames`` N > 0: on each seed, N single-seam frames of the built-in
+``straight`` and ``curve`` worlds rendered with the TRUE head are measured with
+the calibrated, the true and the drawing's (nominal) head: offset at x = b,
+gap and flush errors against the truth, p95 of each.
+
+``--missions`` SEEDS: ``seamtrack run``'s continuous tracker on paper-sawtooth,
+with the calibrated head of that seed as --sensor, the simulated robot the
+same one the set was made with (same seed: same wheel slip), rendered with the
+true head: the straight-run figures against the README's bounds (slow: about a
+minute a run).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from seamtrack.calibration.compare import compare_heads
+from seamtrack.calibration.dataset import load_set
+from seamtrack.calibration.pipeline import calibrate, head_parameters, measure_set
+from seamtrack.robot.config import load_robot_config
+from seamtrack.sensor.config import load_sensor_config
+from seamtrack.sensor.model import reference_head
+from seamtrack.sim.calibration_set import simulate_set
+
+MAPPING_P95_MM, MAPPING_MAX_MM = 0.02, 0.04
+YAW_MAX_DEG = 0.05
+NOT_FITTED = ("camera.dist[4]",)  # k3: held at the drawing's value
+
+
+def _seeds(text: str) -> list[int]:
+    out = []
+    for part in text.split(","):
+        a, _, b = part.partition("-")
+        out += list(range(int(a), int(b or a) + 1))
+    return out
+
+
+def calibrate_seed(seed: int, noise: str, work: Path) -> dict:
+    folder = work / f"set-{noise}-s{seed}"
+    t0 = time.perf_counter()
+    if not (folder / "set.toml").is_file():
+        simulate_set(folder, nominal=reference_head(), robot=load_robot_config(None), seed=seed, noise=noise)
+    t_sim = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    m = measure_set(load_set(folder), reference_head())
+    cal = calibrate(m)
+    t_cal = time.perf_counter() - t0
+    truth = json.loads((folder / "truth.json").read_text())
+    true_drive = load_sensor_config(folder / "true_head_drive_frame.toml")
+    diff = compare_heads(cal.head, true_drive)
+    tp = head_parameters(true_drive)
+    params = {k: {"value": v, "error": v - tp[k], "std": cal.std.get(k)} for k, v in cal.params.items()}
+    covered = [abs(p["error"]) <= 2 * p["std"] for k, p in params.items()
+               if k not in NOT_FITTED and p["std"] is not None]
+    return {
+        "seed": seed, "folder": str(folder), "calibrated_head": cal, "true_head": true_drive,
+        "result": {
+            "seed": seed,
+            "mapping_mm": diff.to_json()["mapping_mm"],
+            "by_laser_mm": diff.by_laser,
+            "theta_max_deg": diff.theta_max_deg, "offset_max_mm": diff.offset_max_mm,
+            "yaw_vs_drive_deg": params["mount.yaw_deg"]["error"],
+            "drive_direction_deg": truth["drive_direction_deg"],
+            "nominal_mapping_mm": compare_heads(reference_head(), true_drive).to_json()["mapping_mm"],
+            "params": params,
+            "covered_2sigma": int(sum(covered)), "n_params": len(covered),
+            "views_rejected": len(cal.camera.rejected), "intrinsic_rms_px": cal.camera.rms_px,
+            "jackknife_replicates": cal.n_replicates,
+            "wall_s": {"simulate": round(t_sim, 1), "calibrate": round(t_cal, 1)},
+        },
+    }
+
+
+def vision_section(runs: list[dict], frames: int, noise: str) -> dict:
+    """Offset / gap / flush errors measured with the calibrated, true and nominal heads."""
+    sys.path.insert(0, str(Path(__file__).parent))
+    from bench_vision import declared_edge_break, match, single_poses  # noqa: E402
+
+    from seamtrack.sim.render import Renderer
+    from seamtrack.sim.truth import truth_at
+    from seamtrack.sim.world_file import load_world
+    from seamtrack.vision import measure
+
+    worlds = {n: load_world(n) for n in ("straight", "curve")}
+    errs = {h: {"offset": [], "gap": [], "flush": []} for h in ("calibrated", "true", "nominal")}
+    for run in runs:
+        rng = np.random.default_rng([run["seed"], 0x715])
+        heads = {"calibrated": run["calibrated_head"], "true": run["true_head"], "nominal": reference_head()}
+        true = run["true_head"]
+        for wname, world in worlds.items():
+            edge = declared_edge_break(world)
+            for k, pose in enumerate(single_poses(world, rng, frames)):
+                img = Renderer(world, true, noise, seed=run["seed"] * 1000 + k, true_head=true).render(pose)
+                tr = truth_at(world, true, pose)
+                if tr.case != "single" or len(tr.seams) != 1:
+                    continue
+                ts = tr.seams[0]
+                for name, head in heads.items():
+                    ms = match(measure(img, head, edge_break=edge), ts)
+                    if ms is None:
+                        continue
+                    if ms.theta is not None:
+                        errs[name]["offset"].append(ms.offset_at(true.image_centre_x_mm) - ts.offset_mm)
+                    for tc in ts.crossings:
+                        cs = [c for c in ms.crossings if c.stripe == tc.stripe]
+                        if cs:
+                            c = min(cs, key=lambda c: abs(c.y_mm - tc.y_mm))
+                            errs[name]["flush"].append(c.flush_mm - tc.flush_mm)
+                            if c.gap_mm is not None:
+                                errs[name]["gap"].append(c.gap_mm - tc.gap_mm)
+
+    def p95(a):
+        return round(float(np.percentile(np.abs(a), 95)), 4) if a else None
+
+    out = {h: {k: {"p95": p95(v), "n": len(v)} for k, v in e.items()} for h, e in errs.items()}
+    ratio = {}
+    for k in ("offset", "gap", "flush"):
+        c, t, n = out["calibrated"][k]["p95"], out["true"][k]["p95"], out["nominal"][k]["p95"]
+        ratio[k] = {"calibrated_over_true": round(c / t, 3) if c and t else None,
+                    "nominal_over_calibrated": round(n / c, 1) if c and n else None,
+                    "within_10_percent": bool(c is not None and t is not None and c <= 1.1 * t)}
+    out["ratios"] = ratio
+    return out
+
+
+def mission_section(runs: list[dict], seeds: list[int], noise: str, work: Path) -> dict:
+    from seamtrack.cli.run_cmd import _controller
+    from seamtrack.mission import MissionParams, run_mission
+    from seamtrack.sensor.head_file import head_toml
+    from seamtrack.sim.rig import build_sim_rig
+    from seamtrack.sim.world_file import load_world
+    from seamtrack.summary import RunMeta, summarize
+
+    world = load_world("paper-sawtooth")
+    robot = load_robot_config(None)
+    out = []
+    by_seed = {r["seed"]: r for r in runs}
+    for seed in seeds:
+        run = by_seed.get(seed)
+        if run is None:
+            continue
+        folder = Path(run["folder"])
+        head_path = folder / "calibrated_head.toml"
+        head_path.write_text(head_toml(run["calibrated_head"]), encoding="utf-8")
+        head = load_sensor_config(head_path)  # exactly what `seamtrack run --sensor` reads
+        true_body = load_sensor_config(folder / "true_head.toml")
+        t0 = time.perf_counter()
+        with build_sim_rig(world, head, robot, noise=noise, seed=seed, link="direct", true_head=true_body) as rig:
+            ctl = _controller("continuous", head, True, robot.limits)
+            result = run_mission(rig.camera, rig.base, ctl, head, params=MissionParams(), observer=rig.observer)
+        s = summarize(result, RunMeta(world.name, "continuous", noise, seed, head.image_centre_x_mm), world)
+        st = s["straight"]
+        out.append({"seed": seed, "completed": s["completed"], "ended": s["ended"],
+                    "position_error_mm": st["position_error_mm"], "angle_error_deg": st["angle_error_deg"],
+                    "gap_error_p95_mm": s.get("gap_error_mm", {}).get("p95"),
+                    "flush_error_p95_mm": s.get("flush_error_mm", {}).get("p95"),
+                    "wall_s": round(time.perf_counter() - t0, 1)})
+    return {"runs": out}
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seeds", default="1-10")
+    ap.add_argument("--noise", default="realistic", choices=("ideal", "realistic", "harsh"))
+    ap.add_argument("--work", default="benchmarks/.calibration-sets", help="Where the simulated sets are kept.")
+    ap.add_argument("--vision-frames", type=int, default=0)
+    ap.add_argument("--missions", default="", help="Seeds of missions with the calibrated head, e.g. 1-5.")
+    args = ap.parse_args(argv)
+    work = Path(args.work)
+    work.mkdir(parents=True, exist_ok=True)
+    runs = [calibrate_seed(s, args.noise, work) for s in _seeds(args.seeds)]
+    res = [r["result"] for r in runs]
+    p95s = [r["mapping_mm"]["p95"] for r in res]
+    maxes = [r["mapping_mm"]["max"] for r in res]
+    yaws = [abs(r["yaw_vs_drive_deg"]) for r in res]
+    covered = sum(r["covered_2sigma"] for r in res)
+    n_par = sum(r["n_params"] for r in res)
+    per_param = {}
+    for k in res[0]["params"]:
+        if k in NOT_FITTED:
+            continue
+        e = np.array([r["params"][k]["error"] for r in res])
+        sd = np.array([r["params"][k]["std"] or np.nan for r in res])
+        per_param[k] = {"rms_error": float(np.sqrt(np.mean(e**2))), "mean_std": float(np.nanmean(sd)),
+                        "covered_2sigma": int(np.sum(np.abs(e) <= 2 * sd)), "n": len(e)}
+    out = {
+        "benchmark": "calibration", "noise": args.noise, "seeds": [r["seed"] for r in res],
+        "bounds": {"mapping_p95_mm": MAPPING_P95_MM, "mapping_max_mm": MAPPING_MAX_MM, "yaw_vs_drive_deg": YAW_MAX_DEG},
+        "summary": {
+            "mapping_p95_mm": {"worst": max(p95s), "median": float(np.median(p95s))},
+            "mapping_max_mm": {"worst": max(maxes), "median": float(np.median(maxes))},
+            "yaw_vs_drive_deg": {"worst": max(yaws), "median": float(np.median(yaws))},
+            "seeds_within_mapping_bounds": int(sum(p <= MAPPING_P95_MM and m <= MAPPING_MAX_MM
+                                                   for p, m in zip(p95s, maxes))),
+            "seeds_within_yaw_bound": int(sum(y <= YAW_MAX_DEG for y in yaws)),
+            "coverage_2sigma": covered / n_par if n_par else None,
+            "pass": bool(max(p95s) <= MAPPING_P95_MM and max(maxes) <= MAPPING_MAX_MM and max(yaws) <= YAW_MAX_DEG),
+        },
+        "per_parameter": per_param,
+        "per_seed": res,
+    }
+    if args.vision_frames > 0:
+        out["vision"] = vision_section(runs, args.vision_frames, args.noise)
+    if args.missions:
+        out["missions"] = mission_section(runs, _seeds(args.missions), args.noise, work)
+    print(json.dumps(out, indent=1, default=float))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
