@@ -125,16 +125,19 @@ def calibrate_camera(detections: list[tuple[str, BoardDetection]], nominal: Came
     if len(usable) < min_views:
         raise CalibrationError(f"too few usable board images: {len(usable)} of {len(detections)} "
                                f"(need {min_views})" + (f"; e.g. {rejected[0][0]}: {rejected[0][1]}" if rejected else ""))
-    rms, K, dist, rvecs, tvecs, std_intr, _, per_view = _fit(usable, nominal)
-    per_view = np.asarray(per_view, dtype=float).reshape(-1)
-    limit = max(OUTLIER_FACTOR * float(np.median(per_view)), 0.3)
-    keep = per_view <= limit
-    if not keep.all() and keep.sum() >= min_views:
-        rejected += [(name, f"reprojection error {e:.2f} px, over {limit:.2f} px (the others' median x "
-                            f"{OUTLIER_FACTOR:g})") for (name, _), e, k in zip(usable, per_view, keep) if not k]
-        usable = [u for u, k in zip(usable, keep) if k]
+    # the worst view out, one at a time, while it stands far above the others (a bad view
+    # distorts the first fit, so rejecting every view over the limit at once would take good ones)
+    for _ in range(max(len(usable) - min_views, 0) + 1):
         rms, K, dist, rvecs, tvecs, std_intr, _, per_view = _fit(usable, nominal)
         per_view = np.asarray(per_view, dtype=float).reshape(-1)
+        worst = int(np.argmax(per_view))
+        others = np.delete(per_view, worst)
+        limit = max(OUTLIER_FACTOR * float(np.median(others)), 0.3)
+        if per_view[worst] <= limit or len(usable) <= min_views:
+            break
+        rejected.append((usable[worst][0], f"reprojection error {per_view[worst]:.2f} px, over {limit:.2f} px "
+                                           f"(the other views' median x {OUTLIER_FACTOR:g})"))
+        usable = usable[:worst] + usable[worst + 1:]
     dist = np.asarray(dist, dtype=float).reshape(-1)[:5]
     camera = replace(nominal, fx=float(K[0, 0]), fy=float(K[1, 1]), cx=float(K[0, 2]), cy=float(K[1, 2]),
                      dist=tuple(float(v) for v in dist))
