@@ -1,9 +1,11 @@
 """A complete simulated calibration set: what `seamtrack calibrate simulate` writes.
 
 One robot, built off its drawing (:func:`~seamtrack.sim.targets.draw_true_head`),
-on a blank skin, with the ChArUco plate placed as an operator following
-``calibrate capture``'s instructions would place it (each placement off by a
-hand's accuracy: +-1 mm along, +-3 mm across, +-1 deg):
+on a blank skin, goes through the same session ``calibrate capture`` runs on
+the real robot (:func:`seamtrack.calibration.capture.capture_set`, its plan
+:func:`~seamtrack.calibration.capture.plan_steps`), with a simulated camera
+over the plate and a simulated operator who lays the plate as told, off by a
+hand's accuracy (+-1 mm along, +-3 mm across, +-1 deg):
 
 - ``camera`` (laser off): the plate flat at several places, on jigs 10 to
   30 mm high, and tilted 10-20 deg on wedges about either axis (24 views: the
@@ -34,8 +36,10 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from seamtrack.calibration.board import Board, board_toml
-from seamtrack.calibration.dataset import SetImage, manifest_toml
+from seamtrack.calibration.board import Board
+from seamtrack.calibration.capture import MountMoves, PlateStep, capture_set
+from seamtrack.calibration.dataset import manifest_toml
+from seamtrack.camera import Frame
 from seamtrack.geometry import Pose2, Rigid3
 from seamtrack.robot.config import RobotConfig
 from seamtrack.sensor.head_file import head_toml
@@ -43,19 +47,9 @@ from seamtrack.sensor.model import SensorHead
 from seamtrack.sim.slip_base import SlipBase
 from seamtrack.sim.targets import BuildTolerances, Placement, TargetRenderer, draw_true_head, plate_pose
 
-__all__ = ["SetPlan", "simulate_set", "drive_direction", "head_in_drive_frame"]
+__all__ = ["simulate_set", "SimOperator", "SimPlateCamera", "drive_direction", "head_in_drive_frame"]
 
 LASER_EXPOSURE = 0.5
-
-
-@dataclass(frozen=True)
-class SetPlan:
-    """How many moves the mount part makes (the static views are fixed by the design above)."""
-
-    turn_step_deg: float = 4.5
-    turn_steps: int = 4
-    drive_step_mm: float = 4.0
-    drive_steps: int = 3
 
 
 def _stripe_mid_x(head: SensorHead, z_mm: float) -> float:
@@ -64,70 +58,61 @@ def _stripe_mid_x(head: SensorHead, z_mm: float) -> float:
     return 0.5 * (min(xs) + max(xs))
 
 
-def _camera_placements(t: float) -> list[tuple[Placement, str]]:
-    c = 67.5
-    return [
-        (Placement(c, 0.0, t), "flat on the skin"),
-        (Placement(c + 10, 6.0, t, yaw_deg=4.0), "flat on the skin, moved forward, turned"),
-        (Placement(c - 10, -6.0, t, yaw_deg=-4.0), "flat on the skin, moved back, turned"),
-        (Placement(c + 18, 0.0, t), "flat on the skin, far forward"),
-        (Placement(c - 18, 0.0, t), "flat on the skin, far back"),
-        (Placement(c + 8, 0.0, t + 10.0), "on a 10 mm jig"),
-        (Placement(c - 8, 0.0, t + 20.0), "on a 20 mm jig"),
-        (Placement(c, 0.0, t + 24.0, roll_deg=15.0), "on a 15 deg wedge, left side high"),
-        (Placement(c, 0.0, t + 24.0, roll_deg=-15.0), "on a 15 deg wedge, right side high"),
-        (Placement(c + 6, 0.0, t + 8.0, pitch_deg=15.0), "on a 15 deg wedge, front high"),
-        (Placement(c - 6, 0.0, t + 8.0, pitch_deg=-15.0), "on a 15 deg wedge, back high"),
-        (Placement(c, 0.0, t + 18.0, roll_deg=10.0, pitch_deg=10.0, yaw_deg=3.0), "on a compound wedge"),
-        (Placement(c, 0.0, t + 18.0, roll_deg=-10.0, pitch_deg=-10.0, yaw_deg=-3.0), "on a compound wedge"),
-        (Placement(c, 0.0, t + 18.0, roll_deg=10.0, pitch_deg=-10.0), "on a compound wedge"),
-        (Placement(c, 0.0, t + 18.0, roll_deg=-10.0, pitch_deg=10.0), "on a compound wedge"),
-        (Placement(c + 4, 0.0, t + 31.0, roll_deg=20.0), "on a 20 deg wedge"),
-        (Placement(c - 4, 0.0, t + 31.0, roll_deg=-20.0), "on a 20 deg wedge"),
-        (Placement(c + 12, 0.0, t + 24.0, roll_deg=15.0, yaw_deg=5.0), "on a 15 deg wedge, moved forward"),
-        (Placement(c - 12, 0.0, t + 24.0, roll_deg=-15.0, yaw_deg=-5.0), "on a 15 deg wedge, moved back"),
-        (Placement(c + 12, 0.0, t + 12.0, pitch_deg=20.0), "on a 20 deg wedge, front high"),
-        (Placement(c - 12, 0.0, t + 12.0, pitch_deg=-20.0), "on a 20 deg wedge, back high"),
-        (Placement(c + 10, 0.0, t + 20.0, roll_deg=12.0, pitch_deg=-12.0), "on a compound wedge, moved forward"),
-        (Placement(c - 10, 0.0, t + 20.0, roll_deg=-12.0, pitch_deg=12.0), "on a compound wedge, moved back"),
-        (Placement(c + 15, 0.0, t + 30.0), "on a 30 mm jig, moved forward"),
-    ]
+class SimOperator:
+    """The simulated hand of :func:`~seamtrack.calibration.capture.capture_set`: lays the plate as
+    told, off by a hand's accuracy (+-1 mm along, +-3 mm across, +-1 deg), the band under the
+    TRUE stripes where asked; switches the simulated lasers."""
+
+    def __init__(self, camera: "SimPlateCamera", seed: int, *, log=None) -> None:
+        self.camera = camera
+        self.rng = np.random.default_rng([seed, 0x5E7])
+        self.placements: list[dict] = []
+        self._log = log
+
+    def place(self, step: PlateStep) -> None:
+        head = self.camera.target.true_head
+        x = _stripe_mid_x(head, step.face_mm) if step.x_mm is None else step.x_mm
+        p = Placement(x + self.rng.uniform(-1, 1), step.y_mm + self.rng.uniform(-3, 3), step.face_mm,
+                      step.yaw_deg + self.rng.uniform(-1, 1), step.roll_deg, step.pitch_deg, step.support_mm)
+        # the plate is laid in the world where the robot stands now
+        self.camera.T_world_plate = self.camera.T_world_base() @ plate_pose(self.camera.target.board, p)
+        self.placements.append(asdict(p))
+
+    def lasers(self, on: bool) -> None:
+        self.camera.laser = on
+
+    def tell(self, message: str) -> None:
+        if self._log is not None:
+            self._log(message)
 
 
-def _laser_placements(head: SensorHead, t: float) -> list[tuple[Placement, str]]:
-    out = []
-    for support, spacer, note in ((4.0, 0.0, "robot on 4 mm gauge blocks"), (1.5, 0.0, "robot on 1.5 mm blocks"),
-                                  (0.0, 0.0, "plate on the skin"), (0.0, 1.5, "plate on a 1.5 mm spacer")):
-        z = t + spacer - support
-        out.append((Placement(_stripe_mid_x(head, z), 0.0, z, support_mm=support), f"band under the stripes, {note}"))
-    z = t - 1.5 + 0.25
-    for roll in (1.5, -1.5):
-        out.append((Placement(_stripe_mid_x(head, z), 0.0, z, roll_deg=roll, support_mm=1.5),
-                    f"band under the stripes, rolled {roll:+g} deg, robot on 1.5 mm blocks"))
-    for pitch in (4.0, -4.0):
-        out.append((Placement(_stripe_mid_x(head, t), 0.0, t, pitch_deg=pitch), f"band under the stripes, pitched {pitch:+g} deg"))
-    z = t - 4.0 + 1.5
-    for roll in (1.5, -1.5):
-        out.append((Placement(_stripe_mid_x(head, z), 0.0, z, roll_deg=roll, support_mm=4.0),
-                    f"band under the stripes, rolled {roll:+g} deg, robot on 4 mm blocks, plate on a 1.5 mm spacer"))
-    z = t + 1.5
-    for pitch in (4.0, -4.0):
-        out.append((Placement(_stripe_mid_x(head, z), 0.0, z, pitch_deg=pitch),
-                    f"band under the stripes, pitched {pitch:+g} deg, plate on a 1.5 mm spacer"))
-    z = t - 2.5
-    out.append((Placement(_stripe_mid_x(head, z), 0.0, z, support_mm=2.5), "band under the stripes, robot on 2.5 mm blocks"))
-    z = t - 4.0
-    out.append((Placement(_stripe_mid_x(head, z), 0.0, z, pitch_deg=3.0, support_mm=4.0),
-                "band under the stripes, pitched +3 deg, robot on 4 mm blocks"))
-    for yaw, z, support in ((5.0, t - 4.0, 4.0), (-5.0, t + 1.5, 0.0)):
-        out.append((Placement(_stripe_mid_x(head, z), 0.0, z, yaw_deg=yaw, support_mm=support),
-                    f"band under the stripes, turned {yaw:+g} deg"))
-    return out
+class SimPlateCamera:
+    """A camera over the plate: renders it at the simulated base's TRUE pose (the
+    :class:`~seamtrack.camera.Camera` interface's ``capture``)."""
 
+    def __init__(self, target: TargetRenderer, base: SlipBase, *, laser_exposure: float = LASER_EXPOSURE) -> None:
+        self.target = target
+        self.base = base
+        self.laser = False
+        self.laser_exposure = laser_exposure
+        self.T_world_plate = Rigid3.identity()
+        self.poses: list[Pose2] = []
 
-def _jitter(p: Placement, rng: np.random.Generator) -> Placement:
-    return Placement(p.x_mm + rng.uniform(-1, 1), p.y_mm + rng.uniform(-3, 3), p.z_mm,
-                     p.yaw_deg + rng.uniform(-1, 1), p.roll_deg, p.pitch_deg, p.support_mm)
+    def T_world_base(self) -> Rigid3:
+        from seamtrack.geometry import rotation_xyz
+
+        p = self.base.true_pose
+        return Rigid3(rotation_xyz(0.0, 0.0, p.yaw), np.array([p.x, p.y, 0.0]))
+
+    def capture(self) -> Frame:
+        pose = self.base.true_pose
+        img = self.target.render(self.T_world_plate, pose, laser=self.laser,
+                                 exposure=self.laser_exposure if self.laser else 1.0)
+        self.poses.append(pose)
+        return Frame(img, self.base.now_s(), "sim:calibration plate")
+
+    def close(self) -> None:
+        pass
 
 
 def drive_direction(poses: list[Pose2]) -> float:
@@ -154,81 +139,25 @@ def head_in_drive_frame(head: SensorHead, angle: float) -> SensorHead:
 
 
 def simulate_set(out: Path, *, nominal: SensorHead, robot: RobotConfig, seed: int, noise: str = "realistic",
-                 board: Board = Board(), plan: SetPlan = SetPlan(),
+                 board: Board = Board(), moves: MountMoves = MountMoves(),
                  tolerances: BuildTolerances = BuildTolerances(), progress=None) -> dict:
-    """Render a complete set into the folder ``out`` (created); returns the truth record."""
+    """Render a complete set into the folder ``out`` (created) by running
+    :func:`~seamtrack.calibration.capture.capture_set` on a simulated robot with a simulated
+    operator; returns the truth record (also written as ``truth.json``)."""
     out = Path(out)
-    (out / "images").mkdir(parents=True, exist_ok=True)
     true_head = draw_true_head(nominal, seed, tolerances)
-    rng = np.random.default_rng([seed, 0x5E7])
     target = TargetRenderer(board, true_head, noise, seed)
-    t = board.thickness_mm
-    images: list[SetImage] = []
-    truth_images = []
-
-    def write(name: str, img: np.ndarray) -> str:
-        rel = f"images/{name}.png"
-        if not cv2.imwrite(str(out / rel), img):
-            raise OSError(f"cannot write {out / rel}")
-        if progress is not None:
-            progress(name)
-        return rel
-
-    static = [("camera", False, p, n) for p, n in _camera_placements(t)]
-    static += [("laser", True, p, n) for p, n in _laser_placements(true_head, t)]
-    counts = {"camera": 0, "laser": 0}
-    for kind, laser, place, note in static:
-        place = _jitter(place, rng)
-        T = plate_pose(board, place)
-        img = target.render(T, Pose2(), laser=laser, exposure=LASER_EXPOSURE if laser else 1.0)
-        rel = write(f"{kind}_{counts[kind]:02d}", img)
-        counts[kind] += 1
-        images.append(SetImage(rel, kind, laser, None, note))
-        truth_images.append({"file": rel, "pose": [0.0, 0.0, 0.0], "placement": asdict(place)})
-
-    # the mount: the plate flat on the skin, the robot turning, then driving
-    place = _jitter(Placement(_stripe_mid_x(true_head, t), 0.0, t), rng)
-    T_world_plate = plate_pose(board, place)
     base = SlipBase(robot, profile=noise, seed=seed)
-    drive_poses = []
-
-    def shoot(kind: str, k: int, note: str) -> None:
-        pose = base.true_pose
-        img = target.render(T_world_plate, pose, laser=False)
-        rel = write(f"{kind}_{k:02d}", img)
-        images.append(SetImage(rel, kind, False, base.odometry().pose, note))
-        truth_images.append({"file": rel, "pose": [pose.x, pose.y, pose.yaw], "placement": asdict(place)})
-        if kind == "drive":
-            drive_poses.append(pose)
-
-    def move(forward: float, yaw_deg: float) -> None:
-        base.move(forward, 0.0, math.radians(yaw_deg))
-        if not base.wait_until_idle(30.0):
-            raise RuntimeError("the simulated base did not finish a calibration move")
-
-    step, n = plan.turn_step_deg, plan.turn_steps
-    turns = [step] * n + [-step] * (2 * n) + [step] * n
-    # take up the drive's backlash first (as the capture does): a small turn there and back
-    move(0.0, 2.0)
-    move(0.0, -2.0)
-    k = 0
-    shoot("turn", k, "start")
-    for d in turns:
-        move(0.0, d)
-        k += 1
-        shoot("turn", k, f"turned {d:+g} deg in place")
-    step, n = plan.drive_step_mm, plan.drive_steps
-    drives = [step] * n + [-step] * (2 * n) + [step] * n
-    k = 0
-    shoot("drive", k, "start")
-    for d in drives:
-        move(d, 0.0)
-        k += 1
-        shoot("drive", k, f"drove {d:+g} mm straight")
-    base.close()
-
+    camera = SimPlateCamera(target, base)
+    operator = SimOperator(camera, seed, log=progress)
+    kept: list[Pose2] = []
+    try:
+        images = capture_set(camera, base, board, out, operator, moves=moves,
+                             on_image=lambda im: kept.append(camera.poses[-1]))
+    finally:
+        base.close()
+    drive_poses = [p for p, im in zip(kept, images) if im.kind == "drive"]
     angle = drive_direction(drive_poses)
-    (out / "board.toml").write_text(board_toml(board), encoding="utf-8")
     (out / "set.toml").write_text(manifest_toml(images, comment=(
         f"Simulated calibration set: seed {seed}, noise {noise} (seamtrack calibrate simulate).")), encoding="utf-8")
     (out / "true_head.toml").write_text(head_toml(true_head, comment=(
@@ -244,7 +173,9 @@ def simulate_set(out: Path, *, nominal: SensorHead, robot: RobotConfig, seed: in
         "seed": seed, "noise": noise, "tolerances": asdict(tolerances),
         "drive_direction_deg": math.degrees(angle),
         "slip_systematic": {k: float(v) for k, v in base.plant.systematic.items()},
-        "images": truth_images,
+        "images": [{"file": im.file, "pose": [p.x, p.y, p.yaw]}
+                   for im, p in zip(images, kept)],
+        "placements": operator.placements,
     }
     (out / "truth.json").write_text(json.dumps(truth, indent=2) + "\n", encoding="utf-8")
     return truth
