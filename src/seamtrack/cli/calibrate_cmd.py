@@ -65,6 +65,74 @@ def simulate_command(seed, out_dir, noise, sensor_path, robot_path) -> None:
                f"to {out_dir} (seed {seed}, noise {noise})")
 
 
+class _ConsoleOperator:
+    """The person at the robot: told what to place, confirms with Enter."""
+
+    def place(self, step) -> None:
+        click.prompt(f"Place the plate: {step.instruction()} — then press Enter", default="", show_default=False)
+
+    def lasers(self, on: bool) -> None:
+        click.prompt(f"Switch the lasers {'ON' if on else 'OFF'} — then press Enter", default="", show_default=False)
+
+    def tell(self, message: str) -> None:
+        click.echo(message)
+
+
+@calibrate_group.command("capture")
+@click.option("--camera", "camera_spec", default="sim", show_default=True,
+              help="sim, or the camera as `seamtrack run --camera` takes it.")
+@click.option("--base", "base_spec", default="sim", show_default=True, help="sim, or serial:DEVICE.")
+@click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False, path_type=Path),
+              help="Folder to write the set into (created; must be empty or new).")
+@click.option("--seed", type=int, default=1, show_default=True, help="Simulation only: the robot built and its noise.")
+@click.option("--noise", type=click.Choice(["ideal", "realistic", "harsh"]), default="realistic", show_default=True,
+              help="Simulation only.")
+@click.option("--sensor", "sensor_path", default=None, type=click.Path(dir_okay=False), help=SENSOR_HELP)
+@click.option("--robot", "robot_path", default=None, type=click.Path(dir_okay=False),
+              help="Robot file (default: the reference robot).")
+def capture_command(camera_spec, base_spec, out_dir, seed, noise, sensor_path, robot_path) -> None:
+    """Make a calibration set: says what plate placements to make, checks each frame as it comes,
+    drives the turns and straight drives itself, and says when the set is complete."""
+    from seamtrack.calibration.board import Board
+    from seamtrack.calibration.capture import capture_set
+
+    nominal = load_sensor_or_fail(sensor_path)
+    robot = load_robot_or_fail(robot_path)
+    if out_dir.exists() and (not out_dir.is_dir() or any(out_dir.iterdir())):
+        raise CliError(f"cannot write the set into {out_dir}: it exists and is not an empty folder")
+    if (camera_spec == "sim") != (base_spec == "sim"):
+        raise CliError("--camera sim and --base sim go together (the simulated camera sees the simulated robot)")
+    if camera_spec == "sim":
+        from seamtrack.sim.calibration_set import simulate_set
+
+        truth = simulate_set(out_dir, nominal=nominal, robot=robot, seed=seed, noise=noise, progress=click.echo)
+        click.echo(f"simulated capture: {len(truth['images'])} images in {out_dir} (with true_head.toml)")
+        return
+    from seamtrack.camera import CameraError, open_camera_spec
+    from seamtrack.robot.base import LinkError
+    from seamtrack.robot.serial_base import SerialBase
+
+    kind, _, device = base_spec.partition(":")
+    if kind != "serial" or not device:
+        raise CliError(f"unknown base {base_spec!r}: expected sim or serial:DEVICE")
+    try:
+        camera = open_camera_spec(camera_spec)
+    except CameraError as exc:
+        raise CliError(str(exc)) from None
+    try:
+        base = SerialBase(device, robot, mode="hardware")
+    except (LinkError, ValueError) as exc:
+        camera.close()
+        raise CliError(str(exc)) from None
+    try:
+        capture_set(camera, base, Board(), out_dir, _ConsoleOperator())
+    except (LinkError, OSError, RuntimeError) as exc:
+        raise CliError(f"capture stopped: {exc}") from None
+    finally:
+        base.close()
+        camera.close()
+
+
 @calibrate_group.command("camera")
 @click.argument("folder", type=click.Path(path_type=Path))
 @click.option("--sensor", "sensor_path", default=None, type=click.Path(dir_okay=False), help=SENSOR_HELP)
