@@ -86,7 +86,7 @@ def calibrate_seed(seed: int, noise: str, work: Path) -> dict:
     covered = [abs(p["error"]) <= 2 * p["std"] for k, p in params.items()
                if k not in NOT_FITTED and p["std"] is not None]
     return {
-        "seed": seed, "folder": str(folder), "calibrated_head": cal, "true_head": true_drive,
+        "seed": seed, "folder": str(folder), "calibrated_head": cal.head, "true_head": true_drive,
         "result": {
             "seed": seed,
             "mapping_mm": diff.to_json()["mapping_mm"],
@@ -232,10 +232,14 @@ def main(argv=None) -> int:
         "per_parameter": per_param,
         "per_seed": res,
     }
-    if args.vision_frames > 0:
-        out["vision"] = vision_section(runs, args.vision_frames, args.noise)
-    if args.missions:
-        out["missions"] = mission_section(runs, _seeds(args.missions), args.noise, work)
+    for key, want, section in (("vision", args.vision_frames > 0, lambda: vision_section(runs, args.vision_frames, args.noise)),
+                               ("missions", bool(args.missions),
+                                lambda: mission_section(runs, _seeds(args.missions), args.noise, work))):
+        if want:
+            try:
+                out[key] = section()
+            except Exception as exc:  # noqa: BLE001 - the calibration figures above must not be lost
+                out[key] = {"error": f"{type(exc).__name__}: {exc}"}
     print(json.dumps(out, indent=1, default=float))
     return 0
 

@@ -14,7 +14,7 @@ from seamtrack.calibration.dataset import SetImage, manifest_toml
 from seamtrack.cli import main
 from seamtrack.geometry import Pose2
 from seamtrack.sensor.model import reference_head
-from seamtrack.sim.calibration_set import _camera_placements
+from seamtrack.calibration.capture import plan_steps
 from seamtrack.sim.targets import Placement, TargetRenderer, draw_true_head, plate_pose
 
 BOARD = Board()
@@ -29,7 +29,9 @@ def one_height_set(tmp_path_factory):
     target = TargetRenderer(BOARD, true, "realistic", 11)
     images = []
     t = BOARD.thickness_mm
-    for k, (place, note) in enumerate(_camera_placements(t)[:10]):
+    cams = [s for s in plan_steps(BOARD) if s.kind == "camera"][:10]
+    for k, st in enumerate(cams):
+        place, note = Placement(st.x_mm, st.y_mm, st.face_mm, st.yaw_deg, st.roll_deg, st.pitch_deg), st.note
         rel = f"images/camera_{k:02d}.png"
         cv2.imwrite(str(root / rel), target.render(plate_pose(BOARD, place), Pose2(), laser=False))
         images.append(SetImage(rel, "camera", False, None, note))

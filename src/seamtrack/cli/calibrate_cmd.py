@@ -133,64 +133,52 @@ def capture_command(camera_spec, base_spec, out_dir, seed, noise, sensor_path, r
         camera.close()
 
 
-@calibrate_group.command("camera")
-@click.argument("folder", type=click.Path(path_type=Path))
-@click.option("--sensor", "sensor_path", default=None, type=click.Path(dir_okay=False), help=SENSOR_HELP)
-@click.option("--json", "as_json", is_flag=True, help="Print JSON instead of text.")
-def camera_command(folder, sensor_path, as_json) -> None:
-    """Camera intrinsics and distortion from the set's camera and laser images."""
+def _step(folder: Path, sensor_path: str | None, as_json: bool, step) -> None:
+    """Run one calibration step (``step(measurements) -> summary dict``) and print its summary."""
     from seamtrack.calibration.errors import CalibrationError
-    from seamtrack.calibration.pipeline import solve_camera
 
     _, _, m = _measure(folder, sensor_path)
     try:
-        cam = solve_camera(m)
+        out = step(m)
     except CalibrationError as exc:
         raise _fail(exc) from None
+    click.echo(json.dumps(out, indent=2) if as_json else _text(out))
+
+
+def _step_options(f):
+    f = click.option("--json", "as_json", is_flag=True, help="Print JSON instead of text.")(f)
+    f = click.option("--sensor", "sensor_path", default=None, type=click.Path(dir_okay=False), help=SENSOR_HELP)(f)
+    return click.argument("folder", type=click.Path(path_type=Path))(f)
+
+
+@calibrate_group.command("camera")
+@_step_options
+def camera_command(folder, sensor_path, as_json) -> None:
+    """Camera intrinsics and distortion from the set's camera and laser images."""
+    from seamtrack.calibration.pipeline import solve_camera
     from seamtrack.calibration.summary import camera_summary
 
-    out = camera_summary(cam)
-    click.echo(json.dumps(out, indent=2) if as_json else _text(out))
+    _step(folder, sensor_path, as_json, lambda m: camera_summary(solve_camera(m)))
 
 
 @calibrate_group.command("lasers")
-@click.argument("folder", type=click.Path(path_type=Path))
-@click.option("--sensor", "sensor_path", default=None, type=click.Path(dir_okay=False), help=SENSOR_HELP)
-@click.option("--json", "as_json", is_flag=True, help="Print JSON instead of text.")
+@_step_options
 def lasers_command(folder, sensor_path, as_json) -> None:
     """Each laser sheet's plane (camera frame) from the set's laser images."""
-    from seamtrack.calibration.errors import CalibrationError
     from seamtrack.calibration.pipeline import solve_camera, solve_lasers
     from seamtrack.calibration.summary import lasers_summary
 
-    _, _, m = _measure(folder, sensor_path)
-    try:
-        cam = solve_camera(m)
-        fits = solve_lasers(m, cam)
-    except CalibrationError as exc:
-        raise _fail(exc) from None
-    out = lasers_summary(fits, m.stripes)
-    click.echo(json.dumps(out, indent=2) if as_json else _text(out))
+    _step(folder, sensor_path, as_json, lambda m: lasers_summary(solve_lasers(m, solve_camera(m)), m.stripes))
 
 
 @calibrate_group.command("mount")
-@click.argument("folder", type=click.Path(path_type=Path))
-@click.option("--sensor", "sensor_path", default=None, type=click.Path(dir_okay=False), help=SENSOR_HELP)
-@click.option("--json", "as_json", is_flag=True, help="Print JSON instead of text.")
+@_step_options
 def mount_command(folder, sensor_path, as_json) -> None:
     """The camera's pose on the base from the set's turn and drive images."""
-    from seamtrack.calibration.errors import CalibrationError
     from seamtrack.calibration.pipeline import solve_camera, solve_mount
     from seamtrack.calibration.summary import mount_summary
 
-    _, _, m = _measure(folder, sensor_path)
-    try:
-        cam = solve_camera(m)
-        mount = solve_mount(m, cam)
-    except CalibrationError as exc:
-        raise _fail(exc) from None
-    out = mount_summary(mount)
-    click.echo(json.dumps(out, indent=2) if as_json else _text(out))
+    _step(folder, sensor_path, as_json, lambda m: mount_summary(solve_mount(m, solve_camera(m))))
 
 
 @calibrate_group.command("all")
