@@ -15,25 +15,18 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
-from typing import Any, Callable, Protocol
+from typing import Any, Callable
 
 import numpy as np
 
 from seamtrack.camera import Camera, CameraError
-from seamtrack.control.commands import Decision, Drive, Move
-from seamtrack.geometry import Pose2
+from seamtrack.control.controller import Controller
+from seamtrack.messages import Decision, Measurement, Move, Truth, Twist
 from seamtrack.robot.base import Base, LinkError, Odometry
 from seamtrack.sensor.model import SensorHead
 from seamtrack.vision.measure import measure
 
 __all__ = ["MissionParams", "ImageRecord", "RunResult", "run_mission", "Controller"]
-
-
-class Controller(Protocol):
-    name: str
-    continuous: bool
-
-    def decide(self, m, pose: Pose2) -> Decision: ...
 
 
 @dataclass(frozen=True)
@@ -54,10 +47,16 @@ class MissionParams:
     move_timeout_s: float = 60.0
     max_images: int = 20000
     max_time_s: float = 3600.0
+    #: a run that has seen no seam in any image for this long (the robot's clock) ends ``lost``:
+    #: nothing to follow (placed off the seam, a seamless skin, a head that sees nothing); a
+    #: start-up search (the stepwise 90°/180° turns: under 10 s) fits well inside it
+    no_seam_timeout_s: float = 30.0
 
     def __post_init__(self) -> None:
         if not (self.frame_period_s > 0 and 0 <= self.latency_s < self.frame_period_s):
             raise ValueError("need frame_period_s > 0 and 0 <= latency_s < frame_period_s")
+        if not self.no_seam_timeout_s > 0:
+            raise ValueError("need no_seam_timeout_s > 0")
 
 
 @dataclass(frozen=True)
@@ -66,10 +65,10 @@ class ImageRecord:
 
     index: int
     t_s: float
-    measurement: Any
+    measurement: Measurement
     odometry: Odometry
     decision: Decision
-    truth: Any = None  # simulation only: whatever the observer returned
+    truth: Truth | None = None  # simulation only: what the observer says was true at the capture
     vision_ms: float = math.nan
     control_ms: float = math.nan
 
@@ -105,22 +104,28 @@ def _execute(base: Base, decision: Decision, params: MissionParams) -> None:
             base.move(action.forward_mm, action.left_mm, action.yaw)
             if not base.wait_until_idle(params.move_timeout_s):
                 raise LinkError(f"a move did not finish within {params.move_timeout_s:g} s")
-        elif isinstance(action, Drive):
+        elif isinstance(action, Twist):
             base.drive(action.vx, action.vy, action.omega)
         else:
             raise TypeError(f"unknown action {action!r}")
 
 
+def _no_seam_reason(result: RunResult, note: str) -> str:
+    n = len(result.records)
+    return (f"no seam seen in any of the {n} image{'s' if n != 1 else ''} (nothing to follow: the robot off "
+            f"the seam, a seamless skin, or a head that sees nothing); the controller: {note}")
+
+
 def run_mission(camera: Camera, base: Base, controller: Controller, head: SensorHead, *,
                 params: MissionParams = MissionParams(),
-                observer: Callable[[], Any] | None = None,
+                observer: Callable[[], Truth] | None = None,
                 on_image: Callable[[ImageRecord], None] | None = None,
                 on_frame: Callable[[ImageRecord, Any], None] | None = None,
-                measure_fn: Callable = measure) -> RunResult:
+                measure_fn: Callable[..., Measurement] = measure) -> RunResult:
     """Run the tracking loop until it ends; never raises for a fault, Ctrl-C or a lost seam.
 
-    ``observer`` (simulation only) is called at each capture and its value is
-    stored beside the record; ``on_image`` is called with every record as it is
+    ``observer`` (simulation only) is called at each capture and the
+    :class:`Truth` it returns is stored beside the record; ``on_image`` is called with every record as it is
     made (progress display, the results database); ``on_frame`` with every
     record and the camera :class:`Frame` it was measured from (the run's log,
     which keeps the pixels; the record does not).
@@ -128,6 +133,7 @@ def run_mission(camera: Camera, base: Base, controller: Controller, head: Sensor
     result = RunResult(controller=controller.name)
     t_wall = time.perf_counter()
     t0 = base.now_s()
+    seen_seam = False  # has any image shown a seam? a run that never saw one did not finish anything
     try:
         while True:
             if len(result.records) >= params.max_images or base.now_s() - t0 > params.max_time_s:
@@ -147,14 +153,19 @@ def run_mission(camera: Camera, base: Base, controller: Controller, head: Sensor
             rec = ImageRecord(len(result.records), base.now_s() - t0, m, odom, decision, truth,
                               (tc - tv) * 1000.0, (te - tc) * 1000.0)
             result.records.append(rec)
+            seen_seam = seen_seam or getattr(m, "case", "none") != "none"
             if on_image is not None:
                 on_image(rec)
             if on_frame is not None:
                 on_frame(rec, frame)
             if decision.finished or decision.lost:
                 base.stop()
-                result.ended = "finished" if decision.finished else "lost"
-                result.reason = decision.note
+                result.ended = "finished" if decision.finished and seen_seam else "lost"
+                result.reason = decision.note if seen_seam else _no_seam_reason(result, decision.note)
+                break
+            if not seen_seam and rec.t_s > params.no_seam_timeout_s:
+                base.stop()
+                result.ended, result.reason = "lost", _no_seam_reason(result, decision.note)
                 break
             if controller.continuous:
                 base.wait(params.latency_s)

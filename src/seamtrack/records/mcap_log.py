@@ -37,12 +37,25 @@ from __future__ import annotations
 
 import json
 import math
+import threading
 import time
 from pathlib import Path
 
 import numpy as np
 
-__all__ = ["RunLog", "TOPICS", "SIM_TOPICS", "require_foxglove"]
+__all__ = ["RunLog", "TOPICS", "SIM_TOPICS", "require_foxglove", "CHUNK_BYTES", "FLUSH_EVERY_S"]
+
+#: Target uncompressed size of the log's chunks. A chunk reaches the file only when it is
+#: finished, so this and :data:`FLUSH_EVERY_S` bound what a kill (SIGKILL, a power cut) can
+#: cost the log: a logged frame with its image is about 0.55 MB before compression, so a chunk
+#: closes every second image at the latest.
+CHUNK_BYTES = 1 << 20
+#: The open chunk is finished and written out at least this often (wall time) while anything
+#: is in it, at a frame boundary: a kill loses at most the frames logged in the last
+#: FLUSH_EVERY_S seconds (and the one being logged). Each flush ends a chunk early, which costs
+#: a little compression on fast runs; once a second is negligible against a chunk's ~0.3 s fill
+#: time on a continuous run (docs/records.md).
+FLUSH_EVERY_S = 1.0
 
 TOPICS = {
     "/camera/image": "foxglove.CompressedImage",
@@ -132,10 +145,13 @@ class RunLog:
 
     def __init__(self, path: Path | None, *, head, sensor_toml: str, meta: dict, tolerances=None,
                  live: tuple[str, int] | None = None, world_seams=None, epoch_s: float | None = None,
-                 image_every: int = 1) -> None:
+                 image_every: int = 1, flush_every_s: float = FLUSH_EVERY_S) -> None:
         if image_every < 1:
             raise ValueError("image_every must be at least 1")
+        if not (math.isfinite(flush_every_s) and flush_every_s > 0):
+            raise ValueError("flush_every_s must be a positive number of seconds")
         self.image_every = image_every
+        self.flush_every_s = flush_every_s
         fg = require_foxglove()
         from foxglove import channels as ch
 
@@ -149,14 +165,23 @@ class RunLog:
         self.server = None
         self.error: BaseException | None = None
         self.counts: dict[str, int] = {}
+        # the mission's thread logs a frame holding this lock; the flusher finishes the open
+        # chunk holding it, so a chunk ends between frames, never inside one
+        self._lock = threading.Lock()
+        self._dirty = False
+        self._closing = threading.Event()
+        self._flusher: threading.Thread | None = None
+        self.flushes = 0
         if path is not None:
             path.parent.mkdir(parents=True, exist_ok=True)
-            opts = fg.mcap.MCAPWriteOptions(compression=fg.mcap.MCAPCompression.Zstd, compression_level=1)
+            opts = fg.mcap.MCAPWriteOptions(compression=fg.mcap.MCAPCompression.Zstd, compression_level=1,
+                                            chunk_size=CHUNK_BYTES)
             self.writer = fg.open_mcap(str(path), allow_overwrite=True, context=self.ctx, writer_options=opts)
             md = {k: str(v) for k, v in meta.items() if v is not None}
             md["epoch_s"] = repr(self.epoch_s)
             self.writer.write_metadata("seamtrack", md)
             self.writer.write_metadata("seamtrack.sensor", {"toml": sensor_toml})
+            self.writer.flush()  # the run's description on disk before its first frame
         if live is not None:
             host, port = live
             self.server = fg.start_server(name="seamtrack", host=host, port=port, context=self.ctx)
@@ -178,6 +203,23 @@ class RunLog:
             self._log_world(world_seams)
         self._last_map_point = None
         self._q_base_cam = None
+        if self.writer is not None:
+            self._flusher = threading.Thread(target=self._flush_loop, name="mcap-flush", daemon=True)
+            self._flusher.start()
+
+    def _flush_loop(self) -> None:
+        """Every ``flush_every_s``: finish the open chunk if a frame went into it since the last."""
+        while not self._closing.wait(self.flush_every_s):
+            with self._lock:
+                if not self._dirty or self.writer is None or self.error is not None:
+                    continue
+                try:
+                    self.writer.flush()
+                except Exception as exc:  # noqa: BLE001 - kept for close() to raise, like a logging failure
+                    self.error = exc
+                    continue
+                self._dirty = False
+                self.flushes += 1
 
     @property
     def port(self) -> int | None:
@@ -202,12 +244,18 @@ class RunLog:
         if self.error is not None:
             return
         try:
-            self._log_image(rec, frame.image)
+            with self._lock:
+                self._log_image(rec, frame.image)
+                self._dirty = True
         except BaseException as exc:  # noqa: BLE001 - the log must never stop the mission
             self.error = exc
 
     def close(self) -> None:
         """Finish the file, stop the server; raises what logging hit."""
+        self._closing.set()
+        if self._flusher is not None:
+            self._flusher.join()
+            self._flusher = None
         if self.writer is not None:
             self.writer.close()
             self.writer = None
@@ -256,7 +304,7 @@ class RunLog:
         t_ns = int(round((self.epoch_s + rec.t_s) * 1e9))
         ts = self._stamp(rec.t_s)
         m = rec.measurement
-        seams = getattr(m, "seams", ())
+        seams = m.seams
         # image ----------------------------------------------------------------
         with_image = rec.index % self.image_every == 0
         if with_image:
@@ -282,7 +330,7 @@ class RunLog:
         # annotations ------------------------------------------------------------
         points, circles, texts = [], [], []
         stripe_colour = Color(r=0.0, g=1.0, b=1.0, a=0.8)
-        for st in getattr(m, "stripes", ()):
+        for st in m.stripes:
             px = st.pixels[::4]  # every 4th lit column: the stripe's shape, at a quarter of the cost
             points.append(PointsAnnotation(timestamp=ts, type=PointsAnnotationType.Points, thickness=2.0,
                                            outline_color=stripe_colour,
@@ -303,7 +351,7 @@ class RunLog:
                                                 diameter=14.0, thickness=2.0,
                                                 outline_color=self._verdict_colour(c.gap_mm, c.flush_mm)))
         first = seams[0] if seams else None
-        label = f"#{rec.index} {getattr(m, 'case', '?')}"
+        label = f"#{rec.index} {m.case}"
         if first is not None:
             if first.theta is not None:
                 label += f"  θ {math.degrees(first.theta):.2f}°"
@@ -321,7 +369,7 @@ class RunLog:
                                   rotation=Quaternion(x=q[0], y=q[1], z=q[2], w=q[3]))
 
         if rec.truth is not None:
-            T_wo = rec.truth[0] @ odo.inverse()
+            T_wo = rec.truth.pose @ odo.inverse()
             w_o = tf("world", "odom", T_wo.x, T_wo.y, 0.0, _quat_z(T_wo.yaw))
         else:
             w_o = tf("world", "odom", 0.0, 0.0, 0.0, (0.0, 0.0, 0.0, 1.0))
@@ -356,7 +404,7 @@ class RunLog:
         gaps = [c.gap_mm for s in seams[:1] for c in s.crossings if c.gap_mm is not None]
         flushes = [c.flush_mm for s in seams[:1] for c in s.crossings if c.flush_mm is not None]
         self._log("/seam/measurement", {
-            "index": rec.index, "case": getattr(m, "case", "none"), "n_seams": len(seams),
+            "index": rec.index, "case": m.case, "n_seams": len(seams),
             "theta_deg": None if first is None or first.theta is None else _r(math.degrees(first.theta)),
             "l_mm": None if first is None else _r(first.offset_mm),
             "l_at_o_mm": None if first is None else _r(first.offset_at_o_mm),
@@ -376,7 +424,7 @@ class RunLog:
         self._log("/robot/command", {"index": rec.index, "actions": decision_json(d), "note": d.note,
                                      "search": d.search, "finished": d.finished, "lost": d.lost}, t_ns)
         if self.simulated and rec.truth is not None:
-            pose, truth = rec.truth
+            truth = rec.truth
             ts0 = truth.seams[0] if truth.seams else None
             self._log("/seam/truth", {
                 "index": rec.index, "case": truth.case,
