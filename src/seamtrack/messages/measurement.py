@@ -294,6 +294,9 @@ class Measurement:
     timing : Timing
     ambient_level : float
         Median brightness of the frame (DN): whether ambient evidence was there.
+    refused : tuple of (Crossing, str)
+        Crossings the vision's stages found that its crossing gate refused,
+        with why (``seamtrack.vision.gate``): counted nowhere, kept for the log.
     """
 
     case: Case
@@ -303,6 +306,7 @@ class Measurement:
     timing: Timing = field(default_factory=Timing, repr=False)
     ambient_level: float = 0.0
     corners: tuple[Corner, ...] = ()
+    refused: tuple[tuple[Crossing, str], ...] = ()
 
     def __bool__(self) -> bool:
         return self.case != "none"
@@ -323,6 +327,8 @@ class Measurement:
             out["corners"] = [c.to_json() for c in self.corners]
         if self.reason:
             out["reason"] = self.reason
+        if self.refused:
+            out["refused"] = [dict(c.to_json(), why=why) for c, why in self.refused]
         out["timing_ms"] = self.timing.to_json()
         return out
 

@@ -11,7 +11,13 @@ Stages (each timed in :attr:`Measurement.timing`):
 4. ``lines`` — crossings joined into seam lines, their direction followed in
    the ambient image (:mod:`seamtrack.vision.ambient`), θ, offsets, gap; then
    the dark lines of the ambient image that no stripe crosses, and the
-   corners where one line stops and another leaves.
+   corners where one line stops and another leaves;
+5. ``gate`` (timed with ``lines``) — the crossing gate
+   (:mod:`seamtrack.vision.gate`): a crossing whose figures no laser
+   falling into a real gap can give on this head (outside the height
+   window, panels that are no surfaces, a break the ambient light shows
+   bright) is refused, into :attr:`Measurement.refused`; only what passes
+   counts toward the case and is a reading.
 
 The case follows DESIGN.md section 3 and is decided by the STRIPES alone:
 ``double`` where some stripe crosses two or more seam lines, ``single`` where
@@ -53,9 +59,11 @@ from dataclasses import replace
 import numpy as np
 
 from seamtrack.messages.measurement import CASES, Corner, Crossing, Measurement, SeamLine, StripeLog, Timing
+from seamtrack.sensor.checks import window_problems
 from seamtrack.sensor.model import SensorHead
 from seamtrack.vision.ambient import AmbientLine, ambient_level, fan_direction, find_dark_lines, trace_dark_line
 from seamtrack.vision.calib import vision_geometry
+from seamtrack.vision.gate import CrossingGate, apply_gate
 from seamtrack.vision.profile import Profile, make_profile
 from seamtrack.vision.seam import SHARP, CrossingQuality, EdgeBreak, StripeCrossing, _med, find_crossings, gap_across
 from seamtrack.vision.stripes import extract_stripe
@@ -119,6 +127,26 @@ def _check_image(image, head: SensorHead) -> np.ndarray:
     return image
 
 
+# The widest break along a stripe find_crossings takes for a gap (mm).
+_MAX_BREAK_MM = 36.0
+
+
+def _check_window(head: SensorHead, z_min_mm, z_max_mm, min_gap_mm) -> None:
+    """ValueError, saying which and why, for a height window or narrowest gap that cannot be."""
+    for name, v in (("z_min_mm", z_min_mm), ("z_max_mm", z_max_mm), ("min_gap_mm", min_gap_mm)):
+        if isinstance(v, bool) or not isinstance(v, (int, float, np.floating, np.integer)) or not math.isfinite(v):
+            raise ValueError(f"{name} must be a finite number, got {v!r}")
+    if not z_min_mm <= 0.0 <= z_max_mm or not z_max_mm > z_min_mm:
+        raise ValueError(f"the height window z_min_mm..z_max_mm ({z_min_mm:g}..{z_max_mm:g}) must hold the "
+                         "nominal skin (z = 0) with z_min_mm < z_max_mm")
+    if not 0.0 < min_gap_mm < _MAX_BREAK_MM:
+        raise ValueError(f"min_gap_mm must be above 0 and below {_MAX_BREAK_MM:g} mm, got {min_gap_mm!r}")
+    problems = window_problems(head, float(z_min_mm), float(z_max_mm), None)
+    if problems:
+        raise ValueError(f"the height window {z_min_mm:g}..{z_max_mm:g} mm cannot be searched with this head: "
+                         f"{problems[0]}")
+
+
 def measure(image: np.ndarray, head: SensorHead, *, use_ambient: bool = True,
             z_min_mm: float = -2.5, z_max_mm: float = 2.5, min_gap_mm: float = 0.15,
             edge_break: EdgeBreak | str = SHARP) -> Measurement:
@@ -134,9 +162,14 @@ def measure(image: np.ndarray, head: SensorHead, *, use_ambient: bool = True,
         Use the ambient-lit skin (the gap's dark line) for the seams' directions.
         Off, only the stripes are used (a head that filters ambient light out).
     z_min_mm, z_max_mm : float
-        Heights of the skin (base frame) the stripes are searched for.
+        Heights of the skin (base frame) the stripes are searched for; the
+        window must hold the nominal skin (z = 0), and over all of it each
+        stripe must stay in view and clear of its neighbour
+        (:func:`seamtrack.sensor.checks.window_problems`). Crossings whose
+        panels lie outside it are refused by the gate.
     min_gap_mm : float
-        Narrowest break along a stripe taken for a gap.
+        Narrowest break along a stripe taken for a gap (above 0, below 36 mm,
+        the widest break taken for one).
     edge_break : EdgeBreak or str
         How the panels' edges are broken, from the part's drawing (or its
         callout, ``"R0.1"``, see :meth:`EdgeBreak.parse`): a model of
@@ -153,12 +186,14 @@ def measure(image: np.ndarray, head: SensorHead, *, use_ambient: bool = True,
     ------
     TypeError, ValueError
         If ``image`` is not a single-channel integer image of the camera's size,
-        or ``edge_break`` a callout that is not one.
+        ``edge_break`` a callout that is not one, or the height window or
+        ``min_gap_mm`` one that cannot be.
     """
     t0 = time.perf_counter()
     if isinstance(edge_break, str):
         edge_break = EdgeBreak.parse(edge_break)
     image = _check_image(image, head)
+    _check_window(head, z_min_mm, z_max_mm, min_gap_mm)
     geo = vision_geometry(head, float(z_min_mm), float(z_max_mm))
     cam = head.camera
     max_value = min(cam.max_value, int(np.iinfo(image.dtype).max))
@@ -177,9 +212,11 @@ def measure(image: np.ndarray, head: SensorHead, *, use_ambient: bool = True,
     t3 = time.perf_counter()
 
     def done(case, seams, reason="", level=0.0, corners=()):
+        m = Measurement(case, tuple(seams), reason, logs, Timing(), level, tuple(corners))
+        # the last stage: only crossings a laser falling into a real gap can give are kept
+        m = apply_gate(m, image, head, CrossingGate(float(z_min_mm), float(z_max_mm)))
         t4 = time.perf_counter()
-        return Measurement(case, tuple(seams), reason, logs,
-                           Timing(t1 - t0, t2 - t1, t3 - t2, t4 - t3, t4 - t0), level, tuple(corners))
+        return replace(m, timing=Timing(t1 - t0, t2 - t1, t3 - t2, t4 - t3, t4 - t0))
 
     if all(p.n_lit == 0 for p in profiles):
         return done("none", (), _why_no_laser(image, max_value))
