@@ -40,13 +40,13 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).parents[1] / "tests" / "records"))
 
-from seamtrack.cli.run_cmd import _controller  # noqa: E402
-from seamtrack.cli.runs_cmd import default_log_every, sensor_text_of, start_recording  # noqa: E402
-from seamtrack.mission import MissionParams, run_mission  # noqa: E402
-from seamtrack.robot.config import load_robot_config  # noqa: E402
-from seamtrack.sensor.config import load_sensor_config  # noqa: E402
-from seamtrack.sim.rig import build_sim_rig  # noqa: E402
-from seamtrack.sim.world_file import load_world  # noqa: E402
+from seamtrack.cli.run_cmd import _controller
+from seamtrack.cli.runs_cmd import default_log_every, sensor_text_of, start_recording
+from seamtrack.mission import MissionParams, run_mission
+from seamtrack.robot.config import load_robot_config
+from seamtrack.sensor.config import load_sensor_config
+from seamtrack.sim.rig import build_sim_rig
+from seamtrack.sim.world_file import load_world
 
 
 def one_run(mode: str, controller: str, max_images: int, tmp: Path) -> dict:

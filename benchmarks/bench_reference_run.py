@@ -1,4 +1,4 @@
-"""Wall time of the reference run (issue 5: at most 60 s on this machine), printed as JSON.
+"""Wall time of the reference run (the project holds it to at most 60 s on the reference machine), as JSON.
 
     python benchmarks/bench_reference_run.py [--repeat N]
 
@@ -70,7 +70,8 @@ def time_run(extra: list[str]) -> dict:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--repeat", type=int, default=1, help="runs of each kind (the slowest is reported against the bound)")
+    ap.add_argument("--repeat", type=int, default=1,
+                    help="runs of each kind (the slowest is reported against the bound)")
     args = ap.parse_args()
     default = [time_run([]) for _ in range(args.repeat)]
     bare = [time_run(["--no-record", "--no-log"]) for _ in range(args.repeat)]

@@ -1,4 +1,4 @@
-"""Issue 6's comparison: the continuous tracker against the stepwise method, printed as one JSON object.
+"""The continuous tracker against the stepwise method on the reference test piece, printed as one JSON object.
 
     python benchmarks/bench_tracking.py [--seeds N] [--quick]
 
@@ -15,7 +15,7 @@ Sections:
   (min and mean), blind-search images (all, and those taken with O within
   100 mm of a corner — the complement of the straight-run definition). Then
   the ratio of mean simulated times (continuous / stepwise) and the pass/fail
-  of every bound issue 6 sets on this comparison.
+  of every bound the project sets on this comparison (the README's table).
 - ``harsh``: continuous, ``harsh`` profile, seeds 1..5: completed, straight-run
   position error max <= 2 mm.
 - ``no_ambient``: continuous, stripes alone (ambient light filtered out),
@@ -41,6 +41,7 @@ about half an hour on this 2-core machine.
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import os
 import platform
@@ -49,15 +50,13 @@ import traceback
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict
 
-import json
-
 import numpy as np
 
 REF_WORLD = "paper-sawtooth"
 OTHER_WORLDS = ("straight", "curve", "curved-skin")
 CORNER_RADIUS_MM = 100.0  # a search image "at a corner": O within this of a sharp corner
 
-# issue 6's bounds
+# the bounds the continuous tracker is held to (the README's table)
 POS_MAX_MM, POS_RMS_MM = 1.0, 0.3
 ANG_MAX_DEG, ANG_RMS_DEG = 0.5, 0.2
 TIME_RATIO_MAX = 1.0 / 3.0
@@ -147,7 +146,8 @@ def aggregate(runs: list[dict]) -> dict:
         "errors": [{"seed": r["job"]["seed"], "error": r["error"]} for r in runs if "error" in r],
         "completed": sum(1 for r in ok if r["completed"]),
         "lost": sum(1 for r in ok if r["lost"]),
-        "not_completed": [{"seed": r["seed"], "ended": r["ended"], "reason": r["reason"]} for r in ok if not r["completed"]],
+        "not_completed": [{"seed": r["seed"], "ended": r["ended"], "reason": r["reason"]}
+                          for r in ok if not r["completed"]],
         "corners": {"passed": sum(c["passed"] for c in corners), "total": sum(c["total"] for c in corners)},
         "straight": {
             "position_error_mm": _pooled(ok, "position_error_mm"),
@@ -198,7 +198,7 @@ def _section(runs: list[dict], **bounds) -> dict:
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description="Issue 6: continuous tracker vs the stepwise method (JSON).")
+    ap = argparse.ArgumentParser(description="The continuous tracker vs the stepwise method (JSON).")
     ap.add_argument("--seeds", type=int, default=10, help="seeds 1..N on the reference test piece (default 10)")
     ap.add_argument("--quick", action="store_true", help="seeds 1-2 only, for trying it")
     args = ap.parse_args()

@@ -43,6 +43,7 @@ on one core (OpenCV limited to one thread) over representative frames.
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import math
 import sys
@@ -53,7 +54,7 @@ import numpy as np
 
 from seamtrack.cli import run_cmd
 from seamtrack.geometry import Pose2
-from seamtrack.sensor.model import reference_head
+from seamtrack.sensor import reference_head
 from seamtrack.sim.render import Renderer
 from seamtrack.sim.truth import stripe_trace, truth_at
 from seamtrack.sim.world_file import load_world
@@ -118,7 +119,7 @@ def double_poses(world, head, rng, n):
         ok = True
         for stripe in head.laser_names:
             ys = sorted(c.y_mm for sm in tr.seams for c in sm.crossings if c.stripe == stripe)
-            if any(abs(y) > 62 for y in ys) or any(b - a < 3.0 for a, b in zip(ys, ys[1:])):
+            if any(abs(y) > 62 for y in ys) or any(b - a < 3.0 for a, b in itertools.pairwise(ys)):
                 ok = False
         if ok:
             out.append(pose)
@@ -214,7 +215,7 @@ def corner_poses(world, rng, per_corner):
     15 mm past it (the robot tracking: within 2 mm and 2° of the leg)."""
     seam = world.seams[0]
     out = []
-    for k, (s_c, vertex, turn) in enumerate(seam.corners):
+    for k, (s_c, vertex, _turn) in enumerate(seam.corners):
         t_in = seam.tangent_at(s_c - 5.0)
         for _ in range(per_corner):
             d = rng.uniform(-15.0, 20.0)
@@ -470,7 +471,7 @@ def main(argv=None) -> int:
     # (true head = calibrated head), to separate the vision's own offset error from
     # what the calibration leaves
     diag_off, diag_theta = [], []
-    for k, (wname, kind, pose) in enumerate(j for j in jobs if j[1] == "single"):
+    for k, (wname, _kind, pose) in enumerate(j for j in jobs if j[1] == "single"):
         if k % 4:
             continue
         world = worlds[wname]

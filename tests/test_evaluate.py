@@ -2,7 +2,6 @@
 
 import math
 
-import numpy as np
 import pytest
 
 from seamtrack.evaluate import ImageEval, corners_passed, coverage, evaluate_pose, following
@@ -49,7 +48,6 @@ def test_coverage_counts_the_seam_within_5_mm_of_a_reading():
 
 
 def test_a_corner_counts_as_passed_once_the_next_leg_is_followed():
-    seam = SAW.seams[0]
     ok = ImageEval(0, 2, 800.0, 0.2, 0.2, 0.0, True)
     before = ImageEval(0, 1, 600.0, 0.2, 0.2, 0.0, True)
     res = corners_passed(SAW, [before, ok, ok])

@@ -1,4 +1,4 @@
-"""The mission loop (issue 5): serial link = direct link, the reference run completes, faults stop the wheels.
+"""The mission loop: serial link = direct link, the reference run completes, faults stop the wheels.
 
 Why the serial and the direct runs are compared with the tolerances below
 (docs/protocol.md, seamtrack/robot/protocol.py):
@@ -110,12 +110,12 @@ def test_serial_link_gives_the_direct_result_noise_free():
     assert [_case(r) for r in direct.records] == [_case(r) for r in serial.records]
     bound = 0.05
     xy_tol, yaw_tol = 1e-4, 1e-6  # f32 commands (module docstring), then one closing tick per move
-    for a, b in zip(direct.records, serial.records):
+    for a, b in zip(direct.records, serial.records, strict=True):
         # the same plant under the same commands: the same truth and the same decisions
         assert _dxy(a.truth[0], b.truth[0]) <= xy_tol and _dyaw(a.truth[0], b.truth[0]) <= yaw_tol
         assert a.measurement.case == b.measurement.case
         assert len(a.decision.actions) == len(b.decision.actions)
-        for u, v in zip(a.decision.actions, b.decision.actions):
+        for u, v in zip(a.decision.actions, b.decision.actions, strict=True):
             assert type(u) is type(v)
             assert (u.forward_mm, u.left_mm) == pytest.approx((v.forward_mm, v.left_mm), abs=max(1e-4, xy_tol))
             assert u.yaw == pytest.approx(v.yaw, abs=max(1e-5, yaw_tol))
@@ -132,7 +132,7 @@ def test_serial_link_gives_the_direct_result_with_slip_noise():
     direct, serial = _mission("direct", "realistic", 1), _mission("serial", "realistic", 1)
     assert direct.ended == serial.ended == "limit"
     assert [_case(r) for r in direct.records] == [_case(r) for r in serial.records]
-    for a, b in zip(direct.records, serial.records):
+    for a, b in zip(direct.records, serial.records, strict=True):
         assert [type(x) for x in a.decision.actions] == [type(x) for x in b.decision.actions]
         assert (a.decision.search, a.decision.finished, a.decision.lost) == \
                (b.decision.search, b.decision.finished, b.decision.lost)

@@ -20,7 +20,7 @@ class ConfigError(ValueError):
     """A configuration or world file that cannot be used; the message says why."""
 
 
-def load_toml(path: str | Path, *, text: str | None = None) -> "Section":
+def load_toml(path: str | Path, *, text: str | None = None) -> Section:
     """Parse a TOML file (or ``text``, named ``path`` in errors) into a :class:`Section`."""
     p = Path(path)
     label = p.name
@@ -125,13 +125,13 @@ class Section:
             raise self.error(key, f"expected at least {min_count} points, got {len(value)}")
         return [(float(p[0]), float(p[1])) for p in value]
 
-    def table(self, key: str, *, required: bool = False) -> "Section":
+    def table(self, key: str, *, required: bool = False) -> Section:
         value = self._get(key, {}, required)
         if not isinstance(value, dict):
             raise self.error(key, "expected a table")
         return Section(value, self._label, f"{self._name(key)}.")
 
-    def tables(self, key: str, *, required: bool = False) -> list["Section"]:
+    def tables(self, key: str, *, required: bool = False) -> list[Section]:
         value = self._get(key, [], required)
         if isinstance(value, dict):
             value = [value]

@@ -63,10 +63,10 @@ class Pose2:
         return np.array([[c, -s, self.x], [s, c, self.y], [0.0, 0.0, 1.0]])
 
     @classmethod
-    def from_matrix(cls, m: np.ndarray) -> "Pose2":
+    def from_matrix(cls, m: np.ndarray) -> Pose2:
         return cls(float(m[0, 2]), float(m[1, 2]), math.atan2(m[1, 0], m[0, 0]))
 
-    def __matmul__(self, other: "Pose2") -> "Pose2":
+    def __matmul__(self, other: Pose2) -> Pose2:
         if not isinstance(other, Pose2):
             return NotImplemented
         c, s = math.cos(self.yaw), math.sin(self.yaw)
@@ -76,7 +76,7 @@ class Pose2:
             self.yaw + other.yaw,
         )
 
-    def inverse(self) -> "Pose2":
+    def inverse(self) -> Pose2:
         c, s = math.cos(self.yaw), math.sin(self.yaw)
         return Pose2(-(c * self.x + s * self.y), s * self.x - c * self.y, -self.yaw)
 
@@ -193,15 +193,15 @@ class Rigid3:
         object.__setattr__(self, "t", t)
 
     @classmethod
-    def identity(cls) -> "Rigid3":
+    def identity(cls) -> Rigid3:
         return cls(np.eye(3), np.zeros(3))
 
-    def __matmul__(self, other: "Rigid3") -> "Rigid3":
+    def __matmul__(self, other: Rigid3) -> Rigid3:
         if not isinstance(other, Rigid3):
             return NotImplemented
         return Rigid3(self.R @ other.R, self.R @ other.t + self.t)
 
-    def inverse(self) -> "Rigid3":
+    def inverse(self) -> Rigid3:
         return Rigid3(self.R.T, -self.R.T @ self.t)
 
     def apply(self, points) -> np.ndarray:

@@ -69,7 +69,7 @@ def _readings(result: RunResult, world):
 
 
 def summarize(result: RunResult, meta: RunMeta, world=None) -> dict:
-    """The summary object of issue 5 (truth-based fields None without a world)."""
+    """The run's summary object, as summary.json holds it (truth-based fields None without a world)."""
     from seamtrack.evaluate import corners_passed, coverage, stats
 
     cases = [getattr(r.measurement, "case", "none") for r in result.records]
@@ -85,7 +85,7 @@ def summarize(result: RunResult, meta: RunMeta, world=None) -> dict:
     empty3 = {"max": None, "rms": None, "mean": None}
     if truth_ok:
         evals = _evaluations(result, world, meta.b_mm)
-        straight = [(r, e) for r, e, c in zip(result.records, evals, _counted(evals)) if c and e.straight]
+        straight = [(r, e) for r, e, c in zip(result.records, evals, _counted(evals), strict=True) if c and e.straight]
         true_xy = np.array([r.truth[0].xy for r in result.records if r.truth is not None])
         summary["path_mm"] = float(np.linalg.norm(np.diff(true_xy, axis=0), axis=1).sum()) if len(true_xy) > 1 else 0.0
         summary["straight"] = {
@@ -132,7 +132,7 @@ def image_rows(result: RunResult, world=None, b_mm: float = 70.0) -> list[dict]:
     evals = _evaluations(result, world, b_mm) if world is not None else [None] * len(result.records)
     counted = _counted(evals)
     rows = []
-    for r, e, c in zip(result.records, evals, counted):
+    for r, e, c in zip(result.records, evals, counted, strict=True):
         m = r.measurement
         seams = getattr(m, "seams", ())
         first = seams[0] if seams else None

@@ -1,6 +1,5 @@
 """`seamtrack mcu`."""
 
-import os
 
 import pytest
 from click.testing import CliRunner

@@ -11,7 +11,7 @@ from click.testing import CliRunner
 
 from seamtrack.cli import main
 from seamtrack.geometry import Pose2
-from seamtrack.sensor.model import reference_head
+from seamtrack.sensor import reference_head
 
 
 @pytest.fixture(scope="module")
@@ -59,7 +59,7 @@ def test_edge_break_narrows_each_gap_by_twice_the_model_offset(frames):
     sharp, rounded = ([c["gap_mm"] for c in json.loads(r.output)["seams"][0]["crossings"]] for r in runs)
     # the same picture and edges: only the declared finish's correction differs (gaps printed to 1e-4 mm)
     want = 2 * EdgeBreak("round", 0.1).optical_offset_mm
-    assert [a - b for a, b in zip(sharp, rounded)] == pytest.approx([want] * len(sharp), abs=2e-4)
+    assert [a - b for a, b in zip(sharp, rounded, strict=True)] == pytest.approx([want] * len(sharp), abs=2e-4)
 
 
 @pytest.mark.parametrize("spec", ["X0.1", "R", "R-0.1", "C0", "round"])

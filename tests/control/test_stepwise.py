@@ -6,7 +6,12 @@ from dataclasses import dataclass
 import pytest
 
 from seamtrack.control.commands import Move
-from seamtrack.control.stepwise import StepwiseController, StepwiseParams, double_seam_adjustment, single_seam_adjustment
+from seamtrack.control.stepwise import (
+    StepwiseController,
+    StepwiseParams,
+    double_seam_adjustment,
+    single_seam_adjustment,
+)
 from seamtrack.geometry import Pose2
 
 B = 70.0

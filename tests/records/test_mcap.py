@@ -7,9 +7,9 @@ import json
 import pytest
 
 pytest.importorskip("foxglove")
-from mcap.reader import make_reader  # noqa: E402
+from mcap.reader import make_reader
 
-from seamtrack.records.mcap_log import SIM_TOPICS, TOPICS  # noqa: E402
+from seamtrack.records.mcap_log import SIM_TOPICS, TOPICS
 
 
 def _summary(path):
@@ -31,7 +31,7 @@ def test_every_channel_has_its_schema_and_one_message_per_image(short_run):
     for topic, (schema, encoding) in channels.items():
         assert encoding == ("protobuf" if schema.startswith("foxglove.") else "json"), topic
     counts = {summary.channels[cid].topic: k for cid, k in summary.statistics.channel_message_counts.items()}
-    assert counts == {**{t: n for t in expected}, "/world/seam": 1}
+    assert counts == {**dict.fromkeys(expected, n), "/world/seam": 1}
     assert metadata["seamtrack"]["run_id"] == str(run_id)
     assert "[camera]" in metadata["seamtrack.sensor"]["toml"]
 

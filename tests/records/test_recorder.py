@@ -23,7 +23,7 @@ def test_legs_from_odometry_match_the_true_legs_one_to_one(short_run, tmp_path):
     odom = [(r["image_idx"], r["line"], r["leg"]) for r in rows]
     assert [t[:2] for t in true] == [o[:2] for o in odom]
     assert {r["leg_source"] for r in rows} == {"odom"} and {r["s_frame"] for r in rows} == {"odom"}
-    pairs = {(t[2], o[2]) for t, o in zip(true, odom)}
+    pairs = {(t[2], o[2]) for t, o in zip(true, odom, strict=True)}
     assert len({t for t, _ in pairs}) == len(pairs) == len({o for _, o in pairs}) >= 2  # corners were passed
 
 
@@ -33,7 +33,7 @@ def test_truth_is_stored_beside_the_measurement(short_run):
         images = st.images(run_id)
         readings = st.readings(run_id)
     assert len(images) == len(result.records)
-    for row, rec in zip(images, result.records):
+    for row, rec in zip(images, result.records, strict=True):
         assert row["true_x_mm"] == rec.truth[0].x and row["odom_x_mm"] == rec.odometry.pose.x
         assert row["case_"] == rec.measurement.case
     # the simulated gaps are measured well: within 0.3 mm of the truth nearly everywhere

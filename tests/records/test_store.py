@@ -11,8 +11,8 @@ from seamtrack.records.tolerances import Tolerances
 
 
 def _info(**kw):
-    base = dict(controller="stepwise", simulated=True, software_version="test", tolerances_json=Tolerances().to_json(),
-                world="w", noise="ideal", seed=3)
+    base = {"controller": "stepwise", "simulated": True, "software_version": "test",
+            "tolerances_json": Tolerances().to_json(), "world": "w", "noise": "ideal", "seed": 3}
     base.update(kw)
     return RunInfo(**base)
 

@@ -32,7 +32,7 @@ def square_with_turns(profile, seed):
     return b
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def square_drift(profile, seed):
     """(position drift mm, heading drift deg, odometry sigma_xy mm) of one square with turns;
     cached because several tests look at the same runs."""

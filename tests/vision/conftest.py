@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from seamtrack.geometry import Pose2
-from seamtrack.sensor.model import reference_head
+from seamtrack.sensor import reference_head
 
 
 @pytest.fixture(scope="session")

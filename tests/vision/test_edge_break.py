@@ -77,7 +77,8 @@ def test_a_bad_edge_break_is_refused(kwargs):
         EdgeBreak(**kwargs)
 
 
-@pytest.mark.parametrize("world,edge", [("curved-skin", EdgeBreak("round", 0.15)), ("curve", EdgeBreak("chamfer", 0.1))])
+@pytest.mark.parametrize("world,edge", [("curved-skin", EdgeBreak("round", 0.15)),
+                                        ("curve", EdgeBreak("chamfer", 0.1))])
 def test_thedeclared_edge_break_reads_the_gap_wall_to_wall(head, render_frame, seam_pose, world, edge):
     # ideal frames (no noise, no calibration error): the optical gap is wider
     # than the walls' by 2 x the offset (0.064 mm for R0.15, 0.059 mm for C0.1);
@@ -91,8 +92,8 @@ def test_thedeclared_edge_break_reads_the_gap_wall_to_wall(head, render_frame, s
                                           (1100, 20, -50), (1300, -35, 25)]):
         img, truth, _ = render_frame(world, seam_pose(world, s, askew, off), "ideal", i)
         raw, declared = measure(img, head), measure(img, head, edge_break=edge)
-        for sr, sd in zip(raw.seams, declared.seams):
-            for cr, cd in zip(sr.crossings, sd.crossings):
+        for sr, sd in zip(raw.seams, declared.seams, strict=True):
+            for cr, cd in zip(sr.crossings, sd.crossings, strict=True):
                 if cr.gap_mm is None:
                     continue
                 # the model changes the gap and nothing else

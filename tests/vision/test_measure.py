@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from seamtrack.geometry import Pose2
-from seamtrack.vision import Measurement, measure
+from seamtrack.vision import measure
 
 
 def test_single_seam_theta_and_offset_match_truth_on_ideal_frames(head, render_frame, seam_pose):

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import numpy as np
-import pytest
 
 from seamtrack.geometry import Pose2
 from seamtrack.vision.calib import vision_geometry

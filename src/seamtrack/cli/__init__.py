@@ -1,8 +1,8 @@
 """The command line: thin wrappers that parse arguments and call the packages.
 
-Each command lives in its own module and registers itself on :data:`main`;
-errors the user can fix raise :class:`CliError` (one line ``Error: ...``,
-exit code 2), never a traceback.
+Each command lives in its own module; this package builds the command group
+from them (:data:`main`). Errors the user can fix raise :class:`CliError` (one
+line ``Error: ...``, exit code 2), never a traceback.
 """
 
 from __future__ import annotations
@@ -12,33 +12,10 @@ import sys
 import click
 
 from seamtrack import __version__
+from seamtrack.cli import mcu_cmd, measure_cmd, render_cmd, run_cmd, runs_cmd, sensor_cmd
+from seamtrack.cli.common import EDGE_BREAK_HELP, CliError, EdgeBreakType
 
-
-class CliError(click.ClickException):
-    """A one-line error for the user, exit code 2."""
-
-    exit_code = 2
-
-
-class EdgeBreakType(click.ParamType):
-    """``sharp``, ``R0.1`` or ``C0.1``: the part's edge break from its drawing (vision.EdgeBreak)."""
-
-    name = "EDGE"
-
-    def convert(self, value, param, ctx):
-        from seamtrack.vision.seam import EdgeBreak
-
-        if isinstance(value, EdgeBreak):
-            return value
-        try:
-            return EdgeBreak.parse(value)
-        except ValueError as exc:
-            self.fail(str(exc), param, ctx)
-
-
-EDGE_BREAK_HELP = ("The panels' edge break, from the part's drawing: sharp, R<mm> (round) or C<mm> (45° chamfer); "
-                   "the gap is then reported wall to wall, as a feeler gauge reads it (a model: see "
-                   "vision.EdgeBreak).")
+__all__ = ["main", "run", "CliError", "EdgeBreakType", "EDGE_BREAK_HELP"]
 
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
@@ -63,9 +40,8 @@ def run() -> None:
     sys.exit(code if isinstance(code, int) else 0)
 
 
-def _register() -> None:
-    # Imported here so that each command module can import `main` from this one.
-    from seamtrack.cli import mcu_cmd, measure_cmd, render_cmd, run_cmd, runs_cmd, sensor_cmd  # noqa: F401
-
-
-_register()
+for _command in (run_cmd.run_command, measure_cmd.measure_command, render_cmd.render_command,
+                 render_cmd.worlds_command, sensor_cmd.sensor_command, mcu_cmd.mcu_command,
+                 runs_cmd.runs_command, runs_cmd.report_command, runs_cmd.export_command,
+                 runs_cmd.replay_command, runs_cmd.db_check_command):
+    main.add_command(_command)

@@ -7,11 +7,11 @@ import time
 
 import click
 
-from seamtrack.cli import CliError, main
+from seamtrack.cli.common import CliError
 from seamtrack.cli.render_cmd import load_robot_or_fail
 
 
-@main.command("mcu")
+@click.command("mcu")
 @click.option("--robot", "robot_path", type=click.Path(dir_okay=False), default=None,
               help="Robot file (default: the reference robot; see seamtrack/data/robot.toml).")
 @click.option("--profile", type=click.Choice(["ideal", "realistic", "harsh"]), default="realistic",

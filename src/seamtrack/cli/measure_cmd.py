@@ -3,12 +3,11 @@
 from __future__ import annotations
 
 import json
-import math
 import sys
 
 import click
 
-from seamtrack.cli import EDGE_BREAK_HELP, CliError, EdgeBreakType, main
+from seamtrack.cli.common import EDGE_BREAK_HELP, CliError, EdgeBreakType
 
 
 def _read_image(path: str):
@@ -43,12 +42,13 @@ def _summary(path: str, m) -> str:
     return f"{path}: {m.case}; " + "; ".join(parts)
 
 
-@main.command("measure")
+@click.command("measure")
 @click.argument("images", nargs=-1, required=True)
 @click.option("--sensor", "sensor_path", default=None, type=click.Path(dir_okay=False),
               help="Sensor head file (default: the reference head; see `seamtrack sensor`).")
 @click.option("--json", "as_json", is_flag=True, help="One JSON object per image per line (JSON Lines).")
-@click.option("--no-ambient", is_flag=True, help="Use the laser stripes only, not the ambient-lit skin.")
+@click.option("--stripes-only", "no_ambient", is_flag=True,
+              help="Measure from the laser stripes alone, ignoring the ambient-lit skin in the image.")
 @click.option("--edge-break", type=EdgeBreakType(), default="sharp", show_default=True, help=EDGE_BREAK_HELP)
 def measure_command(images: tuple[str, ...], sensor_path: str | None, as_json: bool, no_ambient: bool,
                     edge_break) -> None:

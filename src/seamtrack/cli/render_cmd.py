@@ -8,7 +8,7 @@ from pathlib import Path
 
 import click
 
-from seamtrack.cli import CliError, main
+from seamtrack.cli.common import CliError
 from seamtrack.configfile import ConfigError
 
 
@@ -63,7 +63,7 @@ def check_writable(path: Path) -> None:
         raise CliError(f"cannot write {path}: it is a folder")
 
 
-@main.command("worlds")
+@click.command("worlds")
 def worlds_command() -> None:
     """List the built-in worlds, one name a line."""
     from seamtrack.sim.world_file import builtin_worlds
@@ -72,7 +72,7 @@ def worlds_command() -> None:
         click.echo(name)
 
 
-@main.command("render")
+@click.command("render")
 @click.option("--world", "world_name", default="paper-sawtooth", show_default=True,
               help="Built-in world name or a world file (TOML).")
 @click.option("--pose", "pose_text", default=None,

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import click
 
-from seamtrack.cli import EDGE_BREAK_HELP, CliError, EdgeBreakType, main
+from seamtrack.cli.common import EDGE_BREAK_HELP, CliError, EdgeBreakType
 from seamtrack.cli.render_cmd import load_robot_or_fail, load_sensor_or_fail, load_world_or_fail
 from seamtrack.cli.runs_cmd import default_log_every, recording_options, sensor_text_of, start_recording
 
@@ -78,7 +78,7 @@ class _Progress:
                                              f"t={rec.t_s:.1f} s  {rec.decision.note[:40]}")
 
 
-@main.command("run")
+@click.command("run")
 @click.option("--world", "world_name", default="paper-sawtooth", show_default=True,
               help="Built-in world or world file (simulation).")
 @click.option("--controller", type=click.Choice(["stepwise", "continuous"]), default="stepwise", show_default=True)
@@ -88,8 +88,9 @@ class _Progress:
               help="serial: the simulated base behind a virtual MCU on a pseudo-terminal.")
 @click.option("--camera", "camera_spec", default="sim", show_default=True, help="sim, folder:DIR or opencv:SPEC")
 @click.option("--base", "base_spec", default="sim", show_default=True, help="sim or serial:DEVICE")
-@click.option("--ambient/--no-ambient", default=True, show_default=True,
-              help="Simulation: --no-ambient filters the ambient light out (stripes alone).")
+@click.option("--ambient-filter", "ambient", flag_value=False, default=True,
+              help="Simulation: a band-pass filter in front of the lens takes the ambient light out "
+                   "(the camera sees the stripes alone).")
 @click.option("--seam", type=click.Choice(["auto", "closed", "open"]), default="auto", show_default=True,
               help="The job: go once round a closed seam, or follow an open one to its end (auto: from the world).")
 @click.option("--edge-break", type=EdgeBreakType(), default=None,
@@ -101,7 +102,8 @@ class _Progress:
 @click.option("--json", "as_json", is_flag=True, help="Print the summary as one JSON object.")
 @recording_options
 def run_command(world_name, controller, noise, seed, link, camera_spec, base_spec, ambient, seam, edge_break,
-                sensor_path, robot_path, out_dir, as_json, db_path, tolerances_path, record, write_log, log_every, mcap_path,
+                sensor_path, robot_path, out_dir, as_json, db_path, tolerances_path, record, write_log, log_every,
+                mcap_path,
                 live, live_host, live_port) -> None:
     """Follow a seam and measure its gap and flush (default: the reference experiment in simulation)."""
     from seamtrack.mission import MissionParams, run_mission
@@ -217,11 +219,13 @@ def _print_summary(s: dict, out_dir: Path) -> None:
     click.echo(f"  images {s['images']}, searches {s['searches']}, simulated time {s['sim_time_s']:.1f} s, "
                f"path {s['path_mm'] / 1000:.2f} m")
     if st["images"]:
-        click.echo(f"  straight runs ({st['images']} images): position error max {_fmt(st['position_error_mm']['max'], ' mm')}"
+        click.echo(f"  straight runs ({st['images']} images): "
+                   f"position error max {_fmt(st['position_error_mm']['max'], ' mm')}"
                    f" rms {_fmt(st['position_error_mm']['rms'], ' mm')}; angle error max "
                    f"{_fmt(st['angle_error_deg']['max'], '°')} rms {_fmt(st['angle_error_deg']['rms'], '°')}")
     if s.get("coverage"):
-        click.echo(f"  gap/flush coverage {100 * s['coverage']['fraction']:.1f} % of {s['coverage']['seam_mm']:.0f} mm; "
+        click.echo(f"  gap/flush coverage {100 * s['coverage']['fraction']:.1f} % "
+                   f"of {s['coverage']['seam_mm']:.0f} mm; "
                    f"gap error p95 {_fmt(s['gap_error_mm']['p95'], ' mm', 3)}, flush error p95 "
                    f"{_fmt(s['flush_error_mm']['p95'], ' mm', 3)}")
     if s.get("corners"):

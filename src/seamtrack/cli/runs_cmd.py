@@ -18,7 +18,7 @@ from pathlib import Path
 import click
 
 from seamtrack import __version__
-from seamtrack.cli import CliError, main
+from seamtrack.cli.common import CliError
 from seamtrack.configfile import ConfigError
 
 __all__ = ["Recording", "start_recording", "db_option", "tolerances_option"]
@@ -140,7 +140,7 @@ def _locate_fn(world):
         lo, hi = p.min(axis=0), p.max(axis=0)
         f = world.seam_field(p[:, 0], p[:, 1], near=(lo[0], lo[1], hi[0], hi[1]))
         out = []
-        for k, s, d in zip(f.seam, f.s, f.distance):
+        for k, s, d in zip(f.seam, f.s, f.distance, strict=True):
             k = int(k)
             if k < 0 or abs(float(d)) > 5.0:
                 out.append(None)
@@ -240,7 +240,7 @@ def _verdict_of(store, run: dict, tol=None) -> str:
     return judge(run, store.readings(run["id"]), tol)["verdict"]
 
 
-@main.command("runs")
+@click.command("runs")
 @db_option
 @click.option("--json", "as_json", is_flag=True, help="One JSON object per run, one a line.")
 def runs_command(db_path, as_json) -> None:
@@ -300,7 +300,7 @@ def _write_atomic(path: Path, text: str) -> None:
         raise CliError(f"cannot write {path}: {exc.strerror}") from None
 
 
-@main.command("report")
+@click.command("report")
 @click.argument("run_id", type=int)
 @db_option
 @click.option("--out", "out_path", default=None, type=click.Path(dir_okay=False, path_type=Path),
@@ -331,7 +331,7 @@ _EXPORT_COLUMNS = ("run_id", "image_idx", "line", "stripe", "seam", "leg", "leg_
                    "odom_x_mm", "odom_y_mm", "world_x_mm", "world_y_mm", "true_gap_mm", "true_flush_mm")
 
 
-@main.command("export")
+@click.command("export")
 @click.argument("run_id", type=int)
 @db_option
 @click.option("--csv", "csv_path", required=True, type=click.Path(dir_okay=False, path_type=Path),
@@ -357,7 +357,7 @@ def export_command(run_id, db_path, csv_path, tolerances_path) -> None:
     click.echo(f"{len(readings)} readings of run {run_id} written to {csv_path}")
 
 
-@main.command("replay")
+@click.command("replay")
 @click.argument("log_path", type=click.Path(dir_okay=False, path_type=Path))
 @click.option("--sensor", "sensor_path", default=None, type=click.Path(dir_okay=False),
               help="Measure with this calibration instead of the one in the log.")
@@ -407,7 +407,7 @@ def replay_command(log_path, sensor_path, as_json, limit) -> None:
         raise SystemExit(1)
 
 
-@main.command("db-check", hidden=True)
+@click.command("db-check", hidden=True)
 @db_option
 def db_check_command(db_path) -> None:
     """Run SQLite's integrity check on the results database."""

@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import click
 
-from seamtrack.cli import CliError, main
+from seamtrack.cli.common import CliError
 from seamtrack.sensor.config import ConfigError, default_sensor_text, load_sensor_config
 
 
-@main.command("sensor")
+@click.command("sensor")
 @click.option("--check", "check_path", type=click.Path(dir_okay=False), default=None,
               help="Check this sensor file and print a summary instead of the defaults.")
 def sensor_command(check_path: str | None) -> None:

@@ -92,7 +92,6 @@ class ContinuousController:
         return d
 
     def _decide(self, m, pose: Pose2) -> Decision:
-        p = self.p
         self._t += 1.0
         self._track_heading(pose)
         obs = observations_of(m, pose, self._t)

@@ -39,8 +39,11 @@ import json
 import math
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
+
+from seamtrack.records.tolerances import Tolerances
 
 __all__ = ["RunLog", "TOPICS", "SIM_TOPICS", "require_foxglove"]
 
@@ -77,31 +80,32 @@ _TRUTH_SCHEMA = {
 }
 
 
-def require_foxglove():
+def require_foxglove() -> Any:
     """The ``foxglove`` module, or an ImportError that says how to get it."""
     try:
-        import foxglove  # noqa: F401
-        import foxglove.channels  # noqa: F401
-        import foxglove.mcap  # noqa: F401
-        import foxglove.messages  # noqa: F401
+        import foxglove
+        import foxglove.channels
+        import foxglove.mcap
+        import foxglove.messages
     except ImportError as exc:
-        raise ImportError('MCAP logs and --live need the foxglove-sdk package: pip install foxglove-sdk mcap mcap-protobuf-support') \
+        raise ImportError('MCAP logs and --live need the foxglove-sdk package: '
+                          'pip install foxglove-sdk mcap mcap-protobuf-support') \
             from exc
     return foxglove
 
 
-def _quat_z(yaw: float):
+def _quat_z(yaw: float) -> tuple[float, float, float, float]:
     return (0.0, 0.0, math.sin(yaw / 2.0), math.cos(yaw / 2.0))
 
 
-def _quat_matrix(R: np.ndarray):
+def _quat_matrix(R: np.ndarray) -> tuple[float, float, float, float]:
     from scipy.spatial.transform import Rotation
 
     x, y, z, w = Rotation.from_matrix(np.asarray(R, dtype=float)).as_quat()
     return float(x), float(y), float(z), float(w)
 
 
-def _r(v, nd=4):
+def _r(v: float | None, nd: int = 4) -> float | None:
     return None if v is None else round(float(v), nd)
 
 
@@ -130,8 +134,9 @@ class RunLog:
         the log complete for replay; more saves CPU and disk at high frame rates.
     """
 
-    def __init__(self, path: Path | None, *, head, sensor_toml: str, meta: dict, tolerances=None,
-                 live: tuple[str, int] | None = None, world_seams=None, epoch_s: float | None = None,
+    def __init__(self, path: Path | None, *, head: Any, sensor_toml: str, meta: dict[str, Any],
+                 tolerances: Tolerances | None = None, live: tuple[str, int] | None = None,
+                 world_seams: list[np.ndarray] | None = None, epoch_s: float | None = None,
                  image_every: int = 1) -> None:
         if image_every < 1:
             raise ValueError("image_every must be at least 1")
@@ -172,22 +177,22 @@ class RunLog:
             "/robot/command": self._json_channel("/robot/command", {"type": "object", "title": "seamtrack.Command"}),
         }
         self.simulated = world_seams is not None
-        if self.simulated:
+        if world_seams is not None:
             self.ch["/world/seam"] = ch.SceneUpdateChannel("/world/seam", context=c)
             self.ch["/seam/truth"] = self._json_channel("/seam/truth", _TRUTH_SCHEMA)
             self._log_world(world_seams)
-        self._last_map_point = None
-        self._q_base_cam = None
+        self._last_map_point: tuple[float, float] | None = None
+        self._q_base_cam: tuple[float, float, float, float] | None = None
 
     @property
     def port(self) -> int | None:
         return None if self.server is None else self.server.port
 
-    def _json_channel(self, topic: str, schema: dict):
+    def _json_channel(self, topic: str, schema: dict[str, Any]) -> Any:
         sch = self.fg.Schema(name=schema["title"], encoding="jsonschema", data=json.dumps(schema).encode())
         return self.fg.Channel(topic, schema=sch, message_encoding="json", context=self.ctx)
 
-    def _log(self, topic: str, msg, t_ns: int) -> None:
+    def _log(self, topic: str, msg: Any, t_ns: int) -> None:
         channel = self.ch[topic]
         if isinstance(msg, dict):
             channel.log(json.dumps(msg, separators=(",", ":")).encode(), log_time=t_ns)
@@ -196,7 +201,7 @@ class RunLog:
         self.counts[topic] = self.counts.get(topic, 0) + 1
 
     # --- the mission's hook ---------------------------------------------------
-    def on_frame(self, rec, frame) -> None:
+    def on_frame(self, rec: Any, frame: Any) -> None:
         """Log one image and its record (``mission.run_mission(on_frame=...)``); a failure is kept
         for :meth:`close` to raise, and the log stops there: it must never stop the mission."""
         if self.error is not None:
@@ -218,12 +223,12 @@ class RunLog:
             raise RuntimeError(f"the MCAP log failed: {self.error}") from self.error
 
     # --- messages ---------------------------------------------------------------
-    def _stamp(self, t_s: float):
+    def _stamp(self, t_s: float) -> Any:
         from foxglove.messages import Timestamp
 
         return Timestamp.from_epoch_secs(self.epoch_s + t_s)
 
-    def _log_world(self, seams) -> None:
+    def _log_world(self, seams: list[np.ndarray]) -> None:
         from foxglove.messages import Color, LinePrimitive, LinePrimitiveLineType, Point3, SceneEntity, SceneUpdate
 
         ts = self._stamp(0.0)
@@ -233,7 +238,7 @@ class RunLog:
         self._log("/world/seam", SceneUpdate(entities=[SceneEntity(timestamp=ts, frame_id="world", id="seam",
                                                                    lines=lines)]), int((self.epoch_s) * 1e9))
 
-    def _verdict_colour(self, gap, flush):
+    def _verdict_colour(self, gap: float | None, flush: float | None) -> Any:
         from foxglove.messages import Color
 
         if self.tol is None:
@@ -245,13 +250,30 @@ class RunLog:
             return Color(r=1.0, g=0.8, b=0.1, a=1.0)
         return Color(r=0.1, g=0.85, b=0.3, a=1.0)
 
-    def _log_image(self, rec, image: np.ndarray) -> None:
+    def _log_image(self, rec: Any, image: np.ndarray) -> None:
         import cv2
-        from foxglove.messages import (CameraCalibration, CircleAnnotation, Color, CompressedImage,
-                                       FrameTransform, FrameTransforms, ImageAnnotations, Point2, Point3,
-                                       PointsAnnotation, PointsAnnotationType, Pose, Quaternion, SceneEntity,
-                                       SceneUpdate, SpherePrimitive, TextAnnotation, Vector3, LinePrimitive,
-                                       LinePrimitiveLineType)
+        from foxglove.messages import (
+            CameraCalibration,
+            CircleAnnotation,
+            Color,
+            CompressedImage,
+            FrameTransform,
+            FrameTransforms,
+            ImageAnnotations,
+            LinePrimitive,
+            LinePrimitiveLineType,
+            Point2,
+            Point3,
+            PointsAnnotation,
+            PointsAnnotationType,
+            Pose,
+            Quaternion,
+            SceneEntity,
+            SceneUpdate,
+            SpherePrimitive,
+            TextAnnotation,
+            Vector3,
+        )
 
         t_ns = int(round((self.epoch_s + rec.t_s) * 1e9))
         ts = self._stamp(rec.t_s)
@@ -315,7 +337,8 @@ class RunLog:
         # transforms ---------------------------------------------------------------
         odo = rec.odometry.pose
 
-        def tf(parent, child, x_mm, y_mm, z_mm, q):
+        def tf(parent: str, child: str, x_mm: float, y_mm: float, z_mm: float,
+               q: tuple[float, float, float, float]) -> Any:
             return FrameTransform(timestamp=ts, parent_frame_id=parent, child_frame_id=child,
                                   translation=Vector3(x=x_mm / 1000, y=y_mm / 1000, z=z_mm / 1000),
                                   rotation=Quaternion(x=q[0], y=q[1], z=q[2], w=q[3]))
@@ -328,12 +351,13 @@ class RunLog:
         T = self.head.T_base_cam
         if self._q_base_cam is None:  # the mount is fixed: once
             self._q_base_cam = _quat_matrix(T.R)
-        b_c = tf("base", "camera", *(float(v) for v in T.t), self._q_base_cam)
+        b_c = tf("base", "camera", float(T.t[0]), float(T.t[1]), float(T.t[2]), self._q_base_cam)
         self._log("/tf", FrameTransforms(transforms=[w_o, tf("odom", "base", odo.x, odo.y, 0.0, _quat_z(odo.yaw)),
                                                      b_c]), t_ns)
         # the seam as mapped -----------------------------------------------------------
         c_, s_ = math.cos(odo.yaw), math.sin(odo.yaw)
-        spheres, lines = [], []
+        spheres: list[Any] = []
+        lines: list[Any] = []
         for line in seams:
             for c in line.crossings:
                 ox, oy = odo.x + c_ * c.x_mm - s_ * c.y_mm, odo.y + s_ * c.x_mm + c_ * c.y_mm

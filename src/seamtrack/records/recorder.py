@@ -18,7 +18,8 @@ from __future__ import annotations
 
 import json
 import math
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
@@ -27,14 +28,19 @@ from seamtrack.records.store import Store
 __all__ = ["Recorder", "image_row", "decision_json", "measurement_json"]
 
 Locate = Callable[[np.ndarray], "list[tuple[float, int, int] | None]"]
-Evaluate = Callable[[Any], dict]
+Evaluate = Callable[[Any], dict[str, Any]]
+# The mission's StepRecord and the vision's Measurement: the records are handed
+# them and read their fields, but may not import the packages that make them
+# (the layers of DESIGN.md section 5).
+StepRecord = Any
+Measurement = Any
 
 
 def _wrap(a: float) -> float:
     return (a + math.pi) % (2 * math.pi) - math.pi
 
 
-def decision_json(decision) -> list[dict]:
+def decision_json(decision: Any) -> list[dict[str, Any]]:
     """The actions of a decision as plain data (mm, rad, mm/s, rad/s)."""
     out = []
     for a in decision.actions:
@@ -46,14 +52,14 @@ def decision_json(decision) -> list[dict]:
     return out
 
 
-def measurement_json(m) -> dict:
+def measurement_json(m: Measurement) -> dict[str, Any]:
     """``Measurement.to_json()`` without its timing (which differs on every run)."""
-    d = m.to_json()
+    d: dict[str, Any] = m.to_json()
     d.pop("timing_ms", None)
     return d
 
 
-def image_row(rec, path_mm: float, evaluation: dict | None = None) -> dict:
+def image_row(rec: StepRecord, path_mm: float, evaluation: dict[str, Any] | None = None) -> dict[str, Any]:
     """The images row of one record."""
     m, odo, d = rec.measurement, rec.odometry, rec.decision
     seams = getattr(m, "seams", ())
@@ -123,7 +129,7 @@ class Recorder:
         self._leg = 0
         self._leg_heading: float | None = None
 
-    def __call__(self, rec) -> None:
+    def __call__(self, rec: StepRecord) -> None:
         xy = rec.odometry.pose.xy
         if self._last_xy is not None:
             self._path_mm += float(np.hypot(*(xy - self._last_xy)))
@@ -136,7 +142,7 @@ class Recorder:
         self.readings += len(readings)
 
     # --- readings ----------------------------------------------------------
-    def _odom_legs(self, rec, seams) -> list[int]:
+    def _odom_legs(self, rec: StepRecord, seams: Any) -> list[int]:
         """Leg of each seam line from its heading in the odom frame (no truth)."""
         yaw = rec.odometry.pose.yaw
         headings = [None if s.theta is None else _wrap(yaw + math.pi / 2 - s.theta) for s in seams]
@@ -160,7 +166,7 @@ class Recorder:
                 legs.append(self._leg + 1)
         return legs
 
-    def _readings(self, rec) -> list[dict]:
+    def _readings(self, rec: StepRecord) -> list[dict[str, Any]]:
         seams = getattr(rec.measurement, "seams", ())
         if not seams:
             return []
@@ -180,7 +186,7 @@ class Recorder:
                 if true_pose is not None:
                     w = true_pose.apply([c.x_mm, c.y_mm])
                     r["world_x_mm"], r["world_y_mm"] = float(w[0]), float(w[1])
-                    t = truth.crossing_near(c.stripe, c.y_mm)
+                    t = None if truth is None else truth.crossing_near(c.stripe, c.y_mm)
                     if t is not None:
                         r["true_gap_mm"], r["true_flush_mm"] = t.gap_mm, t.flush_mm
                 if odom_legs is None:
@@ -188,9 +194,9 @@ class Recorder:
                 else:
                     r["leg"], r["leg_source"] = odom_legs[k], "odom"
                 out.append(r)
-        if odom_legs is None and out:
+        if odom_legs is None and out and self.locate is not None:
             located = self.locate(np.array([[r["world_x_mm"], r["world_y_mm"]] for r in out]))
-            for r, loc in zip(out, located):
+            for r, loc in zip(out, located, strict=True):
                 if loc is not None:
                     r["s_mm"], r["seam"], r["leg"] = float(loc[0]), int(loc[1]), int(loc[2])
                     r["s_frame"] = "world"

@@ -13,8 +13,9 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Callable, Iterator
 from pathlib import Path
-from typing import Callable
+from typing import Any
 
 import numpy as np
 
@@ -29,7 +30,7 @@ class ReplayError(RuntimeError):
     """The log cannot be replayed; the message says why."""
 
 
-def diff_json(a, b, path: str = "") -> list[tuple[str, object, object]]:
+def diff_json(a: object, b: object, path: str = "") -> list[tuple[str, object, object]]:
     """Paths where two JSON values differ (numbers beyond ``ABS_TOL``)."""
     if isinstance(a, dict) and isinstance(b, dict):
         out = []
@@ -40,7 +41,7 @@ def diff_json(a, b, path: str = "") -> list[tuple[str, object, object]]:
         if len(a) != len(b):
             return [(f"{path}[len]", len(a), len(b))]
         out = []
-        for i, (x, y) in enumerate(zip(a, b)):
+        for i, (x, y) in enumerate(zip(a, b, strict=True)):
             out += diff_json(x, y, f"{path}[{i}]")
         return out
     if isinstance(a, (int, float)) and isinstance(b, (int, float)) and not isinstance(a, bool):
@@ -50,13 +51,14 @@ def diff_json(a, b, path: str = "") -> list[tuple[str, object, object]]:
     return [] if a == b else [(path, a, b)]
 
 
-def read_log(path: Path):
+def read_log(path: Path) -> tuple[dict[str, Any], Iterator[tuple[int, np.ndarray, dict[str, Any]]]]:
     """(metadata dict of name -> dict, iterator of (index, image, logged measurement))."""
     try:
         from mcap.reader import make_reader
         from mcap_protobuf.decoder import DecoderFactory
     except ImportError as exc:
-        raise ReplayError('replay needs the mcap and mcap-protobuf-support packages: pip install foxglove-sdk mcap mcap-protobuf-support') \
+        raise ReplayError('replay needs the mcap and mcap-protobuf-support packages: '
+                          'pip install foxglove-sdk mcap mcap-protobuf-support') \
             from exc
     import cv2
 
@@ -68,12 +70,12 @@ def read_log(path: Path):
         fh.close()
         raise ReplayError(f"{path} is not a readable MCAP log ({exc.__class__.__name__}: {exc})") from None
 
-    def frames():
+    def frames() -> Iterator[tuple[int, np.ndarray, dict[str, Any]]]:
         # an image and its raw result share a log time (one per image); pair them by it
         images: dict[int, np.ndarray] = {}
-        raws: dict[int, dict] = {}
+        raws: dict[int, dict[str, Any]] = {}
         factory = DecoderFactory()
-        decoders: dict[int, Callable] = {}
+        decoders: dict[int, Callable[[bytes], Any]] = {}
         try:
             for schema, channel, message in reader.iter_messages(topics=["/camera/image", "/seam/raw"],
                                                                  log_time_order=True):
@@ -100,7 +102,8 @@ def read_log(path: Path):
     return metadata, frames()
 
 
-def replay(path: Path, *, measure_fn: Callable, load_head: Callable[[str], object], limit: int | None = None) -> dict:
+def replay(path: Path, *, measure_fn: Callable[..., Any], load_head: Callable[[str], object],
+           limit: int | None = None) -> dict[str, Any]:
     """Re-measure every logged image; a summary of the differences (JSON-able)."""
     metadata, frames = read_log(Path(path))
     sensor = metadata.get("seamtrack.sensor", {}).get("toml")
@@ -113,7 +116,7 @@ def replay(path: Path, *, measure_fn: Callable, load_head: Callable[[str], objec
     extra = {"edge_break": spec} if spec.lower() != "sharp" else {}
     n = same = case_changes = 0
     max_abs: dict[str, float] = {"theta_deg": 0.0, "offset_mm": 0.0, "gap_mm": 0.0, "flush_mm": 0.0, "y_mm": 0.0}
-    first: list[dict] = []
+    first: list[dict[str, Any]] = []
     for idx, image, logged in frames:
         if limit is not None and n >= limit:
             break

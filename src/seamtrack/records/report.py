@@ -118,7 +118,8 @@ class _Chart:
     def band(self, lo, hi, colour="#1a9850", opacity=0.12) -> None:
         lo, hi = max(lo, self.y0), min(hi, self.y1)
         if hi > lo:
-            self.parts.append(f'<rect x="{self.left}" y="{self.Y(hi):.1f}" width="{self.width - self.left - self.right}" '
+            self.parts.append(f'<rect x="{self.left}" y="{self.Y(hi):.1f}" '
+                              f'width="{self.width - self.left - self.right}" '
                               f'height="{self.Y(lo) - self.Y(hi):.1f}" fill="{colour}" fill-opacity="{opacity}"/>')
 
     def hline(self, y, colour="#1a9850", dash="5,3") -> None:
@@ -129,7 +130,7 @@ class _Chart:
     def polyline(self, xs, ys, colour="#555", width=1.2, dash=None, cls="") -> None:
         pts = []
         segs = []
-        for x, y in zip(xs, ys):
+        for x, y in zip(xs, ys, strict=True):
             if x is None or y is None or not (math.isfinite(x) and math.isfinite(y)):
                 if pts:
                     segs.append(pts)
@@ -214,13 +215,13 @@ def _map_svg(run, images, readings) -> str:
     if images:
         ch.dot(px[0], py[0], "#2171b5", 5, "start")
         ch.dot(px[-1], py[-1], "#08306b", 5, f"end (image {images[-1]['idx']})")
-    for r, x, y in zip(readings, rx, ry):
+    for r, x, y in zip(readings, rx, ry, strict=True):
         if r["verdict"] == "ok":
             ch.dot(x, y, _OK, 1.6)
-    for r, x, y in zip(readings, rx, ry):
+    for r, x, y in zip(readings, rx, ry, strict=True):
         if r["verdict"] == "unknown":
             ch.dot(x, y, _UNK, 1.8, _reading_title(r))
-    for r, x, y in zip(readings, rx, ry):
+    for r, x, y in zip(readings, rx, ry, strict=True):
         if r["verdict"] == "out":
             ch.dot(x, y, _OUT, 5.5, _reading_title(r), ring=True)
     return ch.svg(f"x ({frame}), mm", f"y ({frame}), mm", "map")
@@ -278,7 +279,7 @@ def _tracking_svg(images, key_meas, key_true, label, scale=1.0, offset=0.0, char
     ch.hline(0.0, "#999", "2,2")
     r = 1.8 if len(idx) < 400 else 1.2
     for series, colour in ((meas, "#2171b5"), (true, "#d94801")):
-        for k, v in zip(idx, series):
+        for k, v in zip(idx, series, strict=True):
             if v is None:
                 continue
             if v < y0 or v > y1:
@@ -415,7 +416,8 @@ def build_report(run: dict, images: list[dict], readings: list[dict], tol: Toler
         out.append(f"<tr><td>{k}</td><td>{r['image_idx']}</td><td>{_e(r['stripe'])}</td>"
                    f"<td>{_e(leg_label((r.get('seam'), r['leg'])))}</td><td>{_f(r['s_mm'], 1)}</td><td>{_f(x, 1)}</td>"
                    f"<td>{_f(y, 1)}</td><td>{_f(r['gap_mm'], 3)}</td><td>{_f(r['flush_mm'], 3)}</td>"
-                   + (f"<td>{_f(r['true_gap_mm'], 3)}</td><td>{_f(r['true_flush_mm'], 3)}</td>" if run["simulated"] else "")
+                   + (f"<td>{_f(r['true_gap_mm'], 3)}</td><td>{_f(r['true_flush_mm'], 3)}</td>"
+                      if run["simulated"] else "")
                    + f"<td>{_f(r['quality'], 2)}</td><td class='{r['verdict']}'>{r['verdict']}</td></tr>")
     out.append("</table>")
     # tracking
@@ -438,18 +440,22 @@ def build_report(run: dict, images: list[dict], readings: list[dict], tol: Toler
     searches = sum(i["search"] for i in images)
     vis = [i["vision_ms"] for i in images if i["vision_ms"] is not None]
     out.append(f"<p>{len(images)} images ({', '.join(f'{v} {k}' for k, v in sorted(cases.items()))}); "
-               f"{searches} search rotations; vision {_f(float(np.median(vis)) if vis else None, 1)} ms median per image"
+               f"{searches} search rotations; "
+               f"vision {_f(float(np.median(vis)) if vis else None, 1)} ms median per image"
                + (f"; corners passed {summary['corners']['passed']} of {summary['corners']['total']}"
                   if summary.get("corners") else "") + ".</p>")
     # metadata
     meta = [("run id", run["id"]), ("started (UTC)", run["started_utc"]), ("ended (UTC)", run["ended_utc"] or "–"),
-            ("how it ended", f"{run['state']}: {run.get('reason') or ''}"), ("world / site", run.get("world") or run.get("site")),
+            ("how it ended", f"{run['state']}: {run.get('reason') or ''}"),
+            ("world / site", run.get("world") or run.get("site")),
             ("robot", run.get("robot")), ("controller", run["controller"]),
             ("simulation", f"noise {run['noise']}, seed {run['seed']}" if run["simulated"] else "no (hardware)"),
             ("sensor head", run.get("sensor_name")), ("software", f"seamtrack {run['software_version']}"),
             ("host", run.get("host")), ("tolerances", tol.describe()), ("database", db_path),
-            ("log (MCAP)", run.get("mcap_path") or "–"), ("images / readings", f"{run['n_images']} / {run['n_readings']}")]
-    out.append("<h2>Run</h2><dl class='meta'>" + "".join(f"<dt>{_e(k)}</dt><dd>{_e(v)}</dd>" for k, v in meta) + "</dl>")
+            ("log (MCAP)", run.get("mcap_path") or "–"),
+            ("images / readings", f"{run['n_images']} / {run['n_readings']}")]
+    out.append("<h2>Run</h2><dl class='meta'>" + "".join(f"<dt>{_e(k)}</dt><dd>{_e(v)}</dd>" for k, v in meta)
+               + "</dl>")
     if run.get("sensor_calibration"):
         out.append(f"<details><summary>Sensor calibration used by the vision</summary><pre>"
                    f"{_e(run['sensor_calibration'])}</pre></details>")

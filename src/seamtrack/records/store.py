@@ -17,10 +17,11 @@ import json
 import os
 import socket
 import sqlite3
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 from pathlib import Path
-from typing import Callable, Iterable
+from typing import Any
 
 __all__ = ["Store", "StoreError", "UnknownRun", "SCHEMA_VERSION", "APPLICATION_ID", "DEFAULT_DB",
            "default_db_path"]
@@ -146,7 +147,7 @@ MIGRATIONS: dict[int, str] = {1: _V1}
 
 
 def _utc_now() -> str:
-    return datetime.now(timezone.utc).isoformat(timespec="seconds")
+    return datetime.now(UTC).isoformat(timespec="seconds")
 
 
 def _pid_alive(pid: int | None) -> bool:
@@ -172,15 +173,15 @@ class RunInfo:
     world: str | None = None
     site: str | None = None
     robot: str | None = None
-    robot_config: dict | None = None
+    robot_config: dict[str, Any] | None = None
     sensor_name: str | None = None
     sensor_calibration: str | None = None
     noise: str | None = None
     seed: int | None = None
     b_mm: float | None = None
-    seam_polylines: list | None = None
+    seam_polylines: list[Any] | None = None
     mcap_path: str | None = None
-    extra: dict | None = None
+    extra: dict[str, Any] | None = None
 
 
 _IMAGE_COLUMNS = (
@@ -280,10 +281,10 @@ class Store:
     def close(self) -> None:
         self.conn.close()
 
-    def __enter__(self):
+    def __enter__(self) -> Store:
         return self
 
-    def __exit__(self, *exc) -> None:
+    def __exit__(self, *exc: object) -> None:
         self.close()
 
     # --- writing -----------------------------------------------------------
@@ -297,9 +298,10 @@ class Store:
              info.sensor_calibration, info.controller, int(info.simulated), info.noise, info.seed,
              info.software_version, socket.gethostname(), os.getpid(), info.b_mm, info.tolerances_json,
              _json(info.seam_polylines), info.mcap_path, _json(info.extra)))
-        return int(cur.lastrowid)
+        assert cur.lastrowid is not None  # an INSERT sets it
+        return cur.lastrowid
 
-    def add_image(self, run_id: int, image: dict, readings: Iterable[dict] = ()) -> None:
+    def add_image(self, run_id: int, image: dict[str, Any], readings: Iterable[dict[str, Any]] = ()) -> None:
         """One image and its readings, committed together (one transaction)."""
         c = self.conn
         c.execute("BEGIN")
@@ -311,7 +313,7 @@ class Store:
             c.execute("ROLLBACK")
             raise
 
-    def end_run(self, run_id: int, ended: str, reason: str, summary: dict | None = None) -> None:
+    def end_run(self, run_id: int, ended: str, reason: str, summary: dict[str, Any] | None = None) -> None:
         self.conn.execute("UPDATE runs SET ended_utc = ?, ended = ?, reason = ?, summary = ? WHERE id = ?",
                           (_utc_now(), ended, reason, _json(summary), run_id))
 
@@ -319,7 +321,7 @@ class Store:
         self.conn.execute("UPDATE runs SET mcap_path = ? WHERE id = ?", (path, run_id))
 
     # --- reading -----------------------------------------------------------
-    def runs(self) -> list[dict]:
+    def runs(self) -> list[dict[str, Any]]:
         """Every run, newest first, with its image and reading counts and its state
         (``ended``, or ``running`` / ``killed`` for a run that never ended)."""
         rows = self.conn.execute(
@@ -328,7 +330,7 @@ class Store:
             "FROM runs r ORDER BY r.id DESC").fetchall()
         return [self._run_dict(r) for r in rows]
 
-    def run(self, run_id: int) -> dict:
+    def run(self, run_id: int) -> dict[str, Any]:
         r = self.conn.execute(
             "SELECT r.*, (SELECT count(*) FROM images i WHERE i.run_id = r.id) AS n_images, "
             "(SELECT count(*) FROM readings g WHERE g.run_id = r.id) AS n_readings "
@@ -339,7 +341,7 @@ class Store:
                              "`seamtrack runs` lists them)")
         return self._run_dict(r)
 
-    def _run_dict(self, r: sqlite3.Row) -> dict:
+    def _run_dict(self, r: sqlite3.Row) -> dict[str, Any]:
         d = dict(r)
         for k in ("robot_config", "seam_polylines", "summary", "extra"):
             d[k] = json.loads(d[k]) if d[k] else None
@@ -351,17 +353,17 @@ class Store:
             d["state"] = d["ended"]
         return d
 
-    def images(self, run_id: int) -> list[dict]:
+    def images(self, run_id: int) -> list[dict[str, Any]]:
         rows = self.conn.execute("SELECT * FROM images WHERE run_id = ? ORDER BY idx", (run_id,)).fetchall()
         return [dict(r) for r in rows]
 
-    def readings(self, run_id: int) -> list[dict]:
+    def readings(self, run_id: int) -> list[dict[str, Any]]:
         rows = self.conn.execute("SELECT * FROM readings WHERE run_id = ? ORDER BY image_idx, line, stripe",
                                  (run_id,)).fetchall()
         return [dict(r) for r in rows]
 
 
-def _json(v) -> str | None:
+def _json(v: object) -> str | None:
     return None if v is None else json.dumps(v, separators=(",", ":"))
 
 
@@ -381,7 +383,7 @@ def _statements(script: str) -> list[str]:
     return out
 
 
-def open_store(path: str | Path, *, create: bool = False, on_error: Callable[[str], Exception] | None = None):
+def open_store(path: str | Path, *, create: bool = False, on_error: Callable[[str], Exception] | None = None) -> Store:
     """:class:`Store` with its :class:`StoreError` turned into ``on_error(message)`` (the CLI's error)."""
     try:
         return Store(path, create=create)

@@ -13,9 +13,11 @@ direction, and so whose perpendicular width, could not be measured);
 from __future__ import annotations
 
 import json
+from collections.abc import Iterable, Mapping
 from dataclasses import asdict, dataclass
 from importlib import resources
 from pathlib import Path
+from typing import Any
 
 from seamtrack.configfile import ConfigError, load_toml
 
@@ -54,7 +56,7 @@ class Tolerances:
         return json.dumps(asdict(self), sort_keys=True)
 
     @classmethod
-    def from_json(cls, text: str | None) -> "Tolerances":
+    def from_json(cls, text: str | None) -> Tolerances:
         return cls(**json.loads(text)) if text else cls()
 
     def describe(self) -> str:
@@ -101,7 +103,8 @@ def reading_verdict(tol: Tolerances, gap_mm: float | None, flush_mm: float | Non
     return "ok"
 
 
-def leg_verdicts(tol: Tolerances, readings) -> dict:
+def leg_verdicts(tol: Tolerances,
+                 readings: Iterable[Mapping[str, Any]]) -> dict[tuple[int | None, int], dict[str, Any]]:
     """Per leg (seam, leg): {"verdict", "readings", "out", "unknown"}.
 
     ``readings`` are mappings with ``seam`` (may be None), ``leg``, ``gap_mm``
@@ -110,7 +113,7 @@ def leg_verdicts(tol: Tolerances, readings) -> dict:
     found out), passes when at least ``min_readings`` readings were judged and
     all were in, and is ``"not measured"`` otherwise.
     """
-    legs: dict = {}
+    legs: dict[tuple[int | None, int], dict[str, Any]] = {}
     for r in readings:
         d = legs.setdefault((r.get("seam"), r["leg"]), {"readings": 0, "out": 0, "unknown": 0})
         v = reading_verdict(tol, r["gap_mm"], r["flush_mm"])
@@ -120,13 +123,13 @@ def leg_verdicts(tol: Tolerances, readings) -> dict:
     for d in legs.values():
         judged = d["readings"] - d["unknown"]
         d["verdict"] = "fail" if d["out"] else ("pass" if judged >= tol.min_readings else "not measured")
-    def order(key):
-        return tuple(-1 if v is None else v for v in key)
+    def order(key: tuple[int | None, int]) -> tuple[int, int]:
+        return (-1 if key[0] is None else key[0], key[1])
 
     return dict(sorted(legs.items(), key=lambda kv: order(kv[0])))
 
 
-def run_verdict(legs: dict, *, completed: bool) -> str:
+def run_verdict(legs: Mapping[Any, Mapping[str, Any]], *, completed: bool) -> str:
     """``"fail"`` if any leg failed; ``"pass"`` if the run went once round and every
     leg passed; ``"incomplete"`` otherwise (legs not measured, or the run did not finish)."""
     if any(d["verdict"] == "fail" for d in legs.values()):

@@ -138,7 +138,7 @@ class Base(abc.ABC):
         """Clear a latched fault once its cause is gone; raises :class:`MotionFault` if it persists."""
         raise MotionFault(f"{type(self).__name__} cannot clear faults")
 
-    def close(self) -> None:
+    def close(self) -> None:  # noqa: B027 - a base with nothing to release need not override it
         """Stop the robot and release the base. Safe to call twice."""
 
     def __enter__(self):

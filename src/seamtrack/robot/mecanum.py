@@ -83,10 +83,10 @@ class Twist:
         return np.array([self.vx, self.vy, self.omega])
 
     @classmethod
-    def from_array(cls, a) -> "Twist":
+    def from_array(cls, a) -> Twist:
         return cls(float(a[0]), float(a[1]), float(a[2]))
 
-    def scaled(self, factor: float) -> "Twist":
+    def scaled(self, factor: float) -> Twist:
         return Twist(self.vx * factor, self.vy * factor, self.omega * factor)
 
     @property

@@ -31,7 +31,7 @@ from __future__ import annotations
 import enum
 import math
 import struct
-from dataclasses import KW_ONLY, dataclass, field, fields
+from dataclasses import KW_ONLY, dataclass, field
 from typing import ClassVar
 
 from cobs import cobs
@@ -218,7 +218,7 @@ class Message:
         return struct.pack("<" + self.LAYOUT, *values)
 
     @classmethod
-    def from_payload(cls, payload: bytes, seq: int) -> "Message":
+    def from_payload(cls, payload: bytes, seq: int) -> Message:
         values = struct.unpack("<" + cls.LAYOUT, payload)
         kwargs, i = {}, 0
         for name, _kind, count in cls._SPEC:
@@ -483,7 +483,7 @@ class Decoder:
             return None
         try:
             body = cobs.decode(chunk)
-        except Exception:  # cobs.DecodeError, or anything else the library may raise
+        except Exception:  # noqa: BLE001 - line noise must never crash the decoder: cobs.DecodeError or any other
             self.stats.cobs_errors += 1
             return None
         if len(body) < HEADER_SIZE + CRC_SIZE:

@@ -34,16 +34,30 @@ from dataclasses import replace
 import numpy as np
 import serial
 
-from seamtrack.geometry import Pose2
-from seamtrack.robot.base import (Base, BaseState, BaseStatus, LinkError, MotionFault, Odometry,
-                                  check_duration)
+from seamtrack.robot.base import Base, BaseState, BaseStatus, LinkError, MotionFault, Odometry, check_duration
 from seamtrack.robot.config import RobotConfig
 from seamtrack.robot.mecanum import Twist, limit_twist
 from seamtrack.robot.odometry import DeadReckoner, counts_to_angles
 from seamtrack.robot.protocol import (
-    Ack, Battery, ClearFault, Decoder, Fault, Heartbeat, Message, MotorState, Move, Nack, NackReason,
-    Odometry as OdometryReport, SetLimits, SimStep, Status, Stop, Velocity, encode,
+    Ack,
+    Battery,
+    ClearFault,
+    Decoder,
+    Fault,
+    Heartbeat,
+    Message,
+    MotorState,
+    Move,
+    Nack,
+    NackReason,
+    SetLimits,
+    SimStep,
+    Status,
+    Stop,
+    Velocity,
+    encode,
 )
+from seamtrack.robot.protocol import Odometry as OdometryReport
 
 __all__ = ["LinkMode", "SerialBase", "describe_faults"]
 
@@ -433,7 +447,7 @@ class SerialBase(Base):
             self._thread.join(timeout=1.0)
         try:
             self._port.close()
-        except Exception:
+        except OSError:  # the port is gone already (pyserial's SerialException is an OSError)
             pass
 
     def close(self) -> None:

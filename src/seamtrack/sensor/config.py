@@ -7,9 +7,9 @@ from importlib import resources
 from pathlib import Path
 
 from seamtrack.configfile import ConfigError, load_toml
-from seamtrack.sensor.model import Camera, LaserPlane, SensorHead, camera_looking_down
+from seamtrack.sensor.model import LaserPlane, PinholeCamera, SensorHead, camera_looking_down
 
-__all__ = ["load_sensor_config", "default_sensor_path", "default_sensor_text", "ConfigError"]
+__all__ = ["load_sensor_config", "reference_head", "default_sensor_path", "default_sensor_text", "ConfigError"]
 
 
 def default_sensor_text() -> str:
@@ -32,7 +32,7 @@ def load_sensor_config(path: str | Path | None) -> SensorHead:
     name = doc.string("name", "sensor")
     cam = doc.table("camera", required=True)
     try:
-        camera = Camera(
+        camera = PinholeCamera(
             width=cam.integer("width", min=8, max=8192),
             height=cam.integer("height", min=8, max=8192),
             fx=cam.number("fx", positive=True),
@@ -83,3 +83,8 @@ def load_sensor_config(path: str | Path | None) -> SensorHead:
         return SensorHead(camera=camera, T_base_cam=T_base_cam, lasers=tuple(lasers), name=name)
     except ValueError as exc:
         raise ConfigError(f"{doc.error('laser', str(exc))}") from None
+
+
+def reference_head() -> SensorHead:
+    """The reference head of DESIGN.md section 2 (the defaults of the shipped sensor.toml)."""
+    return load_sensor_config(None)

@@ -13,7 +13,7 @@ both are instances of :class:`SensorHead`.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from functools import cached_property
 
 import cv2
@@ -21,7 +21,7 @@ import numpy as np
 
 from seamtrack.geometry import Rigid3, rotation_xyz
 
-__all__ = ["Camera", "LaserPlane", "SensorHead", "camera_looking_down"]
+__all__ = ["PinholeCamera", "Camera", "LaserPlane", "SensorHead", "camera_looking_down"]
 
 # The undistortion iterates to convergence (OpenCV's default stops after five
 # fixed iterations, which leaves a visible error towards the corners).
@@ -29,8 +29,11 @@ _UNDISTORT_CRITERIA = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 40, 1e-1
 
 
 @dataclass(frozen=True)
-class Camera:
-    """Pinhole camera with Brown–Conrady distortion (OpenCV's model).
+class PinholeCamera:
+    """The camera's lens model: pinhole with Brown–Conrady distortion (OpenCV's model).
+
+    Not to be confused with a frame source (:class:`seamtrack.camera.Camera`,
+    which delivers images); this is the geometry of how pixels see.
 
     ``dist`` is (k1, k2, p1, p2, k3). Pixel coordinates are (u, v) with the
     centre of the top-left pixel at (0, 0).
@@ -178,6 +181,11 @@ class LaserPlane:
         return np.asarray(points_base, dtype=float) @ self.normal - self.offset
 
 
+# The lens model's former name, kept for code and head files written before the
+# frame source took the name ``Camera``.
+Camera = PinholeCamera
+
+
 def camera_looking_down(x_mm: float, y_mm: float, z_mm: float, roll=0.0, pitch=0.0, yaw=0.0) -> Rigid3:
     """Camera pose on the base: at (x, y, z), looking straight down, image up = forward.
 
@@ -193,7 +201,7 @@ def camera_looking_down(x_mm: float, y_mm: float, z_mm: float, roll=0.0, pitch=0
 class SensorHead:
     """Camera plus laser sheets, mounted on the base."""
 
-    camera: Camera
+    camera: PinholeCamera
     T_base_cam: Rigid3
     lasers: tuple[LaserPlane, ...]
     name: str = "reference"
@@ -265,12 +273,6 @@ class SensorHead:
         x = (las.offset - n[1] * y - n[2] * z) / n[0]
         return np.stack([x, y, z], axis=-1)
 
-    def with_camera(self, **changes) -> "SensorHead":
+    def with_camera(self, **changes) -> SensorHead:
         return replace(self, camera=replace(self.camera, **changes))
 
-
-def reference_head() -> SensorHead:
-    """The reference head of DESIGN.md section 2 (the defaults of configs/sensor.toml)."""
-    from seamtrack.sensor.config import load_sensor_config
-
-    return load_sensor_config(None)

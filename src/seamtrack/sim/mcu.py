@@ -33,8 +33,26 @@ import numpy as np
 
 from seamtrack.robot.mecanum import MotionLimits, Twist
 from seamtrack.robot.protocol import (
-    HOST_TO_MCU, Ack, Battery, ClearFault, Decoder, Fault, Heartbeat, Message, MotorState, Move, Nack,
-    NackReason, Odometry, SetLimits, SimStep, Status, Stop, UnknownMessage, Velocity, encode,
+    HOST_TO_MCU,
+    Ack,
+    Battery,
+    ClearFault,
+    Decoder,
+    Fault,
+    Heartbeat,
+    Message,
+    MotorState,
+    Move,
+    Nack,
+    NackReason,
+    Odometry,
+    SetLimits,
+    SimStep,
+    Status,
+    Stop,
+    UnknownMessage,
+    Velocity,
+    encode,
 )
 from seamtrack.sim.slip_base import DriveTrain, SlipPlant
 
@@ -260,13 +278,13 @@ class VirtualMcu:
     def decoder_stats(self):
         return self._decoder.stats
 
-    def start(self) -> "VirtualMcu":
+    def start(self) -> VirtualMcu:
         if self._thread is None:
             self._thread = threading.Thread(target=self._run, name=f"virtual-mcu {self.device}", daemon=True)
             self._thread.start()
         return self
 
-    def __enter__(self) -> "VirtualMcu":
+    def __enter__(self) -> VirtualMcu:
         return self.start()
 
     def __exit__(self, *exc) -> None:

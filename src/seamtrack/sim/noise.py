@@ -18,7 +18,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from seamtrack.geometry import Rigid3, rotation_xyz
-from seamtrack.sensor.model import Camera, LaserPlane, SensorHead
+from seamtrack.sensor.model import SensorHead
 
 __all__ = ["NoiseProfile", "PROFILES", "profile", "perturb_head"]
 

@@ -24,7 +24,7 @@ import numpy as np
 from scipy import ndimage
 
 from seamtrack.geometry import Pose2, Rigid3
-from seamtrack.sensor.model import Camera, SensorHead
+from seamtrack.sensor.model import PinholeCamera, SensorHead
 from seamtrack.sim.noise import NoiseProfile, perturb_head, profile
 from seamtrack.sim.world import World
 
@@ -50,14 +50,14 @@ class Motion:
 
 
 @lru_cache(maxsize=8)
-def _camera_rays(camera: Camera) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _camera_rays(camera: PinholeCamera) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Unit rays of every pixel centre in the camera frame, as three (H*W,) float32 arrays."""
     rays = camera.rays(camera.pixel_grid()).reshape(-1, 3)
     return tuple(np.ascontiguousarray(rays[:, i], dtype=np.float32) for i in range(3))
 
 
 @lru_cache(maxsize=8)
-def _vignetting(camera: Camera, strength: float) -> np.ndarray:
+def _vignetting(camera: PinholeCamera, strength: float) -> np.ndarray:
     u, v = np.meshgrid(np.arange(camera.width) - camera.cx, np.arange(camera.height) - camera.cy)
     r2 = (u / camera.fx) ** 2 + (v / camera.fy) ** 2
     cos4 = 1.0 / (1.0 + r2) ** 2
@@ -91,7 +91,7 @@ def _ripple(rng: np.random.Generator, amplitude: float, n_terms: int = 4):
 
     def f(y):
         out = np.ones_like(y)
-        for l, p in zip(lam, ph):
+        for l, p in zip(lam, ph, strict=True):
             out = out + np.float32(a) * np.sin(np.float32(2 * math.pi / l) * y + np.float32(p))
         return np.maximum(out, 0.05)
 
@@ -281,7 +281,7 @@ class Renderer:
             img = self._motion_blur(img, pose, motion)
         return img
 
-    def _rivets_in_view(self, T_wc: Rigid3, near, fp) -> list["_Rivet"]:
+    def _rivets_in_view(self, T_wc: Rigid3, near, fp) -> list[_Rivet]:
         centres = self.world.rivet_centres
         if len(centres) == 0:
             return []
@@ -294,7 +294,7 @@ class Renderer:
         c3 = np.column_stack([centres[sel], self.world.skin.height(centres[sel, 0], centres[sel, 1])])
         uv = cam.project(T_wc.inverse().apply(c3))
         out = []
-        for (u, v), (cx, cy), r in zip(uv, centres[sel], radius[sel]):
+        for (u, v), (cx, cy), r in zip(uv, centres[sel], radius[sel], strict=True):
             half = int(math.ceil((r + 1.0) / float(fp) * 1.1)) + 2
             u0, u1 = max(int(u) - half, 0), min(int(u) + half + 1, cam.width)
             v0, v1 = max(int(v) - half, 0), min(int(v) + half + 1, cam.height)

@@ -7,9 +7,8 @@ and talks to it through :class:`SerialBase`, the code path of the real robot.
 
 from __future__ import annotations
 
-import math
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
-from typing import Callable
 
 from seamtrack.geometry import Pose2
 from seamtrack.robot.base import Base

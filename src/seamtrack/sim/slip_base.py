@@ -77,14 +77,13 @@ harsh      square of translations           9–56 mm (28)        0.2–2.8 ° (
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 
 from seamtrack.geometry import Pose2
-from seamtrack.robot.base import (Base, BaseState, BaseStatus, MotionFault, Odometry,
-                                  check_duration)
+from seamtrack.robot.base import Base, BaseState, BaseStatus, MotionFault, Odometry, check_duration
 from seamtrack.robot.config import RobotConfig
 from seamtrack.robot.mecanum import Twist, integrate_twist, limit_twist
 from seamtrack.robot.motion import MotionController

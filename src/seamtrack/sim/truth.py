@@ -17,7 +17,7 @@ import numpy as np
 
 from seamtrack.geometry import Pose2, Rigid3
 from seamtrack.sensor.model import LaserPlane, SensorHead
-from seamtrack.sim.world import Arc, Segment, Seam, World
+from seamtrack.sim.world import Arc, Segment, World
 
 __all__ = ["TruthCrossing", "TruthSeam", "Truth", "truth_at", "stripe_trace"]
 

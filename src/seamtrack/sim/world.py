@@ -43,7 +43,7 @@ class Variation:
     terms: tuple[tuple[float, float, float], ...] = ()
 
     def __post_init__(self) -> None:
-        for a, lam, _ in self.terms:
+        for _, lam, _ in self.terms:
             if not lam > 0:
                 raise ValueError("variation wavelength must be positive")
         object.__setattr__(self, "terms", tuple(tuple(float(v) for v in t) for t in self.terms))
@@ -542,7 +542,7 @@ class World:
         seam_idx = np.full(px.shape, -1, dtype=np.int16)
         for k, seam in enumerate(self.seams):
             normals = seam.vertex_normals
-            for piece, (n0, n1) in zip(seam.pieces, normals):
+            for piece, (n0, n1) in zip(seam.pieces, normals, strict=True):
                 if near is not None:
                     bx0, by0, bx1, by1 = piece.bbox()
                     if bx1 < near[0] - 20 or bx0 > near[2] + 20 or by1 < near[1] - 20 or by0 > near[3] + 20:

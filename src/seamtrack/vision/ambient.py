@@ -498,7 +498,6 @@ def find_dark_lines(image32: np.ndarray, head: SensorHead, *, level: float, stri
         return []
     mm_per_px = float(head.T_base_cam.t[2]) / head.camera.fx * _SCALE
     dark = dark_mask(image32, stripe_rows, known, mm_per_px / _SCALE)
-    votes = int(MIN_AMBIENT_ONLY_MM / mm_per_px * 0.8)
     out: list[AmbientLine] = []
     found = list(known)
     min_len = MIN_AMBIENT_ONLY_MM / mm_per_px  # half-resolution px

@@ -46,6 +46,7 @@ position, positive left; flush is the robot's right panel minus its left one.
 
 from __future__ import annotations
 
+import itertools
 import math
 import time
 from dataclasses import dataclass, field, replace
@@ -416,12 +417,12 @@ def measure(image: np.ndarray, head: SensorHead, *, use_ambient: bool = True,
     stripes = [extract_stripe(image, band, max_value=max_value, min_peak=min_peak, read_noise=1.0)
                for band in geo.bands]
     t1 = time.perf_counter()
-    profiles = [make_profile(head, sp, band) for sp, band in zip(stripes, geo.bands)]
+    profiles = [make_profile(head, sp, band) for sp, band in zip(stripes, geo.bands, strict=True)]
     logs = tuple(StripeLog(p.laser, np.column_stack([p.stripe.u[p.lit], p.stripe.v[p.lit]]),
                            p.points[p.lit], p.level) for p in profiles)
     t2 = time.perf_counter()
     crossings = {p.laser: find_crossings(image, p, band, head, mm_per_px=geo.mm_per_px, min_gap_mm=min_gap_mm)
-                 for p, band in zip(profiles, geo.bands)}
+                 for p, band in zip(profiles, geo.bands, strict=True)}
     t3 = time.perf_counter()
 
     def done(case, seams, reason="", level=0.0, corners=()):
@@ -616,7 +617,7 @@ def _seam_lines(image32, head: SensorHead, profiles: list[Profile], crossings: d
 
     # 1. pairs of crossings on neighbouring stripes, nearest first
     cands = []
-    for s1, s2 in zip(order[:-1], order[1:]):
+    for s1, s2 in itertools.pairwise(order):
         for i, c1 in enumerate(crossings[s1]):
             for j, c2 in enumerate(crossings[s2]):
                 dx = c2.x_mm - c1.x_mm

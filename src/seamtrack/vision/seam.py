@@ -184,7 +184,7 @@ class EdgeBreak:
             raise ValueError(f"a {self.kind} edge break needs a size above 0 (a sharp edge is 'sharp')")
 
     @classmethod
-    def parse(cls, spec: str) -> "EdgeBreak":
+    def parse(cls, spec: str) -> EdgeBreak:
         """From a drawing's callout: ``sharp``, ``R0.1`` (round, radius in mm) or
         ``C0.1`` (45° chamfer, leg in mm); ValueError saying what is expected."""
         text = str(spec).strip()
@@ -244,7 +244,7 @@ def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
     d = np.diff(np.concatenate([[0], mask.view(np.int8), [0]]))
     starts = np.flatnonzero(d == 1)
     stops = np.flatnonzero(d == -1)
-    return list(zip(starts.tolist(), stops.tolist()))
+    return list(zip(starts.tolist(), stops.tolist(), strict=True))
 
 
 def _robust_step_fit(y: np.ndarray, z: np.ndarray, right: np.ndarray, yc: float, min_sigma: float):
@@ -504,7 +504,7 @@ def _stripe_sums(image: np.ndarray, cols: np.ndarray, s0: int, s1: int, i0: int,
     found = ([], [])
     x = np.arange(n, dtype=np.float64)
     start = [None, None]
-    for sd, i, rise in zip(sides.tolist(), (at + 1).tolist(), (d[sides, at] > 0).tolist()):
+    for sd, i, rise in zip(sides.tolist(), (at + 1).tolist(), (d[sides, at] > 0).tolist(), strict=True):
         if rise:
             start[sd] = i
         elif start[sd] is not None:
