@@ -128,7 +128,11 @@ def _p95_max(values) -> dict:
 
 
 def image_rows(result: RunResult, world=None, b_mm: float = 70.0) -> list[dict]:
-    """One row per image: what was measured and done, and (simulation) the truth."""
+    """One row per image: what was measured and done, and (simulation) the truth.
+
+    The fields carry the names and units of the database's images table
+    (docs/records.md: one vocabulary for images.csv, the database and the log).
+    """
     evals = _evaluations(result, world, b_mm) if world is not None else [None] * len(result.records)
     counted = _counted(evals)
     rows = []
@@ -137,23 +141,23 @@ def image_rows(result: RunResult, world=None, b_mm: float = 70.0) -> list[dict]:
         seams = getattr(m, "seams", ())
         first = seams[0] if seams else None
         row = {
-            "index": r.index, "t_s": round(r.t_s, 4), "case": getattr(m, "case", "none"),
-            "theta_deg": None if first is None or first.theta is None else math.degrees(first.theta),
+            "image_idx": r.index, "t_s": round(r.t_s, 4), "case": getattr(m, "case", "none"),
+            "theta_rad": None if first is None else first.theta,
             "offset_mm": None if first is None else first.offset_mm,
             "offset_at_o_mm": None if first is None else first.offset_at_o_mm,
             "odom_x_mm": r.odometry.pose.x, "odom_y_mm": r.odometry.pose.y,
-            "odom_yaw_deg": math.degrees(r.odometry.pose.yaw),
+            "odom_yaw_rad": r.odometry.pose.yaw,
             "search": r.decision.search, "note": r.decision.note,
             "vision_ms": round(r.vision_ms, 3), "control_ms": round(r.control_ms, 3),
         }
         if r.truth is not None:
             pose = r.truth[0]
-            row.update({"true_x_mm": pose.x, "true_y_mm": pose.y, "true_yaw_deg": math.degrees(pose.yaw)})
+            row.update({"true_x_mm": pose.x, "true_y_mm": pose.y, "true_yaw_rad": pose.yaw})
         if e is not None:
             row.update({"position_error_mm": e.position_error_mm, "position_error_at_o_mm": e.position_error_at_o_mm,
-                        "angle_error_deg": math.degrees(e.angle_error), "straight": e.straight,
+                        "angle_error_rad": e.angle_error, "straight": e.straight,
                         "following": c,
-                        "s_mm": e.s_mm})
+                        "true_s_mm": e.s_mm})
         rows.append(row)
     return rows
 
@@ -178,8 +182,26 @@ def write_run_folder(folder: Path, result: RunResult, summary: dict, world=None,
         w.writeheader()
         w.writerows(rows)
     written.append(p)
-    from seamtrack.charts import draw_run_charts
-
-    readings = _readings(result, world) if world is not None else []
-    written += draw_run_charts(folder, result, rows, world, readings, start_pose)
+    written += _draw_charts(folder, result, rows, world, start_pose)
     return written
+
+
+def _seam_xy(seam, step_mm: float = 2.0) -> np.ndarray:
+    s = np.arange(0.0, seam.length + step_mm, step_mm)
+    return np.array([seam.point_at(min(v, seam.length)) for v in s])
+
+
+def _draw_charts(folder: Path, result: RunResult, rows: list[dict], world, start_pose) -> list[Path]:
+    """map.png, errors.png (tracking, per image) and gap_flush.png: the charts the report embeds too."""
+    from seamtrack import charts
+
+    seams = [_seam_xy(seam) for seam in world.seams] if world is not None else []
+    corners = [c for seam in world.seams for _, c, _ in seam.corners] if world is not None else []
+    readings = [{"s_mm": s, "gap_mm": g, "flush_mm": f, "true_gap_mm": tg, "true_flush_mm": tf}
+                for s, g, f, tg, tf in (_readings(result, world) if world is not None else [])]
+    drawn = [("map.png", charts.seam_map(rows, seams=seams, corners=corners, start_pose=start_pose,
+                                         title=f"{result.controller}: {len(rows)} images, ended {result.ended}")),
+             ("errors.png", charts.tracking(rows))]
+    if readings:
+        drawn.append(("gap_flush.png", charts.gap_flush(readings)))
+    return [chart.save_png(folder / name) for name, chart in drawn]

@@ -60,4 +60,4 @@ def test_live_server_advertises_every_channel_and_streams_measurements():
         log.close()
     assert got["channels"] == {**TOPICS, **SIM_TOPICS}
     sub, body = got["message"]
-    assert sub == 7 and body["index"] == 0 and body["case"] == "single"
+    assert sub == 7 and body["image_idx"] == 0 and body["case"] == "single"

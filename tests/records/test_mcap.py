@@ -9,7 +9,7 @@ import pytest
 pytest.importorskip("foxglove")
 from mcap.reader import make_reader
 
-from seamtrack.records.mcap_log import SIM_TOPICS, TOPICS
+from seamtrack.records.mcap_log import LOG_SCHEMA, SIM_TOPICS, TOPICS
 
 
 def _summary(path):
@@ -33,6 +33,7 @@ def test_every_channel_has_its_schema_and_one_message_per_image(short_run):
     counts = {summary.channels[cid].topic: k for cid, k in summary.statistics.channel_message_counts.items()}
     assert counts == {**dict.fromkeys(expected, n), "/world/seam": 1}
     assert metadata["seamtrack"]["run_id"] == str(run_id)
+    assert metadata["seamtrack"]["log_schema"] == str(LOG_SCHEMA)  # the vocabulary's version
     assert "[camera]" in metadata["seamtrack.sensor"]["toml"]
 
 
@@ -67,12 +68,13 @@ def test_plottable_measurement_matches_the_record(short_run):
     _, mcap, _, result = short_run
     with open(mcap, "rb") as fh:
         msgs = [json.loads(m.data) for _, _, m in make_reader(fh).iter_messages(topics=["/seam/measurement"])]
-    by_index = {m["index"]: m for m in msgs}
+    by_index = {m["image_idx"]: m for m in msgs}
     for rec in result.records:
         m = by_index[rec.index]
         assert m["case"] == rec.measurement.case
         if rec.measurement.seams and rec.measurement.seams[0].offset_mm is not None:
-            assert m["l_mm"] == pytest.approx(rec.measurement.seams[0].offset_mm, abs=1e-4)
+            # metres in the log (REP-103), to 0.1 µm
+            assert m["offset_m"] == pytest.approx(rec.measurement.seams[0].offset_mm / 1000, abs=1e-7)
 
 
 def test_replay_of_the_log_finds_zero_differences(short_run):

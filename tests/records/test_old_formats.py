@@ -54,4 +54,7 @@ def test_a_database_of_schema_1_opens_migrated(tmp_path):
         (run,) = st.runs()
         images = st.images(run["id"])
         assert len(images) == 2
-        assert all(r["case"] in ("none", "single", "double") for r in images) if "case" in images[0] else True
+        # the columns renamed by the migration keep their values
+        assert [r["image_idx"] for r in images] == [0, 1]
+        assert all(r["case"] in ("none", "single", "double") for r in images)
+        assert "idx" not in images[0] and "case_" not in images[0]

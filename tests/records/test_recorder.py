@@ -35,7 +35,7 @@ def test_truth_is_stored_beside_the_measurement(short_run):
     assert len(images) == len(result.records)
     for row, rec in zip(images, result.records, strict=True):
         assert row["true_x_mm"] == rec.truth[0].x and row["odom_x_mm"] == rec.odometry.pose.x
-        assert row["case_"] == rec.measurement.case
+        assert row["case"] == rec.measurement.case
     # the simulated gaps are measured well: within 0.3 mm of the truth nearly everywhere
     err = [abs(r["gap_mm"] - r["true_gap_mm"]) for r in readings if r["gap_mm"] is not None and r["true_gap_mm"]]
     assert err and sorted(err)[int(0.9 * len(err))] < 0.3

@@ -26,6 +26,14 @@ def _report(short_run, tmp_path) -> tuple[Path, dict]:
     return path, judge(run, readings, tol)
 
 
+def _judged(short_run) -> list[dict]:
+    db, _, run_id, _ = short_run
+    with Store(db) as st:
+        run, readings = st.run(run_id), st.readings(run_id)
+    judge(run, readings, Tolerances.from_json(run["tolerances"]))
+    return readings
+
+
 def test_report_is_self_contained(short_run, tmp_path):
     path, _ = _report(short_run, tmp_path)
     text = path.read_text(encoding="utf-8")
@@ -74,12 +82,18 @@ def test_report_renders_in_chromium_offline_with_verdict_and_charts(short_run, t
     assert v.bounding_box()["y"] < first_chart_y
     charts = page.locator("svg.chart")
     names = [charts.nth(i).get_attribute("data-chart") for i in range(charts.count())]
-    assert names == ["map", "gap_mm", "flush_mm", "position", "angle"]
+    assert names == ["map", "gap_flush", "tracking"]  # the run folder's charts (seamtrack.charts)
     for i in range(charts.count()):
         box = charts.nth(i).bounding_box()
-        assert box["width"] > 600 and box["height"] > 100
-    assert page.locator("svg.chart[data-chart=map] polyline.path").count() >= 1
-    assert page.locator("svg.chart[data-chart=gap_mm] circle").count() > 10
+        assert box["width"] > 600 and box["height"] > 300
+    # the path of O is drawn on the map, and every in-tolerance gap reading is a marker
+    assert page.locator("svg.chart[data-chart=map] g#map-path path").count() == 1
+    n_ok = sum(r["verdict"] == "ok" and r["gap_mm"] is not None for r in _judged(short_run))
+    assert n_ok > 10
+    assert page.locator("svg.chart[data-chart=gap_flush] g#gap-readings use").count() == n_ok
+    # ids stay unique with several charts on one page (clip paths, markers)
+    ids = page.eval_on_selector_all("[id]", "els => els.map(e => e.id)")
+    assert len(ids) == len(set(ids))
     assert page.locator("#worst tr").count() > 2
     shot = tmp_path / "report.png"
     page.screenshot(path=str(shot))

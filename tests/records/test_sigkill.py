@@ -54,7 +54,7 @@ def test_sigkill_mid_run_keeps_every_image_before_it(tmp_path):
         assert st.integrity_check() == "ok"
         (run,) = st.runs()
         assert run["state"] == "killed" and run["ended"] is None
-        idx = [i["idx"] for i in st.images(run["id"])]
+        idx = [i["image_idx"] for i in st.images(run["id"])]
         # every image reported committed is there; at most the one in flight at the kill more
         assert idx[:len(committed)] == committed
         assert idx == list(range(len(idx))) and len(idx) - len(committed) <= 1

@@ -18,8 +18,8 @@ def _info(**kw):
 
 
 def _image(idx):
-    return {"idx": idx, "t_s": 0.1 * idx, "odom_x_mm": 1.0, "odom_y_mm": 2.0, "odom_yaw_rad": 0.1, "path_mm": 0.0,
-            "case_": "single", "n_seams": 1, "command": "[]", "search": 0, "finished": 0, "lost": 0}
+    return {"image_idx": idx, "t_s": 0.1 * idx, "odom_x_mm": 1.0, "odom_y_mm": 2.0, "odom_yaw_rad": 0.1, "path_mm": 0.0,
+            "case": "single", "n_seams": 1, "command": "[]", "search": 0, "finished": 0, "lost": 0}
 
 
 def _reading(idx, gap=1.0, flush=0.1):
@@ -47,7 +47,7 @@ def test_run_images_and_readings_round_trip(tmp_path):
         run = st.run(rid)
         assert (run["n_images"], run["n_readings"], run["state"]) == (3, 6, "finished")
         assert run["summary"] == {"images": 3} and run["seam_polylines"] == [[[0, 0], [1, 1]]]
-        assert [i["idx"] for i in st.images(rid)] == [0, 1, 2]
+        assert [i["image_idx"] for i in st.images(rid)] == [0, 1, 2]
         assert sorted({r["gap_mm"] for r in st.readings(rid)}) == [1.0, 2.0]
 
 

@@ -21,6 +21,14 @@ topic                    schema                          what
 In simulation world→odom is the true pose composed with the odometry's
 inverse (its drift); on hardware the world is not known and world = odom.
 
+The JSON channels use the record vocabulary of images.csv and the database
+(docs/records.md) with one difference: **lengths are in metres** (REP-103),
+so a field the database calls ``offset_mm`` is ``offset_m`` here. Angles are
+in radians everywhere. The vocabulary is the log's schema version
+(:data:`LOG_SCHEMA`, in the ``seamtrack`` metadata record; logs without one
+are version 1, whose names differed): it changes only with that number, and
+``seamtrack replay`` reads every version.
+
 The MCAP metadata record ``seamtrack`` holds the run's description and the
 sensor calibration (TOML) the vision used, so that ``seamtrack replay`` can
 measure the images again.
@@ -45,7 +53,12 @@ import numpy as np
 
 from seamtrack.records.tolerances import Tolerances
 
-__all__ = ["RunLog", "TOPICS", "SIM_TOPICS", "require_foxglove"]
+__all__ = ["RunLog", "TOPICS", "SIM_TOPICS", "LOG_SCHEMA", "require_foxglove"]
+
+#: The log's vocabulary version. 1 (0.1.0, no ``log_schema`` in the metadata):
+#: ``index``, ``theta_deg``, ``l_mm`` ... in mm and degrees. 2: the record
+#: vocabulary (``image_idx``, ``theta_rad``, ``offset_m`` ...), lengths in metres.
+LOG_SCHEMA = 2
 
 TOPICS = {
     "/camera/image": "foxglove.CompressedImage",
@@ -63,20 +76,22 @@ SIM_TOPICS = {
 }
 
 _NUM = {"type": ["number", "null"]}
+_METRES = "lengths in metres (REP-103), angles in radians; names as in the results database"
 _MEASUREMENT_SCHEMA = {
-    "type": "object", "title": "seamtrack.SeamMeasurement",
+    "type": "object", "title": "seamtrack.SeamMeasurement", "description": _METRES,
     "properties": {
-        "index": {"type": "integer"}, "case": {"type": "string"}, "n_seams": {"type": "integer"},
-        "theta_deg": _NUM, "l_mm": _NUM, "l_at_o_mm": _NUM, "gap_mm": _NUM, "flush_mm": _NUM,
+        "image_idx": {"type": "integer"}, "case": {"type": "string"}, "n_seams": {"type": "integer"},
+        "theta_rad": _NUM, "offset_m": _NUM, "offset_at_o_m": _NUM, "gap_m": _NUM, "flush_m": _NUM,
         "stripes": {"type": "object", "additionalProperties": {
-            "type": "object", "properties": {"gap_mm": _NUM, "flush_mm": _NUM, "y_mm": _NUM}}},
+            "type": "object", "properties": {"gap_m": _NUM, "flush_m": _NUM, "y_m": _NUM}}},
         "vision_ms": _NUM,
     },
 }
 _TRUTH_SCHEMA = {
-    "type": "object", "title": "seamtrack.SeamTruth",
-    "properties": {"index": {"type": "integer"}, "case": {"type": "string"}, "theta_deg": _NUM, "l_mm": _NUM,
-                   "l_at_o_mm": _NUM, "position_error_mm": _NUM, "angle_error_deg": _NUM},
+    "type": "object", "title": "seamtrack.SeamTruth", "description": _METRES,
+    "properties": {"image_idx": {"type": "integer"}, "true_case": {"type": "string"}, "true_theta_rad": _NUM,
+                   "true_offset_m": _NUM, "true_offset_at_o_m": _NUM, "position_error_m": _NUM,
+                   "angle_error_rad": _NUM},
 }
 
 
@@ -107,6 +122,11 @@ def _quat_matrix(R: np.ndarray) -> tuple[float, float, float, float]:
 
 def _r(v: float | None, nd: int = 4) -> float | None:
     return None if v is None else round(float(v), nd)
+
+
+def _m(v_mm: float | None) -> float | None:
+    """Millimetres to metres for the log, to 0.1 µm (well under the gap's resolution)."""
+    return None if v_mm is None else round(float(v_mm) / 1000.0, 7)
 
 
 class RunLog:
@@ -160,6 +180,7 @@ class RunLog:
             self.writer = fg.open_mcap(str(path), allow_overwrite=True, context=self.ctx, writer_options=opts)
             md = {k: str(v) for k, v in meta.items() if v is not None}
             md["epoch_s"] = repr(self.epoch_s)
+            md["log_schema"] = str(LOG_SCHEMA)
             self.writer.write_metadata("seamtrack", md)
             self.writer.write_metadata("seamtrack.sensor", {"toml": sensor_toml})
         if live is not None:
@@ -380,35 +401,36 @@ class RunLog:
         gaps = [c.gap_mm for s in seams[:1] for c in s.crossings if c.gap_mm is not None]
         flushes = [c.flush_mm for s in seams[:1] for c in s.crossings if c.flush_mm is not None]
         self._log("/seam/measurement", {
-            "index": rec.index, "case": getattr(m, "case", "none"), "n_seams": len(seams),
-            "theta_deg": None if first is None or first.theta is None else _r(math.degrees(first.theta)),
-            "l_mm": None if first is None else _r(first.offset_mm),
-            "l_at_o_mm": None if first is None else _r(first.offset_at_o_mm),
-            "gap_mm": _r(np.mean(gaps)) if gaps else None, "flush_mm": _r(np.mean(flushes)) if flushes else None,
-            "stripes": {c.stripe: {"gap_mm": _r(c.gap_mm), "flush_mm": _r(c.flush_mm), "y_mm": _r(c.y_mm)}
+            "image_idx": rec.index, "case": getattr(m, "case", "none"), "n_seams": len(seams),
+            "theta_rad": None if first is None else _r(first.theta, 6),
+            "offset_m": None if first is None else _m(first.offset_mm),
+            "offset_at_o_m": None if first is None else _m(first.offset_at_o_mm),
+            "gap_m": _m(float(np.mean(gaps))) if gaps else None,
+            "flush_m": _m(float(np.mean(flushes))) if flushes else None,
+            "stripes": {c.stripe: {"gap_m": _m(c.gap_mm), "flush_m": _m(c.flush_mm), "y_m": _m(c.y_mm)}
                         for c in (first.crossings if first is not None else ())},
             "vision_ms": _r(rec.vision_ms, 3) if math.isfinite(rec.vision_ms) else None,
         }, t_ns)
         if with_image:
             raw = m.to_json()
             raw.pop("timing_ms", None)
-            raw["index"] = rec.index
+            raw["image_idx"] = rec.index
             self._log("/seam/raw", raw, t_ns)
         from seamtrack.records.recorder import decision_json
 
         d = rec.decision
-        self._log("/robot/command", {"index": rec.index, "actions": decision_json(d), "note": d.note,
+        self._log("/robot/command", {"image_idx": rec.index, "actions": decision_json(d), "note": d.note,
                                      "search": d.search, "finished": d.finished, "lost": d.lost}, t_ns)
         if self.simulated and rec.truth is not None:
             pose, truth = rec.truth
             ts0 = truth.seams[0] if truth.seams else None
             self._log("/seam/truth", {
-                "index": rec.index, "case": truth.case,
-                "theta_deg": None if ts0 is None else _r(math.degrees(ts0.theta)),
-                "l_mm": None if ts0 is None else _r(ts0.offset_mm),
-                "l_at_o_mm": None if ts0 is None else _r(ts0.offset_at_o_mm),
-                "position_error_mm": None if ts0 is None or first is None or first.offset_mm is None
-                else _r(first.offset_mm - ts0.offset_mm),
-                "angle_error_deg": None if ts0 is None or first is None or first.theta is None
-                else _r(math.degrees(first.theta - ts0.theta)),
+                "image_idx": rec.index, "true_case": truth.case,
+                "true_theta_rad": None if ts0 is None else _r(ts0.theta, 6),
+                "true_offset_m": None if ts0 is None else _m(ts0.offset_mm),
+                "true_offset_at_o_m": None if ts0 is None else _m(ts0.offset_at_o_mm),
+                "position_error_m": None if ts0 is None or first is None or first.offset_mm is None
+                else _m(first.offset_mm - ts0.offset_mm),
+                "angle_error_rad": None if ts0 is None or first is None or first.theta is None
+                else _r(first.theta - ts0.theta, 6),
             }, t_ns)

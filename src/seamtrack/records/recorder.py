@@ -68,9 +68,9 @@ def image_row(rec: StepRecord, path_mm: float, evaluation: dict[str, Any] | None
     if first is not None and first.crossings:
         quality = float(np.mean([c.quality.score for c in first.crossings]))
     row = {
-        "idx": rec.index, "t_s": rec.t_s, "odom_x_mm": odo.pose.x, "odom_y_mm": odo.pose.y,
+        "image_idx": rec.index, "t_s": rec.t_s, "odom_x_mm": odo.pose.x, "odom_y_mm": odo.pose.y,
         "odom_yaw_rad": odo.pose.yaw, "odom_sigma_xy_mm": odo.sigma_xy_mm, "path_mm": path_mm,
-        "case_": getattr(m, "case", "none"), "reason": getattr(m, "reason", "") or None, "n_seams": len(seams),
+        "case": getattr(m, "case", "none"), "reason": getattr(m, "reason", "") or None, "n_seams": len(seams),
         "theta_rad": None if first is None else first.theta,
         "offset_mm": None if first is None else first.offset_mm,
         "offset_at_o_mm": None if first is None else first.offset_at_o_mm,

@@ -95,7 +95,9 @@ def read_log(path: Path) -> tuple[dict[str, Any], Iterator[tuple[int, np.ndarray
                     images[t] = img
                 if t in images and t in raws:
                     raw = raws.pop(t)
-                    yield raw.pop("index"), images.pop(t), raw
+                    # the image's index: ``image_idx`` from log schema 2, ``index`` before
+                    idx = raw.pop("image_idx") if "image_idx" in raw else raw.pop("index")
+                    yield idx, images.pop(t), raw
         finally:
             fh.close()
 

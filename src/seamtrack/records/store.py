@@ -28,7 +28,7 @@ __all__ = ["Store", "StoreError", "UnknownRun", "SCHEMA_VERSION", "APPLICATION_I
 
 #: 'STK1' — identifies a seamtrack results database among SQLite files.
 APPLICATION_ID = 0x53544B31
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2
 DEFAULT_DB = "seamtrack.db"
 
 
@@ -141,9 +141,16 @@ CREATE TABLE readings (
 CREATE INDEX readings_run ON readings(run_id, s_mm);
 """
 
+# One record vocabulary (docs/records.md): an image's index and case carry the
+# names they have in images.csv and the log (``case`` is an SQL keyword: quoted).
+_V2 = """
+ALTER TABLE images RENAME COLUMN idx TO image_idx;
+ALTER TABLE images RENAME COLUMN case_ TO "case";
+"""
+
 # version -> SQL that brings a database from version-1 to version. Never edit a
 # released step: add the next one (and say what it changes in docs/records.md).
-MIGRATIONS: dict[int, str] = {1: _V1}
+MIGRATIONS: dict[int, str] = {1: _V1, 2: _V2}
 
 
 def _utc_now() -> str:
@@ -185,7 +192,7 @@ class RunInfo:
 
 
 _IMAGE_COLUMNS = (
-    "idx", "t_s", "odom_x_mm", "odom_y_mm", "odom_yaw_rad", "odom_sigma_xy_mm", "path_mm", "case_", "reason",
+    "image_idx", "t_s", "odom_x_mm", "odom_y_mm", "odom_yaw_rad", "odom_sigma_xy_mm", "path_mm", "case", "reason",
     "n_seams", "theta_rad", "offset_mm", "offset_at_o_mm", "quality", "command", "note", "search", "finished",
     "lost", "vision_ms", "control_ms", "measurement", "true_x_mm", "true_y_mm", "true_yaw_rad", "true_case",
     "true_theta_rad", "true_offset_mm", "true_offset_at_o_mm", "position_error_mm", "position_error_at_o_mm",
@@ -196,7 +203,8 @@ _READING_COLUMNS = (
     "s_mm", "s_frame", "seam", "leg", "leg_source", "gap_mm", "flush_mm", "width_along_mm", "quality", "true_gap_mm",
     "true_flush_mm",
 )
-_INSERT_IMAGE = (f"INSERT INTO images (run_id, {', '.join(_IMAGE_COLUMNS)}) "
+_QUOTED_IMAGE_COLUMNS = ", ".join(f'"{k}"' for k in _IMAGE_COLUMNS)  # "case" is an SQL keyword
+_INSERT_IMAGE = (f"INSERT INTO images (run_id, {_QUOTED_IMAGE_COLUMNS}) "
                  f"VALUES ({', '.join('?' * (len(_IMAGE_COLUMNS) + 1))})")
 _INSERT_READING = (f"INSERT INTO readings (run_id, {', '.join(_READING_COLUMNS)}) "
                    f"VALUES ({', '.join('?' * (len(_READING_COLUMNS) + 1))})")
@@ -354,7 +362,7 @@ class Store:
         return d
 
     def images(self, run_id: int) -> list[dict[str, Any]]:
-        rows = self.conn.execute("SELECT * FROM images WHERE run_id = ? ORDER BY idx", (run_id,)).fetchall()
+        rows = self.conn.execute("SELECT * FROM images WHERE run_id = ? ORDER BY image_idx", (run_id,)).fetchall()
         return [dict(r) for r in rows]
 
     def readings(self, run_id: int) -> list[dict[str, Any]]:
