@@ -23,8 +23,8 @@ __all__ = [
 ]
 
 
-def wrap_angle(angle):
-    """Wrap an angle (scalar or array, radians) to the interval [-pi, pi)."""
+def wrap_angle(angle: float | np.ndarray) -> np.ndarray:
+    """Wrap an angle (scalar or array, radians) to the interval [-pi, pi) (a 0-d array for a scalar)."""
     return (np.asarray(angle) + math.pi) % (2.0 * math.pi) - math.pi
 
 

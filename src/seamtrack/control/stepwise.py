@@ -42,8 +42,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from seamtrack.control.commands import Decision, Move
 from seamtrack.geometry import Pose2, wrap_angle
+from seamtrack.messages import Decision, Measurement, Move
 
 __all__ = ["StepwiseParams", "StepwiseController", "single_seam_adjustment", "double_seam_adjustment"]
 
@@ -107,7 +107,7 @@ class StepwiseController:
         self._adjusted = False  # made its first adjustment (and step) already
 
     # ------------------------------------------------------------------
-    def decide(self, m, pose: Pose2) -> Decision:
+    def decide(self, m: Measurement, pose: Pose2) -> Decision:
         p = self.params
         self._images += 1
         self._track_heading(pose)
@@ -115,23 +115,28 @@ class StepwiseController:
             return Decision(lost=True, note=f"stopped after {p.max_images} images")
         if self._start is not None and self._back_at_start(pose):
             return Decision(finished=True, note="back at the start after once round")
-        if m.case == "none" or not m.seams:
+        # the adjustment moves a line to the image centre: a line without an offset there (one the
+        # centre's x does not reach) cannot be adjusted on, and counts as not seen
+        seams = [s for s in m.seams if s.offset_mm is not None]
+        if m.case == "none" or not seams:
             return self._no_seam()
         self._search = 0
         if m.case == "double":
-            line = m.seams[0]
-            if line.theta is not None:
+            line = seams[0]
+            if line.theta is not None and line.offset_mm is not None:
                 moves = double_seam_adjustment(line.theta, line.offset_mm, p.b_mm)
                 return self._then_step(moves, "double")
-            known = [s for s in m.seams if s.theta is not None]
-            line = known[0] if known else m.seams[0]
+            known = [s for s in seams if s.theta is not None]
+            line = known[0] if known else seams[0]
+            assert line.offset_mm is not None  # filtered above
             return self._then_step(single_seam_adjustment(line.theta, line.offset_mm, p.b_mm),
                                    "double read as single (next leg's direction unknown)")
-        line = m.seams[0]
+        line = seams[0]
+        assert line.offset_mm is not None  # filtered above
         return self._then_step(single_seam_adjustment(line.theta, line.offset_mm, p.b_mm), "single")
 
     # ------------------------------------------------------------------
-    def _then_step(self, moves, note: str) -> Decision:
+    def _then_step(self, moves: tuple[Move, ...], note: str) -> Decision:
         self._adjusted = True
         return Decision(actions=tuple(moves) + (Move(forward_mm=self.params.step_mm, why="step"),), note=note)
 
@@ -157,7 +162,7 @@ class StepwiseController:
 
     def _back_at_start(self, pose: Pose2) -> bool:
         p = self.params
-        if not p.closed_seam or abs(self._turned) < 2 * math.pi - p.close_turn_tol:
+        if self._start is None or not p.closed_seam or abs(self._turned) < 2 * math.pi - p.close_turn_tol:
             return False
         if abs(float(wrap_angle(pose.yaw - self._start.yaw))) > p.close_turn_tol:
             return False
@@ -165,4 +170,4 @@ class StepwiseController:
         dx, dy = self._start.x - pose.x, self._start.y - pose.y
         ahead = dx * h[0] + dy * h[1]
         lateral = h[0] * dy - h[1] * dx
-        return ahead <= 0.5 * p.step_mm and abs(lateral) < 4 * p.step_mm
+        return bool(ahead <= 0.5 * p.step_mm and abs(lateral) < 4 * p.step_mm)
