@@ -29,7 +29,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["Chart", "seam_map", "gap_flush", "tracking", "VERDICT_COLOURS"]
+__all__ = ["Chart", "inline_svg", "seam_map", "gap_flush", "tracking", "VERDICT_COLOURS"]
 
 #: in tolerance, out of tolerance, gap unknown
 VERDICT_COLOURS = {"ok": "#1a9850", "out": "#d73027", "unknown": "#e6a100"}
@@ -63,30 +63,39 @@ class Chart:
         return path
 
     def svg(self) -> str:
-        """The chart as an inline ``<svg class="chart" data-chart=NAME>`` element for an HTML page:
-        no XML prologue, no external references, ids unique to the chart, text as text."""
-        plt = _plt()
-        buf = io.StringIO()
-        with plt.rc_context({"svg.fonttype": "none", "svg.hashsalt": f"seamtrack-{self.name}"}):
-            self.fig.savefig(buf, format="svg", metadata={"Date": None})
-        plt.close(self.fig)
-        text = buf.getvalue()
-        text = text[text.index("<svg"):]
-        text = re.sub(r"<metadata>.*?</metadata>", "", text, flags=re.S)
-        head_end = text.index(">")
-        head = text[:head_end]
-        head = re.sub(r'\s(width|height)="[^"]*"', "", head)
-        head = head.replace(' xmlns:xlink="http://www.w3.org/1999/xlink"', "")
-        head += f' class="chart" role="img" aria-label="{self.name}" data-chart="{self.name}"'
-        text = head + text[head_end:]
-        # matplotlib names its elements per figure (figure_1, axes_1, ...): prefix them with the chart's
-        # name so that several charts on one page keep their ids (and their clip paths) apart
-        text = re.sub(r'id="((?:figure|axes|patch|line2d|text|matplotlib\.axis|xtick|ytick|legend|'
-                      r'PathCollection|LineCollection|Poly)[\w.]*)"', rf'id="{self.name}-\1"', text)
-        for gid, title in self.titles.items():
-            esc = title.replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;")
-            text = text.replace(f'<g id="{gid}">', f'<g id="{gid}"><title>{esc}</title>', 1)
-        return text
+        """The chart as an inline ``<svg class="chart" data-chart=NAME>`` element (:func:`inline_svg`)."""
+        return inline_svg(self.fig, self.name, self.titles)
+
+
+def inline_svg(fig: Any, name: str, titles: Mapping[str, str] | None = None, *, tight: bool = False) -> str:
+    """A matplotlib figure as an ``<svg class="chart" data-chart=NAME>`` element for an HTML page.
+
+    No XML prologue and no external reference; the element ids are the chart's own (prefixed with
+    ``name``, so that several charts on one page keep their ids and clip paths apart); text stays
+    text; ``titles`` (element id -> text) become hover titles. The figure is closed.
+    ``tight``: crop to the drawn area (``bbox_inches="tight"``).
+    """
+    plt = _plt()
+    buf = io.StringIO()
+    with plt.rc_context({"svg.fonttype": "none", "svg.hashsalt": f"seamtrack-{name}"}):
+        fig.savefig(buf, format="svg", metadata={"Date": None}, bbox_inches="tight" if tight else None)
+    plt.close(fig)
+    text = buf.getvalue()
+    text = text[text.index("<svg"):]
+    text = re.sub(r"<metadata>.*?</metadata>", "", text, flags=re.S)
+    head_end = text.index(">")
+    head = text[:head_end]
+    head = re.sub(r'\s(width|height)="[^"]*"', "", head)
+    head = head.replace(' xmlns:xlink="http://www.w3.org/1999/xlink"', "")
+    head += f' class="chart" role="img" aria-label="{name}" data-chart="{name}"'
+    text = head + text[head_end:]
+    # matplotlib names its elements per figure (figure_1, axes_1, ...)
+    text = re.sub(r'id="((?:figure|axes|patch|line2d|text|matplotlib\.axis|xtick|ytick|legend|'
+                  r'PathCollection|LineCollection|Poly)[\w.]*)"', rf'id="{name}-\1"', text)
+    for gid, title in (titles or {}).items():
+        esc = title.replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;")
+        text = text.replace(f'<g id="{gid}">', f'<g id="{gid}"><title>{esc}</title>', 1)
+    return text
 
 
 def _col(rows: Sequence[Row], key: str) -> np.ndarray:
@@ -219,7 +228,7 @@ def gap_flush(readings: Sequence[Row], *, gap_band_mm: tuple[float, float] | Non
                     ch.titles[gid] = _reading_title(rows[int(k)])
         ax.set_ylabel(ylabel)
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=8, loc="upper right")
+        ax.legend(fontsize=8, loc="best")
     axes[1].set_xlabel("position along the seam s, mm")
     axes[0].set_title("gap and flush along the seam")
     fig.tight_layout()
@@ -268,7 +277,7 @@ def tracking(images: Sequence[Row]) -> Chart:
         ax.set_ylim(-_TRACKING_LIMIT * 1.3, _TRACKING_LIMIT * 1.3)
         ax.set_ylabel(f"{what[0]} / error, {unit}")
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=8, loc="upper right")
+        ax.legend(fontsize=8, loc="best")
     axes[1].set_xlabel("image")
     axes[0].set_title("tracking, per image" + (" (true errors from the simulation)" if has_truth else ""))
     fig.tight_layout()

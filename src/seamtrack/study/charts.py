@@ -16,8 +16,6 @@ trials (ASTM STP 15D / AIAG SPC manual).
 
 from __future__ import annotations
 
-import io
-
 import numpy as np
 
 __all__ = ["CONTROL_CONSTANTS", "range_limits", "mean_limits", "study_charts"]
@@ -55,14 +53,10 @@ def mean_limits(readings) -> tuple[np.ndarray, float, float, float]:
     return means, grand, grand - a2 * rbar, grand + a2 * rbar
 
 
-def _svg(fig) -> str:
-    buf = io.StringIO()
-    fig.savefig(buf, format="svg", bbox_inches="tight")
-    import matplotlib.pyplot as plt
+def _svg(fig, name: str) -> str:
+    from seamtrack.charts import inline_svg
 
-    plt.close(fig)
-    text = buf.getvalue()
-    return text[text.index("<svg"):]  # drop the XML prolog and doctype: the SVG goes inline in a page
+    return inline_svg(fig, f"study-{name}", tight=True)
 
 
 def study_charts(readings, *, quantity: str, unit: str = "mm", operators=None, parts=None) -> dict[str, str]:
@@ -91,7 +85,7 @@ def study_charts(readings, *, quantity: str, unit: str = "mm", operators=None, p
     ax.set(xticks=pos, xticklabels=parts, xlabel="part (station)", ylabel=f"range of trials ({unit})",
            title=f"{quantity}: range chart")
     ax.legend(fontsize=7, ncol=o + 2)
-    out["range"] = _svg(fig)
+    out["range"] = _svg(fig, "range")
 
     means, grand, mlcl, mucl = mean_limits(x)
     fig, ax = plt.subplots(figsize=(7, 2.6), dpi=100)
@@ -102,7 +96,7 @@ def study_charts(readings, *, quantity: str, unit: str = "mm", operators=None, p
     ax.set(xticks=pos, xticklabels=parts, xlabel="part (station)", ylabel=f"mean of trials ({unit})",
            title=f"{quantity}: mean chart by operator")
     ax.legend(fontsize=7, ncol=o + 2)
-    out["mean"] = _svg(fig)
+    out["mean"] = _svg(fig, "mean")
 
     fig, ax = plt.subplots(figsize=(7, 2.6), dpi=100)
     dev = means - means.mean(axis=1, keepdims=True)
@@ -112,7 +106,7 @@ def study_charts(readings, *, quantity: str, unit: str = "mm", operators=None, p
     ax.set(xticks=pos, xticklabels=parts, xlabel="part (station)",
            ylabel=f"operator mean − part mean ({unit})", title=f"{quantity}: operator × part interaction")
     ax.legend(fontsize=7, ncol=o)
-    out["interaction"] = _svg(fig)
+    out["interaction"] = _svg(fig, "interaction")
 
     fig, ax = plt.subplots(figsize=(7, 2.6), dpi=100)
     for j in range(o):
@@ -121,5 +115,5 @@ def study_charts(readings, *, quantity: str, unit: str = "mm", operators=None, p
     ax.set(xticks=pos, xticklabels=parts, xlabel="part (station)", ylabel=f"{quantity} ({unit})",
            title=f"{quantity}: every reading of each part")
     ax.legend(fontsize=7, ncol=o)
-    out["spread"] = _svg(fig)
+    out["spread"] = _svg(fig, "spread")
     return out
