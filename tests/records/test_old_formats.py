@@ -58,3 +58,20 @@ def test_a_database_of_schema_1_opens_migrated(tmp_path):
         assert [r["image_idx"] for r in images] == [0, 1]
         assert all(r["case"] in ("none", "single", "double") for r in images)
         assert "idx" not in images[0] and "case_" not in images[0]
+
+
+def test_a_log_of_a_newer_schema_is_refused_in_one_line(tmp_path):
+    pytest.importorskip("mcap")
+    from mcap.writer import Writer
+
+    from seamtrack.records.mcap_log import LOG_SCHEMA
+    from seamtrack.records.replay import ReplayError, read_log
+
+    path = tmp_path / "future.mcap"
+    with path.open("wb") as fh:
+        w = Writer(fh)
+        w.start()
+        w.add_metadata("seamtrack", {"log_schema": str(LOG_SCHEMA + 1)})
+        w.finish()
+    with pytest.raises(ReplayError, match=f"log schema {LOG_SCHEMA + 1}, newer"):
+        read_log(path)

@@ -19,6 +19,8 @@ from typing import Any
 
 import numpy as np
 
+from seamtrack.records.mcap_log import LOG_SCHEMA
+
 __all__ = ["replay", "read_log", "diff_json", "ReplayError"]
 
 #: Numbers in the logged results are rounded (to 1e-4 mm, 1e-3 degree): a
@@ -69,6 +71,11 @@ def read_log(path: Path) -> tuple[dict[str, Any], Iterator[tuple[int, np.ndarray
     except Exception as exc:  # noqa: BLE001 - whatever the reader raises, the file is not a usable log
         fh.close()
         raise ReplayError(f"{path} is not a readable MCAP log ({exc.__class__.__name__}: {exc})") from None
+    schema = metadata.get("seamtrack", {}).get("log_schema", "1")  # version 1 wrote none
+    if not schema.isdigit() or int(schema) > LOG_SCHEMA:
+        fh.close()
+        raise ReplayError(f"{path} has log schema {schema}, newer than this seamtrack reads ({LOG_SCHEMA}): "
+                          "upgrade seamtrack")
 
     def frames() -> Iterator[tuple[int, np.ndarray, dict[str, Any]]]:
         # an image and its raw result share a log time (one per image); pair them by it
