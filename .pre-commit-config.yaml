@@ -23,7 +23,8 @@ repos:
         pass_filenames: false
       - id: lint-imports
         name: import contracts
-        entry: lint-imports
+        # this checkout's code (src/), whichever copy of the package is installed
+        entry: env PYTHONPATH=src lint-imports
         language: system
         types: [python]
         pass_filenames: false
