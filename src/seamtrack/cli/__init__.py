@@ -12,10 +12,10 @@ import sys
 import click
 
 from seamtrack import __version__
-from seamtrack.cli import mcu_cmd, measure_cmd, render_cmd, run_cmd, runs_cmd, sensor_cmd
-from seamtrack.cli.common import EDGE_BREAK_HELP, CliError, EdgeBreakType
+from seamtrack.cli import log_cmd, mcu_cmd, measure_cmd, render_cmd, run_cmd, runs_cmd, sensor_cmd
+from seamtrack.cli.common import COUNT, EDGE_BREAK_HELP, PORT, RUN_ID, SEED, CliError, EdgeBreakType
 
-__all__ = ["main", "run", "CliError", "EdgeBreakType", "EDGE_BREAK_HELP"]
+__all__ = ["main", "run", "CliError", "EdgeBreakType", "EDGE_BREAK_HELP", "SEED", "RUN_ID", "PORT", "COUNT"]
 
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
@@ -43,5 +43,5 @@ def run() -> None:
 for _command in (run_cmd.run_command, measure_cmd.measure_command, render_cmd.render_command,
                  render_cmd.worlds_command, sensor_cmd.sensor_command, mcu_cmd.mcu_command,
                  runs_cmd.runs_command, runs_cmd.report_command, runs_cmd.export_command,
-                 runs_cmd.replay_command, runs_cmd.db_check_command):
+                 runs_cmd.replay_command, runs_cmd.db_check_command, log_cmd.log_group):
     main.add_command(_command)
