@@ -80,7 +80,7 @@ def _frames_on_disk(path: Path) -> list[int]:
         if name == "Channel":
             topics[r.id] = r.topic
         elif name == "Message" and topics.get(r.channel_id) == "/robot/command":
-            out.append(json.loads(r.data)["index"])
+            out.append(json.loads(r.data)["image_idx"])
     return out
 
 

@@ -68,7 +68,7 @@ def test_a_run_on_a_folder_camera_skipping_unreadable_files_says_how_many(tmp_pa
     from seamtrack.cli import main
     from seamtrack.geometry import Pose2
     from seamtrack.robot.config import load_robot_config
-    from seamtrack.sensor.model import reference_head
+    from seamtrack.sensor import reference_head
     from seamtrack.sim.mcu import VirtualMcu
     from seamtrack.sim.render import Renderer
     from seamtrack.sim.slip_base import SlipPlant

@@ -64,7 +64,7 @@ def _images_in_finished_chunks(path: Path) -> list[int]:
                         if topics.get(r.channel_id) == "/camera/image":
                             images.add(r.log_time)
                         elif topics.get(r.channel_id) == "/seam/raw":
-                            raws[r.log_time] = json.loads(r.data)["index"]
+                            raws[r.log_time] = json.loads(r.data)["image_idx"]
         except (McapError, struct.error, ValueError):
             pass  # the unfinished chunk: cut short, or still carrying the writer's placeholder length
     return sorted(i for t, i in raws.items() if t in images)

@@ -277,7 +277,10 @@ class Store:
         app, version, n_objects = self._state()
         self._refuse(app, version, n_objects)
         self.empty = n_objects == 0
-        if not create:
+        # a file of an older schema is migrated whenever it is opened (reading it too: the
+        # readers know today's columns only), under the same lock as a creation
+        older = app == APPLICATION_ID and n_objects > 0 and version < SCHEMA_VERSION
+        if not create and not older:
             if not self.empty:
                 c.execute("PRAGMA foreign_keys = ON")
             return
