@@ -2,9 +2,11 @@
 
 :class:`Recorder` is the mission's ``on_image`` hook: each record becomes an
 images row and one readings row per stripe crossing, committed before the
-mission moves on. It reads the records by their attributes (what
-``seamtrack.mission.ImageRecord`` and the vision's ``Measurement`` carry) and
-imports neither.
+mission moves on. The crossings are those that passed the vision's crossing
+gate (``seamtrack.vision.gate``); what it refused is no reading and is never
+judged, but is kept in the images row's ``measurement`` JSON (``refused``).
+It reads the records by their attributes (what ``seamtrack.mission.ImageRecord``
+and the vision's ``Measurement`` carry) and imports neither.
 
 Where along the seam a reading lies, and on which leg:
 - in simulation, ``locate`` (given by the caller, who may use the world) maps
