@@ -62,7 +62,7 @@ import time
 import numpy as np
 
 from seamtrack.robot import protocol as P
-from seamtrack.sensor.model import reference_head
+from seamtrack.sensor import reference_head
 from seamtrack.sim.clutter import fuzz_frame, fuzz_renderer
 from seamtrack.sim.world_file import load_world
 from seamtrack.vision import measure

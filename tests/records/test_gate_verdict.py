@@ -19,7 +19,7 @@ from seamtrack.records.tolerances import Tolerances
 
 
 def test_reflections_add_no_reading_and_do_not_fail_the_run(short_run, tmp_path):
-    from seamtrack.sensor.model import reference_head
+    from seamtrack.sensor import reference_head
     from seamtrack.sim.clutter import fuzz_frame, fuzz_renderer
     from seamtrack.sim.world_file import load_world
     from seamtrack.vision import measure

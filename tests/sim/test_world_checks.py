@@ -11,7 +11,7 @@ import pytest
 
 from seamtrack.configfile import ConfigError
 from seamtrack.geometry import Pose2
-from seamtrack.sensor.model import reference_head
+from seamtrack.sensor import reference_head
 from seamtrack.sim import world as world_mod
 from seamtrack.sim.render import Renderer
 from seamtrack.sim.truth import truth_at

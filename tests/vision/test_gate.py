@@ -19,7 +19,7 @@ from seamtrack.vision.gate import CrossingGate, gate_crossing
 
 @lru_cache(maxsize=4)
 def _clutter(kind: str, n: int):
-    from seamtrack.sensor.model import reference_head
+    from seamtrack.sensor import reference_head
     from seamtrack.sim.clutter import fuzz_frame, fuzz_renderer
     from seamtrack.sim.world_file import load_world
 
