@@ -40,7 +40,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
 import time
 from pathlib import Path
@@ -83,21 +82,28 @@ def calibrate_seed(seed: int, noise: str, work: Path) -> dict:
     diff = compare_heads(cal.head, true_drive)
     tp = head_parameters(true_drive)
     params = {k: {"value": v, "error": v - tp[k], "std": cal.std.get(k)} for k, v in cal.params.items()}
-    covered = [abs(p["error"]) <= 2 * p["std"] for k, p in params.items()
-               if k not in NOT_FITTED and p["std"] is not None]
+    covered = [
+        abs(p["error"]) <= 2 * p["std"] for k, p in params.items() if k not in NOT_FITTED and p["std"] is not None
+    ]
     return {
-        "seed": seed, "folder": str(folder), "calibrated_head": cal.head, "true_head": true_drive,
+        "seed": seed,
+        "folder": str(folder),
+        "calibrated_head": cal.head,
+        "true_head": true_drive,
         "result": {
             "seed": seed,
             "mapping_mm": diff.to_json()["mapping_mm"],
             "by_laser_mm": diff.by_laser,
-            "theta_max_deg": diff.theta_max_deg, "offset_max_mm": diff.offset_max_mm,
+            "theta_max_deg": diff.theta_max_deg,
+            "offset_max_mm": diff.offset_max_mm,
             "yaw_vs_drive_deg": params["mount.yaw_deg"]["error"],
             "drive_direction_deg": truth["drive_direction_deg"],
             "nominal_mapping_mm": compare_heads(reference_head(), true_drive).to_json()["mapping_mm"],
             "params": params,
-            "covered_2sigma": int(sum(covered)), "n_params": len(covered),
-            "views_rejected": len(cal.camera.rejected), "intrinsic_rms_px": cal.camera.rms_px,
+            "covered_2sigma": int(sum(covered)),
+            "n_params": len(covered),
+            "views_rejected": len(cal.camera.rejected),
+            "intrinsic_rms_px": cal.camera.rms_px,
             "jackknife_replicates": cal.n_replicates,
             "wall_s": {"simulate": round(t_sim, 1), "calibrate": round(t_cal, 1)},
         },
@@ -107,8 +113,7 @@ def calibrate_seed(seed: int, noise: str, work: Path) -> dict:
 def vision_section(runs: list[dict], frames: int, noise: str) -> dict:
     """Offset / gap / flush errors measured with the calibrated, true and nominal heads."""
     sys.path.insert(0, str(Path(__file__).parent))
-    from bench_vision import declared_edge_break, match, single_poses  # noqa: E402
-
+    from bench_vision import declared_edge_break, match, single_poses
     from seamtrack.sim.render import Renderer
     from seamtrack.sim.truth import truth_at
     from seamtrack.sim.world_file import load_world
@@ -120,7 +125,7 @@ def vision_section(runs: list[dict], frames: int, noise: str) -> dict:
         rng = np.random.default_rng([run["seed"], 0x715])
         heads = {"calibrated": run["calibrated_head"], "true": run["true_head"], "nominal": reference_head()}
         true = run["true_head"]
-        for wname, world in worlds.items():
+        for _wname, world in worlds.items():
             edge = declared_edge_break(world)
             for k, pose in enumerate(single_poses(world, rng, frames)):
                 img = Renderer(world, true, noise, seed=run["seed"] * 1000 + k, true_head=true).render(pose)
@@ -149,9 +154,11 @@ def vision_section(runs: list[dict], frames: int, noise: str) -> dict:
     ratio = {}
     for k in ("offset", "gap", "flush"):
         c, t, n = out["calibrated"][k]["p95"], out["true"][k]["p95"], out["nominal"][k]["p95"]
-        ratio[k] = {"calibrated_over_true": round(c / t, 3) if c and t else None,
-                    "nominal_over_calibrated": round(n / c, 1) if c and n else None,
-                    "within_10_percent": bool(c is not None and t is not None and c <= 1.1 * t)}
+        ratio[k] = {
+            "calibrated_over_true": round(c / t, 3) if c and t else None,
+            "nominal_over_calibrated": round(n / c, 1) if c and n else None,
+            "within_10_percent": bool(c is not None and t is not None and c <= 1.1 * t),
+        }
     out["ratios"] = ratio
     return out
 
@@ -183,11 +190,18 @@ def mission_section(runs: list[dict], seeds: list[int], noise: str, work: Path) 
             result = run_mission(rig.camera, rig.base, ctl, head, params=MissionParams(), observer=rig.observer)
         s = summarize(result, RunMeta(world.name, "continuous", noise, seed, head.image_centre_x_mm), world)
         st = s["straight"]
-        out.append({"seed": seed, "completed": s["completed"], "ended": s["ended"],
-                    "position_error_mm": st["position_error_mm"], "angle_error_deg": st["angle_error_deg"],
-                    "gap_error_p95_mm": s.get("gap_error_mm", {}).get("p95"),
-                    "flush_error_p95_mm": s.get("flush_error_mm", {}).get("p95"),
-                    "wall_s": round(time.perf_counter() - t0, 1)})
+        out.append(
+            {
+                "seed": seed,
+                "completed": s["completed"],
+                "ended": s["ended"],
+                "position_error_mm": st["position_error_mm"],
+                "angle_error_deg": st["angle_error_deg"],
+                "gap_error_p95_mm": s.get("gap_error_mm", {}).get("p95"),
+                "flush_error_p95_mm": s.get("flush_error_mm", {}).get("p95"),
+                "wall_s": round(time.perf_counter() - t0, 1),
+            }
+        )
     return {"runs": out}
 
 
@@ -214,17 +228,24 @@ def main(argv=None) -> int:
             continue
         e = np.array([r["params"][k]["error"] for r in res])
         sd = np.array([r["params"][k]["std"] or np.nan for r in res])
-        per_param[k] = {"rms_error": float(np.sqrt(np.mean(e**2))), "mean_std": float(np.nanmean(sd)),
-                        "covered_2sigma": int(np.sum(np.abs(e) <= 2 * sd)), "n": len(e)}
+        per_param[k] = {
+            "rms_error": float(np.sqrt(np.mean(e**2))),
+            "mean_std": float(np.nanmean(sd)),
+            "covered_2sigma": int(np.sum(np.abs(e) <= 2 * sd)),
+            "n": len(e),
+        }
     out = {
-        "benchmark": "calibration", "noise": args.noise, "seeds": [r["seed"] for r in res],
+        "benchmark": "calibration",
+        "noise": args.noise,
+        "seeds": [r["seed"] for r in res],
         "bounds": {"mapping_p95_mm": MAPPING_P95_MM, "mapping_max_mm": MAPPING_MAX_MM, "yaw_vs_drive_deg": YAW_MAX_DEG},
         "summary": {
             "mapping_p95_mm": {"worst": max(p95s), "median": float(np.median(p95s))},
             "mapping_max_mm": {"worst": max(maxes), "median": float(np.median(maxes))},
             "yaw_vs_drive_deg": {"worst": max(yaws), "median": float(np.median(yaws))},
-            "seeds_within_mapping_bounds": int(sum(p <= MAPPING_P95_MM and m <= MAPPING_MAX_MM
-                                                   for p, m in zip(p95s, maxes))),
+            "seeds_within_mapping_bounds": int(
+                sum(p <= MAPPING_P95_MM and m <= MAPPING_MAX_MM for p, m in zip(p95s, maxes, strict=False))
+            ),
             "seeds_within_yaw_bound": int(sum(y <= YAW_MAX_DEG for y in yaws)),
             "coverage_2sigma": covered / n_par if n_par else None,
             "pass": bool(max(p95s) <= MAPPING_P95_MM and max(maxes) <= MAPPING_MAX_MM and max(yaws) <= YAW_MAX_DEG),
@@ -232,9 +253,10 @@ def main(argv=None) -> int:
         "per_parameter": per_param,
         "per_seed": res,
     }
-    for key, want, section in (("vision", args.vision_frames > 0, lambda: vision_section(runs, args.vision_frames, args.noise)),
-                               ("missions", bool(args.missions),
-                                lambda: mission_section(runs, _seeds(args.missions), args.noise, work))):
+    for key, want, section in (
+        ("vision", args.vision_frames > 0, lambda: vision_section(runs, args.vision_frames, args.noise)),
+        ("missions", bool(args.missions), lambda: mission_section(runs, _seeds(args.missions), args.noise, work)),
+    ):
         if want:
             try:
                 out[key] = section()

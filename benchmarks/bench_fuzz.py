@@ -62,7 +62,7 @@ import time
 import numpy as np
 
 from seamtrack.robot import protocol as P
-from seamtrack.sensor.model import reference_head
+from seamtrack.sensor import reference_head
 from seamtrack.sim.clutter import fuzz_frame, fuzz_renderer
 from seamtrack.sim.world_file import load_world
 from seamtrack.vision import measure
@@ -98,7 +98,8 @@ def fuzz_vision(n_frames: int, seed: int, n_dark: int) -> dict:
                      "seconds": round(time.perf_counter() - t0, 1)}
     main = [out[k] for k in VISION_KINDS]
     out["total"] = {"frames": sum(d["frames"] for d in main), "invented": sum(d["invented"] for d in main),
-                    "bound": 0, "note": "dark-ink reported apart: a mark darker than the gap test is a gap to one frame"}
+                    "bound": 0,
+                    "note": "dark-ink reported apart: a mark darker than the gap test is a gap to one frame"}
     return out
 
 
@@ -110,7 +111,7 @@ def _random_message(rng: np.random.Generator) -> P.Message:
     cls = _MESSAGES[rng.integers(len(_MESSAGES))]
     kwargs = {}
     for name, kind, count in cls._SPEC:
-        def one():
+        def one(kind=kind):  # called at once, in this iteration
             if kind == "f":
                 return float(np.float32(rng.normal(0.0, 10.0 ** rng.uniform(-3, 4))))
             lo, hi = kind

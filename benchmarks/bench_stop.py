@@ -14,7 +14,8 @@ every frame it receives. For each run this process sends one SIGINT or SIGTERM
   command, before its STOP): the time from ``os.kill`` to the arrival of the
   first STOP frame after it (``latency_ms``: median, p95, p99, max) — both ends
   on this machine's one monotonic clock;
-- for every signal: that no VELOCITY or MOVE reached the MCU after the STOP with a seq newer than the STOP's, i.e. one the MCU would execute
+- for every signal: that no VELOCITY or MOVE reached the MCU after the STOP with a seq newer than the
+  STOP's, i.e. one the MCU would execute
   (``motion_executable_after_stop``, must be 0; one written just before the signal
   and read by the MCU after the STOP is older and refused as stale:
   ``late_motion_refused_as_stale``), and, from the worker, that the run's row
@@ -46,7 +47,6 @@ import threading
 import time
 from pathlib import Path
 
-from seamtrack.robot import protocol as P
 from seamtrack.robot.config import load_robot_config
 from seamtrack.sim.mcu import VirtualMcu
 from seamtrack.sim.slip_base import SlipPlant
@@ -242,7 +242,8 @@ def main() -> None:
         problems: list[dict] = []
         while len(results) < args.signals:
             signum = rng.choice([signal.SIGINT, signal.SIGTERM])
-            delay = ("base_open", rng.uniform(0.0, open_s)) if rng.random() < 0.8 else ("start", rng.uniform(0.0, whole))
+            delay = (("base_open", rng.uniform(0.0, open_s)) if rng.random() < 0.8
+                     else ("start", rng.uniform(0.0, whole)))
             done, t_sig, frames = run_once(delay, signum)
             with got:  # a base_open line the draw did not wait for
                 lines[:] = [d for d in lines if "base_open" not in d]

@@ -45,6 +45,7 @@ about half an hour on this 2-core machine.
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import os
 import platform
@@ -52,8 +53,6 @@ import time
 import traceback
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict
-
-import json
 
 import numpy as np
 
@@ -153,7 +152,8 @@ def aggregate(runs: list[dict]) -> dict:
         "errors": [{"seed": r["job"]["seed"], "error": r["error"]} for r in runs if "error" in r],
         "completed": sum(1 for r in ok if r["completed"]),
         "lost": sum(1 for r in ok if r["lost"]),
-        "not_completed": [{"seed": r["seed"], "ended": r["ended"], "reason": r["reason"]} for r in ok if not r["completed"]],
+        "not_completed": [{"seed": r["seed"], "ended": r["ended"], "reason": r["reason"]}
+                          for r in ok if not r["completed"]],
         "corners": {"passed": sum(c["passed"] for c in corners), "total": sum(c["total"] for c in corners)},
         "straight": {
             "position_error_mm": _pooled(ok, "position_error_mm"),

@@ -46,7 +46,7 @@ def test_a_folder_of_images_passes_the_camera_check_and_ends(tmp_path: Path):
 
 def test_a_folder_replays_its_images_in_name_order_with_their_pixels(tmp_path: Path):
     frames = _frames(3)
-    for i, img in zip((2, 0, 1), frames):  # written out of order
+    for i, img in zip((2, 0, 1), frames, strict=False):  # written out of order
         cv2.imwrite(str(tmp_path / f"f{i:03d}.png"), img)
     cam = open_camera_spec(f"folder:{tmp_path}")
     got = [cam.capture() for _ in range(3)]

@@ -13,7 +13,9 @@ from seamtrack.messages.examples import measurement, seam_line, straight_line
 
 
 def test_the_old_import_paths_give_the_very_same_types():
-    from seamtrack.control.commands import Decision as D, Drive, Move as M
+    from seamtrack.control.commands import Decision as D
+    from seamtrack.control.commands import Drive
+    from seamtrack.control.commands import Move as M
     from seamtrack.robot.mecanum import Twist as T
     from seamtrack.sim.render import Motion
     from seamtrack.sim.truth import Truth

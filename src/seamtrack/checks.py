@@ -38,8 +38,15 @@ from seamtrack.messages import Decision, Measurement, Move, Twist
 from seamtrack.messages.examples import measurement, straight_line
 from seamtrack.robot.base import Base, BaseState, Odometry
 
-__all__ = ["ConformanceError", "BaseTolerances", "BASE_CHECKS", "CONTROLLER_CHECKS", "check_base",
-           "check_camera", "check_controller"]
+__all__ = [
+    "ConformanceError",
+    "BaseTolerances",
+    "BASE_CHECKS",
+    "CONTROLLER_CHECKS",
+    "check_base",
+    "check_camera",
+    "check_controller",
+]
 
 
 class ConformanceError(AssertionError):
@@ -52,6 +59,7 @@ def _require(ok: bool, check: str, what: str) -> None:
 
 
 # --- bases -----------------------------------------------------------------------------------------
+
 
 @dataclass(frozen=True)
 class BaseTolerances:
@@ -75,8 +83,11 @@ class BaseTolerances:
 def _starts_idle_at_the_odom_origin(base: Base, tol: BaseTolerances) -> None:
     odo = base.odometry()
     _require(isinstance(odo, Odometry), "starts_idle", f"odometry() gave {type(odo).__name__}, not Odometry")
-    _require((odo.pose.x, odo.pose.y, odo.pose.yaw) == (0.0, 0.0, 0.0), "starts_idle",
-             f"odometry starts at {odo.pose}, not the odom origin")
+    _require(
+        (odo.pose.x, odo.pose.y, odo.pose.yaw) == (0.0, 0.0, 0.0),
+        "starts_idle",
+        f"odometry starts at {odo.pose}, not the odom origin",
+    )
     _require(base.status().state is BaseState.IDLE, "starts_idle", f"a new base is {base.status().state}, not IDLE")
 
 
@@ -85,25 +96,37 @@ def _forward_move_ends_where_commanded(base: Base, tol: BaseTolerances) -> None:
     _require(base.status().state is BaseState.MOVING, "forward_move", "a move started, but the base is not MOVING")
     _require(base.wait_until_idle(10.0), "forward_move", "a 150 mm move did not finish within 10 s")
     p = base.odometry().pose
-    _require(math.hypot(p.x - 150.0, p.y) <= tol.pos_mm, "forward_move",
-             f"a 150 mm move ended at ({p.x:.3f}, {p.y:.3f}) mm, not within {tol.pos_mm} mm of (150, 0)")
+    _require(
+        math.hypot(p.x - 150.0, p.y) <= tol.pos_mm,
+        "forward_move",
+        f"a 150 mm move ended at ({p.x:.3f}, {p.y:.3f}) mm, not within {tol.pos_mm} mm of (150, 0)",
+    )
 
 
 def _combined_move_translates_then_turns(base: Base, tol: BaseTolerances) -> None:
     base.move(100.0, 50.0, math.pi / 2)
     _require(base.wait_until_idle(15.0), "combined_move", "a move of (100, 50) mm and 90° did not finish within 15 s")
     p = base.odometry().pose
-    _require(max(abs(p.x - 100.0), abs(p.y - 50.0)) <= tol.pos_mm, "combined_move",
-             f"translation first: ended at ({p.x:.3f}, {p.y:.3f}) mm, not within {tol.pos_mm} mm of (100, 50)")
-    _require(abs(math.remainder(p.yaw - math.pi / 2, 2 * math.pi)) <= tol.yaw, "combined_move",
-             f"then the turn: heading {math.degrees(p.yaw):.3f}°, not 90° within {math.degrees(tol.yaw):.3f}°")
+    _require(
+        max(abs(p.x - 100.0), abs(p.y - 50.0)) <= tol.pos_mm,
+        "combined_move",
+        f"translation first: ended at ({p.x:.3f}, {p.y:.3f}) mm, not within {tol.pos_mm} mm of (100, 50)",
+    )
+    _require(
+        abs(math.remainder(p.yaw - math.pi / 2, 2 * math.pi)) <= tol.yaw,
+        "combined_move",
+        f"then the turn: heading {math.degrees(p.yaw):.3f}°, not 90° within {math.degrees(tol.yaw):.3f}°",
+    )
 
 
 def _move_without_time_does_not_finish(base: Base, tol: BaseTolerances) -> None:
     d = 2.0 * base.limits.max_speed_mm_s * 1.0  # twice what the speed limit allows in the 1 s waited
     base.move(d, 0.0, 0.0)
-    _require(not base.wait_until_idle(1.0), "move_needs_time",
-             f"a {d:.0f} mm move finished within 1 s at a {base.limits.max_speed_mm_s:g} mm/s limit")
+    _require(
+        not base.wait_until_idle(1.0),
+        "move_needs_time",
+        f"a {d:.0f} mm move finished within 1 s at a {base.limits.max_speed_mm_s:g} mm/s limit",
+    )
     _require(base.status().state is BaseState.MOVING, "move_needs_time", "a move under way is not MOVING")
 
 
@@ -115,8 +138,11 @@ def _drive_holds_a_velocity_within_the_limits(base: Base, tol: BaseTolerances) -
     base.wait(1.0)
     b = base.odometry()
     v = (b.pose.x - a.pose.x) / (b.t_s - a.t_s)
-    _require(abs(v - lim.max_speed_mm_s) <= tol.speed_rel * lim.max_speed_mm_s, "drive_within_limits",
-             f"commanded 10x the speed limit, cruised at {v:.2f} mm/s, not the limit {lim.max_speed_mm_s:g} mm/s")
+    _require(
+        abs(v - lim.max_speed_mm_s) <= tol.speed_rel * lim.max_speed_mm_s,
+        "drive_within_limits",
+        f"commanded 10x the speed limit, cruised at {v:.2f} mm/s, not the limit {lim.max_speed_mm_s:g} mm/s",
+    )
 
 
 def _stop_ramps_to_rest(base: Base, tol: BaseTolerances) -> None:
@@ -144,10 +170,15 @@ def _odometry_covariance_is_symmetric_and_grows(base: Base, tol: BaseTolerances)
     base.move(0.0, 0.0, math.pi / 2)
     base.wait_until_idle(10.0)
     c2 = base.odometry().cov
-    _require(c2.shape == (3, 3) and np.allclose(c2, c2.T, atol=1e-9), "covariance", "the covariance is not symmetric 3x3")
+    _require(
+        c2.shape == (3, 3) and np.allclose(c2, c2.T, atol=1e-9), "covariance", "the covariance is not symmetric 3x3"
+    )
     _require(bool(np.all(np.linalg.eigvalsh(c2) >= -1e-9)), "covariance", "the covariance is not positive semidefinite")
-    _require(c2[2, 2] > c1[2, 2] > 0, "covariance",
-             f"the heading variance did not grow with a move and a turn ({c1[2, 2]:.3g} then {c2[2, 2]:.3g} rad²)")
+    _require(
+        c2[2, 2] > c1[2, 2] > 0,
+        "covariance",
+        f"the heading variance did not grow with a move and a turn ({c1[2, 2]:.3g} then {c2[2, 2]:.3g} rad²)",
+    )
 
 
 def _status_reports_the_battery(base: Base, tol: BaseTolerances) -> None:
@@ -191,8 +222,7 @@ BASE_CHECKS: dict[str, Callable[[Base, BaseTolerances], None]] = {
 }
 
 
-def check_base(make_base: Callable[[], Base], tol: BaseTolerances, *,
-               only: Sequence[str] | None = None) -> list[str]:
+def check_base(make_base: Callable[[], Base], tol: BaseTolerances, *, only: Sequence[str] | None = None) -> list[str]:
     """Run a Base implementation through :data:`BASE_CHECKS` (or the ``only`` ones),
     each on a fresh base from ``make_base()``, closed afterwards."""
     names = list(BASE_CHECKS) if only is None else list(only)
@@ -209,8 +239,10 @@ def check_base(make_base: Callable[[], Base], tol: BaseTolerances, *,
 
 # --- cameras ---------------------------------------------------------------------------------------
 
-def check_camera(camera: Camera, *, frames: int = 3, ends: bool = False,
-                 size: tuple[int, int] | None = None) -> list[str]:
+
+def check_camera(
+    camera: Camera, *, frames: int = 3, ends: bool = False, size: tuple[int, int] | None = None
+) -> list[str]:
     """Run a Camera through its interface: ``frames`` captures, then (``ends``) the end.
 
     Every capture must be a :class:`Frame` of one channel, shape (H, W), uint8
@@ -230,17 +262,28 @@ def check_camera(camera: Camera, *, frames: int = 3, ends: bool = False,
             _require(isinstance(f, Frame), "frames", f"capture #{i} gave {type(f).__name__}, not a Frame")
             assert f is not None
             img = f.image
-            _require(isinstance(img, np.ndarray) and img.ndim == 2, "frames",
-                     f"frame #{i}: pixels must be a single-channel (H, W) array, got "
-                     f"{getattr(img, 'shape', type(img).__name__)}")
+            _require(
+                isinstance(img, np.ndarray) and img.ndim == 2,
+                "frames",
+                f"frame #{i}: pixels must be a single-channel (H, W) array, got "
+                f"{getattr(img, 'shape', type(img).__name__)}",
+            )
             _require(img.dtype in (np.uint8, np.uint16), "frames", f"frame #{i}: dtype {img.dtype}, not uint8/uint16")
             if size is not None:
-                _require((img.shape[1], img.shape[0]) == tuple(size), "frames",
-                         f"frame #{i} is {img.shape[1]} x {img.shape[0]} px, the head's camera {size[0]} x {size[1]}")
-            _require(shape is None or img.shape == shape, "frames", f"frame #{i} changed size: {img.shape} after {shape}")
+                _require(
+                    (img.shape[1], img.shape[0]) == tuple(size),
+                    "frames",
+                    f"frame #{i} is {img.shape[1]} x {img.shape[0]} px, the head's camera {size[0]} x {size[1]}",
+                )
+            _require(
+                shape is None or img.shape == shape, "frames", f"frame #{i} changed size: {img.shape} after {shape}"
+            )
             shape = img.shape
-            _require(isinstance(f.t_s, float) and math.isfinite(f.t_s), "time_stamps",
-                     f"frame #{i}: time stamp {f.t_s!r} is not a finite float")
+            _require(
+                isinstance(f.t_s, float) and math.isfinite(f.t_s),
+                "time_stamps",
+                f"frame #{i}: time stamp {f.t_s!r} is not a finite float",
+            )
             _require(f.t_s > last_t, "time_stamps", f"frame #{i}: time stamp {f.t_s} after {last_t}: not increasing")
             last_t = f.t_s
             _require(isinstance(f.source, str), "frames", f"frame #{i}: source {f.source!r} is not a string")
@@ -248,7 +291,9 @@ def check_camera(camera: Camera, *, frames: int = 3, ends: bool = False,
             ran.append("end")
             for _ in range(2):
                 rest = camera.capture()
-                _require(rest is None, "end", f"a finite camera past its last frame gave {type(rest).__name__}, not None")
+                _require(
+                    rest is None, "end", f"a finite camera past its last frame gave {type(rest).__name__}, not None"
+                )
     finally:
         camera.close()
         camera.close()
@@ -258,14 +303,19 @@ def check_camera(camera: Camera, *, frames: int = 3, ends: bool = False,
 
 # --- controllers -----------------------------------------------------------------------------------
 
+
 def _actions_ok(d: object, check: str, continuous: bool) -> Decision:
     _require(isinstance(d, Decision), check, f"decide() gave {type(d).__name__}, not a Decision")
     assert isinstance(d, Decision)
     for a in d.actions:
         _require(isinstance(a, (Move, Twist)), check, f"an action {a!r} is neither a Move nor a Twist")
         if continuous:
-            _require(isinstance(a, Twist), check, f"a continuous controller answered with a Move ({a!r}): the "
-                                                  "mission holds velocities for one frame, it does not wait for moves")
+            _require(
+                isinstance(a, Twist),
+                check,
+                f"a continuous controller answered with a Move ({a!r}): the "
+                "mission holds velocities for one frame, it does not wait for moves",
+            )
     return d
 
 
@@ -297,8 +347,9 @@ def _pictures(c: Controller, ms: Sequence[Measurement], check: str) -> list[Deci
 def _follows_a_seam_straight_ahead(make: Callable[[], Controller]) -> None:
     c = make()
     ds = _pictures(c, [measurement(straight_line(math.pi / 2, 0.0))] * 5, "follows_straight_ahead")
-    _require(not any(d.finished or d.lost for d in ds), "follows_straight_ahead",
-             "on a seam straight ahead it ended the run")
+    _require(
+        not any(d.finished or d.lost for d in ds), "follows_straight_ahead", "on a seam straight ahead it ended the run"
+    )
     _require(not any(d.search for d in ds), "follows_straight_ahead", "on a seam straight ahead it searched")
     _require(_forward_of(ds[-1]) > 0, "follows_straight_ahead", "on a seam straight ahead it did not go forward")
 
@@ -307,23 +358,32 @@ def _corrects_towards_a_seam_to_the_side(make: Callable[[], Controller]) -> None
     for side in (1.0, -1.0):
         c = make()
         ds = _pictures(c, [measurement(straight_line(math.pi / 2, 5.0 * side))] * 3, "corrects_towards_the_seam")
-        _require(not any(d.finished or d.lost or d.search for d in ds), "corrects_towards_the_seam",
-                 "with a seam 5 mm to the side it searched or ended the run")
-        _require(_left_of(ds[0]) * side > 0, "corrects_towards_the_seam",
-                 f"with the seam 5 mm to the {'left' if side > 0 else 'right'} its first answer does not move O "
-                 "towards it")
+        _require(
+            not any(d.finished or d.lost or d.search for d in ds),
+            "corrects_towards_the_seam",
+            "with a seam 5 mm to the side it searched or ended the run",
+        )
+        _require(
+            _left_of(ds[0]) * side > 0,
+            "corrects_towards_the_seam",
+            f"with the seam 5 mm to the {'left' if side > 0 else 'right'} its first answer does not move O towards it",
+        )
 
 
 def _searches_or_stops_when_no_seam_is_seen(make: Callable[[], Controller]) -> None:
     c = make()
     ds = _pictures(c, [measurement()] * 3, "no_seam")
-    _require(all(d.search or d.finished or d.lost for d in ds), "no_seam",
-             "with no seam in sight it neither searched nor ended the run")
+    _require(
+        all(d.search or d.finished or d.lost for d in ds),
+        "no_seam",
+        "with no seam in sight it neither searched nor ended the run",
+    )
 
 
 def _same_pictures_same_answers(make: Callable[[], Controller]) -> None:
-    seq = ([measurement(straight_line(math.radians(87.0), -2.0))] * 3
-           + [measurement(straight_line(math.radians(92.0), 1.0))] * 3)
+    seq = [measurement(straight_line(math.radians(87.0), -2.0))] * 3 + [
+        measurement(straight_line(math.radians(92.0), 1.0))
+    ] * 3
     a, b = _pictures(make(), seq, "deterministic"), _pictures(make(), seq, "deterministic")
     _require(a == b, "deterministic", "two fresh controllers answered the same pictures differently")
 

@@ -35,7 +35,7 @@ __all__ = ["StopSwitch", "install_stop_signals", "STOP_SIGNALS", "signal_reason"
 #: The signals that stop a run: Ctrl-C, a service manager's stop, the terminal going away.
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 
-_REASONS = {
+_REASONS: dict[int, str] = {
     signal.SIGINT: "stopped by the operator (Ctrl-C, SIGINT)",
     signal.SIGTERM: "stopped by SIGTERM (a service manager or kill)",
     signal.SIGHUP: "stopped by SIGHUP (the controlling terminal went away)",

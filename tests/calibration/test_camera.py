@@ -10,7 +10,7 @@ import numpy as np
 from seamtrack.calibration.board import Board
 from seamtrack.calibration.camera import calibrate_camera
 from seamtrack.calibration.detect import BoardDetection
-from seamtrack.geometry import Rigid3, rotation_xyz
+from seamtrack.geometry import rotation_xyz
 from seamtrack.sensor.model import reference_head
 
 BOARD = Board()
@@ -39,7 +39,7 @@ def test_intrinsics_are_recovered_within_their_reported_uncertainty():
                    dist=(-0.055, 0.012, 0.0003, -0.0002, 0.0))
     cal = calibrate_camera(_views(true, np.random.default_rng(4)), nominal)
     assert 0.03 < cal.rms_px < 0.08  # the 0.05 px corner noise, per axis times sqrt(2) at most
-    for name, value in zip(("fx", "fy", "cx", "cy"), (true.fx, true.fy, true.cx, true.cy)):
+    for name, value in zip(("fx", "fy", "cx", "cy"), (true.fx, true.fy, true.cx, true.cy), strict=False):
         assert abs(cal.params()[name] - value) < 5 * cal.std[name] + 1e-6, name
 
 

@@ -44,9 +44,9 @@ class FakeBase:
         return True
 
     def odometry(self):
-        class O:
+        class Reading:
             pose = self.pose
-        return O()
+        return Reading()
 
 
 class Operator:

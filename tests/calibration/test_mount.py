@@ -37,7 +37,7 @@ def _moves(head, *, drive_deg=0.0, step_mm=(0.0, 0.0), creep_mm_per_rad=(0.0, 0.
     angles = np.radians(np.concatenate([np.linspace(0, span_deg, 5), np.linspace(span_deg, -span_deg, 9)[1:],
                                         np.linspace(-span_deg, 0, 5)[1:]]))
     turned = np.concatenate([[0.0], np.cumsum(np.abs(np.diff(angles)))])
-    for k, (a, tu) in enumerate(zip(angles, turned)):
+    for k, (a, tu) in enumerate(zip(angles, turned, strict=False)):
         o = np.array(creep_mm_per_rad) * tu + (np.array(step_mm) if k >= 5 else 0.0)
         views.append(_view(head, Pose2(o[0], o[1], a), "turn", T_plate))
     d = math.radians(drive_deg)

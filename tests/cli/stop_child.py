@@ -13,7 +13,6 @@ receives is noted with its time, and written to EVENTS.json with the signal's ti
 import functools
 import json
 import os
-import signal
 import sys
 import time
 

@@ -10,11 +10,11 @@ import pytest
 from click.testing import CliRunner
 
 from seamtrack.calibration.board import Board, board_toml
+from seamtrack.calibration.capture import plan_steps
 from seamtrack.calibration.dataset import SetImage, manifest_toml
 from seamtrack.cli import main
 from seamtrack.geometry import Pose2
 from seamtrack.sensor.model import reference_head
-from seamtrack.calibration.capture import plan_steps
 from seamtrack.sim.targets import Placement, TargetRenderer, draw_true_head, plate_pose
 
 BOARD = Board()

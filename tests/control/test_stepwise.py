@@ -4,7 +4,12 @@ import math
 
 import pytest
 
-from seamtrack.control.stepwise import StepwiseController, StepwiseParams, double_seam_adjustment, single_seam_adjustment
+from seamtrack.control.stepwise import (
+    StepwiseController,
+    StepwiseParams,
+    double_seam_adjustment,
+    single_seam_adjustment,
+)
 from seamtrack.geometry import Pose2
 from seamtrack.messages import Measurement, Move, SeamLine
 from seamtrack.messages.examples import measurement, straight_line

@@ -21,7 +21,7 @@ import pytest
 
 pytest.importorskip("foxglove")
 
-from seamtrack.records.mcap_log import FLUSH_EVERY_S  # noqa: E402
+from seamtrack.records.mcap_log import FLUSH_EVERY_S
 
 SRC = str(Path(__file__).parents[2] / "src")
 
@@ -47,7 +47,6 @@ def _images_in_finished_chunks(path: Path) -> list[int]:
     """The image indices whose frame and raw result lie in chunks written whole, read with the
     mcap library's own stream reader (independently of seamtrack's reader)."""
     import json
-
     import struct
 
     from mcap.exceptions import McapError
@@ -65,7 +64,7 @@ def _images_in_finished_chunks(path: Path) -> list[int]:
                         if topics.get(r.channel_id) == "/camera/image":
                             images.add(r.log_time)
                         elif topics.get(r.channel_id) == "/seam/raw":
-                            raws[r.log_time] = json.loads(r.data)["index"]
+                            raws[r.log_time] = json.loads(r.data)["image_idx"]
         except (McapError, struct.error, ValueError):
             pass  # the unfinished chunk: cut short, or still carrying the writer's placeholder length
     return sorted(i for t, i in raws.items() if t in images)

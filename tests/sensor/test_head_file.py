@@ -8,7 +8,6 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from seamtrack.geometry import Rigid3, rotation_xyz
 from seamtrack.sensor.config import ConfigError, load_sensor_config
 from seamtrack.sensor.head_file import head_toml, laser_from_plane, mount_angles
 from seamtrack.sensor.model import camera_looking_down, reference_head
@@ -28,7 +27,7 @@ def test_written_head_reads_back_as_the_same_head(tmp_path):
     back = load_sensor_config(p)
     assert np.allclose(back.T_base_cam.R, h.T_base_cam.R, atol=1e-12)
     assert np.allclose(back.T_base_cam.t, h.T_base_cam.t)
-    for a, b in zip(back.lasers, h.lasers):
+    for a, b in zip(back.lasers, h.lasers, strict=False):
         assert a.x_mm == pytest.approx(b.x_mm) and a.tilt == pytest.approx(b.tilt) and a.yaw == pytest.approx(b.yaw)
     assert back.camera == h.camera
     assert back.uncertainty is None

@@ -5,7 +5,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import pytest
 
 from seamtrack.calibration.board import Board
 from seamtrack.calibration.detect import detect_board
@@ -24,7 +23,7 @@ def test_drawn_heads_stay_within_the_build_tolerances():
         assert abs(h.camera.cx - nom.camera.cx) <= tol.principal_px
         assert np.all(np.abs(h.T_base_cam.t - nom.T_base_cam.t) <= tol.mount_mm + 1e-12)
         assert np.all(np.abs(np.degrees(mount_angles(h))) <= tol.mount_deg + 1e-9)
-        for a, b in zip(h.lasers, nom.lasers):
+        for a, b in zip(h.lasers, nom.lasers, strict=False):
             assert abs(a.x_mm - b.x_mm) <= tol.laser_mm
             assert abs(math.degrees(a.tilt - b.tilt)) <= tol.laser_deg
 

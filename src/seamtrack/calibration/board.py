@@ -74,8 +74,10 @@ class Board:
                 raise ValueError(f"{name} must not be negative")
         size = int(self.dictionary.split("_")[-1])
         if 2 * self.markers_per_field > size:
-            raise ValueError(f"two fields of {self.squares_x} x {self.squares_y} squares need "
-                             f"{2 * self.markers_per_field} markers; {self.dictionary} has {size}")
+            raise ValueError(
+                f"two fields of {self.squares_x} x {self.squares_y} squares need "
+                f"{2 * self.markers_per_field} markers; {self.dictionary} has {size}"
+            )
 
     @cached_property
     def aruco_dictionary(self):
@@ -125,12 +127,20 @@ class Board:
         return x0, h, x1, h + self.band_mm
 
     @cached_property
-    def fields(self) -> tuple["cv2.aruco.CharucoBoard", "cv2.aruco.CharucoBoard"]:
+    def fields(self) -> tuple[cv2.aruco.CharucoBoard, cv2.aruco.CharucoBoard]:
         """OpenCV's boards of the front and back fields (marker ids 0..n-1 and n..2n-1)."""
         n = self.markers_per_field
         size = (self.squares_x, self.squares_y)
-        return tuple(cv2.aruco.CharucoBoard(size, self.square_mm, self.marker_mm, self.aruco_dictionary,
-                                            np.arange(k * n, (k + 1) * n, dtype=np.int32)) for k in range(2))
+        return tuple(
+            cv2.aruco.CharucoBoard(
+                size,
+                self.square_mm,
+                self.marker_mm,
+                self.aruco_dictionary,
+                np.arange(k * n, (k + 1) * n, dtype=np.int32),
+            )
+            for k in range(2)
+        )
 
     def corner_points(self) -> np.ndarray:
         """Every chessboard corner in the plate frame, shape (n_corners, 3), in corner-id order."""
@@ -153,16 +163,16 @@ def load_board(path: str | Path) -> Board:
     try:
         doc = load_toml(path)
         sec = doc.table("board", required=True)
-        values = dict(
-            squares_x=sec.integer("squares_x", min=3, max=200),
-            squares_y=sec.integer("squares_y", min=3, max=200),
-            square_mm=sec.number("square_mm", positive=True),
-            marker_mm=sec.number("marker_mm", positive=True),
-            dictionary=sec.string("dictionary", choices=DICTIONARIES),
-            thickness_mm=sec.number("thickness_mm", min=0.0),
-            border_mm=sec.number("border_mm", 3.0, min=0.0),
-            band_mm=sec.number("band_mm", min=0.0),
-        )
+        values = {
+            "squares_x": sec.integer("squares_x", min=3, max=200),
+            "squares_y": sec.integer("squares_y", min=3, max=200),
+            "square_mm": sec.number("square_mm", positive=True),
+            "marker_mm": sec.number("marker_mm", positive=True),
+            "dictionary": sec.string("dictionary", choices=DICTIONARIES),
+            "thickness_mm": sec.number("thickness_mm", min=0.0),
+            "border_mm": sec.number("border_mm", 3.0, min=0.0),
+            "band_mm": sec.number("band_mm", min=0.0),
+        }
         sec.finish()
         doc.finish()
     except ConfigError as exc:

@@ -66,7 +66,7 @@ class CameraCalibration:
 
     def params(self) -> dict:
         c = self.camera
-        return dict(zip(PARAM_NAMES, (c.fx, c.fy, c.cx, c.cy, *c.dist)))
+        return dict(zip(PARAM_NAMES, (c.fx, c.fy, c.cx, c.cy, *c.dist), strict=False))
 
 
 def _pose(rvec, tvec) -> Rigid3:
@@ -110,12 +110,14 @@ def _fit(dets, nominal: Camera):
     K0 = nominal.K.copy()
     d0 = np.array(nominal.dist, dtype=np.float64).reshape(1, 5)
     flags = cv2.CALIB_USE_INTRINSIC_GUESS | cv2.CALIB_FIX_K3
-    return cv2.calibrateCameraExtended(obj, img, (nominal.width, nominal.height), K0, d0, flags=flags,
-                                       criteria=_CRITERIA)
+    return cv2.calibrateCameraExtended(
+        obj, img, (nominal.width, nominal.height), K0, d0, flags=flags, criteria=_CRITERIA
+    )
 
 
-def calibrate_camera(detections: list[tuple[str, BoardDetection]], nominal: Camera, *,
-                     min_views: int = MIN_VIEWS) -> CameraCalibration:
+def calibrate_camera(
+    detections: list[tuple[str, BoardDetection]], nominal: Camera, *, min_views: int = MIN_VIEWS
+) -> CameraCalibration:
     """Intrinsics from the views' detections (name, detection), starting from ``nominal``.
 
     Raises :class:`CalibrationError` when fewer than ``min_views`` views are usable.
@@ -123,8 +125,10 @@ def calibrate_camera(detections: list[tuple[str, BoardDetection]], nominal: Came
     rejected = [(name, d.reason) for name, d in detections if not d]
     usable = [(name, d) for name, d in detections if d]
     if len(usable) < min_views:
-        raise CalibrationError(f"too few usable board images: {len(usable)} of {len(detections)} "
-                               f"(need {min_views})" + (f"; e.g. {rejected[0][0]}: {rejected[0][1]}" if rejected else ""))
+        raise CalibrationError(
+            f"too few usable board images: {len(usable)} of {len(detections)} "
+            f"(need {min_views})" + (f"; e.g. {rejected[0][0]}: {rejected[0][1]}" if rejected else "")
+        )
     # the worst view out, one at a time, while it stands far above the others (a bad view
     # distorts the first fit, so rejecting every view over the limit at once would take good ones)
     for _ in range(max(len(usable) - min_views, 0) + 1):
@@ -135,23 +139,40 @@ def calibrate_camera(detections: list[tuple[str, BoardDetection]], nominal: Came
         limit = max(OUTLIER_FACTOR * float(np.median(others)), 0.3)
         if per_view[worst] <= limit or len(usable) <= min_views:
             break
-        rejected.append((usable[worst][0], f"reprojection error {per_view[worst]:.2f} px, over {limit:.2f} px "
-                                           f"(the other views' median x {OUTLIER_FACTOR:g})"))
-        usable = usable[:worst] + usable[worst + 1:]
+        rejected.append(
+            (
+                usable[worst][0],
+                f"reprojection error {per_view[worst]:.2f} px, over {limit:.2f} px "
+                f"(the other views' median x {OUTLIER_FACTOR:g})",
+            )
+        )
+        usable = usable[:worst] + usable[worst + 1 :]
     dist = np.asarray(dist, dtype=float).reshape(-1)[:5]
-    camera = replace(nominal, fx=float(K[0, 0]), fy=float(K[1, 1]), cx=float(K[0, 2]), cy=float(K[1, 2]),
-                     dist=tuple(float(v) for v in dist))
+    camera = replace(
+        nominal,
+        fx=float(K[0, 0]),
+        fy=float(K[1, 1]),
+        cx=float(K[0, 2]),
+        cy=float(K[1, 2]),
+        dist=tuple(float(v) for v in dist),
+    )
     std = np.asarray(std_intr, dtype=float).reshape(-1)
-    std_map = dict(zip(PARAM_NAMES, (float(s) for s in std[:9])))
-    views = tuple(ViewFit(name, d.n, float(e), _pose(r, t), _tilt_deg(_pose(r, t)))
-                  for (name, d), e, r, t in zip(usable, per_view, rvecs, tvecs))
+    std_map = dict(zip(PARAM_NAMES, (float(s) for s in std[:9]), strict=False))
+    views = tuple(
+        ViewFit(name, d.n, float(e), _pose(r, t), _tilt_deg(_pose(r, t)))
+        for (name, d), e, r, t in zip(usable, per_view, rvecs, tvecs, strict=False)
+    )
     coverage = _coverage([d.image_points for _, d in usable], camera)
     max_tilt = max(v.tilt_deg for v in views)
     warnings = []
     if coverage < MIN_COVERAGE:
-        warnings.append(f"the board's corners cover only {coverage:.0%} of the image (grid {COVERAGE_GRID[0]}x"
-                        f"{COVERAGE_GRID[1]}): the distortion towards the uncovered parts is extrapolated")
+        warnings.append(
+            f"the board's corners cover only {coverage:.0%} of the image (grid {COVERAGE_GRID[0]}x"
+            f"{COVERAGE_GRID[1]}): the distortion towards the uncovered parts is extrapolated"
+        )
     if max_tilt < MIN_TILT_DEG:
-        warnings.append(f"the board never tilts more than {max_tilt:.1f} deg against the optical axis: the focal "
-                        f"length and the distance are weakly separated (add views on a 10-20 deg wedge)")
+        warnings.append(
+            f"the board never tilts more than {max_tilt:.1f} deg against the optical axis: the focal "
+            f"length and the distance are weakly separated (add views on a 10-20 deg wedge)"
+        )
     return CameraCalibration(camera, std_map, float(rms), views, tuple(rejected), tuple(warnings), coverage, max_tilt)

@@ -56,8 +56,11 @@ class PlateStep:
     support_mm: float = 0.0
 
     def instruction(self) -> str:
-        where = ("with the blank band under the laser stripes" if self.x_mm is None
-                 else f"its band centre {self.x_mm:.0f} mm ahead of the robot's centre, {self.y_mm:+.0f} mm to the left")
+        where = (
+            "with the blank band under the laser stripes"
+            if self.x_mm is None
+            else f"its band centre {self.x_mm:.0f} mm ahead of the robot's centre, {self.y_mm:+.0f} mm to the left"
+        )
         stand = f"robot on {self.support_mm:g} mm gauge blocks, " if self.support_mm else ""
         tilt = []
         if self.roll_deg:
@@ -66,8 +69,10 @@ class PlateStep:
             tilt.append(f"pitched {self.pitch_deg:+g}° (front down)")
         if self.yaw_deg:
             tilt.append(f"turned {self.yaw_deg:+g}°")
-        return (f"{self.kind} view, laser {'ON' if self.laser else 'off'}: {self.note}; {stand}plate face "
-                f"{self.face_mm:+.1f} mm from the wheels' plane, {where}" + (", " + ", ".join(tilt) if tilt else ""))
+        return (
+            f"{self.kind} view, laser {'ON' if self.laser else 'off'}: {self.note}; {stand}plate face "
+            f"{self.face_mm:+.1f} mm from the wheels' plane, {where}" + (", " + ", ".join(tilt) if tilt else "")
+        )
 
 
 def plan_steps(board: Board) -> list[PlateStep]:
@@ -75,25 +80,49 @@ def plan_steps(board: Board) -> list[PlateStep]:
     t = board.thickness_mm
     c = 67.5
     cam = [
-        (c, 0, t, 0, 0, 0, "flat on the skin"), (c + 10, 6, t, 4, 0, 0, "flat on the skin, forward, turned"),
-        (c - 10, -6, t, -4, 0, 0, "flat on the skin, back, turned"), (c + 18, 0, t, 0, 0, 0, "flat, far forward"),
-        (c - 18, 0, t, 0, 0, 0, "flat, far back"), (c + 8, 0, t + 10, 0, 0, 0, "on a 10 mm jig"),
-        (c - 8, 0, t + 20, 0, 0, 0, "on a 20 mm jig"), (c, 0, t + 24, 0, 15, 0, "on a 15° wedge"),
-        (c, 0, t + 24, 0, -15, 0, "on a 15° wedge"), (c + 6, 0, t + 8, 0, 0, 15, "on a 15° wedge"),
-        (c - 6, 0, t + 8, 0, 0, -15, "on a 15° wedge"), (c, 0, t + 18, 3, 10, 10, "on a compound wedge"),
-        (c, 0, t + 18, -3, -10, -10, "on a compound wedge"), (c, 0, t + 18, 0, 10, -10, "on a compound wedge"),
-        (c, 0, t + 18, 0, -10, 10, "on a compound wedge"), (c + 4, 0, t + 31, 0, 20, 0, "on a 20° wedge"),
-        (c - 4, 0, t + 31, 0, -20, 0, "on a 20° wedge"), (c + 12, 0, t + 24, 5, 15, 0, "on a 15° wedge, forward"),
-        (c - 12, 0, t + 24, -5, -15, 0, "on a 15° wedge, back"), (c + 12, 0, t + 12, 0, 0, 20, "on a 20° wedge"),
-        (c - 12, 0, t + 12, 0, 0, -20, "on a 20° wedge"), (c + 10, 0, t + 20, 0, 12, -12, "on a compound wedge"),
-        (c - 10, 0, t + 20, 0, -12, 12, "on a compound wedge"), (c + 15, 0, t + 30, 0, 0, 0, "on a 30 mm jig"),
+        (c, 0, t, 0, 0, 0, "flat on the skin"),
+        (c + 10, 6, t, 4, 0, 0, "flat on the skin, forward, turned"),
+        (c - 10, -6, t, -4, 0, 0, "flat on the skin, back, turned"),
+        (c + 18, 0, t, 0, 0, 0, "flat, far forward"),
+        (c - 18, 0, t, 0, 0, 0, "flat, far back"),
+        (c + 8, 0, t + 10, 0, 0, 0, "on a 10 mm jig"),
+        (c - 8, 0, t + 20, 0, 0, 0, "on a 20 mm jig"),
+        (c, 0, t + 24, 0, 15, 0, "on a 15° wedge"),
+        (c, 0, t + 24, 0, -15, 0, "on a 15° wedge"),
+        (c + 6, 0, t + 8, 0, 0, 15, "on a 15° wedge"),
+        (c - 6, 0, t + 8, 0, 0, -15, "on a 15° wedge"),
+        (c, 0, t + 18, 3, 10, 10, "on a compound wedge"),
+        (c, 0, t + 18, -3, -10, -10, "on a compound wedge"),
+        (c, 0, t + 18, 0, 10, -10, "on a compound wedge"),
+        (c, 0, t + 18, 0, -10, 10, "on a compound wedge"),
+        (c + 4, 0, t + 31, 0, 20, 0, "on a 20° wedge"),
+        (c - 4, 0, t + 31, 0, -20, 0, "on a 20° wedge"),
+        (c + 12, 0, t + 24, 5, 15, 0, "on a 15° wedge, forward"),
+        (c - 12, 0, t + 24, -5, -15, 0, "on a 15° wedge, back"),
+        (c + 12, 0, t + 12, 0, 0, 20, "on a 20° wedge"),
+        (c - 12, 0, t + 12, 0, 0, -20, "on a 20° wedge"),
+        (c + 10, 0, t + 20, 0, 12, -12, "on a compound wedge"),
+        (c - 10, 0, t + 20, 0, -12, 12, "on a compound wedge"),
+        (c + 15, 0, t + 30, 0, 0, 0, "on a 30 mm jig"),
     ]
     steps = [PlateStep("camera", False, note, x, y, z, yaw, roll, pitch) for x, y, z, yaw, roll, pitch, note in cam]
     las = [  # (support, spacer, roll, pitch, yaw)
-        (4.0, 0, 0, 0, 0), (1.5, 0, 0, 0, 0), (0, 0, 0, 0, 0), (0, 1.5, 0, 0, 0),
-        (1.5, 0.25, 1.5, 0, 0), (1.5, 0.25, -1.5, 0, 0), (0, 0, 0, 4, 0), (0, 0, 0, -4, 0),
-        (4.0, 1.5, 1.5, 0, 0), (4.0, 1.5, -1.5, 0, 0), (0, 1.5, 0, 4, 0), (0, 1.5, 0, -4, 0),
-        (2.5, 0, 0, 0, 0), (4.0, 0, 0, 3, 0), (4.0, 0, 0, 0, 5), (0, 1.5, 0, 0, -5),
+        (4.0, 0, 0, 0, 0),
+        (1.5, 0, 0, 0, 0),
+        (0, 0, 0, 0, 0),
+        (0, 1.5, 0, 0, 0),
+        (1.5, 0.25, 1.5, 0, 0),
+        (1.5, 0.25, -1.5, 0, 0),
+        (0, 0, 0, 4, 0),
+        (0, 0, 0, -4, 0),
+        (4.0, 1.5, 1.5, 0, 0),
+        (4.0, 1.5, -1.5, 0, 0),
+        (0, 1.5, 0, 4, 0),
+        (0, 1.5, 0, -4, 0),
+        (2.5, 0, 0, 0, 0),
+        (4.0, 0, 0, 3, 0),
+        (4.0, 0, 0, 0, 5),
+        (0, 1.5, 0, 0, -5),
     ]
     for support, spacer, roll, pitch, yaw in las:
         note = "band under the stripes" + (f", plate on a {spacer:g} mm spacer" if spacer else "")
@@ -143,8 +172,18 @@ def _check_frame(image: np.ndarray, board: Board, step_kind: str) -> str:
     return ""
 
 
-def capture_set(camera, base, board: Board, out: Path, operator: Operator, *, moves: MountMoves = MountMoves(),
-                steps: list[PlateStep] | None = None, retries: int = 2, on_image=None) -> list[SetImage]:
+def capture_set(
+    camera,
+    base,
+    board: Board,
+    out: Path,
+    operator: Operator,
+    *,
+    moves: MountMoves = MountMoves(),
+    steps: list[PlateStep] | None = None,
+    retries: int = 2,
+    on_image=None,
+) -> list[SetImage]:
     """Make a complete set in ``out`` (created): operator placements, then the base's moves.
 
     ``camera`` has ``capture() -> Frame``; ``base`` is a :class:`~seamtrack.robot.base.Base`.
@@ -162,8 +201,14 @@ def capture_set(camera, base, board: Board, out: Path, operator: Operator, *, mo
             why = _check_frame(frame.image, board, "laser" if laser else kind) if check else ""
             if not why:
                 break
-            operator.tell(f"  frame not usable ({why})" + ("; adjust and it is taken again" if attempt < retries else
-                                                           "; kept, the calibration will say what it makes of it"))
+            operator.tell(
+                f"  frame not usable ({why})"
+                + (
+                    "; adjust and it is taken again"
+                    if attempt < retries
+                    else "; kept, the calibration will say what it makes of it"
+                )
+            )
         k = counts.get(kind, 0)
         counts[kind] = k + 1
         rel = f"images/{kind}_{k:02d}.png"
@@ -175,15 +220,21 @@ def capture_set(camera, base, board: Board, out: Path, operator: Operator, *, mo
         return rel
 
     lasers_on = None
-    for step in (plan_steps(board) if steps is None else steps):
+    for step in plan_steps(board) if steps is None else steps:
         if lasers_on is not step.laser:
             operator.lasers(step.laser)
             lasers_on = step.laser
         operator.place(step)
         shoot(step.kind, step.laser, step.note)
     operator.lasers(False)
-    flat = PlateStep("turn", False, "plate flat on the skin, band under the stripes; the robot moves now",
-                     None, 0.0, board.thickness_mm)
+    flat = PlateStep(
+        "turn",
+        False,
+        "plate flat on the skin, band under the stripes; the robot moves now",
+        None,
+        0.0,
+        board.thickness_mm,
+    )
     operator.place(flat)
 
     def move(forward: float, yaw_deg: float) -> None:
@@ -202,7 +253,8 @@ def capture_set(camera, base, board: Board, out: Path, operator: Operator, *, mo
         move(d, 0.0)
         shoot("drive", False, f"drove {d:+g} mm straight", base.odometry().pose)
     (out / "board.toml").write_text(board_toml(board), encoding="utf-8")
-    (out / "set.toml").write_text(manifest_toml(images, comment="Calibration set made by `seamtrack calibrate capture`."),
-                                  encoding="utf-8")
+    (out / "set.toml").write_text(
+        manifest_toml(images, comment="Calibration set made by `seamtrack calibrate capture`."), encoding="utf-8"
+    )
     operator.tell(f"set complete: {len(images)} images in {out}")
     return images

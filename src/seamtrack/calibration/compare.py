@@ -80,7 +80,9 @@ def compare_heads(a: SensorHead, b: SensorHead, *, z_window=(-2.5, 2.5)) -> Head
         raise ValueError("the two heads share no laser name")
     by_laser, pooled = {}, []
     for name in names:
-        e = np.concatenate([mapping_errors(a, b, name, z_window=z_window), mapping_errors(b, a, name, z_window=z_window)])
+        e = np.concatenate(
+            [mapping_errors(a, b, name, z_window=z_window), mapping_errors(b, a, name, z_window=z_window)]
+        )
         by_laser[name] = {"p95": float(np.percentile(e, 95)), "max": float(e.max())}
         pooled.append(e)
     allv = np.concatenate(pooled)
@@ -103,5 +105,6 @@ def compare_heads(a: SensorHead, b: SensorHead, *, z_window=(-2.5, 2.5)) -> Head
                 tb, ob = _seam_reading(b, px)
                 dth.append(abs(ta - tb))
                 doff.append(abs(oa - ob))
-    return HeadDifference(float(np.percentile(allv, 95)), float(allv.max()), by_laser, float(max(dth)),
-                          float(max(doff)), int(allv.size))
+    return HeadDifference(
+        float(np.percentile(allv, 95)), float(allv.max()), by_laser, float(max(dth)), float(max(doff)), int(allv.size)
+    )

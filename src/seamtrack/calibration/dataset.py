@@ -83,8 +83,9 @@ class CalibrationSet:
         if img.ndim == 3:
             img = cv2.cvtColor(img, cv2.COLOR_BGR2GRAY)
         if size is not None and (img.shape[1], img.shape[0]) != tuple(size):
-            raise CalibrationError(f"{path}: image is {img.shape[1]}x{img.shape[0]}, the head's camera is "
-                                   f"{size[0]}x{size[1]}")
+            raise CalibrationError(
+                f"{path}: image is {img.shape[1]}x{img.shape[0]}, the head's camera is {size[0]}x{size[1]}"
+            )
         return img
 
 
@@ -108,8 +109,15 @@ def load_set(folder: str | Path) -> CalibrationSet:
             if sec.has("odometry"):
                 x, y, yaw_deg = sec.numbers("odometry", length=3)
                 odo = Pose2(x, y, math.radians(yaw_deg))
-            images.append(SetImage(file=sec.string("file"), kind=sec.string("kind", choices=KINDS),
-                                   laser=sec.boolean("laser", False), odometry=odo, note=sec.string("note", "")))
+            images.append(
+                SetImage(
+                    file=sec.string("file"),
+                    kind=sec.string("kind", choices=KINDS),
+                    laser=sec.boolean("laser", False),
+                    odometry=odo,
+                    note=sec.string("note", ""),
+                )
+            )
             sec.finish()
         doc.finish()
     except ConfigError as exc:

@@ -83,8 +83,11 @@ def detect_board(image: np.ndarray, board: Board) -> BoardDetection:
         got_ids.append(ci.reshape(-1) + k * board.corners_per_field)
         got_px.append(cc.reshape(-1, 2).astype(float))
     if not got_ids:
-        reason = ("markers of another board found (ids not on this board file)" if n_foreign > n_own
-                  else "markers found but no ChArUco corners between them")
+        reason = (
+            "markers of another board found (ids not on this board file)"
+            if n_foreign > n_own
+            else "markers found but no ChArUco corners between them"
+        )
         return BoardDetection(empty.ids, empty.image_points, empty.object_points, n_own, n_foreign, reason)
     cid = np.concatenate(got_ids)
     px = np.vstack(got_px)
@@ -97,6 +100,8 @@ def detect_board(image: np.ndarray, board: Board) -> BoardDetection:
         obj = all_points[cid, :2]
         spread = np.linalg.svd(obj - obj.mean(axis=0), compute_uv=False)[1] / np.sqrt(len(obj))
         if spread < 0.25 * board.square_mm:
-            reason = (f"the {len(cid)} corners found lie almost on one line (spread {spread:.1f} mm across it): "
-                      "the board's pose is not pinned down")
+            reason = (
+                f"the {len(cid)} corners found lie almost on one line (spread {spread:.1f} mm across it): "
+                "the board's pose is not pinned down"
+            )
     return BoardDetection(cid, px, all_points[cid], n_own, n_foreign, reason)

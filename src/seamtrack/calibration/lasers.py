@@ -29,8 +29,16 @@ from seamtrack.sensor.model import Camera, SensorHead
 from seamtrack.vision.calib import StripeBand
 from seamtrack.vision.stripes import extract_stripe
 
-__all__ = ["StripeView", "LaserFit", "band_mask", "find_stripes", "stripe_points_3d", "fit_laser_plane", "MIN_SPREAD_MM",
-           "MIN_LASER_VIEWS"]
+__all__ = [
+    "StripeView",
+    "LaserFit",
+    "band_mask",
+    "find_stripes",
+    "stripe_points_3d",
+    "fit_laser_plane",
+    "MIN_SPREAD_MM",
+    "MIN_LASER_VIEWS",
+]
 
 BAND_CLEARANCE_MM = 1.0
 _HALF_ROWS = 10  # band rows either side of the coarse stripe (the extractor's window and flanks)
@@ -85,8 +93,13 @@ def band_mask(T_cam_plate: Rigid3, camera: Camera, band_rect_mm, clearance: floa
         s = (n @ t) / (rays @ n)
     q = (rays * s[..., None] - t) @ T_cam_plate.R
     x0, y0, x1, y1 = band_rect_mm
-    return ((s > 0) & (q[..., 0] > x0 + clearance) & (q[..., 0] < x1 - clearance)
-            & (q[..., 1] > y0 + clearance) & (q[..., 1] < y1 - clearance))
+    return (
+        (s > 0)
+        & (q[..., 0] > x0 + clearance)
+        & (q[..., 0] < x1 - clearance)
+        & (q[..., 1] > y0 + clearance)
+        & (q[..., 1] < y1 - clearance)
+    )
 
 
 def _nominal_order(head: SensorHead) -> list[str]:
@@ -119,8 +132,9 @@ def find_stripes(image: np.ndarray, mask: np.ndarray, head: SensorHead, camera: 
             cols.append(u)
             rows.append(peaks)
     if len(cols) < MIN_POINTS_PER_VIEW:
-        return StripeView(name, {}, f"the {k} stripes are not both seen across the blank band "
-                                    f"({len(cols)} columns show {k} peaks)")
+        return StripeView(
+            name, {}, f"the {k} stripes are not both seen across the blank band ({len(cols)} columns show {k} peaks)"
+        )
     cols = np.array(cols)
     rows = np.array(rows, dtype=float)
     max_value = camera.max_value
@@ -193,7 +207,8 @@ def fit_laser_plane(name: str, points: list[np.ndarray], views: list[str]) -> La
         raise CalibrationError(
             f"laser {name}: the stripe points span only {spread:.3f} mm across the stripe within its plane "
             f"(need {MIN_SPREAD_MM} mm): the sheet's tilt is not pinned down — add plate views at other "
-            "heights or tilted (one height only?)")
+            "heights or tilted (one height only?)"
+        )
     n0 = vt[2]
     e1, e2 = _basis(n0)
     d0 = float(n0 @ c)
@@ -209,8 +224,9 @@ def fit_laser_plane(name: str, points: list[np.ndarray], views: list[str]) -> La
 
     r0 = resid(np.array([0.0, 0.0, d0]))
     scale = max(1.4826 * float(np.median(np.abs(r0 - np.median(r0)))), 1e-4)
-    fit = optimize.least_squares(resid, np.array([0.0, 0.0, d0]), loss="soft_l1", f_scale=2.0 * scale,
-                                 x_scale=np.array([1e-3, 1e-3, 0.01]))
+    fit = optimize.least_squares(
+        resid, np.array([0.0, 0.0, d0]), loss="soft_l1", f_scale=2.0 * scale, x_scale=np.array([1e-3, 1e-3, 0.01])
+    )
     n, d = plane(fit.x)
     r = P @ n - d
     inlier = np.abs(r) < 5.0 * scale
@@ -225,8 +241,10 @@ def fit_laser_plane(name: str, points: list[np.ndarray], views: list[str]) -> La
         sg = J[sel].T @ r[sel]
         meat += np.outer(sg, sg)
     cov = bread @ meat @ bread * (G / max(G - 1, 1))
-    view_rms = {v: float(np.sqrt(np.mean(r[(g == i) & inlier] ** 2))) if np.any((g == i) & inlier) else math.nan
-                for i, v in enumerate(views)}
+    view_rms = {
+        v: float(np.sqrt(np.mean(r[(g == i) & inlier] ** 2))) if np.any((g == i) & inlier) else math.nan
+        for i, v in enumerate(views)
+    }
     if n[2] < 0:  # a consistent sign: the normal's camera-z component positive
         n, d = -n, -d
     return LaserFit(name, n, float(d), rms, int(inlier.sum()), G, spread, cov, view_rms)

@@ -33,7 +33,6 @@ from scipy import optimize
 from seamtrack.calibration.errors import CalibrationError
 from seamtrack.geometry import Pose2, Rigid3
 from seamtrack.sensor.head_file import mount_angles
-from seamtrack.sensor.model import Camera
 
 __all__ = ["MountView", "MountFit", "fit_mount", "MIN_TURN_VIEWS", "MIN_DRIVE_VIEWS"]
 
@@ -176,8 +175,15 @@ def _fit_turns(turns: list[MountView], q: np.ndarray, R_base_cam: np.ndarray) ->
     sigma2 = float(np.sum(np.minimum(r**2, (3 * scale) ** 2)) / max(2 * n - A.shape[1], 1))
     cov = np.linalg.pinv(A.T @ A) * sigma2
     shifts = fit.x[6:].reshape(-1, 2)
-    return {"xy": fit.x[2:4], "wander": wander, "cov": cov[2:4, 2:4], "dphi": dphi, "span_deg": span_deg,
-            "sweep_shifts_mm": shifts, "creep_mm_per_rad": fit.x[4:6]}
+    return {
+        "xy": fit.x[2:4],
+        "wander": wander,
+        "cov": cov[2:4, 2:4],
+        "dphi": dphi,
+        "span_deg": span_deg,
+        "sweep_shifts_mm": shifts,
+        "creep_mm_per_rad": fit.x[4:6],
+    }
 
 
 def fit_mount(views: list[MountView], *, thickness_mm: float) -> MountFit:
@@ -196,7 +202,7 @@ def fit_mount(views: list[MountView], *, thickness_mm: float) -> MountFit:
     ups = np.array([-v.T_cam_plate.R[:, 2] for v in every])
     z_c = ups.mean(axis=0)
     z_c /= np.linalg.norm(z_c)
-    heights = np.array([-(u @ v.T_cam_plate.t) for u, v in zip(ups, every)])
+    heights = np.array([-(u @ v.T_cam_plate.t) for u, v in zip(ups, every, strict=False)])
     tilt_rms = float(np.degrees(np.sqrt(np.mean(np.arccos(np.clip(ups @ z_c, -1, 1)) ** 2))))
     height = float(np.mean(heights)) + thickness_mm
 
@@ -232,7 +238,11 @@ def fit_mount(views: list[MountView], *, thickness_mm: float) -> MountFit:
         T3 = np.column_stack([T, np.zeros(len(T))])
         dd, t0, perp = _robust_line(T3)
         along = (T3 - t0) @ dd
-        sgn = math.copysign(1.0, float(np.polyfit(odo, along, 1)[0])) if has_odo else (1.0 if along[-1] > along[0] else -1.0)
+        sgn = (
+            math.copysign(1.0, float(np.polyfit(odo, along, 1)[0]))
+            if has_odo
+            else (1.0 if along[-1] > along[0] else -1.0)
+        )
         beta = math.atan2(dd[1] * sgn, dd[0] * sgn)  # the drive's direction in the current base frame
         x_c = R_base_cam.T @ np.array([math.cos(beta), math.sin(beta), 0.0])
         if abs(beta) < 1e-9:
@@ -250,7 +260,7 @@ def fit_mount(views: list[MountView], *, thickness_mm: float) -> MountFit:
     start = 0
     for i in range(1, len(steps) + 1):
         if i == len(steps) or sign[i] != sign[start]:
-            seg = T3[start:i + 1]
+            seg = T3[start : i + 1]
             if len(seg) >= 3:
                 ld, _, _ = _robust_line(seg)
                 ld = ld if ld @ dd >= 0 else -ld
@@ -262,13 +272,27 @@ def fit_mount(views: list[MountView], *, thickness_mm: float) -> MountFit:
     dphi_t = turn["dphi"]
     odo_yaw = np.array([v.odometry.yaw if v.odometry is not None else np.nan for v in turns])
     turned = -dphi_t  # the robot turns opposite to the plate's image rotation
-    turn_scale = (float(np.polyfit(np.unwrap(odo_yaw), turned, 1)[0])
-                  if np.all(np.isfinite(odo_yaw)) and np.ptp(odo_yaw) > 0 else math.nan)
+    turn_scale = (
+        float(np.polyfit(np.unwrap(odo_yaw), turned, 1)[0])
+        if np.all(np.isfinite(odo_yaw)) and np.ptp(odo_yaw) > 0
+        else math.nan
+    )
     T_base_cam = Rigid3(R_base_cam, np.array([cam_xy[0], cam_xy[1], height]))
     return MountFit(
-        T_base_cam=T_base_cam, height_rms_mm=float(np.std(heights)), tilt_rms_deg=tilt_rms,
-        turn_rms_mm=float(np.sqrt(np.mean(wander**2))), turn_max_mm=float(wander.max()), turn_cov_xy=cov, turn_sweep_shifts_mm=turn["sweep_shifts_mm"],
+        T_base_cam=T_base_cam,
+        height_rms_mm=float(np.std(heights)),
+        tilt_rms_deg=tilt_rms,
+        turn_rms_mm=float(np.sqrt(np.mean(wander**2))),
+        turn_max_mm=float(wander.max()),
+        turn_cov_xy=cov,
+        turn_sweep_shifts_mm=turn["sweep_shifts_mm"],
         turn_creep_mm_per_rad=turn["creep_mm_per_rad"],
-        creep_rms_mm=float(np.sqrt(np.mean(perp**2))), creep_max_mm=float(perp.max()),
-        drive_heading_change_deg=heading_change, drive_legs_deg=tuple(legs), drive_scale=drive_scale,
-        turn_scale=turn_scale, turn_span_deg=span_deg, drive_span_mm=span)
+        creep_rms_mm=float(np.sqrt(np.mean(perp**2))),
+        creep_max_mm=float(perp.max()),
+        drive_heading_change_deg=heading_change,
+        drive_legs_deg=tuple(legs),
+        drive_scale=drive_scale,
+        turn_scale=turn_scale,
+        turn_span_deg=span_deg,
+        drive_span_mm=span,
+    )

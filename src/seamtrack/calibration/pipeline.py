@@ -17,18 +17,35 @@ import numpy as np
 
 from seamtrack.calibration.camera import CameraCalibration, board_pose, calibrate_camera
 from seamtrack.calibration.dataset import CalibrationSet
-from seamtrack.calibration.detect import BoardDetection, detect_board
+from seamtrack.calibration.detect import detect_board
 from seamtrack.calibration.errors import CalibrationError
-from seamtrack.calibration.lasers import (MIN_LASER_VIEWS, LaserFit, StripeView, band_mask, find_stripes,
-                                          fit_laser_plane, stripe_points_3d)
+from seamtrack.calibration.lasers import (
+    MIN_LASER_VIEWS,
+    LaserFit,
+    StripeView,
+    band_mask,
+    find_stripes,
+    fit_laser_plane,
+    stripe_points_3d,
+)
 from seamtrack.calibration.mount import MountFit, MountView, fit_mount
 from seamtrack.sensor.head_file import laser_from_plane, mount_angles
 from seamtrack.sensor.model import SensorHead
 from seamtrack.sensor.uncertainty import HeadUncertainty
 
-__all__ = ["SetMeasurements", "Calibration", "measure_set", "solve", "solve_camera", "solve_lasers", "solve_mount",
-           "calibrate", "head_parameters",
-           "ASSIGNMENT_TOLERANCE_MM", "ASSIGNMENT_TOLERANCE_DEG"]
+__all__ = [
+    "SetMeasurements",
+    "Calibration",
+    "measure_set",
+    "solve",
+    "solve_camera",
+    "solve_lasers",
+    "solve_mount",
+    "calibrate",
+    "head_parameters",
+    "ASSIGNMENT_TOLERANCE_MM",
+    "ASSIGNMENT_TOLERANCE_DEG",
+]
 
 #: A fitted sheet further than this from the drawing's is taken for a wrong stripe <-> laser assignment
 #: (several times the build tolerances of the sheets and the mount).
@@ -44,10 +61,10 @@ class SetMeasurements:
     nominal: SensorHead
     board_thickness_mm: float
     band_rect_mm: tuple
-    detections: dict            # name -> BoardDetection
-    kinds: dict                 # name -> kind
-    odometry: dict              # name -> Pose2 | None
-    stripes: dict               # name -> StripeView (laser views)
+    detections: dict  # name -> BoardDetection
+    kinds: dict  # name -> kind
+    odometry: dict  # name -> Pose2 | None
+    stripes: dict  # name -> StripeView (laser views)
     images: dict = field(default_factory=dict, repr=False)  # name -> the frame (laser views, for the report)
 
     def names(self, *kinds: str) -> list[str]:
@@ -60,13 +77,13 @@ class Calibration:
 
     head: SensorHead
     camera: CameraCalibration
-    lasers: dict                # name -> LaserFit (camera frame)
+    lasers: dict  # name -> LaserFit (camera frame)
     mount: MountFit
-    stripe_views: dict          # name -> StripeView
-    params: dict                # head_parameters(head)
-    std: dict                   # one sigma per parameter (jackknife), {} without it
+    stripe_views: dict  # name -> StripeView
+    params: dict  # head_parameters(head)
+    std: dict  # one sigma per parameter (jackknife), {} without it
     covariance: np.ndarray | None
-    n_replicates: int           # jackknife replicates behind std (0: none)
+    n_replicates: int  # jackknife replicates behind std (0: none)
 
 
 def head_parameters(head: SensorHead) -> dict:
@@ -76,11 +93,24 @@ def head_parameters(head: SensorHead) -> dict:
     out.update({f"camera.dist[{i}]": v for i, v in enumerate(cam.dist)})
     t = head.T_base_cam.t
     roll, pitch, yaw = mount_angles(head)
-    out.update({"mount.x_mm": t[0], "mount.y_mm": t[1], "mount.z_mm": t[2], "mount.roll_deg": math.degrees(roll),
-                "mount.pitch_deg": math.degrees(pitch), "mount.yaw_deg": math.degrees(yaw)})
+    out.update(
+        {
+            "mount.x_mm": t[0],
+            "mount.y_mm": t[1],
+            "mount.z_mm": t[2],
+            "mount.roll_deg": math.degrees(roll),
+            "mount.pitch_deg": math.degrees(pitch),
+            "mount.yaw_deg": math.degrees(yaw),
+        }
+    )
     for las in head.lasers:
-        out.update({f"laser.{las.name}.x_mm": las.x_mm, f"laser.{las.name}.tilt_deg": math.degrees(las.tilt),
-                    f"laser.{las.name}.yaw_deg": math.degrees(las.yaw)})
+        out.update(
+            {
+                f"laser.{las.name}.x_mm": las.x_mm,
+                f"laser.{las.name}.tilt_deg": math.degrees(las.tilt),
+                f"laser.{las.name}.yaw_deg": math.degrees(las.yaw),
+            }
+        )
     return {k: float(v) for k, v in out.items()}
 
 
@@ -103,13 +133,17 @@ def measure_set(cset: CalibrationSet, nominal: SensorHead, *, progress=None) -> 
             progress(im.name)
     found = [n for n, d in dets.items() if d.n > 0 or d.n_markers > 0]
     if not found:
-        raise CalibrationError(f"no board found in any of the {len(dets)} images of {cset.folder} "
-                               "(does board.toml match the printed board?)")
+        raise CalibrationError(
+            f"no board found in any of the {len(dets)} images of {cset.folder} "
+            "(does board.toml match the printed board?)"
+        )
     foreign = sum(d.foreign_markers for d in dets.values())
     own = sum(d.n_markers for d in dets.values())
     if foreign > own:
-        raise CalibrationError(f"the images show markers that are not on the board file's board ({foreign} foreign "
-                               f"against {own} of its own): the board file does not match the images")
+        raise CalibrationError(
+            f"the images show markers that are not on the board file's board ({foreign} foreign "
+            f"against {own} of its own): the board file does not match the images"
+        )
     m = SetMeasurements(nominal, cset.board.thickness_mm, cset.board.band_rect_mm, dets, kinds, odo, {}, frames)
     cam = _camera(m, list(range(len(m.names(*INTRINSIC_KINDS)))))
     stripes = {}
@@ -133,8 +167,10 @@ def _lasers(m: SetMeasurements, cam: CameraCalibration, pick: list[int]) -> dict
     names = [n for n in m.names("laser") if m.stripes.get(n) and m.detections[n]]
     if len(names) < MIN_LASER_VIEWS:
         reasons = [f"{n}: {m.stripes[n].reason}" for n in m.names("laser") if n in m.stripes and not m.stripes[n]]
-        raise CalibrationError(f"too few usable laser images: {len(names)} (need {MIN_LASER_VIEWS})"
-                               + (f"; {reasons[0]}" if reasons else ""))
+        raise CalibrationError(
+            f"too few usable laser images: {len(names)} (need {MIN_LASER_VIEWS})"
+            + (f"; {reasons[0]}" if reasons else "")
+        )
     chosen = [names[i % len(names)] for i in pick] if pick else names
     fits = {}
     poses = {n: board_pose(m.detections[n], cam.camera)[0] for n in set(chosen)}
@@ -154,8 +190,9 @@ def _mount(m: SetMeasurements, cam: CameraCalibration, pick_turn=None, pick_driv
     return fit_mount(views, thickness_mm=m.board_thickness_mm)
 
 
-def _assemble(m: SetMeasurements, cam: CameraCalibration, lasers: dict, mount: MountFit, *,
-              check: bool = True) -> SensorHead:
+def _assemble(
+    m: SetMeasurements, cam: CameraCalibration, lasers: dict, mount: MountFit, *, check: bool = True
+) -> SensorHead:
     nominal = m.nominal
     T = mount.T_base_cam
     out = []
@@ -171,10 +208,17 @@ def _assemble(m: SetMeasurements, cam: CameraCalibration, lasers: dict, mount: M
                 raise CalibrationError(
                     f"stripe <-> laser assignment failed: the sheet fitted for laser {las.name} meets the skin at "
                     f"x = {fitted.x_mm:.2f} mm and leans {da:.1f} deg off the drawing's (x = {las.x_mm:g} mm): "
-                    "is the head file the right one, or are the stripes swapped?")
+                    "is the head file the right one, or are the stripes swapped?"
+                )
         out.append(fitted)
-    return replace(nominal, camera=cam.camera, T_base_cam=T, lasers=tuple(out),
-                   name=f"{nominal.name} (calibrated)", uncertainty=None)
+    return replace(
+        nominal,
+        camera=cam.camera,
+        T_base_cam=T,
+        lasers=tuple(out),
+        name=f"{nominal.name} (calibrated)",
+        uncertainty=None,
+    )
 
 
 def solve_camera(m: SetMeasurements) -> CameraCalibration:
@@ -245,7 +289,10 @@ def calibrate(m: SetMeasurements, *, groups: int = 10, progress=None) -> Calibra
             D = X - X.mean(axis=0)
             cov = (n_done - 1) / n_done * (D.T @ D)
             std = {k: float(math.sqrt(max(cov[i, i], 0.0))) for i, k in enumerate(keys)}
-    unc = HeadUncertainty(tuple(std.items()), tuple(params) if cov is not None else (),
-                          tuple(tuple(float(v) for v in row) for row in cov) if cov is not None else ())
+    unc = HeadUncertainty(
+        tuple(std.items()),
+        tuple(params) if cov is not None else (),
+        tuple(tuple(float(v) for v in row) for row in cov) if cov is not None else (),
+    )
     head = replace(head, uncertainty=unc if std else None)
     return Calibration(head, cam, lasers, mount, dict(m.stripes), params, std, cov, n_done)

@@ -13,8 +13,6 @@ import io
 import math
 from importlib import resources
 
-import numpy as np
-
 __all__ = ["report_html"]
 
 
@@ -25,7 +23,7 @@ def _svg(fig) -> str:
 
     plt.close(fig)
     text = buf.getvalue()
-    return text[text.index("<svg"):]
+    return text[text.index("<svg") :]
 
 
 def _charts(cal, m) -> dict:
@@ -58,7 +56,7 @@ def _charts(cal, m) -> dict:
     out["coverage"] = _svg(fig)
     # laser residuals by view
     fig, ax = plt.subplots(figsize=(9, 2.6))
-    for k, (name, f) in enumerate(cal.lasers.items()):
+    for _k, (name, f) in enumerate(cal.lasers.items()):
         views = list(f.view_rms_mm)
         ax.plot(range(len(views)), [1000 * f.view_rms_mm[v] for v in views], "o-", label=f"laser {name}")
         ax.set_xticks(range(len(views)), views, rotation=70, fontsize=7)
@@ -76,10 +74,18 @@ def report_html(cal, m, *, title: str) -> str:
 
     text = resources.files("seamtrack.calibration").joinpath("templates/report.html.j2").read_text(encoding="utf-8")
     env = Environment(autoescape=select_autoescape(default=True))
-    env.filters["num"] = lambda v, nd=4: "–" if v is None or (isinstance(v, float) and not math.isfinite(v)) else f"{v:.{nd}f}"
+    env.filters["num"] = lambda v, nd=4: (
+        "–" if v is None or (isinstance(v, float) and not math.isfinite(v)) else f"{v:.{nd}f}"
+    )
     summary = full_summary(cal)
     rejected = dict(summary["camera"]["rejected"])
     rejected.update(summary["lasers"]["rejected"])
     rejected.update({n: d.reason for n, d in m.detections.items() if not d and n not in rejected})
-    return env.from_string(text).render(title=title, s=summary, charts=_charts(cal, m), rejected=rejected,
-                                        views=cal.camera.views, n_images=len(m.detections))
+    return env.from_string(text).render(
+        title=title,
+        s=summary,
+        charts=_charts(cal, m),
+        rejected=rejected,
+        views=cal.camera.views,
+        n_images=len(m.detections),
+    )

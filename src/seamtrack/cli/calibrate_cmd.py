@@ -3,12 +3,11 @@
 from __future__ import annotations
 
 import json
-import math
 from pathlib import Path
 
 import click
 
-from seamtrack.cli import CliError, main
+from seamtrack.cli.common import SEED, CliError
 from seamtrack.cli.render_cmd import check_writable, load_robot_or_fail, load_sensor_or_fail
 
 SENSOR_HELP = "The drawing's sensor head file (default: the reference head): its model, image size and lasers."
@@ -37,17 +36,24 @@ def calibrate_group() -> None:
     """Calibrate the sensor head from images of a ChArUco plate (camera, lasers, mount)."""
 
 
-main.add_command(calibrate_group)
-
-
 @calibrate_group.command("simulate")
-@click.option("--seed", type=int, default=1, show_default=True, help="Seed of the built head, the noise and the slip.")
-@click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False, path_type=Path),
-              help="Folder to write the set into (created; must be empty or new).")
+@click.option("--seed", type=SEED, default=1, show_default=True, help="Seed of the built head, the noise and the slip.")
+@click.option(
+    "--out",
+    "out_dir",
+    required=True,
+    type=click.Path(file_okay=False, path_type=Path),
+    help="Folder to write the set into (created; must be empty or new).",
+)
 @click.option("--noise", type=click.Choice(["ideal", "realistic", "harsh"]), default="realistic", show_default=True)
 @click.option("--sensor", "sensor_path", default=None, type=click.Path(dir_okay=False), help=SENSOR_HELP)
-@click.option("--robot", "robot_path", default=None, type=click.Path(dir_okay=False),
-              help="Robot file (default: the reference robot).")
+@click.option(
+    "--robot",
+    "robot_path",
+    default=None,
+    type=click.Path(dir_okay=False),
+    help="Robot file (default: the reference robot).",
+)
 def simulate_command(seed, out_dir, noise, sensor_path, robot_path) -> None:
     """Render a complete simulated calibration set, with DIR/true_head.toml (the head that made it)."""
     from seamtrack.sim.calibration_set import simulate_set
@@ -61,8 +67,10 @@ def simulate_command(seed, out_dir, noise, sensor_path, robot_path) -> None:
         truth = simulate_set(out_dir, nominal=nominal, robot=robot, seed=seed, noise=noise)
     except OSError as exc:
         raise CliError(f"cannot write the set into {out_dir}: {exc}") from None
-    click.echo(f"wrote {len(truth['images'])} images, set.toml, board.toml, true_head.toml and truth.json "
-               f"to {out_dir} (seed {seed}, noise {noise})")
+    click.echo(
+        f"wrote {len(truth['images'])} images, set.toml, board.toml, true_head.toml and truth.json "
+        f"to {out_dir} (seed {seed}, noise {noise})"
+    )
 
 
 class _ConsoleOperator:
@@ -79,17 +87,37 @@ class _ConsoleOperator:
 
 
 @calibrate_group.command("capture")
-@click.option("--camera", "camera_spec", default="sim", show_default=True,
-              help="sim, or the camera as `seamtrack run --camera` takes it.")
+@click.option(
+    "--camera",
+    "camera_spec",
+    default="sim",
+    show_default=True,
+    help="sim, or the camera as `seamtrack run --camera` takes it.",
+)
 @click.option("--base", "base_spec", default="sim", show_default=True, help="sim, or serial:DEVICE.")
-@click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False, path_type=Path),
-              help="Folder to write the set into (created; must be empty or new).")
-@click.option("--seed", type=int, default=1, show_default=True, help="Simulation only: the robot built and its noise.")
-@click.option("--noise", type=click.Choice(["ideal", "realistic", "harsh"]), default="realistic", show_default=True,
-              help="Simulation only.")
+@click.option(
+    "--out",
+    "out_dir",
+    required=True,
+    type=click.Path(file_okay=False, path_type=Path),
+    help="Folder to write the set into (created; must be empty or new).",
+)
+@click.option("--seed", type=SEED, default=1, show_default=True, help="Simulation only: the robot built and its noise.")
+@click.option(
+    "--noise",
+    type=click.Choice(["ideal", "realistic", "harsh"]),
+    default="realistic",
+    show_default=True,
+    help="Simulation only.",
+)
 @click.option("--sensor", "sensor_path", default=None, type=click.Path(dir_okay=False), help=SENSOR_HELP)
-@click.option("--robot", "robot_path", default=None, type=click.Path(dir_okay=False),
-              help="Robot file (default: the reference robot).")
+@click.option(
+    "--robot",
+    "robot_path",
+    default=None,
+    type=click.Path(dir_okay=False),
+    help="Robot file (default: the reference robot).",
+)
 def capture_command(camera_spec, base_spec, out_dir, seed, noise, sensor_path, robot_path) -> None:
     """Make a calibration set: says what plate placements to make, checks each frame as it comes,
     drives the turns and straight drives itself, and says when the set is complete."""
@@ -183,14 +211,29 @@ def mount_command(folder, sensor_path, as_json) -> None:
 
 @calibrate_group.command("all")
 @click.argument("folder", type=click.Path(path_type=Path))
-@click.option("--out", "out_path", required=True, type=click.Path(dir_okay=False, path_type=Path),
-              help="Head file to write (the format --sensor takes, with an [uncertainty] table).")
-@click.option("--report", "report_path", default=None, type=click.Path(dir_okay=False, path_type=Path),
-              help="Also write the calibration report (one self-contained HTML page).")
+@click.option(
+    "--out",
+    "out_path",
+    required=True,
+    type=click.Path(dir_okay=False, path_type=Path),
+    help="Head file to write (the format --sensor takes, with an [uncertainty] table).",
+)
+@click.option(
+    "--report",
+    "report_path",
+    default=None,
+    type=click.Path(dir_okay=False, path_type=Path),
+    help="Also write the calibration report (one self-contained HTML page).",
+)
 @click.option("--json", "as_json", is_flag=True, help="Print every parameter with its uncertainty as JSON.")
 @click.option("--sensor", "sensor_path", default=None, type=click.Path(dir_okay=False), help=SENSOR_HELP)
-@click.option("--groups", type=click.IntRange(0, 50), default=10, show_default=True,
-              help="Jackknife groups for the uncertainties (0: none).")
+@click.option(
+    "--groups",
+    type=click.IntRange(0, 50),
+    default=10,
+    show_default=True,
+    help="Jackknife groups for the uncertainties (0: none).",
+)
 def all_command(folder, out_path, report_path, as_json, sensor_path, groups) -> None:
     """Camera, lasers and mount in order; writes the calibrated head file (and the report)."""
     from seamtrack.calibration.errors import CalibrationError
@@ -230,8 +273,13 @@ def all_command(folder, out_path, report_path, as_json, sensor_path, groups) -> 
 @click.argument("head_path", metavar="HEAD.toml", type=click.Path(dir_okay=False))
 @click.argument("folder", type=click.Path(path_type=Path))
 @click.option("--json", "as_json", is_flag=True)
-@click.option("--groups", type=click.IntRange(0, 50), default=0, show_default=True,
-              help="Jackknife groups for the fresh set's uncertainty (0: none).")
+@click.option(
+    "--groups",
+    type=click.IntRange(0, 50),
+    default=0,
+    show_default=True,
+    help="Jackknife groups for the fresh set's uncertainty (0: none).",
+)
 def check_command(head_path, folder, as_json, groups) -> None:
     """Check a head file against a fresh set: calibrate the set and compare where it matters."""
     from seamtrack.calibration.compare import compare_heads
@@ -249,9 +297,11 @@ def check_command(head_path, folder, as_json, groups) -> None:
         click.echo(json.dumps(diff, indent=2))
     else:
         mp = diff["mapping_mm"]
-        click.echo(f"{head_path} against a fresh calibration from {folder}: mapping p95 {mp['p95']:.4f} mm, "
-                   f"max {mp['max']:.4f} mm; θ up to {diff['theta_deg']['max']:.4f}°, offset up to "
-                   f"{diff['offset_mm']['max']:.4f} mm")
+        click.echo(
+            f"{head_path} against a fresh calibration from {folder}: mapping p95 {mp['p95']:.4f} mm, "
+            f"max {mp['max']:.4f} mm; θ up to {diff['theta_deg']['max']:.4f}°, offset up to "
+            f"{diff['offset_mm']['max']:.4f} mm"
+        )
 
 
 @calibrate_group.command("compare")
@@ -276,7 +326,9 @@ def compare_command(a_path, b_path, as_json) -> None:
     click.echo(f"mapping: p95 {mp['p95']:.4f} mm, max {mp['max']:.4f} mm")
     for name, v in diff["by_laser_mm"].items():
         click.echo(f"  laser {name}: p95 {v['p95']:.4f} mm, max {v['max']:.4f} mm")
-    click.echo(f"θ differs by up to {diff['theta_deg']['max']:.4f}°, the offset by up to {diff['offset_mm']['max']:.4f} mm")
+    click.echo(
+        f"θ differs by up to {diff['theta_deg']['max']:.4f}°, the offset by up to {diff['offset_mm']['max']:.4f} mm"
+    )
 
 
 def _text(d, indent: int = 0) -> str:

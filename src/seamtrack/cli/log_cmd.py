@@ -7,10 +7,10 @@ from pathlib import Path
 
 import click
 
-from seamtrack.cli import CliError, main
+from seamtrack.cli.common import CliError
 
 
-@main.group("log")
+@click.group("log")
 def log_group() -> None:
     """Run logs (MCAP)."""
 

@@ -6,11 +6,11 @@ import math
 
 import click
 
-from seamtrack.cli import SEED, CliError, main
+from seamtrack.cli.common import SEED, CliError
 from seamtrack.cli.render_cmd import load_robot_or_fail
 
 
-@main.command("mcu")
+@click.command("mcu")
 @click.option("--robot", "robot_path", type=click.Path(dir_okay=False), default=None,
               help="Robot file (default: the reference robot; see seamtrack/data/robot.toml).")
 @click.option("--profile", type=click.Choice(["ideal", "realistic", "harsh"]), default="realistic",

@@ -110,14 +110,16 @@ class ContinuousParams:
     bend_min_points: int = 12  # ... at least this many, ...
     bend_min_span_mm: float = 40.0  # ... spanning this far, decide whether O-to-stripes is straight
     bend_fit_rms_mm: float = 0.3  # a parabola fitting them this well (the points' scatter) ...
-    bend_min_curvature: float = 1.0 / 2000.0  # ... with a radius under 2 m is a real bend: steer on the map, not the view
+    # ... with a radius under 2 m is a real bend: steer on the map, not the view
+    bend_min_curvature: float = 1.0 / 2000.0
     curvature_lookahead_mm: float = 30.0  # the map's direction this far ahead of O gives the curvature fed forward
     curvature_floor: float = 1.0 / 5000.0  # flatter than a 5 m radius is straight (the map's noise)
     # --- corners ---
     corner_creep_speed: float = 2.0  # mm/s above the stopping speed, so that the run-up never stalls short of it
     at_corner_mm: float = 0.5  # the stripes' centre within this of the corner (along the leg): turn
     late_turn_mm: float = 30.0  # a corner seen this far behind the stripes' centre is turned about from there
-    far_corner_factor: float = 3.0  # a corner further than this x late_turn_mm from its place (odometry drift): turn about O
+    # a corner further than this x late_turn_mm from its place (odometry drift): turn about O
+    far_corner_factor: float = 3.0
     min_leg_mm: float = 20.0  # a corner closer than this to the last one is the last one seen again
     corner_turns: tuple[float, float] = (_deg(10.0), _deg(160.0))  # turns believed (corners of 170 to 20 deg)
     corner_behind_mm: float = 5.0  # a corner more than this behind O is no corner ahead

@@ -21,6 +21,14 @@ topic                    schema                          what
 In simulation world→odom is the true pose composed with the odometry's
 inverse (its drift); on hardware the world is not known and world = odom.
 
+The JSON channels use the record vocabulary of images.csv and the database
+(docs/records.md) with one difference: **lengths are in metres** (REP-103),
+so a field the database calls ``offset_mm`` is ``offset_m`` here. Angles are
+in radians everywhere. The vocabulary is the log's schema version
+(:data:`LOG_SCHEMA`, in the ``seamtrack`` metadata record; logs without one
+are version 1, whose names differed): it changes only with that number, and
+``seamtrack replay`` reads every version.
+
 The MCAP metadata record ``seamtrack`` holds the run's description and the
 sensor calibration (TOML) the vision used, so that ``seamtrack replay`` can
 measure the images again.
@@ -40,10 +48,18 @@ import math
 import threading
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
-__all__ = ["RunLog", "TOPICS", "SIM_TOPICS", "require_foxglove", "CHUNK_BYTES", "FLUSH_EVERY_S"]
+from seamtrack.records.tolerances import Tolerances
+
+__all__ = ["RunLog", "TOPICS", "SIM_TOPICS", "LOG_SCHEMA", "require_foxglove", "CHUNK_BYTES", "FLUSH_EVERY_S"]
+
+#: The log's vocabulary version. 1 (0.1.0, no ``log_schema`` in the metadata):
+#: ``index``, ``theta_deg``, ``l_mm`` ... in mm and degrees. 2: the record
+#: vocabulary (``image_idx``, ``theta_rad``, ``offset_m`` ...), lengths in metres.
+LOG_SCHEMA = 2
 
 #: Target uncompressed size of the log's chunks. A chunk reaches the file only when it is
 #: finished, so this and :data:`FLUSH_EVERY_S` bound what a kill (SIGKILL, a power cut) can
@@ -73,49 +89,57 @@ SIM_TOPICS = {
 }
 
 _NUM = {"type": ["number", "null"]}
+_METRES = "lengths in metres (REP-103), angles in radians; names as in the results database"
 _MEASUREMENT_SCHEMA = {
-    "type": "object", "title": "seamtrack.SeamMeasurement",
+    "type": "object", "title": "seamtrack.SeamMeasurement", "description": _METRES,
     "properties": {
-        "index": {"type": "integer"}, "case": {"type": "string"}, "n_seams": {"type": "integer"},
-        "theta_deg": _NUM, "l_mm": _NUM, "l_at_o_mm": _NUM, "gap_mm": _NUM, "flush_mm": _NUM,
+        "image_idx": {"type": "integer"}, "case": {"type": "string"}, "n_seams": {"type": "integer"},
+        "theta_rad": _NUM, "offset_m": _NUM, "offset_at_o_m": _NUM, "gap_m": _NUM, "flush_m": _NUM,
         "stripes": {"type": "object", "additionalProperties": {
-            "type": "object", "properties": {"gap_mm": _NUM, "flush_mm": _NUM, "y_mm": _NUM}}},
+            "type": "object", "properties": {"gap_m": _NUM, "flush_m": _NUM, "y_m": _NUM}}},
         "vision_ms": _NUM,
     },
 }
 _TRUTH_SCHEMA = {
-    "type": "object", "title": "seamtrack.SeamTruth",
-    "properties": {"index": {"type": "integer"}, "case": {"type": "string"}, "theta_deg": _NUM, "l_mm": _NUM,
-                   "l_at_o_mm": _NUM, "position_error_mm": _NUM, "angle_error_deg": _NUM},
+    "type": "object", "title": "seamtrack.SeamTruth", "description": _METRES,
+    "properties": {"image_idx": {"type": "integer"}, "true_case": {"type": "string"}, "true_theta_rad": _NUM,
+                   "true_offset_m": _NUM, "true_offset_at_o_m": _NUM, "position_error_m": _NUM,
+                   "angle_error_rad": _NUM},
 }
 
 
-def require_foxglove():
+def require_foxglove() -> Any:
     """The ``foxglove`` module, or an ImportError that says how to get it."""
     try:
-        import foxglove  # noqa: F401
-        import foxglove.channels  # noqa: F401
-        import foxglove.mcap  # noqa: F401
-        import foxglove.messages  # noqa: F401
+        import foxglove
+        import foxglove.channels
+        import foxglove.mcap
+        import foxglove.messages
     except ImportError as exc:
-        raise ImportError('MCAP logs and --live need the foxglove-sdk package: pip install foxglove-sdk mcap mcap-protobuf-support') \
+        raise ImportError('MCAP logs and --live need the foxglove-sdk package: '
+                          'pip install foxglove-sdk mcap mcap-protobuf-support') \
             from exc
     return foxglove
 
 
-def _quat_z(yaw: float):
+def _quat_z(yaw: float) -> tuple[float, float, float, float]:
     return (0.0, 0.0, math.sin(yaw / 2.0), math.cos(yaw / 2.0))
 
 
-def _quat_matrix(R: np.ndarray):
+def _quat_matrix(R: np.ndarray) -> tuple[float, float, float, float]:
     from scipy.spatial.transform import Rotation
 
     x, y, z, w = Rotation.from_matrix(np.asarray(R, dtype=float)).as_quat()
     return float(x), float(y), float(z), float(w)
 
 
-def _r(v, nd=4):
+def _r(v: float | None, nd: int = 4) -> float | None:
     return None if v is None else round(float(v), nd)
+
+
+def _m(v_mm: float | None) -> float | None:
+    """Millimetres to metres for the log, to 0.1 µm (well under the gap's resolution)."""
+    return None if v_mm is None else round(float(v_mm) / 1000.0, 7)
 
 
 class RunLog:
@@ -143,8 +167,9 @@ class RunLog:
         the log complete for replay; more saves CPU and disk at high frame rates.
     """
 
-    def __init__(self, path: Path | None, *, head, sensor_toml: str, meta: dict, tolerances=None,
-                 live: tuple[str, int] | None = None, world_seams=None, epoch_s: float | None = None,
+    def __init__(self, path: Path | None, *, head: Any, sensor_toml: str, meta: dict[str, Any],
+                 tolerances: Tolerances | None = None, live: tuple[str, int] | None = None,
+                 world_seams: list[np.ndarray] | None = None, epoch_s: float | None = None,
                  image_every: int = 1, flush_every_s: float = FLUSH_EVERY_S) -> None:
         if image_every < 1:
             raise ValueError("image_every must be at least 1")
@@ -179,6 +204,7 @@ class RunLog:
             self.writer = fg.open_mcap(str(path), allow_overwrite=True, context=self.ctx, writer_options=opts)
             md = {k: str(v) for k, v in meta.items() if v is not None}
             md["epoch_s"] = repr(self.epoch_s)
+            md["log_schema"] = str(LOG_SCHEMA)
             self.writer.write_metadata("seamtrack", md)
             self.writer.write_metadata("seamtrack.sensor", {"toml": sensor_toml})
             self.writer.flush()  # the run's description on disk before its first frame
@@ -197,12 +223,12 @@ class RunLog:
             "/robot/command": self._json_channel("/robot/command", {"type": "object", "title": "seamtrack.Command"}),
         }
         self.simulated = world_seams is not None
-        if self.simulated:
+        if world_seams is not None:
             self.ch["/world/seam"] = ch.SceneUpdateChannel("/world/seam", context=c)
             self.ch["/seam/truth"] = self._json_channel("/seam/truth", _TRUTH_SCHEMA)
             self._log_world(world_seams)
-        self._last_map_point = None
-        self._q_base_cam = None
+        self._last_map_point: tuple[float, float] | None = None
+        self._q_base_cam: tuple[float, float, float, float] | None = None
         if self.writer is not None:
             self._flusher = threading.Thread(target=self._flush_loop, name="mcap-flush", daemon=True)
             self._flusher.start()
@@ -225,11 +251,11 @@ class RunLog:
     def port(self) -> int | None:
         return None if self.server is None else self.server.port
 
-    def _json_channel(self, topic: str, schema: dict):
+    def _json_channel(self, topic: str, schema: dict[str, Any]) -> Any:
         sch = self.fg.Schema(name=schema["title"], encoding="jsonschema", data=json.dumps(schema).encode())
         return self.fg.Channel(topic, schema=sch, message_encoding="json", context=self.ctx)
 
-    def _log(self, topic: str, msg, t_ns: int) -> None:
+    def _log(self, topic: str, msg: Any, t_ns: int) -> None:
         channel = self.ch[topic]
         if isinstance(msg, dict):
             channel.log(json.dumps(msg, separators=(",", ":")).encode(), log_time=t_ns)
@@ -238,7 +264,7 @@ class RunLog:
         self.counts[topic] = self.counts.get(topic, 0) + 1
 
     # --- the mission's hook ---------------------------------------------------
-    def on_frame(self, rec, frame) -> None:
+    def on_frame(self, rec: Any, frame: Any) -> None:
         """Log one image and its record (``mission.run_mission(on_frame=...)``); a failure is kept
         for :meth:`close` to raise, and the log stops there: it must never stop the mission.
         Only errors are kept: a KeyboardInterrupt or SystemExit goes on to the mission's
@@ -268,12 +294,12 @@ class RunLog:
             raise RuntimeError(f"the MCAP log failed: {self.error}") from self.error
 
     # --- messages ---------------------------------------------------------------
-    def _stamp(self, t_s: float):
+    def _stamp(self, t_s: float) -> Any:
         from foxglove.messages import Timestamp
 
         return Timestamp.from_epoch_secs(self.epoch_s + t_s)
 
-    def _log_world(self, seams) -> None:
+    def _log_world(self, seams: list[np.ndarray]) -> None:
         from foxglove.messages import Color, LinePrimitive, LinePrimitiveLineType, Point3, SceneEntity, SceneUpdate
 
         ts = self._stamp(0.0)
@@ -283,7 +309,7 @@ class RunLog:
         self._log("/world/seam", SceneUpdate(entities=[SceneEntity(timestamp=ts, frame_id="world", id="seam",
                                                                    lines=lines)]), int((self.epoch_s) * 1e9))
 
-    def _verdict_colour(self, gap, flush):
+    def _verdict_colour(self, gap: float | None, flush: float | None) -> Any:
         from foxglove.messages import Color
 
         if self.tol is None:
@@ -295,13 +321,30 @@ class RunLog:
             return Color(r=1.0, g=0.8, b=0.1, a=1.0)
         return Color(r=0.1, g=0.85, b=0.3, a=1.0)
 
-    def _log_image(self, rec, image: np.ndarray) -> None:
+    def _log_image(self, rec: Any, image: np.ndarray) -> None:
         import cv2
-        from foxglove.messages import (CameraCalibration, CircleAnnotation, Color, CompressedImage,
-                                       FrameTransform, FrameTransforms, ImageAnnotations, Point2, Point3,
-                                       PointsAnnotation, PointsAnnotationType, Pose, Quaternion, SceneEntity,
-                                       SceneUpdate, SpherePrimitive, TextAnnotation, Vector3, LinePrimitive,
-                                       LinePrimitiveLineType)
+        from foxglove.messages import (
+            CameraCalibration,
+            CircleAnnotation,
+            Color,
+            CompressedImage,
+            FrameTransform,
+            FrameTransforms,
+            ImageAnnotations,
+            LinePrimitive,
+            LinePrimitiveLineType,
+            Point2,
+            Point3,
+            PointsAnnotation,
+            PointsAnnotationType,
+            Pose,
+            Quaternion,
+            SceneEntity,
+            SceneUpdate,
+            SpherePrimitive,
+            TextAnnotation,
+            Vector3,
+        )
 
         t_ns = int(round((self.epoch_s + rec.t_s) * 1e9))
         ts = self._stamp(rec.t_s)
@@ -365,7 +408,8 @@ class RunLog:
         # transforms ---------------------------------------------------------------
         odo = rec.odometry.pose
 
-        def tf(parent, child, x_mm, y_mm, z_mm, q):
+        def tf(parent: str, child: str, x_mm: float, y_mm: float, z_mm: float,
+               q: tuple[float, float, float, float]) -> Any:
             return FrameTransform(timestamp=ts, parent_frame_id=parent, child_frame_id=child,
                                   translation=Vector3(x=x_mm / 1000, y=y_mm / 1000, z=z_mm / 1000),
                                   rotation=Quaternion(x=q[0], y=q[1], z=q[2], w=q[3]))
@@ -378,12 +422,13 @@ class RunLog:
         T = self.head.T_base_cam
         if self._q_base_cam is None:  # the mount is fixed: once
             self._q_base_cam = _quat_matrix(T.R)
-        b_c = tf("base", "camera", *(float(v) for v in T.t), self._q_base_cam)
+        b_c = tf("base", "camera", float(T.t[0]), float(T.t[1]), float(T.t[2]), self._q_base_cam)
         self._log("/tf", FrameTransforms(transforms=[w_o, tf("odom", "base", odo.x, odo.y, 0.0, _quat_z(odo.yaw)),
                                                      b_c]), t_ns)
         # the seam as mapped -----------------------------------------------------------
         c_, s_ = math.cos(odo.yaw), math.sin(odo.yaw)
-        spheres, lines = [], []
+        spheres: list[Any] = []
+        lines: list[Any] = []
         for line in seams:
             for c in line.crossings:
                 ox, oy = odo.x + c_ * c.x_mm - s_ * c.y_mm, odo.y + s_ * c.x_mm + c_ * c.y_mm
@@ -406,35 +451,36 @@ class RunLog:
         gaps = [c.gap_mm for s in seams[:1] for c in s.crossings if c.gap_mm is not None]
         flushes = [c.flush_mm for s in seams[:1] for c in s.crossings if c.flush_mm is not None]
         self._log("/seam/measurement", {
-            "index": rec.index, "case": m.case, "n_seams": len(seams),
-            "theta_deg": None if first is None or first.theta is None else _r(math.degrees(first.theta)),
-            "l_mm": None if first is None else _r(first.offset_mm),
-            "l_at_o_mm": None if first is None else _r(first.offset_at_o_mm),
-            "gap_mm": _r(np.mean(gaps)) if gaps else None, "flush_mm": _r(np.mean(flushes)) if flushes else None,
-            "stripes": {c.stripe: {"gap_mm": _r(c.gap_mm), "flush_mm": _r(c.flush_mm), "y_mm": _r(c.y_mm)}
+            "image_idx": rec.index, "case": m.case, "n_seams": len(seams),
+            "theta_rad": None if first is None else _r(first.theta, 6),
+            "offset_m": None if first is None else _m(first.offset_mm),
+            "offset_at_o_m": None if first is None else _m(first.offset_at_o_mm),
+            "gap_m": _m(float(np.mean(gaps))) if gaps else None,
+            "flush_m": _m(float(np.mean(flushes))) if flushes else None,
+            "stripes": {c.stripe: {"gap_m": _m(c.gap_mm), "flush_m": _m(c.flush_mm), "y_m": _m(c.y_mm)}
                         for c in (first.crossings if first is not None else ())},
             "vision_ms": _r(rec.vision_ms, 3) if math.isfinite(rec.vision_ms) else None,
         }, t_ns)
         if with_image:
             raw = m.to_json()
             raw.pop("timing_ms", None)
-            raw["index"] = rec.index
+            raw["image_idx"] = rec.index
             self._log("/seam/raw", raw, t_ns)
         from seamtrack.records.recorder import decision_json
 
         d = rec.decision
-        self._log("/robot/command", {"index": rec.index, "actions": decision_json(d), "note": d.note,
+        self._log("/robot/command", {"image_idx": rec.index, "actions": decision_json(d), "note": d.note,
                                      "search": d.search, "finished": d.finished, "lost": d.lost}, t_ns)
         if self.simulated and rec.truth is not None:
             truth = rec.truth
             ts0 = truth.seams[0] if truth.seams else None
             self._log("/seam/truth", {
-                "index": rec.index, "case": truth.case,
-                "theta_deg": None if ts0 is None else _r(math.degrees(ts0.theta)),
-                "l_mm": None if ts0 is None else _r(ts0.offset_mm),
-                "l_at_o_mm": None if ts0 is None else _r(ts0.offset_at_o_mm),
-                "position_error_mm": None if ts0 is None or first is None or first.offset_mm is None
-                else _r(first.offset_mm - ts0.offset_mm),
-                "angle_error_deg": None if ts0 is None or first is None or first.theta is None
-                else _r(math.degrees(first.theta - ts0.theta)),
+                "image_idx": rec.index, "true_case": truth.case,
+                "true_theta_rad": None if ts0 is None else _r(ts0.theta, 6),
+                "true_offset_m": None if ts0 is None else _m(ts0.offset_mm),
+                "true_offset_at_o_m": None if ts0 is None else _m(ts0.offset_at_o_mm),
+                "position_error_m": None if ts0 is None or first is None or first.offset_mm is None
+                else _m(first.offset_mm - ts0.offset_mm),
+                "angle_error_rad": None if ts0 is None or first is None or first.theta is None
+                else _r(first.theta - ts0.theta, 6),
             }, t_ns)

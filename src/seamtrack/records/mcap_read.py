@@ -17,9 +17,10 @@ from __future__ import annotations
 
 import os
 import struct
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Iterator
+from typing import Any
 
 __all__ = ["LogFile", "Cut", "LogReadError", "recover", "RecoverResult"]
 
@@ -46,12 +47,12 @@ class Cut:
                 f"{self.read_bytes} of {self.file_bytes}; {tail}; what was still in the writer's open chunk "
                 f"is lost")
 
-    def to_json(self) -> dict:
+    def to_json(self) -> dict[str, Any]:
         return {"read_bytes": self.read_bytes, "file_bytes": self.file_bytes, "lost_bytes": self.lost_bytes,
                 "why": self.why}
 
 
-def _mcap():
+def _mcap() -> tuple[Any, Any, type[Exception]]:
     try:
         from mcap import records, stream_reader
         from mcap.exceptions import McapError
@@ -78,7 +79,7 @@ class LogFile:
         self.complete = False
         self.chunks = 0
 
-    def records(self, *, break_chunks: bool = True) -> Iterator:
+    def records(self, *, break_chunks: bool = True) -> Iterator[Any]:
         """Every readable record in file order (a chunk's records in its place, or the Chunk
         record itself if not ``break_chunks``); stops at the first that is cut short or corrupt.
         Raises :class:`LogReadError` if the file does not even begin as an MCAP file."""
@@ -86,11 +87,12 @@ class LogFile:
         try:
             import zstandard
 
-            zstd_errors: tuple = (zstandard.ZstdError,)
+            zstd_errors: tuple[type[Exception], ...] = (zstandard.ZstdError,)
         except ImportError:  # pragma: no cover - mcap requires it for zstd chunks
             zstd_errors = ()
         self.cut, self.complete, self.chunks = None, False, 0
-        bad = (McapError, struct.error, ValueError, EOFError, UnicodeDecodeError, *zstd_errors)
+        bad: tuple[type[Exception], ...] = (McapError, struct.error, ValueError, EOFError, UnicodeDecodeError,
+                                            *zstd_errors)
         try:
             fh = open(self.path, "rb")
         except OSError as exc:
@@ -151,7 +153,7 @@ class RecoverResult:
     chunks_read: int
     cut: Cut | None
 
-    def to_json(self) -> dict:
+    def to_json(self) -> dict[str, Any]:
         return {"source": self.source, "out": self.out, "messages": self.messages, "chunks_read": self.chunks_read,
                 "complete": self.cut is None, "cut": None if self.cut is None else self.cut.to_json()}
 

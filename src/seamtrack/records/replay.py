@@ -17,10 +17,16 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Callable, Iterator
 from pathlib import Path
-from typing import Callable
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+
+from seamtrack.records.mcap_log import LOG_SCHEMA
+
+if TYPE_CHECKING:  # the reader imports mcap, an optional part: at run time only where used
+    from seamtrack.records.mcap_read import Cut, LogFile
 
 __all__ = ["replay", "read_log", "diff_json", "ReplayError", "LoggedFrames"]
 
@@ -33,7 +39,7 @@ class ReplayError(RuntimeError):
     """The log cannot be replayed; the message says why."""
 
 
-def diff_json(a, b, path: str = "") -> list[tuple[str, object, object]]:
+def diff_json(a: object, b: object, path: str = "") -> list[tuple[str, object, object]]:
     """Paths where two JSON values differ (numbers beyond ``ABS_TOL``)."""
     if isinstance(a, dict) and isinstance(b, dict):
         out = []
@@ -44,7 +50,7 @@ def diff_json(a, b, path: str = "") -> list[tuple[str, object, object]]:
         if len(a) != len(b):
             return [(f"{path}[len]", len(a), len(b))]
         out = []
-        for i, (x, y) in enumerate(zip(a, b)):
+        for i, (x, y) in enumerate(zip(a, b, strict=True)):
             out += diff_json(x, y, f"{path}[{i}]")
         return out
     if isinstance(a, (int, float)) and isinstance(b, (int, float)) and not isinstance(a, bool):
@@ -59,21 +65,21 @@ class LoggedFrames:
     (index, image, logged measurement); afterwards :attr:`cut` says what was cut (None: the
     file is complete) and :attr:`unpaired` counts images or results whose partner was lost."""
 
-    def __init__(self, log, decode_image: Callable) -> None:
+    def __init__(self, log: LogFile, decode_image: Callable[[Any, Any, bytes, int], np.ndarray]) -> None:
         self._log = log
         self._decode_image = decode_image
         self.unpaired = 0
 
     @property
-    def cut(self):
+    def cut(self) -> Cut | None:
         return self._log.cut
 
-    def __iter__(self):
+    def __iter__(self) -> Iterator[tuple[int, np.ndarray, dict[str, Any]]]:
         from mcap.records import Channel, Message, Schema
 
         # an image and its raw result share a log time (one per image); pair them by it
         images: dict[int, np.ndarray] = {}
-        raws: dict[int, dict] = {}
+        raws: dict[int, dict[str, Any]] = {}
         schemas: dict[int, Schema] = {}
         topics: dict[int, Channel] = {}
         for rec in self._log.records():
@@ -92,11 +98,13 @@ class LoggedFrames:
                     continue
                 if t in images and t in raws:
                     raw = raws.pop(t)
-                    yield raw.pop("index"), images.pop(t), raw
+                    # the image's index: ``image_idx`` from log schema 2, ``index`` before
+                    idx = raw.pop("image_idx") if "image_idx" in raw else raw.pop("index")
+                    yield idx, images.pop(t), raw
         self.unpaired = len(images) + len(raws)
 
 
-def read_log(path: Path):
+def read_log(path: Path) -> tuple[dict[str, dict[str, str]], LoggedFrames]:
     """(metadata dict of name -> dict, :class:`LoggedFrames`), from a whole log or a killed run's
     (read from the front with the stream reader: everything up to the last finished chunk)."""
     try:
@@ -104,7 +112,8 @@ def read_log(path: Path):
 
         from seamtrack.records.mcap_read import LogFile, LogReadError
     except ImportError as exc:
-        raise ReplayError('replay needs the mcap and mcap-protobuf-support packages: pip install foxglove-sdk mcap mcap-protobuf-support') \
+        raise ReplayError('replay needs the mcap and mcap-protobuf-support packages: '
+                          'pip install foxglove-sdk mcap mcap-protobuf-support') \
             from exc
     import cv2
     from mcap.records import Metadata
@@ -114,10 +123,14 @@ def read_log(path: Path):
         metadata = {m.name: dict(m.metadata) for m in log.records(break_chunks=False) if isinstance(m, Metadata)}
     except LogReadError as exc:
         raise ReplayError(f"{path} is not a readable MCAP log ({exc})") from None
+    schema = metadata.get("seamtrack", {}).get("log_schema", "1")  # version 1 wrote none
+    if not schema.isdigit() or int(schema) > LOG_SCHEMA:
+        raise ReplayError(f"{path} has log schema {schema}, newer than this seamtrack reads ({LOG_SCHEMA}): "
+                          "upgrade seamtrack")
     factory = DecoderFactory()
-    decoders: dict[int, Callable] = {}
+    decoders: dict[int, Callable[[bytes], Any]] = {}
 
-    def decode_image(channel, schema, data: bytes, t: int) -> np.ndarray:
+    def decode_image(channel: Any, schema: Any, data: bytes, t: int) -> np.ndarray:
         if channel.id not in decoders:
             dec = factory.decoder_for(channel.message_encoding, schema) if schema is not None else None
             if dec is None:
@@ -131,7 +144,8 @@ def read_log(path: Path):
     return metadata, LoggedFrames(log, decode_image)
 
 
-def replay(path: Path, *, measure_fn: Callable, load_head: Callable[[str], object], limit: int | None = None) -> dict:
+def replay(path: Path, *, measure_fn: Callable[..., Any], load_head: Callable[[str], object],
+           limit: int | None = None) -> dict[str, Any]:
     """Re-measure every logged image; a summary of the differences (JSON-able)."""
     metadata, frames = read_log(Path(path))
     sensor = metadata.get("seamtrack.sensor", {}).get("toml")
@@ -144,7 +158,7 @@ def replay(path: Path, *, measure_fn: Callable, load_head: Callable[[str], objec
     extra = {"edge_break": spec} if spec.lower() != "sharp" else {}
     n = same = case_changes = 0
     max_abs: dict[str, float] = {"theta_deg": 0.0, "offset_mm": 0.0, "gap_mm": 0.0, "flush_mm": 0.0, "y_mm": 0.0}
-    first: list[dict] = []
+    first: list[dict[str, Any]] = []
     stopped_early = False
     for idx, image, logged in frames:
         if limit is not None and n >= limit:

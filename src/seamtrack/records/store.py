@@ -18,17 +18,18 @@ import os
 import socket
 import sqlite3
 import time
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 from pathlib import Path
-from typing import Callable, Iterable
+from typing import Any
 
 __all__ = ["Store", "StoreError", "UnknownRun", "SCHEMA_VERSION", "APPLICATION_ID", "DEFAULT_DB",
            "default_db_path"]
 
 #: 'STK1' — identifies a seamtrack results database among SQLite files.
 APPLICATION_ID = 0x53544B31
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2
 DEFAULT_DB = "seamtrack.db"
 
 
@@ -141,13 +142,20 @@ CREATE TABLE readings (
 CREATE INDEX readings_run ON readings(run_id, s_mm);
 """
 
+# One record vocabulary (docs/records.md): an image's index and case carry the
+# names they have in images.csv and the log (``case`` is an SQL keyword: quoted).
+_V2 = """
+ALTER TABLE images RENAME COLUMN idx TO image_idx;
+ALTER TABLE images RENAME COLUMN case_ TO "case";
+"""
+
 # version -> SQL that brings a database from version-1 to version. Never edit a
 # released step: add the next one (and say what it changes in docs/records.md).
-MIGRATIONS: dict[int, str] = {1: _V1}
+MIGRATIONS: dict[int, str] = {1: _V1, 2: _V2}
 
 
 def _utc_now() -> str:
-    return datetime.now(timezone.utc).isoformat(timespec="seconds")
+    return datetime.now(UTC).isoformat(timespec="seconds")
 
 
 def _pid_alive(pid: int | None) -> bool:
@@ -173,19 +181,19 @@ class RunInfo:
     world: str | None = None
     site: str | None = None
     robot: str | None = None
-    robot_config: dict | None = None
+    robot_config: dict[str, Any] | None = None
     sensor_name: str | None = None
     sensor_calibration: str | None = None
     noise: str | None = None
     seed: int | None = None
     b_mm: float | None = None
-    seam_polylines: list | None = None
+    seam_polylines: list[Any] | None = None
     mcap_path: str | None = None
-    extra: dict | None = None
+    extra: dict[str, Any] | None = None
 
 
 _IMAGE_COLUMNS = (
-    "idx", "t_s", "odom_x_mm", "odom_y_mm", "odom_yaw_rad", "odom_sigma_xy_mm", "path_mm", "case_", "reason",
+    "image_idx", "t_s", "odom_x_mm", "odom_y_mm", "odom_yaw_rad", "odom_sigma_xy_mm", "path_mm", "case", "reason",
     "n_seams", "theta_rad", "offset_mm", "offset_at_o_mm", "quality", "command", "note", "search", "finished",
     "lost", "vision_ms", "control_ms", "measurement", "true_x_mm", "true_y_mm", "true_yaw_rad", "true_case",
     "true_theta_rad", "true_offset_mm", "true_offset_at_o_mm", "position_error_mm", "position_error_at_o_mm",
@@ -196,7 +204,8 @@ _READING_COLUMNS = (
     "s_mm", "s_frame", "seam", "leg", "leg_source", "gap_mm", "flush_mm", "width_along_mm", "quality", "true_gap_mm",
     "true_flush_mm",
 )
-_INSERT_IMAGE = (f"INSERT INTO images (run_id, {', '.join(_IMAGE_COLUMNS)}) "
+_QUOTED_IMAGE_COLUMNS = ", ".join(f'"{k}"' for k in _IMAGE_COLUMNS)  # "case" is an SQL keyword
+_INSERT_IMAGE = (f"INSERT INTO images (run_id, {_QUOTED_IMAGE_COLUMNS}) "
                  f"VALUES ({', '.join('?' * (len(_IMAGE_COLUMNS) + 1))})")
 _INSERT_READING = (f"INSERT INTO readings (run_id, {', '.join(_READING_COLUMNS)}) "
                    f"VALUES ({', '.join('?' * (len(_READING_COLUMNS) + 1))})")
@@ -268,7 +277,10 @@ class Store:
         app, version, n_objects = self._state()
         self._refuse(app, version, n_objects)
         self.empty = n_objects == 0
-        if not create:
+        # a file of an older schema is migrated whenever it is opened (reading it too: the
+        # readers know today's columns only), under the same lock as a creation
+        older = app == APPLICATION_ID and n_objects > 0 and version < SCHEMA_VERSION
+        if not create and not older:
             if not self.empty:
                 c.execute("PRAGMA foreign_keys = ON")
             return
@@ -330,10 +342,10 @@ class Store:
     def close(self) -> None:
         self.conn.close()
 
-    def __enter__(self):
+    def __enter__(self) -> Store:
         return self
 
-    def __exit__(self, *exc) -> None:
+    def __exit__(self, *exc: object) -> None:
         self.close()
 
     # --- writing -----------------------------------------------------------
@@ -347,9 +359,10 @@ class Store:
              info.sensor_calibration, info.controller, int(info.simulated), info.noise, info.seed,
              info.software_version, socket.gethostname(), os.getpid(), info.b_mm, info.tolerances_json,
              _json(info.seam_polylines), info.mcap_path, _json(info.extra)))
-        return int(cur.lastrowid)
+        assert cur.lastrowid is not None  # an INSERT sets it
+        return cur.lastrowid
 
-    def add_image(self, run_id: int, image: dict, readings: Iterable[dict] = ()) -> None:
+    def add_image(self, run_id: int, image: dict[str, Any], readings: Iterable[dict[str, Any]] = ()) -> None:
         """One image and its readings, committed together (one transaction)."""
         c = self.conn
         c.execute("BEGIN")
@@ -363,7 +376,7 @@ class Store:
             if not committed:  # whatever stopped it (the exception goes on): not half an image
                 c.execute("ROLLBACK")
 
-    def end_run(self, run_id: int, ended: str, reason: str, summary: dict | None = None) -> None:
+    def end_run(self, run_id: int, ended: str, reason: str, summary: dict[str, Any] | None = None) -> None:
         self.conn.execute("UPDATE runs SET ended_utc = ?, ended = ?, reason = ?, summary = ? WHERE id = ?",
                           (_utc_now(), ended, reason, _json(summary), run_id))
 
@@ -371,7 +384,7 @@ class Store:
         self.conn.execute("UPDATE runs SET mcap_path = ? WHERE id = ?", (path, run_id))
 
     # --- reading -----------------------------------------------------------
-    def runs(self) -> list[dict]:
+    def runs(self) -> list[dict[str, Any]]:
         """Every run, newest first, with its image and reading counts and its state
         (``ended``, or ``running`` / ``killed`` for a run that never ended)."""
         if self.empty:
@@ -382,7 +395,7 @@ class Store:
             "FROM runs r ORDER BY r.id DESC").fetchall()
         return [self._run_dict(r) for r in rows]
 
-    def run(self, run_id: int) -> dict:
+    def run(self, run_id: int) -> dict[str, Any]:
         if self.empty:
             raise UnknownRun(f"no run {run_id} in {self.path} (a new database: no runs yet)")
         r = self.conn.execute(
@@ -395,7 +408,7 @@ class Store:
                              "`seamtrack runs` lists them)")
         return self._run_dict(r)
 
-    def _run_dict(self, r: sqlite3.Row) -> dict:
+    def _run_dict(self, r: sqlite3.Row) -> dict[str, Any]:
         d = dict(r)
         for k in ("robot_config", "seam_polylines", "summary", "extra"):
             d[k] = json.loads(d[k]) if d[k] else None
@@ -407,13 +420,13 @@ class Store:
             d["state"] = d["ended"]
         return d
 
-    def images(self, run_id: int) -> list[dict]:
+    def images(self, run_id: int) -> list[dict[str, Any]]:
         if self.empty:
             return []
-        rows = self.conn.execute("SELECT * FROM images WHERE run_id = ? ORDER BY idx", (run_id,)).fetchall()
+        rows = self.conn.execute("SELECT * FROM images WHERE run_id = ? ORDER BY image_idx", (run_id,)).fetchall()
         return [dict(r) for r in rows]
 
-    def readings(self, run_id: int) -> list[dict]:
+    def readings(self, run_id: int) -> list[dict[str, Any]]:
         if self.empty:
             return []
         rows = self.conn.execute("SELECT * FROM readings WHERE run_id = ? ORDER BY image_idx, line, stripe",
@@ -421,7 +434,7 @@ class Store:
         return [dict(r) for r in rows]
 
 
-def _json(v) -> str | None:
+def _json(v: object) -> str | None:
     return None if v is None else json.dumps(v, separators=(",", ":"))
 
 
@@ -441,7 +454,7 @@ def _statements(script: str) -> list[str]:
     return out
 
 
-def open_store(path: str | Path, *, create: bool = False, on_error: Callable[[str], Exception] | None = None):
+def open_store(path: str | Path, *, create: bool = False, on_error: Callable[[str], Exception] | None = None) -> Store:
     """:class:`Store` with its :class:`StoreError` turned into ``on_error(message)`` (the CLI's error)."""
     try:
         return Store(path, create=create)

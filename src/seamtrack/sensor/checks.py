@@ -39,6 +39,7 @@ the loader calls them, and so can any schema or tool. The checks, and why:
 
 from __future__ import annotations
 
+import itertools
 import math
 from functools import lru_cache
 
@@ -84,7 +85,8 @@ def _fov_problems(head: SensorHead) -> list[Problem]:
         reach = max(abs(0 - centre), abs(size - 1 - centre))
         if not f * t >= reach:
             out.append(Problem(f"camera.{key}, camera.{c_key}", f"the image's edge lies {reach:.4g} px from the "
-                               f"principal point ({c_key} = {centre:g}), {reach / f:.3g} focal lengths ({key} = {f:g}): "
+                               f"principal point ({c_key} = {centre:g}), "
+                               f"{reach / f:.3g} focal lengths ({key} = {f:g}): "
                                f"more than {MAX_HALF_FOV_DEG:g}° off the axis, no lens of this model"))
     return out
 
@@ -158,7 +160,7 @@ def window_problems(head: SensorHead, z_min_mm: float = -2.5, z_max_mm: float = 
                                "(lean the sheet more, or bring the camera closer)"))
         rows.append((i, float(centre[1, 1]), float(centre[:, 1].min()), float(centre[:, 1].max())))
     rows.sort(key=lambda r: r[1])
-    for (i, v0, lo0, hi0), (j, v1, lo1, hi1) in zip(rows[:-1], rows[1:]):
+    for (i, v0, lo0, hi0), (j, v1, lo1, hi1) in itertools.pairwise(rows):
         mid = 0.5 * (v0 + v1)
         if hi0 + _STRIPE_HALF_PX > mid or lo1 - _STRIPE_HALF_PX < mid:
             a, b = head.lasers[i].name, head.lasers[j].name

@@ -30,10 +30,9 @@ from __future__ import annotations
 
 import json
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import asdict
 from pathlib import Path
 
-import cv2
 import numpy as np
 
 from seamtrack.calibration.board import Board
@@ -63,7 +62,7 @@ class SimOperator:
     told, off by a hand's accuracy (+-1 mm along, +-3 mm across, +-1 deg), the band under the
     TRUE stripes where asked; switches the simulated lasers."""
 
-    def __init__(self, camera: "SimPlateCamera", seed: int, *, log=None) -> None:
+    def __init__(self, camera: SimPlateCamera, seed: int, *, log=None) -> None:
         self.camera = camera
         self.rng = np.random.default_rng([seed, 0x5E7])
         self.placements: list[dict] = []
@@ -156,7 +155,7 @@ def simulate_set(out: Path, *, nominal: SensorHead, robot: RobotConfig, seed: in
                              on_image=lambda im: kept.append(camera.poses[-1]))
     finally:
         base.close()
-    drive_poses = [p for p, im in zip(kept, images) if im.kind == "drive"]
+    drive_poses = [p for p, im in zip(kept, images, strict=False) if im.kind == "drive"]
     angle = drive_direction(drive_poses)
     (out / "set.toml").write_text(manifest_toml(images, comment=(
         f"Simulated calibration set: seed {seed}, noise {noise} (seamtrack calibrate simulate).")), encoding="utf-8")
@@ -174,7 +173,7 @@ def simulate_set(out: Path, *, nominal: SensorHead, robot: RobotConfig, seed: in
         "drive_direction_deg": math.degrees(angle),
         "slip_systematic": {k: float(v) for k, v in base.plant.systematic.items()},
         "images": [{"file": im.file, "pose": [p.x, p.y, p.yaw]}
-                   for im, p in zip(images, kept)],
+                   for im, p in zip(images, kept, strict=False)],
         "placements": operator.placements,
     }
     (out / "truth.json").write_text(json.dumps(truth, indent=2) + "\n", encoding="utf-8")

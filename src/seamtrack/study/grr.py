@@ -110,7 +110,8 @@ class GageRR:
     def rating(self, percent: float | None = None) -> str:
         """'acceptable', 'marginal' or 'not acceptable' for a %GRR (by default of the tolerance, else of TV)."""
         if percent is None:
-            percent = self.grr_percent_tolerance if self.tolerance_mm is not None else self.grr_percent_tv
+            of_tolerance = self.grr_percent_tolerance  # None without a tolerance
+            percent = of_tolerance if of_tolerance is not None else self.grr_percent_tv
         if percent <= ACCEPTABLE_PERCENT:
             return "acceptable"
         return "marginal" if percent <= MARGINAL_PERCENT else "not acceptable"

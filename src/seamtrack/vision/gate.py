@@ -129,8 +129,8 @@ def break_darkness(image: np.ndarray, head: SensorHead, crossing) -> tuple[float
     along = d / n if n > 1e-9 else np.array([1.0, 0.0])
     t = np.arange(-40.0, n + 40.0, 1.0)
     line = ends[0] + t[:, None] * along
-    flank = [_bilinear_rows(image, line[:, 0], line[:, 1] + s * dv) for s in (-1, 1) for dv in (6, 7, 8, 9)]
-    flank = np.concatenate(flank)
+    flank = np.concatenate([_bilinear_rows(image, line[:, 0], line[:, 1] + s * dv)
+                            for s in (-1, 1) for dv in (6, 7, 8, 9)])
     paint = float(np.nanmedian(flank)) if np.isfinite(flank).any() else math.nan
     return floor, paint
 
