@@ -50,8 +50,8 @@ from seamtrack.calibration.compare import compare_heads
 from seamtrack.calibration.dataset import load_set
 from seamtrack.calibration.pipeline import calibrate, head_parameters, measure_set
 from seamtrack.robot.config import load_robot_config
+from seamtrack.sensor import reference_head
 from seamtrack.sensor.config import load_sensor_config
-from seamtrack.sensor.model import reference_head
 from seamtrack.sim.calibration_set import simulate_set
 
 MAPPING_P95_MM, MAPPING_MAX_MM = 0.02, 0.04

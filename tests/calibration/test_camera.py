@@ -11,7 +11,7 @@ from seamtrack.calibration.board import Board
 from seamtrack.calibration.camera import calibrate_camera
 from seamtrack.calibration.detect import BoardDetection
 from seamtrack.geometry import rotation_xyz
-from seamtrack.sensor.model import reference_head
+from seamtrack.sensor import reference_head
 
 BOARD = Board()
 

@@ -9,7 +9,7 @@ import pytest
 
 from seamtrack.calibration.compare import compare_heads
 from seamtrack.geometry import Rigid3
-from seamtrack.sensor.model import reference_head
+from seamtrack.sensor import reference_head
 
 
 def test_a_head_against_itself_differs_by_nothing():

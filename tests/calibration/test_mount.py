@@ -12,7 +12,8 @@ from seamtrack.calibration.board import Board
 from seamtrack.calibration.errors import CalibrationError
 from seamtrack.calibration.mount import MountView, fit_mount
 from seamtrack.geometry import Pose2, Rigid3, rotation_xyz
-from seamtrack.sensor.model import camera_looking_down, reference_head
+from seamtrack.sensor import reference_head
+from seamtrack.sensor.model import camera_looking_down
 from seamtrack.sim.calibration_set import head_in_drive_frame
 from seamtrack.sim.targets import Placement, plate_pose
 

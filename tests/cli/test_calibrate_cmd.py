@@ -14,7 +14,7 @@ from seamtrack.calibration.capture import plan_steps
 from seamtrack.calibration.dataset import SetImage, manifest_toml
 from seamtrack.cli import main
 from seamtrack.geometry import Pose2
-from seamtrack.sensor.model import reference_head
+from seamtrack.sensor import reference_head
 from seamtrack.sim.targets import Placement, TargetRenderer, draw_true_head, plate_pose
 
 BOARD = Board()

@@ -8,9 +8,10 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from seamtrack.sensor import reference_head
 from seamtrack.sensor.config import ConfigError, load_sensor_config
 from seamtrack.sensor.head_file import head_toml, laser_from_plane, mount_angles
-from seamtrack.sensor.model import camera_looking_down, reference_head
+from seamtrack.sensor.model import camera_looking_down
 
 
 def _tilted_head():

@@ -9,8 +9,8 @@ import numpy as np
 from seamtrack.calibration.board import Board
 from seamtrack.calibration.detect import detect_board
 from seamtrack.geometry import Pose2
+from seamtrack.sensor import reference_head
 from seamtrack.sensor.head_file import mount_angles
-from seamtrack.sensor.model import reference_head
 from seamtrack.sim.targets import BuildTolerances, Placement, TargetRenderer, draw_true_head, plate_pose
 
 

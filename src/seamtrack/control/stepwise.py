@@ -126,10 +126,7 @@ class StepwiseController:
             return Decision(lost=True, note=f"stopped after {p.max_images} images")
         if self._start is not None and self._back_at_start(pose):
             return Decision(finished=True, note="back at the start after once round")
-        # the adjustment moves a line to the image centre: a line without an offset there (one the
-        # centre's x does not reach) cannot be adjusted on, and counts as not seen
-        seams = [s for s in m.seams if s.offset_mm is not None]
-        if m.case == "none" or not seams:
+        if m.case == "none" or not m.seams:
             return self._no_seam()
         self._search = 0
         if m.case == "double":
