@@ -33,20 +33,17 @@ import json
 import os
 import platform
 import statistics
-import sys
 import tempfile
 import time
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).parents[1] / "tests" / "records"))
-
-from seamtrack.cli.run_cmd import _controller  # noqa: E402
-from seamtrack.cli.runs_cmd import default_log_every, sensor_text_of, start_recording  # noqa: E402
-from seamtrack.mission import MissionParams, run_mission  # noqa: E402
-from seamtrack.robot.config import load_robot_config  # noqa: E402
-from seamtrack.sensor.config import load_sensor_config  # noqa: E402
-from seamtrack.sim.rig import build_sim_rig  # noqa: E402
-from seamtrack.sim.world_file import load_world  # noqa: E402
+from seamtrack.assembly import make_controller
+from seamtrack.mission import MissionParams, run_mission
+from seamtrack.recording import default_log_every, sensor_text_of, start_recording
+from seamtrack.robot.config import load_robot_config
+from seamtrack.sensor.config import load_sensor_config
+from seamtrack.sim.rig import build_sim_rig
+from seamtrack.sim.world_file import load_world
 
 
 def one_run(mode: str, controller: str, max_images: int, tmp: Path) -> dict:
@@ -73,7 +70,7 @@ def one_run(mode: str, controller: str, max_images: int, tmp: Path) -> dict:
             commit_s.append(time.perf_counter() - t)
 
     with build_sim_rig(world, head, robot, noise="realistic", seed=1) as rig:
-        result = run_mission(rig.camera, rig.base, _controller(controller, head, closed, robot.limits), head,
+        result = run_mission(rig.camera, rig.base, make_controller(controller, head, closed, robot.limits), head,
                              params=MissionParams(max_images=max_images), observer=rig.observer,
                              on_image=on_image, on_frame=rec.on_frame if rec is not None else None)
     t_loop = time.perf_counter() - t0

@@ -77,7 +77,7 @@ def run_job(job: dict) -> dict:
     """One mission in simulation; its summary without ``cases``, plus search and per-frame figures."""
     t0 = time.perf_counter()
     try:
-        from seamtrack.cli.run_cmd import _controller
+        from seamtrack.assembly import make_controller
         from seamtrack.mission import MissionParams, run_mission
         from seamtrack.robot.config import load_robot_config
         from seamtrack.sensor.config import load_sensor_config
@@ -91,7 +91,7 @@ def run_job(job: dict) -> dict:
         closed = bool(world.seams and world.seams[0].closed)
         with build_sim_rig(world, head, robot, noise=job["noise"], seed=job["seed"], link="direct",
                            ambient=job["ambient"]) as rig:
-            ctl = _controller(job["controller"], head, closed, robot.limits)
+            ctl = make_controller(job["controller"], head, closed, robot.limits)
             result = run_mission(rig.camera, rig.base, ctl, head, params=MissionParams(), observer=rig.observer)
         summary = summarize(result, RunMeta(world.name, job["controller"], job["noise"], job["seed"],
                                             head.image_centre_x_mm), world)

@@ -51,7 +51,7 @@ import time
 import cv2
 import numpy as np
 
-from seamtrack.cli import run_cmd
+from seamtrack import assembly
 from seamtrack.geometry import Pose2
 from seamtrack.sensor.model import reference_head
 from seamtrack.sim.render import Renderer
@@ -68,7 +68,7 @@ def declared_edge_break(world) -> EdgeBreak:
     """The panels' edge break as a user declares it from the part's drawing: here the
     world file's nominal finish, as ``seamtrack run`` takes it, the same for every frame
     of the world, never anything fitted to what the renderer draws."""
-    edge = run_cmd.declared_edge_break(world)
+    edge = assembly.declared_edge_break(world)
     if edge is None:
         raise ValueError(f"world {world.name}: seams with different edge finishes need one measure() setting each")
     return edge

@@ -56,7 +56,7 @@ from click.testing import CliRunner
 
 from seamtrack.camera import CameraError
 from seamtrack.cli import main
-from seamtrack.cli.run_cmd import _controller
+from seamtrack.assembly import make_controller
 from seamtrack.control.commands import Decision, Drive, Move
 from seamtrack.mission import MissionParams, run_mission
 from seamtrack.robot.config import load_robot_config
@@ -74,7 +74,7 @@ SHORT = MissionParams(max_images=6)
 
 def _mission(link: str, noise: str, seed: int, params: MissionParams = SHORT):
     with build_sim_rig(WORLD, HEAD, ROBOT, noise=noise, seed=seed, link=link) as rig:
-        ctl = _controller("stepwise", HEAD, True, ROBOT.limits)
+        ctl = make_controller("stepwise", HEAD, True, ROBOT.limits)
         return run_mission(rig.camera, rig.base, ctl, HEAD, params=params, observer=rig.observer)
 
 

@@ -116,14 +116,16 @@ def run_mission(camera: Camera, base: Base, controller: Controller, head: Sensor
                 observer: Callable[[], Any] | None = None,
                 on_image: Callable[[ImageRecord], None] | None = None,
                 on_frame: Callable[[ImageRecord, Any], None] | None = None,
-                measure_fn: Callable = measure) -> RunResult:
+                measure_fn: Callable = measure,
+                until: Callable[[ImageRecord], str] | None = None) -> RunResult:
     """Run the tracking loop until it ends; never raises for a fault, Ctrl-C or a lost seam.
 
     ``observer`` (simulation only) is called at each capture and its value is
     stored beside the record; ``on_image`` is called with every record as it is
     made (progress display, the results database); ``on_frame`` with every
     record and the camera :class:`Frame` it was measured from (the run's log,
-    which keeps the pixels; the record does not).
+    which keeps the pixels; the record does not). ``until(record)`` may end the
+    run early: a non-empty reason ends it as ``limit`` (a partial lap, say).
     """
     result = RunResult(controller=controller.name)
     t_wall = time.perf_counter()
@@ -155,6 +157,10 @@ def run_mission(camera: Camera, base: Base, controller: Controller, head: Sensor
                 base.stop()
                 result.ended = "finished" if decision.finished else "lost"
                 result.reason = decision.note
+                break
+            if until is not None and (why := until(rec)):
+                base.stop()
+                result.ended, result.reason = "limit", why
                 break
             if controller.continuous:
                 base.wait(params.latency_s)

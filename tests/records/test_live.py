@@ -15,7 +15,7 @@ from seamtrack.records.mcap_log import SIM_TOPICS, TOPICS, RunLog  # noqa: E402
 
 
 def test_live_server_advertises_every_channel_and_streams_measurements():
-    from seamtrack.cli.runs_cmd import sensor_text_of
+    from seamtrack.recording import sensor_text_of
     from seamtrack.control.stepwise import StepwiseController, StepwiseParams
     from seamtrack.mission import MissionParams, run_mission
     from seamtrack.robot.config import load_robot_config

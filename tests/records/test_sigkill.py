@@ -13,27 +13,22 @@ from pathlib import Path
 from seamtrack.records.store import Store
 
 _CHILD = textwrap.dedent("""
-    import sys
     from pathlib import Path
-    sys.path.insert(0, {tests!r})
-    import conftest
-    from seamtrack.cli import runs_cmd
+    from seamtrack.assembly import RunSpec, run
 
-    real = runs_cmd.Recording.on_image
-
-    def on_image(self, rec):
-        real(self, rec)             # committed when this returns
+    def on_image(rec):              # called once the recording has committed the image
         print(rec.index, flush=True)
 
-    runs_cmd.Recording.on_image = on_image
-    conftest.record_short_run(Path({tmp!r}), images=400, log=True)
+    tmp = Path({tmp!r})
+    run(RunSpec(world="paper-sawtooth", controller="stepwise", seed=1, max_images=400, write_folder=False,
+                db_path=tmp / "runs.db", mcap_path=tmp / "run.mcap"), on_image=on_image)
 """)
 
 
 def test_sigkill_mid_run_keeps_every_image_before_it(tmp_path):
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(Path(__file__).parents[2] / "src"),
                                                         os.environ.get("PYTHONPATH", "")])}
-    code = _CHILD.format(tests=str(Path(__file__).parent), tmp=str(tmp_path))
+    code = _CHILD.format(tmp=str(tmp_path))
     child = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                              text=True, env=env)
     committed = []

@@ -123,7 +123,7 @@ def test_a_zero_width_finish_is_a_sharp_edge_for_the_run():
     """A world file may declare ``round`` of 0 mm; the run takes it as sharp, whose callout replays."""
     from dataclasses import replace
 
-    from seamtrack.cli.run_cmd import declared_edge_break
+    from seamtrack.assembly import declared_edge_break
     from seamtrack.sim.world import EdgeProfile
     from seamtrack.sim.world_file import load_world
 

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import functools
 import json
 import math
 from pathlib import Path
@@ -10,35 +9,7 @@ from pathlib import Path
 import click
 
 from seamtrack.cli import EDGE_BREAK_HELP, CliError, EdgeBreakType, main
-from seamtrack.cli.render_cmd import load_robot_or_fail, load_sensor_or_fail, load_world_or_fail
-from seamtrack.cli.runs_cmd import default_log_every, recording_options, sensor_text_of, start_recording
-
-
-def _controller(name: str, head, closed: bool, limits):
-    if name == "stepwise":
-        from seamtrack.control.stepwise import StepwiseController, StepwiseParams
-
-        return StepwiseController(StepwiseParams(b_mm=head.image_centre_x_mm, closed_seam=closed))
-    from seamtrack.control.continuous import ContinuousController, ContinuousParams
-
-    xs = [l.x_mm for l in head.lasers]
-    return ContinuousController(ContinuousParams(
-        closed_seam=closed, stripe_x_mm=min(xs), pivot_x_mm=0.5 * (min(xs) + max(xs)),
-        speed=limits.max_speed_mm_s, accel=limits.max_accel_mm_s2, omega_max=limits.max_yaw_rate,
-        yaw_accel=limits.max_yaw_accel))
-
-
-def declared_edge_break(world):
-    """The edge break a simulated part is drawn with (its world file's finish), as a user gives it
-    from the drawing: sharp where there is no world (the robot on a real part, unless told) or no
-    seam, None where its seams are finished differently (one ``measure`` setting will not do)."""
-    from seamtrack.vision.seam import EdgeBreak
-
-    finishes = {("sharp", 0.0) if s.edge.width <= 0 else (s.edge.kind, s.edge.width)
-                for s in (world.seams if world is not None else ())}
-    if not finishes:
-        return EdgeBreak()
-    return EdgeBreak(*finishes.pop()) if len(finishes) == 1 else None
+from seamtrack.cli.runs_cmd import recording_options
 
 
 class _Progress:
@@ -104,106 +75,29 @@ def run_command(world_name, controller, noise, seed, link, camera_spec, base_spe
                 sensor_path, robot_path, out_dir, as_json, db_path, tolerances_path, record, write_log, log_every, mcap_path,
                 live, live_host, live_port) -> None:
     """Follow a seam and measure its gap and flush (default: the reference experiment in simulation)."""
-    from seamtrack.mission import MissionParams, run_mission
-    from seamtrack.summary import RunMeta, summarize, write_run_folder
-    from seamtrack.vision.measure import measure
-    from seamtrack.vision.seam import EdgeBreak
+    from seamtrack.assembly import RunSetupError, RunSpec, run
 
-    head = load_sensor_or_fail(sensor_path)
-    robot = load_robot_or_fail(robot_path)
-    simulated = camera_spec == "sim" and base_spec == "sim"
-    if (camera_spec == "sim") != (base_spec == "sim"):
-        raise CliError("--camera sim and --base sim go together (the simulated camera sees the simulated robot)")
-    world = load_world_or_fail(world_name) if simulated else None
-    if edge_break is None:
-        # seams finished differently: no single correction, the gap as the light shows it
-        edge_break = declared_edge_break(world) or EdgeBreak()
-    if seam == "auto":
-        closed = bool(world.seams and world.seams[0].closed) if world is not None else True
-    else:
-        closed = seam == "closed"
-    if out_dir is None:
-        tag = world.name if world is not None else "robot"
-        out_dir = Path("runs") / f"{tag}-{controller}-{noise if simulated else 'hw'}-s{seed}"
     try:
-        out_dir.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise CliError(f"cannot make the run folder {out_dir}: {exc.strerror}") from None
-
-    rig = None
-    try:
-        if simulated:
-            from seamtrack.sim.rig import build_sim_rig
-
-            if world.start is None:
-                raise CliError(f"world {world.name!r} has no start pose")
-            rig = build_sim_rig(world, head, robot, noise=noise, seed=seed, link=link, ambient=ambient)
-            camera, base, observer = rig.camera, rig.base, rig.observer
-            closers = [rig.close]
-        else:
-            from seamtrack.camera import CameraError, open_camera_spec
-            from seamtrack.robot.base import LinkError
-            from seamtrack.robot.serial_base import SerialBase
-
-            kind, _, device = base_spec.partition(":")
-            if kind != "serial" or not device:
-                raise CliError(f"unknown base {base_spec!r}: expected sim or serial:DEVICE")
-            try:
-                camera = open_camera_spec(camera_spec)
-            except CameraError as exc:
-                raise CliError(str(exc)) from None
-            try:
-                base = SerialBase(device, robot, mode="hardware")
-            except (LinkError, ValueError) as exc:
-                camera.close()
-                raise CliError(str(exc)) from None
-            observer = None
-            closers = [base.close, camera.close]
-        ctl = _controller(controller, head, closed, robot.limits)
-        params = MissionParams()
-        label = f"{controller} on {world.name if world else 'the robot'}"
-        recording = start_recording(
-            db_path=db_path, record=record, tolerances_path=tolerances_path,
-            mcap_path=(mcap_path or out_dir / "run.mcap") if write_log else None,
-            live=(live_host, live_port) if live else None, world=world, head=head,
-            sensor_text=sensor_text_of(sensor_path), robot=robot, controller=controller, noise=noise, seed=seed,
-            simulated=simulated, log_every=log_every or default_log_every(ctl.continuous), edge_break=str(edge_break))
-
+        spec = RunSpec(world=world_name, controller=controller, noise=noise, seed=seed, link=link,
+                       camera=camera_spec, base=base_spec, ambient=ambient, seam=seam,
+                       edge_break=None if edge_break is None else str(edge_break), sensor_path=sensor_path,
+                       robot_path=robot_path, out_dir=out_dir, record=record, db_path=db_path,
+                       tolerances_path=tolerances_path, write_log=write_log, mcap_path=mcap_path,
+                       log_every=log_every, live=(live_host, live_port) if live else None)
+        label = f"{controller} on {world_name if spec.simulated else 'the robot'}"
         with _Progress(not as_json, label) as progress:
-            def on_image(rec):
-                progress(rec)
-                recording.on_image(rec)
-
-            try:
-                result = run_mission(camera, base, ctl, head, params=params, observer=observer, on_image=on_image,
-                                     measure_fn=functools.partial(measure, edge_break=edge_break),
-                                     on_frame=recording.on_frame)
-            except BaseException:
-                recording.abort()
-                raise
-    finally:
-        if rig is not None:
-            rig.close()
-        elif "closers" in locals():
-            for c in closers:
-                try:
-                    c()
-                except Exception:  # noqa: BLE001
-                    pass
-    meta = RunMeta(world.name if world else "robot", controller, noise if simulated else None,
-                   seed if simulated else None, head.image_centre_x_mm)
-    summary = summarize(result, meta, world)
-    summary["edge_break"] = str(edge_break)  # what the gaps were corrected for (wall to wall)
-    write_run_folder(out_dir, result, summary, world, head.image_centre_x_mm,
-                     start_pose=world.start if world is not None else None)
-    warning = recording.finish(result, summary)
+            outcome = run(spec, on_image=progress,
+                          on_live=lambda url: click.echo(f"serving the run live on {url} (open it in Foxglove)",
+                                                         err=True))
+    except RunSetupError as exc:
+        raise CliError(str(exc)) from None
     if as_json:
-        click.echo(json.dumps({**summary, **recording.describe()}))
+        click.echo(json.dumps(outcome.summary_json()))
     else:
-        _print_summary(summary, out_dir)
-        click.echo(recording.describe_line())
-    if warning:
-        click.echo(f"Warning: {warning}", err=True)
+        _print_summary(outcome.summary, outcome.out_dir)
+        click.echo(outcome.recording.describe_line())
+    if outcome.warning:
+        click.echo(f"Warning: {outcome.warning}", err=True)
 
 
 def _fmt(v, unit="", nd=2):

@@ -22,7 +22,7 @@ from seamtrack.sim.slip_base import SlipBase, SlipPlant
 from seamtrack.sim.truth import truth_at
 from seamtrack.sim.world import World
 
-__all__ = ["SimRig", "build_sim_rig"]
+__all__ = ["SimRig", "build_sim_rig", "start_near_seam"]
 
 
 @dataclass
@@ -60,6 +60,29 @@ def _skin_guard(world: World) -> Callable[[Pose2], str]:
         return ""
 
     return guard
+
+
+def start_near_seam(world: World, offset_mm: float, yaw: float) -> Pose2:
+    """A start pose relative to the seam point nearest the world's start (its first seam's start
+    without one): O ``offset_mm`` to the seam's left (right when negative, along the seam's normal
+    there), heading ``yaw`` (rad) counter-clockwise of the seam's direction of travel."""
+    import numpy as np
+
+    if not world.seams:
+        raise ValueError("no seam to start from")
+    ref = world.start
+    if ref is None:
+        k, s = 0, 0.0
+    else:
+        f = world.seam_field(np.array([ref.x], np.float32), np.array([ref.y], np.float32))
+        k, s = int(f.seam[0]), float(f.s[0])
+        if k < 0:
+            raise ValueError("the start pose is near no seam")
+    seam = world.seams[k]
+    p, t = seam.point_at(s), seam.tangent_at(s)
+    n = np.array([-t[1], t[0]])  # the left normal of travel
+    xy = p + offset_mm * n
+    return Pose2(float(xy[0]), float(xy[1]), float(math.atan2(t[1], t[0]) + yaw))
 
 
 def build_sim_rig(world: World, head: SensorHead, robot: RobotConfig, *, noise: str = "realistic", seed: int = 1,

@@ -1,0 +1,381 @@
+"""One run, assembled by the library: rig, controller, recording, mission, summary.
+
+:class:`RunSpec` says everything a run is (world, controller, noise, seed,
+start, limits, what is recorded); :func:`run` builds the rig (camera, base
+and the link between them, simulated or the robot's), the controller from
+the sensor head and the motion limits, and the recording, runs the mission
+and returns a :class:`RunOutcome` whose :meth:`~RunOutcome.summary_json` is
+the object ``seamtrack run --json`` prints. The command line, the campaigns,
+the benchmarks and the tests all go through here, so a run means one thing
+wherever it is started.
+
+A simulated run is fully determined by its spec: the same spec gives the
+same images, the same moves and the same ``images.csv``.
+
+Errors a user can fix (an unknown world, a missing sensor file, a run folder
+that cannot be made, a database that will not open) raise
+:class:`RunSetupError` with one line that says what is wrong; nothing has
+moved by then.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Callable
+
+from seamtrack.configfile import ConfigError
+from seamtrack.recording import Recording, RecordingError, default_log_every, sensor_text_of, start_recording
+
+__all__ = ["RunSpec", "RunOutcome", "RunSetupError", "run", "make_controller", "declared_edge_break",
+           "CONTROLLERS", "NOISE_PROFILES"]
+
+CONTROLLERS = ("stepwise", "continuous")
+NOISE_PROFILES = ("ideal", "realistic", "harsh")
+
+
+class RunSetupError(Exception):
+    """The run cannot be set up as specified (one line, for the user; nothing has moved)."""
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """Everything one run is.
+
+    Simulation (``camera == base == "sim"``): ``world`` is a built-in world's
+    name or a world file; ``noise`` and ``seed`` fix every random draw of the
+    renderer and the slipping base. ``start_offset_mm`` / ``start_yaw_deg``
+    place the robot relative to the seam point nearest the world's start (O
+    that far to the seam's left, heading that far counter-clockwise of the
+    seam's direction; both None: the world's own start pose).
+    ``max_speed_mm_s`` replaces the robot's speed limit (the controller is
+    built for it), ``frame_rate_hz`` the camera's frame rate (and a
+    stop-and-go image's time); ``max_time_s`` / ``max_images`` end the run
+    early (``ended == "limit"``), and so does ``max_seam_mm`` (simulation
+    only): once O has truly advanced that far along the seam — a partial lap
+    of the same length for every controller, however fast it goes.
+
+    Recording: ``record`` (the results database at ``db_path``), ``write_log``
+    (the MCAP log at ``mcap_path``, default ``OUT/run.mcap``), ``live``
+    (host, port of the Foxglove server), ``write_folder`` (summary.json,
+    images.csv and the charts in ``out_dir``, default
+    ``runs/WORLD-CONTROLLER-NOISE-sSEED``).
+    """
+
+    world: str = "paper-sawtooth"
+    controller: str = "stepwise"
+    noise: str = "realistic"
+    seed: int = 1
+    link: str = "direct"
+    camera: str = "sim"
+    base: str = "sim"
+    ambient: bool = True
+    seam: str = "auto"  # auto | closed | open
+    edge_break: str | None = None  # the part's edge break callout; None: the world's (simulation) or sharp
+    sensor_path: str | None = None
+    robot_path: str | None = None
+    start_offset_mm: float | None = None
+    start_yaw_deg: float | None = None
+    max_speed_mm_s: float | None = None
+    frame_rate_hz: float | None = None
+    max_time_s: float | None = None
+    max_images: int | None = None
+    max_seam_mm: float | None = None
+    out_dir: Path | None = None
+    write_folder: bool = True
+    record: bool = True
+    db_path: Path | None = None
+    tolerances_path: str | None = None
+    write_log: bool = True
+    mcap_path: Path | None = None
+    log_every: int | None = None
+    live: tuple[str, int] | None = None
+
+    @property
+    def simulated(self) -> bool:
+        return self.camera == "sim" and self.base == "sim"
+
+    def __post_init__(self) -> None:
+        if self.controller not in CONTROLLERS:
+            raise RunSetupError(f"controller: unknown {self.controller!r} (expected {' or '.join(CONTROLLERS)})")
+        if self.noise not in NOISE_PROFILES:
+            raise RunSetupError(f"noise: unknown profile {self.noise!r} (expected {', '.join(NOISE_PROFILES)})")
+        if self.seam not in ("auto", "closed", "open"):
+            raise RunSetupError(f"seam: expected auto, closed or open, got {self.seam!r}")
+        if (self.camera == "sim") != (self.base == "sim"):
+            raise RunSetupError("--camera sim and --base sim go together (the simulated camera sees the simulated "
+                                "robot)")
+        for name in ("max_speed_mm_s", "frame_rate_hz", "max_time_s", "max_seam_mm"):
+            v = getattr(self, name)
+            if v is not None and not (math.isfinite(v) and v > 0):
+                raise RunSetupError(f"{name}: must be a positive number, got {v!r}")
+        for name in ("start_offset_mm", "start_yaw_deg"):
+            v = getattr(self, name)
+            if v is not None and not math.isfinite(v):
+                raise RunSetupError(f"{name}: must be a finite number, got {v!r}")
+        if self.max_seam_mm is not None and not self.simulated:
+            raise RunSetupError("max_seam_mm: needs the simulation (it is judged on the true pose)")
+        if self.max_images is not None and self.max_images < 1:
+            raise RunSetupError(f"max_images: must be at least 1, got {self.max_images!r}")
+
+
+@dataclass
+class RunOutcome:
+    """How a run went: the mission's result, its summary and where things were written."""
+
+    spec: RunSpec
+    result: object  # mission.RunResult
+    summary: dict
+    recording: Recording
+    out_dir: Path | None
+    warning: str | None = None
+    files: list[Path] = field(default_factory=list)
+    world: object = None  # the simulated world (sim.World), None on the robot
+    head: object = None  # the sensor head the vision measured with (sensor.SensorHead)
+
+    def summary_json(self) -> dict:
+        """The object ``seamtrack run --json`` prints: the summary and where the run was recorded."""
+        return {**self.summary, **self.recording.describe()}
+
+
+def make_controller(name: str, head, closed: bool, limits):
+    """The controller ``name`` for this sensor head and these motion limits.
+
+    The stepwise method's image centre is the head's (stripe ``b``); the
+    continuous tracker looks at the rear stripe, turns about the stripes'
+    centre and plans within the base's speed, acceleration and turn limits.
+    """
+    if name == "stepwise":
+        from seamtrack.control.stepwise import StepwiseController, StepwiseParams
+
+        return StepwiseController(StepwiseParams(b_mm=head.image_centre_x_mm, closed_seam=closed))
+    if name != "continuous":
+        raise ValueError(f"unknown controller {name!r}")
+    from seamtrack.control.continuous import ContinuousController, ContinuousParams
+
+    xs = [l.x_mm for l in head.lasers]
+    return ContinuousController(ContinuousParams(
+        closed_seam=closed, stripe_x_mm=min(xs), pivot_x_mm=0.5 * (min(xs) + max(xs)),
+        speed=limits.max_speed_mm_s, accel=limits.max_accel_mm_s2, omega_max=limits.max_yaw_rate,
+        yaw_accel=limits.max_yaw_accel))
+
+
+def declared_edge_break(world):
+    """The edge break a simulated part is drawn with (its world file's finish), as a user gives it
+    from the drawing: sharp where there is no world (the robot on a real part, unless told) or no
+    seam, None where its seams are finished differently (one ``measure`` setting will not do)."""
+    from seamtrack.vision.seam import EdgeBreak
+
+    finishes = {("sharp", 0.0) if s.edge.width <= 0 else (s.edge.kind, s.edge.width)
+                for s in (world.seams if world is not None else ())}
+    if not finishes:
+        return EdgeBreak()
+    return EdgeBreak(*finishes.pop()) if len(finishes) == 1 else None
+
+
+def _load(spec: RunSpec):
+    from seamtrack.robot.config import load_robot_config
+    from seamtrack.sensor.config import load_sensor_config
+    from seamtrack.sim.world_file import load_world
+
+    try:
+        head = load_sensor_config(spec.sensor_path)
+        robot = load_robot_config(spec.robot_path)
+        world = load_world(spec.world) if spec.simulated else None
+    except ConfigError as exc:
+        raise RunSetupError(str(exc)) from None
+    if spec.max_speed_mm_s is not None:
+        robot = replace(robot, limits=replace(robot.limits, max_speed_mm_s=float(spec.max_speed_mm_s)))
+    return head, robot, world
+
+
+def _edge_break(spec: RunSpec, world):
+    from seamtrack.vision.seam import EdgeBreak
+
+    if spec.edge_break is not None:
+        try:
+            return EdgeBreak.parse(spec.edge_break)
+        except ValueError as exc:
+            raise RunSetupError(f"edge_break: {exc}") from None
+    # seams finished differently: no single correction, the gap as the light shows it
+    return declared_edge_break(world) or EdgeBreak()
+
+
+def _start_pose(spec: RunSpec, world):
+    if spec.start_offset_mm is None and spec.start_yaw_deg is None:
+        return None
+    from seamtrack.sim.rig import start_near_seam
+
+    try:
+        return start_near_seam(world, spec.start_offset_mm or 0.0, math.radians(spec.start_yaw_deg or 0.0))
+    except ValueError as exc:
+        raise RunSetupError(f"world {world.name!r}: {exc}") from None
+
+
+def seam_progress_limit(world, limit_mm: float) -> Callable:
+    """``until`` for the mission: ends the run once O has truly advanced ``limit_mm`` along the seam.
+
+    Progress is summed image to image from O's arc position on its nearest seam (wrapped on a
+    closed seam, so going round the start point counts on; moving back counts back); an image
+    whose O is near no seam, or on another seam than the last, adds nothing. Simulation only: it
+    reads the truth the observer recorded, which the controller never sees.
+    """
+    import numpy as np
+
+    last: dict = {}
+    total = [0.0]
+
+    def until(rec) -> str:
+        if rec.truth is None:
+            return ""
+        pose = rec.truth[0]
+        f = world.seam_field(np.array([pose.x], np.float32), np.array([pose.y], np.float32))
+        k, s = int(f.seam[0]), float(f.s[0])
+        if k < 0:
+            return ""
+        if last.get("k") == k:
+            ds = s - last["s"]
+            seam = world.seams[k]
+            if seam.closed:
+                ds = math.remainder(ds, seam.length)
+            total[0] += ds
+        last.update(k=k, s=s)
+        return f"partial lap: {limit_mm:g} mm of seam followed" if total[0] >= limit_mm else ""
+
+    return until
+
+
+def mission_params(spec: RunSpec):
+    """The mission's timing and limits for this spec (the defaults, but for what the spec sets)."""
+    from seamtrack.mission import MissionParams
+
+    params = MissionParams()
+    changes: dict = {}
+    if spec.frame_rate_hz is not None:
+        changes["frame_period_s"] = changes["image_time_s"] = 1.0 / spec.frame_rate_hz
+    if spec.max_time_s is not None:
+        changes["max_time_s"] = float(spec.max_time_s)
+    if spec.max_images is not None:
+        changes["max_images"] = int(spec.max_images)
+    try:
+        return replace(params, **changes)
+    except ValueError as exc:
+        raise RunSetupError(f"frame_rate_hz: {exc}") from None
+
+
+def _open_hardware(spec: RunSpec, robot):
+    from seamtrack.camera import CameraError, open_camera_spec
+    from seamtrack.robot.base import LinkError
+    from seamtrack.robot.serial_base import SerialBase
+
+    kind, _, device = spec.base.partition(":")
+    if kind != "serial" or not device:
+        raise RunSetupError(f"unknown base {spec.base!r}: expected sim or serial:DEVICE")
+    try:
+        camera = open_camera_spec(spec.camera)
+    except CameraError as exc:
+        raise RunSetupError(str(exc)) from None
+    try:
+        base = SerialBase(device, robot, mode="hardware")
+    except (LinkError, ValueError) as exc:
+        camera.close()
+        raise RunSetupError(str(exc)) from None
+    return camera, base
+
+
+def default_out_dir(spec: RunSpec, world) -> Path:
+    """``runs/WORLD-CONTROLLER-NOISE-sSEED`` (``robot`` and ``hw`` on the robot)."""
+    tag = world.name if world is not None else "robot"
+    return Path("runs") / f"{tag}-{spec.controller}-{spec.noise if spec.simulated else 'hw'}-s{spec.seed}"
+
+
+def run(spec: RunSpec, *, on_image: Callable | None = None, on_live: Callable[[str], None] | None = None) -> RunOutcome:
+    """Assemble the run ``spec`` describes, run it to its end and summarise it.
+
+    ``on_image(record)`` is called with every image record as it is made
+    (after the recording has taken it), a progress display say; ``on_live``
+    is told the live server's address. Raises :class:`RunSetupError` before
+    anything moves when the spec cannot be set up; a run that starts always
+    ends with an outcome (a fault or Ctrl-C is how it ended, not an error).
+    """
+    from seamtrack.mission import run_mission
+    from seamtrack.summary import RunMeta, summarize, write_run_folder
+    from seamtrack.vision.measure import measure
+
+    head, robot, world = _load(spec)
+    edge_break = _edge_break(spec, world)
+    if spec.seam == "auto":
+        closed = bool(world.seams and world.seams[0].closed) if world is not None else True
+    else:
+        closed = spec.seam == "closed"
+    out_dir = None
+    if spec.write_folder or (spec.write_log and spec.mcap_path is None):
+        out_dir = spec.out_dir if spec.out_dir is not None else default_out_dir(spec, world)
+        try:
+            out_dir.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise RunSetupError(f"cannot make the run folder {out_dir}: {exc.strerror}") from None
+    params = mission_params(spec)
+
+    start = None
+    if spec.simulated:
+        if world.start is None:
+            raise RunSetupError(f"world {world.name!r} has no start pose")
+        start = _start_pose(spec, world) or world.start
+    rig = None
+    closers: list = []
+    try:
+        if spec.simulated:
+            from seamtrack.sim.rig import build_sim_rig
+
+            rig = build_sim_rig(world, head, robot, noise=spec.noise, seed=spec.seed, link=spec.link,
+                                ambient=spec.ambient, start=start)
+            camera, base, observer = rig.camera, rig.base, rig.observer
+        else:
+            camera, base = _open_hardware(spec, robot)
+            observer = None
+            closers = [base.close, camera.close]
+        ctl = make_controller(spec.controller, head, closed, robot.limits)
+        try:
+            recording = start_recording(
+                db_path=spec.db_path, record=spec.record, tolerances_path=spec.tolerances_path,
+                mcap_path=(spec.mcap_path or out_dir / "run.mcap") if spec.write_log else None,
+                live=spec.live, world=world, head=head, sensor_text=sensor_text_of(spec.sensor_path), robot=robot,
+                controller=spec.controller, noise=spec.noise, seed=spec.seed, simulated=spec.simulated,
+                log_every=spec.log_every or default_log_every(ctl.continuous), edge_break=str(edge_break),
+                on_live=on_live)
+        except RecordingError as exc:
+            raise RunSetupError(str(exc)) from None
+
+        def image(rec):
+            recording.on_image(rec)
+            if on_image is not None:
+                on_image(rec)
+
+        try:
+            until = seam_progress_limit(world, spec.max_seam_mm) if spec.max_seam_mm and world is not None else None
+            result = run_mission(camera, base, ctl, head, params=params, observer=observer, on_image=image,
+                                 measure_fn=functools.partial(measure, edge_break=edge_break),
+                                 on_frame=recording.on_frame, until=until)
+        except BaseException:
+            recording.abort()
+            raise
+    finally:
+        if rig is not None:
+            rig.close()
+        for c in closers:
+            try:
+                c()
+            except Exception:  # noqa: BLE001 - closing must go on
+                pass
+    meta = RunMeta(world.name if world else "robot", spec.controller, spec.noise if spec.simulated else None,
+                   spec.seed if spec.simulated else None, head.image_centre_x_mm)
+    summary = summarize(result, meta, world)
+    summary["edge_break"] = str(edge_break)  # what the gaps were corrected for (wall to wall)
+    files: list[Path] = []
+    if spec.write_folder:
+        files = write_run_folder(out_dir, result, summary, world, head.image_centre_x_mm, start_pose=start)
+    warning = recording.finish(result, summary)
+    return RunOutcome(spec, result, summary, recording, out_dir, warning, files, world, head)
