@@ -65,7 +65,8 @@ def run() -> None:
 
 def _register() -> None:
     # Imported here so that each command module can import `main` from this one.
-    from seamtrack.cli import mcu_cmd, measure_cmd, render_cmd, run_cmd, runs_cmd, sensor_cmd  # noqa: F401
+    from seamtrack.cli import (  # noqa: F401
+        campaign_cmd, mcu_cmd, measure_cmd, render_cmd, run_cmd, runs_cmd, sensor_cmd)
 
 
 _register()

@@ -1,0 +1,67 @@
+"""The run assembled by the library: determined by its spec, started where it says, ended where it says."""
+
+from __future__ import annotations
+
+import csv
+import math
+
+import numpy as np
+import pytest
+
+from seamtrack.assembly import RunSetupError, RunSpec, run
+from seamtrack.evaluate import evaluate_pose
+from seamtrack.sim.rig import start_near_seam
+from seamtrack.sim.world_file import load_world
+
+TIMING_COLUMNS = ("vision_ms", "control_ms")  # wall-clock figures: the only columns a re-run may change
+
+
+def _rows(path):
+    with path.open(newline="", encoding="utf-8") as fh:
+        return [{k: v for k, v in row.items() if k not in TIMING_COLUMNS} for row in csv.DictReader(fh)]
+
+
+def test_the_same_spec_gives_the_same_images_csv(tmp_path):
+    spec = dict(world="straight", controller="stepwise", seed=4, max_images=4, record=False, write_log=False)
+    a = run(RunSpec(**spec, out_dir=tmp_path / "a"))
+    b = run(RunSpec(**spec, out_dir=tmp_path / "b"))
+    assert _rows(tmp_path / "a" / "images.csv") == _rows(tmp_path / "b" / "images.csv")
+    assert len(_rows(tmp_path / "a" / "images.csv")) == 4
+    sa, sb = a.summary_json(), b.summary_json()
+    sa.pop("wall_time_s"), sb.pop("wall_time_s")
+    assert sa == sb
+
+
+@pytest.mark.parametrize("world_name", ["paper-sawtooth", "straight", "curve"])
+@pytest.mark.parametrize("offset_mm, yaw_deg", [(0.0, 0.0), (-60.0, 45.0), (35.0, -20.0)])
+def test_a_start_relative_to_the_seam_is_that_far_off_and_askew(world_name, offset_mm, yaw_deg):
+    world = load_world(world_name)
+    pose = start_near_seam(world, offset_mm, math.radians(yaw_deg))
+    e = evaluate_pose(world, pose, 70.0)
+    f = world.seam_field(np.array([pose.x], np.float32), np.array([pose.y], np.float32))
+    # the seam field is float32: coordinates of ~2000 mm carry ~1e-4 mm; 0.01 mm is ample
+    assert float(f.distance[0]) == pytest.approx(offset_mm, abs=0.01)
+    # the heading is measured against the leg's direction where O is, the same leg the start was put on
+    assert math.degrees(e.angle_error) == pytest.approx(yaw_deg, abs=1e-3)
+
+
+def test_a_partial_lap_ends_once_that_much_seam_is_done():
+    limit = 120.0
+    out = run(RunSpec(world="straight", controller="stepwise", seed=1, max_seam_mm=limit, max_time_s=60,
+                      write_folder=False, record=False, write_log=False))
+    assert out.result.ended == "limit" and out.result.reason.startswith("partial lap")
+    s = [r.truth[0].x for r in out.result.records]  # the straight seam runs along +x from x = 0
+    done = s[-1] - s[0]
+    # at least the limit; less than the limit plus the last step (a 50 mm sample and the
+    # sideways/turn adjustment around it, which moves O along the seam by far less than a step)
+    assert limit <= done < limit + 60.0
+    assert all(b - a < limit for a, b in zip(s, s[1:]))
+
+
+def test_a_bad_spec_is_a_one_line_setup_error():
+    with pytest.raises(RunSetupError, match="controller"):
+        RunSpec(controller="pid")
+    with pytest.raises(RunSetupError, match="unknown world"):
+        run(RunSpec(world="nowhere", write_folder=False, record=False, write_log=False))
+    with pytest.raises(RunSetupError, match="max_seam_mm"):
+        RunSpec(camera="folder:x", base="serial:/dev/null", max_seam_mm=10)
