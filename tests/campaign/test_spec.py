@@ -115,3 +115,42 @@ def test_world_files_are_read_relative_to_the_spec(tmp_path):
     assert {r["world"] for r in spec.runs()} == {"mine.toml"}
     with pytest.raises(SpecError, match="campaign.worlds"):
         parse_spec(SIMPLEST.replace('"straight"]', '"mine.toml"]'), base_dir=tmp_path / "elsewhere")
+
+
+PARTS = SIMPLEST + """
+[[part]]
+name = "reference"
+
+[[part]]
+name = "harsh"
+controllers = ["continuous"]
+noise = ["harsh"]
+seeds = [1, 2, 3]
+
+[part.success]
+position_error_max_mm = 2.0
+
+[[part]]
+name = "again"
+controllers = ["stepwise"]
+"""
+
+
+def test_parts_are_the_union_of_their_products_each_run_once():
+    spec = parse_spec(PARTS)
+    runs = spec.runs()
+    # reference: 2 controllers x 2 seeds; harsh: 3 seeds; "again" is inside the reference part
+    assert len(runs) == 4 + 3
+    assert len({run_key(r) for r in runs}) == len(runs)
+    harsh = next(p for p in spec.parts if p.name == "harsh")
+    assert {r["noise"] for r in spec.part_runs(harsh)} == {"harsh"}
+    assert harsh.success.position_error_max_mm == 2.0
+    assert spec.parts[0].success == spec.success  # the campaign's criteria where a part gives none
+    assert spec.dimensions["noise"] == ("realistic", "harsh")
+
+
+def test_a_bad_part_names_the_part_and_the_key():
+    with pytest.raises(SpecError, match=r"^spec: part.harsh: noise: unknown noise profile 'loud'"):
+        parse_spec(PARTS.replace('noise = ["harsh"]', 'noise = ["loud"]'))
+    with pytest.raises(SpecError, match=r"^spec: part.harsh.nosie: unknown key"):
+        parse_spec(PARTS.replace('noise = ["harsh"]', 'nosie = ["harsh"]'))

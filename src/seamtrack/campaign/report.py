@@ -29,13 +29,14 @@ import numpy as np
 from seamtrack.campaign.manifest import read_manifest
 from seamtrack.campaign.spec import CampaignSpec, run_key
 
-__all__ = ["judge", "campaign_table", "write_report", "campaign_lines"]
+__all__ = ["judge", "campaign_table", "write_report", "campaign_lines", "aggregate"]
 
 _ENDED_OK = ("finished",)
 
 
-def judge(line: dict, spec: CampaignSpec) -> tuple[bool, str]:
-    """(success, why not) of one manifest line under the spec's criteria (see SuccessCriteria)."""
+def judge(line: dict, spec: CampaignSpec, criteria=None) -> tuple[bool, str]:
+    """(success, why not) of one manifest line under the spec's criteria (see SuccessCriteria),
+    or under ``criteria`` (a part's)."""
     if "error" in line:
         return False, "error"
     s = line["summary"]
@@ -46,7 +47,7 @@ def judge(line: dict, spec: CampaignSpec) -> tuple[bool, str]:
             and not str(s.get("reason", "")).startswith("partial lap")):
         return False, "too slow"  # the time or image cap came before the partial lap's length
     st = s.get("straight") or {}
-    crit = spec.success
+    crit = criteria if criteria is not None else spec.success
     straight_bounds = crit.position_error_max_mm is not None or crit.angle_error_max_deg is not None
     if straight_bounds and not st.get("images"):
         return False, "no straight run"
@@ -161,6 +162,76 @@ def _over(spec: CampaignSpec, rows: list[dict], dim: str) -> list[dict]:
     return out
 
 
+def _pooled(lines: list[dict], key: str) -> dict:
+    """Max over runs and the RMS pooled over all their straight-run images: sqrt(sum(n rms^2) / sum(n))."""
+    maxes, num, den = [], 0.0, 0
+    for ln in lines:
+        st = ln["summary"]["straight"]
+        n, v = st.get("images") or 0, st[key]
+        if n and v["rms"] is not None:
+            maxes.append(v["max"])
+            num += n * v["rms"] ** 2
+            den += n
+    return {"max": max(maxes) if maxes else None, "rms": math.sqrt(num / den) if den else None, "images": den}
+
+
+def aggregate(lines: list[dict]) -> dict:
+    """One controller's runs pooled, as the tracking comparison reports them."""
+    ok = [ln for ln in lines if "error" not in ln]
+    sums = [ln["summary"] for ln in ok]
+    times = [s["sim_time_s"] for s in sums]
+    cov = [s["coverage"]["fraction"] for s in sums if s.get("coverage") and s["coverage"].get("fraction") is not None]
+    corners = [s["corners"] for s in sums if s.get("corners")]
+    p95 = [ln["figures"]["frame_ms_p95"] for ln in ok if ln["figures"].get("frame_ms_p95") is not None]
+    return {
+        "runs": len(lines), "errors": [{"params": ln["params"], "error": ln["error"]} for ln in lines if "error" in ln],
+        "completed": sum(s["completed"] for s in sums), "lost": sum(s["lost"] for s in sums),
+        "not_completed": [{"seed": s["seed"], "world": s["world"], "ended": s["ended"], "reason": s["reason"]}
+                          for s in sums if not s["completed"]],
+        "corners": {"passed": sum(c["passed"] for c in corners), "total": sum(c["total"] for c in corners)},
+        "straight": {k: _pooled(ok, k) for k in ("position_error_mm", "position_error_at_o_mm", "angle_error_deg")},
+        "sim_time_s": {"mean": float(np.mean(times)) if times else None, "min": min(times, default=None),
+                       "max": max(times, default=None)},
+        "coverage_fraction": {"min": min(cov, default=None), "mean": float(np.mean(cov)) if cov else None},
+        "searches": sum(s["searches"] for s in sums),
+        "searches_at_corners": sum(ln["figures"]["searches_at_corners"] for ln in ok),
+        "images": sum(s["images"] for s in sums),
+        # each run's own p95 of vision + control per frame (not a p95 pooled over all frames)
+        "frame_ms_p95": {"median_over_runs": float(np.median(p95)) if p95 else None, "max_over_runs": max(p95, default=None)},
+    }
+
+
+def _part_table(spec: CampaignSpec, part, by_key: dict) -> dict:
+    lines = [by_key[k] for k in (run_key(p) for p in spec.part_runs(part)) if k in by_key]
+    rows = [{"success": ok, "why": why, "figures": _figures(ln), "wall_s": ln.get("wall_s")}
+            for ln in lines for ok, why in [judge(ln, spec, part.success)]]
+    out = {"description": part.description, "runs_in_part": len(spec.part_runs(part)), "runs_reported": len(lines),
+           "success_criteria": part.success.model_dump(), "overall": _group(rows), "by_controller": {}}
+    for c in part.dimensions["controller"]:
+        sel = [ln for ln in lines if ln["params"]["controller"] == c]
+        out["by_controller"][c] = aggregate(sel)
+    by_c = out["by_controller"]
+    if "stepwise" in by_c and len(by_c) > 1:
+        # each controller's mean simulated time over the stepwise method's, and the worst pair
+        # (runs alike but for the controller)
+        t_s = by_c["stepwise"]["sim_time_s"]["mean"]
+        step = {run_key({k: v for k, v in ln["params"].items() if k not in ("controller", "max_time_s")}): ln
+                for ln in lines if ln["params"]["controller"] == "stepwise" and "error" not in ln}
+        for c, agg in by_c.items():
+            if c == "stepwise":
+                continue
+            agg["sim_time_ratio_to_stepwise"] = agg["sim_time_s"]["mean"] / t_s if t_s and agg["sim_time_s"]["mean"] else None
+            pairs = []
+            for ln in lines:
+                if ln["params"]["controller"] != c or "error" in ln:
+                    continue
+                twin = step.get(run_key({k: v for k, v in ln["params"].items() if k not in ("controller", "max_time_s")}))
+                if twin is not None and twin["summary"]["sim_time_s"]:
+                    pairs.append(ln["summary"]["sim_time_s"] / twin["summary"]["sim_time_s"])
+            agg["sim_time_ratio_to_stepwise_worst_pair"] = max(pairs, default=None)
+    return out
+
+
 def campaign_table(spec: CampaignSpec, lines: list[dict]) -> dict:
     """The report's table (JSON-able); ``lines`` as :func:`campaign_lines` gives them."""
     rows = _rows(spec, lines)
@@ -183,6 +254,7 @@ def campaign_table(spec: CampaignSpec, lines: list[dict]) -> dict:
         "envelope": _envelope(spec, rows),
         "error_over_speed": _over(spec, rows, "max_speed_mm_s"),
         "error_over_noise": _over(spec, rows, "noise") if len(spec.dimensions["noise"]) > 1 else [],
+        "parts": {p.name: _part_table(spec, p, {ln["key"]: ln for ln in lines}) for p in spec.parts},
         "runs": rows,
     }
 

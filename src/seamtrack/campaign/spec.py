@@ -12,6 +12,10 @@ rest take the run's defaults) and is known by the hash of that mapping,
 :func:`run_key`: the same parameters and seed are the same run, wherever and
 whenever it is run.
 
+A campaign may instead be the union of ``[[part]]`` products: each part
+names itself and overrides any of the campaign's dimensions (and, if it
+gives one, its ``success`` criteria); a run in two parts is run once.
+
 The schema is pydantic's (unknown keys forbidden, types checked); any
 problem is a :class:`SpecError` with one line naming the key.
 """
@@ -30,7 +34,7 @@ from typing import Any
 import numpy as np
 from pydantic import BaseModel, ConfigDict, ValidationError, field_validator
 
-__all__ = ["SpecError", "CampaignSpec", "SuccessCriteria", "Uniform", "load_spec", "parse_spec", "run_key",
+__all__ = ["SpecError", "CampaignSpec", "Part", "SuccessCriteria", "Uniform", "load_spec", "parse_spec", "run_key",
            "DIMENSIONS"]
 
 MAX_RUNS = 1_000_000  # a product beyond this is a typo, not a campaign
@@ -130,15 +134,15 @@ def _dim(kind: str):
     return check
 
 
-class _Campaign(BaseModel):
+class _Dims(BaseModel):
+    """The dimensions, each optional (a part takes the campaign's where it says nothing)."""
+
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    name: str = "campaign"
-    description: str = ""
-    worlds: tuple
-    controllers: tuple
-    noise: tuple = ("realistic",)
-    seeds: tuple = (1,)
+    worlds: tuple | None = None
+    controllers: tuple | None = None
+    noise: tuple | None = None
+    seeds: tuple | None = None
     start_offsets_mm: tuple | None = None
     start_yaws_deg: tuple | None = None
     speeds_mm_s: tuple | None = None
@@ -146,11 +150,6 @@ class _Campaign(BaseModel):
     edge_breaks: tuple | None = None
     sensors: tuple | None = None
     ambient: tuple | None = None
-    max_time_s: float | dict | None = None
-    max_images: int | None = None
-    max_seam_mm: float | None = None
-    draws: int | None = None
-    draw_seed: int = 1
 
     _worlds = field_validator("worlds", mode="before")(_dim("str"))
     _controllers = field_validator("controllers", mode="before")(_dim("str"))
@@ -163,6 +162,20 @@ class _Campaign(BaseModel):
     _edges = field_validator("edge_breaks", mode="before")(_dim("str"))
     _sensors = field_validator("sensors", mode="before")(_dim("str"))
     _ambient = field_validator("ambient", mode="before")(_dim("bool"))
+
+
+class _Campaign(_Dims):
+    name: str = "campaign"
+    description: str = ""
+    worlds: tuple
+    controllers: tuple
+    noise: tuple = ("realistic",)
+    seeds: tuple = (1,)
+    max_time_s: float | dict | None = None
+    max_images: int | None = None
+    max_seam_mm: float | None = None
+    draws: int | None = None
+    draw_seed: int = 1
 
     @field_validator("max_time_s", "max_seam_mm", mode="before")
     @classmethod
@@ -216,21 +229,44 @@ class SuccessCriteria(BaseModel):
         return v
 
 
+class _Part(_Dims):
+    name: str
+    description: str = ""
+    success: SuccessCriteria | None = None
+
+
 class _Spec(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
     campaign: _Campaign
     success: SuccessCriteria = SuccessCriteria()
+    part: tuple[_Part, ...] = ()
+
+
+@dataclass(frozen=True)
+class Part:
+    """One part of a campaign: its own product of dimensions (the campaign's, but for what it sets),
+    and its own success criteria (the campaign's unless it gives them)."""
+
+    name: str
+    description: str
+    dimensions: dict
+    success: SuccessCriteria
 
 
 def _key_path(loc: tuple) -> str:
     return ".".join(str(p) for p in loc if not (isinstance(p, str) and ("[" in p or p.startswith("function"))))
 
 
-def _one_line(exc: ValidationError) -> str:
+def _one_line(exc: ValidationError, data: dict) -> str:
     # a misspelt key is both unknown and missing: the unknown one is the news
     err = sorted(exc.errors(), key=lambda e: e["type"] != "extra_forbidden")[0]
-    key = _key_path(err["loc"])
+    loc = list(err["loc"])
+    if len(loc) > 1 and loc[0] == "part" and isinstance(loc[1], int):  # a part by its name, not its index
+        parts = data.get("part") if isinstance(data.get("part"), list) else []
+        name = parts[loc[1]].get("name") if loc[1] < len(parts) and isinstance(parts[loc[1]], dict) else None
+        loc[1] = name if isinstance(name, str) else loc[1] + 1
+    key = _key_path(tuple(loc))
     if err["type"] == "extra_forbidden":
         return f"{key}: unknown key"
     if err["type"] == "missing":
@@ -252,6 +288,18 @@ class CampaignSpec:
     success: SuccessCriteria
     base_dir: Path  # relative world and sensor files are read from here
     text: str  # the spec as written (kept with the campaign's output)
+    parts: tuple = ()  # of Part; none: the campaign is its own product
+
+    def _product(self, dims: dict) -> list[dict]:
+        names = list(dims)
+        return [dict(zip(names, c)) for c in itertools.product(*(dims[n] for n in names))]
+
+    def part_runs(self, part: Part) -> list[dict]:
+        """The runs of one part, with the campaign's run settings."""
+        return [self._settled(p) for p in self._product(part.dimensions)]
+
+    def _settled(self, p: dict) -> dict:
+        return {**p, **{k: (v[p["controller"]] if isinstance(v, dict) else v) for k, v in self.run_settings.items()}}
 
     @property
     def partial(self) -> bool:
@@ -262,9 +310,10 @@ class CampaignSpec:
         """Every run's parameters, in a fixed order (the product, or the draws)."""
         dims = self.dimensions
         names = list(dims)
-        if self.draws is None:
-            combos = itertools.product(*(dims[n] for n in names))
-            runs = [dict(zip(names, c)) for c in combos]
+        if self.parts:
+            runs = [p for part in self.parts for p in self._product(part.dimensions)]
+        elif self.draws is None:
+            runs = self._product(dims)
         else:
             rng = np.random.default_rng(self.draw_seed)
             seeds = dims["seed"]
@@ -282,7 +331,7 @@ class CampaignSpec:
                 runs.append(p)
         out, seen = [], set()
         for p in runs:
-            p = {**p, **{k: (v[p["controller"]] if isinstance(v, dict) else v) for k, v in self.run_settings.items()}}
+            p = self._settled(p)
             k = run_key(p)
             if k not in seen:  # two draws alike are one run
                 seen.add(k)
@@ -347,11 +396,13 @@ def _check_values(spec: _Campaign, base_dir: Path) -> None:
         except ValueError as exc:
             raise SpecError(f"campaign.frame_rates_hz: {hi:g} Hz: {exc}") from None
     if isinstance(spec.max_time_s, dict):
+        from seamtrack.assembly import CONTROLLERS as known
+
         missing = [c for c in spec.controllers if c not in spec.max_time_s]
-        extra = [c for c in spec.max_time_s if c not in spec.controllers]
-        if missing or extra:
+        unknown = [c for c in spec.max_time_s if c not in known]
+        if missing or unknown:
             raise SpecError(f"campaign.max_time_s: one per controller of the campaign "
-                            f"({'missing ' + ', '.join(missing) if missing else 'unknown ' + ', '.join(extra)})")
+                            f"({'missing ' + ', '.join(missing) if missing else 'unknown ' + ', '.join(unknown)})")
     if spec.draws is None:
         for key in DIMENSIONS:
             vals = getattr(spec, key)
@@ -368,19 +419,44 @@ def parse_spec(text: str, *, label: str = "spec", base_dir: Path = Path(".")) ->
     try:
         model = _Spec.model_validate(data)
     except ValidationError as exc:
-        raise SpecError(f"{label}: {_one_line(exc)}") from None
+        raise SpecError(f"{label}: {_one_line(exc, data)}") from None
     c = model.campaign
+
+    def dims_of(m) -> dict:
+        return {param: getattr(m, key) for key, (param, _) in DIMENSIONS.items() if getattr(m, key) is not None}
+
+    parts = []
+    names = [p.name for p in model.part]
+    for i, p in enumerate(model.part):
+        if names.index(p.name) != i:
+            raise SpecError(f"{label}: part.{p.name}: a second part of that name")
+        merged = c.model_copy(update={k: v for k, v in p if k in DIMENSIONS and v is not None})
+        try:
+            _check_values(merged, base_dir)
+        except SpecError as exc:
+            raise SpecError(f"{label}: part.{p.name}: {str(exc).removeprefix('campaign.')}") from None
+        parts.append(Part(p.name, p.description, dims_of(merged), p.success or model.success))
     try:
         _check_values(c, base_dir)
     except SpecError as exc:
         raise SpecError(f"{label}: {exc}") from None
-    dims = {param: getattr(c, key) for key, (param, _) in DIMENSIONS.items() if getattr(c, key) is not None}
+    if parts and c.draws is not None:
+        raise SpecError(f"{label}: campaign.draws: a campaign of parts is their products, not draws")
+    dims = dims_of(c)
+    if parts:  # every value any part takes, in order of appearance
+        dims = {}
+        for part in parts:
+            for k, vals in part.dimensions.items():
+                dims[k] = tuple(dict.fromkeys(dims.get(k, ()) + vals))
     settings = {k: getattr(c, k) for k in ("max_time_s", "max_images", "max_seam_mm") if getattr(c, k) is not None}
-    n = math.prod(len(v) for v in dims.values()) if c.draws is None else c.draws
+    if parts:
+        n = sum(math.prod(len(v) for v in part.dimensions.values()) for part in parts)
+    else:
+        n = math.prod(len(v) for v in dims.values()) if c.draws is None else c.draws
     if n > MAX_RUNS:
         raise SpecError(f"{label}: campaign: {n} runs is more than {MAX_RUNS} (a typo in a range?)")
     return CampaignSpec(c.name, c.description, dims, settings, c.draws, c.draw_seed, model.success,
-                        base_dir, text)
+                        base_dir, text, tuple(parts))
 
 
 def load_spec(path: str | Path) -> CampaignSpec:
