@@ -279,7 +279,8 @@ def _plot_envelope(env: list[dict], path: Path) -> Path:
     n = len(env)
     cols = min(n, 2)
     rows = math.ceil(n / cols)
-    fig, axes = plt.subplots(rows, cols, figsize=(5.2 * cols, 4.2 * rows), dpi=110, squeeze=False)
+    fig, axes = plt.subplots(rows, cols, figsize=(5.4 * cols, 4.4 * rows), dpi=110, squeeze=False,
+                             layout="constrained")
     im = None
     for ax, e in zip(axes.flat, env):
         grid = np.array([[np.nan if v is None else v for v in row] for row in e["success_rate"]], float)
