@@ -1,6 +1,7 @@
 """Issue 6's comparison, now a campaign: runs examples/tracking.toml and checks issue 6's bounds on its report (JSON).
 
     PYTHONPATH=src python benchmarks/bench_tracking.py [--out DIR] [--workers N] [--resume] [--spec SPEC]
+        [--seeds N] [--quick] [--only SECTION] [--controllers C]
 
 The runs, their engine, the manifest and the report are ``seamtrack campaign``'s
 (the same as ``seamtrack campaign examples/tracking.toml --out DIR``); this
@@ -23,6 +24,13 @@ wrapper only reads the report's parts and holds them to issue 6's bounds:
 
 About half an hour on two quiet cores (``--workers 2``, the default); it
 resumes (``--resume``) from where a stopped one left off.
+
+Reduced runs take a subset of the spec's runs (the same runs, so the same
+keys: a reduced run's folder can be resumed into the full one): ``--seeds N``
+(the reference part's seeds 1..N, the harsh and no_ambient parts' 1..min(5,
+N)), ``--quick`` (``--seeds 2``), ``--only SECTION`` (repeatable: only these
+parts), ``--controllers continuous`` (the reference part's controllers). A
+reduced run prints the sections it ran, ``partial``, and ``pass: null``.
 """
 
 from __future__ import annotations
@@ -70,39 +78,77 @@ def _section(agg: dict, **bounds) -> dict:
     return {**agg, "bounds": b, "pass": all(b.values())}
 
 
+SECTIONS = ("reference", "harsh", "no_ambient", "worlds")
+
+
+def reduced(spec, *, only=None, controllers=None, seeds=None):
+    """The spec with only some of its runs (see the module docstring); the same runs keep their keys."""
+    from dataclasses import replace
+
+    parts = []
+    for p in spec.parts:
+        if only and p.name not in only:
+            continue
+        dims = dict(p.dimensions)
+        if p.name == "reference" and controllers:
+            dims["controller"] = tuple(c for c in dims["controller"] if c in controllers)
+        if seeds and p.name == "reference":
+            dims["seed"] = tuple(range(1, seeds + 1))
+        elif seeds and p.name in ("harsh", "no_ambient"):
+            dims["seed"] = tuple(range(1, min(5, seeds) + 1))
+        parts.append(replace(p, dimensions=dims))
+    union: dict = {}
+    for p in parts:
+        for k, vals in p.dimensions.items():
+            union[k] = tuple(dict.fromkeys(union.get(k, ()) + vals))
+    return replace(spec, parts=tuple(parts), dimensions=union)
+
+
 def check(table: dict) -> dict:
-    """Issue 6's bounds on a tracking campaign's report table."""
+    """Issue 6's bounds on a tracking campaign's report table (the sections it has)."""
     parts = table["parts"]
-    ref = parts["reference"]["by_controller"]
-    cont, step = ref["continuous"], ref["stepwise"]
+    out: dict = {}
+    if "reference" in parts:
+        out["reference"] = _reference(parts["reference"]["by_controller"])
+    if "harsh" in parts:
+        out["harsh"] = _section(parts["harsh"]["by_controller"]["continuous"], pos_max=HARSH_POS_MAX_MM,
+                                with_rms=False, with_angle=False)
+    for name in ("no_ambient", "worlds"):
+        if name in parts:
+            out[name] = _section(parts[name]["by_controller"]["continuous"])
+    continuous = [agg for p in parts.values() for c, agg in p["by_controller"].items() if c == "continuous"]
+    worst_p95 = max((a["frame_ms_p95"]["max_over_runs"] for a in continuous
+                     if a["frame_ms_p95"]["max_over_runs"] is not None), default=None)
+    step = parts.get("reference", {}).get("by_controller", {}).get("stepwise")
+    out["frame_cost_ms"] = {"worst_run_p95": worst_p95, "bound_ms": FRAME_MS_MAX,
+                            "bound_on": "the worst run's own p95",
+                            "stepwise_worst_run_p95": step["frame_ms_p95"]["max_over_runs"] if step else None,
+                            "pass": _le(worst_p95, FRAME_MS_MAX)}
+    full = set(parts) == set(SECTIONS) and set(parts["reference"]["by_controller"]) == {"continuous", "stepwise"}
+    out["pass"] = all(v["pass"] for v in out.values()) if full else None
+    if not full:
+        out["partial"] = {"sections": list(parts), "reference_controllers":
+                          list(parts.get("reference", {}).get("by_controller", {}))}
+    return out
+
+
+def _reference(ref: dict) -> dict:
+    cont, step = ref.get("continuous"), ref.get("stepwise")
+    if cont is None:
+        return {"stepwise": step, "pass": None}
     ref_bounds = straight_bounds(cont)
     ref_bounds.update({
         "every_corner_passed": cont["corners"]["total"] > 0 and cont["corners"]["passed"] == cont["corners"]["total"],
-        f"time_ratio_le_{TIME_RATIO_MAX:.3f}": _le(cont.get("sim_time_ratio_to_stepwise"), TIME_RATIO_MAX),
         f"coverage_min_ge_{COVERAGE_MIN:g}": cont["coverage_fraction"]["min"] is not None
         and cont["coverage_fraction"]["min"] >= COVERAGE_MIN,
         "no_search_at_corners": cont["runs"] > 0 and cont["searches_at_corners"] == 0 and not cont["errors"],
     })
-    continuous = [agg for p in parts.values() for c, agg in p["by_controller"].items() if c == "continuous"]
-    worst_p95 = max((a["frame_ms_p95"]["max_over_runs"] for a in continuous
-                     if a["frame_ms_p95"]["max_over_runs"] is not None), default=None)
-    frame = {"worst_run_p95": worst_p95, "bound_ms": FRAME_MS_MAX, "bound_on": "the worst run's own p95",
-             "stepwise_worst_run_p95": step["frame_ms_p95"]["max_over_runs"], "pass": _le(worst_p95, FRAME_MS_MAX)}
-    worlds = parts["worlds"]["by_controller"]["continuous"]
-    out = {
-        "reference": {"continuous": cont, "stepwise": step,
-                      "time_ratio_continuous_over_stepwise": cont.get("sim_time_ratio_to_stepwise"),
-                      "time_ratio_per_seed_max": cont.get("sim_time_ratio_to_stepwise_worst_pair"),
-                      "bounds": ref_bounds, "pass": all(ref_bounds.values())},
-        "harsh": _section(parts["harsh"]["by_controller"]["continuous"], pos_max=HARSH_POS_MAX_MM, with_rms=False,
-                          with_angle=False),
-        "no_ambient": _section(parts["no_ambient"]["by_controller"]["continuous"]),
-        "worlds": _section(worlds),
-        "frame_cost_ms": frame,
-    }
-    out["pass"] = bool(out["reference"]["pass"] and out["harsh"]["pass"] and out["no_ambient"]["pass"]
-                       and out["worlds"]["pass"] and frame["pass"])
-    return out
+    if step is not None:
+        ref_bounds[f"time_ratio_le_{TIME_RATIO_MAX:.3f}"] = _le(cont.get("sim_time_ratio_to_stepwise"), TIME_RATIO_MAX)
+    return {"continuous": cont, "stepwise": step,
+            "time_ratio_continuous_over_stepwise": cont.get("sim_time_ratio_to_stepwise"),
+            "time_ratio_per_seed_max": cont.get("sim_time_ratio_to_stepwise_worst_pair"),
+            "bounds": ref_bounds, "pass": all(ref_bounds.values())}
 
 
 def main() -> None:
@@ -111,7 +157,17 @@ def main() -> None:
     ap.add_argument("--out", type=Path, default=None, help="the campaign's folder (default: a temporary one)")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--resume", action="store_true")
+    ap.add_argument("--seeds", type=int, default=None, help="the reference part's seeds 1..N (harsh, no_ambient: ..5)")
+    ap.add_argument("--quick", action="store_true", help="--seeds 2")
+    ap.add_argument("--only", action="append", choices=SECTIONS, default=None, help="only this part (repeatable)")
+    ap.add_argument("--controllers", default="continuous,stepwise",
+                    help="controllers of the reference part, comma-separated (default both)")
     args = ap.parse_args()
+    if args.workers < 1:
+        ap.error("--workers must be at least 1")
+    controllers = tuple(c for c in args.controllers.split(",") if c)
+    if not controllers or not set(controllers) <= {"continuous", "stepwise"}:
+        ap.error("--controllers takes continuous and/or stepwise")
 
     from seamtrack.campaign.engines import LocalPool
     from seamtrack.campaign.report import write_report
@@ -119,6 +175,8 @@ def main() -> None:
     from seamtrack.campaign.spec import load_spec
 
     spec = load_spec(args.spec)
+    if args.quick or args.seeds or args.only or controllers != ("continuous", "stepwise"):
+        spec = reduced(spec, only=args.only, controllers=controllers, seeds=2 if args.quick else args.seeds)
     load0 = os.getloadavg()[0]
     with tempfile.TemporaryDirectory() as tmp:
         out_dir = args.out or Path(tmp)

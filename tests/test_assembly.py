@@ -50,7 +50,7 @@ def test_a_partial_lap_ends_once_that_much_seam_is_done():
     out = run(RunSpec(world="straight", controller="stepwise", seed=1, max_seam_mm=limit, max_time_s=60,
                       write_folder=False, record=False, write_log=False))
     assert out.result.ended == "limit" and out.result.reason.startswith("partial lap")
-    s = [r.truth[0].x for r in out.result.records]  # the straight seam runs along +x from x = 0
+    s = [r.truth.pose.x for r in out.result.records]  # the straight seam runs along +x from x = 0
     done = s[-1] - s[0]
     # at least the limit; less than the limit plus the last step (a 50 mm sample and the
     # sideways/turn adjustment around it, which moves O along the seam by far less than a step)

@@ -230,7 +230,7 @@ def seam_progress_limit(world, limit_mm: float) -> Callable:
     def until(rec) -> str:
         if rec.truth is None:
             return ""
-        pose = rec.truth[0]
+        pose = rec.truth.pose
         f = world.seam_field(np.array([pose.x], np.float32), np.array([pose.y], np.float32))
         k, s = int(f.seam[0]), float(f.s[0])
         if k < 0:

@@ -70,11 +70,11 @@ def figures_of(result, world, b_mm: float) -> dict:
     at_corners = 0
     for r in result.records:
         if r.decision.search and r.truth is not None and corners:
-            xy = np.asarray(r.truth[0].xy, float)
+            xy = np.asarray(r.truth.pose.xy, float)
             if min(float(np.hypot(*(xy - c))) for c in corners) <= CORNER_RADIUS_MM:
                 at_corners += 1
     last = next((r for r in reversed(result.records) if r.truth is not None), None)
-    final = evaluate_pose(world, last.truth[0], b_mm) if last is not None and world is not None else None
+    final = evaluate_pose(world, last.truth.pose, b_mm) if last is not None and world is not None else None
     on = final is not None and final.seam >= 0
     return {"frame_ms_p50": float(np.percentile(frame_ms, 50)) if frame_ms else None,
             "frame_ms_p95": float(np.percentile(frame_ms, 95)) if frame_ms else None,
