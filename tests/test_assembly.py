@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import itertools
 import math
 
 import numpy as np
@@ -22,7 +23,8 @@ def _rows(path):
 
 
 def test_the_same_spec_gives_the_same_images_csv(tmp_path):
-    spec = dict(world="straight", controller="stepwise", seed=4, max_images=4, record=False, write_log=False)
+    spec = {"world": "straight", "controller": "stepwise", "seed": 4, "max_images": 4, "record": False,
+            "write_log": False}
     a = run(RunSpec(**spec, out_dir=tmp_path / "a"))
     b = run(RunSpec(**spec, out_dir=tmp_path / "b"))
     assert _rows(tmp_path / "a" / "images.csv") == _rows(tmp_path / "b" / "images.csv")
@@ -55,7 +57,7 @@ def test_a_partial_lap_ends_once_that_much_seam_is_done():
     # at least the limit; less than the limit plus the last step (a 50 mm sample and the
     # sideways/turn adjustment around it, which moves O along the seam by far less than a step)
     assert limit <= done < limit + 60.0
-    assert all(b - a < limit for a, b in zip(s, s[1:]))
+    assert all(b - a < limit for a, b in itertools.pairwise(s))
 
 
 def test_a_bad_spec_is_a_one_line_setup_error():

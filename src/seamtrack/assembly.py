@@ -22,15 +22,29 @@ from __future__ import annotations
 
 import functools
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Callable
 
 from seamtrack.configfile import ConfigError
-from seamtrack.recording import Recording, RecordingError, default_log_every, sensor_text_of, start_recording
+from seamtrack.recording import (
+    Recording,
+    RecordingError,
+    default_log_every,
+    sensor_text_of,
+    start_recording,
+)
 
-__all__ = ["RunSpec", "RunOutcome", "RunSetupError", "run", "make_controller", "declared_edge_break",
-           "CONTROLLERS", "NOISE_PROFILES"]
+__all__ = [
+    "CONTROLLERS",
+    "NOISE_PROFILES",
+    "RunOutcome",
+    "RunSetupError",
+    "RunSpec",
+    "declared_edge_break",
+    "make_controller",
+    "run",
+]
 
 CONTROLLERS = ("stepwise", "continuous")
 NOISE_PROFILES = ("ideal", "realistic", "harsh")

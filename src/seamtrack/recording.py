@@ -20,8 +20,14 @@ from pathlib import Path
 from seamtrack import __version__
 from seamtrack.configfile import ConfigError
 
-__all__ = ["Recording", "RecordingError", "start_recording", "sensor_text_of", "default_log_every",
-           "load_tolerances_or_raise"]
+__all__ = [
+    "Recording",
+    "RecordingError",
+    "default_log_every",
+    "load_tolerances_or_raise",
+    "sensor_text_of",
+    "start_recording",
+]
 
 
 class RecordingError(Exception):

@@ -8,6 +8,12 @@ run's line to ``DIR/manifest.jsonl`` as it finishes; :func:`write_report`
 turns the manifest into the report (HTML page and JSON table).
 """
 
-from seamtrack.campaign.spec import CampaignSpec, SpecError, load_spec, parse_spec, run_key
+from seamtrack.campaign.spec import (
+    CampaignSpec,
+    SpecError,
+    load_spec,
+    parse_spec,
+    run_key,
+)
 
 __all__ = ["CampaignSpec", "SpecError", "load_spec", "parse_spec", "run_key"]

@@ -16,13 +16,13 @@ from __future__ import annotations
 import os
 import signal
 import time
+from collections.abc import Iterator
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from pathlib import Path
-from typing import Iterator
 
 from seamtrack.campaign.execute import execute, init_worker
 
-__all__ = ["LocalPool", "RayEngine", "default_workers", "EngineError"]
+__all__ = ["EngineError", "LocalPool", "RayEngine", "default_workers"]
 
 
 class EngineError(Exception):
@@ -47,7 +47,7 @@ def _pool_worker_init() -> None:
 
 
 def _warm(_: object = None) -> int:
-    import seamtrack.assembly  # noqa: F401 - the package imported once per worker, before the clock runs
+    import seamtrack.assembly
     import seamtrack.vision.measure  # noqa: F401
 
     return os.getpid()

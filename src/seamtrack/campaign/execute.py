@@ -21,7 +21,7 @@ import numpy as np
 
 from seamtrack.campaign.spec import run_key
 
-__all__ = ["Interrupted", "run_spec_of", "execute", "figures_of", "init_worker"]
+__all__ = ["Interrupted", "execute", "figures_of", "init_worker", "run_spec_of"]
 
 CORNER_RADIUS_MM = 100.0  # a search image "at a corner": O within this of a sharp corner (as bench_tracking)
 
@@ -99,7 +99,7 @@ def execute(params: dict, base_dir: str | Path) -> dict:
         line["figures"] = figures_of(outcome.result, outcome.world, outcome.head.image_centre_x_mm)
     except KeyboardInterrupt:
         raise Interrupted("stopped by the operator") from None
-    except (RunSetupError, Exception) as exc:  # noqa: BLE001 - one broken run must not hide the others
+    except (RunSetupError, Exception) as exc:
         if isinstance(exc, Interrupted):
             raise
         line["error"] = f"{type(exc).__name__}: {exc}"

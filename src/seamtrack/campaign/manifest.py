@@ -10,6 +10,7 @@ next append cuts away.
 from __future__ import annotations
 
 import json
+import math
 import os
 from pathlib import Path
 
@@ -33,7 +34,7 @@ def read_manifest(path: Path) -> list[dict]:
 def _finite(obj):
     """JSON has no NaN or infinity: they are written as null."""
     if isinstance(obj, float):
-        return obj if obj == obj and obj not in (float("inf"), float("-inf")) else None
+        return obj if math.isfinite(obj) else None
     if isinstance(obj, dict):
         return {k: _finite(v) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import base64
 import datetime as _dt
+import itertools
 import json
 import math
 from collections import defaultdict
@@ -29,7 +30,7 @@ import numpy as np
 from seamtrack.campaign.manifest import read_manifest
 from seamtrack.campaign.spec import CampaignSpec, run_key
 
-__all__ = ["judge", "campaign_table", "write_report", "campaign_lines", "aggregate"]
+__all__ = ["aggregate", "campaign_lines", "campaign_table", "judge", "write_report"]
 
 _ENDED_OK = ("finished",)
 
@@ -307,7 +308,7 @@ def _edges(v) -> list[float]:
     v = list(map(float, v))
     if len(v) == 1:
         return [v[0] - 0.5, v[0] + 0.5]
-    mids = [(a + b) / 2 for a, b in zip(v, v[1:])]
+    mids = [(a + b) / 2 for a, b in itertools.pairwise(v)]
     return [v[0] - (mids[0] - v[0])] + mids + [v[-1] + (v[-1] - mids[-1])]
 
 
@@ -377,7 +378,7 @@ def write_report(spec: CampaignSpec, out_dir: Path) -> dict:
     env.filters["pct"] = lambda v: "–" if v is None else f"{100 * v:.1f} %"
     html = env.get_template("report.html.j2").render(
         t=table, pictures=[(title, _png_data(p)) for title, p in pictures], spec_text=spec.text,
-        version=__version__, generated=_dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"))
+        version=__version__, generated=_dt.datetime.now(_dt.UTC).strftime("%Y-%m-%d %H:%M UTC"))
     tmp = out_dir / ".report.html.tmp"
     tmp.write_text(html, encoding="utf-8")
     tmp.replace(out_dir / "report.html")

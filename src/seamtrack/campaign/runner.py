@@ -5,16 +5,16 @@ from __future__ import annotations
 import os
 import signal
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 
 from seamtrack.campaign.manifest import Manifest, read_manifest
 from seamtrack.campaign.spec import CampaignSpec, run_key
 
-__all__ = ["CampaignError", "CampaignRun", "run_campaign", "plan"]
+__all__ = ["CampaignError", "CampaignRun", "plan", "run_campaign"]
 
 
 class CampaignError(Exception):

@@ -34,8 +34,17 @@ from typing import Any
 import numpy as np
 from pydantic import BaseModel, ConfigDict, ValidationError, field_validator
 
-__all__ = ["SpecError", "CampaignSpec", "Part", "SuccessCriteria", "Uniform", "load_spec", "parse_spec", "run_key",
-           "DIMENSIONS"]
+__all__ = [
+    "DIMENSIONS",
+    "CampaignSpec",
+    "Part",
+    "SpecError",
+    "SuccessCriteria",
+    "Uniform",
+    "load_spec",
+    "parse_spec",
+    "run_key",
+]
 
 MAX_RUNS = 1_000_000  # a product beyond this is a typo, not a campaign
 
@@ -103,15 +112,13 @@ def _values(v: Any, kind: str) -> tuple:
         if n > MAX_RUNS:
             raise ValueError(f"the range from {a:g} to {b:g} step {step:g} has {n} values")
         vals = [a + i * step for i in range(n)]
-        return tuple(int(round(x)) for x in vals) if kind == "int" else tuple(round(float(x), 9) for x in vals)
+        return tuple(round(x) for x in vals) if kind == "int" else tuple(round(float(x), 9) for x in vals)
     items = v if isinstance(v, list) else [v]
     if not items:
         raise ValueError("empty: give at least one value")
     out = []
     for x in items:
-        if kind == "str" and isinstance(x, str) and x:
-            out.append(x)
-        elif kind == "bool" and isinstance(x, bool):
+        if kind == "str" and isinstance(x, str) and x or kind == "bool" and isinstance(x, bool):
             out.append(x)
         elif kind == "int" and isinstance(x, int) and not isinstance(x, bool):
             out.append(int(x))
@@ -260,7 +267,7 @@ def _key_path(loc: tuple) -> str:
 
 def _one_line(exc: ValidationError, data: dict) -> str:
     # a misspelt key is both unknown and missing: the unknown one is the news
-    err = sorted(exc.errors(), key=lambda e: e["type"] != "extra_forbidden")[0]
+    err = min(exc.errors(), key=lambda e: e["type"] != "extra_forbidden")
     loc = list(err["loc"])
     if len(loc) > 1 and loc[0] == "part" and isinstance(loc[1], int):  # a part by its name, not its index
         parts = data.get("part") if isinstance(data.get("part"), list) else []
