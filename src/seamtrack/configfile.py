@@ -13,7 +13,7 @@ import tomllib
 from pathlib import Path
 from typing import Any
 
-__all__ = ["ConfigError", "Section", "load_toml"]
+__all__ = ["ConfigError", "Section", "load_toml", "read_text"]
 
 
 class ConfigError(ValueError):
@@ -25,17 +25,23 @@ def load_toml(path: str | Path, *, text: str | None = None) -> "Section":
     p = Path(path)
     label = p.name
     if text is None:
-        try:
-            text = p.read_text(encoding="utf-8")
-        except FileNotFoundError:
-            raise ConfigError(f"{p}: no such file") from None
-        except (OSError, UnicodeDecodeError) as exc:
-            raise ConfigError(f"{p}: cannot be read ({exc.__class__.__name__}: {exc})") from None
+        text = read_text(p)
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{label}: not valid TOML ({exc})") from None
     return Section(data, label, "")
+
+
+def read_text(path: str | Path) -> str:
+    """A configuration file's text (UTF-8); ConfigError naming the file when it cannot be read."""
+    p = Path(path)
+    try:
+        return p.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise ConfigError(f"{p}: no such file") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"{p}: cannot be read ({exc.__class__.__name__}: {exc})") from None
 
 
 class Section:

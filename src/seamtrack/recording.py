@@ -25,6 +25,7 @@ __all__ = [
     "RecordingError",
     "default_log_every",
     "load_tolerances_or_raise",
+    "results_db_path",
     "sensor_text_of",
     "start_recording",
 ]
@@ -34,7 +35,8 @@ class RecordingError(Exception):
     """The run cannot be recorded as asked (one line, for the user)."""
 
 
-def _db(path: Path | None) -> Path:
+def results_db_path(path: Path | None) -> Path:
+    """The results database a run records into: ``path``, or the default (./seamtrack.db, $SEAMTRACK_DB)."""
     from seamtrack.records.store import default_db_path
 
     return path if path is not None else default_db_path()
@@ -192,7 +194,7 @@ def start_recording(*, db_path: Path | None, record: bool, tolerances_path, mcap
     tol = load_tolerances_or_raise(tolerances_path)
     store = recorder = None
     run_id = None
-    db = _db(db_path)
+    db = results_db_path(db_path)
     polylines = _seam_polylines(world) if world is not None else None
     if record:
         try:

@@ -468,11 +468,11 @@ def parse_spec(text: str, *, label: str = "spec", base_dir: Path = Path(".")) ->
 
 def load_spec(path: str | Path) -> CampaignSpec:
     """Read and check a campaign spec file."""
+    from seamtrack.configfile import ConfigError, read_text
+
     p = Path(path)
     try:
-        text = p.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise SpecError(f"{p}: no such file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise SpecError(f"{p}: cannot be read ({exc})") from None
+        text = read_text(p)
+    except ConfigError as exc:
+        raise SpecError(str(exc)) from None
     return parse_spec(text, label=p.name, base_dir=p.resolve().parent)

@@ -18,6 +18,7 @@ import click
 
 from seamtrack.cli import CliError, main
 from seamtrack.configfile import ConfigError
+from seamtrack.recording import results_db_path
 
 __all__ = ["db_option", "tolerances_option", "recording_options"]
 
@@ -30,12 +31,6 @@ def db_option(f):
 def tolerances_option(f):
     return click.option("--tolerances", "tolerances_path", default=None, type=click.Path(dir_okay=False),
                         help="Tolerances file (TOML; default gap 0.5–1.5 mm, |flush| ≤ 0.3 mm).")(f)
-
-
-def _db(path: Path | None) -> Path:
-    from seamtrack.records.store import default_db_path
-
-    return path if path is not None else default_db_path()
 
 
 def load_tolerances_or_fail(path):
@@ -51,7 +46,7 @@ def _open(path: Path | None, *, create: bool = False):
     from seamtrack.records.store import Store, StoreError
 
     try:
-        return Store(_db(path), create=create)
+        return Store(results_db_path(path), create=create)
     except StoreError as exc:
         raise CliError(str(exc)) from None
 
