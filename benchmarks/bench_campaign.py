@@ -13,6 +13,10 @@ stopped after ``--images`` images) two ways, on one core each:
 ``overhead_pct`` = (campaign wall − engine start-up − bare wall) / bare wall
 — the target is at most 5 % on at least 50 runs; the engine's start-up (the
 pool's processes up and the package imported in them) is reported apart.
+``in_campaign_overhead_pct`` measures the same within the campaign's own
+pass, immune to the machine's drift between passes: (campaign wall − engine
+start-up − the sum of each run's time inside ``assembly.run``, as the worker
+timed it) over that sum — what the campaign adds around the runs.
 ``cpu_overhead_pct`` compares CPU time (this process and its children), which
 other work on a shared machine disturbs less than wall time. Timing on a
 loaded machine is noisy: ``load_avg_1min`` says what else was running, and
@@ -54,6 +58,7 @@ def main() -> None:
 
     from seamtrack.campaign.engines import LocalPool
     from seamtrack.campaign.execute import init_worker
+    from seamtrack.campaign.manifest import read_manifest
     from seamtrack.campaign.runner import run_campaign
     from seamtrack.campaign.spec import parse_spec
 
@@ -70,6 +75,7 @@ def main() -> None:
         t0, c0 = time.perf_counter(), _cpu_s()
         status = run_campaign(spec, Path(d) / "c", lambda: LocalPool(1))
         camp = {"wall_s": time.perf_counter() - t0, "cpu_s": _cpu_s() - c0}
+        in_run = sum(ln["run_s"] for ln in read_manifest(Path(d) / "c" / "manifest.jsonl"))
         after = bare(runs, Path(d))
     start = status.engine["start_s"]
     bare_wall = min(before["wall_s"], after["wall_s"])
@@ -83,8 +89,9 @@ def main() -> None:
                  "before_cpu_s": round(before["cpu_s"], 2), "after_cpu_s": round(after["cpu_s"], 2)},
         "campaign": {"wall_s": round(camp["wall_s"], 2), "cpu_s": round(camp["cpu_s"], 2),
                      "engine_start_s": start, "errors": status.errors,
-                     "runs_own_wall_s": round(status.run_wall_s, 2)},
+                     "runs_own_wall_s": round(status.run_wall_s, 2), "runs_in_assembly_run_s": round(in_run, 2)},
         "overhead_pct": round(100.0 * (camp["wall_s"] - start - bare_wall) / bare_wall, 2),
+        "in_campaign_overhead_pct": round(100.0 * (camp["wall_s"] - start - in_run) / in_run, 2),
         "cpu_overhead_pct": round(100.0 * (camp["cpu_s"] - bare_cpu) / bare_cpu, 2),
         "target_overhead_pct": 5.0,
         "timing": "wall and CPU on a shared machine: noisy; best of the bare runs before and after",

@@ -92,7 +92,9 @@ def execute(params: dict, base_dir: str | Path) -> dict:
     line = {"key": run_key(params), "params": params}
     try:
         spec = run_spec_of(params, base_dir)
+        t_run = time.perf_counter()
         outcome = run(spec)
+        line["run_s"] = round(time.perf_counter() - t_run, 4)  # the run itself, as a bare call would time it
         if outcome.result.ended == "interrupted":
             raise Interrupted(outcome.result.reason)
         line["summary"] = outcome.summary_json()
