@@ -67,3 +67,25 @@ def test_a_bad_spec_is_a_one_line_setup_error():
         run(RunSpec(world="nowhere", write_folder=False, record=False, write_log=False))
     with pytest.raises(RunSetupError, match="max_seam_mm"):
         RunSpec(camera="folder:x", base="serial:/dev/null", max_seam_mm=10)
+
+
+def test_seam_progress_counts_along_the_seam_and_back_and_round_a_closed_one():
+    from seamtrack.evaluate import SeamProgress, acquired_at
+    from seamtrack.geometry import Pose2
+
+    straight = load_world("straight")  # one seam along +x from (0, 0) to (2000, 0)
+    p = SeamProgress(straight)
+    for x in (100.0, 150.0, 130.0, 400.0):
+        p.update(Pose2(x, 20.0, 0.0))
+    assert p.mm == pytest.approx(300.0, abs=1e-3)  # +50 -20 +270: back counts back, the offset does not count
+    # O 20 mm off is not on the seam; 3 mm off and 2 degrees askew is
+    poses = [Pose2(100.0, 20.0, 0.0), Pose2(160.0, 3.0, math.radians(2.0))]
+    assert acquired_at(straight, poses, 70.0) == pytest.approx(60.0, abs=1e-3)
+    assert acquired_at(straight, poses[:1], 70.0) is None
+    loop = load_world("paper-sawtooth")  # closed: passing the start point goes on counting
+    seam = loop.seams[0]
+    q = SeamProgress(loop)
+    for s in (seam.length - 30.0, seam.length - 5.0, 20.0):
+        xy = seam.point_at(s)
+        q.update(Pose2(float(xy[0]), float(xy[1]), 0.0))
+    assert q.mm == pytest.approx(50.0, abs=1e-2)

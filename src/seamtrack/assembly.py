@@ -229,34 +229,18 @@ def _start_pose(spec: RunSpec, world):
 
 
 def seam_progress_limit(world, limit_mm: float) -> Callable:
-    """``until`` for the mission: ends the run once O has truly advanced ``limit_mm`` along the seam.
+    """``until`` for the mission: ends the run once O has truly advanced ``limit_mm`` along the seam
+    (evaluate.SeamProgress). Simulation only: it reads the truth the observer recorded, which the
+    controller never sees."""
+    from seamtrack.evaluate import SeamProgress
 
-    Progress is summed image to image from O's arc position on its nearest seam (wrapped on a
-    closed seam, so going round the start point counts on; moving back counts back); an image
-    whose O is near no seam, or on another seam than the last, adds nothing. Simulation only: it
-    reads the truth the observer recorded, which the controller never sees.
-    """
-    import numpy as np
-
-    last: dict = {}
-    total = [0.0]
+    progress = SeamProgress(world)
 
     def until(rec) -> str:
         if rec.truth is None:
             return ""
-        pose = rec.truth.pose
-        f = world.seam_field(np.array([pose.x], np.float32), np.array([pose.y], np.float32))
-        k, s = int(f.seam[0]), float(f.s[0])
-        if k < 0:
-            return ""
-        if last.get("k") == k:
-            ds = s - last["s"]
-            seam = world.seams[k]
-            if seam.closed:
-                ds = math.remainder(ds, seam.length)
-            total[0] += ds
-        last.update(k=k, s=s)
-        return f"partial lap: {limit_mm:g} mm of seam followed" if total[0] >= limit_mm else ""
+        done = progress.update(rec.truth.pose)
+        return f"partial lap: {limit_mm:g} mm of seam followed" if done >= limit_mm else ""
 
     return until
 

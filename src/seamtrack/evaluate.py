@@ -20,8 +20,18 @@ import numpy as np
 from seamtrack.geometry import Pose2, wrap_angle
 from seamtrack.sim.world import Segment, World
 
-__all__ = ["ImageEval", "evaluate_pose", "following", "coverage", "corners_passed", "stats", "STRAIGHT_END_MM",
-           "STRAIGHT_HEADING"]
+__all__ = [
+    "STRAIGHT_END_MM",
+    "STRAIGHT_HEADING",
+    "ImageEval",
+    "SeamProgress",
+    "acquired_at",
+    "corners_passed",
+    "coverage",
+    "evaluate_pose",
+    "following",
+    "stats",
+]
 
 STRAIGHT_END_MM = 100.0
 STRAIGHT_HEADING = math.radians(30.0)
@@ -80,6 +90,45 @@ def evaluate_pose(world: World, pose: Pose2, b_mm: float) -> ImageEval:
     straight = (s_leg - lo >= STRAIGHT_END_MM and hi - s_leg >= STRAIGHT_END_MM and on_segment
                 and abs(angle_error) <= STRAIGHT_HEADING)
     return ImageEval(k, leg, s, abs(d_c), abs(d_o), angle_error, bool(straight))
+
+
+class SeamProgress:
+    """How far O has truly advanced along the seam, pose after pose.
+
+    Summed step to step from O's arc position on its nearest seam (wrapped on
+    a closed seam, so going round the start point counts on; moving back
+    counts back); a pose near no seam, or on another seam than the last, adds
+    nothing.
+    """
+
+    def __init__(self, world: World) -> None:
+        self.world = world
+        self.mm = 0.0
+        self._last: tuple[int, float] | None = None
+
+    def update(self, pose: Pose2) -> float:
+        f = self.world.seam_field(np.array([pose.x], np.float32), np.array([pose.y], np.float32))
+        k, s = int(f.seam[0]), float(f.s[0])
+        if k >= 0:
+            if self._last is not None and self._last[0] == k:
+                ds = s - self._last[1]
+                seam = self.world.seams[k]
+                self.mm += math.remainder(ds, seam.length) if seam.closed else ds
+            self._last = (k, s)
+        return self.mm
+
+
+def acquired_at(world: World, poses, b_mm: float) -> float | None:
+    """The seam progress (mm, SeamProgress) at the first pose with O on the seam — within
+    ON_SEAM_MM of it and heading within ON_SEAM_HEADING of its direction, the rule that ends the
+    approach — or None if O never got there."""
+    progress = SeamProgress(world)
+    for pose in poses:
+        done = progress.update(pose)
+        e = evaluate_pose(world, pose, b_mm)
+        if e.seam >= 0 and e.position_error_at_o_mm <= ON_SEAM_MM and abs(e.angle_error) <= ON_SEAM_HEADING:
+            return done
+    return None
 
 
 def following(evals: list[ImageEval]) -> list[bool]:

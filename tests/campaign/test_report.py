@@ -75,3 +75,17 @@ def test_the_page_is_self_contained_and_the_table_is_json(tmp_path):
     assert "data:image/png;base64," in html  # the envelope picture inlined
     assert "src=\"http" not in html and "href=\"http" not in html  # nothing fetched from elsewhere
     assert (tmp_path / "envelope-start.png").stat().st_size > 1000
+
+
+def test_the_start_envelope_judges_when_o_came_onto_the_seam():
+    spec = parse_spec(ENVELOPE.replace("final_position_error_max_mm = 5.0", "acquire_within_mm = 80"))
+    p = spec.runs()[0]
+
+    def at(mm):
+        line = _line(p)
+        line["figures"]["acquired_at_mm"] = mm
+        return line
+
+    assert judge(at(30.0), spec) == (True, "")
+    assert judge(at(95.0), spec) == (False, "on the seam too late")
+    assert judge(at(None), spec) == (False, "never on the seam")

@@ -61,8 +61,9 @@ def run_spec_of(params: dict, base_dir: Path):
 
 def figures_of(result, world, b_mm: float) -> dict:
     """What a campaign wants of a run beyond its summary: per-frame cost, searches at corners, and
-    where the run left the robot (the last image's true errors: at the image centre, at O, heading)."""
-    from seamtrack.evaluate import evaluate_pose
+    where the run left the robot (the last image's true errors: at the image centre, at O, heading),
+    and where it first had O on the seam (evaluate.acquired_at)."""
+    from seamtrack.evaluate import acquired_at, evaluate_pose
 
     frame_ms = [r.vision_ms + r.control_ms for r in result.records
                 if math.isfinite(r.vision_ms) and math.isfinite(r.control_ms)]
@@ -76,12 +77,16 @@ def figures_of(result, world, b_mm: float) -> dict:
     last = next((r for r in reversed(result.records) if r.truth is not None), None)
     final = evaluate_pose(world, last.truth.pose, b_mm) if last is not None and world is not None else None
     on = final is not None and final.seam >= 0
+    poses = [r.truth.pose for r in result.records if r.truth is not None]
+    acquired = acquired_at(world, poses, b_mm) if world is not None and poses else None
     return {"frame_ms_p50": float(np.percentile(frame_ms, 50)) if frame_ms else None,
             "frame_ms_p95": float(np.percentile(frame_ms, 95)) if frame_ms else None,
             "searches_at_corners": at_corners,
             "final_position_error_mm": final.position_error_mm if on else None,
             "final_position_error_at_o_mm": final.position_error_at_o_mm if on else None,
-            "final_angle_error_deg": abs(math.degrees(final.angle_error)) if on else None}
+            "final_angle_error_deg": abs(math.degrees(final.angle_error)) if on else None,
+            # how far along the seam O had come when it was first on it (None: never)
+            "acquired_at_mm": acquired}
 
 
 def execute(params: dict, base_dir: str | Path) -> dict:

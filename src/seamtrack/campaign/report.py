@@ -64,6 +64,9 @@ def judge(line: dict, spec: CampaignSpec, criteria=None) -> tuple[bool, str]:
         return False, "off the seam at the end"
     if crit.final_angle_error_max_deg is not None and (fang is None or fang > crit.final_angle_error_max_deg):
         return False, "askew at the end"
+    acq = fig.get("acquired_at_mm")
+    if crit.acquire_within_mm is not None and (acq is None or acq > crit.acquire_within_mm):
+        return False, "never on the seam" if acq is None else "on the seam too late"
     cov = (s.get("coverage") or {}).get("fraction")
     if crit.coverage_min is not None and (cov is None or cov < crit.coverage_min):
         return False, "coverage"

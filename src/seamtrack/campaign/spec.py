@@ -215,7 +215,9 @@ class SuccessCriteria(BaseModel):
     images past the approach, as evaluate.following judges it; a run without
     any fails them), the coverage, every corner passed, and where the run
     left the robot (``final_*``: the last image's true error at the image
-    centre and heading error — the start envelope's test).
+    centre and heading error), and ``acquire_within_mm``: O came onto the seam
+    (within 5 mm, heading within 5°: the rule that ends the approach) before
+    it had advanced this far along it — the start envelope's test.
     """
 
     model_config = ConfigDict(extra="forbid", frozen=True)
@@ -226,9 +228,10 @@ class SuccessCriteria(BaseModel):
     all_corners: bool = False
     final_position_error_max_mm: float | None = None
     final_angle_error_max_deg: float | None = None
+    acquire_within_mm: float | None = None
 
     @field_validator("position_error_max_mm", "angle_error_max_deg", "coverage_min", "final_position_error_max_mm",
-                     "final_angle_error_max_deg")
+                     "final_angle_error_max_deg", "acquire_within_mm")
     @classmethod
     def _positive(cls, v):
         if v is not None and not (math.isfinite(v) and v > 0):
