@@ -91,7 +91,8 @@ def figures_of(result, world, b_mm: float) -> dict:
 
 def execute(params: dict, base_dir: str | Path) -> dict:
     """Run one campaign run; its manifest line (``key``, ``params``, ``summary``, ``figures`` or ``error``)."""
-    from seamtrack.assembly import RunSetupError, run
+    from seamtrack.assembly import run
+
     base_dir = Path(base_dir)
     t0 = time.perf_counter()
     line = {"key": run_key(params), "params": params}
@@ -106,9 +107,9 @@ def execute(params: dict, base_dir: str | Path) -> dict:
         line["figures"] = figures_of(outcome.result, outcome.world, outcome.head.image_centre_x_mm)
     except KeyboardInterrupt:
         raise Interrupted("stopped by the operator") from None
-    except (RunSetupError, Exception) as exc:
-        if isinstance(exc, Interrupted):
-            raise
+    except Interrupted:
+        raise
+    except Exception as exc:  # noqa: BLE001 - one broken run must not hide the others
         line["error"] = f"{type(exc).__name__}: {exc}"
         line["traceback"] = traceback.format_exc(limit=6)
     line["wall_s"] = round(time.perf_counter() - t0, 3)
