@@ -84,6 +84,7 @@ class RunSpec:
     seed: int = 1
     link: str = "direct"
     camera: str = "sim"
+    skip_unreadable: bool = False  # a folder camera skips the image files it cannot read (counted in the summary)
     base: str = "sim"
     ambient: bool = True
     seam: str = "auto"  # auto | closed | open
@@ -272,7 +273,7 @@ def _open_hardware(spec: RunSpec, robot):
     if kind != "serial" or not device:
         raise RunSetupError(f"unknown base {spec.base!r}: expected sim or serial:DEVICE")
     try:
-        camera = open_camera_spec(spec.camera)
+        camera = open_camera_spec(spec.camera, skip_unreadable=spec.skip_unreadable)
     except CameraError as exc:
         raise RunSetupError(str(exc)) from None
     try:
@@ -372,6 +373,9 @@ def run(spec: RunSpec, *, on_image: Callable | None = None, on_live: Callable[[s
                    spec.seed if spec.simulated else None, head.image_centre_x_mm)
     summary = summarize(result, meta, world)
     summary["edge_break"] = str(edge_break)  # what the gaps were corrected for (wall to wall)
+    skipped = getattr(camera, "skipped", None)
+    if skipped is not None:  # a folder camera: the files it could not read and skipped
+        summary["camera_skipped"] = {"files": len(skipped), "first": [f"{f}: {why}" for f, why in skipped[:5]]}
     files: list[Path] = []
     if spec.write_folder:
         files = write_run_folder(out_dir, result, summary, world, head.image_centre_x_mm, start_pose=start)

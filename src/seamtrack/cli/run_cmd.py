@@ -8,7 +8,7 @@ from pathlib import Path
 
 import click
 
-from seamtrack.cli import EDGE_BREAK_HELP, CliError, EdgeBreakType, main
+from seamtrack.cli import EDGE_BREAK_HELP, SEED, CliError, EdgeBreakType, main
 from seamtrack.cli.runs_cmd import recording_options
 
 
@@ -54,10 +54,13 @@ class _Progress:
               help="Built-in world or world file (simulation).")
 @click.option("--controller", type=click.Choice(["stepwise", "continuous"]), default="stepwise", show_default=True)
 @click.option("--noise", type=click.Choice(["ideal", "realistic", "harsh"]), default="realistic", show_default=True)
-@click.option("--seed", type=int, default=1, show_default=True)
+@click.option("--seed", type=SEED, default=1, show_default=True)
 @click.option("--link", type=click.Choice(["direct", "serial"]), default="direct", show_default=True,
               help="serial: the simulated base behind a virtual MCU on a pseudo-terminal.")
 @click.option("--camera", "camera_spec", default="sim", show_default=True, help="sim, folder:DIR or opencv:SPEC")
+@click.option("--skip-unreadable", is_flag=True,
+              help="folder camera: skip image files it cannot read (counted in the summary) instead of "
+                   "stopping the run at the first.")
 @click.option("--base", "base_spec", default="sim", show_default=True, help="sim or serial:DEVICE")
 @click.option("--ambient/--no-ambient", default=True, show_default=True,
               help="Simulation: --no-ambient filters the ambient light out (stripes alone).")
@@ -71,7 +74,7 @@ class _Progress:
               help="The run's folder (default runs/WORLD-CONTROLLER-NOISE-sSEED).")
 @click.option("--json", "as_json", is_flag=True, help="Print the summary as one JSON object.")
 @recording_options
-def run_command(world_name, controller, noise, seed, link, camera_spec, base_spec, ambient, seam, edge_break,
+def run_command(world_name, controller, noise, seed, link, camera_spec, skip_unreadable, base_spec, ambient, seam, edge_break,
                 sensor_path, robot_path, out_dir, as_json, db_path, tolerances_path, record, write_log, log_every, mcap_path,
                 live, live_host, live_port) -> None:
     """Follow a seam and measure its gap and flush (default: the reference experiment in simulation)."""
@@ -83,7 +86,8 @@ def run_command(world_name, controller, noise, seed, link, camera_spec, base_spe
                        edge_break=None if edge_break is None else str(edge_break), sensor_path=sensor_path,
                        robot_path=robot_path, out_dir=out_dir, record=record, db_path=db_path,
                        tolerances_path=tolerances_path, write_log=write_log, mcap_path=mcap_path,
-                       log_every=log_every, live=(live_host, live_port) if live else None)
+                       log_every=log_every, live=(live_host, live_port) if live else None,
+                       skip_unreadable=skip_unreadable)
         label = f"{controller} on {world_name if spec.simulated else 'the robot'}"
         with _Progress(not as_json, label) as progress:
             outcome = run(spec, on_image=progress,
@@ -120,4 +124,8 @@ def _print_summary(s: dict, out_dir: Path) -> None:
                    f"{_fmt(s['flush_error_mm']['p95'], ' mm', 3)}")
     if s.get("corners"):
         click.echo(f"  corners passed {s['corners']['passed']} of {s['corners']['total']}")
+    if s.get("camera_skipped", {}).get("files"):
+        sk = s["camera_skipped"]
+        click.echo(f"  {sk['files']} unreadable image file{'s' if sk['files'] != 1 else ''} skipped "
+                   f"(--skip-unreadable), the first: {sk['first'][0]}")
     click.echo(f"  written to {out_dir}/")
