@@ -149,6 +149,7 @@ class RunOutcome:
     files: list[Path] = field(default_factory=list)
     world: object = None  # the simulated world (sim.World), None on the robot
     head: object = None  # the sensor head the vision measured with (sensor.SensorHead)
+    charts: bool = True  # the run folder's charts drawn (not after a stop request: finish quickly)
 
     def summary_json(self) -> dict:
         """The object ``seamtrack run --json`` prints: the summary and where the run was recorded."""
@@ -290,12 +291,15 @@ def default_out_dir(spec: RunSpec, world) -> Path:
     return Path("runs") / f"{tag}-{spec.controller}-{spec.noise if spec.simulated else 'hw'}-s{spec.seed}"
 
 
-def run(spec: RunSpec, *, on_image: Callable | None = None, on_live: Callable[[str], None] | None = None) -> RunOutcome:
+def run(spec: RunSpec, *, on_image: Callable | None = None, on_live: Callable[[str], None] | None = None,
+        stop=None) -> RunOutcome:
     """Assemble the run ``spec`` describes, run it to its end and summarise it.
 
     ``on_image(record)`` is called with every image record as it is made
     (after the recording has taken it), a progress display say; ``on_live``
-    is told the live server's address. Raises :class:`RunSetupError` before
+    is told the live server's address; ``stop`` is the run's stop switch
+    (seamtrack.stopping.StopSwitch: the signals the caller installed reach the
+    wheels through it, docs/stopping.md). Raises :class:`RunSetupError` before
     anything moves when the spec cannot be set up; a run that starts always
     ends with an outcome (a fault or Ctrl-C is how it ended, not an error).
     """
@@ -357,7 +361,7 @@ def run(spec: RunSpec, *, on_image: Callable | None = None, on_live: Callable[[s
             until = seam_progress_limit(world, spec.max_seam_mm) if spec.max_seam_mm and world is not None else None
             result = run_mission(camera, base, ctl, head, params=params, observer=observer, on_image=image,
                                  measure_fn=functools.partial(measure, edge_break=edge_break),
-                                 on_frame=recording.on_frame, until=until)
+                                 on_frame=recording.on_frame, stop=stop, until=until)
         except BaseException:
             recording.abort()
             raise
@@ -376,8 +380,12 @@ def run(spec: RunSpec, *, on_image: Callable | None = None, on_live: Callable[[s
     skipped = getattr(camera, "skipped", None)
     if skipped is not None:  # a folder camera: the files it could not read and skipped
         summary["camera_skipped"] = {"files": len(skipped), "first": [f"{f}: {why}" for f, why in skipped[:5]]}
+    warning = recording.finish(result, summary)  # the wheels are stopped: the run's row is ended first
+    # after a stop request, finish quickly: the summary and the table, not the charts
+    # (seamtrack report draws them from the database)
+    charts = not (stop is not None and stop.requested)
     files: list[Path] = []
     if spec.write_folder:
-        files = write_run_folder(out_dir, result, summary, world, head.image_centre_x_mm, start_pose=start)
-    warning = recording.finish(result, summary)
-    return RunOutcome(spec, result, summary, recording, out_dir, warning, files, world, head)
+        files = write_run_folder(out_dir, result, summary, world, head.image_centre_x_mm, start_pose=start,
+                                 charts=charts)
+    return RunOutcome(spec, result, summary, recording, out_dir, warning, files, world, head, charts)

@@ -13,6 +13,7 @@ from the runs' time.
 
 from __future__ import annotations
 
+import multiprocessing
 import os
 import signal
 import time
@@ -61,7 +62,9 @@ class LocalPool:
     def __init__(self, workers: int | None = None) -> None:
         self.workers = workers or default_workers()
         t0 = time.perf_counter()
-        self._pool = ProcessPoolExecutor(max_workers=self.workers, initializer=_pool_worker_init)
+        # forkserver, not fork: a process that has threads (Ray's, a live server's) must not be forked
+        self._pool = ProcessPoolExecutor(max_workers=self.workers, initializer=_pool_worker_init,
+                                         mp_context=multiprocessing.get_context("forkserver"))
         # every worker up and the package imported: the engine's start-up, apart from the runs
         list(self._pool.map(_warm, range(self.workers)))
         self.start_s = time.perf_counter() - t0

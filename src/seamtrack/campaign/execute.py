@@ -3,9 +3,10 @@
 This is what every engine ships to a worker; it returns plain data (the
 line), never the run's records. A run that raises is a line too, with the
 error, so that one broken run neither hides the others nor is retried for
-ever; a run stopped by Ctrl-C or SIGTERM is not a result and raises
-:class:`Interrupted` (the campaign does not record it; ``--resume`` runs it
-again).
+ever; a run the mission says was interrupted (Ctrl-C reached it) is not a
+result and raises :class:`Interrupted` (the campaign does not record it;
+``--resume`` runs it again). A KeyboardInterrupt outside the mission goes on
+up, as every one does outside the stop path.
 """
 
 from __future__ import annotations
@@ -105,8 +106,6 @@ def execute(params: dict, base_dir: str | Path) -> dict:
             raise Interrupted(outcome.result.reason)
         line["summary"] = outcome.summary_json()
         line["figures"] = figures_of(outcome.result, outcome.world, outcome.head.image_centre_x_mm)
-    except KeyboardInterrupt:
-        raise Interrupted("stopped by the operator") from None
     except Interrupted:
         raise
     except Exception as exc:  # noqa: BLE001 - one broken run must not hide the others

@@ -77,8 +77,17 @@ class _Progress:
 def run_command(world_name, controller, noise, seed, link, camera_spec, skip_unreadable, base_spec, ambient, seam, edge_break,
                 sensor_path, robot_path, out_dir, as_json, db_path, tolerances_path, record, write_log, log_every, mcap_path,
                 live, live_host, live_port) -> None:
-    """Follow a seam and measure its gap and flush (default: the reference experiment in simulation)."""
+    """Follow a seam and measure its gap and flush (default: the reference experiment in simulation).
+
+    Exit status: 0 completed and passed, 2 bad input, 3 inspection failed, 4 not completed,
+    5 fault, 128+n stopped by signal n (130 Ctrl-C, 143 SIGTERM); see docs/stopping.md."""
+    from seamtrack.stopping import StopSwitch, install_stop_signals
+
+    # First of all: from here on Ctrl-C, SIGTERM and SIGHUP stop the run cleanly (docs/stopping.md).
+    stop = StopSwitch()
+    click.get_current_context().call_on_close(install_stop_signals(stop))
     from seamtrack.assembly import RunSetupError, RunSpec, run
+    from seamtrack.exit_codes import run_exit_code
 
     try:
         spec = RunSpec(world=world_name, controller=controller, noise=noise, seed=seed, link=link,
@@ -90,18 +99,24 @@ def run_command(world_name, controller, noise, seed, link, camera_spec, skip_unr
                        skip_unreadable=skip_unreadable)
         label = f"{controller} on {world_name if spec.simulated else 'the robot'}"
         with _Progress(not as_json, label) as progress:
-            outcome = run(spec, on_image=progress,
+            outcome = run(spec, on_image=progress, stop=stop,
                           on_live=lambda url: click.echo(f"serving the run live on {url} (open it in Foxglove)",
                                                          err=True))
     except RunSetupError as exc:
         raise CliError(str(exc)) from None
+    result, verdict = outcome.result, outcome.recording.verdict
+    code = run_exit_code(result.ended, verdict, stop.signum if result.ended == "interrupted" else None)
     if as_json:
-        click.echo(json.dumps(outcome.summary_json()))
+        click.echo(json.dumps({**outcome.summary_json(), "verdict": verdict, "exit_code": code}))
     else:
         _print_summary(outcome.summary, outcome.out_dir)
         click.echo(outcome.recording.describe_line())
     if outcome.warning:
         click.echo(f"Warning: {outcome.warning}", err=True)
+    if not outcome.charts:
+        click.echo("Note: stopped on request: the charts were not drawn (seamtrack report draws them).", err=True)
+    if code:
+        click.get_current_context().exit(code)
 
 
 def _fmt(v, unit="", nd=2):

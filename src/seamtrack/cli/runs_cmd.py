@@ -53,11 +53,9 @@ def _open(path: Path | None, *, create: bool = False):
 
 # --- runs ----------------------------------------------------------------------------------------
 def _verdict_of(store, run: dict, tol=None) -> str:
-    from seamtrack.records.report import judge
-    from seamtrack.records.tolerances import Tolerances
+    from seamtrack.recording import verdict_of
 
-    tol = tol or Tolerances.from_json(run["tolerances"])
-    return judge(run, store.readings(run["id"]), tol)["verdict"]
+    return verdict_of(store, run, tol)
 
 
 @main.command("runs")

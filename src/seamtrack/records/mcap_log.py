@@ -163,7 +163,7 @@ class RunLog:
         self.ctx = fg.Context()
         self.writer = None
         self.server = None
-        self.error: BaseException | None = None
+        self.error: Exception | None = None
         self.counts: dict[str, int] = {}
         # the mission's thread logs a frame holding this lock; the flusher finishes the open
         # chunk holding it, so a chunk ends between frames, never inside one
@@ -240,14 +240,16 @@ class RunLog:
     # --- the mission's hook ---------------------------------------------------
     def on_frame(self, rec, frame) -> None:
         """Log one image and its record (``mission.run_mission(on_frame=...)``); a failure is kept
-        for :meth:`close` to raise, and the log stops there: it must never stop the mission."""
+        for :meth:`close` to raise, and the log stops there: it must never stop the mission.
+        Only errors are kept: a KeyboardInterrupt or SystemExit goes on to the mission's
+        stop path (docs/stopping.md), never swallowed here."""
         if self.error is not None:
             return
         try:
             with self._lock:
                 self._log_image(rec, frame.image)
                 self._dirty = True
-        except BaseException as exc:  # noqa: BLE001 - the log must never stop the mission
+        except Exception as exc:  # noqa: BLE001 - a failing log must never stop the mission
             self.error = exc
 
     def close(self) -> None:
