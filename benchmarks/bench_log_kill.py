@@ -38,30 +38,29 @@ import textwrap
 import time
 from pathlib import Path
 
-ROOT = Path(__file__).parents[1]
-sys.path.insert(0, str(ROOT / "src"))
+from seamtrack.records.mcap_log import CHUNK_BYTES, FLUSH_EVERY_S
+from seamtrack.records.mcap_read import LogFile
 
-from seamtrack.records.mcap_log import CHUNK_BYTES, FLUSH_EVERY_S  # noqa: E402
-from seamtrack.records.mcap_read import LogFile  # noqa: E402
+ROOT = Path(__file__).parents[1]
 
 _CHILD = textwrap.dedent("""
-    import sys, time
+    import time
     from pathlib import Path
-    sys.path.insert(0, {tests!r})
-    import conftest
-    from seamtrack.cli import runs_cmd
+    from seamtrack import recording
+    from seamtrack.assembly import RunSpec, run
 
-    real = runs_cmd.Recording.on_frame
+    real = recording.Recording.on_frame
 
     def on_frame(self, rec, frame):
         real(self, rec, frame)
         print(rec.index, time.monotonic(), flush=True)
 
-    runs_cmd.Recording.on_frame = on_frame
-    if {log_every!r} is not None:  # frames logged without their image: chunks fill slowly
-        real_start = runs_cmd.start_recording
-        runs_cmd.start_recording = lambda **kw: real_start(**{{**kw, "log_every": {log_every!r}}})
-    conftest.record_short_run(Path({tmp!r}), images=20000, log=True, controller={controller!r})
+    recording.Recording.on_frame = on_frame
+    tmp = Path({tmp!r})
+    # the recording path of `seamtrack run` (database and log); log_every None: its default, else
+    # frames logged without their image (chunks fill slowly)
+    run(RunSpec(world="paper-sawtooth", controller={controller!r}, noise="realistic", seed=1, max_images=20000,
+                write_folder=False, db_path=tmp / "runs.db", mcap_path=tmp / "run.mcap", log_every={log_every!r}))
 """)
 
 
@@ -87,8 +86,7 @@ def _frames_on_disk(path: Path) -> list[int]:
 def one_kill(case: str, delay_s: float, tmp: Path) -> dict:
     controller, log_every = CASES[case]
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT / "src"), os.environ.get("PYTHONPATH", "")])}
-    code = _CHILD.format(tests=str(ROOT / "tests" / "records"), tmp=str(tmp), controller=controller,
-                         log_every=log_every)
+    code = _CHILD.format(tmp=str(tmp), controller=controller, log_every=log_every)
     child = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
                              text=True, env=env)
     logged: list[tuple[int, float]] = []

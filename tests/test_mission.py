@@ -54,9 +54,9 @@ import math
 import pytest
 from click.testing import CliRunner
 
+from seamtrack.assembly import make_controller
 from seamtrack.camera import CameraError
 from seamtrack.cli import main
-from seamtrack.cli.run_cmd import _controller
 from seamtrack.messages import Decision, Drive, Move
 from seamtrack.mission import MissionParams, run_mission
 from seamtrack.robot.config import load_robot_config
@@ -74,7 +74,7 @@ SHORT = MissionParams(max_images=6)
 
 def _mission(link: str, noise: str, seed: int, params: MissionParams = SHORT):
     with build_sim_rig(WORLD, HEAD, ROBOT, noise=noise, seed=seed, link=link) as rig:
-        ctl = _controller("stepwise", HEAD, True, ROBOT.limits)
+        ctl = make_controller("stepwise", HEAD, True, ROBOT.limits)
         return run_mission(rig.camera, rig.base, ctl, HEAD, params=params, observer=rig.observer)
 
 
@@ -282,7 +282,7 @@ def test_a_run_that_never_sees_a_seam_ends_lost_saying_so_not_finished(controlle
     world = load_world("plain")
     params = MissionParams(no_seam_timeout_s=2.0)
     with build_sim_rig(world, HEAD, ROBOT, noise="realistic", seed=1) as rig:
-        ctl = _controller(controller, HEAD, False, ROBOT.limits)
+        ctl = make_controller(controller, HEAD, False, ROBOT.limits)
         r = run_mission(rig.camera, rig.base, ctl, HEAD, params=params, observer=rig.observer)
     assert all(rec.measurement.case == "none" for rec in r.records)
     assert r.ended == "lost" and not r.completed

@@ -132,7 +132,8 @@ def run_mission(camera: Camera, base: Base, controller: Controller, head: Sensor
                 observer: Callable[[], Truth] | None = None,
                 on_image: Callable[[ImageRecord], None] | None = None,
                 on_frame: Callable[[ImageRecord, Any], None] | None = None,
-                measure_fn: Callable[..., Measurement] = measure, stop: StopSwitch | None = None) -> RunResult:
+                measure_fn: Callable[..., Measurement] = measure, stop: StopSwitch | None = None,
+                until: Callable[[ImageRecord], str] | None = None) -> RunResult:
     """Run the tracking loop until it ends; never raises for a fault, Ctrl-C or a lost seam.
 
     ``observer`` (simulation only) is called at each capture and the
@@ -141,6 +142,8 @@ def run_mission(camera: Camera, base: Base, controller: Controller, head: Sensor
     record and the camera :class:`Frame` it was measured from (the run's log,
     which keeps the pixels; the record does not). ``stop``: the run's stop switch (module
     notes); a request made before the call ends the run before its first image.
+    ``until(record)`` may end the run early: a non-empty reason ends it as
+    ``limit`` (a partial lap, say).
     """
     result = RunResult(controller=controller.name)
     t_wall = time.perf_counter()
@@ -191,6 +194,10 @@ def run_mission(camera: Camera, base: Base, controller: Controller, head: Sensor
             if not seen_seam and rec.t_s > params.no_seam_timeout_s:
                 base.stop()
                 result.ended, result.reason = "lost", _no_seam_reason(result, decision.note)
+                break
+            if until is not None and (why := until(rec)):
+                base.stop()
+                result.ended, result.reason = "limit", why
                 break
             if controller.continuous:
                 base.wait(params.latency_s)

@@ -57,9 +57,9 @@ def receive(self, msg):
 mcu.Firmware.receive = receive
 
 if moment == "setup":
-    from seamtrack.cli import run_cmd
-    real_start = run_cmd.start_recording
-    run_cmd.start_recording = lambda *a, **k: (real_start(*a, **k), fire())[0]
+    from seamtrack import assembly  # the run assembly opens the records
+    real_start = assembly.start_recording
+    assembly.start_recording = lambda *a, **k: (real_start(*a, **k), fire())[0]
 elif moment == "commit":
     from seamtrack.records.recorder import Recorder
     at_call(Recorder, "__call__", n=3)

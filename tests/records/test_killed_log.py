@@ -26,20 +26,21 @@ from seamtrack.records.mcap_log import FLUSH_EVERY_S
 SRC = str(Path(__file__).parents[2] / "src")
 
 _CHILD = textwrap.dedent("""
-    import sys, time
+    import time
     from pathlib import Path
-    sys.path.insert(0, {tests!r})
-    import conftest
-    from seamtrack.cli import runs_cmd
+    from seamtrack import recording
+    from seamtrack.assembly import RunSpec, run
 
-    real = runs_cmd.Recording.on_frame
+    real = recording.Recording.on_frame
 
     def on_frame(self, rec, frame):
         real(self, rec, frame)          # logged (not yet necessarily on disk) when this returns
         print(rec.index, time.monotonic(), flush=True)
 
-    runs_cmd.Recording.on_frame = on_frame
-    conftest.record_short_run(Path({tmp!r}), images=400, log=True)
+    recording.Recording.on_frame = on_frame
+    tmp = Path({tmp!r})
+    run(RunSpec(world="paper-sawtooth", controller="stepwise", seed=1, max_images=400, write_folder=False,
+                db_path=tmp / "runs.db", mcap_path=tmp / "run.mcap"))
 """)
 
 
@@ -78,7 +79,7 @@ def _seamtrack(*args):
 
 def test_a_run_killed_mid_run_replays_every_image_before_the_last_finished_chunk(tmp_path):
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([SRC, os.environ.get("PYTHONPATH", "")])}
-    code = _CHILD.format(tests=str(Path(__file__).parent), tmp=str(tmp_path))
+    code = _CHILD.format(tmp=str(tmp_path))
     child = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                              text=True, env=env)
     logged: list[tuple[int, float]] = []
@@ -139,7 +140,7 @@ def test_the_writer_flushes_its_open_chunk_within_the_flush_interval(tmp_path):
     file's bytes as they are) must hold every frame logged more than the interval ago."""
     import shutil
 
-    from seamtrack.cli.run_cmd import _controller
+    from seamtrack.assembly import make_controller
     from seamtrack.mission import MissionParams, run_mission
     from seamtrack.records.mcap_log import RunLog
     from seamtrack.records.mcap_read import LogFile
@@ -151,7 +152,7 @@ def test_the_writer_flushes_its_open_chunk_within_the_flush_interval(tmp_path):
     world, head, robot = load_world("straight"), load_sensor_config(None), load_robot_config(None)
     frames = []
     with build_sim_rig(world, head, robot, noise="realistic", seed=1) as rig:
-        run_mission(rig.camera, rig.base, _controller("stepwise", head, False, robot.limits), head,
+        run_mission(rig.camera, rig.base, make_controller("stepwise", head, False, robot.limits), head,
                     params=MissionParams(max_images=3), observer=rig.observer,
                     on_frame=lambda rec, frame: frames.append((rec, frame)))
 

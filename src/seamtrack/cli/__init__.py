@@ -12,7 +12,17 @@ import sys
 import click
 
 from seamtrack import __version__
-from seamtrack.cli import calibrate_cmd, log_cmd, mcu_cmd, measure_cmd, render_cmd, run_cmd, runs_cmd, sensor_cmd
+from seamtrack.cli import (
+    calibrate_cmd,
+    campaign_cmd,
+    log_cmd,
+    mcu_cmd,
+    measure_cmd,
+    render_cmd,
+    run_cmd,
+    runs_cmd,
+    sensor_cmd,
+)
 from seamtrack.cli.common import COUNT, EDGE_BREAK_HELP, PORT, RUN_ID, SEED, CliError, EdgeBreakType
 
 __all__ = ["main", "run", "CliError", "EdgeBreakType", "EDGE_BREAK_HELP", "SEED", "RUN_ID", "PORT", "COUNT"]
@@ -44,5 +54,5 @@ for _command in (run_cmd.run_command, measure_cmd.measure_command, render_cmd.re
                  render_cmd.worlds_command, sensor_cmd.sensor_command, mcu_cmd.mcu_command,
                  runs_cmd.runs_command, runs_cmd.report_command, runs_cmd.export_command,
                  runs_cmd.replay_command, runs_cmd.db_check_command, log_cmd.log_group,
-                 calibrate_cmd.calibrate_group):
+                 calibrate_cmd.calibrate_group, campaign_cmd.campaign_command):
     main.add_command(_command)
