@@ -81,7 +81,7 @@ def worlds_command() -> None:
               help="Image to write (PNG; 16-bit for cameras deeper than 8 bits, raw pixel values).")
 @click.option("--truth", "truth_path", default=None, type=click.Path(dir_okay=False, path_type=Path),
               help="Also write the ground truth of the pose as JSON.")
-@click.option("--noise", type=click.Choice(["ideal", "realistic", "harsh"]), default="realistic",
+@click.option("--noise", type=click.Choice(["ideal", "realistic", "harsh", "randomized"]), default="realistic",
               show_default=True)
 @click.option("--seed", type=int, default=0, show_default=True, help="Seed of the noise and calibration error.")
 @click.option("--sensor", "sensor_path", default=None, type=click.Path(dir_okay=False),

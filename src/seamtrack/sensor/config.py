@@ -42,6 +42,8 @@ def load_sensor_config(path: str | Path | None) -> SensorHead:
             dist=tuple(cam.numbers("dist", [0.0] * 5, length=5)),
             bit_depth=cam.integer("bit_depth", 10, min=8, max=16),
             exposure_s=cam.number("exposure_ms", 0.5, positive=True) / 1000.0,
+            f_number=cam.number("f_number", 5.6, min=0.5, max=64),
+            pixel_um=cam.number("pixel_um", 5.5, min=0.5, max=50),
         )
     except ValueError as exc:
         if isinstance(exc, ConfigError):
@@ -72,6 +74,7 @@ def load_sensor_config(path: str | Path | None) -> SensorHead:
                 half_length_mm=sec.number("half_length_mm", 70.0, positive=True),
                 thickness_mm=sec.number("thickness_mm", 0.3, positive=True),
                 edge_falloff=sec.number("edge_falloff", 0.35, min=0.0, max=0.99),
+                wavelength_nm=sec.number("wavelength_nm", 660.0, min=300, max=2000),
             ))
         except ConfigError:
             raise

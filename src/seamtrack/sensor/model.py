@@ -45,6 +45,10 @@ class Camera:
     dist: tuple[float, float, float, float, float] = (0.0, 0.0, 0.0, 0.0, 0.0)
     bit_depth: int = 10
     exposure_s: float = 0.0005
+    # the lens's working f-number and the sensor's pixel pitch (um): what sets
+    # the laser speckle's grain (sim.noise.speckle_optics)
+    f_number: float = 5.6
+    pixel_um: float = 5.5
 
     def __post_init__(self) -> None:
         if self.width < 8 or self.height < 8:
@@ -57,6 +61,8 @@ class Camera:
             raise ValueError("camera bit_depth must be between 8 and 16")
         if not self.exposure_s > 0:
             raise ValueError("camera exposure_s must be positive")
+        if not (0.5 <= self.f_number <= 64 and 0.5 <= self.pixel_um <= 50):
+            raise ValueError("camera f_number must be in [0.5, 64] and pixel_um in [0.5, 50]")
         object.__setattr__(self, "dist", tuple(float(d) for d in self.dist))
 
     @property
@@ -131,8 +137,11 @@ class LaserPlane:
     half_length_mm: float = 70.0
     thickness_mm: float = 0.3
     edge_falloff: float = 0.35
+    wavelength_nm: float = 660.0
 
     def __post_init__(self) -> None:
+        if not 300.0 <= self.wavelength_nm <= 2000.0:
+            raise ValueError("laser wavelength_nm must be between 300 and 2000")
         if not self.name:
             raise ValueError("laser name must not be empty")
         if not -math.radians(70) < self.tilt < math.radians(70):

@@ -16,9 +16,9 @@ from seamtrack.robot.base import Base
 from seamtrack.robot.config import RobotConfig
 from seamtrack.sensor.model import SensorHead
 from seamtrack.sim.camera import SimCamera
-from seamtrack.sim.noise import profile as noise_profile
+from seamtrack.sim.noise import realize
 from seamtrack.sim.render import Motion, Renderer
-from seamtrack.sim.slip_base import SlipBase, SlipPlant
+from seamtrack.sim.slip_base import PROFILES as SLIP_PROFILES, SlipBase, SlipPlant
 from seamtrack.sim.truth import truth_at
 from seamtrack.sim.world import World
 
@@ -66,21 +66,22 @@ def build_sim_rig(world: World, head: SensorHead, robot: RobotConfig, *, noise: 
                   link: str = "direct", ambient: bool = True, start: Pose2 | None = None) -> SimRig:
     """Everything a simulated mission needs, seeded."""
     start = start if start is not None else (world.start or Pose2())
-    prof = noise_profile(noise)
+    prof = realize(noise, seed)  # a family (randomized) draws this run's scene
     if not ambient:
         # a band-pass filter in front of the lens: the ambient light all but gone
         prof = replace(prof, ambient=prof.ambient * 0.02)
     renderer = Renderer(world, head, prof, seed)
+    slip = noise if noise in SLIP_PROFILES else "realistic"  # the image family rides on realistic wheels
     guard = _skin_guard(world)
     closers = []
     if link == "direct":
-        base = SlipBase(robot, profile=noise, seed=seed, start_pose=start, guard=guard)
+        base = SlipBase(robot, profile=slip, seed=seed, start_pose=start, guard=guard)
         plant = base.plant
     elif link == "serial":
         from seamtrack.robot.serial_base import SerialBase
         from seamtrack.sim.mcu import VirtualMcu
 
-        plant = SlipPlant(robot, profile=noise, seed=seed, start_pose=start, guard=guard)
+        plant = SlipPlant(robot, profile=slip, seed=seed, start_pose=start, guard=guard)
         mcu = VirtualMcu(plant, clock="lockstep").start()
         closers.append(mcu.close)
         base = SerialBase(mcu.device, robot, mode="lockstep")
