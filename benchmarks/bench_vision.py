@@ -353,6 +353,83 @@ def ideal_centres(head, rng, per_world):
             "max_abs_px": round(float(np.abs(e).max()), 4)}
 
 
+def make_jobs(head, rng, n):
+    """(world, kind, pose) of the accuracy frames: single-seam poses on four
+    worlds, double-case poses at the acute corners, seamless frames of ``plain``."""
+    jobs = []
+    for wname in ("straight", "curve", "curved-skin", "paper-sawtooth"):
+        jobs += [(wname, "single", p) for p in single_poses(load_world(wname), rng, n)]
+    saw = load_world("paper-sawtooth")
+    jobs += [("paper-sawtooth", "double", p) for p in double_poses(saw, head, rng, max(n // 2, 10))]
+    jobs += [("plain", "seamless", p) for p in plain_poses(rng, n)]
+    return jobs
+
+
+# Ambient light below this (DN on the paint, 10-bit) is "the stripes alone" (a
+# shrouded head or a band-pass filter): the issue's bound for gap is looser there.
+STRIPES_ALONE_DN = 5.0
+
+
+def accuracy(head, jobs, noise_of, seed: int) -> dict:
+    """Single-frame figures of ``measure`` on ``jobs``; frame k rendered with the
+    profile ``noise_of(k)`` (a NoiseProfile: a family's draw per frame, each frame
+    its own run) and seed ``seed * 1000 + k``."""
+    worlds = {name: load_world(name) for name in {j[0] for j in jobs}}
+    edges = {name: declared_edge_break(w) for name, w in worlds.items()}
+    case_ok, confusion = 0, {}
+    theta, off = [], []
+    gap = {"ambient": [], "stripes_alone": []}
+    flush = {"ambient": [], "stripes_alone": []}
+    false_seams, unreadable, reasons, missed = 0, 0, {}, 0
+    for k, (wname, kind, pose) in enumerate(jobs):
+        world = worlds[wname]
+        prof = noise_of(k)
+        r = Renderer(world, head, prof, seed=seed * 1000 + k)
+        img = r.render(pose)
+        tr = truth_at(world, r.true_head, pose)
+        m = measure(img, head, edge_break=edges[wname])
+        amb_dn = r.noise.ambient * world.skin.albedo * r.noise.paint * head.camera.max_value
+        light = "stripes_alone" if amb_dn <= STRIPES_ALONE_DN else "ambient"
+        if m.case == tr.case:
+            case_ok += 1
+        else:
+            key = f"{tr.case}->{m.case}"
+            confusion[key] = confusion.get(key, 0) + 1
+            if m.case == "none" and m.reason:
+                reasons[m.reason.split(":")[0][:60]] = reasons.get(m.reason.split(":")[0][:60], 0) + 1
+        if kind == "seamless" and (m.case != "none" or m.seams):
+            false_seams += 1
+        if m.case == "none" and tr.case != "none":
+            unreadable += 1
+        b_true = r.true_head.image_centre_x_mm
+        for ts in tr.seams:
+            ms = match(m, ts)
+            if ms is None:
+                missed += 1
+                continue
+            both = len({c.stripe for c in ts.crossings}) == len(head.lasers) and tr.case == "single"
+            if both and ms.theta is not None and len(tr.seams) == 1:
+                theta.append(math.degrees(ms.theta - ts.theta))
+                off.append(ms.offset_at(b_true) - ts.offset_mm)
+            for tc in ts.crossings:
+                cs = [c for c in ms.crossings if c.stripe == tc.stripe]
+                if not cs:
+                    continue
+                c = min(cs, key=lambda c: abs(c.y_mm - tc.y_mm))
+                if c.flush_mm is not None:
+                    flush[light].append(c.flush_mm - tc.flush_mm)
+                if c.gap_mm is not None:
+                    gap[light].append(c.gap_mm - tc.gap_mm)
+    n = len(jobs)
+    return {
+        "frames": n, "case_accuracy": round(case_ok / n, 4), "case_errors": confusion,
+        "frames_unread_with_reason": unreadable, "unread_reasons": reasons, "legs_not_matched": missed,
+        "theta_deg": stats(theta), "offset_mm": stats(off),
+        "gap_mm": {k: stats(v) for k, v in gap.items()}, "flush_mm": {k: stats(v) for k, v in flush.items()},
+        "false_seams_on_seamless": false_seams,
+    }
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--per-world", type=int, default=60, help="poses per world and kind (default 60)")

@@ -102,3 +102,37 @@ def test_ideal_frame_centres_match_the_sensor_model(head, render_frame):
     # the paint's texture (4 % contrast, 0.5 mm grain) leaves a few hundredths of a
     # pixel of bias; the issue's figure is 0.05 px
     assert np.percentile(e, 95) < 0.05
+
+
+def _crb_px(sigma, amplitude, noise):
+    """Per-column Cramér–Rao bound (px) of a Gaussian line's centre in white noise:
+    sigma_n^2 / sum_i (d mu_i / dc)^2 over the pixels (amplitude and background
+    decouple from the centre for a symmetric line)."""
+    o = np.arange(-40, 41, dtype=float) + 0.3
+    d = amplitude * o / sigma**2 * np.exp(-0.5 * (o / sigma) ** 2)
+    return noise / np.sqrt((d * d).sum())
+
+
+@pytest.mark.parametrize("sigma", [1.0, 1.5, 2.0, 2.5])
+def test_centres_within_1_3_times_the_cramer_rao_bound(head, sigma):
+    band = vision_geometry(head).band("b")
+    rng = np.random.default_rng(int(sigma * 10))
+    cam = head.camera
+    amplitude, background, read = 300.0, 100.0, 4.0
+    errs = []
+    for _ in range(3):
+        rows = band.v_nominal + rng.uniform(-2, 2, len(band.columns))
+        v = np.arange(cam.height, dtype=float)[:, None]
+        img = np.full((cam.height, cam.width), background)
+        img[:, band.columns] += amplitude * np.exp(-0.5 * ((v - rows[None, :]) / sigma) ** 2)
+        img += rng.normal(0.0, read, img.shape)
+        sp = _extract(np.clip(np.rint(img), 0, 1023).astype(np.uint16), band)
+        assert sp.sigma_px == pytest.approx(sigma, rel=0.1)
+        errs.append((sp.v - rows)[sp.valid])
+    e = np.concatenate(errs)
+    assert len(e) > 0.95 * 3 * len(band.columns)
+    # the bound with the read noise and the rounding to whole DN (1/12 DN^2);
+    # ~2800 columns: the RMS is known to ~2 %, far inside the 1.3x asked for
+    crb = _crb_px(sigma, amplitude, np.sqrt(read**2 + 1.0 / 12.0))
+    assert np.sqrt(np.mean(e**2)) <= 1.3 * crb
+    assert abs(np.mean(e)) < 0.3 * crb  # and no bias towards the whole pixel

@@ -3,13 +3,15 @@
 In each column of a stripe's band (see :mod:`seamtrack.vision.calib`) the
 stripe is a bright, roughly Gaussian peak on the ambient-lit skin. Per column:
 
+0. the stripe's width (sigma, px) is measured once over the whole stripe
+   (:func:`stripe_sigma`, the median half-maximum width of its columns);
 1. the peak row is the maximum of the band smoothed over three rows;
 2. the ambient background under the peak is interpolated linearly between
-   the two flanks (rows 5-6 px either side of the peak);
-3. the centre is the centroid of the background-free intensity in a window
-   of +-3 px re-centred once on the first estimate, with the window's end
-   pixels weighted by how much of them the window covers, so that a
-   symmetric peak gives its centre without the bias of a truncated window.
+   the two flanks, beyond the stripe's own +-3 sigma (rows 5-6 px either
+   side at the reference head's width);
+3. the centre is the maximum-likelihood position of a Gaussian line of the
+   measured width: Gaussian-weighted centroids iterated to the zero of the
+   correlation's derivative, over a window of +-3 sigma (at least +-3 px).
 
 Per column the quality is the peak height above background, the integrated
 intensity, the RMS width and whether the peak saturated. A point is kept
@@ -20,16 +22,18 @@ wide) are rejected.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from seamtrack.vision.calib import StripeBand
 
-__all__ = ["StripePoints", "extract_stripe"]
+__all__ = ["StripePoints", "extract_stripe", "stripe_sigma"]
 
-_HALF = 3  # centroid window half width, px (about 3 sigma of the blurred sheet)
-_FLANK = (5, 6)  # background flank rows either side of the peak
+_HALF = 3  # smallest centroid window half width, px (3 sigma of the reference head's line)
+_FLANK = (5, 6)  # nearest background flank rows either side of the peak
+_SIGMA_NOMINAL = 1.05  # px: the reference head's 0.3 mm line blurred by the optics, when none is measured
 _FLANK_TOLERANCE = 0.3  # largest relative difference of the two flanks (paint texture is ~4 %)
 
 
@@ -58,6 +62,8 @@ class StripePoints:
     saturated : ndarray of bool
         The peak reached the camera's maximum value.
     valid : ndarray of bool
+    sigma_px : float
+        The stripe's measured width (Gaussian sigma, px) the window followed.
     """
 
     laser: str
@@ -69,6 +75,7 @@ class StripePoints:
     background: np.ndarray
     saturated: np.ndarray
     valid: np.ndarray
+    sigma_px: float = math.nan
 
     @property
     def n_valid(self) -> int:
@@ -79,8 +86,58 @@ class StripePoints:
         return np.column_stack([self.u[self.valid], self.v[self.valid]])
 
 
+def stripe_sigma(image: np.ndarray, band: StripeBand, *, min_peak: float, reach: int = 9) -> float | None:
+    """The stripe's width in the image: the Gaussian sigma (px) equivalent to
+    its full width at half maximum, median over the columns with a clear peak.
+
+    Per column the background is the lower of the two rows ``reach`` px either
+    side of the peak (clear of a stripe up to sigma ~3 px) and the half-maximum
+    crossings are interpolated between pixels. None where too few columns show
+    a peak (no stripe).
+    """
+    cols = band.columns
+    n = band.rows
+    k = np.arange(n)[:, None]
+    B = image[band.row0[None, :] + k, cols[None, :]].astype(np.float32)
+    reach = min(reach, (n - 3) // 2)
+    S = B[reach - 1:n - reach - 1] + 2.0 * B[reach:n - reach] + B[reach + 1:n - reach + 1]
+    p = np.argmax(S, axis=0) + reach
+    j = np.arange(B.shape[1])
+    bg = np.minimum(B[p - reach, j], B[np.minimum(p + reach, n - 1), j])
+    top = B[p, j] - bg
+    ok = top > min_peak
+    if np.count_nonzero(ok) < 20:
+        return None
+    half = 0.5 * top
+    fwhm = np.zeros(len(j), np.float32)
+    for sign in (-1, 1):
+        edge = np.full(len(j), np.nan, np.float32)
+        prev = top.copy()
+        for d in range(1, reach):
+            r = np.clip(p + sign * d, 0, n - 1)
+            cur = B[r, j] - bg
+            hit = np.isnan(edge) & (cur < half)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                frac = (prev - half) / (prev - cur)
+            edge[hit] = (d - 1 + frac[hit])
+            prev = cur
+        fwhm += edge
+    fwhm = fwhm[ok & np.isfinite(fwhm)]
+    if len(fwhm) < 20:
+        return None
+    return float(np.median(fwhm)) / (2.0 * math.sqrt(2.0 * math.log(2.0)))
+
+
+def _truncated_rms(sigma: float, half: int) -> float:
+    """RMS width of a Gaussian of ``sigma`` (px) sampled on pixels and cut at +-(half + 0.5)."""
+    o = np.arange(-half, half + 1, dtype=float)
+    w = np.exp(-0.5 * (o / sigma) ** 2)
+    return float(np.sqrt((w * o * o).sum() / w.sum()))
+
+
 def extract_stripe(image: np.ndarray, band: StripeBand, *, max_value: int,
-                   min_peak: float, read_noise: float, albedo_correction: bool = True) -> StripePoints:
+                   min_peak: float, read_noise: float, albedo_correction: bool = True,
+                   sigma_px: float | None = None) -> StripePoints:
     """Sub-pixel centres of one stripe in its band of ``image``.
 
     Parameters
@@ -93,26 +150,46 @@ def extract_stripe(image: np.ndarray, band: StripeBand, *, max_value: int,
         Smallest peak height above the background (DN) for a point to count.
     read_noise : float
         Noise of a dark pixel (DN), used in the peak threshold.
+    sigma_px : float, optional
+        The stripe's width (Gaussian sigma, px); measured from the image
+        (:func:`stripe_sigma`) when not given.
+
+    The centre is the zero of the derivative of the column's correlation with
+    a Gaussian of the stripe's own measured width: the maximum-likelihood
+    position of a Gaussian line in white noise, which reaches the Cramér–Rao
+    bound. It is found by Gaussian-weighted centroids, each step moved twice
+    the centroid's offset (for a Gaussian line weighted by its own width the
+    centroid moves half the way to the centre). The window (+-3 sigma) and
+    the background's flanks (beyond it) follow the measured width.
     """
     cols = band.columns
     n = band.rows
+    sig = sigma_px if sigma_px is not None else stripe_sigma(image, band, min_peak=min_peak)
+    sig = _SIGMA_NOMINAL if sig is None or not math.isfinite(sig) else min(max(sig, 0.5), 3.0)
+    half_w = max(_HALF, int(math.ceil(3.0 * sig)))
+    f0 = max(_FLANK[0], half_w + 2)
+    f1 = f0 + 1
     k = np.arange(n)[:, None]
     B = image[band.row0[None, :] + k, cols[None, :]].astype(np.float32)  # (n, M)
     M = B.shape[1]
-    lo = _HALF + 1
-    hi = n - _HALF - 2
-    edge = max(_FLANK[1], lo)
+    lo = half_w + 1
+    hi = n - half_w - 2
+    edge = max(f1, lo) if n - 2 * max(f1, lo) > 2 else max(lo, 1)
     S = B[edge - 1:n - edge - 1] + 2.0 * B[edge:n - edge] + B[edge + 1:n - edge + 1]
     p = np.argmax(S, axis=0) + edge  # peak row within the band
     j = np.arange(M)
     # background: linear between the flanks either side of the peak
-    fl = 0.5 * (B[p - _FLANK[0], j] + B[p - _FLANK[1], j])
-    fr = 0.5 * (B[np.minimum(p + _FLANK[0], n - 1), j] + B[np.minimum(p + _FLANK[1], n - 1), j])
-    bg_slope = (fr - fl) / (2.0 * 5.5)
+    fl = 0.5 * (B[np.maximum(p - f0, 0), j] + B[np.maximum(p - f1, 0), j])
+    fr = 0.5 * (B[np.minimum(p + f0, n - 1), j] + B[np.minimum(p + f1, n - 1), j])
+    bg_slope = (fr - fl) / (2.0 * (f0 + 0.5))
+    if albedo_correction and M > 2:
+        # the slope, which the albedo correction scales the line by, from three
+        # columns (its noise would otherwise spread a wide line's centre)
+        bg_slope = np.convolve(np.pad(bg_slope, 1, mode="edge"), np.full(3, 1.0 / 3.0, np.float32), "valid")
     bg_mid = 0.5 * (fl + fr)
-    # window of +-(HALF+1) rows around the integer peak
-    offs = np.arange(-_HALF - 1, _HALF + 2)
-    rows = p[None, :] + offs[:, None]
+    # window of +-(half_w + 1) rows around the integer peak
+    offs = np.arange(-half_w - 1, half_w + 2)
+    rows = np.clip(p[None, :] + offs[:, None], 0, n - 1)
     bg = bg_mid[None, :] + bg_slope[None, :] * offs[:, None].astype(np.float32)
     W = B[rows, j[None, :]] - bg
     if albedo_correction:
@@ -122,30 +199,37 @@ def extract_stripe(image: np.ndarray, band: StripeBand, *, max_value: int,
         W = W * (bg_mid[None, :] / np.maximum(bg, 0.25 * bg_mid[None, :] + 1.0))
     peak_val = B[p, j]
     peak = peak_val - bg_mid
-    # first centroid on the plain +-HALF window
+    o = offs[:, None].astype(np.float32)
+    # first centroid on the plain +-half_w window
     inner = W[1:-1]
     s0 = inner.sum(axis=0)
     with np.errstate(divide="ignore", invalid="ignore"):
-        c1 = (inner * offs[1:-1, None]).sum(axis=0) / s0
-    c1 = np.clip(np.nan_to_num(c1), -0.9, 0.9)
-    # re-centred window [c1 - HALF - 0.5, c1 + HALF + 0.5] with fractional end pixels
-    left = c1 - _HALF - 0.5
-    right = c1 + _HALF + 0.5
-    o = offs[:, None].astype(np.float32)
-    wt = np.clip(np.minimum(o + 0.5 - left, right - (o - 0.5)), 0.0, 1.0)
+        c = (inner * o[1:-1]).sum(axis=0) / s0
+    c = np.clip(np.nan_to_num(c), -0.9, 0.9)
+    inv2s2 = np.float32(0.5 / (sig * sig))
+    Wc = W
+    for _ in range(4):
+        g = np.exp(-inv2s2 * (o - c) ** 2)
+        sw = (Wc * g).sum(axis=0)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            mu = (Wc * g * o).sum(axis=0) / sw
+        c = np.clip(np.nan_to_num(c + 2.0 * (mu - c)), -1.5, 1.5)
+    c2 = c
+    # the window's RMS width around the centre, against a Gaussian of the measured width
+    wt = np.clip(np.minimum(o + 0.5 - (c2 - half_w - 0.5), (c2 + half_w + 0.5) - (o - 0.5)), 0.0, 1.0)
     Ww = W * wt
     s1 = Ww.sum(axis=0)
     with np.errstate(divide="ignore", invalid="ignore"):
-        c2 = (Ww * o).sum(axis=0) / s1
         var = (Ww * (o - c2) ** 2).sum(axis=0) / s1
     width = np.sqrt(np.maximum(var, 0.0))
+    rms0 = _truncated_rms(sig, half_w)
     threshold = max(min_peak, 8.0 * read_noise)
     # flanks that disagree mean the background under the peak is unknown
     # (a dark gap or a rivet's rim runs through one flank): reject the point
     flat_flanks = np.abs(fl - fr) <= _FLANK_TOLERANCE * np.maximum(fl, fr) + 8.0 * read_noise + 2.0
     valid = (
         (peak > threshold) & (s1 > 0) & np.isfinite(c2) & flat_flanks
-        & (width > 0.45) & (width < 2.6)
+        & (width > max(0.45 * rms0, 0.3)) & (width < 2.0 * rms0 + 0.6)
         & (p >= lo) & (p <= hi)
     )
     v = np.where(valid, band.row0 + p + c2, np.nan)
@@ -159,4 +243,5 @@ def extract_stripe(image: np.ndarray, band: StripeBand, *, max_value: int,
         background=bg_mid.astype(float),
         saturated=peak_val >= max_value,
         valid=valid,
+        sigma_px=float(sig),
     )
