@@ -29,7 +29,7 @@ import numpy as np
 
 from seamtrack.sensor.model import SensorHead
 
-__all__ = ["AmbientLine", "ambient_level", "trace_dark_line", "fan_direction", "find_dark_lines", "dark_mask",
+__all__ = ["AmbientLine", "ambient_level", "ambient_usable", "trace_dark_line", "fan_direction", "find_dark_lines", "dark_mask",
            "STEP_PX", "MIN_AMBIENT_ONLY_MM"]
 
 STEP_PX = 2.0  # spacing of the profiles along the line
@@ -151,6 +151,26 @@ def ambient_level(image32: np.ndarray, rows: int = 8) -> float:
     H = image32.shape[0]
     sample = image32[np.linspace(0, H - 1, rows).astype(int), ::4]
     return float(np.median(sample))
+
+
+# The ambient image is worth reading when the skin stands this far above the
+# frame's darkest pixels (the camera's black level, or the groove's floor), DN,
+# and well above the pixel noise there.
+_MIN_AMBIENT_CONTRAST_DN = 8.0
+
+
+def ambient_usable(image32: np.ndarray, level: float, rows: int = 8) -> bool:
+    """Whether the frame has ambient light to read the skin by: its median
+    (``level``) stands clear of its darkest pixels (the black level) by
+    :data:`_MIN_AMBIENT_CONTRAST_DN` and by six times the noise of
+    neighbouring pixels (a frame lit by the laser alone is black level and
+    noise outside the stripes)."""
+    H = image32.shape[0]
+    sample = image32[np.linspace(0, H - 1, rows).astype(int), ::4]
+    dark = float(np.percentile(sample, 1.0))
+    d = np.diff(sample, axis=1)
+    noise = 1.4826 * float(np.median(np.abs(d - np.median(d)))) / math.sqrt(2.0)
+    return level - dark >= max(_MIN_AMBIENT_CONTRAST_DN, 6.0 * noise)
 
 
 def _median(x: np.ndarray) -> float:

@@ -53,7 +53,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from seamtrack.sensor.model import SensorHead
-from seamtrack.vision.ambient import AmbientLine, ambient_level, fan_direction, find_dark_lines, trace_dark_line
+from seamtrack.vision.ambient import AmbientLine, ambient_level, ambient_usable, fan_direction, find_dark_lines, trace_dark_line
 from seamtrack.vision.calib import vision_geometry
 from seamtrack.vision.profile import Profile, make_profile
 from seamtrack.vision.seam import SHARP, CrossingQuality, EdgeBreak, StripeCrossing, _med, find_crossings, gap_across
@@ -431,11 +431,22 @@ def measure(image: np.ndarray, head: SensorHead, *, use_ambient: bool = True,
 
     if all(p.n_lit == 0 for p in profiles):
         return done("none", (), _why_no_laser(image, max_value))
-    counts = [len(v) for v in crossings.values()]
     image32 = image.astype(np.float32) if use_ambient else None
     level = ambient_level(image32) if use_ambient else 0.0
+    if use_ambient and not ambient_usable(image32, level):
+        # no ambient light to speak of (a shrouded head, a filter, a dark
+        # hangar): the image itself says so, and the stripes alone are read
+        use_ambient, image32, level = False, None, 0.0
     made = (_seam_lines(image32, head, profiles, crossings, level, geo.mm_per_px, edge_break)
-            if max(counts) else [])
+            if any(crossings.values()) else [])
+    # a break with no gap, no angle and no partner on another stripe is no
+    # crossing (a speckle dropout, a mark): it never counts toward the case
+    fragments = [sl for sl, cs in made if sl.theta is None and len(cs) == 1]
+    made = [(sl, cs) for sl, cs in made if not (sl.theta is None and len(cs) == 1)]
+    counts = [0] * len(head.lasers)
+    for sl, _ in made:
+        for i, name in enumerate(head.laser_names):
+            counts[i] += sum(1 for c in sl.crossings if c.stripe == name)
     ambient_only = []
     if use_ambient and level >= 8.0:
         made, ambient_only = _ambient_only_lines(image32, head, profiles, made, level, edge_break)
@@ -451,6 +462,9 @@ def measure(image: np.ndarray, head: SensorHead, *, use_ambient: bool = True,
     if case == "none":
         lit_frac = sum(p.n_lit for p in profiles) / max(sum(len(p.lit) for p in profiles), 1)
         reason = f"laser stripes found ({lit_frac:.0%} of their length lit) but no stripe crosses a seam"
+        if fragments:
+            reason += (f"; {len(fragments)} break(s) in a stripe with no gap, angle or partner "
+                       "(too broken to read as a crossing)")
         if seams:
             reason += f"; {len(seams)} seam line(s) seen in the ambient image only"
     return done(case, seams, reason, level, corners)
@@ -485,6 +499,8 @@ def _ambient_only_lines(image32, head: SensorHead, profiles: list[Profile], made
             cs = made[k][1]
             made[k] = (_line_of(cs, line, b_x, b_name, edge_break), cs)
             continue
+        if _runs_through_a_stripe(line, head, z):
+            continue  # seen on both sides of a lit stripe that shows no break: a mark, not a gap
         d = line.direction  # the fitted line itself: point, direction and extent agree
         theta = math.atan2(d[0], d[1])
         p = line.point
@@ -494,6 +510,22 @@ def _ambient_only_lines(image32, head: SensorHead, profiles: list[Profile], made
                             "ambient" if off_b is not None else "none", b_x, line, _ends(line)))
     out.sort(key=lambda s: -s.ambient.length_mm)
     return made, out
+
+
+# An ambient-only line seen this far (mm) on both sides of a stripe runs
+# through it: a gap there would break the stripe (the sheet falls into the
+# groove), so a dark line that crosses an unbroken stripe is a mark on the
+# paint (marker ink, a scratch), not a seam.
+_THROUGH_MM = 1.5
+
+
+def _runs_through_a_stripe(line: AmbientLine, head: SensorHead, z_mm: float) -> bool:
+    x = line.points[:, 0]
+    for las in head.lasers:
+        xs = las.x_mm - z_mm * math.tan(las.tilt)
+        if x.min() < xs - _THROUGH_MM and x.max() > xs + _THROUGH_MM:
+            return True
+    return False
 
 
 def _on_line(line: AmbientLine, c: StripeCrossing) -> bool:
@@ -629,6 +661,7 @@ def _seam_lines(image32, head: SensorHead, profiles: list[Profile], crossings: d
                     wdiff = abs(c1.width_along_mm - c2.width_along_mm) / max(c1.width_along_mm, c2.width_along_mm)
                     cands.append((abs(dy) + 5.0 * wdiff, (s1, i), (s2, j)))
     cands.sort(key=lambda t: t[0])
+    deferred = []
     for _, k1, k2 in cands:
         if k1 in used or k2 in used:
             continue
@@ -637,6 +670,7 @@ def _seam_lines(image32, head: SensorHead, profiles: list[Profile], crossings: d
             d_px = c2.pixel - c1.pixel
             line = trace(c1, d_px)
             if line is None or not (on_line(line, c1) and on_line(line, c2)):
+                deferred.append((k1, k2))
                 continue  # not confirmed: left to the per-crossing search below
         else:
             line = None
@@ -663,6 +697,16 @@ def _seam_lines(image32, head: SensorHead, profiles: list[Profile], crossings: d
                     members.append(other)
                     used.add(other)
         groups.append((members, line))
+    # 2b. crossings no dark line was traced from (the ambient light too faint
+    # or too uneven there) pair up as the stripes alone would pair them
+    alone = {g[0][0]: i for i, g in enumerate(groups) if g[1] is None and len(g[0]) == 1}
+    drop = set()
+    for k1, k2 in deferred:
+        if k1 in alone and k2 in alone and alone[k1] not in drop and alone[k2] not in drop:
+            groups[alone[k1]] = ([k1, k2], None)
+            drop.add(alone[k2])
+            del alone[k1], alone[k2]
+    groups = [g for i, g in enumerate(groups) if i not in drop]
     # 3. lines: direction from the ambient line when it covers enough, else from the crossings
     out = []
     for members, line in groups:

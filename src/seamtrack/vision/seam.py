@@ -286,7 +286,7 @@ def _robust_step_fit(y: np.ndarray, z: np.ndarray, right: np.ndarray, yc: float,
 
 def find_crossings(image: np.ndarray, profile: Profile, band: StripeBand, head: SensorHead, *,
                    mm_per_px: float, min_gap_mm: float = 0.15, max_break_mm: float = 36.0,
-                   min_side_mm: float = 1.5, edge_clear_mm: float = 1.0, fit_mm: float = 7.0,
+                   min_side_mm: float = 1.5, edge_clear_mm: float = 1.0, fit_mm: float = 15.0,
                    noise_mm: float = 0.01) -> list[StripeCrossing]:
     """Seam crossings along one stripe, left (+y) to right (-y).
 
@@ -304,6 +304,9 @@ def find_crossings(image: np.ndarray, profile: Profile, band: StripeBand, head: 
         Smallest residual sigma assumed in the panel fits (mm).
     """
     lit = profile.lit.copy()
+    # light from the groove's floor (it lies a millimetre or more below the
+    # panels) is no panel's: lit points well below their neighbourhood are not lit
+    lit &= ~_below_panels(profile.points[:, 2], lit)
     # lone lit columns inside a break (a bright speckle in the groove) do not split it
     for a, b in _runs(lit):
         if b - a <= 2:
@@ -366,6 +369,13 @@ def find_crossings(image: np.ndarray, profile: Profile, band: StripeBand, head: 
         floor = min(float(np.min(centre[a:b + 1])) * (2 * _SUM_HALF + 1), float(R[m]))
         level = min(level_l, level_r)
         if not (level > 0 and floor < DARK_FRACTION * level):
+            continue
+        # a gap is dark across the stripe's rows over columns, not in one
+        # speckle-dark pixel: a quarter of the break's inner columns (at least
+        # two) must be dark in the summed signal (a speckle dropout, an ink line,
+        # dim the stripe but leave its light there; the break of a seam crossed
+        # obliquely also holds lit columns whose flanks the dark line spoils)
+        if b - a >= 4 and np.count_nonzero(R[a + 1:b] < DARK_FRACTION * level) < min(max(2.0, 0.25 * (b - a - 1)), 3.0):
             continue
         # the edges, on the laser's own light where the ambient light under the
         # stripe can be told (else on the summed image as it is)
@@ -442,6 +452,29 @@ def find_crossings(image: np.ndarray, profile: Profile, band: StripeBand, head: 
             pixel=np.array([0.5 * (u_l + u_r), 0.5 * (v_el + v_er)]),
             flush_mm=float(flush), panel_slope=float(c1), quality=quality,
         ))
+    return out
+
+
+# Lit points this far (mm) below the median of the panels around them are the
+# groove's floor (1-3 mm down; sealant a few tenths), not a panel: far beyond a
+# flush step's half (a few tenths of a mm) and the stripe's noise (hundredths).
+_FLOOR_DROP_MM = 0.5
+_FLOOR_WINDOW = 41  # lit points in the running median (~6 mm of stripe)
+
+
+def _below_panels(z: np.ndarray, lit: np.ndarray) -> np.ndarray:
+    """Lit columns whose height lies :data:`_FLOOR_DROP_MM` below the running
+    median of the lit heights around them (the groove's floor seen through the gap)."""
+    idx = np.flatnonzero(lit)
+    out = np.zeros(len(z), bool)
+    if len(idx) < _FLOOR_WINDOW:
+        return out
+    zl = z[idx]
+    h = _FLOOR_WINDOW // 2
+    pad = np.pad(zl, h, mode="edge")
+    win = np.lib.stride_tricks.sliding_window_view(pad, _FLOOR_WINDOW)
+    ref = np.median(win, axis=1)
+    out[idx] = zl < ref - _FLOOR_DROP_MM
     return out
 
 
