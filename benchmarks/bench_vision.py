@@ -430,6 +430,60 @@ def accuracy(head, jobs, noise_of, seed: int) -> dict:
     }
 
 
+SWEEPS = {  # one factor at a time on `realistic` (issue 13's ranges and beyond)
+    "speckle": [0.1, 0.25, 0.45, 0.7, 1.0],
+    "ambient_dn": [0.0, 5.0, 30.0, 100.0, 300.0],
+    "floor_reflectance": [0.0, 0.1, 0.2, 0.3],
+    "stripe_width_mm": [0.2, 0.35, 0.5, 0.7],
+}
+
+
+def family_section(head, seed: int, per_world: int, sweep_per_world: int) -> dict:
+    """Single-frame figures on `randomized` (every frame its own run: its own
+    scene, head and noise) and one-factor sweeps on `realistic`."""
+    from dataclasses import replace
+
+    from seamtrack.sim.noise import realize
+
+    jobs = make_jobs(head, np.random.default_rng(seed + 11), per_world)
+    out = {"randomized": accuracy(head, jobs, lambda k: realize("randomized", seed * 1000 + k), seed)}
+    sweep_jobs = make_jobs(head, np.random.default_rng(seed + 13), sweep_per_world)
+    base = realize("realistic", 0)
+    sweeps = {}
+    for factor, values in SWEEPS.items():
+        rows = []
+        for v in values:
+            if factor == "ambient_dn":
+                prof = replace(base, ambient=v / (0.55 * head.camera.max_value))
+            else:
+                prof = replace(base, **{factor: v})
+            a = accuracy(head, sweep_jobs, lambda k, p=prof: p, seed + 17)
+            rows.append({"value": v, "case_accuracy": a["case_accuracy"],
+                         "theta_p95_deg": a["theta_deg"].get("p95_abs"),
+                         "offset_p95_mm": a["offset_mm"].get("p95_abs"),
+                         "gap_p95_mm": {k: g.get("p95_abs") for k, g in a["gap_mm"].items()},
+                         "flush_p95_mm": {k: g.get("p95_abs") for k, g in a["flush_mm"].items()},
+                         "false_seams_on_seamless": a["false_seams_on_seamless"]})
+        sweeps[factor] = rows
+    out["sweeps_on_realistic"] = sweeps
+    r = out["randomized"]
+    amb, alone = r["gap_mm"]["ambient"], r["gap_mm"]["stripes_alone"]
+    famb, falone = r["flush_mm"]["ambient"], r["flush_mm"]["stripes_alone"]
+    big = math.inf
+    out["targets_issue13"] = {
+        "frames>=500": r["frames"] >= 500,
+        "case>=0.99": r["case_accuracy"] >= 0.99,
+        "theta_p95<=0.1deg": r["theta_deg"].get("p95_abs", big) <= 0.1,
+        "offset_p95<=0.2mm": r["offset_mm"].get("p95_abs", big) <= 0.2,
+        "gap_p95_ambient<=0.08mm": amb.get("p95_abs", big) <= 0.08,
+        "flush_p95_ambient<=0.05mm": famb.get("p95_abs", big) <= 0.05,
+        "gap_p95_stripes_alone<=0.15mm": alone.get("p95_abs", big) <= 0.15,
+        "flush_p95_stripes_alone<=0.05mm": falone.get("p95_abs", big) <= 0.05,
+        "false_seams_on_seamless==0": r["false_seams_on_seamless"] == 0,
+    }
+    return out
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--per-world", type=int, default=60, help="poses per world and kind (default 60)")
@@ -437,7 +491,20 @@ def main(argv=None) -> int:
     ap.add_argument("--repeat", type=int, default=200, help="timed calls per speed frame")
     ap.add_argument("--per-corner", type=int, default=16, help="poses per corner of paper-sawtooth (default 16)")
     ap.add_argument("--corners-only", action="store_true", help="only the corner section")
+    ap.add_argument("--family-only", action="store_true",
+                    help="only the issue 13 section: randomized figures and one-factor sweeps")
+    ap.add_argument("--family-per-world", type=int, default=100,
+                    help="randomized frames per world and kind (default 100: 500+ frames)")
+    ap.add_argument("--sweep-per-world", type=int, default=8, help="frames per world and kind in each sweep step")
     args = ap.parse_args(argv)
+    if args.family_only:
+        cv2.setNumThreads(1)
+        head = reference_head()
+        json.dump({"benchmark": "vision-family", "head": head.name,
+                   "family": family_section(head, args.seed, args.family_per_world, args.sweep_per_world)},
+                  sys.stdout, indent=1)
+        print()
+        return 0
     if args.corners_only:
         cv2.setNumThreads(1)
         json.dump({"benchmark": "vision-corners", "head": reference_head().name, "noise": "realistic",
