@@ -381,6 +381,7 @@ def accuracy(head, jobs, noise_of, seed: int) -> dict:
     gap = {"ambient": [], "stripes_alone": []}
     flush = {"ambient": [], "stripes_alone": []}
     false_seams, unreadable, reasons, missed = 0, 0, {}, 0
+    times = {"single": [], "double": [], "seamless": []}
     for k, (wname, kind, pose) in enumerate(jobs):
         world = worlds[wname]
         prof = noise_of(k)
@@ -388,6 +389,7 @@ def accuracy(head, jobs, noise_of, seed: int) -> dict:
         img = r.render(pose)
         tr = truth_at(world, r.true_head, pose)
         m = measure(img, head, edge_break=edges[wname])
+        times[kind].append(m.timing.total * 1000.0)
         amb_dn = r.noise.ambient * world.skin.albedo * r.noise.paint * head.camera.max_value
         light = "stripes_alone" if amb_dn <= STRIPES_ALONE_DN else "ambient"
         if m.case == tr.case:
@@ -427,6 +429,9 @@ def accuracy(head, jobs, noise_of, seed: int) -> dict:
         "theta_deg": stats(theta), "offset_mm": stats(off),
         "gap_mm": {k: stats(v) for k, v in gap.items()}, "flush_mm": {k: stats(v) for k, v in flush.items()},
         "false_seams_on_seamless": false_seams,
+        "vision_ms_one_call_shared_machine": {k: {"median": round(float(np.median(v)), 2),
+                                                  "p95": round(float(np.percentile(v, 95)), 2)}
+                                              for k, v in times.items() if v},
     }
 
 
@@ -438,15 +443,27 @@ SWEEPS = {  # one factor at a time on `realistic` (issue 13's ranges and beyond)
 }
 
 
-def family_section(head, seed: int, per_world: int, sweep_per_world: int) -> dict:
+def family_section(head, seed: int, per_world: int, sweep_per_world: int, *, randomized: bool = True,
+                   sweeps: bool = True) -> dict:
     """Single-frame figures on `randomized` (every frame its own run: its own
     scene, head and noise) and one-factor sweeps on `realistic`."""
+    from seamtrack.sim.noise import realize
+
+    out = {}
+    if randomized:
+        jobs = make_jobs(head, np.random.default_rng(seed + 11), per_world)
+        out["randomized"] = accuracy(head, jobs, lambda k: realize("randomized", seed * 1000 + k), seed)
+        out["targets_issue13"] = _targets(out["randomized"])
+    if sweeps:
+        out["sweeps_on_realistic"] = _sweeps(head, seed, sweep_per_world)
+    return out
+
+
+def _sweeps(head, seed: int, sweep_per_world: int) -> dict:
     from dataclasses import replace
 
     from seamtrack.sim.noise import realize
 
-    jobs = make_jobs(head, np.random.default_rng(seed + 11), per_world)
-    out = {"randomized": accuracy(head, jobs, lambda k: realize("randomized", seed * 1000 + k), seed)}
     sweep_jobs = make_jobs(head, np.random.default_rng(seed + 13), sweep_per_world)
     base = realize("realistic", 0)
     sweeps = {}
@@ -465,12 +482,14 @@ def family_section(head, seed: int, per_world: int, sweep_per_world: int) -> dic
                          "flush_p95_mm": {k: g.get("p95_abs") for k, g in a["flush_mm"].items()},
                          "false_seams_on_seamless": a["false_seams_on_seamless"]})
         sweeps[factor] = rows
-    out["sweeps_on_realistic"] = sweeps
-    r = out["randomized"]
+    return sweeps
+
+
+def _targets(r: dict) -> dict:
     amb, alone = r["gap_mm"]["ambient"], r["gap_mm"]["stripes_alone"]
     famb, falone = r["flush_mm"]["ambient"], r["flush_mm"]["stripes_alone"]
     big = math.inf
-    out["targets_issue13"] = {
+    return {
         "frames>=500": r["frames"] >= 500,
         "case>=0.99": r["case_accuracy"] >= 0.99,
         "theta_p95<=0.1deg": r["theta_deg"].get("p95_abs", big) <= 0.1,
@@ -481,7 +500,6 @@ def family_section(head, seed: int, per_world: int, sweep_per_world: int) -> dic
         "flush_p95_stripes_alone<=0.05mm": falone.get("p95_abs", big) <= 0.05,
         "false_seams_on_seamless==0": r["false_seams_on_seamless"] == 0,
     }
-    return out
 
 
 def main(argv=None) -> int:
@@ -496,12 +514,16 @@ def main(argv=None) -> int:
     ap.add_argument("--family-per-world", type=int, default=100,
                     help="randomized frames per world and kind (default 100: 500+ frames)")
     ap.add_argument("--sweep-per-world", type=int, default=8, help="frames per world and kind in each sweep step")
+    ap.add_argument("--family-part", choices=["all", "randomized", "sweeps"], default="all",
+                    help="with --family-only: both parts, or one (to run them in two processes)")
     args = ap.parse_args(argv)
     if args.family_only:
         cv2.setNumThreads(1)
         head = reference_head()
         json.dump({"benchmark": "vision-family", "head": head.name,
-                   "family": family_section(head, args.seed, args.family_per_world, args.sweep_per_world)},
+                   "family": family_section(head, args.seed, args.family_per_world, args.sweep_per_world,
+                                            randomized=args.family_part != "sweeps",
+                                            sweeps=args.family_part != "randomized")},
                   sys.stdout, indent=1)
         print()
         return 0

@@ -129,7 +129,15 @@ def test_serial_link_gives_the_direct_result_noise_free():
 
 
 def test_serial_link_gives_the_direct_result_with_slip_noise():
-    direct, serial = _mission("direct", "realistic", 1), _mission("serial", "realistic", 1)
+    # realistic wheels and images, but no speckle: speckle belongs to the skin
+    # (issue 13), so two runs a tenth of a mm apart would see two patterns and
+    # differ by the vision's single-frame noise, which is not what the link adds
+    from dataclasses import replace
+
+    from seamtrack.sim.noise import PROFILES
+
+    no_speckle = replace(PROFILES["realistic"], speckle=0.0)
+    direct, serial = _mission("direct", no_speckle, 1), _mission("serial", no_speckle, 1)
     assert direct.ended == serial.ended == "limit"
     assert [_case(r) for r in direct.records] == [_case(r) for r in serial.records]
     for a, b in zip(direct.records, serial.records):

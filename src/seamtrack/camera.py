@@ -16,7 +16,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-__all__ = ["Frame", "Camera", "CameraError", "FolderCamera", "OpenCVCamera", "open_camera_spec"]
+__all__ = ["Frame", "Camera", "ExposureControl", "CameraError", "FolderCamera", "OpenCVCamera", "open_camera_spec"]
 
 _IMAGE_SUFFIXES = {".png", ".tif", ".tiff", ".pgm", ".bmp", ".jpg", ".jpeg"}
 
@@ -34,6 +34,17 @@ class Frame:
     source: str = ""
 
 
+@dataclass(frozen=True)
+class ExposureControl:
+    """The exposure a camera runs at and may be set to (s), and the laser's
+    relative power with its range where the head lets it be set (else None)."""
+
+    exposure_s: float
+    exposure_limits_s: tuple[float, float]
+    laser_power: float | None = None
+    power_limits: tuple[float, float] = (0.05, 1.0)
+
+
 class Camera(abc.ABC):
     """What the mission takes pictures with."""
 
@@ -43,6 +54,14 @@ class Camera(abc.ABC):
 
     def close(self) -> None:  # noqa: B027 - optional
         pass
+
+    def exposure_control(self) -> ExposureControl | None:
+        """What the camera lets the vision set frame to frame; None: nothing (a folder)."""
+        return None
+
+    def set_exposure(self, exposure_s: float, laser_power: float | None = None) -> None:
+        """Apply an exposure (and laser power, where the head has it) from the next frame on."""
+        raise CameraError("this camera has no exposure control")
 
     def __enter__(self):
         return self

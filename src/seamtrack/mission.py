@@ -24,6 +24,7 @@ from seamtrack.control.controller import Controller
 from seamtrack.messages import Decision, Measurement, Move, Truth, Twist
 from seamtrack.robot.base import Base, LinkError, Odometry
 from seamtrack.sensor.model import SensorHead
+from seamtrack.vision.exposure import next_exposure
 from seamtrack.vision.measure import measure
 
 __all__ = ["MissionParams", "ImageRecord", "RunResult", "run_mission", "Controller"]
@@ -104,6 +105,26 @@ def _execute(base: Base, decision: Decision, params: MissionParams) -> None:
             raise TypeError(f"unknown action {action!r}")
 
 
+def _control_exposure(camera: Camera, m: Measurement, head: SensorHead, image: np.ndarray) -> None:
+    """Keep the stripes' peak in the camera's range for the next frame (vision.exposure)."""
+    ctl = camera.exposure_control()
+    if ctl is None:
+        return
+    px = [s.pixels for s in m.stripes if s.n_points]
+    clipped = 0.0
+    if px:
+        uv = np.rint(np.concatenate(px)).astype(int)
+        clipped = float(np.mean(image[uv[:, 1], uv[:, 0]] >= head.camera.max_value))
+    levels = [s.level for s in m.stripes if s.level > 0]
+    level = sorted(levels)[len(levels) // 2] if levels else 0.0
+    exp, power = next_exposure(level, max_value=head.camera.max_value, exposure_s=ctl.exposure_s,
+                               exposure_limits_s=ctl.exposure_limits_s, laser_power=ctl.laser_power,
+                               power_limits=ctl.power_limits, saturated="saturated" in m.reason,
+                               dark="dark" in m.reason, clipped=clipped)
+    if exp != ctl.exposure_s or power != ctl.laser_power:
+        camera.set_exposure(exp, power)
+
+
 def run_mission(camera: Camera, base: Base, controller: Controller, head: SensorHead, *,
                 params: MissionParams = MissionParams(),
                 observer: Callable[[], Truth] | None = None,
@@ -134,6 +155,7 @@ def run_mission(camera: Camera, base: Base, controller: Controller, head: Sensor
             odom = base.odometry()
             tv = time.perf_counter()
             m = measure_fn(frame.image, head)
+            _control_exposure(camera, m, head, frame.image)
             tc = time.perf_counter()
             decision = controller.decide(m, odom.pose)
             te = time.perf_counter()

@@ -69,6 +69,71 @@ def _readings(result: RunResult, world):
     return out
 
 
+def raw_readings(result: RunResult) -> list:
+    """Every single-frame crossing reading of a run, placed by the robot's odometry
+    (what fusion along the seam takes; no truth needed)."""
+    from seamtrack.vision.fusion import RawReading
+
+    out = []
+    for r in result.records:
+        pose = r.odometry.pose
+        for line in r.measurement.seams:
+            d = None if line.theta is None else math.atan2(math.cos(line.theta), math.sin(line.theta)) + pose.yaw
+            for c in line.crossings:
+                if c.gap_mm is None or c.flush_mm is None:
+                    continue
+                p = pose.apply([c.x_mm, c.y_mm])
+                out.append(RawReading(r.index, c.stripe, float(p[0]), float(p[1]), c.gap_mm, c.flush_mm, d))
+    return out
+
+
+def _fused_section(result: RunResult, world) -> dict:
+    """Fused readings of the run (docs/readings.md) and, with truth, their errors."""
+    from seamtrack.evaluate import coverage
+    from seamtrack.vision.fusion import WINDOW_MM, fuse_readings
+
+    raw = raw_readings(result)
+    fused = fuse_readings(raw)
+    out = {"window_mm": WINDOW_MM, "raw_readings": len(raw), "fused_readings": len(fused),
+           "readings_per_fused": _p95_max([f.n for f in fused]) | {"mean": float(np.mean([f.n for f in fused]))
+                                                                    if fused else None},
+           "gap_spread_mm": _p95_max([f.gap_spread_mm for f in fused if f.n > 1]),
+           "flush_spread_mm": _p95_max([f.flush_spread_mm for f in fused if f.n > 1])}
+    truths = _raw_truths(result, world) if world is not None else None
+    if truths is not None and any(t is not None for t in truths):
+        g_err, f_err, s_all = [], [], []
+        for f in fused:
+            ts = [truths[i] for i in f.members if truths[i] is not None]
+            if not ts:
+                continue
+            g_err.append(f.gap_mm - float(np.mean([t[1] for t in ts])))
+            f_err.append(f.flush_mm - float(np.mean([t[2] for t in ts])))
+            s_all += [t[0] for t in ts]
+        out["gap_error_mm"] = _p95_max(g_err)
+        out["flush_error_mm"] = _p95_max(f_err)
+        out["coverage"] = coverage(world, s_all) if world.seams else None
+    return out
+
+
+def _raw_truths(result: RunResult, world) -> list:
+    """Per raw reading (in :func:`raw_readings`' order): (arc length, true gap, true flush) or None."""
+    out = []
+    for r in result.records:
+        for line in r.measurement.seams:
+            for c in line.crossings:
+                if c.gap_mm is None or c.flush_mm is None:
+                    continue
+                t = r.truth.crossing_near(c.stripe, c.y_mm) if r.truth is not None else None
+                if t is None:
+                    out.append(None)
+                    continue
+                p = r.truth.pose.apply([c.x_mm, c.y_mm])
+                fld = world.seam_field(np.array([p[0]], np.float32), np.array([p[1]], np.float32))
+                ok = fld.seam[0] >= 0 and abs(fld.distance[0]) <= 5.0
+                out.append((float(fld.s[0]), t.gap_mm, t.flush_mm) if ok else None)
+    return out
+
+
 def summarize(result: RunResult, meta: RunMeta, world=None) -> dict:
     """A run's summary: how it ended, its straight-run errors, gap and flush
     errors, coverage and corners (truth-based fields None without a world)."""
@@ -111,6 +176,7 @@ def summarize(result: RunResult, meta: RunMeta, world=None) -> dict:
         summary["flush_error_mm"] = _p95_max(flush_err)
         summary["coverage"] = coverage(world, [s for s, *_ in readings]) if world.seams else None
         summary["corners"] = corners_passed(world, [e for e in evals if e is not None])
+        summary["fused"] = _fused_section(result, world)
     else:
         summary["straight"] = {"images": None, "position_error_mm": empty3, "position_error_at_o_mm": empty3,
                                "angle_error_deg": empty3}
@@ -119,6 +185,7 @@ def summarize(result: RunResult, meta: RunMeta, world=None) -> dict:
         summary["flush_error_mm"] = {"p95": None, "max": None}
         summary["coverage"] = None
         summary["corners"] = None
+        summary["fused"] = _fused_section(result, None)
     return summary
 
 
@@ -178,6 +245,19 @@ def write_run_folder(folder: Path, result: RunResult, summary: dict, world=None,
         w = csv.DictWriter(fh, fieldnames=keys)
         w.writeheader()
         w.writerows(rows)
+    written.append(p)
+    p = folder / "fused.csv"  # the fused readings along the seam (docs/readings.md)
+    from seamtrack.vision.fusion import fuse_readings
+
+    with p.open("w", newline="", encoding="utf-8") as fh:
+        w = csv.writer(fh)
+        w.writerow(["x_odom_mm", "y_odom_mm", "length_mm", "gap_mm", "flush_mm", "gap_spread_mm",
+                    "flush_spread_mm", "n", "frames"])
+        raw = raw_readings(result)
+        for f in fuse_readings(raw):
+            w.writerow([round(f.x_mm, 3), round(f.y_mm, 3), round(f.length_mm, 3), round(f.gap_mm, 4),
+                        round(f.flush_mm, 4), round(f.gap_spread_mm, 4), round(f.flush_spread_mm, 4), f.n,
+                        " ".join(str(raw[i].frame) for i in f.members)])
     written.append(p)
     from seamtrack.charts import draw_run_charts
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Callable
 
-from seamtrack.camera import Camera, Frame
+from seamtrack.camera import Camera, ExposureControl, Frame
 from seamtrack.geometry import Pose2
 from seamtrack.sim.render import Motion, Renderer
 
@@ -25,6 +25,19 @@ class SimCamera(Camera):
         self._motion = motion
         self._clock = clock
         self.frames = 0
+
+    def exposure_control(self) -> ExposureControl:
+        """The simulated camera's exposure (0.1x to 8x the head's, bounded by
+        motion blur) and the simulated laser's power (the renderer applies both)."""
+        r = self.renderer
+        base = r.true_head.camera.exposure_s
+        return ExposureControl(base * r.exposure_gain, (0.1 * base, 8.0 * base), r.laser_gain, (0.05, 1.0))
+
+    def set_exposure(self, exposure_s: float, laser_power: float | None = None) -> None:
+        r = self.renderer
+        r.exposure_gain = exposure_s / r.true_head.camera.exposure_s
+        if laser_power is not None:
+            r.laser_gain = laser_power
 
     def capture(self) -> Frame:
         pose = self._true_pose()

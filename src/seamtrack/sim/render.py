@@ -128,6 +128,10 @@ class Renderer:
             opt = head_speckle(self.true_head, l, self.noise.stripe_width_mm)
             self._speckle[l.name] = (opt, self.noise.speckle_contrast(self.true_head, l), k)
         self.travel_mm = 0.0  # how far the skin has moved under the sensor (speckle renews with it)
+        # exposure control (camera.set_exposure): the exposure relative to the
+        # head's exposure_s, and the laser's relative power (full power: 1)
+        self.exposure_gain = 1.0
+        self.laser_gain = 1.0
         self._last_centre: np.ndarray | None = None
         self._gap_tables = [self._table(s.gap, s.length) for s in world.seams]
         self._flush_tables = [self._table(s.flush, s.length) for s in world.seams]
@@ -333,7 +337,9 @@ class Renderer:
             laser_img = cv2.GaussianBlur(laser_img, (0, 0), noise.psf_px)
         # the speckle is the coherent image's own structure, the aperture's
         # averaging already in its grain: it multiplies the laser's image after the blur
-        img += laser_img * speckle.reshape(H, W)
+        img += laser_img * speckle.reshape(H, W) * np.float32(self.laser_gain)
+        if self.exposure_gain != 1.0:
+            img *= np.float32(self.exposure_gain)
         if motion is not None and noise.motion_blur:
             img = self._motion_blur(img, pose, motion)
         return img
@@ -435,7 +441,7 @@ class Renderer:
     def _motion_blur(self, img, pose: Pose2, motion: Motion):
         """Blur along the image motion of the patch centre during the exposure."""
         head = self.true_head
-        t = head.camera.exposure_s
+        t = head.camera.exposure_s * self.exposure_gain
         centre = np.array([head.image_centre_x_mm, 0.0, 0.0])
         # the skin moves opposite to the robot, seen from the base frame
         v = np.array([-motion.vx + motion.omega * centre[1], -motion.vy - motion.omega * centre[0], 0.0])

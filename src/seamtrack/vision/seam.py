@@ -46,6 +46,10 @@ __all__ = ["CrossingQuality", "StripeCrossing", "EdgeBreak", "find_crossings", "
 # light of a pixel or two, so a third separates them with margin.
 DARK_FRACTION = 0.35
 _SUM_HALF = 2  # rows either side of the stripe centre summed for the edge signal
+# The stripe's row at an edge is extrapolated from the panel's points nearest
+# to it, over this much (mm) less the edge clearance, as before the longer fit; the panels' fit for the flush takes up to fit_mm (15 mm) each side,
+# to average the speckle's scatter of the centres down.
+_ROW_FIT_MM = 7.0
 _BRIDGE_PX = 8  # longest hole in the lit stripe, still shining, that does not end a panel
 # The ambient light under the stripe, for the edges: from the rows this far
 # either side of the stripe's (clear of its light: a laser line's sigma is
@@ -411,8 +415,12 @@ def find_crossings(image: np.ndarray, profile: Profile, band: StripeBand, head: 
             if len(cl) < 3 or len(cr) < 3:
                 continue
         # the stripe's row at each edge, from a line through the panel's centres
-        v_el = _extrapolate(cols[cl].astype(float), st.v[cl], u_l)
-        v_er = _extrapolate(cols[cr].astype(float), st.v[cr], u_r)
+        # (the nearest _ROW_FIT_MM of each panel: the line bends with the lens's
+        # distortion and the skin, which a straight line over more would miss)
+        near_l = cl[cols[cl] >= cols[cl].max() - (_ROW_FIT_MM - edge_clear_mm) * px_per_mm]
+        near_r = cr[cols[cr] <= cols[cr].min() + (_ROW_FIT_MM - edge_clear_mm) * px_per_mm]
+        v_el = _extrapolate(cols[near_l].astype(float), st.v[near_l], u_l)
+        v_er = _extrapolate(cols[near_r].astype(float), st.v[near_r], u_r)
         edges = head.pixel_to_plane(np.array([[u_l, v_el], [u_r, v_er]]), profile.laser)
         e_l, e_r = edges[0], edges[1]
         yc = 0.5 * (e_l[1] + e_r[1])

@@ -4,7 +4,7 @@ In each column of a stripe's band (see :mod:`seamtrack.vision.calib`) the
 stripe is a bright, roughly Gaussian peak on the ambient-lit skin. Per column:
 
 0. the stripe's width (sigma, px) is measured once over the whole stripe
-   (:func:`stripe_sigma`, the median half-maximum width of its columns);
+   (:func:`stripe_sigma`, the half-maximum width of its columns, mid-half mean);
 1. the peak row is the maximum of the band smoothed over three rows;
 2. the ambient background under the peak is interpolated linearly between
    the two flanks, beyond the stripe's own +-3 sigma (rows 5-6 px either
@@ -88,7 +88,8 @@ class StripePoints:
 
 def stripe_sigma(image: np.ndarray, band: StripeBand, *, min_peak: float, reach: int = 9) -> float | None:
     """The stripe's width in the image: the Gaussian sigma (px) equivalent to
-    its full width at half maximum, median over the columns with a clear peak.
+    its full width at half maximum, the mean of the middle half of the columns
+    with a clear peak.
 
     Per column the background is the lower of the two rows ``reach`` px either
     side of the peak (clear of a stripe up to sigma ~3 px) and the half-maximum
@@ -125,7 +126,12 @@ def stripe_sigma(image: np.ndarray, band: StripeBand, *, min_peak: float, reach:
     fwhm = fwhm[ok & np.isfinite(fwhm)]
     if len(fwhm) < 20:
         return None
-    return float(np.median(fwhm)) / (2.0 * math.sqrt(2.0 * math.log(2.0)))
+    # the mean of the middle half: as robust as the median to the columns a
+    # gap, a rivet or a speckle grain spoils, and continuous in the pixels
+    # (a median jumps between columns, and the whole stripe's centres with it)
+    q = np.sort(fwhm)
+    mid = q[len(q) // 4:len(q) - len(q) // 4]
+    return float(mid.mean()) / (2.0 * math.sqrt(2.0 * math.log(2.0)))
 
 
 def _truncated_rms(sigma: float, half: int) -> float:
