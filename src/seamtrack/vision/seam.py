@@ -33,6 +33,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.ndimage import median_filter
 
 from seamtrack.messages.measurement import CrossingQuality  # defined there (it travels on a Crossing)
 from seamtrack.sensor.model import SensorHead
@@ -462,10 +463,7 @@ def _below_panels(z: np.ndarray, lit: np.ndarray) -> np.ndarray:
     if len(idx) < _FLOOR_WINDOW:
         return out
     zl = z[idx]
-    h = _FLOOR_WINDOW // 2
-    pad = np.pad(zl, h, mode="edge")
-    win = np.lib.stride_tricks.sliding_window_view(pad, _FLOOR_WINDOW)
-    ref = np.median(win, axis=1)
+    ref = median_filter(zl, size=_FLOOR_WINDOW, mode="nearest")
     out[idx] = zl < ref - _FLOOR_DROP_MM
     return out
 

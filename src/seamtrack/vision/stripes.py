@@ -96,10 +96,12 @@ def stripe_sigma(image: np.ndarray, band: StripeBand, *, min_peak: float, reach:
     crossings are interpolated between pixels. None where too few columns show
     a peak (no stripe).
     """
-    cols = band.columns
+    # every third column: a few hundred columns pin the width down far better
+    # than it is needed, at a third of the cost
+    cols = band.columns[::3]
     n = band.rows
     k = np.arange(n)[:, None]
-    B = image[band.row0[None, :] + k, cols[None, :]].astype(np.float32)
+    B = image[band.row0[::3][None, :] + k, cols[None, :]].astype(np.float32)
     reach = min(reach, (n - 3) // 2)
     S = B[reach - 1:n - reach - 1] + 2.0 * B[reach:n - reach] + B[reach + 1:n - reach + 1]
     p = np.argmax(S, axis=0) + reach
@@ -107,24 +109,22 @@ def stripe_sigma(image: np.ndarray, band: StripeBand, *, min_peak: float, reach:
     bg = np.minimum(B[p - reach, j], B[np.minimum(p + reach, n - 1), j])
     top = B[p, j] - bg
     ok = top > min_peak
-    if np.count_nonzero(ok) < 20:
+    if np.count_nonzero(ok) < 10:
         return None
     half = 0.5 * top
+    offs = np.arange(-(reach - 1), reach)
+    R = B[np.clip(p[None, :] + offs[:, None], 0, n - 1), j[None, :]] - bg[None, :]  # (2 reach - 1, M)
     fwhm = np.zeros(len(j), np.float32)
-    for sign in (-1, 1):
-        edge = np.full(len(j), np.nan, np.float32)
-        prev = top.copy()
-        for d in range(1, reach):
-            r = np.clip(p + sign * d, 0, n - 1)
-            cur = B[r, j] - bg
-            hit = np.isnan(edge) & (cur < half)
-            with np.errstate(divide="ignore", invalid="ignore"):
-                frac = (prev - half) / (prev - cur)
-            edge[hit] = (d - 1 + frac[hit])
-            prev = cur
-        fwhm += edge
+    for side in (R[reach - 1:], R[reach - 1::-1]):  # from the peak outwards, each way
+        below = side[1:] < half[None, :]
+        d = np.argmax(below, axis=0) + 1  # first row below half maximum
+        cur = side[d, j]
+        prev = side[d - 1, j]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            edge = d - 1 + (prev - half) / (prev - cur)
+        fwhm += np.where(below.any(axis=0), edge, np.nan)
     fwhm = fwhm[ok & np.isfinite(fwhm)]
-    if len(fwhm) < 20:
+    if len(fwhm) < 10:
         return None
     # the mean of the middle half: as robust as the median to the columns a
     # gap, a rivet or a speckle grain spoils, and continuous in the pixels
@@ -214,7 +214,7 @@ def extract_stripe(image: np.ndarray, band: StripeBand, *, max_value: int,
     c = np.clip(np.nan_to_num(c), -0.9, 0.9)
     inv2s2 = np.float32(0.5 / (sig * sig))
     Wc = W
-    for _ in range(4):
+    for _ in range(2):  # one step is exact for a Gaussian line; a second for other shapes and noise
         g = np.exp(-inv2s2 * (o - c) ** 2)
         sw = (Wc * g).sum(axis=0)
         with np.errstate(divide="ignore", invalid="ignore"):
