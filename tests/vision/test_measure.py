@@ -117,16 +117,15 @@ def test_json_has_the_truth_files_shape(head, render_frame, seam_pose):
         assert key in out["seams"][0]["crossings"][0]
 
 
-def test_a_lone_break_with_no_angle_gap_or_partner_does_not_count(head, render_frame):
+def test_unknown_direction_is_null_in_json(head, render_frame):
     # one stripe crosses each leg near the corner; without ambient light the legs'
-    # directions are unknown, so neither break has a gap, an angle or a partner on
-    # the other stripe: issue 13, such fragments never count toward the case
-    # (under speckle they are what dropouts look like), and the frame says why
+    # directions are unknown. Each break is a groove's (the stripe's light gone,
+    # not dimmed), so it counts though it has no angle, gap or partner
     pose = Pose2(1560.0, 650.0, math.radians(40.0))
     img, _, _ = render_frame("paper-sawtooth", pose, "realistic", 2)
-    m = measure(img, head, use_ambient=False)
-    assert m.case == "none" and m.crossed_seams == ()
-    assert "no gap, angle or partner" in m.reason
+    out = measure(img, head, use_ambient=False).to_json()
+    assert out["case"] == "double"
+    assert any(s["theta_deg"] is None for s in out["seams"])
 
 
 def test_measurement_logs_the_stripe_points_and_stage_times(head, render_frame, seam_pose):

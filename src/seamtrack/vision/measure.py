@@ -170,9 +170,11 @@ def measure(image: np.ndarray, head: SensorHead, *, use_ambient: bool = True,
     made = (_seam_lines(image32, head, profiles, crossings, level, geo.mm_per_px, edge_break)
             if any(crossings.values()) else [])
     # a break with no gap, no angle and no partner on another stripe is no
-    # crossing (a speckle dropout, a mark): it never counts toward the case
-    fragments = [sl for sl, cs in made if sl.theta is None and len(cs) == 1]
-    made = [(sl, cs) for sl, cs in made if not (sl.theta is None and len(cs) == 1)]
+    # crossing (a speckle dropout, a mark): it never counts toward the case,
+    # unless the break is as dark as only a groove makes it (the stripe's light
+    # gone, not dimmed: a leg that one stripe alone crosses, near a corner)
+    fragments = [sl for sl, cs in made if _fragment(sl, cs)]
+    made = [(sl, cs) for sl, cs in made if not _fragment(sl, cs)]
     counts = [0] * len(head.lasers)
     for sl, _ in made:
         for i, name in enumerate(head.laser_names):
@@ -198,6 +200,16 @@ def measure(image: np.ndarray, head: SensorHead, *, use_ambient: bool = True,
         if seams:
             reason += f"; {len(seams)} seam line(s) seen in the ambient image only"
     return done(case, seams, reason, level, corners)
+
+
+# A lone break (no angle, no partner) counts as a crossing only this dark
+# (1 - floor / panels): the groove takes the stripe's light wholly (its floor's
+# light lands rows away), a speckle dropout or an ink mark leaves a tenth or more.
+_LONE_CONTRAST = 0.9
+
+
+def _fragment(sl: SeamLine, cs: list[StripeCrossing]) -> bool:
+    return sl.theta is None and len(cs) == 1 and cs[0].quality.contrast < _LONE_CONTRAST
 
 
 def _stripe_rows(profiles: list[Profile]) -> list[float]:
