@@ -82,13 +82,9 @@ class _Progress:
 @click.option("--world", "world_name", default="paper-sawtooth", show_default=True,
               help="Built-in world or world file (simulation).")
 @click.option("--controller", type=click.Choice(["stepwise", "continuous"]), default="stepwise", show_default=True)
-<<<<<<< HEAD
-@click.option("--noise", type=click.Choice(["ideal", "realistic", "harsh", "randomized"]), default="realistic", show_default=True)
-@click.option("--seed", type=int, default=1, show_default=True)
-=======
-@click.option("--noise", type=click.Choice(["ideal", "realistic", "harsh"]), default="realistic", show_default=True)
+@click.option("--noise", type=click.Choice(["ideal", "realistic", "harsh", "randomized"]), default="realistic",
+              show_default=True)
 @click.option("--seed", type=SEED, default=1, show_default=True)
->>>>>>> main
 @click.option("--link", type=click.Choice(["direct", "serial"]), default="direct", show_default=True,
               help="serial: the simulated base behind a virtual MCU on a pseudo-terminal.")
 @click.option("--camera", "camera_spec", default="sim", show_default=True, help="sim, folder:DIR or opencv:SPEC")
