@@ -449,7 +449,12 @@ _WIDE_PX = 11
 MIN_AMBIENT_ONLY_MM = 10.0
 # Validation of an ambient-only line: the groove really dark, its width that of
 # a gap, the fit tight.
-_ONLY_CONTRAST = 0.6
+# A groove's floor sees the hangar's light only through its opening (a view
+# factor sin(atan(g / 2D)), at most ~0.7 for a groove as deep as half its
+# width) and returns at most ~30 % of the paint's reflectance (primer,
+# sealant): at most ~0.2 of the skin's brightness, a contrast of 0.8 or more.
+# Marker ink and scratches leave a fifth to a half of it.
+_ONLY_CONTRAST = 0.75
 _ONLY_WIDTH_MM = (0.25, 3.5)
 _ONLY_RMS_MM = 0.2
 # Station spacing (px) of an ambient-only line's trace: such a line is wanted

@@ -265,6 +265,12 @@ def _ambient_only_lines(image32, head: SensorHead, profiles: list[Profile], made
             continue
         if _runs_through_a_stripe(line, head, z):
             continue  # seen on both sides of a lit stripe that shows no break: a mark, not a gap
+        if line.ends[0] is not None and line.ends[1] is not None:
+            # a seam does not stop in the open skin at both ends: a leg no stripe
+            # crosses runs out of sight at one end at least (the frame's edge, under
+            # a stripe) and meets its corner at the other; a dark line that stops
+            # at both ends inside the image is a mark (marker ink, a scratch)
+            continue
         d = line.direction  # the fitted line itself: point, direction and extent agree
         theta = math.atan2(d[0], d[1])
         p = line.point
