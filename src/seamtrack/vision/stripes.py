@@ -214,7 +214,7 @@ def extract_stripe(image: np.ndarray, band: StripeBand, *, max_value: int,
     c = np.clip(np.nan_to_num(c), -0.9, 0.9)
     inv2s2 = np.float32(0.5 / (sig * sig))
     Wc = W
-    for _ in range(2):  # one step is exact for a Gaussian line; a second for other shapes and noise
+    for _ in range(3):  # one step is exact for a Gaussian line; three for other shapes and noise
         g = np.exp(-inv2s2 * (o - c) ** 2)
         sw = (Wc * g).sum(axis=0)
         with np.errstate(divide="ignore", invalid="ignore"):
