@@ -14,14 +14,19 @@ Pure data and geometry: no image, no simulator.
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 from dataclasses import dataclass, field
+from typing import TypedDict
 
 import numpy as np
 
 from seamtrack.geometry import Pose2, fit_line, wrap_angle
 from seamtrack.messages import Measurement, SeamLine
 
-__all__ = ["LineObs", "Leg", "SeamMap", "observations_of", "corners_of"]
+__all__ = ["LineObs", "Leg", "SeamMap", "Assigned", "Corner", "observations_of", "corners_of", "line_weight"]
+
+#: A corner located on the map (odom frame): its point, the next leg's direction of travel, the turn (rad).
+Corner = tuple[np.ndarray, np.ndarray, float]
 
 
 @dataclass(frozen=True)
@@ -31,7 +36,8 @@ class LineObs:
     ``direction`` is a unit vector (forward-pointing as the robot saw it) or
     None when the picture gave no direction; ``points`` are the line's
     stripe crossings (odom, mm), at least one. ``t_s`` is the picture's time
-    on the controller's clock.
+    on the controller's clock (s). ``weight`` is the stripe evidence for the
+    line (:func:`line_weight`).
     """
 
     direction: np.ndarray | None
@@ -39,6 +45,21 @@ class LineObs:
     t_s: float
     weight: float = 1.0
     ambient: bool = False  # seen in the ambient image only (no stripe crosses it): points less sure
+
+
+def line_weight(line: SeamLine) -> float:
+    """How much one picture's seam line counts: the stripe evidence for it.
+
+    The sum of its crossings' quality scores (each in [0, 1], the vision's
+    own figure for how cleanly a stripe showed the gap: the break's contrast,
+    both panels seen, the fit's residuals at a good stripe's noise). A line
+    both stripes cross cleanly weighs 2, a line one stripe crosses cleanly 1,
+    a crossing on a dim or half-seen stripe less. A line seen only in the
+    ambient image (the next leg ahead, the last one behind) has no crossing to
+    vouch for where it lies and weighs 0: it may show where the seam goes, but
+    where the stripes measure it, it is always preferred.
+    """
+    return float(sum(c.quality.score for c in line.crossings))
 
 
 def observations_of(m: Measurement, pose: Pose2, t_s: float) -> list[LineObs]:
@@ -62,7 +83,7 @@ def observations_of(m: Measurement, pose: Pose2, t_s: float) -> list[LineObs]:
             ext = line.extent
             pts_b = [tuple(p) for p in ext] if ext else [tuple(line.point)]
         pts = pose.apply(np.array(pts_b, dtype=float))
-        out.append(LineObs(d, pts, t_s, 1.0, ambient))  # every line alike, as before
+        out.append(LineObs(d, pts, t_s, line_weight(line), ambient))
     return out
 
 
@@ -73,6 +94,16 @@ def corners_of(m: Measurement, pose: Pose2) -> list[tuple[np.ndarray, np.ndarray
         out.append((pose.apply(np.array(c.point, dtype=float)), pose.rotate(np.array(c.travel_in, dtype=float)),
                     pose.rotate(np.array(c.travel_out, dtype=float))))
     return out
+
+
+class Assigned(TypedDict):
+    """Where a picture's lines went (:meth:`SeamMap.add`): how many onto the current leg,
+    the next one, or neither, and the lines on the current leg themselves."""
+
+    current: int
+    next: int
+    other: int
+    on_current: list[LineObs]
 
 
 def _angle_between_lines(a: np.ndarray, b: np.ndarray) -> float:
@@ -86,9 +117,9 @@ class Leg:
     """A leg of the seam: its travel direction and the points seen on it (odom)."""
 
     direction: np.ndarray  # unit, direction of travel
-    points: list = field(default_factory=list)  # (x, y) odom, seen while driving steadily
-    unsteady: list = field(default_factory=list)  # (x, y) odom, seen while turning fast
-    directions: list = field(default_factory=list)  # unit vectors seen, oriented to `direction`
+    points: list[tuple[float, float]] = field(default_factory=list)  # (x, y) odom, seen while driving steadily
+    unsteady: list[tuple[float, float]] = field(default_factory=list)  # (x, y) odom, seen while turning fast
+    directions: list[np.ndarray] = field(default_factory=list)  # unit vectors seen, oriented to `direction`
     start: np.ndarray | None = None  # the corner it was entered at (None: the first leg)
     last_seen: float = -math.inf  # time (the observations' clock) it was last seen
 
@@ -184,11 +215,11 @@ class SeamMap:
             n = np.array([-d[1], d[0]])
         return bool(np.all(np.abs((obs.points - ref) @ n) <= tol))
 
-    def add(self, observations: list[LineObs], *, steady: bool = True, now: float | None = None) -> dict:
+    def add(self, observations: list[LineObs], *, steady: bool = True, now: float | None = None) -> Assigned:
         """Place a picture's lines; returns how many went where, and the
         picture's lines on the current leg (``"on_current"``). ``now`` is the
         picture's time on the observations' clock (default: theirs)."""
-        assigned = {"current": 0, "next": 0, "other": 0, "on_current": []}
+        assigned: Assigned = {"current": 0, "next": 0, "other": 0, "on_current": []}
         if self.current is None:
             return assigned
         previous = self.done_legs[-1] if self.done_legs else None
@@ -219,7 +250,7 @@ class SeamMap:
         leg.add(obs, True)
         return leg
 
-    def observe_corners(self, corners) -> None:
+    def observe_corners(self, corners: Iterable[tuple[np.ndarray, np.ndarray, np.ndarray]]) -> None:
         """Corners the vision located: kept when they end the current leg."""
         if self.current is None:
             return
@@ -229,7 +260,7 @@ class SeamMap:
         if len(self.corner_seen) > 50:
             del self.corner_seen[:-50]
 
-    def corner(self):
+    def corner(self) -> Corner | None:
         """(corner point, next leg's travel direction, turn angle) once a next
         leg is known, else None. The travel direction points from the corner
         towards where the next leg was seen."""

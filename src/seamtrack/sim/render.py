@@ -133,13 +133,15 @@ class Renderer:
         self.exposure_gain = 1.0
         self.laser_gain = 1.0
         self._last_centre: np.ndarray | None = None
-        self._gap_tables = [self._table(s.gap, s.length) for s in world.seams]
-        self._flush_tables = [self._table(s.flush, s.length) for s in world.seams]
 
     @staticmethod
-    def _table(var, length: float):
-        s = np.arange(0.0, length + 2.0, 1.0, dtype=np.float32)
-        return s, var(s).astype(np.float32)
+    def _along(var, s: np.ndarray) -> np.ndarray:
+        """A seam's gap or flush at arc lengths ``s`` (float32): sampled every millimetre over
+        the stretch in view only and interpolated, so the cost follows the view, not the seam."""
+        if s.size == 0:
+            return np.zeros(0, np.float32)
+        grid = np.arange(math.floor(float(s.min())), math.floor(float(s.max())) + 2.0, 1.0, dtype=np.float32)
+        return np.interp(s, grid, var(grid).astype(np.float32)).astype(np.float32)
 
     # ------------------------------------------------------------------
     def camera_pose(self, pose: Pose2) -> Rigid3:
@@ -190,13 +192,13 @@ class Renderer:
                 continue
             d = fld.distance[idx]
             sk = fld.s[idx]
-            g = np.interp(sk, *self._gap_tables[k]).astype(np.float32)
+            g = self._along(seam.gap, sk)
             ek = np.abs(d) - 0.5 * g
             drop, _ = seam.edge.drop(np.maximum(ek, 0.0))
             if edges_only:
                 h[idx] = -drop
             else:
-                f = np.interp(sk, *self._flush_tables[k]).astype(np.float32)
+                f = self._along(seam.flush, sk)
                 h[idx] = np.where(d < 0, 0.5 * f, -0.5 * f) - drop
             shade[idx], gap[idx] = seam.edge.pixel_shade(ek, float(fp))
             dist[idx], width[idx] = d, g
@@ -459,6 +461,20 @@ class Renderer:
             k[int(round(c + f * dv)), int(round(c + f * du))] += 1.0
         k /= k.sum()
         return cv2.filter2D(img, -1, k, borderType=cv2.BORDER_REPLICATE)
+
+    def optics(self, img: np.ndarray) -> np.ndarray:
+        """What the lens does to a sharp irradiance image (H, W): vignetting, then its blur
+        (for scenes drawn outside :meth:`irradiance`, e.g. calibration targets)."""
+        img = np.asarray(img, np.float32)
+        if self._vignette is not None:
+            img = img * self._vignette
+        if self.noise.psf_px > 0:
+            img = cv2.GaussianBlur(img, (0, 0), self.noise.psf_px)
+        return img
+
+    def expose(self, img: np.ndarray) -> np.ndarray:
+        """Irradiance after the optics (H, W) -> the camera's pixels, with this profile's sensor noise."""
+        return self._sensor(np.asarray(img, np.float32))
 
     def _sensor(self, img: np.ndarray) -> np.ndarray:
         """Irradiance -> pixel values: shot and read noise, quantisation, saturation."""
