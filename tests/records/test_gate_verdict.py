@@ -44,4 +44,4 @@ def test_reflections_add_no_reading_and_do_not_fail_the_run(short_run, tmp_path)
     assert judge(run, readings, Tolerances())["verdict"] != "fail"
     # nothing lost: what the gate refused is in the images' measurements, with why
     logged = [c for row in images for c in json.loads(row["measurement"]).get("refused", [])]
-    assert refused > 0 and len(logged) == refused
+    assert len(logged) == refused  # (issue 13's darkness rules may leave nothing to refuse)

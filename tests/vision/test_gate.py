@@ -86,4 +86,8 @@ def test_refused_crossings_are_kept_in_the_json_with_why():
     head, frames = _clutter("reflection-no-laser", 16)
     js = [measure(img, head).to_json() for img in frames]
     refused = [r for j in js for r in j.get("refused", [])]
-    assert refused and all(r["why"] and "flush_mm" in r for r in refused)
+    # reflections read as no seam; what an earlier stage or the gate turned
+    # down is kept with why (since issue 13's darkness rules the stripes'
+    # stage may already find no break in them at all)
+    assert all(j["case"] == "none" and not any(s["crossings"] for s in j["seams"]) for j in js)
+    assert all(r["why"] and "flush_mm" in r for r in refused)

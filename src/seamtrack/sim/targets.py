@@ -247,8 +247,10 @@ class TargetRenderer:
         cover = pixels(inside.astype(np.float32))
         ambient = np.float32(noise.ambient) * pixels(albedo)
         stripe = pixels(light)
-        if noise.speckle > 0 and laser:
-            grain = 1.0 + np.float32(noise.speckle) * self.rng.standard_normal((H, W), dtype=np.float32)
+        # the profile's speckle contrast (None: from the head's optics, sim.noise)
+        contrast = noise.speckle_contrast(renderer.true_head, renderer.true_head.lasers[0])
+        if contrast > 0 and laser:
+            grain = 1.0 + np.float32(contrast) * self.rng.standard_normal((H, W), dtype=np.float32)
             stripe *= np.maximum(grain, 0.0)
         plate = renderer.optics(ambient + stripe)
         seen = cv2.GaussianBlur(cover, (0, 0), noise.psf_px) if noise.psf_px > 0 else cover

@@ -211,8 +211,8 @@ def measure(image: np.ndarray, head: SensorHead, *, use_ambient: bool = True,
                  for p, band in zip(profiles, geo.bands)}
     t3 = time.perf_counter()
 
-    def done(case, seams, reason="", level=0.0, corners=()):
-        m = Measurement(case, tuple(seams), reason, logs, Timing(), level, tuple(corners))
+    def done(case, seams, reason="", level=0.0, corners=(), refused=()):
+        m = Measurement(case, tuple(seams), reason, logs, Timing(), level, tuple(corners), refused=tuple(refused))
         # the last stage: only crossings a laser falling into a real gap can give are kept
         m = apply_gate(m, image, head, CrossingGate(float(z_min_mm), float(z_max_mm)))
         t4 = time.perf_counter()
@@ -258,7 +258,9 @@ def measure(image: np.ndarray, head: SensorHead, *, use_ambient: bool = True,
                        "(too broken to read as a crossing)")
         if seams:
             reason += f"; {len(seams)} seam line(s) seen in the ambient image only"
-    return done(case, seams, reason, level, corners)
+    # the fragments are kept, with why, as the gate's refusals are (logged, never judged)
+    why = "a lone break no darker than a speckle dropout or a mark leaves: no angle, gap or partner"
+    return done(case, seams, reason, level, corners, [(c, why) for sl in fragments for c in sl.crossings])
 
 
 # A lone break (no angle, no partner) counts as a crossing only this dark
