@@ -354,6 +354,155 @@ def ideal_centres(head, rng, per_world):
             "max_abs_px": round(float(np.abs(e).max()), 4)}
 
 
+def make_jobs(head, rng, n):
+    """(world, kind, pose) of the accuracy frames: single-seam poses on four
+    worlds, double-case poses at the acute corners, seamless frames of ``plain``."""
+    jobs = []
+    for wname in ("straight", "curve", "curved-skin", "paper-sawtooth"):
+        jobs += [(wname, "single", p) for p in single_poses(load_world(wname), rng, n)]
+    saw = load_world("paper-sawtooth")
+    jobs += [("paper-sawtooth", "double", p) for p in double_poses(saw, head, rng, max(n // 2, 10))]
+    jobs += [("plain", "seamless", p) for p in plain_poses(rng, n)]
+    return jobs
+
+
+# Ambient light below this (DN on the paint, 10-bit) is "the stripes alone" (a
+# shrouded head or a band-pass filter): the issue's bound for gap is looser there.
+STRIPES_ALONE_DN = 5.0
+
+
+def accuracy(head, jobs, noise_of, seed: int) -> dict:
+    """Single-frame figures of ``measure`` on ``jobs``; frame k rendered with the
+    profile ``noise_of(k)`` (a NoiseProfile: a family's draw per frame, each frame
+    its own run) and seed ``seed * 1000 + k``."""
+    worlds = {name: load_world(name) for name in {j[0] for j in jobs}}
+    edges = {name: declared_edge_break(w) for name, w in worlds.items()}
+    case_ok, confusion = 0, {}
+    theta, off = [], []
+    gap = {"ambient": [], "stripes_alone": []}
+    flush = {"ambient": [], "stripes_alone": []}
+    false_seams, unreadable, reasons, missed = 0, 0, {}, 0
+    times = {"single": [], "double": [], "seamless": []}
+    for k, (wname, kind, pose) in enumerate(jobs):
+        world = worlds[wname]
+        prof = noise_of(k)
+        r = Renderer(world, head, prof, seed=seed * 1000 + k)
+        img = r.render(pose)
+        tr = truth_at(world, r.true_head, pose)
+        m = measure(img, head, edge_break=edges[wname])
+        times[kind].append(m.timing.total * 1000.0)
+        amb_dn = r.noise.ambient * world.skin.albedo * r.noise.paint * head.camera.max_value
+        light = "stripes_alone" if amb_dn <= STRIPES_ALONE_DN else "ambient"
+        if m.case == tr.case:
+            case_ok += 1
+        else:
+            key = f"{tr.case}->{m.case}"
+            confusion[key] = confusion.get(key, 0) + 1
+            if m.case == "none" and m.reason:
+                reasons[m.reason.split(":")[0][:60]] = reasons.get(m.reason.split(":")[0][:60], 0) + 1
+        if kind == "seamless" and (m.case != "none" or m.seams):
+            false_seams += 1
+        if m.case == "none" and tr.case != "none":
+            unreadable += 1
+        b_true = r.true_head.image_centre_x_mm
+        for ts in tr.seams:
+            ms = match(m, ts)
+            if ms is None:
+                missed += 1
+                continue
+            both = len({c.stripe for c in ts.crossings}) == len(head.lasers) and tr.case == "single"
+            if both and ms.theta is not None and len(tr.seams) == 1:
+                theta.append(math.degrees(ms.theta - ts.theta))
+                off.append(ms.offset_at(b_true) - ts.offset_mm)
+            for tc in ts.crossings:
+                cs = [c for c in ms.crossings if c.stripe == tc.stripe]
+                if not cs:
+                    continue
+                c = min(cs, key=lambda c: abs(c.y_mm - tc.y_mm))
+                if c.flush_mm is not None:
+                    flush[light].append(c.flush_mm - tc.flush_mm)
+                if c.gap_mm is not None:
+                    gap[light].append(c.gap_mm - tc.gap_mm)
+    n = len(jobs)
+    return {
+        "frames": n, "case_accuracy": round(case_ok / n, 4), "case_errors": confusion,
+        "frames_unread_with_reason": unreadable, "unread_reasons": reasons, "legs_not_matched": missed,
+        "theta_deg": stats(theta), "offset_mm": stats(off),
+        "gap_mm": {k: stats(v) for k, v in gap.items()}, "flush_mm": {k: stats(v) for k, v in flush.items()},
+        "false_seams_on_seamless": false_seams,
+        "vision_ms_one_call_shared_machine": {k: {"median": round(float(np.median(v)), 2),
+                                                  "p95": round(float(np.percentile(v, 95)), 2)}
+                                              for k, v in times.items() if v},
+    }
+
+
+SWEEPS = {  # one factor at a time on `realistic` (issue 13's ranges and beyond)
+    "speckle": [0.1, 0.25, 0.45, 0.7, 1.0],
+    "ambient_dn": [0.0, 5.0, 30.0, 100.0, 300.0],
+    "floor_reflectance": [0.0, 0.1, 0.2, 0.3],
+    "stripe_width_mm": [0.2, 0.35, 0.5, 0.7],
+}
+
+
+def family_section(head, seed: int, per_world: int, sweep_per_world: int, *, randomized: bool = True,
+                   sweeps: bool = True) -> dict:
+    """Single-frame figures on `randomized` (every frame its own run: its own
+    scene, head and noise) and one-factor sweeps on `realistic`."""
+    from seamtrack.sim.noise import realize
+
+    out = {}
+    if randomized:
+        jobs = make_jobs(head, np.random.default_rng(seed + 11), per_world)
+        out["randomized"] = accuracy(head, jobs, lambda k: realize("randomized", seed * 1000 + k), seed)
+        out["targets_issue13"] = _targets(out["randomized"])
+    if sweeps:
+        out["sweeps_on_realistic"] = _sweeps(head, seed, sweep_per_world)
+    return out
+
+
+def _sweeps(head, seed: int, sweep_per_world: int) -> dict:
+    from dataclasses import replace
+
+    from seamtrack.sim.noise import realize
+
+    sweep_jobs = make_jobs(head, np.random.default_rng(seed + 13), sweep_per_world)
+    base = realize("realistic", 0)
+    sweeps = {}
+    for factor, values in SWEEPS.items():
+        rows = []
+        for v in values:
+            if factor == "ambient_dn":
+                prof = replace(base, ambient=v / (0.55 * head.camera.max_value))
+            else:
+                prof = replace(base, **{factor: v})
+            a = accuracy(head, sweep_jobs, lambda k, p=prof: p, seed + 17)
+            rows.append({"value": v, "case_accuracy": a["case_accuracy"],
+                         "theta_p95_deg": a["theta_deg"].get("p95_abs"),
+                         "offset_p95_mm": a["offset_mm"].get("p95_abs"),
+                         "gap_p95_mm": {k: g.get("p95_abs") for k, g in a["gap_mm"].items()},
+                         "flush_p95_mm": {k: g.get("p95_abs") for k, g in a["flush_mm"].items()},
+                         "false_seams_on_seamless": a["false_seams_on_seamless"]})
+        sweeps[factor] = rows
+    return sweeps
+
+
+def _targets(r: dict) -> dict:
+    amb, alone = r["gap_mm"]["ambient"], r["gap_mm"]["stripes_alone"]
+    famb, falone = r["flush_mm"]["ambient"], r["flush_mm"]["stripes_alone"]
+    big = math.inf
+    return {
+        "frames>=500": r["frames"] >= 500,
+        "case>=0.99": r["case_accuracy"] >= 0.99,
+        "theta_p95<=0.1deg": r["theta_deg"].get("p95_abs", big) <= 0.1,
+        "offset_p95<=0.2mm": r["offset_mm"].get("p95_abs", big) <= 0.2,
+        "gap_p95_ambient<=0.08mm": amb.get("p95_abs", big) <= 0.08,
+        "flush_p95_ambient<=0.05mm": famb.get("p95_abs", big) <= 0.05,
+        "gap_p95_stripes_alone<=0.15mm": alone.get("p95_abs", big) <= 0.15,
+        "flush_p95_stripes_alone<=0.05mm": falone.get("p95_abs", big) <= 0.05,
+        "false_seams_on_seamless==0": r["false_seams_on_seamless"] == 0,
+    }
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--per-world", type=int, default=60, help="poses per world and kind (default 60)")
@@ -361,7 +510,24 @@ def main(argv=None) -> int:
     ap.add_argument("--repeat", type=int, default=200, help="timed calls per speed frame")
     ap.add_argument("--per-corner", type=int, default=16, help="poses per corner of paper-sawtooth (default 16)")
     ap.add_argument("--corners-only", action="store_true", help="only the corner section")
+    ap.add_argument("--family-only", action="store_true",
+                    help="only the issue 13 section: randomized figures and one-factor sweeps")
+    ap.add_argument("--family-per-world", type=int, default=100,
+                    help="randomized frames per world and kind (default 100: 500+ frames)")
+    ap.add_argument("--sweep-per-world", type=int, default=8, help="frames per world and kind in each sweep step")
+    ap.add_argument("--family-part", choices=["all", "randomized", "sweeps"], default="all",
+                    help="with --family-only: both parts, or one (to run them in two processes)")
     args = ap.parse_args(argv)
+    if args.family_only:
+        cv2.setNumThreads(1)
+        head = reference_head()
+        json.dump({"benchmark": "vision-family", "head": head.name,
+                   "family": family_section(head, args.seed, args.family_per_world, args.sweep_per_world,
+                                            randomized=args.family_part != "sweeps",
+                                            sweeps=args.family_part != "randomized")},
+                  sys.stdout, indent=1)
+        print()
+        return 0
     if args.corners_only:
         cv2.setNumThreads(1)
         json.dump({"benchmark": "vision-corners", "head": reference_head().name, "noise": "realistic",

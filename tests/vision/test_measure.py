@@ -118,7 +118,9 @@ def test_json_has_the_truth_files_shape(head, render_frame, seam_pose):
 
 
 def test_unknown_direction_is_null_in_json(head, render_frame):
-    # one stripe crosses each leg near the corner; without ambient light the legs' directions are unknown
+    # one stripe crosses each leg near the corner; without ambient light the legs'
+    # directions are unknown. Each break is a groove's (the stripe's light gone,
+    # not dimmed), so it counts though it has no angle, gap or partner
     pose = Pose2(1560.0, 650.0, math.radians(40.0))
     img, _, _ = render_frame("paper-sawtooth", pose, "realistic", 2)
     out = measure(img, head, use_ambient=False).to_json()

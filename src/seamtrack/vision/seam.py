@@ -33,6 +33,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.ndimage import median_filter
 
 from seamtrack.messages.measurement import CrossingQuality  # defined there (it travels on a Crossing)
 from seamtrack.sensor.model import SensorHead
@@ -46,6 +47,11 @@ __all__ = ["CrossingQuality", "StripeCrossing", "EdgeBreak", "find_crossings", "
 # light of a pixel or two, so a third separates them with margin.
 DARK_FRACTION = 0.35
 _SUM_HALF = 2  # rows either side of the stripe centre summed for the edge signal
+# The stripe's row at an edge is extrapolated from the panel's points nearest
+# to it, over this much (mm) less the edge clearance, as before the longer fit;
+# the panels' fit for the flush takes up to fit_mm (15 mm) each side, to
+# average the speckle's scatter of the centres down.
+_ROW_FIT_MM = 7.0
 _BRIDGE_PX = 8  # longest hole in the lit stripe, still shining, that does not end a panel
 # The ambient light under the stripe, for the edges: from the rows this far
 # either side of the stripe's (clear of its light: a laser line's sigma is
@@ -270,7 +276,7 @@ def _robust_step_fit(y: np.ndarray, z: np.ndarray, right: np.ndarray, yc: float,
 
 def find_crossings(image: np.ndarray, profile: Profile, band: StripeBand, head: SensorHead, *,
                    mm_per_px: float, min_gap_mm: float = 0.15, max_break_mm: float = 36.0,
-                   min_side_mm: float = 1.5, edge_clear_mm: float = 1.0, fit_mm: float = 7.0,
+                   min_side_mm: float = 1.5, edge_clear_mm: float = 1.0, fit_mm: float = 15.0,
                    noise_mm: float = 0.01) -> list[StripeCrossing]:
     """Seam crossings along one stripe, left (+y) to right (-y).
 
@@ -288,6 +294,9 @@ def find_crossings(image: np.ndarray, profile: Profile, band: StripeBand, head: 
         Smallest residual sigma assumed in the panel fits (mm).
     """
     lit = profile.lit.copy()
+    # light from the groove's floor (it lies a millimetre or more below the
+    # panels) is no panel's: lit points well below their neighbourhood are not lit
+    lit &= ~_below_panels(profile.points[:, 2], lit)
     # lone lit columns inside a break (a bright speckle in the groove) do not split it
     for a, b in _runs(lit):
         if b - a <= 2:
@@ -351,6 +360,13 @@ def find_crossings(image: np.ndarray, profile: Profile, band: StripeBand, head: 
         level = min(level_l, level_r)
         if not (level > 0 and floor < DARK_FRACTION * level):
             continue
+        # a gap is dark across the stripe's rows over columns, not in one
+        # speckle-dark pixel: a quarter of the break's inner columns (at least
+        # two) must be dark in the summed signal (a speckle dropout, an ink line,
+        # dim the stripe but leave its light there; the break of a seam crossed
+        # obliquely also holds lit columns whose flanks the dark line spoils)
+        if b - a >= 4 and np.count_nonzero(R[a + 1:b] < DARK_FRACTION * level) < min(max(2.0, 0.25 * (b - a - 1)), 3.0):
+            continue
         # the edges, on the laser's own light where the ambient light under the
         # stripe can be told (else on the summed image as it is)
         if amb is not None:
@@ -401,8 +417,12 @@ def find_crossings(image: np.ndarray, profile: Profile, band: StripeBand, head: 
             if len(cl) < 3 or len(cr) < 3:
                 continue
         # the stripe's row at each edge, from a line through the panel's centres
-        v_el = _extrapolate(cols[cl].astype(float), st.v[cl], u_l)
-        v_er = _extrapolate(cols[cr].astype(float), st.v[cr], u_r)
+        # (the nearest _ROW_FIT_MM of each panel: the line bends with the lens's
+        # distortion and the skin, which a straight line over more would miss)
+        near_l = cl[cols[cl] >= cols[cl].max() - (_ROW_FIT_MM - edge_clear_mm) * px_per_mm]
+        near_r = cr[cols[cr] <= cols[cr].min() + (_ROW_FIT_MM - edge_clear_mm) * px_per_mm]
+        v_el = _extrapolate(cols[near_l].astype(float), st.v[near_l], u_l)
+        v_er = _extrapolate(cols[near_r].astype(float), st.v[near_r], u_r)
         edges = head.pixel_to_plane(np.array([[u_l, v_el], [u_r, v_er]]), profile.laser)
         e_l, e_r = edges[0], edges[1]
         yc = 0.5 * (e_l[1] + e_r[1])
@@ -426,6 +446,26 @@ def find_crossings(image: np.ndarray, profile: Profile, band: StripeBand, head: 
             pixel=np.array([0.5 * (u_l + u_r), 0.5 * (v_el + v_er)]),
             flush_mm=float(flush), panel_slope=float(c1), quality=quality,
         ))
+    return out
+
+
+# Lit points this far (mm) below the median of the panels around them are the
+# groove's floor (1-3 mm down; sealant a few tenths), not a panel: far beyond a
+# flush step's half (a few tenths of a mm) and the stripe's noise (hundredths).
+_FLOOR_DROP_MM = 0.5
+_FLOOR_WINDOW = 41  # lit points in the running median (~6 mm of stripe)
+
+
+def _below_panels(z: np.ndarray, lit: np.ndarray) -> np.ndarray:
+    """Lit columns whose height lies :data:`_FLOOR_DROP_MM` below the running
+    median of the lit heights around them (the groove's floor seen through the gap)."""
+    idx = np.flatnonzero(lit)
+    out = np.zeros(len(z), bool)
+    if len(idx) < _FLOOR_WINDOW:
+        return out
+    zl = z[idx]
+    ref = median_filter(zl, size=_FLOOR_WINDOW, mode="nearest")
+    out[idx] = zl < ref - _FLOOR_DROP_MM
     return out
 
 
