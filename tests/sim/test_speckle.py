@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from seamtrack.geometry import Pose2
-from seamtrack.sensor.model import reference_head
+from seamtrack.sensor import reference_head
 from seamtrack.sim.noise import PROFILES, RandomizedProfile, head_speckle, speckle_optics
 from seamtrack.sim.render import Renderer
 from seamtrack.sim.scene import speckle_field
