@@ -353,14 +353,16 @@ def run(spec: RunSpec, *, on_image: Callable | None = None, on_live: Callable[[s
             if on_image is not None:
                 on_image(rec)
 
+        ran = False
         try:
             until = seam_progress_limit(world, spec.max_seam_mm) if spec.max_seam_mm and world is not None else None
             result = run_mission(camera, base, ctl, head, params=params, observer=observer, on_image=image,
                                  measure_fn=functools.partial(measure, edge_break=edge_break),
                                  on_frame=recording.on_frame, stop=stop, until=until)
-        except BaseException:
-            recording.abort()
-            raise
+            ran = True
+        finally:
+            if not ran:  # the records are closed as aborted; what ended the run goes on up
+                recording.abort()
     finally:
         if rig is not None:
             rig.close()

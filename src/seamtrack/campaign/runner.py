@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import signal
+import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -99,14 +100,10 @@ def run_campaign(
                 status.run_wall_s += float(line.get("wall_s") or 0.0)
                 if on_line is not None:
                     on_line(line, status.ran, len(todo))
-    except KeyboardInterrupt:
-        if engine is not None:
-            engine.close(kill=True)
-            engine = None
-        raise
     finally:
         if engine is not None:
-            engine.close()
+            # a Ctrl-C ends the runs in flight at once (they are not in the manifest: --resume runs them)
+            engine.close(kill=isinstance(sys.exc_info()[1], KeyboardInterrupt))
         if old is not None:
             signal.signal(signal.SIGTERM, old)
         status.wall_s = time.perf_counter() - t0

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import sys
 from pathlib import Path
 
 import click
@@ -57,10 +58,10 @@ def campaign_command(spec_path, workers, ray_address, out_dir, resume, as_json) 
         raise CliError(str(exc)) from None
     except OSError as exc:
         raise CliError(f"{out_dir}: {exc}") from None
-    except KeyboardInterrupt:  # the engine is stopped; the entry point exits 130
-        click.echo(f"stopped: the runs finished so far are in {out_dir / 'manifest.jsonl'} "
-                   "(--resume goes on with the rest)", err=True)
-        raise
+    finally:
+        if isinstance(sys.exc_info()[1], KeyboardInterrupt):  # the engine is stopped; the entry point exits 130
+            click.echo(f"stopped: the runs finished so far are in {out_dir / 'manifest.jsonl'} "
+                       "(--resume goes on with the rest)", err=True)
     report = write_report(spec, out_dir)
     out = {"campaign": spec.name, "out": str(out_dir), "runs": status.total, "done_before": status.done_before,
            "ran": status.ran, "errors": status.errors, "wall_s": round(status.wall_s, 2),

@@ -152,11 +152,13 @@ class SerialBase(Base):
         self._sim_us = 0
         self._sim_last_cmd_us = 0
         self._thread: threading.Thread | None = None
+        opened = False
         try:
             self._handshake()
-        except BaseException:
-            self._shutdown()
-            raise
+            opened = True
+        finally:
+            if not opened:  # whatever stopped the handshake (a fault, a stop request) goes on up
+                self._shutdown()
 
     # --- opening ---
     def _handshake(self) -> None:
