@@ -3,13 +3,14 @@
 =====  ==============================================================================
 code   meaning
 =====  ==============================================================================
-0      completed (once round / to the seam's end) and the inspection passed (verdict
-       PASS), or completed without a verdict (``--no-record``: nothing was judged)
+0      completed (once round / to the seam's end); with ``--verdict-exit``, only if the
+       inspection passed (verdict PASS) or nothing was judged (``--no-record``)
 2      bad input: a one-line error, nothing was run (and no run row was begun)
-3      inspection FAILED: a reading out of tolerance (whether or not the run completed)
+3      (``--verdict-exit`` only) inspection FAILED: a reading out of tolerance (whether
+       or not the run completed)
 4      not completed, no fault: the seam was lost, the camera ran out of frames, an
-       image or time limit was reached — or completed with a leg not measured
-       (verdict INCOMPLETE)
+       image or time limit was reached — or (``--verdict-exit``) completed with a leg
+       not measured (verdict INCOMPLETE)
 5      fault: the link or the motor controller (watchdog, fault flag, link down), the
        camera, the robot left the skin, an internal error; the wheels were stopped
        and the records kept
@@ -19,7 +20,11 @@ code   meaning
 =====  ==============================================================================
 
 A stop request outranks everything (the run did not end on its own), then a fault,
-then the verdict. 1 is never returned on purpose: it is Python's status for a crash.
+then the verdict. The verdict sets the status only when asked (``--verdict-exit``): a
+run that measured a part out of tolerance has done its job, and the quick start's
+reference run, whose test piece's flush reaches past the default ±0.3 mm in places,
+is such a run; a script that gates on the part asks for it. 1 is never returned on
+purpose: it is Python's status for a crash.
 """
 
 from __future__ import annotations

@@ -86,3 +86,14 @@ def test_the_exit_code_says_how_a_robot_run_ended(tmp_path, mcu, corrupt, code, 
     assert r.exit_code == code, r.output
     (run,) = _runs(db)
     assert run["ended"] == ended
+
+
+def test_the_verdict_sets_the_exit_status_only_when_asked():
+    # a completed run that measured a part out of tolerance has done its job (0); a script
+    # that gates on the part asks for the verdict (--verdict-exit: 3 for FAIL, 4 for a leg not measured)
+    from seamtrack.exit_codes import ExitCode, run_exit_code
+
+    assert run_exit_code("finished", None) == ExitCode.OK
+    assert run_exit_code("finished", "fail") == ExitCode.INSPECTION_FAILED
+    assert run_exit_code("finished", "incomplete") == ExitCode.INCOMPLETE
+    assert run_exit_code("lost", None) == ExitCode.INCOMPLETE

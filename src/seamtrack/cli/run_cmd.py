@@ -75,9 +75,13 @@ class _Progress:
 @click.option("--out", "out_dir", default=None, type=click.Path(file_okay=False, path_type=Path),
               help="The run's folder (default runs/WORLD-CONTROLLER-NOISE-sSEED).")
 @click.option("--json", "as_json", is_flag=True, help="Print the summary as one JSON object.")
+@click.option("--verdict-exit", is_flag=True,
+              help="Exit 3 when the inspection's verdict is FAIL and 4 when a leg was not measured (a completed "
+                   "run exits 0 otherwise, whatever it measured).")
 @recording_options
 def run_command(world_name, controller, noise, seed, link, camera_spec, skip_unreadable, base_spec, ambient, seam,
-                edge_break, sensor_path, robot_path, out_dir, as_json, db_path, tolerances_path, record, write_log,
+                edge_break, sensor_path, robot_path, out_dir, as_json, verdict_exit, db_path, tolerances_path, record,
+                write_log,
                 log_every, mcap_path,
                 live, live_host, live_port) -> None:
     """Follow a seam and measure its gap and flush (default: the reference experiment in simulation).
@@ -108,7 +112,8 @@ def run_command(world_name, controller, noise, seed, link, camera_spec, skip_unr
     except RunSetupError as exc:
         raise CliError(str(exc)) from None
     result, verdict = outcome.result, outcome.recording.verdict
-    code = run_exit_code(result.ended, verdict, stop.signum if result.ended == "interrupted" else None)
+    code = run_exit_code(result.ended, verdict if verdict_exit else None,
+                         stop.signum if result.ended == "interrupted" else None)
     if as_json:
         click.echo(json.dumps({**outcome.summary_json(), "verdict": verdict, "exit_code": code}))
     else:
