@@ -43,6 +43,7 @@ __all__ = [
     "RunSpec",
     "declared_edge_break",
     "make_controller",
+    "open_hardware",
     "run",
 ]
 
@@ -262,15 +263,21 @@ def mission_params(spec: RunSpec):
 
 
 def _open_hardware(spec: RunSpec, robot):
+    return open_hardware(spec.camera, spec.base, robot, skip_unreadable=spec.skip_unreadable)
+
+
+def open_hardware(camera_spec: str, base_spec: str, robot, *, skip_unreadable: bool = False):
+    """The robot's own camera and base (``serial:DEVICE``), opened; :class:`RunSetupError`
+    says which could not be (nothing is left open then)."""
     from seamtrack.camera import CameraError, open_camera_spec
     from seamtrack.robot.base import LinkError
     from seamtrack.robot.serial_base import SerialBase
 
-    kind, _, device = spec.base.partition(":")
+    kind, _, device = base_spec.partition(":")
     if kind != "serial" or not device:
-        raise RunSetupError(f"unknown base {spec.base!r}: expected sim or serial:DEVICE")
+        raise RunSetupError(f"unknown base {base_spec!r}: expected sim or serial:DEVICE")
     try:
-        camera = open_camera_spec(spec.camera, skip_unreadable=spec.skip_unreadable)
+        camera = open_camera_spec(camera_spec, skip_unreadable=skip_unreadable)
     except CameraError as exc:
         raise RunSetupError(str(exc)) from None
     try:

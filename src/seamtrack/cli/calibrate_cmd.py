@@ -136,21 +136,12 @@ def capture_command(camera_spec, base_spec, out_dir, seed, noise, sensor_path, r
         truth = simulate_set(out_dir, nominal=nominal, robot=robot, seed=seed, noise=noise, progress=click.echo)
         click.echo(f"simulated capture: {len(truth['images'])} images in {out_dir} (with true_head.toml)")
         return
-    from seamtrack.camera import CameraError, open_camera_spec
+    from seamtrack.assembly import RunSetupError, open_hardware
     from seamtrack.robot.base import LinkError
-    from seamtrack.robot.serial_base import SerialBase
 
-    kind, _, device = base_spec.partition(":")
-    if kind != "serial" or not device:
-        raise CliError(f"unknown base {base_spec!r}: expected sim or serial:DEVICE")
     try:
-        camera = open_camera_spec(camera_spec)
-    except CameraError as exc:
-        raise CliError(str(exc)) from None
-    try:
-        base = SerialBase(device, robot, mode="hardware")
-    except (LinkError, ValueError) as exc:
-        camera.close()
+        camera, base = open_hardware(camera_spec, base_spec, robot)
+    except RunSetupError as exc:
         raise CliError(str(exc)) from None
     try:
         capture_set(camera, base, Board(), out_dir, _ConsoleOperator())
