@@ -53,3 +53,33 @@ def test_fit_line_recovers_a_line_and_orders_its_direction():
 def test_fit_line_on_one_point_is_a_falsy_failure_with_a_reason():
     fit = fit_line(np.zeros((1, 2)))
     assert not fit and fit.reason
+
+
+def test_fit_line_matches_the_principal_axis_of_the_scatter():
+    # the closed form against the eigen-decomposition of the same covariance:
+    # the same axis (to rounding) and the same residual RMS
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        ang = rng.uniform(-math.pi, math.pi)
+        t = rng.uniform(-30, 30, 40)
+        pts = np.column_stack([t * math.cos(ang), t * math.sin(ang)]) + rng.normal(0, 0.5, (40, 2))
+        fit = fit_line(pts)
+        q = pts - pts.mean(axis=0)
+        evals, evecs = np.linalg.eigh(q.T @ q / len(q))
+        assert abs(abs(float(fit.direction @ evecs[:, 1])) - 1.0) < 1e-12
+        assert math.isclose(fit.rms, math.sqrt(evals[0]), rel_tol=1e-9)
+
+
+def test_fit_line_weights_count_as_repeated_points():
+    rng = np.random.default_rng(4)
+    pts = rng.normal(0, 1, (12, 2)) * [10.0, 1.0]
+    w = rng.integers(1, 4, 12)
+    weighted = fit_line(pts, w)
+    repeated = fit_line(np.repeat(pts, w, axis=0))
+    assert np.allclose(weighted.point, repeated.point) and math.isclose(weighted.rms, repeated.rms)
+    assert abs(abs(float(weighted.direction @ repeated.direction)) - 1.0) < 1e-12
+
+
+def test_fit_line_of_coincident_points_is_a_falsy_failure():
+    fit = fit_line(np.ones((5, 2)))
+    assert not fit and fit.reason == "points coincide"

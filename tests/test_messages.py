@@ -19,8 +19,8 @@ def test_the_old_import_paths_give_the_very_same_types():
     from seamtrack.robot.mecanum import Twist as T
     from seamtrack.sim.render import Motion
     from seamtrack.sim.truth import Truth
+    from seamtrack.vision.crossings import CrossingQuality
     from seamtrack.vision.measure import Corner, Crossing, Measurement, SeamLine
-    from seamtrack.vision.seam import CrossingQuality
 
     assert (D, M) == (messages.Decision, messages.Move)
     assert Drive is T is Motion is messages.Twist  # one body-velocity type

@@ -179,7 +179,7 @@ def declared_edge_break(world):
     """The edge break a simulated part is drawn with (its world file's finish), as a user gives it
     from the drawing: sharp where there is no world (the robot on a real part, unless told) or no
     seam, None where its seams are finished differently (one ``measure`` setting will not do)."""
-    from seamtrack.vision.seam import EdgeBreak
+    from seamtrack.vision.edge_break import EdgeBreak
 
     finishes = {("sharp", 0.0) if s.edge.width <= 0 else (s.edge.kind, s.edge.width)
                 for s in (world.seams if world is not None else ())}
@@ -205,7 +205,7 @@ def _load(spec: RunSpec):
 
 
 def _edge_break(spec: RunSpec, world):
-    from seamtrack.vision.seam import EdgeBreak
+    from seamtrack.vision.edge_break import EdgeBreak
 
     if spec.edge_break is not None:
         try:

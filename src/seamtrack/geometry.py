@@ -126,11 +126,16 @@ class LineFit:
 
 
 def fit_line(points, weights=None) -> LineFit:
-    """Total-least-squares line through points, shape (N, 2).
+    """Total-least-squares line through points, shape (N, 2), optionally weighted.
 
-    The direction is oriented so that its component along the principal axis
-    of the first to last point is positive (points ordered along the line give
-    a direction from first to last).
+    The direction is the principal axis of the points' 2 x 2 covariance, in
+    closed form (the angle ``0.5 atan2(2 s_xy, s_xx - s_yy)``: exact, and
+    cheap enough for the vision's many small fits); ``rms`` is the square
+    root of the smaller eigenvalue (the RMS perpendicular residual). The
+    direction is oriented so that the first to last point runs along it
+    (points ordered along the line give a direction from first to last).
+    A failed fit (fewer than two points, no weight, all points at one place)
+    is falsy and says why.
     """
     p = np.asarray(points, dtype=float)
     if p.ndim != 2 or p.shape[1] != 2:
@@ -138,19 +143,32 @@ def fit_line(points, weights=None) -> LineFit:
     n = len(p)
     if n < 2:
         return LineFit(np.zeros(2), np.array([1.0, 0.0]), math.inf, n, "fewer than two points")
-    w = np.ones(n) if weights is None else np.asarray(weights, dtype=float)
-    wsum = w.sum()
-    if not wsum > 0:
-        return LineFit(np.zeros(2), np.array([1.0, 0.0]), math.inf, n, "no weight")
-    centre = (w[:, None] * p).sum(axis=0) / wsum
-    d = p - centre
-    cov = (w[:, None, None] * d[:, :, None] * d[:, None, :]).sum(axis=0) / wsum
-    evals, evecs = np.linalg.eigh(cov)
-    direction = evecs[:, 1]
-    if np.dot(p[-1] - p[0], direction) < 0:
+    if weights is None:
+        centre = p.mean(axis=0)
+        q = p - centre
+        sxx = float(q[:, 0] @ q[:, 0]) / n
+        syy = float(q[:, 1] @ q[:, 1]) / n
+        sxy = float(q[:, 0] @ q[:, 1]) / n
+    else:
+        w = np.asarray(weights, dtype=float)
+        wsum = float(w.sum())
+        if not wsum > 0:
+            return LineFit(np.zeros(2), np.array([1.0, 0.0]), math.inf, n, "no weight")
+        centre = (w[:, None] * p).sum(axis=0) / wsum
+        q = p - centre
+        wq0 = w * q[:, 0]
+        sxx = float(wq0 @ q[:, 0]) / wsum
+        syy = float((w * q[:, 1]) @ q[:, 1]) / wsum
+        sxy = float(wq0 @ q[:, 1]) / wsum
+    half_tr = 0.5 * (sxx + syy)
+    disc = math.sqrt(max(0.25 * (sxx - syy) ** 2 + sxy * sxy, 0.0))
+    lam1, lam2 = half_tr + disc, half_tr - disc
+    angle = 0.5 * math.atan2(2.0 * sxy, sxx - syy)
+    direction = np.array([math.cos(angle), math.sin(angle)])
+    if float((p[-1] - p[0]) @ direction) < 0:
         direction = -direction
-    rms = math.sqrt(max(evals[0], 0.0))
-    if evals[1] <= 1e-18:
+    rms = math.sqrt(max(lam2, 0.0))
+    if lam1 <= 1e-18:
         return LineFit(centre, direction, rms, n, "points coincide")
     return LineFit(centre, direction, rms, n)
 

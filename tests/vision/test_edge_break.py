@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from seamtrack.vision import EdgeBreak, measure
-from seamtrack.vision.seam import CrossingQuality, StripeCrossing, gap_across
+from seamtrack.vision.crossings import CrossingQuality, StripeCrossing, gap_across
 
 
 def _returned_light(kind: str, size: float, e: np.ndarray) -> np.ndarray:

@@ -8,9 +8,10 @@ import numpy as np
 import pytest
 
 from seamtrack.geometry import Pose2
+from seamtrack.vision.break_signal import break_signal
 from seamtrack.vision.calib import vision_geometry
+from seamtrack.vision.crossings import CrossingQuality, StripeCrossing, find_crossings, gap_across
 from seamtrack.vision.profile import make_profile
-from seamtrack.vision.seam import CrossingQuality, StripeCrossing, _stripe_sums, find_crossings, gap_across
 from seamtrack.vision.stripes import extract_stripe
 
 
@@ -130,7 +131,7 @@ def test_edges_are_found_on_the_laser_light_alone(slope, ambient_shift_px):
     i0 = int(np.flatnonzero(lit[:100])[-1])
     i1 = 100 + int(np.flatnonzero(lit[100:])[0])
     s0, s1 = i0 - 12, i1 + 13
-    S, _, amb = _stripe_sums(img, np.arange(img.shape[1]), s0, s1, i0, i1, 30.0, 30.0)
+    S, _, amb = break_signal(img, np.arange(img.shape[1]), s0, s1, i0, i1, 30.0, 30.0)
     assert amb is not None  # one clear gap in both flanks
     laser = las[28:33, s0:s1].sum(axis=0)
     want = _half_crossings(laser, i0 - s0, i1 - s0)

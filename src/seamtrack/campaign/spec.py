@@ -377,7 +377,7 @@ def _check_values(spec: _Campaign, base_dir: Path) -> None:
     from seamtrack.mission import MissionParams
     from seamtrack.sensor.config import load_sensor_config
     from seamtrack.sim.world_file import builtin_worlds, load_world
-    from seamtrack.vision.seam import EdgeBreak
+    from seamtrack.vision.edge_break import EdgeBreak
 
     for w in spec.worlds:
         if w not in builtin_worlds() and not (base_dir / w).is_file():

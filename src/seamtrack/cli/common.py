@@ -21,7 +21,7 @@ class EdgeBreakType(click.ParamType):
     name = "EDGE"
 
     def convert(self, value, param, ctx):
-        from seamtrack.vision.seam import EdgeBreak
+        from seamtrack.vision.edge_break import EdgeBreak
 
         if isinstance(value, EdgeBreak):
             return value

@@ -26,7 +26,7 @@ CASES: tuple[Case, ...] = ("none", "single", "double")
 
 class TracedLine(Protocol):
     """What a :class:`SeamLine` keeps of the dark line the vision traced in the
-    ambient image (:class:`seamtrack.vision.ambient.AmbientLine` is one)."""
+    ambient image (:class:`seamtrack.vision.ambient_trace.AmbientLine` is one)."""
 
     @property
     def direction(self) -> np.ndarray:

@@ -68,7 +68,7 @@ class StripeBand:
         n = self.laser.normal
         with np.errstate(divide="ignore", invalid="ignore"):
             s = (self.laser.offset - o @ n) / (d @ n)
-        p = o + s[:, None] * d
+        p: np.ndarray = o + s[:, None] * d
         p[~inside] = np.nan
         return p
 
@@ -104,7 +104,8 @@ def _stripe_rows(head: SensorHead, las: LaserPlane, z: float, columns: np.ndarra
     y = np.linspace(-las.half_length_mm - 2.0, las.half_length_mm + 2.0, 401)
     uv = head.project_base(head.stripe_on_plane(las, y, z))
     order = np.argsort(uv[:, 0])
-    return np.interp(columns, uv[order, 0], uv[order, 1])
+    rows: np.ndarray = np.interp(columns, uv[order, 0], uv[order, 1])
+    return rows
 
 
 @lru_cache(maxsize=16)

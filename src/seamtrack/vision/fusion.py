@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -85,13 +86,17 @@ class FusedReading:
     n: int
     members: tuple[int, ...]
 
-    def to_json(self) -> dict:
-        r = lambda v: None if v is None else round(float(v), 4)  # noqa: E731
+    def to_json(self) -> dict[str, Any]:
+        r = _round4
         return {"x_mm": r(self.x_mm), "y_mm": r(self.y_mm), "length_mm": r(self.length_mm),
                 "gap_mm": r(self.gap_mm), "flush_mm": r(self.flush_mm),
                 "gap_spread_mm": r(self.gap_spread_mm), "flush_spread_mm": r(self.flush_spread_mm),
                 "gap_u_mm": r(self.gap_u_mm), "flush_u_mm": r(self.flush_u_mm), "n": self.n,
                 "members": list(self.members)}
+
+
+def _round4(v: float | None) -> float | None:
+    return None if v is None else round(float(v), 4)
 
 
 def _robust_keep(v: np.ndarray) -> np.ndarray:
@@ -118,7 +123,7 @@ def fuse_readings(raw: list[RawReading], *, window_mm: float = WINDOW_MM) -> lis
     """
     if not window_mm > 0:
         raise ValueError(f"fusion window_mm must be positive, got {window_mm}")
-    stretches: list[dict] = []
+    stretches: list[dict[str, Any]] = []
     for i, rd in enumerate(raw):
         if rd.gap_mm is None or rd.flush_mm is None:
             continue
@@ -132,8 +137,8 @@ def fuse_readings(raw: list[RawReading], *, window_mm: float = WINDOW_MM) -> lis
             if ang is not None and rd.direction is not None and _angle_diff(ang, rd.direction) > _ANGLE_RAD:
                 continue
             if ang is not None:
-                n = np.array([-math.sin(ang), math.cos(ang)])
-                if abs(float(d @ n)) > _OFF_LINE_MM:
+                normal = np.array([-math.sin(ang), math.cos(ang)])
+                if abs(float(d @ normal)) > _OFF_LINE_MM:
                     continue
             home = st
             break

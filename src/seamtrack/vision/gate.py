@@ -32,7 +32,7 @@ measurement). Its tests and thresholds (:class:`CrossingGate`):
    millimetres.
 4. **a gap is dark in the ambient light too** — where the skin beside the
    stripe is lit by at least ``min_ambient_dn`` (two of the vision's
-   ``_MIN_AMBIENT_DN``: fainter light shows nothing), the break's middle, on
+   ``break_signal.MIN_AMBIENT_DN``: fainter light shows nothing), the break's middle, on
    the stripe's own rows, is at most ``max_floor_fraction`` (0.7) of that
    paint's brightness. A groove returns at most ~30 % of the paint's light
    (its floor 1-3 mm down, shadowed by the edges, often sealant-dark), and
@@ -60,7 +60,9 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from seamtrack.messages.measurement import Crossing, Measurement, SeamLine
 from seamtrack.sensor.model import SensorHead
+from seamtrack.vision.case import case_of, case_order_key
 
 __all__ = ["CrossingGate", "gate_crossing", "apply_gate"]
 
@@ -104,7 +106,7 @@ def _bilinear_rows(image: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.ndarra
     return out
 
 
-def break_darkness(image: np.ndarray, head: SensorHead, crossing) -> tuple[float, float]:
+def break_darkness(image: np.ndarray, head: SensorHead, crossing: Crossing) -> tuple[float, float]:
     """(brightness of the break's middle on the stripe's rows, of the paint beside the
     stripe) in DN, for the ambient-light test; NaN where the image does not show them.
 
@@ -135,7 +137,7 @@ def break_darkness(image: np.ndarray, head: SensorHead, crossing) -> tuple[float
     return floor, paint
 
 
-def gate_crossing(crossing, image: np.ndarray, head: SensorHead, gate: CrossingGate = CrossingGate()) -> str:
+def gate_crossing(crossing: Crossing, image: np.ndarray, head: SensorHead, gate: CrossingGate = CrossingGate()) -> str:
     """Why the gate refuses a crossing (an empty string: it passes). See the module docstring."""
     figures = [crossing.x_mm, crossing.y_mm, crossing.z_mm, crossing.flush_mm, crossing.width_along_mm,
                crossing.quality.fit_rms_mm]
@@ -159,28 +161,13 @@ def gate_crossing(crossing, image: np.ndarray, head: SensorHead, gate: CrossingG
     return ""
 
 
-def _case(lines) -> str:
-    """The case by what the stripes cross, as :func:`measure` reads it."""
-    per_stripe: dict[str, int] = {}
-    for line in lines:
-        for c in line.crossings:
-            per_stripe[c.stripe] = per_stripe.get(c.stripe, 0) + 1
-    n = max(per_stripe.values(), default=0)
-    return "double" if n >= 2 else ("single" if n == 1 else "none")
-
-
-def _order(line, case: str) -> float:
-    """Sort key of a crossed line: the double case's more deviated line first, else the nearest."""
-    if case == "double":
-        return -abs(line.theta - math.pi / 2) if line.theta is not None else 0.0
-    return abs(line.offset_mm) if line.offset_mm is not None else math.inf
-
-
-def apply_gate(m, image: np.ndarray, head: SensorHead, gate: CrossingGate = CrossingGate()):
+def apply_gate(m: Measurement, image: np.ndarray, head: SensorHead, gate: CrossingGate = CrossingGate()) -> Measurement:
     """The measurement with the crossings the gate refuses taken out (into ``refused``,
     with the reason), lines left without crossings dropped, the case, the lines' order
     and the corners re-read from what is left."""
-    crossed, ambient_only, refused = [], [], []
+    crossed: list[tuple[int, SeamLine]] = []
+    ambient_only: list[tuple[int, SeamLine]] = []
+    refused: list[tuple[Crossing, str]] = []
     for k, line in enumerate(m.seams):
         if not line.crossings:
             ambient_only.append((k, line))
@@ -195,9 +182,9 @@ def apply_gate(m, image: np.ndarray, head: SensorHead, gate: CrossingGate = Cros
             crossed.append((k, line if not bad else replace(line, crossings=good)))
     if not refused:
         return m
-    case = _case([line for _, line in crossed])
+    case = case_of([line for _, line in crossed])
     if case != m.case:
-        crossed.sort(key=lambda kl: _order(kl[1], case))
+        crossed.sort(key=lambda kl: case_order_key(kl[1], case))
     kept = crossed + ambient_only
     index = {k: i for i, (k, _) in enumerate(kept)}
     corners = tuple(replace(c, incoming=index[c.incoming], outgoing=index[c.outgoing]) for c in m.corners

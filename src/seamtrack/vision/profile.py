@@ -14,6 +14,7 @@ import numpy as np
 
 from seamtrack.sensor.model import SensorHead
 from seamtrack.vision.calib import StripeBand
+from seamtrack.vision.numeric import median
 from seamtrack.vision.stripes import StripePoints
 
 __all__ = ["Profile", "make_profile"]
@@ -54,14 +55,6 @@ class Profile:
         return int(np.count_nonzero(self.lit))
 
 
-def _median(x: np.ndarray) -> float:
-    """np.median of a 1-D array, without its overhead."""
-    n = len(x)
-    k = n // 2
-    part = np.partition(x, (k - 1, k) if n % 2 == 0 else k)
-    return float(part[k]) if n % 2 else 0.5 * float(part[k - 1] + part[k])
-
-
 def make_profile(head: SensorHead, stripe: StripePoints, band: StripeBand | None = None) -> Profile:
     """Base-frame profile of one stripe through the calibrated ``head``.
 
@@ -69,7 +62,7 @@ def make_profile(head: SensorHead, stripe: StripePoints, band: StripeBand | None
     undistortion is used (same result, a fraction of the time).
     """
     valid = stripe.valid
-    level = _median(stripe.peak[valid]) if valid.any() else 0.0
+    level = median(stripe.peak[valid]) if valid.any() else 0.0
     lit = valid & (stripe.peak >= LIT_FRACTION * level)
     pts = np.full((len(stripe.u), 3), np.nan)
     if lit.any():

@@ -177,22 +177,9 @@ def extract_stripe(image: np.ndarray, band: StripeBand, *, max_value: int,
     f1 = f0 + 1
     k = np.arange(n)[:, None]
     B = image[band.row0[None, :] + k, cols[None, :]].astype(np.float32)  # (n, M)
-    M = B.shape[1]
-    lo = half_w + 1
-    hi = n - half_w - 2
-    edge = max(f1, lo) if n - 2 * max(f1, lo) > 2 else max(lo, 1)
-    S = B[edge - 1:n - edge - 1] + 2.0 * B[edge:n - edge] + B[edge + 1:n - edge + 1]
-    p = np.argmax(S, axis=0) + edge  # peak row within the band
-    j = np.arange(M)
-    # background: linear between the flanks either side of the peak
-    fl = 0.5 * (B[np.maximum(p - f0, 0), j] + B[np.maximum(p - f1, 0), j])
-    fr = 0.5 * (B[np.minimum(p + f0, n - 1), j] + B[np.minimum(p + f1, n - 1), j])
-    bg_slope = (fr - fl) / (2.0 * (f0 + 0.5))
-    if albedo_correction and M > 2:
-        # the slope, which the albedo correction scales the line by, from three
-        # columns (its noise would otherwise spread a wide line's centre)
-        bg_slope = np.convolve(np.pad(bg_slope, 1, mode="edge"), np.full(3, 1.0 / 3.0, np.float32), "valid")
-    bg_mid = 0.5 * (fl + fr)
+    j = np.arange(B.shape[1])
+    p = _peak_rows(B, half_w, f1)
+    fl, fr, bg_mid, bg_slope = _background(B, p, f0, f1, albedo_correction)
     # window of +-(half_w + 1) rows around the integer peak
     offs = np.arange(-half_w - 1, half_w + 2)
     rows = np.clip(p[None, :] + offs[:, None], 0, n - 1)
@@ -206,28 +193,8 @@ def extract_stripe(image: np.ndarray, band: StripeBand, *, max_value: int,
     peak_val = B[p, j]
     peak = peak_val - bg_mid
     o = offs[:, None].astype(np.float32)
-    # first centroid on the plain +-half_w window
-    inner = W[1:-1]
-    s0 = inner.sum(axis=0)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        c = (inner * o[1:-1]).sum(axis=0) / s0
-    c = np.clip(np.nan_to_num(c), -0.9, 0.9)
-    inv2s2 = np.float32(0.5 / (sig * sig))
-    Wc = W
-    for _ in range(3):  # one step is exact for a Gaussian line; three for other shapes and noise
-        g = np.exp(-inv2s2 * (o - c) ** 2)
-        sw = (Wc * g).sum(axis=0)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            mu = (Wc * g * o).sum(axis=0) / sw
-        c = np.clip(np.nan_to_num(c + 2.0 * (mu - c)), -1.5, 1.5)
-    c2 = c
-    # the window's RMS width around the centre, against a Gaussian of the measured width
-    wt = np.clip(np.minimum(o + 0.5 - (c2 - half_w - 0.5), (c2 + half_w + 0.5) - (o - 0.5)), 0.0, 1.0)
-    Ww = W * wt
-    s1 = Ww.sum(axis=0)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        var = (Ww * (o - c2) ** 2).sum(axis=0) / s1
-    width = np.sqrt(np.maximum(var, 0.0))
+    c2 = _centre(W, o, sig)
+    width, s1 = _window_width(W, o, c2, half_w)
     rms0 = _truncated_rms(sig, half_w)
     threshold = max(min_peak, 8.0 * read_noise)
     # flanks that disagree mean the background under the peak is unknown
@@ -236,7 +203,7 @@ def extract_stripe(image: np.ndarray, band: StripeBand, *, max_value: int,
     valid = (
         (peak > threshold) & (s1 > 0) & np.isfinite(c2) & flat_flanks
         & (width > max(0.45 * rms0, 0.3)) & (width < 2.0 * rms0 + 0.6)
-        & (p >= lo) & (p <= hi)
+        & (p >= half_w + 1) & (p <= n - half_w - 2)
     )
     v = np.where(valid, band.row0 + p + c2, np.nan)
     return StripePoints(
@@ -251,3 +218,63 @@ def extract_stripe(image: np.ndarray, band: StripeBand, *, max_value: int,
         valid=valid,
         sigma_px=float(sig),
     )
+
+
+def _peak_rows(B: np.ndarray, half_w: int, f1: int) -> np.ndarray:
+    """The brightest row (1-2-1 smoothed) of each band column ``B`` (n, M), kept far
+    enough from the band's ends for the window and, where the band allows, the flanks."""
+    n = B.shape[0]
+    lo = half_w + 1
+    edge = max(f1, lo) if n - 2 * max(f1, lo) > 2 else max(lo, 1)
+    S = B[edge - 1:n - edge - 1] + 2.0 * B[edge:n - edge] + B[edge + 1:n - edge + 1]
+    peak: np.ndarray = np.argmax(S, axis=0) + edge  # peak row within the band
+    return peak
+
+
+def _background(B: np.ndarray, p: np.ndarray, f0: int, f1: int,
+                albedo_correction: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The background under each column's peak: linear between the flanks (rows
+    ``f0``, ``f1`` either side of the peak ``p``). Returns the left and right flanks,
+    the background at the peak and its slope (DN per row)."""
+    n, M = B.shape
+    j = np.arange(M)
+    fl = 0.5 * (B[np.maximum(p - f0, 0), j] + B[np.maximum(p - f1, 0), j])
+    fr = 0.5 * (B[np.minimum(p + f0, n - 1), j] + B[np.minimum(p + f1, n - 1), j])
+    bg_slope = (fr - fl) / (2.0 * (f0 + 0.5))
+    if albedo_correction and M > 2:
+        # the slope, which the albedo correction scales the line by, from three
+        # columns (its noise would otherwise spread a wide line's centre)
+        bg_slope = np.convolve(np.pad(bg_slope, 1, mode="edge"), np.full(3, 1.0 / 3.0, np.float32), "valid")
+    return fl, fr, 0.5 * (fl + fr), bg_slope
+
+
+def _centre(W: np.ndarray, o: np.ndarray, sig: float) -> np.ndarray:
+    """Sub-pixel centre (rows from the integer peak) of each column of the window ``W``
+    (rows at offsets ``o``, shape (2 half_w + 3, 1)): Gaussian-weighted centroids of
+    the stripe's width ``sig``, each step moved twice the centroid's offset."""
+    # first centroid on the plain +-half_w window
+    inner = W[1:-1]
+    s0 = inner.sum(axis=0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        c: np.ndarray = (inner * o[1:-1]).sum(axis=0) / s0
+    c = np.clip(np.nan_to_num(c), -0.9, 0.9)
+    inv2s2 = np.float32(0.5 / (sig * sig))
+    for _ in range(3):  # one step is exact for a Gaussian line; three for other shapes and noise
+        g = np.exp(-inv2s2 * (o - c) ** 2)
+        sw = (W * g).sum(axis=0)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            mu = (W * g * o).sum(axis=0) / sw
+        c = np.clip(np.nan_to_num(c + 2.0 * (mu - c)), -1.5, 1.5)
+    return c
+
+
+def _window_width(W: np.ndarray, o: np.ndarray, c: np.ndarray, half_w: int) -> tuple[np.ndarray, np.ndarray]:
+    """The window's RMS width around the centre ``c`` (the +-(half_w + 0.5) rows around
+    it, the end rows weighted by the part inside), and its sum, per column."""
+    wt = np.clip(np.minimum(o + 0.5 - (c - half_w - 0.5), (c + half_w + 0.5) - (o - 0.5)), 0.0, 1.0)
+    Ww = W * wt
+    s1 = Ww.sum(axis=0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        var = (Ww * (o - c) ** 2).sum(axis=0) / s1
+    width: np.ndarray = np.sqrt(np.maximum(var, 0.0))
+    return width, s1

@@ -1,0 +1,453 @@
+"""Tracing the seam in the ambient-lit image: the gap's dark line through a known point.
+
+The stripes are only a few millimetres apart, so a direction from their two
+crossings is short-based; the gap, though, shows as a dark line over all the
+tens of millimetres the camera sees. Starting from a stripe crossing (a pixel
+known to lie on the seam), this module
+
+1. finds the line's direction, when it is not known, by a fan search: the
+   darkest straight line through the seed against two parallel lines beside
+   it (:func:`fan_direction`);
+2. follows it (:func:`trace_dark_line`): at stations every :data:`STEP_PX`
+   along the line, a profile across it gives the dark run's two edges (half
+   way between the skin's level and the groove's floor) and so the gap's
+   centre;
+3. puts the centres on the skin (at the height the stripes measured there)
+   and fits a straight line to them, with outliers (a rivet's rim across the
+   profile, the other leg past a corner) rejected.
+
+The rows under the laser stripes are skipped: there the skin is not
+ambient-lit only. Finding dark lines no stripe crosses is
+:mod:`seamtrack.vision.ambient_detect`'s job.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from seamtrack.geometry import LineFit, fit_line
+from seamtrack.sensor.model import SensorHead
+from seamtrack.vision.numeric import median
+
+__all__ = ["AmbientLine", "ambient_level", "ambient_usable", "trace_dark_line", "fan_direction", "sample",
+           "clear_of_stripes", "STEP_PX", "STRIPE_CLEAR_PX", "MIN_LEVEL_DN"]
+
+STEP_PX = 2.0  # spacing of the profiles along the line
+STRIPE_CLEAR_PX = 6.0  # rows either side of a stripe's centre not used (its light reaches ~4 px)
+_MIN_CONTRAST = 0.45  # groove darker than the skin beside it by at least this fraction
+_MIN_STATIONS = 8
+# No dark line is looked for in a frame whose ambient level is under this (DN):
+# the groove's contrast against the skin is then within a few counts of the noise.
+MIN_LEVEL_DN = 8.0
+
+
+@dataclass(frozen=True)
+class AmbientLine:
+    """A seam line traced in the ambient image (base frame, on the skin).
+
+    Attributes
+    ----------
+    point : ndarray, shape (2,)
+        A point on the line (x, y), mm.
+    direction : ndarray, shape (2,)
+        Unit direction, pointing forward (x >= 0).
+    points : ndarray, shape (N, 2)
+        The gap centres the line was fitted to, mm.
+    rms_mm : float
+        RMS perpendicular residual of those points.
+    length_mm : float
+        Extent of the points along the line.
+    contrast : float
+        Median darkness of the groove, 1 - floor / skin level.
+    width_mm : float
+        Median width of the dark run across the line (the gap as the ambient
+        light shows it), mm.
+    pixel_ends : ndarray, shape (2, 2) or None
+        The stretch's two ends in the image (u, v), px.
+    ends : tuple of (ndarray of shape (2,) or None)
+        (rear, forward) along ``direction``: where the dark line visibly stops
+        inside the image (a corner, the seam's end), base frame, mm; None
+        where it runs out of the frame or under a stripe, out of sight.
+    """
+
+    point: np.ndarray
+    direction: np.ndarray
+    points: np.ndarray
+    rms_mm: float
+    length_mm: float
+    contrast: float
+    width_mm: float
+    pixel_ends: np.ndarray | None = None
+    ends: tuple[np.ndarray | None, np.ndarray | None] = (None, None)
+
+    @property
+    def n_points(self) -> int:
+        return len(self.points)
+
+    @property
+    def extent(self) -> np.ndarray:
+        """The two ends of the stretch seen, shape (2, 2): the rear one (smaller
+        along ``direction``) first; points on the fitted line."""
+        along = (self.points - self.point) @ self.direction
+        ends: np.ndarray = self.point + np.array([along.min(), along.max()])[:, None] * self.direction
+        return ends
+
+    def tangent_at(self, point_xy: np.ndarray | Sequence[float]) -> np.ndarray:
+        """Forward unit direction of the seam at the point of the line nearest ``point_xy``.
+
+        A gently curving seam (a fillet of a few hundred mm) bends by a few tenths
+        of a degree over the patch: the lateral deviation is fitted as a parabola
+        along the line, w = a + b t + c t^2, and its slope taken at the point.
+        """
+        d = self.direction
+        n = np.array([-d[1], d[0]])
+        rel = self.points - self.point
+        t = rel @ d
+        w = rel @ n
+        if len(t) < 10 or np.ptp(t) < 15.0:
+            return d
+        A = np.column_stack([np.ones_like(t), t, t * t])
+        coef, *_ = np.linalg.lstsq(A, w, rcond=None)
+        tc = float((np.asarray(point_xy, float) - self.point) @ d)
+        tc = min(max(tc, float(t.min())), float(t.max()))
+        slope = coef[1] + 2.0 * coef[2] * tc
+        out: np.ndarray = d + slope * n
+        out = out / np.linalg.norm(out)
+        return out if out[0] >= 0 else -out
+
+
+def _level_rows(image32: np.ndarray, rows: int) -> np.ndarray:
+    H = image32.shape[0]
+    return image32[np.linspace(0, H - 1, rows).astype(int), ::4]
+
+
+def ambient_level(image32: np.ndarray, rows: int = 8) -> float:
+    """Median brightness of a sparse set of image rows (DN): how much ambient light there is."""
+    return float(np.median(_level_rows(image32, rows)))
+
+
+# The ambient image is worth reading when the skin stands this far above the
+# frame's darkest pixels (the camera's black level, or the groove's floor), DN,
+# and well above the pixel noise there.
+_MIN_AMBIENT_CONTRAST_DN = 8.0
+
+
+def ambient_usable(image32: np.ndarray, level: float, rows: int = 8) -> bool:
+    """Whether the frame has ambient light to read the skin by: its median
+    (``level``) stands clear of its darkest pixels (the black level) by
+    :data:`_MIN_AMBIENT_CONTRAST_DN` and by six times the noise of
+    neighbouring pixels (a frame lit by the laser alone is black level and
+    noise outside the stripes)."""
+    sample_ = _level_rows(image32, rows)
+    dark = float(np.percentile(sample_, 1.0))
+    d = np.diff(sample_, axis=1)
+    noise = 1.4826 * float(np.median(np.abs(d - np.median(d)))) / math.sqrt(2.0)
+    return level - dark >= max(_MIN_AMBIENT_CONTRAST_DN, 6.0 * noise)
+
+
+def sample(image32: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Bilinear samples of the image at (u, v) (same shape); NaN outside the frame."""
+    shape = u.shape
+    mu = np.ascontiguousarray(u.reshape(1, -1), dtype=np.float32)
+    mv = np.ascontiguousarray(v.reshape(1, -1), dtype=np.float32)
+    out = cv2.remap(image32, mu, mv, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT, borderValue=np.nan)
+    return out.reshape(shape)
+
+
+def clear_of_stripes(v: np.ndarray, stripe_rows: Sequence[float], extra_px: float | np.ndarray = 0.0) -> np.ndarray:
+    """Which image rows ``v`` lie :data:`STRIPE_CLEAR_PX` (plus ``extra_px``) clear of every stripe's row."""
+    ok = np.ones(v.shape, bool)
+    for r in stripe_rows:
+        ok &= np.abs(v - r) >= STRIPE_CLEAR_PX + extra_px
+    return ok
+
+
+_Fan = tuple[np.ndarray | None, float]
+
+
+def fan_direction(image32: np.ndarray, seed: np.ndarray, stripe_rows: Sequence[float], *, half_width_px: float,
+                  fan_deg: float = 87.0, step_deg: float = 1.0, reach_px: float = 140.0) -> _Fan:
+    """Image direction (unit (du, dv), dv <= 0) of the darkest line through ``seed``, and
+    its darkness ratio (line / beside it; lower is darker), or (None, 1.0)."""
+    coarse = _fan(image32, seed, stripe_rows, np.radians(np.arange(-fan_deg, fan_deg + 1e-9, 3.0 * step_deg)),
+                  half_width_px, reach_px)
+    if coarse[0] is None:
+        return coarse
+    phi0 = math.atan2(coarse[0][0], -coarse[0][1])
+    fine = np.radians(np.arange(-3.0 * step_deg, 3.0 * step_deg + 1e-9, 0.5 * step_deg)) + phi0
+    return _fan(image32, seed, stripe_rows, fine, half_width_px, reach_px)
+
+
+def _fan(image32: np.ndarray, seed: np.ndarray, stripe_rows: Sequence[float], phis: np.ndarray,
+         half_width_px: float, reach_px: float) -> _Fan:
+    r = np.concatenate([-np.arange(8.0, reach_px, 2.0)[::-1], np.arange(8.0, reach_px, 2.0)])
+    d = np.stack([np.sin(phis), -np.cos(phis)], axis=-1)  # (A, 2) directions, "up" at phi = 0
+    nrm = np.stack([-d[:, 1], d[:, 0]], axis=-1)
+    off = half_width_px + 4.0
+    u = seed[0] + r[None, :] * d[:, :1]
+    v = seed[1] + r[None, :] * d[:, 1:2]
+    ok = clear_of_stripes(v, stripe_rows)
+    on, side1, side2 = (sample(image32, u + s * nrm[:, :1], v + s * nrm[:, 1:2]) for s in (0.0, -off, off))
+    valid = ok & np.isfinite(on) & np.isfinite(side1) & np.isfinite(side2)
+    n = valid.sum(axis=1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        m_on = np.where(valid, on, 0.0).sum(axis=1) / n
+        m_side = np.where(valid, 0.5 * (side1 + side2), 0.0).sum(axis=1) / n
+        ratio = m_on / m_side
+    ratio = np.where(n >= 10, ratio, np.inf)
+    k = int(np.argmin(ratio))
+    if not np.isfinite(ratio[k]):
+        return None, 1.0
+    return d[k], float(ratio[k])
+
+
+def _frame_interval(p: np.ndarray, d: np.ndarray, W: int, H: int, margin: float) -> tuple[float, float]:
+    """Parameter range [t_lo, t_hi] over which p + t d stays inside the frame (less a margin)."""
+    lo, hi = -math.inf, math.inf
+    for c, dc, size in ((p[0], d[0], W), (p[1], d[1], H)):
+        a, b = margin - c, size - 1 - margin - c
+        if abs(dc) < 1e-12:
+            if a > 0 or b < 0:
+                return 0.0, -1.0
+            continue
+        t1, t2 = a / dc, b / dc
+        lo, hi = max(lo, min(t1, t2)), min(hi, max(t1, t2))
+    return lo, hi
+
+
+def _run_around_seed(t: np.ndarray, good: np.ndarray, max_misses: int = 3) -> np.ndarray:
+    """Indices of the good stations in the run nearest the seed (t = 0): a run
+    ends where more than ``max_misses`` stations in a row fail (the leg ended at a
+    corner, or left the skin)."""
+    gi = np.flatnonzero(good)
+    if len(gi) == 0:
+        return gi
+    cut = np.flatnonzero(np.diff(gi) > max_misses + 1)
+    lo = np.concatenate([[0], cut + 1])
+    hi = np.concatenate([cut + 1, [len(gi)]])
+
+    def dist(a: int, b: int) -> float:
+        t0, t1 = t[gi[a]], t[gi[b - 1]]
+        return 0.0 if t0 <= 0 <= t1 else min(abs(t0), abs(t1))
+
+    k = min(range(len(lo)), key=lambda i: dist(int(lo[i]), int(hi[i])))
+    return gi[lo[k]:hi[k]]
+
+
+@dataclass(frozen=True)
+class _Pass:
+    """One pass of stations along a line: the stations' positions ``t`` (px from the
+    seed), which show the gap (``good``), the run kept around the seed (``sel``), its
+    gap centres in the image (``pix``), the darkness at each station and the run's
+    median width (px)."""
+
+    t: np.ndarray
+    good: np.ndarray
+    sel: np.ndarray
+    pix: np.ndarray
+    contrast: np.ndarray
+    width_px: float
+    step: float
+
+
+def trace_dark_line(image32: np.ndarray, head: SensorHead, seed: np.ndarray, direction_px: np.ndarray, *,
+                    z_mm: float, stripe_rows: Sequence[float], half_width_px: float, level: float,
+                    coarse_first: bool = False, step_px: float = STEP_PX, passes: int = 2) -> AmbientLine | None:
+    """Follow the dark gap line through ``seed`` along ``direction_px`` (image), and fit it.
+
+    Parameters
+    ----------
+    image32 : ndarray, shape (H, W), float32
+    head : SensorHead
+        The calibrated head.
+    seed : ndarray, shape (2,)
+        A pixel on the seam (a stripe crossing).
+    direction_px : ndarray, shape (2,)
+        Approximate image direction of the line.
+    z_mm : float
+        Height of the skin at the seam (base frame), from the stripes.
+    stripe_rows : sequence of float
+        Image rows of the stripes, skipped.
+    half_width_px : float
+        Half the expected width of the dark run across the line.
+    level : float
+        The frame's ambient level (DN); no line is traced in a frame too dark to show one.
+    coarse_first : bool
+        Space the first pass's stations twice as far apart (a direction already
+        good to a degree or so needs no dense first pass).
+    step_px : float
+        Spacing of the stations along the line (px) in the final pass.
+    passes : int
+        2: a first pass re-centres the line and its direction for the second;
+        1: the seed and direction are already good to a pixel and a fraction of
+        a degree over the image (a line fitted to the dark pixels).
+
+    Returns None when the line cannot be followed over enough of the image.
+    """
+    if level < MIN_LEVEL_DN:
+        return None
+    d = np.asarray(direction_px, float)
+    d = d / np.linalg.norm(d)
+    seed = np.asarray(seed, float)
+    run: _Pass | None = None
+    for k in range(passes):
+        step = 2.0 * step_px if (coarse_first and k == 0 and passes > 1) else step_px
+        run = _stations(image32, seed, d, step, half_width_px, stripe_rows)
+        if run is None:
+            return None
+        # re-centre the profiles on a line fitted in the image for the next pass
+        lf = fit_line(run.pix)
+        if not lf:
+            return None
+        d = lf.direction
+        seed = lf.point + ((seed - lf.point) @ d) * d
+        half_width_px = 0.5 * run.width_px
+    if run is None:
+        return None
+    return _line_on_skin(run, head.pixel_to_skin(run.pix, z_mm)[:, :2])
+
+
+def _stations(image32: np.ndarray, seed: np.ndarray, d: np.ndarray, step: float, half_width_px: float,
+              stripe_rows: Sequence[float]) -> _Pass | None:
+    """Profiles across the line ``seed + t d`` every ``step`` px, in the frame and clear
+    of the stripes; the gap's centre at each, and the run of stations around the seed
+    that show it; None where too few do."""
+    H, W = image32.shape
+    nrm = np.array([-d[1], d[0]])
+    # how far along the line the frame reaches from the seed, either way
+    t_lo, t_hi = _frame_interval(seed, d, W, H, 3.0)
+    t = np.arange(math.ceil(t_lo / step), math.floor(t_hi / step) + 1) * step
+    cu = seed[0] + t * d[0]
+    cv_ = seed[1] + t * d[1]
+    K = int(math.ceil(half_width_px + 7))
+    # the whole profile across the line inside the frame (else the line's
+    # end at the frame's edge would look like one inside the image)
+    eu, ev = K * abs(nrm[0]), K * abs(nrm[1])
+    inside = (cu > 2 + eu) & (cu < W - 3 - eu) & (cv_ > 2 + ev) & (cv_ < H - 3 - ev)
+    # the whole profile across the line must be clear of the stripes' light
+    # (for a line along the rows the profile runs K px up and down)
+    keep = inside & clear_of_stripes(cv_, stripe_rows, K * abs(nrm[1]))
+    t, cu, cv_ = t[keep], cu[keep], cv_[keep]
+    if len(t) < _MIN_STATIONS:
+        return None
+    s = np.arange(-K, K + 1, dtype=float)
+    P = sample(image32, cu[:, None] + s[None, :] * nrm[0], cv_[:, None] + s[None, :] * nrm[1])  # (S, 2K+1)
+    centre, width, contrast, good = _gap_across_profiles(P, K)
+    if np.count_nonzero(good) < _MIN_STATIONS:
+        return None
+    wmed = median(width[good])
+    good &= np.abs(width - wmed) <= 0.35 * wmed + 1.0
+    sel = _run_around_seed(t, good, max_misses=max(1, math.ceil(6.0 / step - 1e-9)))
+    if len(sel) < _MIN_STATIONS:
+        return None
+    pix = np.column_stack([cu[sel] + centre[sel] * nrm[0], cv_[sel] + centre[sel] * nrm[1]])
+    return _Pass(t, good, sel, pix, contrast, wmed, step)
+
+
+def _gap_across_profiles(P: np.ndarray, K: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The dark run in each profile ``P`` (S, 2K+1) across the line: its centre (px
+    from the profile's middle), width (px), darkness (1 - floor / skin) and whether
+    the profile shows a gap at all (dark enough, both edges found)."""
+    good = np.all(np.isfinite(P), axis=1)
+    P = np.where(np.isfinite(P), P, 0.0)
+    lvl_l = P[:, :3].mean(axis=1)
+    lvl_r = P[:, -3:].mean(axis=1)
+    m = np.argmin(P[:, 3:-3], axis=1) + 3
+    floor = P[np.arange(len(m)), m]
+    lvl = np.minimum(lvl_l, lvl_r)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        contrast = 1.0 - floor / lvl
+    good &= (contrast > _MIN_CONTRAST) & (lvl > 4.0)
+    tl = 0.5 * (lvl_l + floor)
+    tr = 0.5 * (lvl_r + floor)
+    idx = np.arange(2 * K + 1)[None, :]
+    # left edge: last sample before the minimum still above the threshold
+    above_l = (P >= tl[:, None]) & (idx < m[:, None])
+    jl = np.where(above_l, idx, -1).max(axis=1)
+    above_r = (P >= tr[:, None]) & (idx > m[:, None])
+    jr = np.where(above_r, idx, 10**6).min(axis=1)
+    good &= (jl >= 0) & (jr < 2 * K + 1)
+    jl = np.clip(jl, 0, 2 * K - 1)
+    jr = np.clip(jr, 1, 2 * K)
+    rows = np.arange(len(m))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        el = jl + (P[rows, jl] - tl) / (P[rows, jl] - P[rows, jl + 1])
+        er = jr - (P[rows, jr] - tr) / (P[rows, jr] - P[rows, jr - 1])
+    width = er - el
+    centre = 0.5 * (el + er) - K
+    good &= np.isfinite(centre) & (width > 0.8)
+    return centre, width, contrast, good
+
+
+def _robust_line(pts: np.ndarray) -> tuple[LineFit, np.ndarray] | None:
+    """A line fitted to ``pts`` (N, 2) with up to three rounds of 3-sigma rejection,
+    and the points kept; None where the fit fails or too few points are left."""
+    keep = np.ones(len(pts), bool)
+    line = None
+    for _ in range(3):
+        line = fit_line(pts[keep])
+        if not line:
+            return None
+        res = np.abs(line.distance(pts))
+        sigma = max(1.4826 * median(res[keep]), 0.01)
+        new = res <= 3.0 * sigma
+        if np.array_equal(new, keep):
+            break
+        keep = new
+        if np.count_nonzero(keep) < _MIN_STATIONS:
+            return None
+    assert line is not None  # the loop ran at least once
+    return line, keep
+
+
+def _line_on_skin(run: _Pass, pts: np.ndarray) -> AmbientLine | None:
+    """The traced line from the final pass's gap centres on the skin ``pts`` (N, 2)."""
+    fitted = _robust_line(pts)
+    if fitted is None:
+        return None
+    line, keep = fitted
+    ends_px = _visible_ends(run.t, run.good, run.sel, run.step)
+    direction = line.direction if line.direction[0] >= 0 else -line.direction
+    used = pts[keep]
+    along = (used - line.point) @ direction
+    mm_per_px = median(np.linalg.norm(np.diff(pts, axis=0), axis=1)) / run.step if len(pts) > 1 else 0.0
+    # the run's ends, on the fitted line; an end is a visible one (the line stops)
+    # only where the stations beyond it are in sight and show no gap
+    ends = [line.point + ((pts[k] - line.point) @ direction) * direction if visible else None
+            for k, visible in ((0, ends_px[0]), (-1, ends_px[1]))]
+    if (pts[-1] - pts[0]) @ direction < 0:  # the run was traced backwards: rear end first
+        ends = ends[::-1]
+    return AmbientLine(
+        point=line.point, direction=direction, points=used, rms_mm=line.rms,
+        length_mm=float(np.ptp(along)), contrast=median(run.contrast[run.sel]),
+        width_mm=run.width_px * mm_per_px, pixel_ends=np.array([run.pix[0], run.pix[-1]]), ends=(ends[0], ends[1]),
+    )
+
+
+# An end of a traced line is taken for where the seam stops (a corner) only
+# if the stations over this many px beyond it, all in sight (in the frame,
+# clear of the stripes, none skipped), show no gap: ~1.8 mm, past the run's
+# own tolerance of 6 px of missed stations.
+_END_PX = 12.0
+
+
+def _visible_ends(t: np.ndarray, good: np.ndarray, sel: np.ndarray, step: float) -> tuple[bool, bool]:
+    """Whether each end of the run ``sel`` (indices into the stations ``t``, spaced
+    ``step``) is seen to end: the stations over :data:`_END_PX` beyond it are
+    contiguous (no stripe rows or frame edge between) and at most one of them
+    shows the gap."""
+    n = max(3, int(round(_END_PX / step)))
+    out = []
+    for idx, ref in ((np.arange(sel[0] - 1, sel[0] - 1 - n, -1), sel[0]),
+                     (np.arange(sel[-1] + 1, sel[-1] + 1 + n), sel[-1])):
+        if idx.min() < 0 or idx.max() >= len(t):
+            out.append(False)
+            continue
+        contiguous = abs(float(t[idx[-1]] - t[ref])) <= (n + 0.5) * step
+        out.append(bool(contiguous and np.count_nonzero(good[idx]) <= (1 if n >= 5 else 0)))
+    return out[0], out[1]

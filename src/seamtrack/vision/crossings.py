@@ -1,0 +1,458 @@
+"""Seam crossings on one stripe's profile: where the laser falls into a gap.
+
+A seam shows on a stripe as a *break*: over the gap the sheet's light falls
+into the groove and the stripe goes dark, and so does the ambient-lit skin
+under it. A crossing is accepted when
+
+- the stripe is lit on both sides of the break over at least
+  ``min_side_mm`` (the stripe's own ends and the skin's edge are not seams);
+- the break is dark: the image summed across the stripe falls to less than
+  :data:`DARK_FRACTION` of the panels' level (a rivet's rim, a scratch or
+  speckle dim the stripe but leave it far brighter);
+- the break's width lies between ``min_gap_mm`` and ``max_break_mm``.
+
+Each edge is the sub-pixel column where the laser's light, summed across the
+stripe on the panel's stripe row, crosses half way between the panel's level
+beside it and the gap's floor (a symmetric blur moves neither), put on the
+laser sheet at the panel's stripe row there. The ambient light under the
+stripe is taken out of the sum first (:func:`~seamtrack.vision.break_signal.break_signal`):
+it is not the laser's, and its own edge need not lie where the laser's does.
+Both panels are then fitted together, ``z = c0 + c1 (y - y_c) + s [right]``,
+on points from ``edge_clear_mm`` to ``fit_mm`` from each edge (clear of the
+rounded edges and of the points whose background the gap disturbs), with two
+rounds of 3-sigma rejection (rivet heads, speckle): ``s`` along the skin's
+normal is the flush, right panel minus left panel. The gap needs the seam's
+direction and is computed later (:func:`gap_across`), from wall to wall for
+the edge break the part is declared to have
+(:class:`~seamtrack.vision.edge_break.EdgeBreak`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.ndimage import median_filter
+
+from seamtrack.messages.measurement import CrossingQuality  # defined there (it travels on a Crossing)
+from seamtrack.sensor.model import SensorHead
+from seamtrack.vision.break_signal import SUM_HALF_ROWS, break_signal
+from seamtrack.vision.calib import StripeBand
+from seamtrack.vision.edge_break import SHARP, EdgeBreak
+from seamtrack.vision.numeric import median
+from seamtrack.vision.profile import Profile
+
+__all__ = ["CrossingQuality", "StripeCrossing", "find_crossings", "gap_across", "DARK_FRACTION", "MAX_BREAK_MM"]
+
+# The gap's floor, relative to the panels: the groove reflects a few per cent
+# (sealant-dark, shadowed); a rivet's dark rim takes at most about half of the
+# light of a pixel or two, so a third separates them with margin.
+DARK_FRACTION = 0.35
+# The widest break along a stripe taken for a gap (mm): a gap of up to ~3 mm
+# crossed at ~5 deg to the stripe (just past a 100 deg corner) is 36 mm long.
+MAX_BREAK_MM = 36.0
+# The stripe's row at an edge is extrapolated from the panel's points nearest
+# to it, over this much (mm) less the edge clearance, as before the longer fit;
+# the panels' fit for the flush takes up to fit_mm (15 mm) each side, to
+# average the speckle's scatter of the centres down.
+_ROW_FIT_MM = 7.0
+_BRIDGE_PX = 8  # longest hole in the lit stripe, still shining, that does not end a panel
+
+
+@dataclass(frozen=True)
+class StripeCrossing:
+    """One stripe crossing one seam line (base frame, mm).
+
+    ``left`` is the robot's left (+y, smaller image column), ``right`` its right.
+
+    Attributes
+    ----------
+    stripe : str
+    edge_left, edge_right : ndarray, shape (3,)
+        Where the stripe leaves each panel's surface at the gap.
+    point : ndarray, shape (3,)
+        Midpoint of the two edges: on the seam's centre line.
+    pixel : ndarray, shape (2,)
+        The crossing's (u, v) in the image.
+    flush_mm : float
+        Right panel minus left panel, along the skin's normal.
+    panel_slope : float
+        dz/dy of the panels across the stripe.
+    quality : CrossingQuality
+    """
+
+    stripe: str
+    edge_left: np.ndarray
+    edge_right: np.ndarray
+    point: np.ndarray
+    pixel: np.ndarray
+    flush_mm: float
+    panel_slope: float
+    quality: CrossingQuality
+
+    @property
+    def y_mm(self) -> float:
+        return float(self.point[1])
+
+    @property
+    def x_mm(self) -> float:
+        return float(self.point[0])
+
+    @property
+    def z_mm(self) -> float:
+        return float(self.point[2])
+
+    @property
+    def width_along_mm(self) -> float:
+        """Edge-to-edge distance along the stripe, in the skin plane (not yet corrected
+        for the crossing angle)."""
+        return float(np.hypot(*(self.edge_left[:2] - self.edge_right[:2])))
+
+
+def gap_across(crossing: StripeCrossing, direction_xy: np.ndarray, edge_break: EdgeBreak = SHARP) -> float:
+    """Gap perpendicular to a seam of direction ``direction_xy`` (base frame, unit or not):
+    the edge-to-edge vector projected on the seam's in-plane normal, less the two
+    edges' optical offset for the declared ``edge_break`` (see
+    :class:`~seamtrack.vision.edge_break.EdgeBreak`; default sharp, no correction)."""
+    d = np.asarray(direction_xy, dtype=float)
+    d = d / np.linalg.norm(d)
+    n = np.array([-d[1], d[0]])
+    optical = float(abs((crossing.edge_left[:2] - crossing.edge_right[:2]) @ n))
+    return optical - 2.0 * edge_break.optical_offset_mm
+
+
+@dataclass(frozen=True)
+class _Search:
+    """What one stripe's crossing search works on: its profile and band columns, the
+    columns lit on a panel and their runs, and the search's settings in pixels."""
+
+    image: np.ndarray
+    profile: Profile
+    cols: np.ndarray
+    lit: np.ndarray
+    lit_runs: list[tuple[int, int]]
+    head: SensorHead
+    mm_per_px: float
+    min_gap_mm: float
+    max_break_mm: float
+    min_side_mm: float
+    edge_clear_mm: float
+    fit_mm: float
+    noise_mm: float
+
+    @property
+    def px_per_mm(self) -> float:
+        return 1.0 / self.mm_per_px
+
+
+@dataclass(frozen=True)
+class _Edges:
+    """A break's two edges on the summed signal: image columns, and the floor and
+    panel level of the summed light (DN)."""
+
+    u_l: float
+    u_r: float
+    floor: float
+    level: float
+
+
+def find_crossings(image: np.ndarray, profile: Profile, band: StripeBand, head: SensorHead, *,
+                   mm_per_px: float, min_gap_mm: float = 0.15, max_break_mm: float = MAX_BREAK_MM,
+                   min_side_mm: float = 1.5, edge_clear_mm: float = 1.0, fit_mm: float = 15.0,
+                   noise_mm: float = 0.01) -> list[StripeCrossing]:
+    """Seam crossings along one stripe, left (+y) to right (-y).
+
+    Parameters
+    ----------
+    image : ndarray, shape (H, W)
+    profile : Profile
+    band : StripeBand
+        The band the profile came from (its columns index the profile).
+    head : SensorHead
+        The calibrated head.
+    mm_per_px : float
+        Pixel footprint on the skin, to turn the mm figures into columns.
+    noise_mm : float
+        Smallest residual sigma assumed in the panel fits (mm).
+    """
+    lit = _panel_lit(profile)
+    if np.count_nonzero(lit) < 4:
+        return []
+    search = _Search(image, profile, band.columns, lit, _runs(lit), head, mm_per_px, min_gap_mm, max_break_mm,
+                     min_side_mm, edge_clear_mm, fit_mm, noise_mm)
+    found = (_crossing_at(search, k) for k in range(len(search.lit_runs) - 1))
+    return [c for c in found if c is not None]
+
+
+def _panel_lit(profile: Profile) -> np.ndarray:
+    """The profile's lit columns that are on a panel."""
+    lit = profile.lit.copy()
+    # light from the groove's floor (it lies a millimetre or more below the
+    # panels) is no panel's: lit points well below their neighbourhood are not lit
+    lit &= ~_below_panels(profile.points[:, 2], lit)
+    # lone lit columns inside a break (a bright speckle in the groove) do not split it
+    for a, b in _runs(lit):
+        if b - a <= 2:
+            lit[a:b] = False
+    return lit
+
+
+def _crossing_at(s: _Search, k: int) -> StripeCrossing | None:
+    """The crossing in the hole after lit run ``k``, or None where the hole is no gap."""
+    i0 = s.lit_runs[k][1] - 1  # last lit column before the hole
+    i1 = s.lit_runs[k + 1][0]  # first lit column after it
+    hole = i1 - i0 - 1
+    if hole * s.mm_per_px > s.max_break_mm:
+        return None
+    peak, level = s.profile.stripe.peak, s.profile.level
+    # a break where the stripe still shines (a rivet's rim through a flank) is no gap
+    if float(np.min(peak[i0 + 1:i1])) > 0.5 * level:
+        return None
+    left_lo, right_hi = _panel_span(s, k)
+    min_side = int(math.ceil(s.min_side_mm * s.px_per_mm))
+    if np.count_nonzero(s.lit[left_lo:i0 + 1]) < min_side or np.count_nonzero(s.lit[i1:right_hi]) < min_side:
+        return None
+    edges = _break_edges(s, left_lo, i0, i1, right_hi)
+    if edges is None:
+        return None
+    sides = _panel_columns(s, edges, left_lo, i0, i1, right_hi)
+    if sides is None:
+        return None
+    return _crossing_of(s, edges, *sides)
+
+
+def _panel_span(s: _Search, k: int) -> tuple[int, int]:
+    """Lit extent either side of the hole after lit run ``k``, stopping at the next
+    hole big enough to be a break: a short hole where the stripe still shines is
+    none (where a seam runs at a shallow angle its dark line darkens the stripe's
+    flanks, and the points there are rejected, for a millimetre or so before the gap)."""
+    peak, level, runs = s.profile.stripe.peak, s.profile.level, s.lit_runs
+
+    def bridged(lo_run: int, hi_run: int) -> bool:
+        a0, a1 = runs[lo_run][1], runs[hi_run][0]
+        return a1 - a0 <= 2 or (a1 - a0 <= _BRIDGE_PX and float(np.min(peak[a0:a1])) > 0.5 * level)
+
+    j = k
+    while j > 0 and bridged(j - 1, j):
+        j -= 1
+    left_lo = runs[j][0]
+    j = k + 1
+    while j < len(runs) - 1 and bridged(j, j + 1):
+        j += 1
+    return left_lo, runs[j][1]
+
+
+def _break_edges(s: _Search, left_lo: int, i0: int, i1: int, right_hi: int) -> _Edges | None:
+    """The break's edges on the image summed across the stripe, each side on its own
+    panel's row, or None where the break is not dark as a gap or narrower than one."""
+    lit, st, cols = s.lit, s.profile.stripe, s.cols
+    wl = np.flatnonzero(lit[max(left_lo, i0 - 10):i0 + 1]) + max(left_lo, i0 - 10)
+    wr = np.flatnonzero(lit[i1:min(right_hi, i1 + 11)]) + i1
+    s0 = max(i0 - 12, 0)
+    s1 = min(i1 + 13, len(cols))
+    R, centre, amb = break_signal(s.image, cols, s0, s1, i0, i1, median(st.v[wl]), median(st.v[wr]))
+    a, b = i0 - s0, i1 - s0  # hole bounds within R
+    level_l, level_r = _levels_beside(R, a, b)
+    m = a + int(np.argmin(R[a:b + 1]))
+    # the groove's own level, from the darkest pixels of the stripe's
+    # centre rows: the minimum of the summed signal is not it where the
+    # seam runs obliquely through the summed rows and the gap is narrow
+    floor = min(float(np.min(centre[a:b + 1])) * (2 * SUM_HALF_ROWS + 1), float(R[m]))
+    level = min(level_l, level_r)
+    if not (level > 0 and floor < DARK_FRACTION * level):
+        return None
+    # a gap is dark across the stripe's rows over columns, not in one
+    # speckle-dark pixel: a quarter of the break's inner columns (at least
+    # two) must be dark in the summed signal (a speckle dropout, an ink line,
+    # dim the stripe but leave its light there; the break of a seam crossed
+    # obliquely also holds lit columns whose flanks the dark line spoils)
+    if b - a >= 4 and np.count_nonzero(R[a + 1:b] < DARK_FRACTION * level) < min(max(2.0, 0.25 * (b - a - 1)), 3.0):
+        return None
+    # the edges, on the laser's own light where the ambient light under the
+    # stripe can be told (else on the summed image as it is)
+    if amb is not None:
+        E = R - amb
+        m_e = a + int(np.argmin(E[a:b + 1]))
+        # the laser's own floor: nothing (the groove's light falls far off
+        # the stripe's rows), unless some light is seen there
+        e_floor = max(float(E[m_e]), 0.0)
+        e_l, e_r = _levels_beside(E, a, b)
+    else:
+        E, m_e, e_floor, e_l, e_r = R, m, floor, level_l, level_r
+    cut = _half_way_columns(E, m_e, 0.5 * (e_l + e_floor), 0.5 * (e_r + e_floor))
+    if cut is None:
+        return None
+    ul, ur = cut
+    if (ur - ul) * s.mm_per_px < s.min_gap_mm:
+        return None
+    return _Edges(float(cols[s0] + ul), float(cols[s0] + ur), floor, level)
+
+
+def _levels_beside(signal: np.ndarray, a: int, b: int) -> tuple[float, float]:
+    """The signal's level on the panels beside the hole ``a..b`` (medians of ~10 columns)."""
+    left = median(signal[max(a - 10, 0):max(a - 1, 1)])
+    right = median(signal[b + 2:b + 12]) if b + 2 < len(signal) else float(signal[-1])
+    return left, right
+
+
+def _half_way_columns(E: np.ndarray, m: int, t_l: float, t_r: float) -> tuple[float, float] | None:
+    """Sub-pixel positions, either side of the minimum ``m``, where ``E`` crosses
+    ``t_l`` (left) and ``t_r`` (right) (linear interpolation); None where it does not."""
+    above_l = np.flatnonzero(E[:m] >= t_l)
+    above_r = np.flatnonzero(E[m:] >= t_r)
+    if len(above_l) == 0 or len(above_r) == 0:
+        return None
+    jl = int(above_l[-1])
+    jr = m + int(above_r[0])
+    ul = jl + (E[jl] - t_l) / max(E[jl] - E[jl + 1], 1e-9)
+    ur = jr - (E[jr] - t_r) / max(E[jr] - E[jr - 1], 1e-9)
+    return ul, ur
+
+
+def _panel_columns(s: _Search, e: _Edges, left_lo: int, i0: int, i1: int,
+                   right_hi: int) -> tuple[np.ndarray, np.ndarray] | None:
+    """Band columns of each panel's points for the fit, clear of the edges, or None
+    where either panel has fewer than three."""
+    cols, lit, px_per_mm = s.cols, s.lit, s.px_per_mm
+    clear = s.edge_clear_mm * px_per_mm
+    # the panel points reach fit_mm beyond the break's lit ends: where the seam
+    # crosses the stripe at a shallow angle the dark line darkens the
+    # stripe's flanks for millimetres beside the gap itself, and no point is
+    # valid there
+    reach_l = max(s.fit_mm * px_per_mm, e.u_l - cols[i0] + (s.fit_mm - s.edge_clear_mm) * px_per_mm)
+    reach_r = max(s.fit_mm * px_per_mm, cols[i1] - e.u_r + (s.fit_mm - s.edge_clear_mm) * px_per_mm)
+
+    def sides(clear: float) -> tuple[np.ndarray, np.ndarray]:
+        cl = np.arange(left_lo, i0 + 1)
+        cl = cl[lit[cl] & (cols[cl] <= e.u_l - clear) & (cols[cl] >= e.u_l - reach_l)]
+        cr = np.arange(i1, right_hi)
+        cr = cr[lit[cr] & (cols[cr] >= e.u_r + clear) & (cols[cr] <= e.u_r + reach_r)]
+        return cl, cr
+
+    cl, cr = sides(clear)
+    if len(cl) < 3 or len(cr) < 3:
+        # short panels (near the stripe's end or another seam): come closer to the edge
+        cl, cr = sides(0.5 * clear)
+        if len(cl) < 3 or len(cr) < 3:
+            return None
+    return cl, cr
+
+
+def _crossing_of(s: _Search, e: _Edges, cl: np.ndarray, cr: np.ndarray) -> StripeCrossing | None:
+    """The crossing from its edges and its panels' columns: the edges on the laser
+    sheet, the panels' step fit (the flush) and the quality; None where the fit fails."""
+    cols, st, px_per_mm = s.cols, s.profile.stripe, s.px_per_mm
+    # the stripe's row at each edge, from a line through the panel's centres
+    # (the nearest _ROW_FIT_MM of each panel: the line bends with the lens's
+    # distortion and the skin, which a straight line over more would miss)
+    near_l = cl[cols[cl] >= cols[cl].max() - (_ROW_FIT_MM - s.edge_clear_mm) * px_per_mm]
+    near_r = cr[cols[cr] <= cols[cr].min() + (_ROW_FIT_MM - s.edge_clear_mm) * px_per_mm]
+    v_el = _extrapolate(cols[near_l].astype(float), st.v[near_l], e.u_l)
+    v_er = _extrapolate(cols[near_r].astype(float), st.v[near_r], e.u_r)
+    edges = s.head.pixel_to_plane(np.array([[e.u_l, v_el], [e.u_r, v_er]]), s.profile.laser)
+    e_l, e_r = edges[0], edges[1]
+    yc = 0.5 * (e_l[1] + e_r[1])
+    pts = s.profile.points
+    sel = np.concatenate([cl, cr])
+    right = np.concatenate([np.zeros(len(cl), bool), np.ones(len(cr), bool)])
+    fit = _robust_step_fit(pts[sel, 1], pts[sel, 2], right, yc, s.noise_mm)
+    if fit is None:
+        return None
+    _c0, c1, step, rms, keep = fit
+    flush = step / math.sqrt(1.0 + c1 * c1)
+    contrast = 1.0 - e.floor / e.level
+    nl, nr = int(np.count_nonzero(keep & ~right)), int(np.count_nonzero(keep & right))
+    full = s.fit_mm - s.edge_clear_mm
+    score = (min(1.0, nl / (0.8 * full * px_per_mm)) * min(1.0, nr / (0.8 * full * px_per_mm))
+             * min(1.0, contrast / 0.8) * math.exp(-max(rms - 2 * s.noise_mm, 0.0) / (5 * s.noise_mm)))
+    quality = CrossingQuality(float(contrast), nl, nr, rms, float(min(max(score, 0.0), 1.0)))
+    # the crossing on the seam's centre line: the midpoint of the two edges
+    return StripeCrossing(
+        stripe=s.profile.laser, edge_left=e_l, edge_right=e_r, point=0.5 * (e_l + e_r),
+        pixel=np.array([0.5 * (e.u_l + e.u_r), 0.5 * (v_el + v_er)]),
+        flush_mm=float(flush), panel_slope=float(c1), quality=quality,
+    )
+
+
+def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
+    """(start, stop) index pairs of the True runs of a boolean array."""
+    if not mask.any():
+        return []
+    d = np.diff(np.concatenate([[0], mask.view(np.int8), [0]]))
+    starts = np.flatnonzero(d == 1)
+    stops = np.flatnonzero(d == -1)
+    return list(zip(starts.tolist(), stops.tolist(), strict=True))
+
+
+_StepFit = tuple[float, float, float, float, np.ndarray]
+
+
+def _robust_step_fit(y: np.ndarray, z: np.ndarray, right: np.ndarray, yc: float, min_sigma: float) -> _StepFit | None:
+    """Least-squares z = c0 + c1 (y - yc) + s * right with two rounds of 3-sigma rejection.
+
+    Returns (c0, c1, s, rms, keep mask) or None if too few points. The fit is
+    two lines of one slope, solved from each side's sums (a 3-parameter
+    least-squares problem needs no general solver).
+    """
+    t = y - yc
+    M = np.empty((5, len(t)))  # per point: 1, t, t^2, z, t z
+    M[0] = 1.0
+    M[1] = t
+    np.multiply(t, t, out=M[2])
+    M[3] = z
+    np.multiply(t, z, out=M[4])
+    keep = np.ones(len(y), bool)
+    for _ in range(3):
+        kl, kr = keep & ~right, keep & right
+        sl, sr = M @ kl, M @ kr  # sums over each side's kept points
+        if sl[0] < 3 or sr[0] < 3:
+            return None
+        sxx = (sl[2] - sl[1] * sl[1] / sl[0]) + (sr[2] - sr[1] * sr[1] / sr[0])
+        sxy = (sl[4] - sl[1] * sl[3] / sl[0]) + (sr[4] - sr[1] * sr[3] / sr[0])
+        c1 = sxy / sxx if sxx > 0 else 0.0
+        c0 = (sl[3] - c1 * sl[1]) / sl[0]
+        step = (sr[3] - c1 * sr[1]) / sr[0] - c0
+        res = np.abs(z - (c0 + c1 * t) - step * right)
+        sigma = max(1.4826 * median(res[keep]), min_sigma)
+        new = res <= 3.0 * sigma
+        if not (new != keep).any():
+            break
+        keep = new
+    if np.count_nonzero(keep & right) < 3 or np.count_nonzero(keep & ~right) < 3:
+        return None
+    rk = z[keep] - (c0 + c1 * t[keep]) - step * right[keep]
+    return float(c0), float(c1), float(step), float(np.sqrt(rk @ rk / len(rk))), keep
+
+
+# Lit points this far (mm) below the median of the panels around them are the
+# groove's floor (1-3 mm down; sealant a few tenths), not a panel: far beyond a
+# flush step's half (a few tenths of a mm) and the stripe's noise (hundredths).
+_FLOOR_DROP_MM = 0.5
+_FLOOR_WINDOW = 41  # lit points in the running median (~6 mm of stripe)
+
+
+def _below_panels(z: np.ndarray, lit: np.ndarray) -> np.ndarray:
+    """Lit columns whose height lies :data:`_FLOOR_DROP_MM` below the running
+    median of the lit heights around them (the groove's floor seen through the gap)."""
+    idx = np.flatnonzero(lit)
+    out = np.zeros(len(z), bool)
+    if len(idx) < _FLOOR_WINDOW:
+        return out
+    zl = z[idx]
+    ref = median_filter(zl, size=_FLOOR_WINDOW, mode="nearest")
+    out[idx] = zl < ref - _FLOOR_DROP_MM
+    return out
+
+
+def _extrapolate(u: np.ndarray, v: np.ndarray, u0: float) -> float:
+    """Value at u0 of the least-squares regression line of v on u (the columns u are
+    exact, the rows v carry the noise: an ordinary regression, not a line fit)."""
+    n = len(u)
+    um = float(u.sum()) / n
+    vm = float(v.sum()) / n
+    du = u - um
+    sxx = float(du @ du)
+    if n < 2 or sxx == 0:
+        return vm
+    return vm + float(du @ (v - vm)) / sxx * (u0 - um)

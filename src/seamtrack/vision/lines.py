@@ -1,0 +1,351 @@
+"""Seam lines: the stripes' crossings joined into lines, their directions from the
+ambient image, and the lines only the ambient image shows.
+
+Crossings on neighbouring stripes are paired into one line when the line
+between them is plausible (no flatter than :data:`_MIN_PAIR_THETA` against the
+stripes, and at a shallow angle borne out by the breaks' lengths) and, where
+there is ambient light, when the dark line traced from one passes through the
+other. A crossing left alone gets its own dark line by a fan search, and picks
+up the crossings of other stripes that lie on it. A line's direction comes
+from its traced dark line where that covers enough of the seam
+(:data:`_MIN_AMBIENT_LENGTH_MM`), else from its crossings; its offsets, gaps
+(from the direction and the declared edge break) and crossings' quality
+follow.
+
+After the lines the stripes cross come the lines only the ambient image shows
+(:func:`ambient_only_lines`; ``crossings == ()``, ``theta_source ==
+"ambient"``): a leg ahead of the stripes, or behind them past a corner.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from seamtrack.messages.measurement import Crossing, SeamLine
+from seamtrack.sensor.model import SensorHead
+from seamtrack.vision.ambient_detect import find_dark_lines
+from seamtrack.vision.ambient_trace import MIN_LEVEL_DN, AmbientLine, fan_direction, trace_dark_line
+from seamtrack.vision.crossings import CrossingQuality, StripeCrossing, gap_across
+from seamtrack.vision.edge_break import SHARP, EdgeBreak
+from seamtrack.vision.numeric import median
+from seamtrack.vision.profile import Profile
+
+__all__ = ["seam_lines", "ambient_only_lines", "is_fragment", "stripe_rows", "LineCrossings"]
+
+# Crossings of two stripes are taken for one seam line only if the line
+# between them is no flatter than this against the stripes: just past a 100°
+# corner the stripes cross the next leg at about 10°, 28 mm apart along them.
+_MIN_PAIR_THETA = math.radians(6.0)
+# Flatter than this, a pair must also be borne out by the breaks' lengths: a
+# gap of g crosses a stripe over g / sin(theta) (g from 0.2 to 3 mm, generously).
+_SHALLOW_PAIR_THETA = math.radians(15.0)
+_PAIR_GAP_MM = (0.2, 3.0)
+# An ambient line belongs to a crossing if it passes this close to it (mm):
+# a few times the scatter of gap centres, well under any gap's width.
+_ON_LINE_MM = 0.35
+# Smallest stretch of seam the ambient line must cover to be trusted for a
+# direction (mm): well beyond the stripes' 5 mm.
+_MIN_AMBIENT_LENGTH_MM = 8.0
+# A lone break (no angle, no partner) counts as a crossing only this dark
+# (1 - floor / panels): the groove takes the stripe's light wholly (its floor's
+# light lands rows away), a speckle dropout or an ink mark leaves a tenth or more.
+_LONE_CONTRAST = 0.9
+# An ambient-only line seen this far (mm) on both sides of a stripe runs
+# through it: a gap there would break the stripe (the sheet falls into the
+# groove), so a dark line that crosses an unbroken stripe is a mark on the
+# paint (marker ink, a scratch), not a seam.
+_THROUGH_MM = 1.5
+# Below this angle to the stripes a crossing's flush is spread along the
+# stripe (the rounded edges and the darkened flanks cover ~1/sin(theta) times
+# their width): its quality score is scaled down by sin(theta) / sin(this).
+_FULL_QUALITY_THETA = math.radians(30.0)
+
+#: A seam line and the stripe crossings it was made of.
+LineCrossings = tuple[SeamLine, list[StripeCrossing]]
+_Key = tuple[str, int]  # (stripe, index of the crossing on it)
+_Group = tuple[list[_Key], AmbientLine | None]
+
+
+def stripe_rows(profiles: Sequence[Profile]) -> list[float]:
+    """Median image row of each lit stripe (the rows the ambient search skips)."""
+    return [median(p.stripe.v[p.lit]) for p in profiles if p.n_lit]
+
+
+def is_fragment(sl: SeamLine, cs: Sequence[StripeCrossing]) -> bool:
+    """A break with no gap, no angle and no partner on another stripe, no darker than
+    a speckle dropout or a mark leaves: no crossing (see :data:`_LONE_CONTRAST`)."""
+    return sl.theta is None and len(cs) == 1 and cs[0].quality.contrast < _LONE_CONTRAST
+
+
+@dataclass(frozen=True)
+class _Tracer:
+    """Dark lines traced from crossings in one frame's ambient image."""
+
+    image32: np.ndarray
+    head: SensorHead
+    stripe_rows: list[float]
+    level: float
+    mm_per_px: float
+
+    def along(self, c: StripeCrossing, direction_px: np.ndarray) -> AmbientLine | None:
+        """The dark line through the crossing, roughly along ``direction_px`` (image)."""
+        # the dark run's half width across the line: the break along the stripe
+        # (the image rows) foreshortened by the line's angle to them
+        d = np.asarray(direction_px, float)
+        hw = 0.5 * c.width_along_mm / self.mm_per_px * abs(d[1]) / max(float(np.hypot(*d)), 1e-9)
+        return trace_dark_line(self.image32, self.head, c.pixel, direction_px, z_mm=c.z_mm,
+                               stripe_rows=self.stripe_rows, half_width_px=max(hw, 2.0), level=self.level,
+                               coarse_first=True)
+
+    def own_line(self, c: StripeCrossing) -> AmbientLine | None:
+        """The crossing's own dark line, its direction from a fan search; None where
+        no line through it is clearly darker than the skin beside it."""
+        d_px, ratio = fan_direction(self.image32, c.pixel, self.stripe_rows,
+                                    half_width_px=max(0.5 * c.width_along_mm / self.mm_per_px, 2.0))
+        if d_px is not None and ratio < 0.8:
+            return self.along(c, d_px)
+        return None
+
+
+def seam_lines(image32: np.ndarray | None, head: SensorHead, profiles: Sequence[Profile],
+               crossings: dict[str, list[StripeCrossing]], level: float, mm_per_px: float,
+               edge_break: EdgeBreak = SHARP) -> list[LineCrossings]:
+    """Join crossings of the stripes into seam lines, with directions from the ambient
+    image (``image32``, float32; None: the stripes alone). Returns each line with the
+    crossings it was made of."""
+    order = sorted(crossings, key=lambda n: head.laser(n).x_mm)
+    tracer = (_Tracer(image32, head, stripe_rows(profiles), level, mm_per_px)
+              if image32 is not None and level >= MIN_LEVEL_DN else None)
+    groups, deferred = _paired(crossings, order, tracer)
+    used = {k for members, _ in groups for k in members}
+    groups += _lone(crossings, order, used, tracer)
+    groups = _pair_untraced(groups, deferred)
+    b_x = head.image_centre_x_mm
+    b_name = max(order, key=lambda n: head.laser(n).x_mm)
+    out = []
+    for members, line in groups:
+        cs = [crossings[n][i] for n, i in sorted(members, key=lambda k: head.laser(k[0]).x_mm)]
+        out.append((_line_of(cs, line, b_x, b_name, edge_break), cs))
+    return out
+
+
+def _pair_score(c1: StripeCrossing, c2: StripeCrossing) -> float | None:
+    """How well two crossings on neighbouring stripes make one line (lower is
+    better: their offset along the stripes and their breaks' mismatch), or None
+    where they cannot."""
+    dx = c2.x_mm - c1.x_mm
+    dy = c2.y_mm - c1.y_mm
+    if not abs(dy) <= abs(dx) / math.tan(_MIN_PAIR_THETA):
+        return None
+    sin_pair = abs(dx) / math.hypot(dx, dy)
+    if sin_pair < math.sin(_SHALLOW_PAIR_THETA) and not all(
+            _PAIR_GAP_MM[0] <= c.width_along_mm * sin_pair <= _PAIR_GAP_MM[1] for c in (c1, c2)):
+        return None
+    wdiff = abs(c1.width_along_mm - c2.width_along_mm) / max(c1.width_along_mm, c2.width_along_mm)
+    return abs(dy) + 5.0 * wdiff
+
+
+def _paired(crossings: dict[str, list[StripeCrossing]], order: list[str],
+            tracer: _Tracer | None) -> tuple[list[_Group], list[tuple[_Key, _Key]]]:
+    """Pairs of crossings on neighbouring stripes, nearest first, each confirmed by
+    the dark line traced from one through the other where there is ambient light.
+    Returns the pairs as groups, and the pairs no dark line confirmed (deferred)."""
+    cands = []
+    for s1, s2 in itertools.pairwise(order):
+        for i, c1 in enumerate(crossings[s1]):
+            for j, c2 in enumerate(crossings[s2]):
+                score = _pair_score(c1, c2)
+                if score is not None:
+                    cands.append((score, (s1, i), (s2, j)))
+    cands.sort(key=lambda t: t[0])
+    used: set[_Key] = set()
+    groups: list[_Group] = []
+    deferred = []
+    for _, k1, k2 in cands:
+        if k1 in used or k2 in used:
+            continue
+        c1, c2 = crossings[k1[0]][k1[1]], crossings[k2[0]][k2[1]]
+        line = None
+        if tracer is not None:
+            line = tracer.along(c1, c2.pixel - c1.pixel)
+            if line is None or not (_on_line(line, c1) and _on_line(line, c2)):
+                deferred.append((k1, k2))
+                continue  # not confirmed: left to the per-crossing search
+        used.update((k1, k2))
+        groups.append(([k1, k2], line))
+    return groups, deferred
+
+
+def _lone(crossings: dict[str, list[StripeCrossing]], order: list[str], used: set[_Key],
+          tracer: _Tracer | None) -> list[_Group]:
+    """The crossings not yet in a line (``used``, updated): each its own dark line by a
+    fan search, picking up the other stripes' crossings that lie on it."""
+    all_c = [(n, i) for n in order for i in range(len(crossings[n]))]
+    groups: list[_Group] = []
+    for key in all_c:
+        if key in used:
+            continue
+        line = tracer.own_line(crossings[key[0]][key[1]]) if tracer is not None else None
+        members = [key]
+        used.add(key)
+        if line is not None:
+            for other in all_c:
+                if other in used or other[0] == key[0]:
+                    continue
+                if _on_line(line, crossings[other[0]][other[1]]):
+                    members.append(other)
+                    used.add(other)
+        groups.append((members, line))
+    return groups
+
+
+def _pair_untraced(groups: list[_Group], deferred: list[tuple[_Key, _Key]]) -> list[_Group]:
+    """Crossings no dark line was traced from (the ambient light too faint or too
+    uneven there) paired up as the stripes alone would pair them."""
+    groups = list(groups)
+    alone = {g[0][0]: i for i, g in enumerate(groups) if g[1] is None and len(g[0]) == 1}
+    drop = set()
+    for k1, k2 in deferred:
+        if k1 in alone and k2 in alone and alone[k1] not in drop and alone[k2] not in drop:
+            groups[alone[k1]] = ([k1, k2], None)
+            drop.add(alone[k2])
+            del alone[k1], alone[k2]
+    return [g for i, g in enumerate(groups) if i not in drop]
+
+
+def _offsets(point: np.ndarray, direction: np.ndarray, b_x: float) -> tuple[float | None, float | None]:
+    """The lateral offsets at x = b_x and at O of the line through ``point`` along
+    ``direction`` (None for a line parallel to the stripes)."""
+    s = direction[0]
+    if not abs(s) > 1e-6:
+        return None, None
+    return (float(point[1] + (b_x - point[0]) * direction[1] / s),
+            float(point[1] + (0.0 - point[0]) * direction[1] / s))
+
+
+def _line_of(cs: list[StripeCrossing], line: AmbientLine | None, b_x: float, b_name: str,
+             edge_break: EdgeBreak = SHARP) -> SeamLine:
+    """One SeamLine from its crossings (in stripe order) and its traced dark line, if any."""
+    pts = np.array([c.point[:2] for c in cs])
+    direction = None
+    theta_src = "none"
+    if line is not None and line.length_mm >= _MIN_AMBIENT_LENGTH_MM:
+        # the seam's direction where it crosses the image-centre stripe (or the nearest)
+        ref = min(cs, key=lambda c: abs(c.x_mm - b_x))
+        direction = line.tangent_at(ref.point[:2])
+        theta_src = "ambient"
+    elif len(cs) >= 2:
+        d = pts[-1] - pts[0]
+        direction = d / np.linalg.norm(d)
+        if direction[0] < 0:
+            direction = -direction
+        theta_src = "stripes"
+    centre = pts.mean(axis=0)
+    theta: float | None
+    if direction is not None:
+        theta = math.atan2(direction[0], direction[1])
+        off_b, off_o = _offsets(centre, direction, b_x)
+        off_src = "stripes" if off_b is not None else "none"
+    else:
+        theta, off_o = None, None
+        on_b = [c for c in cs if c.stripe == b_name]
+        off_b = on_b[0].y_mm if on_b else None
+        off_src = "stripe" if on_b else "none"
+        if on_b:
+            centre = on_b[0].point[:2]
+    crossing_out = tuple(
+        Crossing(stripe=c.stripe, x_mm=c.x_mm, y_mm=c.y_mm, z_mm=c.z_mm,
+                 gap_mm=gap_across(c, direction, edge_break) if direction is not None else None,
+                 flush_mm=c.flush_mm, width_along_mm=c.width_along_mm,
+                 quality=_shallow_quality(c.quality, direction),
+                 pixel=(float(c.pixel[0]), float(c.pixel[1])))
+        for c in cs)
+    return SeamLine(theta, off_b, off_o, (float(centre[0]), float(centre[1])), crossing_out,
+                    theta_src, off_src, b_x, line, _ends(line) if theta_src == "ambient" else (None, None))
+
+
+def _shallow_quality(q: CrossingQuality, direction: np.ndarray | None) -> CrossingQuality:
+    if direction is None:
+        return q
+    sin_t = abs(float(direction[0]))
+    if sin_t >= math.sin(_FULL_QUALITY_THETA):
+        return q
+    return replace(q, score=float(q.score * sin_t / math.sin(_FULL_QUALITY_THETA)))
+
+
+def _on_line(line: AmbientLine, c: StripeCrossing) -> bool:
+    """A crossing lies on a traced dark line (within the gap centres' scatter)."""
+    n = np.array([-line.direction[1], line.direction[0]])
+    return abs(float((c.point[:2] - line.point) @ n)) <= _ON_LINE_MM + 3.0 * line.rms_mm
+
+
+_End = tuple[float, float] | None
+
+
+def _ends(line: AmbientLine | None) -> tuple[_End, _End]:
+    if line is None:
+        return (None, None)
+    rear, forward = (None if e is None else (float(e[0]), float(e[1])) for e in line.ends)
+    return rear, forward
+
+
+def ambient_only_lines(image32: np.ndarray, head: SensorHead, profiles: Sequence[Profile],
+                       made: list[LineCrossings], level: float,
+                       edge_break: EdgeBreak = SHARP) -> tuple[list[LineCrossings], list[SeamLine]]:
+    """The dark lines of the ambient image not yet traced from a crossing.
+
+    A line that passes through the crossings of a line whose direction came
+    from no dark line of its own (its trace failed) gives that line its
+    direction; the others are returned as SeamLines without crossings,
+    longest first. Returns (made, ambient_only).
+    """
+    zs = np.concatenate([p.points[p.lit, 2][::8] for p in profiles if p.n_lit])
+    z = median(zs) if len(zs) else 0.0  # the skin's height under the patch
+    known = [sl.ambient for sl, _ in made if isinstance(sl.ambient, AmbientLine)]
+    b_x = head.image_centre_x_mm
+    b_name = max(head.laser_names, key=lambda n: head.laser(n).x_mm)
+    made = list(made)
+    out: list[tuple[AmbientLine, SeamLine]] = []
+    for line in find_dark_lines(image32, head, level=level, stripe_rows=stripe_rows(profiles), z_mm=z,
+                                known=known):
+        k = next((k for k, (sl, cs) in enumerate(made) if sl.theta_source != "ambient"
+                  and all(_on_line(line, c) for c in cs)), None)
+        if k is not None:
+            cs = made[k][1]
+            made[k] = (_line_of(cs, line, b_x, b_name, edge_break), cs)
+            continue
+        if _runs_through_a_stripe(line, head, z):
+            continue  # seen on both sides of a lit stripe that shows no break: a mark, not a gap
+        if line.ends[0] is not None and line.ends[1] is not None:
+            # a seam does not stop in the open skin at both ends: a leg no stripe
+            # crosses runs out of sight at one end at least (the frame's edge, under
+            # a stripe) and meets its corner at the other; a dark line that stops
+            # at both ends inside the image is a mark (marker ink, a scratch)
+            continue
+        out.append((line, _ambient_only_line(line, b_x)))
+    out.sort(key=lambda t: -t[0].length_mm)
+    return made, [sl for _, sl in out]
+
+
+def _ambient_only_line(line: AmbientLine, b_x: float) -> SeamLine:
+    """A seam line no stripe crosses, from its traced dark line alone."""
+    d = line.direction  # the fitted line itself: point, direction and extent agree
+    theta = math.atan2(d[0], d[1])
+    p = line.point
+    off_b, off_o = _offsets(p, d, b_x)
+    return SeamLine(theta, off_b, off_o, (float(p[0]), float(p[1])), (), "ambient",
+                    "ambient" if off_b is not None else "none", b_x, line, _ends(line))
+
+
+def _runs_through_a_stripe(line: AmbientLine, head: SensorHead, z_mm: float) -> bool:
+    x = line.points[:, 0]
+    for las in head.lasers:
+        xs = las.x_mm - z_mm * math.tan(las.tilt)
+        if x.min() < xs - _THROUGH_MM and x.max() > xs + _THROUGH_MM:
+            return True
+    return False
