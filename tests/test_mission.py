@@ -55,7 +55,7 @@ import pytest
 from click.testing import CliRunner
 
 from seamtrack.assembly import make_controller
-from seamtrack.camera import CameraError
+from seamtrack.camera import Camera, CameraError
 from seamtrack.cli import main
 from seamtrack.messages import Decision, Drive, Move
 from seamtrack.mission import MissionParams, run_mission
@@ -164,7 +164,7 @@ def test_default_run_completes_the_reference_piece(tmp_path, seed):
 
 # --- faults and Ctrl-C -----------------------------------------------------------------------------
 
-class FailingCamera:
+class FailingCamera(Camera):
     """The simulated camera, raising ``exc`` at capture number ``at`` (1-based)."""
 
     def __init__(self, camera, at: int, exc: BaseException) -> None:

@@ -124,9 +124,7 @@ def _execute(base: Base, decision: Decision, params: MissionParams) -> None:
 
 def _control_exposure(camera: Camera, m: Measurement, head: SensorHead, image: np.ndarray) -> None:
     """Keep the stripes' peak in the camera's range for the next frame (vision.exposure)."""
-    # a camera written before the interface had exposure control has no such method
-    control = getattr(camera, "exposure_control", None)
-    ctl = control() if control is not None else None
+    ctl = camera.exposure_control()  # None: a camera without exposure control (the interface's default)
     if ctl is None:
         return
     px = [s.pixels for s in m.stripes if s.n_points]
