@@ -48,7 +48,7 @@ __all__ = [
 ]
 
 CONTROLLERS = ("stepwise", "continuous")
-NOISE_PROFILES = ("ideal", "realistic", "harsh")
+NOISE_PROFILES = ("ideal", "realistic", "harsh", "randomized")  # sim.noise.PROFILES
 
 
 class RunSetupError(Exception):

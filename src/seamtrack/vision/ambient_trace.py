@@ -69,6 +69,9 @@ class AmbientLine:
         light shows it), mm.
     pixel_ends : ndarray, shape (2, 2) or None
         The stretch's two ends in the image (u, v), px.
+    station_widths_mm : ndarray, shape (N,) or None
+        The dark run's width across the line at each of ``points`` (mm), for
+        the gap where the line meets a stripe (:meth:`width_near`).
     ends : tuple of (ndarray of shape (2,) or None)
         (rear, forward) along ``direction``: where the dark line visibly stops
         inside the image (a corner, the seam's end), base frame, mm; None
@@ -84,6 +87,7 @@ class AmbientLine:
     width_mm: float
     pixel_ends: np.ndarray | None = None
     ends: tuple[np.ndarray | None, np.ndarray | None] = (None, None)
+    station_widths_mm: np.ndarray | None = None
 
     @property
     def n_points(self) -> int:
@@ -96,6 +100,28 @@ class AmbientLine:
         along = (self.points - self.point) @ self.direction
         ends: np.ndarray = self.point + np.array([along.min(), along.max()])[:, None] * self.direction
         return ends
+
+    def width_near(self, point_xy: np.ndarray | Sequence[float],
+                   half_length_mm: float) -> tuple[float, float, int] | None:
+        """The dark run's width where the line passes ``point_xy``: (median of the
+        stations within ``half_length_mm`` along the line, its standard error, the
+        stations' count), mm; None with fewer than :data:`_MIN_STATIONS` there.
+
+        The stations see the ambient light only (no laser, so no speckle: the
+        hangar's light is incoherent); their scatter is the pixel noise and the
+        paint's texture, independent from station to station, so the standard
+        error of their median is 1.2533 sigma / sqrt(n).
+        """
+        if self.station_widths_mm is None:
+            return None
+        along = (self.points - self.point) @ self.direction
+        at = float((np.asarray(point_xy, float)[:2] - self.point) @ self.direction)
+        w = self.station_widths_mm[np.abs(along - at) <= half_length_mm]
+        if len(w) < _MIN_STATIONS:
+            return None
+        med = median(w)
+        sigma = 1.4826 * median(np.abs(w - med))
+        return med, 1.2533 * sigma / math.sqrt(len(w)), len(w)
 
     def tangent_at(self, point_xy: np.ndarray | Sequence[float]) -> np.ndarray:
         """Forward unit direction of the seam at the point of the line nearest ``point_xy``.
@@ -132,22 +158,28 @@ def ambient_level(image32: np.ndarray, rows: int = 8) -> float:
 
 
 # The ambient image is worth reading when the skin stands this far above the
-# frame's darkest pixels (the camera's black level, or the groove's floor), DN,
-# and well above the pixel noise there.
+# frame's darkest pixels (the camera's black level, or the groove's floor), DN.
 _MIN_AMBIENT_CONTRAST_DN = 8.0
+# ... and when that spread is more than noise alone makes: for Gaussian pixel
+# noise of sigma the median stands 2.33 sigma above the 1st percentile; 3 sigma
+# leaves margin. (Not more: with ambient light the 1st percentile is skin too,
+# shot noise, vignetting and the hangar's gradient pull it down by a few sigma,
+# and a test at 6 sigma took frames at 30-100 DN of ambient for laser-only ones.)
+_NOISE_SPREAD_SIGMAS = 3.0
 
 
 def ambient_usable(image32: np.ndarray, level: float, rows: int = 8) -> bool:
     """Whether the frame has ambient light to read the skin by: its median
     (``level``) stands clear of its darkest pixels (the black level) by
-    :data:`_MIN_AMBIENT_CONTRAST_DN` and by six times the noise of
-    neighbouring pixels (a frame lit by the laser alone is black level and
-    noise outside the stripes)."""
+    :data:`_MIN_AMBIENT_CONTRAST_DN` and by more than the pixel noise alone
+    spreads them (:data:`_NOISE_SPREAD_SIGMAS` times the noise of neighbouring
+    pixels): a frame lit by the laser alone is black level and noise outside
+    the stripes."""
     sample_ = _level_rows(image32, rows)
     dark = float(np.percentile(sample_, 1.0))
     d = np.diff(sample_, axis=1)
     noise = 1.4826 * float(np.median(np.abs(d - np.median(d)))) / math.sqrt(2.0)
-    return level - dark >= max(_MIN_AMBIENT_CONTRAST_DN, 6.0 * noise)
+    return level - dark >= max(_MIN_AMBIENT_CONTRAST_DN, _NOISE_SPREAD_SIGMAS * noise)
 
 
 def sample(image32: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -243,8 +275,8 @@ def _run_around_seed(t: np.ndarray, good: np.ndarray, max_misses: int = 3) -> np
 class _Pass:
     """One pass of stations along a line: the stations' positions ``t`` (px from the
     seed), which show the gap (``good``), the run kept around the seed (``sel``), its
-    gap centres in the image (``pix``), the darkness at each station and the run's
-    median width (px)."""
+    gap centres in the image (``pix``), the darkness at each station, the run's
+    median width (px) and each kept station's width (px)."""
 
     t: np.ndarray
     good: np.ndarray
@@ -253,6 +285,7 @@ class _Pass:
     contrast: np.ndarray
     width_px: float
     step: float
+    widths_px: np.ndarray
 
 
 def trace_dark_line(image32: np.ndarray, head: SensorHead, seed: np.ndarray, direction_px: np.ndarray, *,
@@ -346,7 +379,7 @@ def _stations(image32: np.ndarray, seed: np.ndarray, d: np.ndarray, step: float,
     if len(sel) < _MIN_STATIONS:
         return None
     pix = np.column_stack([cu[sel] + centre[sel] * nrm[0], cv_[sel] + centre[sel] * nrm[1]])
-    return _Pass(t, good, sel, pix, contrast, wmed, step)
+    return _Pass(t, good, sel, pix, contrast, wmed, step, width[sel])
 
 
 def _gap_across_profiles(P: np.ndarray, K: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -426,6 +459,7 @@ def _line_on_skin(run: _Pass, pts: np.ndarray) -> AmbientLine | None:
         point=line.point, direction=direction, points=used, rms_mm=line.rms,
         length_mm=float(np.ptp(along)), contrast=median(run.contrast[run.sel]),
         width_mm=run.width_px * mm_per_px, pixel_ends=np.array([run.pix[0], run.pix[-1]]), ends=(ends[0], ends[1]),
+        station_widths_mm=run.widths_px[keep] * mm_per_px,
     )
 
 

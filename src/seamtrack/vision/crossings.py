@@ -17,6 +17,10 @@ beside it and the gap's floor (a symmetric blur moves neither), put on the
 laser sheet at the panel's stripe row there. The ambient light under the
 stripe is taken out of the sum first (:func:`~seamtrack.vision.break_signal.break_signal`):
 it is not the laser's, and its own edge need not lie where the laser's does.
+Each edge's uncertainty is the scatter of the summed signal on its panel
+(speckle, above all) over the signal's slope where it crosses the threshold
+(:attr:`StripeCrossing.width_sigma_mm`): what a noise of sigma does to a
+level crossing of that steepness.
 Both panels are then fitted together, ``z = c0 + c1 (y - y_c) + s [right]``,
 on points from ``edge_clear_mm`` to ``fit_mm`` from each edge (clear of the
 rounded edges and of the points whose background the gap disturbs), with two
@@ -54,9 +58,18 @@ DARK_FRACTION = 0.35
 MAX_BREAK_MM = 36.0
 # The stripe's row at an edge is extrapolated from the panel's points nearest
 # to it, over this much (mm) less the edge clearance, as before the longer fit;
-# the panels' fit for the flush takes up to fit_mm (15 mm) each side, to
-# average the speckle's scatter of the centres down.
+# the panels' fit for the flush takes up to fit_mm each side, to average the
+# speckle's scatter of the centres down.
 _ROW_FIT_MM = 7.0
+# The panels' fit for the flush, each side (mm): under speckle the flush's
+# scatter falls as the fit lengthens (0.075, 0.045, 0.036 mm std at 8, 15 and
+# 25 mm on randomized frames); further out a straight panel no longer follows
+# the skin's curvature and the lens's residual bending, and the fit gets worse.
+FIT_MM = 25.0
+# A panel seen over this much (mm, less the edge clearance) counts as fully
+# seen in the quality score (the score is a weight the tracker sums; it keeps
+# the scale it had when the fit took 15 mm).
+_FULL_SUPPORT_MM = 15.0
 _BRIDGE_PX = 8  # longest hole in the lit stripe, still shining, that does not end a panel
 
 
@@ -80,6 +93,13 @@ class StripeCrossing:
     panel_slope : float
         dz/dy of the panels across the stripe.
     quality : CrossingQuality
+    width_sigma_mm : float
+        Standard uncertainty of the edge-to-edge width along the stripe (mm)
+        from the two edges' localisation (inf where it cannot be told).
+    flush_sigma_mm : float
+        The flush's standard uncertainty from the fit's residuals, as if they
+        were independent (a relative weight: speckle makes the true scatter a
+        few times larger).
     """
 
     stripe: str
@@ -90,6 +110,8 @@ class StripeCrossing:
     flush_mm: float
     panel_slope: float
     quality: CrossingQuality
+    width_sigma_mm: float = math.inf
+    flush_sigma_mm: float = math.inf
 
     @property
     def y_mm(self) -> float:
@@ -148,18 +170,19 @@ class _Search:
 
 @dataclass(frozen=True)
 class _Edges:
-    """A break's two edges on the summed signal: image columns, and the floor and
-    panel level of the summed light (DN)."""
+    """A break's two edges on the summed signal: image columns, the floor and
+    panel level of the summed light (DN), and the width's uncertainty (px)."""
 
     u_l: float
     u_r: float
     floor: float
     level: float
+    width_sigma_px: float = math.inf
 
 
 def find_crossings(image: np.ndarray, profile: Profile, band: StripeBand, head: SensorHead, *,
                    mm_per_px: float, min_gap_mm: float = 0.15, max_break_mm: float = MAX_BREAK_MM,
-                   min_side_mm: float = 1.5, edge_clear_mm: float = 1.0, fit_mm: float = 15.0,
+                   min_side_mm: float = 1.5, edge_clear_mm: float = 1.0, fit_mm: float = FIT_MM,
                    noise_mm: float = 0.01) -> list[StripeCrossing]:
     """Seam crossings along one stripe, left (+y) to right (-y).
 
@@ -283,10 +306,12 @@ def _break_edges(s: _Search, left_lo: int, i0: int, i1: int, right_hi: int) -> _
     cut = _half_way_columns(E, m_e, 0.5 * (e_l + e_floor), 0.5 * (e_r + e_floor))
     if cut is None:
         return None
-    ul, ur = cut
+    ul, ur, slope_l, slope_r = cut
     if (ur - ul) * s.mm_per_px < s.min_gap_mm:
         return None
-    return _Edges(float(cols[s0] + ul), float(cols[s0] + ur), floor, level)
+    noise_l, noise_r = _scatter_beside(E, a, b)
+    sigma_px = math.hypot(noise_l / max(slope_l, 1e-9), noise_r / max(slope_r, 1e-9))
+    return _Edges(float(cols[s0] + ul), float(cols[s0] + ur), floor, level, sigma_px)
 
 
 def _levels_beside(signal: np.ndarray, a: int, b: int) -> tuple[float, float]:
@@ -296,18 +321,29 @@ def _levels_beside(signal: np.ndarray, a: int, b: int) -> tuple[float, float]:
     return left, right
 
 
-def _half_way_columns(E: np.ndarray, m: int, t_l: float, t_r: float) -> tuple[float, float] | None:
+def _scatter_beside(signal: np.ndarray, a: int, b: int) -> tuple[float, float]:
+    """The signal's robust scatter (1.4826 MAD) on the panels beside the hole ``a..b``,
+    over the columns :func:`_levels_beside` takes the levels from."""
+    def mad(x: np.ndarray) -> float:
+        if len(x) < 3:
+            return math.inf
+        return 1.4826 * median(np.abs(x - median(x)))
+    return mad(signal[max(a - 10, 0):max(a - 1, 1)]), mad(signal[b + 2:b + 12])
+
+
+def _half_way_columns(E: np.ndarray, m: int, t_l: float, t_r: float) -> tuple[float, float, float, float] | None:
     """Sub-pixel positions, either side of the minimum ``m``, where ``E`` crosses
-    ``t_l`` (left) and ``t_r`` (right) (linear interpolation); None where it does not."""
+    ``t_l`` (left) and ``t_r`` (right) (linear interpolation), and the signal's
+    slope there (per px); None where it does not."""
     above_l = np.flatnonzero(E[:m] >= t_l)
     above_r = np.flatnonzero(E[m:] >= t_r)
     if len(above_l) == 0 or len(above_r) == 0:
         return None
     jl = int(above_l[-1])
     jr = m + int(above_r[0])
-    ul = jl + (E[jl] - t_l) / max(E[jl] - E[jl + 1], 1e-9)
-    ur = jr - (E[jr] - t_r) / max(E[jr] - E[jr - 1], 1e-9)
-    return ul, ur
+    slope_l = max(float(E[jl] - E[jl + 1]), 1e-9)
+    slope_r = max(float(E[jr] - E[jr - 1]), 1e-9)
+    return jl + (E[jl] - t_l) / slope_l, jr - (E[jr] - t_r) / slope_r, slope_l, slope_r
 
 
 def _panel_columns(s: _Search, e: _Edges, left_lo: int, i0: int, i1: int,
@@ -363,7 +399,7 @@ def _crossing_of(s: _Search, e: _Edges, cl: np.ndarray, cr: np.ndarray) -> Strip
     flush = step / math.sqrt(1.0 + c1 * c1)
     contrast = 1.0 - e.floor / e.level
     nl, nr = int(np.count_nonzero(keep & ~right)), int(np.count_nonzero(keep & right))
-    full = s.fit_mm - s.edge_clear_mm
+    full = _FULL_SUPPORT_MM - s.edge_clear_mm
     score = (min(1.0, nl / (0.8 * full * px_per_mm)) * min(1.0, nr / (0.8 * full * px_per_mm))
              * min(1.0, contrast / 0.8) * math.exp(-max(rms - 2 * s.noise_mm, 0.0) / (5 * s.noise_mm)))
     quality = CrossingQuality(float(contrast), nl, nr, rms, float(min(max(score, 0.0), 1.0)))
@@ -372,6 +408,8 @@ def _crossing_of(s: _Search, e: _Edges, cl: np.ndarray, cr: np.ndarray) -> Strip
         stripe=s.profile.laser, edge_left=e_l, edge_right=e_r, point=0.5 * (e_l + e_r),
         pixel=np.array([0.5 * (e.u_l + e.u_r), 0.5 * (v_el + v_er)]),
         flush_mm=float(flush), panel_slope=float(c1), quality=quality,
+        width_sigma_mm=float(e.width_sigma_px * s.mm_per_px),
+        flush_sigma_mm=float(rms * math.sqrt(1.0 / max(nl, 1) + 1.0 / max(nr, 1))),
     )
 
 

@@ -12,6 +12,19 @@ from its traced dark line where that covers enough of the seam
 (from the direction and the declared edge break) and crossings' quality
 follow.
 
+Gap and flush use the whole support the image gives:
+
+- **gap**: the stripe reads the gap from its two edges, each located on the
+  stripe's few rows of speckled laser light; where the ambient image shows the
+  seam, the dark line's width across itself at the stations near the crossing
+  (ambient light is incoherent: no speckle) is a second reading of the same
+  gap. The two are combined with weights from their uncertainties (the
+  stripe's from its edges' localisation, the ambient's from its stations'
+  scatter and from the edge-break model, see :func:`_combined_gap`);
+- **flush**: a seam line crossed by both stripes gets one flush, the two
+  stripes' panel fits combined with weights from their residuals (flush
+  changes along a seam over tens of mm; the stripes are 5 mm apart).
+
 After the lines the stripes cross come the lines only the ambient image shows
 (:func:`ambient_only_lines`; ``crossings == ()``, ``theta_source ==
 "ambient"``): a leg ahead of the stripes, or behind them past a corner.
@@ -64,6 +77,16 @@ _THROUGH_MM = 1.5
 # stripe (the rounded edges and the darkened flanks cover ~1/sin(theta) times
 # their width): its quality score is scaled down by sin(theta) / sin(this).
 _FULL_QUALITY_THETA = math.radians(30.0)
+# The ambient gap near a crossing is read from the dark line's stations this far
+# (mm) either way along the line: gap and flush change along a seam over tens
+# of mm (a 10 mm stretch is one reading, docs/readings.md), so 6 mm either side
+# is one gap, and it holds ~40 stations.
+_AMBIENT_GAP_HALF_MM = 6.0
+# The two readings of one gap disagreeing by more than this many combined
+# standard uncertainties: the stripe's edges were misled (a bright speckle on a
+# lit groove floor read as a panel, a dark one beside the edge read as the
+# gap), and the ambient reading, a median over tens of stations, is kept alone.
+_GAP_AGREE_SIGMAS = 3.0
 
 #: A seam line and the stripe crossings it was made of.
 LineCrossings = tuple[SeamLine, list[StripeCrossing]]
@@ -258,15 +281,64 @@ def _line_of(cs: list[StripeCrossing], line: AmbientLine | None, b_x: float, b_n
         off_src = "stripe" if on_b else "none"
         if on_b:
             centre = on_b[0].point[:2]
+    flushes = _line_flushes(cs)
     crossing_out = tuple(
         Crossing(stripe=c.stripe, x_mm=c.x_mm, y_mm=c.y_mm, z_mm=c.z_mm,
-                 gap_mm=gap_across(c, direction, edge_break) if direction is not None else None,
-                 flush_mm=c.flush_mm, width_along_mm=c.width_along_mm,
+                 gap_mm=(_combined_gap(c, direction, line if theta_src == "ambient" else None, edge_break)
+                         if direction is not None else None),
+                 flush_mm=f, width_along_mm=c.width_along_mm,
                  quality=_shallow_quality(c.quality, direction),
                  pixel=(float(c.pixel[0]), float(c.pixel[1])))
-        for c in cs)
+        for c, f in zip(cs, flushes, strict=True))
     return SeamLine(theta, off_b, off_o, (float(centre[0]), float(centre[1])), crossing_out,
                     theta_src, off_src, b_x, line, _ends(line) if theta_src == "ambient" else (None, None))
+
+
+def _combined_gap(c: StripeCrossing, direction: np.ndarray, line: AmbientLine | None,
+                  edge_break: EdgeBreak) -> float:
+    """The gap at crossing ``c``: the stripe's reading (its edges, across the seam of
+    ``direction``) and, where the seam's dark line was traced, the ambient image's
+    (the line's width near the crossing, less the declared edge break's optical
+    offset on each side), weighted by the inverse of their variances.
+
+    The weights are the readings' statistical uncertainties: the ambient
+    reading's is its stations' standard error, the stripe's its edges'
+    localisation across the seam. Both readings are corrected by the same
+    declared edge break, so the declared model shifts the gap and nothing
+    else. (A doubt the weights leave out: a broken edge returns cos(alpha) of
+    light from straight above, the laser's and the hangar's overhead lights',
+    as the correction takes it, but (1 + cos(alpha)) / 2 under a uniformly
+    bright sky; there the ambient reading would be wide by one optical offset,
+    0.02 mm for a R0.1 round.) Where the two readings disagree beyond
+    :data:`_GAP_AGREE_SIGMAS` the ambient one is kept alone.
+    """
+    g_s = gap_across(c, direction, edge_break)
+    near = line.width_near(c.point[:2], _AMBIENT_GAP_HALF_MM) if line is not None else None
+    if near is None:
+        return g_s
+    width, se, _n = near
+    g_a = width - 2.0 * edge_break.optical_offset_mm
+    s_a = max(se, 1e-4)
+    # the stripe's width uncertainty along the stripe, projected across the seam
+    sin_t = abs(float(direction[0])) / max(float(np.hypot(*direction)), 1e-12)
+    s_s = c.width_sigma_mm * sin_t
+    if not math.isfinite(s_s) or abs(g_s - g_a) > _GAP_AGREE_SIGMAS * math.hypot(s_s, s_a):
+        return g_a
+    w_a, w_s = 1.0 / (s_a * s_a), 1.0 / max(s_s * s_s, 1e-12)
+    return (w_a * g_a + w_s * g_s) / (w_a + w_s)
+
+
+def _line_flushes(cs: list[StripeCrossing]) -> list[float]:
+    """Each crossing's flush: a line crossed once by each of two or more stripes
+    gets one flush for all, its stripes' fits weighted by the inverse of their
+    variances (:attr:`StripeCrossing.flush_sigma_mm`); otherwise each its own."""
+    if len(cs) < 2 or len({c.stripe for c in cs}) != len(cs):
+        return [c.flush_mm for c in cs]
+    w = np.array([1.0 / max(c.flush_sigma_mm, 1e-6) ** 2 for c in cs])
+    if not np.all(np.isfinite(w)):
+        return [c.flush_mm for c in cs]
+    f = float(w @ np.array([c.flush_mm for c in cs]) / w.sum())
+    return [f] * len(cs)
 
 
 def _shallow_quality(q: CrossingQuality, direction: np.ndarray | None) -> CrossingQuality:

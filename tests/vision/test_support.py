@@ -1,0 +1,127 @@
+"""Gap and flush from the whole support the image gives: the ambient image's width
+near a crossing, both stripes' flush, the ambient image switched on by the light
+it holds."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from seamtrack.vision.ambient_trace import AmbientLine, ambient_level, ambient_usable
+from seamtrack.vision.crossings import CrossingQuality, StripeCrossing
+from seamtrack.vision.edge_break import SHARP, EdgeBreak
+from seamtrack.vision.lines import _combined_gap, _line_flushes
+
+
+def _crossing(stripe="b", y=0.0, width=1.0, flush=0.0, width_sigma=0.05, flush_sigma=0.01, x=70.0):
+    q = CrossingQuality(1.0, 100, 100, 0.05, 1.0)
+    el, er = np.array([x, y + 0.5 * width, 0.0]), np.array([x, y - 0.5 * width, 0.0])
+    return StripeCrossing(stripe, el, er, 0.5 * (el + er), np.zeros(2), flush, 0.0, q,
+                          width_sigma_mm=width_sigma, flush_sigma_mm=flush_sigma)
+
+
+def _line_along_x(widths, y=0.0):
+    """An ambient line along +x (perpendicular to the stripes) through (x, y), its
+    stations every 0.3 mm from x = 40 to 100 with the given widths."""
+    xs = np.arange(40.0, 100.0, 0.3)
+    w = np.broadcast_to(np.asarray(widths, float), xs.shape).copy()
+    pts = np.column_stack([xs, np.full_like(xs, y)])
+    return AmbientLine(point=np.array([70.0, y]), direction=np.array([1.0, 0.0]), points=pts, rms_mm=0.01,
+                       length_mm=float(np.ptp(xs)), contrast=0.8, width_mm=float(np.median(w)),
+                       station_widths_mm=w)
+
+
+def test_width_near_takes_only_the_stations_near_the_point():
+    xs = np.arange(40.0, 100.0, 0.3)
+    line = _line_along_x(np.where(xs < 70.0, 1.0, 1.4))
+    w_lo, _, _ = line.width_near([60.0, 0.0], 6.0)
+    w_hi, _, _ = line.width_near([85.0, 0.0], 6.0)
+    assert w_lo == pytest.approx(1.0) and w_hi == pytest.approx(1.4)
+
+
+def test_width_near_standard_error_is_that_of_a_median_of_n_stations():
+    # over many lines of white station noise (sigma 0.02 mm), the standard error
+    # reported agrees with the spread of the median itself and falls as 1/sqrt(n)
+    rng = np.random.default_rng(3)
+    meds, ses, ratio = [], [], []
+    for _ in range(60):
+        line = _line_along_x(1.0 + 0.02 * rng.standard_normal(200))
+        med, se_long, n_long = line.width_near([70.0, 0.0], 24.0)
+        _, se_short, n_short = line.width_near([70.0, 0.0], 6.0)
+        meds.append(med)
+        ses.append(se_long)
+        ratio.append(se_long / se_short / math.sqrt(n_short / n_long))
+    # 60 samples: the spread of the medians is known to ~10 %, the mean of the ratios to a few %
+    assert np.mean(ses) == pytest.approx(np.std(meds), rel=0.25)
+    assert np.mean(ratio) == pytest.approx(1.0, abs=0.1)
+
+
+def test_combined_gap_lies_between_the_two_readings_weighted_by_their_uncertainties():
+    d = np.array([1.0, 0.0])  # the seam across the stripes: the gap is the width along the stripe
+    rng = np.random.default_rng(5)
+    line = _line_along_x(1.1 + 0.01 * rng.standard_normal(200))
+    c = _crossing(width=1.0, width_sigma=0.05)
+    g = _combined_gap(c, d, line, SHARP)
+    w, se, _ = line.width_near(c.point[:2], 6.0)
+    expect = (w / se**2 + 1.0 / 0.05**2) / (1 / se**2 + 1 / 0.05**2)
+    assert min(1.0, w) <= g <= max(1.0, w)
+    assert g == pytest.approx(expect, abs=1e-12)
+
+
+def test_combined_gap_keeps_the_ambient_reading_when_the_stripe_disagrees_beyond_its_uncertainty():
+    line = _line_along_x(1.2)
+    c = _crossing(width=0.3, width_sigma=0.02)  # stripe's edges misled by a speckle on a lit floor
+    assert _combined_gap(c, np.array([1.0, 0.0]), line, SHARP) == pytest.approx(1.2)
+
+
+def test_combined_gap_without_a_dark_line_is_the_stripes_own():
+    c = _crossing(width=0.9)
+    assert _combined_gap(c, np.array([1.0, 0.0]), None, SHARP) == pytest.approx(0.9)
+
+
+def test_the_declared_edge_break_shifts_the_combined_gap_by_twice_its_offset():
+    rng = np.random.default_rng(7)
+    line = _line_along_x(1.1 + 0.01 * rng.standard_normal(200))
+    c = _crossing(width=1.05)
+    edge = EdgeBreak("round", 0.1)
+    d = np.array([1.0, 0.0])
+    assert _combined_gap(c, d, line, edge) == pytest.approx(_combined_gap(c, d, line, SHARP)
+                                                            - 2 * edge.optical_offset_mm, abs=1e-12)
+
+
+def test_a_line_crossed_by_both_stripes_gets_one_flush_weighted_by_inverse_variance():
+    a = _crossing("a", flush=0.10, flush_sigma=0.01)
+    b = _crossing("b", flush=0.04, flush_sigma=0.02)
+    f = _line_flushes([a, b])
+    assert f[0] == f[1] == pytest.approx((0.10 / 0.01**2 + 0.04 / 0.02**2) / (1 / 0.01**2 + 1 / 0.02**2))
+
+
+def test_two_crossings_of_one_stripe_keep_their_own_flush():
+    a, b = _crossing("b", flush=0.1), _crossing("b", y=10.0, flush=-0.1)
+    assert _line_flushes([a, b]) == [0.1, -0.1]
+
+
+def _ambient_frame(level_dn, rng, shape=(480, 640), full_well_e=10000.0, max_dn=1023, read_e=4.0):
+    """A frame of skin lit by ambient light only: vignetting (cos^4-like fall-off to
+    75 % at the corners) and a 20 % gradient, shot and read noise, 10-bit."""
+    h, w = shape
+    yy, xx = np.mgrid[0:h, 0:w]
+    r2 = ((xx - w / 2) ** 2 + (yy - h / 2) ** 2) / ((w / 2) ** 2 + (h / 2) ** 2)
+    mean = level_dn * (1.0 - 0.25 * r2) * (1.0 + 0.2 * (xx / w - 0.5))
+    e_per_dn = full_well_e / max_dn
+    electrons = rng.poisson(mean * e_per_dn) + read_e * rng.standard_normal(shape)
+    return np.clip(np.rint(electrons / e_per_dn), 0, max_dn).astype(np.float32)
+
+
+@pytest.mark.parametrize("level_dn", [40.0, 80.0, 160.0])
+def test_ambient_light_of_40_dn_and_more_is_used(level_dn):
+    img = _ambient_frame(level_dn, np.random.default_rng(int(level_dn)))
+    assert ambient_usable(img, ambient_level(img))
+
+
+def test_a_frame_of_read_noise_alone_has_no_ambient_light():
+    img = _ambient_frame(0.0, np.random.default_rng(1), read_e=8.0)
+    assert not ambient_usable(img, ambient_level(img))
+
