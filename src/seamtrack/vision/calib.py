@@ -9,6 +9,7 @@ calibrated head alone (pure function of it), and are cached per head.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from functools import lru_cache
@@ -75,6 +76,22 @@ class StripeBand:
     @property
     def name(self) -> str:
         return self.laser.name
+
+    def pixels(self, image: np.ndarray) -> np.ndarray:
+        """The band's pixels of ``image``, shape (rows, M): row ``k`` of column ``j`` is
+        ``image[row0[j] + k, columns[j]]`` (one gather through flat indices, kept per
+        image width)."""
+        w = image.shape[1]
+        flat = self._flat.get(w)
+        if flat is None:
+            flat = (self.row0[None, :] + np.arange(self.rows)[:, None]) * w + self.columns[None, :]
+            self._flat[w] = flat
+        out: np.ndarray = np.take(image, flat)
+        return out
+
+    @functools.cached_property
+    def _flat(self) -> dict[int, np.ndarray]:
+        return {}
 
 
 @dataclass(frozen=True)

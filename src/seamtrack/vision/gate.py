@@ -63,6 +63,7 @@ import numpy as np
 from seamtrack.messages.measurement import Crossing, Measurement, SeamLine
 from seamtrack.sensor.model import SensorHead
 from seamtrack.vision.case import case_of, case_order_key
+from seamtrack.vision.numeric import median
 
 __all__ = ["CrossingGate", "gate_crossing", "apply_gate"]
 
@@ -101,9 +102,15 @@ def _bilinear_rows(image: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.ndarra
     out = np.full(u.shape, np.nan)
     if ok.any():
         f = u[ok] - u0[ok]
-        rr, uu = r[ok], u0[ok]
-        out[ok] = image[rr, uu].astype(np.float64) * (1 - f) + image[rr, uu + 1].astype(np.float64) * f
+        flat = r[ok] * w + u0[ok]
+        out[ok] = np.take(image, flat).astype(np.float64) * (1 - f) + np.take(image, flat + 1).astype(np.float64) * f
     return out
+
+
+def _finite_median(x: np.ndarray) -> float:
+    """``np.nanmedian`` of samples that are finite or NaN (NaN where none is finite)."""
+    finite = x[np.isfinite(x)]
+    return median(finite) if len(finite) else math.nan
 
 
 def break_darkness(image: np.ndarray, head: SensorHead, crossing: Crossing) -> tuple[float, float]:
@@ -121,9 +128,16 @@ def break_darkness(image: np.ndarray, head: SensorHead, crossing: Crossing) -> t
     half = 0.5 * crossing.width_along_mm
     ys = crossing.y_mm + np.linspace(-0.5 * half, 0.5 * half, max(int(math.ceil(crossing.width_along_mm / 0.05)), 3))
     uv = head.project_base(head.stripe_on_plane(las, ys, crossing.z_mm))
-    rows = np.stack([_bilinear_rows(image, uv[:, 0], uv[:, 1] + dv) for dv in (-1, 0, 1)])
-    mid = np.nanmean(rows, axis=0) if np.isfinite(rows).any() else rows[0]
-    floor = float(np.nanmedian(mid)) if np.isfinite(mid).any() else math.nan
+    dv = np.array([-1.0, 0.0, 1.0])[:, None]
+    rows = _bilinear_rows(image, np.broadcast_to(uv[:, 0], (3, len(uv))), uv[:, 1] + dv)
+    finite = np.isfinite(rows)
+    if finite.any():
+        # np.nanmean over the three rows: the finite values summed, over their count
+        with np.errstate(invalid="ignore", divide="ignore"):
+            mid = np.where(finite, rows, 0.0).sum(axis=0) / finite.sum(axis=0)
+    else:
+        mid = rows[0]
+    floor = _finite_median(mid)
     ends = head.project_base(head.stripe_on_plane(las, np.array([crossing.y_mm + half, crossing.y_mm - half]),
                                                   crossing.z_mm))
     d = ends[1] - ends[0]
@@ -131,10 +145,9 @@ def break_darkness(image: np.ndarray, head: SensorHead, crossing: Crossing) -> t
     along = d / n if n > 1e-9 else np.array([1.0, 0.0])
     t = np.arange(-40.0, n + 40.0, 1.0)
     line = ends[0] + t[:, None] * along
-    flank = np.concatenate([_bilinear_rows(image, line[:, 0], line[:, 1] + s * dv)
-                            for s in (-1, 1) for dv in (6, 7, 8, 9)])
-    paint = float(np.nanmedian(flank)) if np.isfinite(flank).any() else math.nan
-    return floor, paint
+    offsets = np.array([s * dv for s in (-1, 1) for dv in (6, 7, 8, 9)], float)[:, None]
+    flank = _bilinear_rows(image, np.broadcast_to(line[:, 0], (8, len(line))), line[:, 1] + offsets)
+    return floor, _finite_median(flank.ravel())
 
 
 def gate_crossing(crossing: Crossing, image: np.ndarray, head: SensorHead, gate: CrossingGate = CrossingGate()) -> str:

@@ -98,10 +98,12 @@ def stripe_sigma(image: np.ndarray, band: StripeBand, *, min_peak: float, reach:
     """
     # every third column: a few hundred columns pin the width down far better
     # than it is needed, at a third of the cost
-    cols = band.columns[::3]
-    n = band.rows
-    k = np.arange(n)[:, None]
-    B = image[band.row0[::3][None, :] + k, cols[None, :]].astype(np.float32)
+    return _sigma_of(band.pixels(image)[:, ::3].astype(np.float32), min_peak=min_peak, reach=reach)
+
+
+def _sigma_of(B: np.ndarray, *, min_peak: float, reach: int) -> float | None:
+    """:func:`stripe_sigma` on the band's pixels ``B`` (rows, columns), float32."""
+    n = B.shape[0]
     reach = min(reach, (n - 3) // 2)
     S = B[reach - 1:n - reach - 1] + 2.0 * B[reach:n - reach] + B[reach + 1:n - reach + 1]
     p = np.argmax(S, axis=0) + reach
@@ -170,13 +172,12 @@ def extract_stripe(image: np.ndarray, band: StripeBand, *, max_value: int,
     """
     cols = band.columns
     n = band.rows
-    sig = sigma_px if sigma_px is not None else stripe_sigma(image, band, min_peak=min_peak)
+    B = band.pixels(image).astype(np.float32)  # (n, M)
+    sig = sigma_px if sigma_px is not None else _sigma_of(B[:, ::3], min_peak=min_peak, reach=9)
     sig = _SIGMA_NOMINAL if sig is None or not math.isfinite(sig) else min(max(sig, 0.5), 3.0)
     half_w = max(_HALF, int(math.ceil(3.0 * sig)))
     f0 = max(_FLANK[0], half_w + 2)
     f1 = f0 + 1
-    k = np.arange(n)[:, None]
-    B = image[band.row0[None, :] + k, cols[None, :]].astype(np.float32)  # (n, M)
     j = np.arange(B.shape[1])
     p = _peak_rows(B, half_w, f1)
     fl, fr, bg_mid, bg_slope = _background(B, p, f0, f1, albedo_correction)
@@ -257,15 +258,23 @@ def _centre(W: np.ndarray, o: np.ndarray, sig: float) -> np.ndarray:
     s0 = inner.sum(axis=0)
     with np.errstate(divide="ignore", invalid="ignore"):
         c: np.ndarray = (inner * o[1:-1]).sum(axis=0) / s0
-    c = np.clip(np.nan_to_num(c), -0.9, 0.9)
+    c = _clip_nan_to_zero(c, 0.9)
     inv2s2 = np.float32(0.5 / (sig * sig))
     for _ in range(3):  # one step is exact for a Gaussian line; three for other shapes and noise
         g = np.exp(-inv2s2 * (o - c) ** 2)
-        sw = (W * g).sum(axis=0)
+        Wg = W * g
+        sw = Wg.sum(axis=0)
         with np.errstate(divide="ignore", invalid="ignore"):
-            mu = (W * g * o).sum(axis=0) / sw
-        c = np.clip(np.nan_to_num(c + 2.0 * (mu - c)), -1.5, 1.5)
+            mu = (Wg * o).sum(axis=0) / sw
+        c = _clip_nan_to_zero(c + 2.0 * (mu - c), 1.5)
     return c
+
+
+def _clip_nan_to_zero(x: np.ndarray, bound: float) -> np.ndarray:
+    """``np.clip(np.nan_to_num(x), -bound, bound)``: NaN to 0, the rest (infinities too) clipped."""
+    out: np.ndarray = np.clip(x, -bound, bound)
+    out[np.isnan(out)] = 0.0
+    return out
 
 
 def _window_width(W: np.ndarray, o: np.ndarray, c: np.ndarray, half_w: int) -> tuple[np.ndarray, np.ndarray]:
