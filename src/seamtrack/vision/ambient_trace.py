@@ -128,7 +128,7 @@ def _level_rows(image32: np.ndarray, rows: int) -> np.ndarray:
 
 def ambient_level(image32: np.ndarray, rows: int = 8) -> float:
     """Median brightness of a sparse set of image rows (DN): how much ambient light there is."""
-    return float(np.median(_level_rows(image32, rows)))
+    return median(_level_rows(image32, rows).ravel())
 
 
 # The ambient image is worth reading when the skin stands this far above the
@@ -146,7 +146,8 @@ def ambient_usable(image32: np.ndarray, level: float, rows: int = 8) -> bool:
     sample_ = _level_rows(image32, rows)
     dark = float(np.percentile(sample_, 1.0))
     d = np.diff(sample_, axis=1)
-    noise = 1.4826 * float(np.median(np.abs(d - np.median(d)))) / math.sqrt(2.0)
+    d = d.ravel()
+    noise = 1.4826 * median(np.abs(d - np.float32(median(d)))) / math.sqrt(2.0)
     return level - dark >= max(_MIN_AMBIENT_CONTRAST_DN, 6.0 * noise)
 
 
