@@ -1,9 +1,22 @@
 """Reading TOML configuration with errors that name the file and the field.
 
 A bad file must give the user one clear line (``sensor.toml: camera.fx:
-expected a positive number, got -3``), never a traceback. :class:`Section`
-wraps one table of a parsed file and hands out typed values; it remembers
-which keys were read so that a misspelt key is reported too.
+must be greater than 0, got -3``), never a traceback.
+
+The settings files (sensor head, world, robot, tolerances) are declared as
+pydantic models built on :class:`Settings`: each setting once, with its type,
+default, bounds, unit and description (:func:`setting`). The loader
+(:func:`load_settings`), the runtime types' defaults (:func:`default_of`),
+the reference page (:func:`settings_reference`, docs/settings.md) and the
+error messages (:func:`one_line`) all come from that declaration. Errors name
+the field by its TOML path (``seam[0].gap_mm.variation[1]``); unknown keys
+are refused; numbers are never coerced from strings or booleans and must be
+finite.
+
+:class:`Section` is the older hand-written reader, still used by the
+calibration's own files (board and data-set manifests): it wraps one table of
+a parsed file and hands out typed values, remembering which keys were read so
+that a misspelt key is reported too.
 """
 
 from __future__ import annotations
@@ -12,9 +25,15 @@ import math
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal, TypeVar, get_args, get_origin
 
-__all__ = ["ConfigError", "Problem", "Section", "load_toml", "raise_problems", "read_text"]
+import annotated_types
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic_core import PydanticCustomError, PydanticUndefined
+
+__all__ = ["ConfigError", "Problem", "Section", "Settings", "default_of", "load_settings", "load_toml",
+           "one_line", "one_or_many", "parse_settings", "problem", "raise_problems", "read_text", "schema_problems",
+           "setting", "settings_reference"]
 
 
 class ConfigError(ValueError):
@@ -44,6 +63,243 @@ def raise_problems(label: str, problems) -> None:
     if problems:
         more = f" (and {len(problems) - 1} more problem{'s' if len(problems) > 2 else ''})" if len(problems) > 1 else ""
         raise ConfigError(f"{label}: {problems[0]}{more}")
+
+
+def schema_problems(problems) -> None:
+    """In a schema's model validator: raise the first of a whole-object check's problems
+    (``check_head``, ``check_world``) as a validation error at the field it names, saying how
+    many more there are; do nothing when there are none."""
+    problems = list(problems)
+    if problems:
+        n = len(problems) - 1
+        more = f" (and {n} more problem{'s' if n > 1 else ''})" if n else ""
+        raise problem(problems[0].field, f"{problems[0].message}{more}")
+
+
+# --- settings declared once (pydantic) -----------------------------------------------------------
+
+class Settings(BaseModel):
+    """A table of a settings file: unknown keys refused, no coercion (a string is no number, a
+    boolean no number), numbers finite, values frozen once read."""
+
+    model_config = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False, frozen=True)
+
+
+def setting(default: Any = ..., *, doc: str, unit: str = "", **bounds: Any) -> Any:
+    """One setting's declaration: its default (``...``: required), what it is (``doc``), its unit
+    and its bounds (pydantic's ``gt``, ``ge``, ``lt``, ``le``, ``min_length``, ``max_length``)."""
+    return Field(default, description=doc, json_schema_extra={"unit": unit}, **bounds)
+
+
+def default_of(model: type[BaseModel], name: str) -> Any:
+    """The declared default of a setting (what a runtime type's own default is taken from)."""
+    value = model.model_fields[name].default
+    if value is PydanticUndefined:
+        raise KeyError(f"{model.__name__}.{name} has no default (it is required)")
+    return value
+
+
+def one_or_many(value: Any) -> Any:
+    """For a ``mode="before"`` validator: an array of tables may be written as a single table
+    (``[laser]`` for ``[[laser]]``); read it as a list of one."""
+    return [value] if isinstance(value, dict) else value
+
+
+def problem(field: str, message: str) -> PydanticCustomError:
+    """A validation error raised by a schema's own check, naming the field (relative to the
+    table that raises it) that is wrong."""
+    return PydanticCustomError("problem", "{message}", {"field": field, "message": message})
+
+
+_TypeModel = TypeVar("_TypeModel", bound=BaseModel)
+
+
+def parse_settings(model: type[_TypeModel], data: Any, label: str) -> _TypeModel:
+    """Validate parsed TOML against a settings model; ConfigError (one line, ``label: field:
+    what is wrong``) on any problem."""
+    try:
+        return model.model_validate(data)
+    except ValidationError as exc:
+        raise ConfigError(f"{label}: {one_line(exc)}") from None
+
+
+def load_settings(model: type[_TypeModel], path: str | Path, *, text: str | None = None) -> _TypeModel:
+    """Read a settings file (or ``text``, named ``path`` in errors) into its model."""
+    label = Path(path).name
+    if text is None:
+        text = read_text(path)
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{label}: not valid TOML ({exc})") from None
+    return parse_settings(model, data, label)
+
+
+def _path(loc: tuple[int | str, ...]) -> str:
+    out = ""
+    for part in loc:
+        if isinstance(part, int):
+            out += f"[{part}]"
+        else:
+            out += f".{part}" if out else str(part)
+    return out
+
+
+def _got(value: Any) -> str:
+    if isinstance(value, dict):
+        return "a table"
+    if isinstance(value, list):
+        return f"a list of {len(value)}"
+    return repr(value)
+
+
+def _bound(x: Any) -> str:
+    return f"{x:g}" if isinstance(x, float) else str(x)
+
+
+def _message(err: Any) -> str:
+    kind, ctx, value = err["type"], err.get("ctx") or {}, err.get("input")
+    got = f", got {_got(value)}"
+    simple = {
+        "float_type": "expected a number", "finite_number": "expected a finite number",
+        "int_type": "expected a whole number", "int_from_float": "expected a whole number",
+        "string_type": "expected a string", "bool_type": "expected true or false",
+        "list_type": "expected a list", "model_type": "expected a table", "dict_type": "expected a table",
+    }
+    if kind in simple:
+        return simple[kind] + got
+    if kind == "extra_forbidden":
+        return "unknown field"
+    if kind == "missing":
+        return "missing (required)"
+    if kind == "greater_than":
+        return f"must be greater than {_bound(ctx['gt'])}{got}"
+    if kind == "greater_than_equal":
+        return f"must be at least {_bound(ctx['ge'])}{got}"
+    if kind == "less_than":
+        return f"must be below {_bound(ctx['lt'])}{got}"
+    if kind == "less_than_equal":
+        return f"must be at most {_bound(ctx['le'])}{got}"
+    if kind == "literal_error":
+        return f"expected one of {ctx['expected'].replace(chr(39), '')}{got}"
+    if kind in ("too_short", "too_long"):
+        n = ctx.get("min_length") if kind == "too_short" else ctx.get("max_length")
+        word = "at least" if kind == "too_short" else "at most"
+        return f"expected {word} {n} values, got {ctx.get('actual_length')}"
+    if kind == "problem":
+        return str(ctx["message"])
+    return str(err["msg"]).removeprefix("Value error, ")
+
+
+def one_line(exc: ValidationError) -> str:
+    """The first problem of a validation error as ``field: what is wrong`` (the field by its TOML
+    path), saying how many more there are. A misspelt key is both unknown and missing: the unknown
+    one is reported."""
+    errors = exc.errors()
+    err = min(errors, key=lambda e: e["type"] != "extra_forbidden")
+    loc = tuple(err["loc"])
+    if err["type"] == "problem":
+        field = (err.get("ctx") or {}).get("field")
+        if field:
+            prefix = _path(loc)
+            loc = ()
+            path = f"{prefix}.{field}" if prefix and not field.startswith("[") else f"{prefix}{field}"
+        else:
+            path = _path(loc)
+    else:
+        path = _path(loc)
+    n = len(errors) - 1
+    more = f" (and {n} more problem{'s' if n > 1 else ''})" if n else ""
+    return f"{path + ': ' if path else ''}{_message(err)}{more}"
+
+
+# --- the reference page ----------------------------------------------------------------------------
+
+def _type_name(annotation: Any) -> str:
+    origin = get_origin(annotation)
+    if origin is Literal:
+        return "one of " + ", ".join(f"`{a}`" for a in get_args(annotation))
+    if origin in (list, tuple):
+        (inner, *_rest) = get_args(annotation) or (Any,)
+        return f"list of {_type_name(inner)}s" if not _rest else "list"
+    args = [a for a in get_args(annotation) if a is not type(None)]
+    if args and origin is not None:  # a union: X | None, or number | list
+        return " or ".join(_type_name(a) for a in args)
+    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
+        return "table"
+    return {float: "number", int: "whole number", str: "string", bool: "true/false"}.get(annotation,
+                                                                                       str(annotation))
+
+
+def _bounds_text(info: Any) -> str:
+    words = []
+    for m in info.metadata:
+        if isinstance(m, annotated_types.Gt):
+            words.append(f"> {_bound(m.gt)}")
+        elif isinstance(m, annotated_types.Ge):
+            words.append(f"≥ {_bound(m.ge)}")
+        elif isinstance(m, annotated_types.Lt):
+            words.append(f"< {_bound(m.lt)}")
+        elif isinstance(m, annotated_types.Le):
+            words.append(f"≤ {_bound(m.le)}")
+        elif isinstance(m, annotated_types.MinLen):
+            words.append(f"at least {m.min_length} values")
+        elif isinstance(m, annotated_types.MaxLen):
+            words.append(f"at most {m.max_length} values")
+    return ", ".join(words)
+
+
+def _default_text(info: Any) -> str:
+    if info.is_required():
+        return "required"
+    value = info.get_default(call_default_factory=True)
+    if value is None:
+        return "none"
+    if isinstance(value, BaseModel) or (isinstance(value, list) and value and isinstance(value[0], BaseModel)):
+        return "see below"
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, str):
+        return f'`"{value}"`' if value else '`""`'
+    if isinstance(value, float):
+        return f"`{value:g}`"
+    return f"`{value}`".replace("'", '"')
+
+
+def _table_models(annotation: Any) -> list[type[BaseModel]]:
+    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
+        return [annotation]
+    return [m for a in get_args(annotation) for m in _table_models(a)]
+
+
+def settings_reference(model: type[BaseModel], *, prefix: str = "", level: int = 3) -> str:
+    """A Markdown reference of a settings model: one table of its settings (key, type, default,
+    bounds, unit, description), then one section per sub-table, from the declaration itself."""
+    rows, subs = [], []
+    for name, info in model.model_fields.items():
+        tables = _table_models(info.annotation)
+        if tables and info.annotation is not None and get_origin(info.annotation) is list:
+            subs.append((f"{prefix}{name}", tables[0], f"[[{prefix}{name}]]", info))
+            continue
+        if tables:
+            subs.append((f"{prefix}{name}", tables[0], f"[{prefix}{name}]", info))
+            continue
+        extra = info.json_schema_extra if isinstance(info.json_schema_extra, dict) else {}
+        doc = (info.description or "").replace("|", "\\|").replace("\n", " ")
+        rows.append(f"| `{name}` | {_type_name(info.annotation)} | {_default_text(info)} | "
+                    f"{_bounds_text(info)} | {extra.get('unit', '')} | {doc} |")
+    out = []
+    if model.__doc__:
+        out.append(" ".join(model.__doc__.split()))
+        out.append("")
+    if rows:
+        out += ["| key | type | default | bounds | unit | description |", "|---|---|---|---|---|---|", *rows, ""]
+    for path, sub, title, info in subs:
+        need = "required" if info.is_required() else "optional"
+        out += [f"{'#' * level} `{title}` ({need})", ""]
+        out.append(settings_reference(sub, prefix=f"{path}.", level=level + 1).rstrip("\n"))
+        out.append("")
+    return "\n".join(out).rstrip("\n") + "\n"
 
 
 def load_toml(path: str | Path, *, text: str | None = None) -> Section:

@@ -64,3 +64,32 @@ def test_laser_from_plane_gives_back_the_sheet():
     back = laser_from_plane(las, -3.0 * las.normal, -3.0 * las.offset)  # any scale, either sign
     assert back.x_mm == pytest.approx(las.x_mm) and back.tilt == pytest.approx(las.tilt)
     assert back.yaw == pytest.approx(las.yaw)
+
+
+def test_every_setting_of_the_head_file_is_written_and_read_back(tmp_path):
+    # a head whose every optional setting differs from its default: a writer that leaves one out
+    # reads back the default instead (the f-number, pixel pitch and wavelength set the speckle)
+    h = _tilted_head()
+    h = replace(h, camera=replace(h.camera, f_number=2.8, pixel_um=3.45, bit_depth=12, exposure_s=0.0008),
+                lasers=tuple(replace(l, wavelength_nm=450.0, half_length_mm=60.0, thickness_mm=0.25,
+                                     edge_falloff=0.2) for l in h.lasers), name="bench")
+    p = tmp_path / "head.toml"
+    p.write_text(head_toml(h))
+    back = load_sensor_config(p)
+    assert back.camera == h.camera and back.name == "bench"
+    for a, b in zip(back.lasers, h.lasers, strict=True):
+        assert replace(a, x_mm=b.x_mm, tilt=b.tilt, yaw=b.yaw) == b
+
+
+def test_a_laser_from_a_fitted_plane_keeps_its_wavelength():
+    like = replace(reference_head().lasers[0], wavelength_nm=520.0)
+    las = laser_from_plane(like, like.normal, like.offset)
+    assert las.wavelength_nm == 520.0 and las.x_mm == pytest.approx(like.x_mm)
+
+
+def test_the_writer_writes_every_setting_the_schema_declares():
+    from seamtrack.sensor.head_schema import CameraTable, LaserTable, MountTable
+    text = head_toml(reference_head())
+    for table in (CameraTable, MountTable, LaserTable):
+        for key in table.model_fields:
+            assert f"\n{key} = " in text, f"head_toml leaves out {table.__name__}.{key}"

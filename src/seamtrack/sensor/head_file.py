@@ -1,5 +1,9 @@
 """Writing a sensor head as the TOML file ``--sensor`` reads (the inverse of :mod:`.config`).
 
+Every setting the file declares (:mod:`.head_schema`) is written, so that a
+head written and read back is the same head (a test holds this against the
+declaration).
+
 A calibrated head carries its parameters' uncertainties in an optional
 ``[uncertainty]`` table (one standard deviation of each parameter, the same
 units as the field it names, and optionally their covariance); a file without
@@ -34,7 +38,7 @@ def mount_angles(head_or_R: SensorHead | np.ndarray) -> tuple[float, float, floa
 
 def laser_from_plane(like: LaserPlane, normal_base, offset: float) -> LaserPlane:
     """The :class:`LaserPlane` ``{p : normal . p = offset}`` (base frame), keeping ``like``'s
-    name, reach, thickness and falloff. The normal is turned to point along +x."""
+    name, reach, thickness, falloff and wavelength. The normal is turned to point along +x."""
     n = np.asarray(normal_base, dtype=float)
     norm = float(np.linalg.norm(n))
     n, d = n / norm, offset / norm
@@ -44,7 +48,7 @@ def laser_from_plane(like: LaserPlane, normal_base, offset: float) -> LaserPlane
     yaw = math.atan2(float(n[1]), float(n[0]))
     return LaserPlane(name=like.name, x_mm=d / math.cos(tilt), tilt=tilt, yaw=yaw,
                       half_length_mm=like.half_length_mm, thickness_mm=like.thickness_mm,
-                      edge_falloff=like.edge_falloff)
+                      edge_falloff=like.edge_falloff, wavelength_nm=like.wavelength_nm)
 
 
 def _num(v: float) -> str:
@@ -75,7 +79,8 @@ def head_toml(head: SensorHead, *, comment: str = "", uncertainty: Mapping[str, 
             f"width = {cam.width}", f"height = {cam.height}",
             f"fx = {_num(cam.fx)}", f"fy = {_num(cam.fy)}", f"cx = {_num(cam.cx)}", f"cy = {_num(cam.cy)}",
             "dist = [" + ", ".join(_num(d) for d in cam.dist) + "]   # Brown–Conrady k1, k2, p1, p2, k3",
-            f"bit_depth = {cam.bit_depth}", f"exposure_ms = {_num(cam.exposure_s * 1000.0)}", "",
+            f"bit_depth = {cam.bit_depth}", f"exposure_ms = {_num(cam.exposure_s * 1000.0)}",
+            f"f_number = {_num(cam.f_number)}", f"pixel_um = {_num(cam.pixel_um)}", "",
             "[mount]", f"x_mm = {_num(t[0])}", f"y_mm = {_num(t[1])}", f"z_mm = {_num(t[2])}",
             f"roll_deg = {_num(math.degrees(roll))}", f"pitch_deg = {_num(math.degrees(pitch))}",
             f"yaw_deg = {_num(math.degrees(yaw))}"]
@@ -83,7 +88,7 @@ def head_toml(head: SensorHead, *, comment: str = "", uncertainty: Mapping[str, 
         out += ["", "[[laser]]", f'name = "{las.name}"', f"x_mm = {_num(las.x_mm)}",
                 f"tilt_deg = {_num(math.degrees(las.tilt))}", f"yaw_deg = {_num(math.degrees(las.yaw))}",
                 f"half_length_mm = {_num(las.half_length_mm)}", f"thickness_mm = {_num(las.thickness_mm)}",
-                f"edge_falloff = {_num(las.edge_falloff)}"]
+                f"edge_falloff = {_num(las.edge_falloff)}", f"wavelength_nm = {_num(las.wavelength_nm)}"]
     if uncertainty:
         out += ["", "# One standard deviation of each calibrated parameter (units of the field it names).",
                 "[uncertainty]"]

@@ -19,7 +19,9 @@ from functools import cached_property
 import cv2
 import numpy as np
 
+from seamtrack.configfile import default_of
 from seamtrack.geometry import Rigid3, rotation_xyz
+from seamtrack.sensor.head_schema import CameraTable, LaserTable
 from seamtrack.sensor.uncertainty import HeadUncertainty
 
 __all__ = ["PinholeCamera", "Camera", "LaserPlane", "SensorHead", "camera_looking_down"]
@@ -38,6 +40,10 @@ class PinholeCamera:
 
     ``dist`` is (k1, k2, p1, p2, k3). Pixel coordinates are (u, v) with the
     centre of the top-left pixel at (0, 0).
+
+    The defaults and the bounds a head file may give are declared once, in
+    :class:`~seamtrack.sensor.head_schema.CameraTable` (in the file's units:
+    ``exposure_ms``); this type checks only what its own arithmetic needs.
     """
 
     width: int
@@ -46,27 +52,25 @@ class PinholeCamera:
     fy: float
     cx: float
     cy: float
-    dist: tuple[float, float, float, float, float] = (0.0, 0.0, 0.0, 0.0, 0.0)
-    bit_depth: int = 10
-    exposure_s: float = 0.0005
+    dist: tuple[float, float, float, float, float] = tuple(default_of(CameraTable, "dist"))
+    bit_depth: int = default_of(CameraTable, "bit_depth")
+    exposure_s: float = default_of(CameraTable, "exposure_ms") / 1000.0
     # the lens's working f-number and the sensor's pixel pitch (um): what sets
     # the laser speckle's grain (sim.noise.speckle_optics)
-    f_number: float = 5.6
-    pixel_um: float = 5.5
+    f_number: float = default_of(CameraTable, "f_number")
+    pixel_um: float = default_of(CameraTable, "pixel_um")
 
     def __post_init__(self) -> None:
-        if self.width < 8 or self.height < 8:
-            raise ValueError("camera width and height must be at least 8 pixels")
+        if self.width < 1 or self.height < 1:
+            raise ValueError("camera width and height must be at least one pixel")
         if not (self.fx > 0 and self.fy > 0):
             raise ValueError("camera fx and fy must be positive")
         if len(self.dist) != 5:
             raise ValueError("camera dist must have five coefficients (k1, k2, p1, p2, k3)")
-        if not 8 <= self.bit_depth <= 16:
-            raise ValueError("camera bit_depth must be between 8 and 16")
-        if not self.exposure_s > 0:
-            raise ValueError("camera exposure_s must be positive")
-        if not (0.5 <= self.f_number <= 64 and 0.5 <= self.pixel_um <= 50):
-            raise ValueError("camera f_number must be in [0.5, 64] and pixel_um in [0.5, 50]")
+        if not 1 <= self.bit_depth <= 16:
+            raise ValueError("camera bit_depth must be between 1 and 16 (the pixels are uint8 or uint16)")
+        if not (self.exposure_s > 0 and self.f_number > 0 and self.pixel_um > 0):
+            raise ValueError("camera exposure_s, f_number and pixel_um must be positive")
         object.__setattr__(self, "dist", tuple(float(d) for d in self.dist))
 
     @property
@@ -132,24 +136,28 @@ class LaserPlane:
     triangulation that turns a height step into a stripe shift in the image.
     It is lit for |y| <= ``half_length_mm``; its thickness is the full width
     at half maximum of the sheet, perpendicular to it.
+
+    The defaults and the bounds a head file may give are declared once, in
+    :class:`~seamtrack.sensor.head_schema.LaserTable` (in degrees); this type
+    checks only what its own geometry needs.
     """
 
     name: str
     x_mm: float
-    tilt: float = math.radians(30.0)
-    yaw: float = 0.0
-    half_length_mm: float = 70.0
-    thickness_mm: float = 0.3
-    edge_falloff: float = 0.35
-    wavelength_nm: float = 660.0
+    tilt: float = math.radians(default_of(LaserTable, "tilt_deg"))
+    yaw: float = math.radians(default_of(LaserTable, "yaw_deg"))
+    half_length_mm: float = default_of(LaserTable, "half_length_mm")
+    thickness_mm: float = default_of(LaserTable, "thickness_mm")
+    edge_falloff: float = default_of(LaserTable, "edge_falloff")
+    wavelength_nm: float = default_of(LaserTable, "wavelength_nm")
 
     def __post_init__(self) -> None:
-        if not 300.0 <= self.wavelength_nm <= 2000.0:
-            raise ValueError("laser wavelength_nm must be between 300 and 2000")
+        if not self.wavelength_nm > 0:
+            raise ValueError("laser wavelength_nm must be positive")
         if not self.name:
             raise ValueError("laser name must not be empty")
-        if not -math.radians(70) < self.tilt < math.radians(70):
-            raise ValueError("laser tilt must be within ±70°")
+        if not abs(self.tilt) < math.pi / 2:
+            raise ValueError("laser tilt must be within ±90° (a sheet that leans flat never meets the skin)")
         if not self.half_length_mm > 0 or not self.thickness_mm > 0:
             raise ValueError("laser half_length_mm and thickness_mm must be positive")
         if not 0.0 <= self.edge_falloff < 1.0:
@@ -214,7 +222,7 @@ class SensorHead:
     camera: PinholeCamera
     T_base_cam: Rigid3
     lasers: tuple[LaserPlane, ...]
-    name: str = "reference"
+    name: str
     #: a calibrated head's parameter uncertainties (its file's optional [uncertainty] table)
     uncertainty: HeadUncertainty | None = field(default=None, compare=False, repr=False)
 
