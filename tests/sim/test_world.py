@@ -87,3 +87,38 @@ def test_an_unknown_world_lists_the_builtin_ones():
 def test_a_gap_that_closes_is_refused():
     with pytest.raises(ValueError, match="gap"):
         Seam("s", np.array([(0.0, 0.0), (10.0, 0.0)]), gap=Variation(0.1, ((0.2, 50.0, 0.0),)))
+
+
+def _straight_with(old, new):
+    from importlib import resources
+    text = resources.files("seamtrack").joinpath("data/worlds/straight.toml").read_text()
+    assert old in text
+    return text.replace(old, new, 1)
+
+
+@pytest.mark.parametrize("old,new,message", [
+    # a value out of its declared bounds is named as itself (it was once reported as skin.kind)
+    ("[skin]", "[skin]\nalbedo = 1.5", "w.toml: skin.albedo: must be at most 0.95, got 1.5"),
+    ("[skin]", '[skin]\nalbedo = "grey"', "w.toml: skin.albedo: expected a number, got 'grey'"),
+    ("[skin]", "[skin]\ntexture_seed = 1.5", "w.toml: skin.texture_seed: expected a whole number, got 1.5"),
+    ('kind = "flat"', 'kind = "cylinder"', "w.toml: skin.radius_mm: required for a cylinder skin"),
+    ("variation = [[0.25, 700.0, 20.0]", "variation = [[0.25, 5.0, 20.0]",
+     "w.toml: seam[0].gap_mm.variation[0]: wavelength_mm must be at least 10 mm"),
+    ("[[seam]]", "[[seam]]\nfillet_mm = [1.0, -2.0]", r"w.toml: seam[0].fillet_mm[1]: must be at least 0"),
+    ("pitch_mm = 25.0\n[[rivets]]", "pitch_mm = 25.0\nhead = 3\n[[rivets]]", "w.toml: rivets[0].head: unknown field"),
+])
+def test_a_bad_world_field_is_named_by_its_toml_path(old, new, message):
+    from seamtrack.sim.world_file import parse_world
+    with pytest.raises(ConfigError) as info:
+        parse_world(_straight_with(old, new), "w.toml")
+    assert str(info.value).startswith(message) and "\n" not in str(info.value)
+
+
+def test_a_seam_built_in_code_takes_the_world_file_defaults():
+    # one declaration: a seam without gap or flush is the same in code and in a file
+    from seamtrack.sim.world_file import parse_world
+    text = _straight_with("[seam.gap_mm]\nmean = 1.0\nvariation = [[0.25, 700.0, 20.0], [0.08, 110.0, 75.0]]\n"
+                          "[seam.flush_mm]\nmean = 0.12\nvariation = [[0.12, 900.0, 0.0], [0.04, 150.0, 40.0]]\n", "")
+    seam = parse_world(text).seams[0]
+    code = Seam("s1", seam.vertices, edge=seam.edge)
+    assert (code.gap, code.flush) == (seam.gap, seam.flush)

@@ -70,7 +70,7 @@ def test_a_skin_beyond_the_renderers_precision_is_refused(tmp_path):
 def test_too_many_vertices_are_refused_before_anything_is_built(tmp_path):
     pts = ", ".join(f"[{i * 0.4:.1f}, {(i % 2) * 2.0:.1f}]" for i in range(100_001))
     head = _HEAD.replace("2300.0", "45000.0")
-    with pytest.raises(ConfigError, match="at most 100000 vertices"):
+    with pytest.raises(ConfigError, match=r"seam\[0\]\.points_mm: expected at most 100000 values"):
         _load(tmp_path, f"points_mm = [{pts}]", head)
 
 

@@ -24,7 +24,17 @@ from functools import cached_property
 import numpy as np
 import shapely
 
+from seamtrack.configfile import default_of
 from seamtrack.geometry import Pose2, Rigid3
+from seamtrack.sim.world_schema import (
+    MAX_FLUSH_MM,
+    MAX_GAP_MM,
+    MIN_CYLINDER_RADIUS_MM,
+    MIN_GAP_MM,
+    RivetsTable,
+    SeamTable,
+    SkinTable,
+)
 
 __all__ = [
     "Variation", "EdgeProfile", "Segment", "Arc", "Seam", "Skin", "RivetRow", "World",
@@ -74,14 +84,14 @@ class Variation:
 class EdgeProfile:
     """How a panel edge is finished: ``round`` (radius), ``chamfer`` (45°, leg length) or ``sharp``."""
 
-    kind: str = "round"
-    size_mm: float = 0.1
+    kind: str = default_of(SeamTable, "edge")
+    size_mm: float = default_of(SeamTable, "edge_mm")
 
     def __post_init__(self) -> None:
         if self.kind not in ("round", "chamfer", "sharp"):
             raise ValueError(f"edge kind must be round, chamfer or sharp, got {self.kind!r}")
-        if self.size_mm < 0 or self.size_mm > 2.0:
-            raise ValueError("edge size_mm must be between 0 and 2")
+        if not self.size_mm >= 0:
+            raise ValueError("edge size_mm must not be negative")
 
     @property
     def width(self) -> float:
@@ -279,8 +289,8 @@ class Seam:
     name: str
     vertices: np.ndarray
     closed: bool = False
-    gap: Variation = Variation(1.0)
-    flush: Variation = Variation(0.1)
+    gap: Variation = Variation(default_of(SeamTable, "gap_mm").mean)
+    flush: Variation = Variation(default_of(SeamTable, "flush_mm").mean)
     edge: EdgeProfile = EdgeProfile()
     fillets: tuple[float, ...] = ()
 
@@ -305,12 +315,13 @@ class Seam:
         if any(f < 0 for f in fil):
             raise ValueError("fillet radii must not be negative")
         object.__setattr__(self, "fillets", fil)
-        if self.gap.min <= 0.05:
-            raise ValueError(f"seam {self.name}: gap must stay above 0.05 mm (its minimum is {self.gap.min:.3f})")
-        if self.gap.max > 10.0:
-            raise ValueError(f"seam {self.name}: gap must stay below 10 mm")
-        if max(abs(self.flush.min), abs(self.flush.max)) > 5.0:
-            raise ValueError(f"seam {self.name}: |flush| must stay below 5 mm")
+        if self.gap.min <= MIN_GAP_MM:
+            raise ValueError(f"seam {self.name}: gap must stay above {MIN_GAP_MM:g} mm (its minimum is "
+                             f"{self.gap.min:.3f})")
+        if self.gap.max > MAX_GAP_MM:
+            raise ValueError(f"seam {self.name}: gap must stay at most {MAX_GAP_MM:g} mm")
+        if max(abs(self.flush.min), abs(self.flush.max)) > MAX_FLUSH_MM:
+            raise ValueError(f"seam {self.name}: |flush| must stay at most {MAX_FLUSH_MM:g} mm")
         _ = self._pieces  # validates fillets
 
     @cached_property
@@ -429,25 +440,27 @@ class Skin:
     """The skin surface: flat (z = 0) or a convex cylinder whose top line runs
     along ``axis`` (a unit vector in the xy plane) through ``axis_point``."""
 
-    kind: str = "flat"
+    kind: str = default_of(SkinTable, "kind")
     radius_mm: float = math.inf
     axis_point: tuple[float, float] = (0.0, 0.0)
-    axis_deg: float = 0.0
+    axis_deg: float = default_of(SkinTable, "axis_deg")
+    # not a file default (a world file must give its extent): a convenience for worlds built in code
     extent: tuple[float, float, float, float] = (-1000.0, -1000.0, 1000.0, 1000.0)
-    albedo: float = 0.55
-    texture: float = 0.04
-    texture_seed: int = 7
+    albedo: float = default_of(SkinTable, "albedo")
+    texture: float = default_of(SkinTable, "texture")
+    texture_seed: int = default_of(SkinTable, "texture_seed")
 
     def __post_init__(self) -> None:
         if self.kind not in ("flat", "cylinder"):
             raise ValueError(f"skin kind must be flat or cylinder, got {self.kind!r}")
-        if self.kind == "cylinder" and not (500.0 <= self.radius_mm < 1e7):
-            raise ValueError("a cylinder skin needs radius_mm of at least 500 (gentle curvature)")
+        if self.kind == "cylinder" and not (MIN_CYLINDER_RADIUS_MM <= self.radius_mm < 1e7):
+            raise ValueError(f"a cylinder skin needs radius_mm of at least {MIN_CYLINDER_RADIUS_MM:g} "
+                             "(gentle curvature)")
         x0, y0, x1, y1 = self.extent
         if not (x1 > x0 and y1 > y0):
             raise ValueError("skin extent must be [x_min, y_min, x_max, y_max] with max > min")
-        if not 0.05 <= self.albedo <= 0.95:
-            raise ValueError("skin albedo must be between 0.05 and 0.95")
+        if not 0 < self.albedo < 1:
+            raise ValueError("skin albedo must be between 0 and 1 (a reflectance)")
 
     @property
     def axis(self) -> np.ndarray:
@@ -504,14 +517,14 @@ class RivetRow:
 
     start: tuple[float, float]
     end: tuple[float, float]
-    pitch_mm: float = 25.0
-    head_diameter_mm: float = 5.0
+    pitch_mm: float = default_of(RivetsTable, "pitch_mm")
+    head_diameter_mm: float = default_of(RivetsTable, "head_diameter_mm")
 
     def __post_init__(self) -> None:
         if not self.pitch_mm > self.head_diameter_mm:
             raise ValueError("rivet pitch_mm must exceed the head diameter")
-        if not 1.0 <= self.head_diameter_mm <= 15.0:
-            raise ValueError("rivet head_diameter_mm must be between 1 and 15")
+        if not self.head_diameter_mm > 0:
+            raise ValueError("rivet head_diameter_mm must be positive")
         if math.dist(self.start, self.end) < 1e-6:
             raise ValueError("a rivet row needs distinct start and end")
 

@@ -37,16 +37,15 @@ import shapely
 
 from seamtrack.configfile import Problem
 from seamtrack.sim.world import World
+from seamtrack.sim.world_schema import MAX_VERTICES, MIN_WAVELENGTH_MM
 
 __all__ = ["check_world", "MAX_COORD_MM", "MAX_VERTICES", "MIN_SEAM_MM", "MIN_SEGMENT_MM", "MAX_TURN_DEG",
            "MIN_WAVELENGTH_MM", "MAX_RIVETS"]
 
 MAX_COORD_MM = 50_000.0
-MAX_VERTICES = 100_000
 MIN_SEAM_MM = 10.0
 MIN_SEGMENT_MM = 1.0
 MAX_TURN_DEG = 165.0
-MIN_WAVELENGTH_MM = 10.0
 MAX_RIVETS = 1_000_000
 
 

@@ -1,8 +1,12 @@
 """World files (TOML) and the built-in worlds.
 
-The format is documented in ``docs/worlds.md``; the built-in worlds in
-``seamtrack/data/worlds/`` are written in it. Every error names the file and
-the field.
+The format is documented in ``docs/worlds.md`` (every setting: docs/settings.md);
+the built-in worlds in ``seamtrack/data/worlds/`` are written in it. The
+settings are declared once in :mod:`seamtrack.sim.world_schema`;
+:class:`WorldFile` is the whole file: its tables, then the world they make,
+checked as a whole by :func:`seamtrack.sim.world_checks.check_world` (called
+unchanged from the model's validator). Every error is one line naming the
+file and the field (``w.toml: skin.albedo: must be at most 0.95, got 1.5``).
 """
 
 from __future__ import annotations
@@ -12,13 +16,15 @@ from importlib import resources
 from pathlib import Path
 
 import numpy as np
+from pydantic import PrivateAttr, field_validator, model_validator
 
-from seamtrack.configfile import ConfigError, Section, load_toml, raise_problems
+from seamtrack.configfile import ConfigError, Settings, load_settings, one_or_many, problem, schema_problems, setting
 from seamtrack.geometry import Pose2
 from seamtrack.sim.world import EdgeProfile, RivetRow, Seam, Skin, Variation, World
-from seamtrack.sim.world_checks import MAX_VERTICES, MIN_WAVELENGTH_MM, check_world
+from seamtrack.sim.world_checks import check_world
+from seamtrack.sim.world_schema import RivetsTable, SeamTable, SkinTable, StartTable, VariationTable
 
-__all__ = ["builtin_worlds", "load_world", "parse_world", "ConfigError"]
+__all__ = ["WorldFile", "builtin_worlds", "load_world", "parse_world", "ConfigError"]
 
 
 def builtin_worlds() -> list[str]:
@@ -32,103 +38,72 @@ def load_world(name_or_path: str | Path) -> World:
     text = str(name_or_path)
     if text in builtin_worlds():
         src = resources.files("seamtrack").joinpath(f"data/worlds/{text}.toml").read_text(encoding="utf-8")
-        return parse_world(load_toml(f"{text}.toml", text=src))
+        return load_settings(WorldFile, f"{text}.toml", text=src).world
     path = Path(text)
     if not path.exists():
         raise ConfigError(f"unknown world {text!r}: not a built-in world ({', '.join(builtin_worlds())}) "
                           "and no such file")
-    return parse_world(load_toml(path))
+    return load_settings(WorldFile, path).world
 
 
-def _variation(sec: Section, key: str, default_mean: float) -> Variation:
-    if not sec.has(key):
-        return Variation(default_mean)
-    v = sec.table(key)
-    mean = v.number("mean")
-    terms = []
-    raw = v._get("variation", [], False)
-    if not isinstance(raw, list):
-        raise v.error("variation", "expected a list of [amplitude_mm, wavelength_mm, phase_deg]")
-    for i, t in enumerate(raw):
-        if (not isinstance(t, list) or len(t) != 3
-                or not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in t)):
-            raise v.error(f"variation[{i}]", "expected [amplitude_mm, wavelength_mm, phase_deg]")
-        if not all(math.isfinite(x) for x in t):
-            raise v.error(f"variation[{i}]", f"expected finite numbers, got {t!r}")
-        if not t[1] >= MIN_WAVELENGTH_MM:
-            raise v.error(f"variation[{i}]", f"wavelength_mm must be at least {MIN_WAVELENGTH_MM:g} mm "
-                                             f"(gap and flush vary slowly along a seam), got {t[1]!r}")
-        terms.append((float(t[0]), float(t[1]), math.radians(float(t[2]))))
-    v.finish()
-    return Variation(mean, tuple(terms))
+def parse_world(text: str, label: str = "world.toml") -> World:
+    """A World from a world file's text (``label`` names it in errors)."""
+    return load_settings(WorldFile, label, text=text).world
 
 
-def parse_world(doc: Section) -> World:
-    """Build a World from a parsed world file."""
-    name = doc.string("name")
-    description = doc.string("description", "")
-    sk = doc.table("skin", required=True)
-    kind = sk.string("kind", "flat", choices=("flat", "cylinder"))
-    extent = sk.numbers("extent_mm", length=4)
+def _skin(t: SkinTable) -> Skin:
+    x0, y0, x1, y1 = t.extent_mm
+    return Skin(kind=t.kind, radius_mm=t.radius_mm if t.kind == "cylinder" and t.radius_mm else math.inf,
+                axis_point=(t.axis_point_mm[0], t.axis_point_mm[1]), axis_deg=t.axis_deg, extent=(x0, y0, x1, y1),
+                albedo=t.albedo, texture=t.texture, texture_seed=t.texture_seed)
+
+
+def _variation(t: VariationTable) -> Variation:
+    return Variation(t.mean, tuple((a, lam, math.radians(ph)) for a, lam, ph in t.variation))
+
+
+def _seam(t: SeamTable, i: int) -> Seam:
     try:
-        skin = Skin(
-            kind=kind,
-            radius_mm=sk.number("radius_mm", positive=True) if kind == "cylinder" else math.inf,
-            axis_point=tuple(sk.numbers("axis_point_mm", [0.0, 0.0], length=2)),
-            axis_deg=sk.number("axis_deg", 0.0),
-            extent=tuple(extent),
-            albedo=sk.number("albedo", 0.55),
-            texture=sk.number("texture", 0.04, min=0.0, max=0.3),
-            texture_seed=sk.integer("texture_seed", 7, min=0),
-        )
-    except ValueError as exc:
-        if isinstance(exc, ConfigError):
-            raise
-        raise sk.error("kind", str(exc)) from None
-    sk.finish()
-    seams = []
-    for sec in doc.tables("seam"):
-        sname = sec.string("name", f"seam{len(seams) + 1}")
-        points = sec.points("points_mm", min_count=2)
-        if len(points) > MAX_VERTICES:
-            raise sec.error("points_mm", f"at most {MAX_VERTICES} vertices, got {len(points)}")
-        closed = sec.boolean("closed", False)
-        raw_fillet = sec._get("fillet_mm", 0.0, False)
-        if isinstance(raw_fillet, list):
-            fillets = tuple(sec.numbers("fillet_mm"))
-        else:
-            fillets = (sec.number("fillet_mm", 0.0, min=0.0),)
-        edge = EdgeProfile(sec.string("edge", "round", choices=("round", "chamfer", "sharp")),
-                           sec.number("edge_mm", 0.1, min=0.0, max=2.0))
-        gap = _variation(sec, "gap_mm", 1.0)
-        flush = _variation(sec, "flush_mm", 0.0)
-        try:
-            seams.append(Seam(sname, np.array(points), closed=closed, gap=gap, flush=flush, edge=edge,
-                              fillets=fillets))
-        except ValueError as exc:
-            raise sec.error("points_mm", str(exc)) from None
-        sec.finish()
-    rivets = []
-    for sec in doc.tables("rivets"):
-        try:
-            rivets.append(RivetRow(tuple(sec.numbers("start_mm", length=2)), tuple(sec.numbers("end_mm", length=2)),
-                                   sec.number("pitch_mm", 25.0, positive=True),
-                                   sec.number("head_diameter_mm", 5.0, positive=True)))
-        except ValueError as exc:
-            if isinstance(exc, ConfigError):
-                raise
-            raise sec.error("pitch_mm", str(exc)) from None
-        sec.finish()
-    start = None
-    if doc.has("start"):
-        st = doc.table("start")
-        start = Pose2(st.number("x_mm"), st.number("y_mm"), math.radians(st.number("yaw_deg", 0.0)))
-        st.finish()
-    doc.finish()
-    try:
-        world = World(name=name, skin=skin, seams=tuple(seams), rivets=tuple(rivets), start=start,
-                      description=description)
-    except ValueError as exc:
-        raise ConfigError(f"{doc._label}: {exc}") from None
-    raise_problems(doc._label, check_world(world))
-    return world
+        return Seam(t.name or f"seam{i + 1}", np.array(t.points_mm), closed=t.closed, gap=_variation(t.gap_mm),
+                    flush=_variation(t.flush_mm), edge=EdgeProfile(t.edge, t.edge_mm), fillets=tuple(t.fillet_mm))
+    except ValueError as exc:  # the path's own geometry: vertices and fillets
+        raise problem(f"seam[{i}].{'fillet_mm' if 'fillet' in str(exc) else 'points_mm'}", str(exc)) from None
+
+
+class WorldFile(Settings):
+    """A world file: a skin with seams and rivet rows, and where a run starts. Lengths in mm in
+    the world frame (x, y in the skin's plane), angles in degrees. The world as a whole must be
+    one a run can use (`seamtrack.sim.world_checks`: on the skin, simple paths, limits)."""
+
+    name: str = setting(doc="the world's name", min_length=1)
+    description: str = setting("", doc="free text")
+    skin: SkinTable = setting(doc="the skin surface")
+    seam: list[SeamTable] = setting([], doc="the seams")
+    rivets: list[RivetsTable] = setting([], doc="the rivet rows")
+    start: StartTable | None = setting(None, doc="where a run starts")
+
+    _world: World = PrivateAttr()
+
+    _one_or_many = field_validator("seam", "rivets", mode="before")(lambda cls, v: one_or_many(v))
+
+    @model_validator(mode="after")
+    def _whole_world(self) -> WorldFile:
+        names = [s.name or f"seam{i + 1}" for i, s in enumerate(self.seam)]
+        for i, name in enumerate(names):
+            if names.index(name) != i:
+                raise problem(f"seam[{i}].name", f"seam names must be unique: {name!r} is given twice")
+        seams = tuple(_seam(t, i) for i, t in enumerate(self.seam))
+        rivets = tuple(RivetRow((r.start_mm[0], r.start_mm[1]), (r.end_mm[0], r.end_mm[1]), r.pitch_mm,
+                                r.head_diameter_mm) for r in self.rivets)
+        st = self.start
+        start = None if st is None else Pose2(st.x_mm, st.y_mm, math.radians(st.yaw_deg))
+        world = World(name=self.name, skin=_skin(self.skin), seams=seams, rivets=rivets, start=start,
+                      description=self.description)
+        schema_problems(check_world(world))  # the world as a whole (sim/world_checks.py)
+        self._world = world
+        return self
+
+    @property
+    def world(self) -> World:
+        """The runtime world the file describes."""
+        return self._world
