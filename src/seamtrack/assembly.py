@@ -189,6 +189,7 @@ def declared_edge_break(world):
 
 
 def _load(spec: RunSpec):
+    from seamtrack.records.tolerances import load_tolerances
     from seamtrack.robot.config import load_robot_config
     from seamtrack.sensor.config import load_sensor_config
     from seamtrack.sim.world_file import load_world
@@ -197,6 +198,8 @@ def _load(spec: RunSpec):
         head = load_sensor_config(spec.sensor_path)
         robot = load_robot_config(spec.robot_path)
         world = load_world(spec.world) if spec.simulated else None
+        if spec.record or spec.write_log:  # every settings file is read before the run folder is made
+            load_tolerances(spec.tolerances_path)
     except ConfigError as exc:
         raise RunSetupError(str(exc)) from None
     if spec.max_speed_mm_s is not None:

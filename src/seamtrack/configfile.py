@@ -172,6 +172,8 @@ def _message(err: Any) -> str:
         return "unknown field"
     if kind == "missing":
         return "missing (required)"
+    if kind == "greater_than" and ctx["gt"] == 0:
+        return f"expected a positive number{got}"
     if kind == "greater_than":
         return f"must be greater than {_bound(ctx['gt'])}{got}"
     if kind == "greater_than_equal":

@@ -23,7 +23,7 @@ def test_user_file_is_read_and_a_bad_one_named(tmp_path):
     with pytest.raises(ConfigError, match="gap.min_mm"):
         load_tolerances(p)
     p.write_text('[gap]\nmin_mm = 0.5\nmax_mm = 1.5\n[flush]\nmax_abs_mm = 0.1\nmaxx = 1\n')
-    with pytest.raises(ConfigError, match="unknown field flush.maxx"):
+    with pytest.raises(ConfigError, match=r"tol.toml: flush\.maxx: unknown field"):
         load_tolerances(p)
 
 

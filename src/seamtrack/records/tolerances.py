@@ -20,19 +20,65 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from seamtrack.configfile import ConfigError, load_toml
+from pydantic import model_validator
 
-__all__ = ["Tolerances", "load_tolerances", "reading_verdict", "leg_verdicts", "run_verdict"]
+from seamtrack.configfile import Settings, default_of, load_settings, problem, setting
+
+__all__ = ["Tolerances", "ToleranceFile", "load_tolerances", "reading_verdict", "leg_verdicts", "run_verdict"]
+
+
+class GapTable(Settings):
+    """`[gap]`: the window a gap reading must fall in (perpendicular to the seam)."""
+
+    min_mm: float = setting(doc="smallest gap in tolerance", unit="mm", ge=0)
+    max_mm: float = setting(doc="largest gap in tolerance (above min_mm)", unit="mm", gt=0)
+
+    @model_validator(mode="after")
+    def _window(self) -> GapTable:
+        if not self.min_mm < self.max_mm:
+            raise problem("min_mm", f"({self.min_mm:g}) must be below gap.max_mm ({self.max_mm:g})")
+        return self
+
+
+class FlushTable(Settings):
+    """`[flush]`: the largest step either way."""
+
+    max_abs_mm: float = setting(doc="largest |flush| in tolerance", unit="mm", gt=0)
+
+
+class LegTable(Settings):
+    """`[leg]`: when a leg counts as measured."""
+
+    min_readings: int = setting(3, doc="a leg with fewer gap-and-flush readings is \"not measured\", not passed",
+                                ge=1)
+
+
+class ToleranceFile(Settings):
+    """A tolerances file (`--tolerances`): what a reading must show to pass. The gap window and
+    the flush limit must be given (no inspection runs against tolerances nobody wrote down)."""
+
+    name: str = setting("custom", doc="the tolerances' name (kept with every run)")
+    gap: GapTable = setting(doc="the gap window")
+    flush: FlushTable = setting(doc="the flush limit")
+    leg: LegTable = setting(LegTable(), doc="when a leg is measured")
+
+    def tolerances(self) -> Tolerances:
+        return Tolerances(self.gap.min_mm, self.gap.max_mm, self.flush.max_abs_mm, self.leg.min_readings,
+                          self.name)
 
 
 @dataclass(frozen=True)
 class Tolerances:
-    """Gap window and flush limit (mm); legs need ``min_readings`` readings to pass."""
+    """Gap window and flush limit (mm); legs need ``min_readings`` readings to pass.
+
+    The defaults are the shipped tolerances (``seamtrack/data/tolerances.toml``; a test holds the
+    two equal): a file must give its gap and flush, so they have no declared default.
+    """
 
     gap_min_mm: float = 0.5
     gap_max_mm: float = 1.5
     flush_max_abs_mm: float = 0.3
-    min_readings: int = 3
+    min_readings: int = default_of(LegTable, "min_readings")
     name: str = "wing-skin default"
 
     def __post_init__(self) -> None:
@@ -74,23 +120,9 @@ def load_tolerances(path: str | Path | None = None) -> Tolerances:
 
     Raises :class:`ConfigError` naming the file and field of a bad value.
     """
-    doc = load_toml("tolerances.toml", text=_default_text()) if path is None else load_toml(path)
-    name = doc.string("name", "custom")
-    gap = doc.table("gap", required=True)
-    gmin = gap.number("min_mm", min=0.0)
-    gmax = gap.number("max_mm", positive=True)
-    gap.finish()
-    flush = doc.table("flush", required=True)
-    fmax = flush.number("max_abs_mm", positive=True)
-    flush.finish()
-    leg = doc.table("leg")
-    min_readings = leg.integer("min_readings", 3, min=1)
-    leg.finish()
-    doc.finish()
-    if not gmin < gmax:
-        raise ConfigError(f"{Path(path).name if path else 'tolerances.toml'}: gap.min_mm ({gmin:g}) must be "
-                          f"below gap.max_mm ({gmax:g})")
-    return Tolerances(gmin, gmax, fmax, min_readings, name)
+    if path is None:
+        return load_settings(ToleranceFile, "tolerances.toml", text=_default_text()).tolerances()
+    return load_settings(ToleranceFile, path).tolerances()
 
 
 def reading_verdict(tol: Tolerances, gap_mm: float | None, flush_mm: float | None) -> str:

@@ -1,4 +1,11 @@
-"""Loading the robot's description from its TOML file (defaults: ``seamtrack/data/robot.toml``)."""
+"""Loading the robot's description from its TOML file (defaults: ``seamtrack/data/robot.toml``).
+
+The file's settings are declared once in :mod:`seamtrack.robot.robot_schema`;
+:class:`RobotFile` is the whole file, and :attr:`RobotFile.config` the
+:class:`RobotConfig` it makes. Every error is one line naming the file and
+the field (``robot.toml: limits.max_wheel_speed_rpm: must not exceed
+drive.free_speed_rpm (150)``).
+"""
 
 from __future__ import annotations
 
@@ -7,12 +14,22 @@ from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 
-from seamtrack.configfile import ConfigError, load_toml
+from pydantic import PrivateAttr, model_validator
+
+from seamtrack.configfile import ConfigError, Settings, load_settings, problem, setting
 from seamtrack.robot.mecanum import MecanumGeometry, MotionLimits
 from seamtrack.robot.odometry import OdometryNoise
 from seamtrack.robot.protocol import LinkSettings
+from seamtrack.robot.robot_schema import (
+    BatteryTable,
+    DriveTable,
+    GeometryTable,
+    LimitsTable,
+    LinkTable,
+    OdometryTable,
+)
 
-__all__ = ["RobotConfig", "DriveParams", "load_robot_config", "default_robot_text", "ConfigError"]
+__all__ = ["RobotFile", "RobotConfig", "DriveParams", "load_robot_config", "default_robot_text", "ConfigError"]
 
 
 @dataclass(frozen=True)
@@ -52,82 +69,57 @@ def _rpm(value: float) -> float:
     return value * 2.0 * math.pi / 60.0
 
 
+class RobotFile(Settings):
+    """A robot file: the Mecanum base. Lengths in mm, angles in degrees, times in ms, wheel speeds
+    in rpm."""
+
+    name: str = setting("robot", doc="the robot's name (kept with every run)")
+    geometry: GeometryTable = setting(doc="the body and its wheels")
+    drive: DriveTable = setting(doc="encoders and motors")
+    limits: LimitsTable = setting(doc="the motion limits")
+    odometry: OdometryTable = setting(OdometryTable(), doc="the odometry's error belief")
+    link: LinkTable = setting(LinkTable(), doc="the serial link")
+    battery: BatteryTable = setting(BatteryTable(), doc="the battery")
+
+    _config: RobotConfig = PrivateAttr()
+
+    @model_validator(mode="after")
+    def _whole_robot(self) -> RobotFile:
+        g, d, lim, o, k, b = self.geometry, self.drive, self.limits, self.odometry, self.link, self.battery
+        if lim.max_wheel_speed_rpm > d.free_speed_rpm:
+            raise problem("limits.max_wheel_speed_rpm", f"must not exceed drive.free_speed_rpm "
+                                                        f"({d.free_speed_rpm:g}), got {lim.max_wheel_speed_rpm:g}")
+        self._config = RobotConfig(
+            name=self.name,
+            geometry=MecanumGeometry(g.wheel_radius_mm, g.wheelbase_mm / 2.0, g.track_mm / 2.0),
+            limits=MotionLimits(max_speed_mm_s=lim.max_speed_mm_s, max_accel_mm_s2=lim.max_accel_mm_s2,
+                                max_yaw_rate=math.radians(lim.max_yaw_rate_deg_s),
+                                max_yaw_accel=math.radians(lim.max_yaw_accel_deg_s2),
+                                max_wheel_speed=_rpm(lim.max_wheel_speed_rpm)),
+            drive=DriveParams(encoder_counts_per_rev=d.encoder_counts_per_rev, free_speed=_rpm(d.free_speed_rpm),
+                              motor_time_constant_s=d.motor_time_constant_ms / 1000.0),
+            odometry=OdometryNoise(forward_frac=o.forward_frac, sideways_frac=o.sideways_frac,
+                                   rotation_frac=o.rotation_frac,
+                                   heading_per_mm=math.radians(o.heading_deg_per_m) / 1000.0,
+                                   correlation_mm=o.correlation_mm, correlation_rad=math.radians(o.correlation_deg)),
+            link=LinkSettings(baudrate=k.baudrate, watchdog_s=k.watchdog_ms / 1000.0,
+                              heartbeat_s=k.heartbeat_ms / 1000.0, ack_timeout_s=k.ack_timeout_ms / 1000.0,
+                              retries=k.retries, reply_timeout_s=k.reply_timeout_ms / 1000.0),
+            footprint_mm=(g.footprint_length_mm, g.footprint_width_mm),
+            battery_full_v=b.full_v, battery_cutoff_v=b.cutoff_v)
+        return self
+
+    @property
+    def config(self) -> RobotConfig:
+        """The runtime description the file makes."""
+        return self._config
+
+
 def load_robot_config(path: str | Path | None = None) -> RobotConfig:
     """Read a robot from a TOML file; ``None`` gives the reference robot.
 
     Raises :class:`ConfigError` naming the file and the field on any bad value.
     """
-    doc = load_toml("robot.toml", text=default_robot_text()) if path is None else load_toml(path)
-    name = doc.string("name", "robot")
-
-    g = doc.table("geometry", required=True)
-    length = g.number("footprint_length_mm", positive=True)
-    width = g.number("footprint_width_mm", positive=True)
-    wheel_radius = g.number("wheel_radius_mm", positive=True, max=500.0)
-    wheelbase = g.number("wheelbase_mm", positive=True)
-    track = g.number("track_mm", positive=True)
-    if wheelbase > length:
-        raise g.error("wheelbase_mm", f"{wheelbase:g} mm does not fit the {length:g} mm footprint")
-    if track > width:
-        raise g.error("track_mm", f"{track:g} mm does not fit the {width:g} mm footprint")
-    g.finish()
-    geometry = MecanumGeometry(wheel_radius, wheelbase / 2.0, track / 2.0)
-
-    d = doc.table("drive", required=True)
-    drive = DriveParams(
-        encoder_counts_per_rev=d.integer("encoder_counts_per_rev", min=4, max=1_000_000),
-        free_speed=_rpm(d.number("free_speed_rpm", positive=True)),
-        motor_time_constant_s=d.number("motor_time_constant_ms", positive=True, max=2000.0) / 1000.0,
-    )
-    d.finish()
-
-    lim = doc.table("limits", required=True)
-    limits = MotionLimits(
-        max_speed_mm_s=lim.number("max_speed_mm_s", positive=True),
-        max_accel_mm_s2=lim.number("max_accel_mm_s2", positive=True),
-        max_yaw_rate=math.radians(lim.number("max_yaw_rate_deg_s", positive=True)),
-        max_yaw_accel=math.radians(lim.number("max_yaw_accel_deg_s2", positive=True)),
-        max_wheel_speed=_rpm(lim.number("max_wheel_speed_rpm", positive=True)),
-    )
-    if limits.max_wheel_speed > drive.free_speed:
-        raise lim.error("max_wheel_speed_rpm",
-                        f"must not exceed drive.free_speed_rpm ({drive.free_speed * 60 / (2 * math.pi):g})")
-    lim.finish()
-
-    o = doc.table("odometry")
-    odometry = OdometryNoise(
-        forward_frac=o.number("forward_frac", 0.01, min=0.0, max=1.0),
-        sideways_frac=o.number("sideways_frac", 0.04, min=0.0, max=1.0),
-        rotation_frac=o.number("rotation_frac", 0.025, min=0.0, max=1.0),
-        heading_per_mm=math.radians(o.number("heading_deg_per_m", 1.0, min=0.0)) / 1000.0,
-        correlation_mm=o.number("correlation_mm", 500.0, positive=True),
-        correlation_rad=math.radians(o.number("correlation_deg", 90.0, positive=True)),
-    )
-    o.finish()
-
-    k = doc.table("link")
-    try:
-        link = LinkSettings(
-            baudrate=k.integer("baudrate", 921600, min=1200, max=20_000_000),
-            watchdog_s=k.number("watchdog_ms", 250.0, positive=True) / 1000.0,
-            heartbeat_s=k.number("heartbeat_ms", 100.0, positive=True) / 1000.0,
-            ack_timeout_s=k.number("ack_timeout_ms", 50.0, positive=True) / 1000.0,
-            retries=k.integer("retries", 3, min=0, max=20),
-            reply_timeout_s=k.number("reply_timeout_ms", 500.0, positive=True) / 1000.0,
-        )
-    except ValueError as exc:
-        if isinstance(exc, ConfigError):
-            raise
-        raise k.error("heartbeat_ms", str(exc)) from None
-    k.finish()
-
-    b = doc.table("battery")
-    full_v = b.number("full_v", 12.6, positive=True)
-    cutoff_v = b.number("cutoff_v", 10.5, positive=True)
-    if cutoff_v >= full_v:
-        raise b.error("cutoff_v", f"must be below full_v ({full_v:g})")
-    b.finish()
-    doc.finish()
-    return RobotConfig(name=name, geometry=geometry, limits=limits, drive=drive, odometry=odometry,
-                       link=link, footprint_mm=(length, width), battery_full_v=full_v,
-                       battery_cutoff_v=cutoff_v)
+    if path is None:
+        return load_settings(RobotFile, "robot.toml", text=default_robot_text()).config
+    return load_settings(RobotFile, path).config

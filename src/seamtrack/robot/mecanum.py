@@ -47,7 +47,9 @@ from functools import cached_property
 
 import numpy as np
 
+from seamtrack.configfile import default_of
 from seamtrack.messages.commands import Twist  # the one body-velocity type (defined there)
+from seamtrack.robot.robot_schema import LimitsTable
 
 __all__ = [
     "WHEEL_NAMES",
@@ -139,11 +141,12 @@ class MotionLimits:
     and ``max_wheel_speed`` each wheel's |angular speed| (rad/s).
     """
 
-    max_speed_mm_s: float = 150.0
-    max_accel_mm_s2: float = 300.0
-    max_yaw_rate: float = math.radians(60.0)
-    max_yaw_accel: float = math.radians(180.0)
-    max_wheel_speed: float = 2.0 * math.pi * 120.0 / 60.0
+    # the defaults are the robot file's (robot_schema.LimitsTable, in degrees and rpm there)
+    max_speed_mm_s: float = default_of(LimitsTable, "max_speed_mm_s")
+    max_accel_mm_s2: float = default_of(LimitsTable, "max_accel_mm_s2")
+    max_yaw_rate: float = math.radians(default_of(LimitsTable, "max_yaw_rate_deg_s"))
+    max_yaw_accel: float = math.radians(default_of(LimitsTable, "max_yaw_accel_deg_s2"))
+    max_wheel_speed: float = 2.0 * math.pi * default_of(LimitsTable, "max_wheel_speed_rpm") / 60.0
 
     def __post_init__(self) -> None:
         for name in ("max_speed_mm_s", "max_accel_mm_s2", "max_yaw_rate", "max_yaw_accel",

@@ -32,8 +32,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from seamtrack.configfile import default_of
 from seamtrack.geometry import Pose2
 from seamtrack.robot.mecanum import MecanumGeometry, Twist, integrate_twist
+from seamtrack.robot.robot_schema import OdometryTable
 
 __all__ = ["OdometryNoise", "DeadReckoner", "counts_to_angles"]
 
@@ -50,12 +52,13 @@ class OdometryNoise:
     heading_per_mm : yaw error (rad) per mm of translation, at ``correlation_mm``.
     """
 
-    forward_frac: float = 0.01
-    sideways_frac: float = 0.04
-    rotation_frac: float = 0.025
-    heading_per_mm: float = math.radians(1.0) / 1000.0
-    correlation_mm: float = 500.0
-    correlation_rad: float = math.pi / 2
+    # the defaults are the robot file's (robot_schema.OdometryTable, in degrees there)
+    forward_frac: float = default_of(OdometryTable, "forward_frac")
+    sideways_frac: float = default_of(OdometryTable, "sideways_frac")
+    rotation_frac: float = default_of(OdometryTable, "rotation_frac")
+    heading_per_mm: float = math.radians(default_of(OdometryTable, "heading_deg_per_m")) / 1000.0
+    correlation_mm: float = default_of(OdometryTable, "correlation_mm")
+    correlation_rad: float = math.radians(default_of(OdometryTable, "correlation_deg"))
 
     def __post_init__(self) -> None:
         for name in ("forward_frac", "sideways_frac", "rotation_frac", "heading_per_mm"):

@@ -37,6 +37,9 @@ from typing import ClassVar
 from cobs import cobs
 from crc import Calculator, Configuration
 
+from seamtrack.configfile import default_of
+from seamtrack.robot.robot_schema import LinkTable
+
 __all__ = [
     "PROTOCOL_VERSION",
     "MAX_PAYLOAD",
@@ -94,12 +97,13 @@ class LinkSettings:
     arrived for this long.
     """
 
-    baudrate: int = 921600
-    watchdog_s: float = 0.25
-    heartbeat_s: float = 0.1
-    ack_timeout_s: float = 0.05
-    retries: int = 3
-    reply_timeout_s: float = 0.5
+    # the defaults are the robot file's (robot_schema.LinkTable, in ms there)
+    baudrate: int = default_of(LinkTable, "baudrate")
+    watchdog_s: float = default_of(LinkTable, "watchdog_ms") / 1000.0
+    heartbeat_s: float = default_of(LinkTable, "heartbeat_ms") / 1000.0
+    ack_timeout_s: float = default_of(LinkTable, "ack_timeout_ms") / 1000.0
+    retries: int = default_of(LinkTable, "retries")
+    reply_timeout_s: float = default_of(LinkTable, "reply_timeout_ms") / 1000.0
 
     def __post_init__(self) -> None:
         for name in ("watchdog_s", "heartbeat_s", "ack_timeout_s", "reply_timeout_s"):
