@@ -394,6 +394,6 @@ def run(spec: RunSpec, *, on_image: Callable | None = None, on_live: Callable[[s
     charts = not (stop is not None and stop.requested)
     files: list[Path] = []
     if spec.write_folder:
-        files = write_run_folder(out_dir, result, summary, world, head.image_centre_x_mm, start_pose=start,
+        files = write_run_folder(out_dir, result, summary, world, b_mm=head.image_centre_x_mm, start_pose=start,
                                  charts=charts)
     return RunOutcome(spec, result, summary, recording, out_dir, warning, files, world, head, charts)

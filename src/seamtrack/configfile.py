@@ -25,7 +25,7 @@ import math
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Literal, TypeVar, get_args, get_origin
+from typing import Annotated, Any, Literal, TypeVar, get_args, get_origin
 
 import annotated_types
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
@@ -219,11 +219,19 @@ def one_line(exc: ValidationError) -> str:
 
 def _type_name(annotation: Any) -> str:
     origin = get_origin(annotation)
+    if origin is Annotated:  # a list's items with their own bounds: [x, y] pairs, radii >= 0
+        inner, *meta = get_args(annotation)
+        sizes = {getattr(m, "min_length", None) for m in meta} | {getattr(m, "max_length", None) for m in meta}
+        sizes.discard(None)
+        if get_origin(inner) is list and len(sizes) == 1:
+            return f"[{sizes.pop()} numbers]"
+        bounds = _bounds_text(type("info", (), {"metadata": meta})())
+        return f"{_type_name(inner)} ({bounds})" if bounds else _type_name(inner)
     if origin is Literal:
         return "one of " + ", ".join(f"`{a}`" for a in get_args(annotation))
     if origin in (list, tuple):
         (inner, *_rest) = get_args(annotation) or (Any,)
-        return f"list of {_type_name(inner)}s" if not _rest else "list"
+        return f"list of: {_type_name(inner)}" if get_origin(inner) is not None else f"list of {_type_name(inner)}s"
     args = [a for a in get_args(annotation) if a is not type(None)]
     if args and origin is not None:  # a union: X | None, or number | list
         return " or ".join(_type_name(a) for a in args)
@@ -248,7 +256,10 @@ def _bounds_text(info: Any) -> str:
             words.append(f"at least {m.min_length} values")
         elif isinstance(m, annotated_types.MaxLen):
             words.append(f"at most {m.max_length} values")
-    return ", ".join(words)
+    if len(words) >= 2 and words[-2].startswith("at least") and words[-1].startswith("at most") \
+            and words[-2].split()[2] == words[-1].split()[2]:
+        words[-2:] = [f"exactly {words[-1].split()[2]} values"]
+    return ", ".join(words).replace("at least 1 values", "not empty")
 
 
 def _default_text(info: Any) -> str:
@@ -257,8 +268,12 @@ def _default_text(info: Any) -> str:
     value = info.get_default(call_default_factory=True)
     if value is None:
         return "none"
-    if isinstance(value, BaseModel) or (isinstance(value, list) and value and isinstance(value[0], BaseModel)):
-        return "see below"
+    if isinstance(value, BaseModel):
+        given = value.model_dump(exclude_defaults=True)
+        return ("`{" + ", ".join(f"{k} = {v:g}" if isinstance(v, float) else f"{k} = {v}" for k, v in given.items())
+                + "}`") if given else "its own defaults"
+    if isinstance(value, list) and not value:
+        return "`[]`" if not _table_models(info.annotation) else "none"
     if isinstance(value, bool):
         return "true" if value else "false"
     if isinstance(value, str):

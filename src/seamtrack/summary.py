@@ -26,7 +26,9 @@ class RunMeta:
     controller: str
     noise: str | None
     seed: int | None
-    b_mm: float = 70.0
+    #: the image centre's x ahead of O (the head's front stripe: SensorHead.image_centre_x_mm), where the
+    #: position error is judged; no default, it is the head's, never a number of its own
+    b_mm: float
 
 
 def _deg_stats(st: dict) -> dict:
@@ -197,7 +199,7 @@ def _p95_max(values) -> dict:
     return {"p95": float(np.percentile(v, 95)), "max": float(v.max())}
 
 
-def image_rows(result: RunResult, world=None, b_mm: float = 70.0) -> list[dict]:
+def image_rows(result: RunResult, world=None, *, b_mm: float) -> list[dict]:
     """One row per image: what was measured and done, and (simulation) the truth.
 
     The fields carry the names and units of the database's images table
@@ -231,15 +233,15 @@ def image_rows(result: RunResult, world=None, b_mm: float = 70.0) -> list[dict]:
     return rows
 
 
-def write_run_folder(folder: Path, result: RunResult, summary: dict, world=None, b_mm: float = 70.0,
-                     start_pose=None, *, charts: bool = True) -> list[Path]:
+def write_run_folder(folder: Path, result: RunResult, summary: dict, world=None, *, b_mm: float,
+                     start_pose=None, charts: bool = True) -> list[Path]:
     """summary.json, images.csv and (``charts``) the charts; returns the files written."""
     folder.mkdir(parents=True, exist_ok=True)
     written = []
     p = folder / "summary.json"
     p.write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
     written.append(p)
-    rows = image_rows(result, world, b_mm)
+    rows = image_rows(result, world, b_mm=b_mm)
     p = folder / "images.csv"
     keys: list[str] = []
     for row in rows:

@@ -15,6 +15,8 @@ def _shipped(name: str) -> str:
     return resources.files("seamtrack").joinpath(f"data/{name}").read_text(encoding="utf-8")
 
 
+W, T = "worlds/straight.toml", "tolerances.toml"
+
 # (option, shipped file, text replaced, replacement, the message's start after "Error: ")
 CASES = [
     # the sensor head
@@ -35,24 +37,24 @@ CASES = [
         "bad.toml: laser[1].tilt_deg: must be below 70, got 80.0",
     ),
     # a world
-    ("--world", "worlds/straight.toml", "[skin]", "[skin]\nalbedo = true", "bad.toml: skin.albedo: expected a number"),
+    ("--world", W, "[skin]", "[skin]\nalbedo = true", "bad.toml: skin.albedo: expected a number"),
     (
         "--world",
-        "worlds/straight.toml",
+        W,
         "[skin]",
         "[skin]\nalbedo = 1.5",
         "bad.toml: skin.albedo: must be at most 0.95",
     ),
     (
         "--world",
-        "worlds/straight.toml",
+        W,
         "y_mm = 30.0",
         "y_mm = 30.0\nspeed = 3",
         "bad.toml: start.speed: unknown field",
     ),
     (
         "--world",
-        "worlds/straight.toml",
+        W,
         "[[0.25, 700.0, 20.0]",
         "[[0.25, 5.0, 20.0]",
         "bad.toml: seam[0].gap_mm.variation[0]: wavelength_mm must be at least 10 mm",
