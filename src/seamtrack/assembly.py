@@ -25,6 +25,7 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from seamtrack.configfile import ConfigError
 from seamtrack.recording import (
@@ -34,6 +35,11 @@ from seamtrack.recording import (
     sensor_text_of,
     start_recording,
 )
+
+if TYPE_CHECKING:
+    from seamtrack.mission import RunResult
+    from seamtrack.sensor.model import SensorHead
+    from seamtrack.sim.world import World
 
 __all__ = [
     "CONTROLLERS",
@@ -142,14 +148,14 @@ class RunOutcome:
     """How a run went: the mission's result, its summary and where things were written."""
 
     spec: RunSpec
-    result: object  # mission.RunResult
+    result: RunResult
     summary: dict
     recording: Recording
     out_dir: Path | None
+    head: SensorHead  # the sensor head the vision measured with
     warning: str | None = None
     files: list[Path] = field(default_factory=list)
-    world: object = None  # the simulated world (sim.World), None on the robot
-    head: object = None  # the sensor head the vision measured with (sensor.SensorHead)
+    world: World | None = None  # the simulated world, None on the robot
     charts: bool = True  # the run folder's charts drawn (not after a stop request: finish quickly)
 
     def summary_json(self) -> dict:
@@ -291,6 +297,13 @@ def open_hardware(camera_spec: str, base_spec: str, robot, *, skip_unreadable: b
     return camera, base
 
 
+def _folder(out_dir: Path | None) -> Path:
+    """The run folder, made whenever the folder or a log in it is written (:func:`run`)."""
+    if out_dir is None:
+        raise RuntimeError("the run folder was not made")  # the conditions in run() say it always is
+    return out_dir
+
+
 def default_out_dir(spec: RunSpec, world) -> Path:
     """``runs/WORLD-CONTROLLER-NOISE-sSEED`` (``robot`` and ``hw`` on the robot)."""
     tag = world.name if world is not None else "robot"
@@ -347,10 +360,13 @@ def run(spec: RunSpec, *, on_image: Callable | None = None, on_live: Callable[[s
             observer = None
             closers = [base.close, camera.close]
         ctl = make_controller(spec.controller, head, closed, robot.limits)
+        mcap_path = None
+        if spec.write_log:
+            mcap_path = spec.mcap_path if spec.mcap_path is not None else _folder(out_dir) / "run.mcap"
         try:
             recording = start_recording(
                 db_path=spec.db_path, record=spec.record, tolerances_path=spec.tolerances_path,
-                mcap_path=(spec.mcap_path or out_dir / "run.mcap") if spec.write_log else None,
+                mcap_path=mcap_path,
                 live=spec.live, world=world, head=head, sensor_text=sensor_text_of(spec.sensor_path), robot=robot,
                 controller=spec.controller, noise=spec.noise, seed=spec.seed, simulated=spec.simulated,
                 log_every=spec.log_every or default_log_every(ctl.continuous), edge_break=str(edge_break),
@@ -394,6 +410,6 @@ def run(spec: RunSpec, *, on_image: Callable | None = None, on_live: Callable[[s
     charts = not (stop is not None and stop.requested)
     files: list[Path] = []
     if spec.write_folder:
-        files = write_run_folder(out_dir, result, summary, world, b_mm=head.image_centre_x_mm, start_pose=start,
+        files = write_run_folder(_folder(out_dir), result, summary, world, b_mm=head.image_centre_x_mm, start_pose=start,
                                  charts=charts)
-    return RunOutcome(spec, result, summary, recording, out_dir, warning, files, world, head, charts)
+    return RunOutcome(spec, result, summary, recording, out_dir, head, warning, files, world, charts)

@@ -251,7 +251,8 @@ def start_recording(*, db_path: Path | None, record: bool, tolerances_path, mcap
                          world_seams=polylines, image_every=log_every)
         except (ImportError, OSError, RuntimeError) as exc:
             text = str(exc) if isinstance(exc, ImportError) else f"cannot open the log: {exc}"
-            if store is not None:  # what the check above could not foresee (a live port in use): say so in the row
+            if store is not None and run_id is not None:  # what the check above could not foresee (a live port
+                # in use): say so in the row (run_id is the row begun with the store)
                 store.end_run(run_id, "error", text)
                 store.close()
             raise RecordingError(text) from None

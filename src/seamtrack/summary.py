@@ -12,6 +12,7 @@ import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -119,17 +120,18 @@ def _fused_section(result: RunResult, world) -> dict:
 
 def _raw_truths(result: RunResult, world) -> list:
     """Per raw reading (in :func:`raw_readings`' order): (arc length, true gap, true flush) or None."""
-    out = []
+    out: list[tuple[float, float | None, float | None] | None] = []
     for r in result.records:
+        truth = r.truth
         for line in r.measurement.seams:
             for c in line.crossings:
                 if c.gap_mm is None or c.flush_mm is None:
                     continue
-                t = r.truth.crossing_near(c.stripe, c.y_mm) if r.truth is not None else None
-                if t is None:
+                t = truth.crossing_near(c.stripe, c.y_mm) if truth is not None else None
+                if truth is None or t is None:
                     out.append(None)
                     continue
-                p = r.truth.pose.apply([c.x_mm, c.y_mm])
+                p = truth.pose.apply([c.x_mm, c.y_mm])
                 fld = world.seam_field(np.array([p[0]], np.float32), np.array([p[1]], np.float32))
                 ok = fld.seam[0] >= 0 and abs(fld.distance[0]) <= 5.0
                 out.append((float(fld.s[0]), t.gap_mm, t.flush_mm) if ok else None)
@@ -142,7 +144,7 @@ def summarize(result: RunResult, meta: RunMeta, world=None) -> dict:
     from seamtrack.evaluate import corners_passed, coverage, stats
 
     cases = [r.measurement.case for r in result.records]
-    summary = {
+    summary: dict[str, Any] = {
         "world": meta.world, "controller": meta.controller, "noise": meta.noise, "seed": meta.seed,
         "completed": result.completed, "lost": result.lost, "ended": result.ended, "reason": result.reason,
         "images": len(result.records), "sim_time_s": result.sim_time_s, "wall_time_s": result.wall_time_s,
@@ -257,12 +259,12 @@ def write_run_folder(folder: Path, result: RunResult, summary: dict, world=None,
     from seamtrack.vision.fusion import fuse_readings
 
     with p.open("w", newline="", encoding="utf-8") as fh:
-        w = csv.writer(fh)
-        w.writerow(["x_odom_mm", "y_odom_mm", "length_mm", "gap_mm", "flush_mm", "gap_spread_mm",
+        fw = csv.writer(fh)
+        fw.writerow(["x_odom_mm", "y_odom_mm", "length_mm", "gap_mm", "flush_mm", "gap_spread_mm",
                     "flush_spread_mm", "n", "frames"])
         raw = raw_readings(result)
         for f in fuse_readings(raw):
-            w.writerow([round(f.x_mm, 3), round(f.y_mm, 3), round(f.length_mm, 3), round(f.gap_mm, 4),
+            fw.writerow([round(f.x_mm, 3), round(f.y_mm, 3), round(f.length_mm, 3), round(f.gap_mm, 4),
                         round(f.flush_mm, 4), round(f.gap_spread_mm, 4), round(f.flush_spread_mm, 4), f.n,
                         " ".join(str(raw[i].frame) for i in f.members)])
     written.append(p)

@@ -20,10 +20,21 @@ import time
 from collections.abc import Iterator
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from pathlib import Path
+from typing import Any, Protocol
 
 from seamtrack.campaign.execute import execute, init_worker
 
-__all__ = ["EngineError", "LocalPool", "RayEngine", "default_workers"]
+__all__ = ["Engine", "EngineError", "LocalPool", "RayEngine", "default_workers"]
+
+
+class Engine(Protocol):
+    """What runs a campaign's runs: a local pool or a Ray cluster."""
+
+    def describe(self) -> dict: ...
+
+    def map_unordered(self, runs: list[dict], base_dir: Path) -> Iterator[dict]: ...
+
+    def close(self, *, kill: bool = False) -> None: ...
 
 
 class EngineError(Exception):
@@ -126,7 +137,7 @@ class RayEngine:
         t0 = time.perf_counter()
         self._owned = False
         if not ray.is_initialized():
-            kwargs = {"include_dashboard": False, "log_to_driver": False}
+            kwargs: dict[str, Any] = {"include_dashboard": False, "log_to_driver": False}
             src = str(Path(__file__).resolve().parents[2])
             # the workers import this copy of seamtrack (an editable install or PYTHONPATH alike)
             kwargs["runtime_env"] = {

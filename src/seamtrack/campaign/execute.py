@@ -17,6 +17,7 @@ import socket
 import time
 import traceback
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -87,17 +88,18 @@ def figures_of(result, world, b_mm: float) -> dict:
             if min(float(np.hypot(*(xy - c))) for c in corners) <= CORNER_RADIUS_MM:
                 at_corners += 1
     last = next((r for r in reversed(result.records) if r.truth is not None), None)
-    final = evaluate_pose(world, last.truth.pose, b_mm) if last is not None and world is not None else None
-    on = final is not None and final.seam >= 0
+    final = evaluate_pose(world, last.truth.pose, b_mm) if last is not None and last.truth is not None \
+        and world is not None else None
+    on = final if final is not None and final.seam >= 0 else None  # the last image, when O was on a seam
     poses = [r.truth.pose for r in result.records if r.truth is not None]
     acquired = acquired_at(world, poses, b_mm) if world is not None and poses else None
     return {
         "frame_ms_p50": float(np.percentile(frame_ms, 50)) if frame_ms else None,
         "frame_ms_p95": float(np.percentile(frame_ms, 95)) if frame_ms else None,
         "searches_at_corners": at_corners,
-        "final_position_error_mm": final.position_error_mm if on else None,
-        "final_position_error_at_o_mm": final.position_error_at_o_mm if on else None,
-        "final_angle_error_deg": abs(math.degrees(final.angle_error)) if on else None,
+        "final_position_error_mm": on.position_error_mm if on else None,
+        "final_position_error_at_o_mm": on.position_error_at_o_mm if on else None,
+        "final_angle_error_deg": abs(math.degrees(on.angle_error)) if on else None,
         # how far along the seam O had come when it was first on it (None: never)
         "acquired_at_mm": acquired,
     }
@@ -109,7 +111,7 @@ def execute(params: dict, base_dir: str | Path) -> dict:
 
     base_dir = Path(base_dir)
     t0 = time.perf_counter()
-    line = {"key": run_key(params), "params": params}
+    line: dict[str, Any] = {"key": run_key(params), "params": params}
     try:
         spec = run_spec_of(params, base_dir)
         t_run = time.perf_counter()

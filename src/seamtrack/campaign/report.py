@@ -109,7 +109,7 @@ def _dist(values) -> dict:
 def _group(rows: list[dict]) -> dict:
     n = len(rows)
     ok = sum(r["success"] for r in rows)
-    why = defaultdict(int)
+    why: defaultdict[str, int] = defaultdict(int)
     for r in rows:
         if not r["success"]:
             why[r["why"]] += 1

@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
+from seamtrack.campaign.engines import Engine
 from seamtrack.campaign.manifest import Manifest, read_manifest
 from seamtrack.campaign.spec import CampaignSpec, run_key
 
@@ -61,7 +62,7 @@ class _Terminated(KeyboardInterrupt):
 def run_campaign(
     spec: CampaignSpec,
     out_dir: Path,
-    engine_factory: Callable[[], object],
+    engine_factory: Callable[[], Engine],
     *,
     resume: bool = False,
     on_line: Callable[[dict, int, int], None] | None = None,
@@ -88,7 +89,7 @@ def run_campaign(
         raise _Terminated()
 
     old = signal.signal(signal.SIGTERM, on_term) if _main_thread() else None
-    engine = None
+    engine: Engine | None = None
     try:
         engine = engine_factory()
         status.engine = engine.describe()

@@ -122,7 +122,7 @@ def _values(v: Any, kind: str) -> tuple:
     items = v if isinstance(v, list) else [v]
     if not items:
         raise ValueError("empty: give at least one value")
-    out = []
+    out: list[str | bool | int | float] = []
     for x in items:
         if kind == "str" and isinstance(x, str) and x or kind == "bool" and isinstance(x, bool):
             out.append(x)
@@ -288,7 +288,8 @@ def _one_line(exc: ValidationError, data: dict) -> str:
     err = min(exc.errors(), key=lambda e: e["type"] != "extra_forbidden")
     loc = list(err["loc"])
     if len(loc) > 1 and loc[0] == "part" and isinstance(loc[1], int):  # a part by its name, not its index
-        parts = data.get("part") if isinstance(data.get("part"), list) else []
+        part = data.get("part")
+        parts = part if isinstance(part, list) else []
         name = parts[loc[1]].get("name") if loc[1] < len(parts) and isinstance(parts[loc[1]], dict) else None
         loc[1] = name if isinstance(name, str) else loc[1] + 1
     key = _key_path(tuple(loc))

@@ -131,7 +131,7 @@ def _fmt(v, unit="", nd=2):
     return "n/a" if v is None else f"{v:.{nd}f}{unit}"
 
 
-def _print_summary(s: dict, out_dir: Path) -> None:
+def _print_summary(s: dict, out_dir: Path | None) -> None:
     st = s["straight"]
     click.echo(f"{s['controller']} on {s['world']} ({s['noise']}, seed {s['seed']}): "
                f"{'completed' if s['completed'] else 'NOT completed'} ({s['ended']}: {s['reason']})")
@@ -153,4 +153,5 @@ def _print_summary(s: dict, out_dir: Path) -> None:
         sk = s["camera_skipped"]
         click.echo(f"  {sk['files']} unreadable image file{'s' if sk['files'] != 1 else ''} skipped "
                    f"(--skip-unreadable), the first: {sk['first'][0]}")
-    click.echo(f"  written to {out_dir}/")
+    if out_dir is not None:
+        click.echo(f"  written to {out_dir}/")

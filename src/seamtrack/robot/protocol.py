@@ -217,6 +217,7 @@ class Message:
         for name, kind, count in self._SPEC:
             label = f"{type(self).__name__}.{name}"
             value = getattr(self, name)
+            checked: float | tuple[float, ...]
             if count == 1:
                 checked = _f32(value, label) if kind == "f" else _int(value, label, *kind)
             else:
@@ -227,7 +228,7 @@ class Message:
             object.__setattr__(self, name, checked)
 
     def payload(self) -> bytes:
-        values = []
+        values: list[float] = []
         for name, _kind, count in self._SPEC:
             v = getattr(self, name)
             values.extend(v if count > 1 else (v,))
@@ -538,6 +539,7 @@ class Decoder:
             return None
         payload = body[HEADER_SIZE:-CRC_SIZE]
         cls = _TYPES.get(type_byte)
+        message: Message
         try:
             if cls is None:
                 message = UnknownMessage(type_byte=type_byte, data=payload, seq=seq)

@@ -40,6 +40,7 @@ import itertools
 import os
 import threading
 import time
+from typing import Literal, overload
 from dataclasses import replace
 
 import numpy as np
@@ -80,7 +81,7 @@ class LinkMode(enum.Enum):
 
 def describe_faults(faults: int) -> str:
     """``"WATCHDOG|STALL"`` for a fault bit field."""
-    names = [f.name for f in Fault if f.value and faults & f.value]
+    names = [str(f.name) for f in Fault if f.value and faults & f.value]
     unknown = faults & ~sum(f.value for f in Fault)
     if unknown:
         names.append(f"0x{unknown:04X}")
@@ -322,8 +323,15 @@ class SerialBase(Base):
         if self._halted and isinstance(message, (Velocity, Move)):
             raise Halted(f"the serial base on {self.url!r} was stopped on request: motion refused")
 
+    @overload
+    def _request(self, message: Message, *, accept_nack: Literal[False] = False, what: str = "") -> Ack: ...
+
+    @overload
+    def _request(self, message: Message, *, accept_nack: bool, what: str = "") -> Ack | Nack: ...
+
     def _request(self, message: Message, *, accept_nack: bool = False, what: str = "") -> Ack | Nack:
-        """Send a command and wait for its ACK/NACK, re-sending on silence."""
+        """Send a command and wait for its ACK/NACK, re-sending on silence. A NACK raises unless
+        ``accept_nack`` (so without it the reply is always an ACK)."""
         if self._error:
             raise LinkError(self._error)
         self._check_halt(message)
@@ -471,11 +479,11 @@ class SerialBase(Base):
                     return False
                 self._step(min(self._chunk_us, end - self._sim_us))
             return True
-        end = time.monotonic() + timeout
+        deadline = time.monotonic() + timeout
         with self._cond:
             while not self._idle():
                 self._check()
-                left = end - time.monotonic()
+                left = deadline - time.monotonic()
                 if left <= 0:
                     return False
                 self._cond.wait(min(left, 0.05))
@@ -497,7 +505,7 @@ class SerialBase(Base):
             st = self._status
             if st is None:
                 return BaseStatus(BaseState.FAULT, "no status from the motor controller yet", battery)
-            state = _STATE.get(MotorState(st.state) if st.state in (0, 1, 2) else MotorState.FAULT)
+            state = _STATE[MotorState(st.state) if st.state in (0, 1, 2) else MotorState.FAULT]
             if state is BaseState.IDLE and self._move_pending is not None:
                 state = BaseState.MOVING
             fault = describe_faults(st.faults) if st.faults else ""

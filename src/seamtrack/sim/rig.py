@@ -100,6 +100,8 @@ def build_sim_rig(world: World, head: SensorHead, robot: RobotConfig, *, noise: 
     slip = noise if noise in SLIP_PROFILES else "realistic"  # the image family rides on realistic wheels
     guard = _skin_guard(world)
     closers = []
+    base: Base
+    plant: SlipPlant
     if link == "direct":
         base = SlipBase(robot, profile=slip, seed=seed, start_pose=start, guard=guard)
         plant = base.plant

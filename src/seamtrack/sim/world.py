@@ -253,7 +253,8 @@ def _build_pieces(vertices: np.ndarray, closed: bool, fillets: np.ndarray):
             trim = r * math.tan(abs(turn_at[k]) / 2.0)
             trim_end[(k - 1) % n_seg] += trim
             trim_start[k % n_seg] += trim
-    pieces, corners = [], []
+    pieces: list[Segment | Arc] = []
+    corners: list[tuple[float, np.ndarray, float]] = []
     s = 0.0
     for j in range(n_seg):
         a, b = ends[j]
