@@ -410,6 +410,6 @@ def run(spec: RunSpec, *, on_image: Callable | None = None, on_live: Callable[[s
     charts = not (stop is not None and stop.requested)
     files: list[Path] = []
     if spec.write_folder:
-        files = write_run_folder(_folder(out_dir), result, summary, world, b_mm=head.image_centre_x_mm, start_pose=start,
-                                 charts=charts)
+        files = write_run_folder(_folder(out_dir), result, summary, world, b_mm=head.image_centre_x_mm,
+                                 start_pose=start, charts=charts)
     return RunOutcome(spec, result, summary, recording, out_dir, head, warning, files, world, charts)

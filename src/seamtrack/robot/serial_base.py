@@ -40,8 +40,8 @@ import itertools
 import os
 import threading
 import time
-from typing import Literal, overload
 from dataclasses import replace
+from typing import Literal, overload
 
 import numpy as np
 import serial
