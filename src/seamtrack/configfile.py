@@ -56,13 +56,16 @@ class Problem:
         return f"{self.field}: {self.message}"
 
 
+def _more(n: int) -> str:
+    return f" (and {n} more problem{'s' if n > 1 else ''})" if n else ""
+
+
 def raise_problems(label: str, problems) -> None:
     """Raise a :class:`ConfigError` for the first problem (``label: field: message``),
     saying how many more there are; do nothing when there are none."""
     problems = list(problems)
     if problems:
-        more = f" (and {len(problems) - 1} more problem{'s' if len(problems) > 2 else ''})" if len(problems) > 1 else ""
-        raise ConfigError(f"{label}: {problems[0]}{more}")
+        raise ConfigError(f"{label}: {problems[0]}{_more(len(problems) - 1)}")
 
 
 def schema_problems(problems) -> None:
@@ -71,9 +74,7 @@ def schema_problems(problems) -> None:
     many more there are; do nothing when there are none."""
     problems = list(problems)
     if problems:
-        n = len(problems) - 1
-        more = f" (and {n} more problem{'s' if n > 1 else ''})" if n else ""
-        raise problem(problems[0].field, f"{problems[0].message}{more}")
+        raise problem(problems[0].field, f"{problems[0].message}{_more(len(problems) - 1)}")
 
 
 # --- settings declared once (pydantic) -----------------------------------------------------------
@@ -199,20 +200,11 @@ def one_line(exc: ValidationError) -> str:
     one is reported."""
     errors = exc.errors()
     err = min(errors, key=lambda e: e["type"] != "extra_forbidden")
-    loc = tuple(err["loc"])
-    if err["type"] == "problem":
-        field = (err.get("ctx") or {}).get("field")
-        if field:
-            prefix = _path(loc)
-            loc = ()
-            path = f"{prefix}.{field}" if prefix and not field.startswith("[") else f"{prefix}{field}"
-        else:
-            path = _path(loc)
-    else:
-        path = _path(loc)
-    n = len(errors) - 1
-    more = f" (and {n} more problem{'s' if n > 1 else ''})" if n else ""
-    return f"{path + ': ' if path else ''}{_message(err)}{more}"
+    path = _path(tuple(err["loc"]))
+    field = (err.get("ctx") or {}).get("field") if err["type"] == "problem" else None
+    if field:  # a schema's own check names its field relative to the table that raised it
+        path = f"{path}.{field}" if path and not field.startswith("[") else f"{path}{field}"
+    return f"{path + ': ' if path else ''}{_message(err)}{_more(len(errors) - 1)}"
 
 
 # --- the reference page ----------------------------------------------------------------------------
