@@ -126,14 +126,19 @@ def parse_settings(model: type[_TypeModel], data: Any, label: str) -> _TypeModel
 
 def load_settings(model: type[_TypeModel], path: str | Path, *, text: str | None = None) -> _TypeModel:
     """Read a settings file (or ``text``, named ``path`` in errors) into its model."""
+    data, label = _parse_toml(path, text)
+    return parse_settings(model, data, label)
+
+
+def _parse_toml(path: str | Path, text: str | None) -> tuple[dict[str, Any], str]:
+    """A TOML file's (or ``text``'s) tables and the file's name for errors."""
     label = Path(path).name
     if text is None:
         text = read_text(path)
     try:
-        data = tomllib.loads(text)
+        return tomllib.loads(text), label
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{label}: not valid TOML ({exc})") from None
-    return parse_settings(model, data, label)
 
 
 def _path(loc: tuple[int | str, ...]) -> str:
@@ -313,14 +318,7 @@ def settings_reference(model: type[BaseModel], *, prefix: str = "", level: int =
 
 def load_toml(path: str | Path, *, text: str | None = None) -> Section:
     """Parse a TOML file (or ``text``, named ``path`` in errors) into a :class:`Section`."""
-    p = Path(path)
-    label = p.name
-    if text is None:
-        text = read_text(p)
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{label}: not valid TOML ({exc})") from None
+    data, label = _parse_toml(path, text)
     return Section(data, label, "")
 
 
