@@ -238,21 +238,16 @@ def _type_name(annotation: Any) -> str:
                                                                                        str(annotation))
 
 
+# each bound pydantic keeps in a field's metadata: its attribute and how the page writes it
+_BOUND_WORDS = ((annotated_types.Gt, "gt", "> {}"), (annotated_types.Ge, "ge", "≥ {}"),
+                (annotated_types.Lt, "lt", "< {}"), (annotated_types.Le, "le", "≤ {}"),
+                (annotated_types.MinLen, "min_length", "at least {} values"),
+                (annotated_types.MaxLen, "max_length", "at most {} values"))
+
+
 def _bounds_text(info: Any) -> str:
-    words = []
-    for m in info.metadata:
-        if isinstance(m, annotated_types.Gt):
-            words.append(f"> {_bound(m.gt)}")
-        elif isinstance(m, annotated_types.Ge):
-            words.append(f"≥ {_bound(m.ge)}")
-        elif isinstance(m, annotated_types.Lt):
-            words.append(f"< {_bound(m.lt)}")
-        elif isinstance(m, annotated_types.Le):
-            words.append(f"≤ {_bound(m.le)}")
-        elif isinstance(m, annotated_types.MinLen):
-            words.append(f"at least {m.min_length} values")
-        elif isinstance(m, annotated_types.MaxLen):
-            words.append(f"at most {m.max_length} values")
+    words = [form.format(_bound(getattr(m, attr))) for m in info.metadata
+             for kind, attr, form in _BOUND_WORDS if isinstance(m, kind)]
     if len(words) >= 2 and words[-2].startswith("at least") and words[-1].startswith("at most") \
             and words[-2].split()[2] == words[-1].split()[2]:
         words[-2:] = [f"exactly {words[-1].split()[2]} values"]
