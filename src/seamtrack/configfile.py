@@ -217,7 +217,8 @@ def one_line(exc: ValidationError) -> str:
 def _type_name(annotation: Any) -> str:
     origin = get_origin(annotation)
     if origin is Annotated:  # a list's items with their own bounds: [x, y] pairs, radii >= 0
-        inner, *meta = get_args(annotation)
+        inner, *given = get_args(annotation)
+        meta = [b for m in given for b in getattr(m, "metadata", [m])]  # Field(...) holds its bounds in .metadata
         sizes = {getattr(m, "min_length", None) for m in meta} | {getattr(m, "max_length", None) for m in meta}
         sizes.discard(None)
         if get_origin(inner) is list and len(sizes) == 1:
