@@ -124,3 +124,73 @@ def test_continuous_tracker_takes_at_most_a_third_of_the_stepwise_time_on_the_re
     step = _run(world, 1, controller=StepwiseController(StepwiseParams(b_mm=HEAD.image_centre_x_mm)))
     assert cont.completed and step.completed
     assert cont.sim_time_s <= step.sim_time_s / 3.0
+
+
+# A 400 mm straight open seam, for its two ends: where the run starts and where it stops.
+SHORT_OPEN = """
+name = "short-open"
+description = "A 400 mm straight open seam on a flat skin."
+
+[skin]
+kind = "flat"
+extent_mm = [-300.0, -300.0, 700.0, 300.0]
+
+[[seam]]
+name = "s1"
+points_mm = [[0.0, 0.0], [400.0, 0.0]]
+edge = "round"
+edge_mm = 0.1
+[seam.gap_mm]
+mean = 1.0
+[seam.flush_mm]
+mean = 0.1
+
+[start]
+x_mm = 60.0
+y_mm = 2.0
+yaw_deg = 3.0
+"""
+
+
+def _short_open(tmp_path: Path):
+    path = tmp_path / "short-open.toml"
+    path.write_text(SHORT_OPEN, encoding="utf-8")
+    return load_world(path)
+
+
+def test_at_an_open_seams_end_the_run_stops_within_two_seconds(tmp_path: Path):
+    # the camera sees the seam stop ahead (the ambient image), then the stripes pass its end and cross
+    # nothing: the seam has ended, and the run stops — no search round an end it has seen. Two seconds
+    # from the stripes passing the end: the robot's braking from full speed (0.5 s at 300 mm/s^2) and a
+    # few pictures to be sure, with a wide margin; the bounded search it replaces took over 13 s
+    world = _short_open(tmp_path)
+    result = _run(world, seed=1, max_images=250)
+    assert result.ended == "finished", result.reason
+    assert not any(r.decision.search for r in result.records)
+    head_x = min(l.x_mm for l in HEAD.lasers)
+    passed = next(r.t_s for r in result.records if r.truth.pose.x + head_x * math.cos(r.truth.pose.yaw) > 400.0)
+    assert result.records[-1].t_s - passed <= 2.0
+    s = summarize(result, RunMeta(world.name, "continuous", "realistic", 1, HEAD.image_centre_x_mm), world)
+    # measured to its end: the seam from where the stripes first met it (O at the start, 60 mm in, plus
+    # the stripes' 65-70 mm) to its end, 270 mm, less a reading's 5 mm reach at each end
+    assert s["coverage"]["measured_mm"] >= 400.0 - 60.0 - 70.0 - 10.0
+
+
+def test_started_off_the_seam_and_heading_away_it_finds_the_seam_and_follows_it(tmp_path: Path):
+    # 40 mm to the seam's left, heading 30 deg further left: the stripes (65-70 mm ahead, 70 mm to each
+    # side) miss the seam; the search turns back towards it, and the tracker lines up and follows it
+    from seamtrack.evaluate import acquired_at
+    from seamtrack.geometry import Pose2
+
+    world = _short_open(tmp_path)
+    closed = False
+    ctl = ContinuousController(ContinuousParams.from_head(HEAD, ROBOT.limits, closed_seam=closed))
+    start = Pose2(100.0, 40.0, math.radians(30.0))
+    with build_sim_rig(world, HEAD, ROBOT, noise="realistic", seed=1, start=start) as rig:
+        result = run_mission(rig.camera, rig.base, ctl, HEAD, params=MissionParams(max_images=400),
+                             observer=rig.observer)
+    assert result.records[0].measurement.case == "none"  # it did start with nothing in sight
+    assert result.ended == "finished", result.reason
+    poses = [r.truth.pose for r in result.records]
+    at = acquired_at(world, poses, HEAD.image_centre_x_mm)
+    assert at is not None and at < 120.0  # on the seam (5 mm, 5 deg) within 120 mm of where it started

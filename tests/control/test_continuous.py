@@ -3,6 +3,7 @@ as the vision makes them; no images, no simulator)."""
 
 import math
 
+import numpy as np
 import pytest
 
 from seamtrack.control.continuous import ContinuousController, ContinuousParams, Mode
@@ -108,3 +109,164 @@ def test_a_seam_found_by_the_search_at_the_start_is_acquired():
     _, pose = _turn_as_told(c, measurement(), pictures=10)
     d = c.decide(measurement(line(-5.0, 3.0)), pose)
     assert c.mode is Mode.ACQUIRE and not d.search
+
+
+# --- driven by its own commands (the pose moves exactly as told, one frame period a picture) -------
+
+def _step(pose: Pose2, d: Drive, dt: float) -> Pose2:
+    """The pose after driving the body-frame twist ``d`` for ``dt`` (exact, no slip)."""
+    dx, dy = d.vx * dt, d.vy * dt
+    c, s = math.cos(pose.yaw), math.sin(pose.yaw)
+    return Pose2(pose.x + c * dx - s * dy, pose.y + s * dx + c * dy, pose.yaw + d.omega * dt)
+
+
+def _follow_x_axis(c: ContinuousController, pictures: int, **line_kw) -> Pose2:
+    """Follow a seam along the odom x axis (y = 0) as the controller drives, from O at the origin."""
+    from seamtrack.messages.examples import seam_line
+
+    pose = Pose2()
+    for _ in range(pictures):
+        # the seam y = 0 as the stripes see it from this pose (body frame)
+        pts = []
+        for name, x in (("a", 65.0), ("b", 70.0)):
+            # the body-frame point on the stripe x = const where the odom line y = 0 is
+            sy = -(pose.y + x * math.sin(pose.yaw)) / math.cos(pose.yaw)
+            pts.append((name, x, sy))
+        d = c.decide(measurement(seam_line(pts, **line_kw)), pose)
+        pose = _step(pose, drive_of(d), c.p.frame_period_s)
+    return pose
+
+
+def _ended_leg(c: ContinuousController) -> Pose2:
+    """Follow the x axis, then see nothing until the controller runs up to the leg's end and searches."""
+    pose = _follow_x_axis(c, 30)
+    for _ in range(200):
+        d = c.decide(measurement(), pose)
+        if c.mode is Mode.SEARCH or d.finished or d.lost:
+            break
+        pose = _step(pose, drive_of(d), c.p.frame_period_s)
+    return pose
+
+
+def test_a_corner_the_search_finds_behind_o_is_not_turned_to():
+    # the leg along +x ended with nothing in sight; searching, the stripes see a line that meets the
+    # leg 60 mm behind O (a mark across the skin, the leg's own rivet row): a corner there lies on
+    # the leg already driven, not ahead, and is no corner to turn at
+    from seamtrack.messages.examples import seam_line
+
+    c = ContinuousController(ContinuousParams(speed=150.0))
+    pose = _ended_leg(c)
+    assert c.mode is Mode.SEARCH
+    behind = np.array([pose.x - 60.0, 0.0])
+    for _ in range(5):
+        # a line at 60 deg to the leg through the point behind O, where each stripe crosses it
+        d_line = np.array([math.cos(math.radians(60.0)), math.sin(math.radians(60.0))])
+        pts = []
+        for name, x in (("a", 65.0), ("b", 70.0)):
+            # solve for the point of the odom line behind + t d_line on the body stripe at x
+            inv = pose.inverse()
+            p0, dl = inv.apply(behind), inv.rotate(d_line)
+            t = (x - p0[0]) / dl[0]
+            pts.append((name, x, p0[1] + t * dl[1]))
+        d = c.decide(measurement(seam_line(pts)), pose)
+        assert not d.lost
+        pose = _step(pose, drive_of(d), c.p.frame_period_s)
+    assert c.mode is Mode.SEARCH
+
+
+def test_the_fallback_line_keeps_the_direction_seen_when_its_points_run_across_it():
+    # lining up at first sight, the stripes see a line running straight ahead (theta 90 deg, from the
+    # ambient image) while its crossings, placed through odometry that slid sideways, line up at 45
+    # deg: with nothing seen in the next picture, it steers on the direction seen, not across it
+    from seamtrack.messages.examples import seam_line
+
+    c = ContinuousController(ContinuousParams())
+    for k in range(6):
+        pose = Pose2(2.0 * k, 0.0, 0.0)
+        y = 5.0 + 2.0 * k  # 5 mm and more off: lining up, not yet settled
+        c.decide(measurement(seam_line([("a", 65.0, y), ("b", 70.0, y)], theta=math.radians(90.0))), pose)
+    d = c.decide(measurement(), Pose2(10.0, 0.0, 0.0))
+    assert c.mode is Mode.ACQUIRE
+    assert abs(d.info["heading"]) < math.radians(5.0)
+
+
+def test_a_turn_in_place_takes_little_longer_than_braking_allows():
+    # O turns about a corner by the odometry alone (no line in the pictures): at full rate, then braked
+    # at the base's angular acceleration so as to stop on the heading. The fastest such turn, with
+    # the rate changing at once, takes |turn| / w + w / (2 a); allow two frame periods for the command
+    # held a picture, and the last half degree turned slowly
+    c = settled_controller()
+    theta_next = math.radians(40.0)
+    psi = math.radians(90.0) - theta_next
+    from seamtrack.messages.examples import seam_line
+
+    nxt = seam_line([(s, x, -(110.0 - x) * math.tan(psi)) for s, x in (("a", 65.0), ("b", 70.0))])
+    for _ in range(3):
+        c.decide(measurement(nxt, line(0.0)), Pose2())
+    corner = c._s.corner
+    assert corner is not None
+    # O moved so that the stripes' centre is over the corner, along the leg
+    pose = Pose2(float(corner[0][0]) - c.p.pivot_x_mm, float(corner[0][1]), 0.0)
+    turn = abs(corner[2])
+    pictures = 0
+    while pictures < 400:
+        d = c.decide(measurement(), pose)
+        pictures += 1
+        if c.mode is not Mode.TURN and pictures > 1:
+            break
+        pose = _step(pose, drive_of(d), c.p.frame_period_s)
+    w, a, t = c.p.omega_max, c.p.yaw_accel, c.p.frame_period_s
+    fastest = turn / w + w / (2 * a)
+    assert pictures * t <= fastest + 2 * t
+
+
+def test_at_an_open_seams_end_seen_in_the_ambient_image_the_run_finishes_at_once():
+    # the ambient image shows the seam stop 30 mm past the stripes; once the stripes pass it and cross
+    # nothing, the seam has ended: finished within a few pictures, no search
+    from dataclasses import replace
+
+    from seamtrack.messages.examples import seam_line
+
+    c = ContinuousController(ContinuousParams(speed=150.0, closed_seam=False))
+    end_x = 300.0
+    pose = Pose2()
+    decisions = []
+    for _ in range(200):
+        ahead = end_x - pose.x  # the end, this far ahead of O
+        if ahead > 70.0:
+            sy = [-(pose.y + x * math.sin(pose.yaw)) / math.cos(pose.yaw) for x in (65.0, 70.0)]
+            ln = seam_line([("a", 65.0, sy[0]), ("b", 70.0, sy[1])])
+            if ahead < 100.0:  # in the camera's view: the dark line seen to stop there
+                ln = replace(ln, ends=(None, (ahead, -pose.y)))
+            m = measurement(ln)
+        else:
+            m = measurement()
+        d = c.decide(m, pose)
+        decisions.append(d)
+        if d.finished or d.lost:
+            break
+        pose = _step(pose, drive_of(d), c.p.frame_period_s)
+    assert decisions[-1].finished and not any(d.search for d in decisions)
+    # the stripes (65 mm ahead of O) passed the end when O was at 235 mm: a few pictures later it ends
+    assert pose.x - (end_x - 65.0) <= 150.0 * 0.3
+
+
+def test_a_closed_seam_seen_to_end_is_searched_not_finished():
+    # on a closed seam a line seen to stop is a corner whose next leg is not in view: search
+    from dataclasses import replace
+
+    from seamtrack.messages.examples import seam_line
+
+    c = ContinuousController(ContinuousParams(speed=150.0, closed_seam=True))
+    pose = Pose2()
+    for _ in range(200):
+        ahead = 300.0 - pose.x
+        m = measurement()
+        if ahead > 70.0:
+            sy = [-(pose.y + x * math.sin(pose.yaw)) / math.cos(pose.yaw) for x in (65.0, 70.0)]
+            m = measurement(replace(seam_line([("a", 65.0, sy[0]), ("b", 70.0, sy[1])]), ends=(None, (ahead, 0.0))))
+        d = c.decide(m, pose)
+        if d.search or d.finished:
+            break
+        pose = _step(pose, drive_of(d), c.p.frame_period_s)
+    assert d.search and not d.finished

@@ -78,3 +78,62 @@ def test_an_ambient_only_line_carries_no_stripe_weight_and_is_marked_so():
     # 1 mm to its left (-x)
     assert obs[0].points[:, 1] == pytest.approx([65.0, 70.0])
     assert obs[0].points[:, 0] == pytest.approx([99.0, 99.0])
+
+
+# --- where the corner is: the vision's corners and the legs' intersection --------------------------
+
+def test_far_off_vision_corners_give_way_to_the_legs_intersection():
+    # the vision located "corners" 200+ mm away (two other lines crossing far off, seen along this leg);
+    # the legs' own lines meet at (0, 0): that is the corner, not the far-off median
+    m = map_at_a_corner(next_leg_x_mm=0.0)
+    m.observe_corners([(np.array([300.0, 200.0]), np.array([1.0, 0.0]), DOWN)] * 3)
+    c = m.corner()
+    assert c is not None
+    assert np.hypot(*c[0]) < 5.0  # at the intersection, within the fitted lines' noise
+    assert c[2] == pytest.approx(-np.pi / 2, abs=0.05)
+
+
+def test_vision_corners_that_agree_with_the_legs_intersection_are_used():
+    # two pictures placed the corner 2 mm from the intersection: the vision's (the ambient image sees it
+    # most precisely) is taken
+    m = map_at_a_corner(next_leg_x_mm=0.0)
+    m.observe_corners([(np.array([2.0, 0.5]), np.array([1.0, 0.0]), DOWN)] * 2)
+    c = m.corner()
+    assert c is not None and c[0] == pytest.approx([2.0, 0.5])
+
+
+def test_a_corner_is_sought_only_within_reach_of_where_it_is_asked():
+    m = map_at_a_corner(next_leg_x_mm=0.0)
+    assert m.corner(near=np.array([0.0, 10.0]), reach_mm=50.0) is not None
+    assert m.corner(near=np.array([400.0, 0.0]), reach_mm=50.0) is None
+
+
+def test_two_nearly_parallel_lines_make_no_corner():
+    # the leg along +x, then a line 4 deg off it and 20 mm to its left: the same leg seen again after
+    # odometry drifted (beyond the same-line distance, within the same-line angle). They would "meet"
+    # 290 mm back: no corner is built from them
+    m = SeamMap()
+    m.start(LineObs(np.array([1.0, 0.0]), np.array([[-60.0, 0.0], [-55.0, 0.0]]), 0.0), np.array([1.0, 0.0]))
+    for x in np.arange(-50.0, 0.0, 5.0):
+        m.add([LineObs(np.array([1.0, 0.0]), np.array([[x, 0.0]]), 0.0)])
+    d = np.array([np.cos(np.radians(4.0)), np.sin(np.radians(4.0))])
+    for x in (10.0, 20.0, 30.0):
+        m.add([LineObs(d, np.array([[x, 20.0 + x * d[1] / d[0]]]), 0.0)])
+    assert m.next is not None  # the map did take it for another line ...
+    assert m.corner() is None  # ... but no corner is made of it
+
+
+def test_a_vision_corner_whose_next_leg_runs_along_this_one_is_ignored():
+    m = map_at_a_corner(next_leg_x_mm=0.0)
+    m.next = None
+    along = np.array([np.cos(np.radians(3.0)), np.sin(np.radians(3.0))])
+    m.observe_corners([(np.array([5.0, 0.0]), np.array([1.0, 0.0]), along)] * 3)
+    assert m.corner() is None
+
+
+def test_an_end_the_ambient_image_saw_is_kept_on_the_leg():
+    m = SeamMap()
+    m.start(LineObs(np.array([1.0, 0.0]), np.array([[0.0, 0.0], [5.0, 0.0]]), 0.0), np.array([1.0, 0.0]))
+    m.add([LineObs(np.array([1.0, 0.0]), np.array([[10.0, 0.0], [15.0, 0.0]]), 0.1, end=np.array([30.0, 0.0]))])
+    assert m.current.end_seen_near(np.array([25.0, 0.3]), 10.0)
+    assert not m.current.end_seen_near(np.array([80.0, 0.0]), 10.0)

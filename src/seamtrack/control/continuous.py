@@ -28,8 +28,16 @@ It is a state machine (:class:`Mode`), one handler per mode:
     Run up to the last point seen of the leg; there → ``SEARCH``.
 ``SEARCH``
     A bounded search round where the seam was last seen; a corner found
-    → ``TURN``; nothing → the run ends (lost on a closed seam, finished on
-    an open one).
+    (and plausible, as one ahead must be) → ``TURN``; nothing → the run ends
+    (lost on a closed seam, finished on an open one).
+
+At the end of an open seam there is nothing to search for when the camera
+has seen the seam end: the ambient image showed the line stop ahead with no
+other line leaving it, and then the stripes passed that point and crossed
+nothing. The run ends there, a few pictures after the stripes measured the
+last of the seam. Only with no ambient image (stripes alone, where a
+right-angle corner's next leg, parallel to the stripes, is invisible too)
+does an open seam's end take the bounded search.
 
 Every tuning number is a field of :class:`ContinuousParams`, with its reason;
 the stripes' positions come from the sensor head (:meth:`ContinuousParams.from_head`).
@@ -45,9 +53,11 @@ from typing import Any
 
 import numpy as np
 
-from seamtrack.control.seam_map import LineObs, SeamMap, corners_of, observations_of
+from seamtrack.control.seam_map import Corner, LineObs, SeamMap, Vec, corners_of, observations_of
 from seamtrack.geometry import Pose2, fit_line, wrap_angle
 from seamtrack.messages import Decision, Drive, Measurement
+from seamtrack.robot.mecanum import MotionLimits
+from seamtrack.sensor.model import SensorHead
 
 __all__ = ["ContinuousController", "ContinuousParams", "Mode"]
 
@@ -95,6 +105,9 @@ class ContinuousParams:
     extrapolate_points: int = 40  # at first sight, the last points seen that the line ahead is fitted to
     extrapolate_min_points: int = 4  # ... at least this many ...
     extrapolate_min_spread_mm: float = 8.0  # ... spread over more than the stripes' 5 mm, or the direction seen is used
+    # ... and running within this of the directions seen (their noise is about a degree, a fit's over 8 mm of
+    # points a few degrees): a fit further off spans two lines or odometry's drift, and the direction seen is used
+    extrapolate_within: float = _deg(10.0)
     across_cos: float = 0.2  # a line closer than acos(0.2) = 78 deg to across the robot: its lateral error is read at O
     # --- first sight (ACQUIRE) ---
     approach_speed: float = 30.0  # forward speed while closing in on the seam (mm/s)
@@ -129,12 +142,14 @@ class ContinuousParams:
     next_leg_within: float = _deg(30.0)  # a line within this of the next leg's travel is the next leg
     next_leg_square: float = _deg(15.0)  # ... and once this square under the stripes, it says how far is left to turn
     turn_done: float = _deg(0.5)  # heading error on the next leg at which the turn is over
-    turn_gain: float = 4.0  # 1/s: turn rate per rad left near the end of a turn ...
-    turn_min_rate: float = 0.02  # ... plus this (rad/s), so that it never stalls short of the end
+    turn_min_rate: float = 0.02  # rad/s: the slowest turn near its end, so that it never stalls short of it
     # --- the leg's end (TO_END) ---
     end_margin_mm: float = 8.0  # stripes this far past the last seen point: the leg has ended ...
     end_unseen_pictures: int = 2  # ... if they have not seen it in this many pictures running
     end_reached_mm: float = 1.0  # O this close to the leg's last point: there, search
+    # an end the ambient image showed within this of the leg's last crossing (plus a picture's travel at full
+    # speed: the last crossing lies up to one picture short of the end) is the end of the seam
+    end_agree_mm: float = 10.0
     # --- searching (SEARCH) ---
     search_turn: float = _deg(150.0)  # bounded search: 90 deg each way, then this far each way
     search_first_turn: float = _deg(90.0)  # the stripes, 65 mm out, see a leg leaving O within ~45 deg of the heading
@@ -166,9 +181,15 @@ class ContinuousParams:
         is first expected."""
         return 0.5 * (min(self.stripe_xs_mm) + max(self.stripe_xs_mm))
 
+    @property
+    def end_within_mm(self) -> float:
+        """How near the leg's last crossing an end seen in the ambient image must lie to be
+        the seam's end (:attr:`end_agree_mm` plus one picture's travel at full speed)."""
+        return self.end_agree_mm + self.speed * self.frame_period_s
+
     @classmethod
-    def from_head(cls, head: Any, limits: Any, *, closed_seam: bool = True, frame_period_s: float = 0.04,
-                  **overrides: Any) -> ContinuousParams:
+    def from_head(cls, head: SensorHead, limits: MotionLimits, *, closed_seam: bool = True,
+                  frame_period_s: float = 0.04, **overrides: Any) -> ContinuousParams:
         """The tracker for a sensor head (its stripes' x) on a base with these motion
         limits (:class:`seamtrack.robot.mecanum.MotionLimits`: speed, acceleration,
         turn rate and angular acceleration), at the camera's frame period."""
@@ -187,7 +208,7 @@ class _Steer:
     y0: float
     psi: float
     curvature: float
-    direction: np.ndarray
+    direction: Vec
     local: bool
 
 
@@ -197,7 +218,7 @@ class _Search:
     the one being turned, how far it has turned, and where it began (odom)."""
 
     targets: tuple[float, ...]
-    centre: np.ndarray
+    centre: Vec
     yaw: float
     i: int = 0
     turned: float = 0.0
@@ -207,15 +228,15 @@ class _Search:
 class _State:
     """What the tracker carries from one picture to the next (besides the map)."""
 
-    corner: tuple[np.ndarray, np.ndarray, float] | None = None  # (point, travel, turn) run up to / turned at
+    corner: Corner | None = None  # (point, travel, turn) run up to / turned at
     search: _Search | None = None
     last_yaw: float | None = None
     turned: float = 0.0  # unwrapped heading change since the start point (odometry)
-    start_xy: np.ndarray | None = None
-    start_heading: np.ndarray | None = None
+    start_xy: Vec | None = None
+    start_heading: Vec | None = None
     unseen: int = 0  # pictures running in which the stripes saw nothing of the current leg
     seen_now: LineObs | None = None  # the line of this picture on the current leg, steered on
-    pivot_body: np.ndarray | None = None  # where the corner is held in the body frame while turning
+    pivot_body: Vec | None = None  # where the corner is held in the body frame while turning
     frame_obs: list[LineObs] = field(default_factory=list)
     last_omega: float = 0.0
     pictures: int = 0  # the controller's clock: pictures seen
@@ -383,9 +404,7 @@ class ContinuousController:
             s.seen_now = None  # what this picture showed was sorted against the old leg
             self.mode = Mode.FOLLOW
             return self._on_follow(pose)
-        # the fastest turn rate that still stops on the new heading
-        omega = math.copysign(min(p.omega_max, math.sqrt(2 * p.yaw_accel * abs(rem)),
-                                  p.turn_gain * abs(rem) + p.turn_min_rate), rem)
+        omega = math.copysign(self._stopping_rate(abs(rem)), rem)
         pivot = pose.inverse().apply(c)  # the corner in the body frame
         if math.hypot(pivot[0] - p.pivot_x_mm, pivot[1]) > p.far_corner_factor * p.late_turn_mm:
             pivot = np.array([0.0, 0.0])  # a corner far off (odometry has drifted): turn about O
@@ -400,11 +419,22 @@ class ContinuousController:
         return Decision((Drive(float(vx), float(vy), omega),),
                         note=f"turning at the corner, {math.degrees(rem):+.1f} deg to go")
 
+    def _stopping_rate(self, rem: float) -> float:
+        """The fastest turn rate (rad/s) that still stops within ``rem`` (rad): held for one
+        picture (the next command comes a frame period later), then braked at the base's
+        angular acceleration, ``w T + w^2 / (2 a) <= rem``; at least :attr:`turn_min_rate`."""
+        p = self.p
+        a, t = p.yaw_accel, p.frame_period_s
+        w = a * (math.sqrt(t * t + 2.0 * rem / a) - t)
+        return max(min(p.omega_max, w), p.turn_min_rate)
+
     def _start_search(self, pose: Pose2, note: str) -> Decision:
         # turn either way in widening sweeps (relative to the heading at the start of the search)
         p = self.p
         self._s.search = _Search((p.search_first_turn, -p.search_first_turn, p.search_turn, -p.search_turn),
                                  pose.xy.copy(), pose.yaw)
+        # corners located before the search and not taken then are no guide to what it finds
+        self.map.forget_seen_corners()
         self.mode = Mode.SEARCH
         return self._on_search(pose, note)
 
@@ -413,10 +443,11 @@ class ContinuousController:
         sr = s.search
         assert sr is not None
         if self.map.next is not None:
-            corner = self.map.corner()
             # the stripes sweep a circle 65-70 mm round O: a corner much further from where the
-            # search began was not found by it (a line seen elsewhere, or two lines crossing far off)
-            if corner is not None and math.dist(corner[0], sr.centre) <= p.search_reach_mm:
+            # search began was not found by it (a line seen elsewhere, or two lines crossing far off);
+            # and it must be a corner the leg can have (its turn, its length), as one ahead must be
+            corner = self.map.corner(near=sr.centre, reach_mm=p.search_reach_mm)
+            if corner is not None and self._plausible(corner, pose):
                 s.corner = corner
                 s.search = None
                 self.mode = Mode.TURN
@@ -438,7 +469,7 @@ class ContinuousController:
         return Decision((Drive(float(hold[0]), float(hold[1]), omega),), search=True, note=note)
 
     # --- steering -----------------------------------------------------
-    def _target_line(self, pose: Pose2) -> tuple[np.ndarray, np.ndarray, bool]:
+    def _target_line(self, pose: Pose2) -> tuple[Vec, Vec, bool]:
         """The seam line to steer O onto: fitted to the map round O, else the
         line ahead extrapolated back (at first sight)."""
         p = self.p
@@ -455,12 +486,13 @@ class ContinuousController:
             f = fit_line(pts)
             if f and np.ptp(pts @ d) > p.extrapolate_min_spread_mm:
                 d2 = f.direction if f.direction @ d >= 0 else -f.direction
-                return f.point, d2, False
+                if float(d2 @ d) >= math.cos(p.extrapolate_within):
+                    return f.point, d2, False
         if len(pts) == 0:
             return pose.xy + p.pivot_x_mm * pose.heading, d, False
         return pts.mean(axis=0), d, False
 
-    def _errors(self, pose: Pose2, point: np.ndarray, direction: np.ndarray) -> tuple[float, float]:
+    def _errors(self, pose: Pose2, point: Vec, direction: Vec) -> tuple[float, float]:
         """Lateral offset of the line at O (left +) and heading error (rad), body frame."""
         inv = pose.inverse()
         pb = inv.apply(point)
@@ -512,6 +544,10 @@ class ContinuousController:
         if not (stripes_at > p.end_margin_mm and self._s.unseen >= p.end_unseen_pictures):
             return None
         # the stripes are past the last point seen on this leg and see nothing of it: it ends there
+        if not p.closed_seam and self.map.next is None and leg.end_seen_near(last, p.end_within_mm):
+            # and the ambient image showed the line stop there with nothing leaving it: the seam's end
+            return Decision((Drive(),), finished=True,
+                            note="the seam has ended: seen to stop, and the stripes past it cross nothing")
         self.mode = Mode.TO_END
         ahead = float((last - pose.xy) @ st.direction)
         speed = min(speed, math.sqrt(2 * p.accel * max(ahead, 0.0)))
@@ -542,7 +578,7 @@ class ContinuousController:
         kappa = 2.0 * coef[0]
         return not (rms < p.bend_fit_rms_mm and abs(kappa) > p.bend_min_curvature)
 
-    def _curvature(self, pose: Pose2, direction: np.ndarray) -> float:
+    def _curvature(self, pose: Pose2, direction: Vec) -> float:
         """Signed curvature of the mapped seam just ahead of O (1/mm), 0 on a straight leg."""
         p = self.p
         leg = self.map.current
@@ -555,7 +591,7 @@ class ContinuousController:
         return kappa if abs(kappa) > p.curvature_floor else 0.0
 
     # --- bookkeeping ----------------------------------------------------
-    def _at(self, c: np.ndarray, pose: Pose2) -> bool:
+    def _at(self, c: Vec, pose: Pose2) -> bool:
         """The stripes' centre has reached the corner (along the leg), or has just
         passed it (a corner seen late): turn about it from there."""
         leg = self.map.current
@@ -563,7 +599,7 @@ class ContinuousController:
         ahead = float((c - pose.xy) @ leg.direction) - self.p.pivot_x_mm
         return -self.p.late_turn_mm <= ahead <= self.p.at_corner_mm
 
-    def _plausible(self, corner: tuple[np.ndarray, np.ndarray, float], pose: Pose2) -> bool:
+    def _plausible(self, corner: Corner, pose: Pose2) -> bool:
         """A corner must lie ahead of O (or at it) and near the end of what was seen of the leg."""
         p = self.p
         c, travel, turn = corner

@@ -19,14 +19,20 @@ from dataclasses import dataclass, field
 from typing import TypedDict
 
 import numpy as np
+from numpy.typing import NDArray
 
 from seamtrack.geometry import Pose2, fit_line, wrap_angle
 from seamtrack.messages import Measurement, SeamLine
 
 __all__ = ["LineObs", "Leg", "SeamMap", "Assigned", "Corner", "observations_of", "corners_of", "line_weight"]
 
+Vec = NDArray[np.float64]  # a point or a direction in the odom frame (mm), shape (2,)
+
 #: A corner located on the map (odom frame): its point, the next leg's direction of travel, the turn (rad).
-Corner = tuple[np.ndarray, np.ndarray, float]
+Corner = tuple[Vec, Vec, float]
+
+#: A corner the vision located in one picture (odom frame): (point, travel in, travel out).
+SeenCorner = tuple[Vec, Vec, Vec]
 
 
 @dataclass(frozen=True)
@@ -40,11 +46,13 @@ class LineObs:
     line (:func:`line_weight`).
     """
 
-    direction: np.ndarray | None
-    points: np.ndarray
+    direction: Vec | None
+    points: NDArray[np.float64]
     t_s: float
     weight: float = 1.0
     ambient: bool = False  # seen in the ambient image only (no stripe crosses it): points less sure
+    #: where the ambient image showed the line stop ahead (odom), with no corner there: the seam's end, or None
+    end: Vec | None = None
 
 
 def line_weight(line: SeamLine) -> float:
@@ -67,27 +75,32 @@ def observations_of(m: Measurement, pose: Pose2, t_s: float) -> list[LineObs]:
 
     A line a stripe crosses gives its crossings as points; a line seen only
     in the ambient image (the next leg of a corner ahead, say) gives the ends
-    of the stretch seen, and is marked ``ambient``.
+    of the stretch seen, and is marked ``ambient``. A line the ambient image
+    shows stopping ahead (its forward end inside the image) that no corner of
+    the picture continues carries that end (``end``): where the seam ends.
     """
     out = []
-    for line in m.seams:
+    cornered = {c.incoming for c in m.corners}
+    for i, line in enumerate(m.seams):
         d = None
         if line.theta is not None:
             phi = math.pi / 2 - line.theta
             d = pose.rotate(np.array([math.cos(phi), math.sin(phi)]))
-        pts_b = [(c.x_mm, c.y_mm) for c in line.crossings]
+        pts_b: list[tuple[float, float]] = [(c.x_mm, c.y_mm) for c in line.crossings]
         ambient = not pts_b
         if ambient:
             if d is None:
                 continue
             ext = line.extent
-            pts_b = [tuple(p) for p in ext] if ext else [tuple(line.point)]
+            pts_b = list(ext) if ext else [line.point]
         pts = pose.apply(np.array(pts_b, dtype=float))
-        out.append(LineObs(d, pts, t_s, line_weight(line), ambient))
+        fwd = line.ends[1]
+        end = pose.apply(np.array(fwd, dtype=float)) if fwd is not None and i not in cornered else None
+        out.append(LineObs(d, pts, t_s, line_weight(line), ambient, end))
     return out
 
 
-def corners_of(m: Measurement, pose: Pose2) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+def corners_of(m: Measurement, pose: Pose2) -> list[SeenCorner]:
     """The corners a Measurement located, in the odom frame: (point, travel in, travel out)."""
     out = []
     for c in m.corners:
@@ -106,7 +119,7 @@ class Assigned(TypedDict):
     on_current: list[LineObs]
 
 
-def _angle_between_lines(a: np.ndarray, b: np.ndarray) -> float:
+def _angle_between_lines(a: Vec, b: Vec) -> float:
     """Unsigned angle between two undirected lines, in [0, pi/2]."""
     c = abs(float(a @ b))
     return math.acos(min(1.0, c))
@@ -116,12 +129,13 @@ def _angle_between_lines(a: np.ndarray, b: np.ndarray) -> float:
 class Leg:
     """A leg of the seam: its travel direction and the points seen on it (odom)."""
 
-    direction: np.ndarray  # unit, direction of travel
+    direction: Vec  # unit, direction of travel
     points: list[tuple[float, float]] = field(default_factory=list)  # (x, y) odom, seen while driving steadily
     unsteady: list[tuple[float, float]] = field(default_factory=list)  # (x, y) odom, seen while turning fast
-    directions: list[np.ndarray] = field(default_factory=list)  # unit vectors seen, oriented to `direction`
-    start: np.ndarray | None = None  # the corner it was entered at (None: the first leg)
+    directions: list[Vec] = field(default_factory=list)  # unit vectors seen, oriented to `direction`
+    start: Vec | None = None  # the corner it was entered at (None: the first leg)
     last_seen: float = -math.inf  # time (the observations' clock) it was last seen
+    ends_seen: list[tuple[float, float]] = field(default_factory=list)  # where the ambient image showed it end (odom)
 
     def add(self, obs: LineObs, steady: bool = True) -> None:
         """Add a picture's line. Points seen while turning fast go apart: odometry
@@ -130,6 +144,9 @@ class Leg:
         target = self.points if (steady and not obs.ambient) else self.unsteady
         for p in obs.points:
             target.append((float(p[0]), float(p[1])))
+        if obs.end is not None:
+            self.ends_seen.append((float(obs.end[0]), float(obs.end[1])))
+            del self.ends_seen[:-20]
         if len(self.unsteady) > 400:
             del self.unsteady[:-400]
         if obs.direction is not None:
@@ -137,16 +154,18 @@ class Leg:
             self.directions.append(d)
             if len(self.directions) > 200:
                 del self.directions[:-200]
-            if steady and not obs.ambient and len(self.directions) >= 8:
+            recent = self.recent_direction(8)
+            if steady and not obs.ambient and len(self.directions) >= 8 and recent is not None:
                 # the leg's direction follows what was seen lately: a gentle bend stays one leg
-                self.direction = self.recent_direction(8)
+                self.direction = recent
         if len(self.points) > 4000:
             del self.points[:-4000]
 
-    def along(self, p: np.ndarray, origin: np.ndarray) -> float:
+    def along(self, p: Vec, origin: Vec) -> float:
         return float((p - origin) @ self.direction)
 
-    def local_fit(self, centre: np.ndarray, half_window_mm: float, min_points: int = 6):
+    def local_fit(self, centre: Vec, half_window_mm: float,
+                  min_points: int = 6) -> tuple[Vec, Vec, float, int] | None:
         """Line through the points within ``half_window_mm`` (along the leg) of
         ``centre``'s projection: (point, direction) or None."""
         if len(self.points) < min_points:
@@ -162,18 +181,27 @@ class Leg:
         d = fit.direction if fit.direction @ self.direction >= 0 else -fit.direction
         return fit.point, d, fit.rms, int(sel.sum())
 
-    def recent_direction(self, n: int = 15) -> np.ndarray | None:
+    def recent_direction(self, n: int = 15) -> Vec | None:
         if not self.directions:
             return None
-        d = np.mean(self.directions[-n:], axis=0)
-        return d / np.linalg.norm(d)
+        d: Vec = np.mean(self.directions[-n:], axis=0)
+        return d / float(np.linalg.norm(d))
 
-    def last_point(self) -> np.ndarray | None:
+    def last_point(self) -> Vec | None:
         """The point seen furthest along the leg."""
         if not self.points and not self.unsteady:
             return None
-        pts = np.asarray(self.points + self.unsteady)
-        return pts[int(np.argmax(pts @ self.direction))]
+        pts = np.asarray(self.points + self.unsteady, dtype=float)
+        last: Vec = pts[int(np.argmax(pts @ self.direction))]
+        return last
+
+    def end_seen_near(self, point: Vec, within_mm: float) -> bool:
+        """Whether the ambient image showed this leg end within ``within_mm`` (along the
+        leg) of ``point``: the line ahead known to stop there."""
+        if not self.ends_seen:
+            return False
+        along = (np.asarray(self.ends_seen) - point) @ self.direction
+        return bool(np.any(np.abs(along) <= within_mm))
 
 
 class SeamMap:
@@ -188,14 +216,19 @@ class SeamMap:
         self.current: Leg | None = None
         self.next: Leg | None = None
         self.done_legs: list[Leg] = []
-        self.corner_seen: list[tuple[np.ndarray, np.ndarray]] = []  # (point, travel out), odom
+        self.corner_seen: list[tuple[Vec, Vec]] = []  # (point, travel out), odom
 
-    def start(self, obs: LineObs, heading: np.ndarray, *, steady: bool = True) -> None:
+    def start(self, obs: LineObs, heading: Vec, *, steady: bool = True) -> None:
         d = obs.direction if obs.direction is not None else heading
         if d @ heading < 0:
             d = -d
-        self.current = Leg(d / np.linalg.norm(d))
+        self.current = Leg(d / float(np.linalg.norm(d)))
         self.current.add(obs, steady)
+
+    def forget_seen_corners(self) -> None:
+        """Drop the corners the vision located so far: a search starts afresh (what was seen
+        before it, and not taken then, is no guide to what the search finds)."""
+        self.corner_seen = []
 
     def _on_leg(self, leg: Leg, obs: LineObs) -> bool:
         ang = _angle_between_lines(obs.direction, leg.direction) if obs.direction is not None else None
@@ -245,40 +278,46 @@ class SeamMap:
         return assigned
 
     def _new_leg(self, obs: LineObs) -> Leg:
-        d = obs.direction / np.linalg.norm(obs.direction)
-        leg = Leg(d)
+        assert obs.direction is not None  # only lines with a direction start a leg
+        leg = Leg(obs.direction / float(np.linalg.norm(obs.direction)))
         leg.add(obs, True)
         return leg
 
-    def observe_corners(self, corners: Iterable[tuple[np.ndarray, np.ndarray, np.ndarray]]) -> None:
-        """Corners the vision located: kept when they end the current leg."""
+    def observe_corners(self, corners: Iterable[SeenCorner]) -> None:
+        """Corners the vision located: kept when they end the current leg and turn off it
+        (a next leg within the same-line angle of this one is this leg seen twice: no corner)."""
         if self.current is None:
             return
         for point, t_in, t_out in corners:
-            if float(t_in @ self.current.direction) > math.cos(self.same_line):
-                self.corner_seen.append((point, t_out / np.linalg.norm(t_out)))
+            out = t_out / float(np.linalg.norm(t_out))
+            if (float(t_in @ self.current.direction) > math.cos(self.same_line)
+                    and _angle_between_lines(out, self.current.direction) > self.same_line):
+                self.corner_seen.append((point, out))
         if len(self.corner_seen) > 50:
             del self.corner_seen[:-50]
 
-    def corner(self) -> Corner | None:
-        """(corner point, next leg's travel direction, turn angle) once a next
-        leg is known, else None. The travel direction points from the corner
-        towards where the next leg was seen."""
-        if self.current is not None and len(self.corner_seen) >= 2:
-            pts = np.array([p for p, _ in self.corner_seen[-10:]])
-            tr = np.array([t for _, t in self.corner_seen[-10:]])
-            travel = tr.mean(axis=0)
-            travel /= np.linalg.norm(travel)
-            d1 = self.current.direction
-            turn = float(wrap_angle(math.atan2(travel[1], travel[0]) - math.atan2(d1[1], d1[0])))
-            return np.median(pts, axis=0), travel, turn
+    def _turn_of(self, travel: Vec) -> float:
+        assert self.current is not None
+        d1 = self.current.direction
+        return float(wrap_angle(math.atan2(travel[1], travel[0]) - math.atan2(d1[1], d1[0])))
+
+    def _intersection(self) -> Corner | None:
+        """Where the current leg's line meets the next leg's, and the next leg's travel
+        (from the corner towards where it was seen); None without a next leg, or when the
+        two lines run within the same-line angle of each other (the same leg seen twice,
+        odometry having drifted between: such lines meet far off, or nowhere)."""
         if self.current is None or self.next is None or not (self.next.points or self.next.unsteady):
             return None
         cur = self.current
         ref = cur.last_point()
-        fit = cur.local_fit(ref, 60.0)
-        p1, d1 = (fit[0], fit[1]) if fit is not None else (ref, cur.direction)
-        nxt = np.asarray(self.next.points + self.next.unsteady)
+        fit = cur.local_fit(ref, 60.0) if ref is not None else None
+        if fit is not None:
+            p1, d1 = fit[0], fit[1]
+        elif ref is not None:
+            p1, d1 = ref, cur.direction
+        else:
+            return None
+        nxt = np.asarray(self.next.points + self.next.unsteady, dtype=float)
         d2 = self.next.recent_direction()
         if d2 is None:
             return None
@@ -286,17 +325,49 @@ class SeamMap:
             f2 = fit_line(nxt)
             if f2 and f2.rms < 2.0 and np.ptp(nxt @ d2) > 8.0:
                 d2 = f2.direction
-        p2 = nxt.mean(axis=0)
-        A = np.column_stack([d1, -d2])
-        if abs(np.linalg.det(A)) < 1e-3:
+        if _angle_between_lines(d1, d2) <= self.same_line:
             return None
-        t = np.linalg.solve(A, p2 - p1)
-        c = p1 + t[0] * d1
-        travel = d2 if (p2 - c) @ d2 >= 0 else -d2
-        turn = float(wrap_angle(math.atan2(travel[1], travel[0]) - math.atan2(d1[1], d1[0])))
-        return c, travel, turn
+        p2: Vec = nxt.mean(axis=0)
+        t = np.linalg.solve(np.column_stack([d1, -d2]), p2 - p1)
+        c: Vec = p1 + t[0] * d1
+        travel: Vec = d2 if (p2 - c) @ d2 >= 0 else -d2
+        return c, travel, self._turn_of(travel)
 
-    def advance(self, corner_point: np.ndarray, travel: np.ndarray, seen: LineObs | None = None) -> None:
+    def corner(self, *, near: Vec | None = None, reach_mm: float = math.inf,
+               agree_mm: float = 15.0) -> Corner | None:
+        """(corner point, next leg's travel direction, turn angle) once a next
+        leg is known, else None. The travel direction points from the corner
+        towards where the next leg was seen.
+
+        Two sources: the corners the vision located in the ambient image (each
+        picture's two traced lines, the most precise where they agree) and the
+        intersection of the map's two legs (many pictures' stripes). The
+        vision's are used when at least two of them lie within ``agree_mm`` of
+        the intersection (or of each other, with no intersection known) — a
+        line's direction off by a degree or two moves an intersection 60 mm
+        away by 1–2 mm, so entries further off than that are another pair of
+        lines crossing elsewhere, and the intersection is used instead. With
+        ``near``, only corners within ``reach_mm`` of it count (a search's own
+        reach round where it began).
+        """
+        if self.current is None:
+            return None
+        ix = self._intersection()
+        if ix is not None and near is not None and math.dist(ix[0], near) > reach_mm:
+            ix = None
+        seen = [(p, t) for p, t in self.corner_seen[-10:] if near is None or math.dist(p, near) <= reach_mm]
+        if seen:
+            pts = np.array([p for p, _ in seen])
+            centre = ix[0] if ix is not None else np.median(pts, axis=0)
+            keep = np.linalg.norm(pts - centre, axis=1) <= agree_mm
+            if int(keep.sum()) >= 2:
+                travel: Vec = np.array([t for (_, t), k in zip(seen, keep, strict=True) if k]).mean(axis=0)
+                travel = travel / float(np.linalg.norm(travel))
+                point: Vec = np.median(pts[keep], axis=0)
+                return point, travel, self._turn_of(travel)
+        return ix
+
+    def advance(self, corner_point: Vec, travel: Vec, seen: LineObs | None = None) -> None:
         """The robot turned onto the next leg at the corner.
 
         ``seen`` is the next leg as the stripes cross it at the end of the
@@ -317,8 +388,8 @@ class SeamMap:
             # the next leg as seen is kept if it runs the way the robot turned to; otherwise it was
             # some other line, and the new leg starts afresh from the corner
             nxt = self.next
-            fits = nxt is not None and _angle_between_lines(nxt.direction, travel) <= self.same_line
-            leg = nxt if fits else Leg(travel)
+            leg = nxt if nxt is not None and _angle_between_lines(nxt.direction, travel) <= self.same_line \
+                else Leg(travel)
             leg.unsteady.append((float(corner_point[0]), float(corner_point[1])))
         leg.direction = travel
         leg.start = np.array(corner_point, dtype=float)
