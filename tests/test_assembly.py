@@ -89,3 +89,22 @@ def test_seam_progress_counts_along_the_seam_and_back_and_round_a_closed_one():
         xy = seam.point_at(s)
         q.update(Pose2(float(xy[0]), float(xy[1]), 0.0))
     assert q.mm == pytest.approx(50.0, abs=1e-2)
+
+
+def test_the_continuous_trackers_clock_ticks_at_the_cameras_frame_rate(monkeypatch):
+    # the tracker counts time in pictures (a next leg fades after a second, a turn is braked one frame
+    # period ahead): at 60 frames a second its frame period must be the camera's 1/60 s, not 25 Hz's
+    import seamtrack.assembly as assembly
+
+    made = []
+    real = assembly.make_controller
+
+    def spy(*args, **kwargs):
+        ctl = real(*args, **kwargs)
+        made.append(ctl)
+        return ctl
+
+    monkeypatch.setattr(assembly, "make_controller", spy)
+    run(RunSpec(world="straight", controller="continuous", seed=1, frame_rate_hz=60.0, max_images=2,
+                write_folder=False, record=False, write_log=False))
+    assert made and made[0].p.frame_period_s == pytest.approx(1.0 / 60.0)

@@ -157,12 +157,13 @@ class RunOutcome:
         return {**self.summary, **self.recording.describe()}
 
 
-def make_controller(name: str, head, closed: bool, limits):
+def make_controller(name: str, head, closed: bool, limits, *, frame_period_s: float = 0.04):
     """The controller ``name`` for this sensor head and these motion limits.
 
     The stepwise method's image centre is the head's (stripe ``b``); the
     continuous tracker looks at the rear stripe, turns about the stripes'
-    centre and plans within the base's speed, acceleration and turn limits.
+    centre and plans within the base's speed, acceleration and turn limits,
+    its clock ticking once a picture at the camera's ``frame_period_s``.
     """
     if name == "stepwise":
         from seamtrack.control.stepwise import StepwiseController, StepwiseParams
@@ -172,7 +173,8 @@ def make_controller(name: str, head, closed: bool, limits):
         raise ValueError(f"unknown controller {name!r}")
     from seamtrack.control.continuous import ContinuousController, ContinuousParams
 
-    return ContinuousController(ContinuousParams.from_head(head, limits, closed_seam=closed))
+    return ContinuousController(ContinuousParams.from_head(head, limits, closed_seam=closed,
+                                                           frame_period_s=frame_period_s))
 
 
 def declared_edge_break(world):
@@ -343,7 +345,7 @@ def run(spec: RunSpec, *, on_image: Callable | None = None, on_live: Callable[[s
             camera, base = _open_hardware(spec, robot)
             observer = None
             closers = [base.close, camera.close]
-        ctl = make_controller(spec.controller, head, closed, robot.limits)
+        ctl = make_controller(spec.controller, head, closed, robot.limits, frame_period_s=params.frame_period_s)
         try:
             recording = start_recording(
                 db_path=spec.db_path, record=spec.record, tolerances_path=spec.tolerances_path,

@@ -446,8 +446,10 @@ class ContinuousController:
             # the stripes sweep a circle 65-70 mm round O: a corner much further from where the
             # search began was not found by it (a line seen elsewhere, or two lines crossing far off);
             # and it must be a corner the leg can have (its turn, its length), as one ahead must be
+            # (judged from where the search began: O is held there, and turning drifts it a little)
             corner = self.map.corner(near=sr.centre, reach_mm=p.search_reach_mm)
-            if corner is not None and self._plausible(corner, pose):
+            if corner is not None and self._plausible(corner, Pose2(float(sr.centre[0]), float(sr.centre[1]),
+                                                                    pose.yaw)):
                 s.corner = corner
                 s.search = None
                 self.mode = Mode.TURN
