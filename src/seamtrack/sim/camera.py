@@ -7,6 +7,7 @@ from collections.abc import Callable
 from seamtrack.camera import Camera, ExposureControl, Frame
 from seamtrack.geometry import Pose2
 from seamtrack.sim.render import Motion, Renderer
+from seamtrack.sim.timing import FrameTiming
 
 __all__ = ["SimCamera"]
 
@@ -16,14 +17,19 @@ class SimCamera(Camera):
 
     ``motion()`` gives the body velocity during the exposure (for motion
     blur); ``clock()`` the time stamp. All three come from the simulated base.
+    ``timing``: when the picture is of (sim.timing): the pose it shows is the
+    true pose moved back along the motion by the picture's age (default: none,
+    a picture of the instant of capture).
     """
 
     def __init__(self, renderer: Renderer, true_pose: Callable[[], Pose2], *,
-                 motion: Callable[[], Motion] | None = None, clock: Callable[[], float] | None = None) -> None:
+                 motion: Callable[[], Motion] | None = None, clock: Callable[[], float] | None = None,
+                 timing: FrameTiming | None = None) -> None:
         self.renderer = renderer
         self._true_pose = true_pose
         self._motion = motion
         self._clock = clock
+        self.timing = timing
         self.frames = 0
 
     def exposure_control(self) -> ExposureControl:
@@ -42,6 +48,9 @@ class SimCamera(Camera):
     def capture(self) -> Frame:
         pose = self._true_pose()
         motion = self._motion() if self._motion is not None else None
+        if self.timing is not None and motion is not None:
+            r = self.renderer
+            pose = self.timing.pose_of_picture(pose, motion, r.true_head.camera.exposure_s * r.exposure_gain)
         image = self.renderer.render(pose, motion=motion)
         t = self._clock() if self._clock is not None else float(self.frames)
         self.frames += 1

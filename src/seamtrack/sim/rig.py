@@ -20,6 +20,7 @@ from seamtrack.sim.noise import realize
 from seamtrack.sim.render import Motion, Renderer
 from seamtrack.sim.slip_base import PROFILES as SLIP_PROFILES
 from seamtrack.sim.slip_base import SlipBase, SlipPlant
+from seamtrack.sim.timing import FrameTiming
 from seamtrack.sim.truth import Truth, truth_at
 from seamtrack.sim.world import World
 
@@ -88,9 +89,10 @@ def start_near_seam(world: World, offset_mm: float, yaw: float) -> Pose2:
 
 def build_sim_rig(world: World, head: SensorHead, robot: RobotConfig, *, noise: str = "realistic", seed: int = 1,
                   link: str = "direct", ambient: bool = True, start: Pose2 | None = None,
-                  true_head: SensorHead | None = None) -> SimRig:
+                  true_head: SensorHead | None = None, timing: FrameTiming | None = None) -> SimRig:
     """Everything a simulated mission needs, seeded. ``true_head`` is the head that renders
-    (default: ``head`` off by the noise profile's calibration residuals)."""
+    (default: ``head`` off by the noise profile's calibration residuals); ``timing`` when each
+    picture is of against the odometry (sim.timing; default: the instant it is read)."""
     start = start if start is not None else (world.start or Pose2())
     prof = realize(noise, seed)  # a family (randomized) draws this run's scene
     if not ambient:
@@ -120,7 +122,7 @@ def build_sim_rig(world: World, head: SensorHead, robot: RobotConfig, *, noise: 
         tw = geometry.forward(plant.wheel_speeds)
         return tw
 
-    camera = SimCamera(renderer, lambda: plant.true_pose, motion=motion, clock=base.now_s)
+    camera = SimCamera(renderer, lambda: plant.true_pose, motion=motion, clock=base.now_s, timing=timing)
 
     def observer() -> Truth:
         return truth_at(world, renderer.true_head, plant.true_pose, b_mm=head.image_centre_x_mm)
