@@ -270,3 +270,18 @@ def test_a_closed_seam_seen_to_end_is_searched_not_finished():
             break
         pose = _step(pose, drive_of(d), c.p.frame_period_s)
     assert d.search and not d.finished
+
+
+def test_the_blind_search_sweeps_as_fast_as_braking_allows():
+    # nothing in sight: +90, -90, +150, -150 deg from the start heading, 810 deg in all. Each sweep at
+    # full rate and braked at the base's angular acceleration to stop at its end: at best
+    # |sweep| / w + w / (2 a) each (the rate changing at once); allow two frame periods a sweep for the
+    # command held a picture and the last degrees turned slowly. Time with nothing in sight is what a
+    # start heading away from the seam loses
+    c = ContinuousController(ContinuousParams())
+    decisions, _ = _turn_as_told(c, measurement(), pictures=2000)
+    assert decisions[-1].lost
+    w, a, t = c.p.omega_max, c.p.yaw_accel, c.p.frame_period_s
+    sweeps = [math.radians(x) for x in (90.0, 180.0, 240.0, 300.0)]
+    fastest = sum(s / w + w / (2 * a) for s in sweeps)
+    assert len(decisions) * t <= fastest + len(sweeps) * 2 * t

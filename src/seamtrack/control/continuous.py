@@ -154,8 +154,7 @@ class ContinuousParams:
     search_turn: float = _deg(150.0)  # bounded search: 90 deg each way, then this far each way
     search_first_turn: float = _deg(90.0)  # the stripes, 65 mm out, see a leg leaving O within ~45 deg of the heading
     search_done: float = _deg(2.0)  # a sweep within this of its target is done
-    search_gain: float = 2.0  # 1/s: turn rate per rad left of a sweep
-    search_min_rate: float = 0.15  # rad/s: the slowest sweep (the last degrees still turn)
+    search_min_rate: float = 0.15  # rad/s: the slowest sweep (the last degrees still turn); braked as turns are
     search_reach_mm: float = 110.0  # a corner found by a search lies within this of where it began
     # --- closing the loop ---
     closed_seam: bool = True
@@ -464,9 +463,10 @@ class ContinuousController:
                     return Decision((Drive(),), lost=True, note="bounded search found no seam: lost")
                 return Decision((Drive(),), finished=True, note="the seam has ended (bounded search found nothing)")
             rem = sr.targets[sr.i] - sr.turned
-        omega = float(np.clip(p.search_gain * rem, -p.omega_max, p.omega_max))
-        if abs(omega) < p.search_min_rate:
-            omega = math.copysign(p.search_min_rate, rem)
+        # each sweep as fast as the base turns and still stops at its end (a blind sweep's time is
+        # the time the run has nothing in sight: a start heading away from the seam sweeps the wrong
+        # way first)
+        omega = math.copysign(max(self._stopping_rate(abs(rem)), p.search_min_rate), rem)
         hold = pose.inverse().rotate(sr.centre - pose.xy) * p.k_corner
         return Decision((Drive(float(hold[0]), float(hold[1]), omega),), search=True, note=note)
 
