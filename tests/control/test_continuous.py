@@ -120,19 +120,20 @@ def _step(pose: Pose2, d: Drive, dt: float) -> Pose2:
     return Pose2(pose.x + c * dx - s * dy, pose.y + s * dx + c * dy, pose.yaw + d.omega * dt)
 
 
-def _follow_x_axis(c: ContinuousController, pictures: int, **line_kw) -> Pose2:
-    """Follow a seam along the odom x axis (y = 0) as the controller drives, from O at the origin."""
+def _x_axis_seam(pose: Pose2):
+    """The seam along the odom x axis (y = 0) as the stripes see it from ``pose``: where each
+    stripe (x = const in the body frame) crosses it."""
     from seamtrack.messages.examples import seam_line
 
+    return seam_line([(name, x, -(pose.y + x * math.sin(pose.yaw)) / math.cos(pose.yaw))
+                      for name, x in (("a", 65.0), ("b", 70.0))])
+
+
+def _follow_x_axis(c: ContinuousController, pictures: int) -> Pose2:
+    """Follow a seam along the odom x axis as the controller drives, from O at the origin."""
     pose = Pose2()
     for _ in range(pictures):
-        # the seam y = 0 as the stripes see it from this pose (body frame)
-        pts = []
-        for name, x in (("a", 65.0), ("b", 70.0)):
-            # the body-frame point on the stripe x = const where the odom line y = 0 is
-            sy = -(pose.y + x * math.sin(pose.yaw)) / math.cos(pose.yaw)
-            pts.append((name, x, sy))
-        d = c.decide(measurement(seam_line(pts, **line_kw)), pose)
+        d = c.decide(measurement(_x_axis_seam(pose)), pose)
         pose = _step(pose, drive_of(d), c.p.frame_period_s)
     return pose
 
@@ -225,7 +226,6 @@ def test_at_an_open_seams_end_seen_in_the_ambient_image_the_run_finishes_at_once
     # nothing, the seam has ended: finished within a few pictures, no search
     from dataclasses import replace
 
-    from seamtrack.messages.examples import seam_line
 
     c = ContinuousController(ContinuousParams(speed=150.0, closed_seam=False))
     end_x = 300.0
@@ -234,8 +234,7 @@ def test_at_an_open_seams_end_seen_in_the_ambient_image_the_run_finishes_at_once
     for _ in range(200):
         ahead = end_x - pose.x  # the end, this far ahead of O
         if ahead > 70.0:
-            sy = [-(pose.y + x * math.sin(pose.yaw)) / math.cos(pose.yaw) for x in (65.0, 70.0)]
-            ln = seam_line([("a", 65.0, sy[0]), ("b", 70.0, sy[1])])
+            ln = _x_axis_seam(pose)
             if ahead < 100.0:  # in the camera's view: the dark line seen to stop there
                 ln = replace(ln, ends=(None, (ahead, -pose.y)))
             m = measurement(ln)
@@ -255,7 +254,6 @@ def test_a_closed_seam_seen_to_end_is_searched_not_finished():
     # on a closed seam a line seen to stop is a corner whose next leg is not in view: search
     from dataclasses import replace
 
-    from seamtrack.messages.examples import seam_line
 
     c = ContinuousController(ContinuousParams(speed=150.0, closed_seam=True))
     pose = Pose2()
@@ -263,8 +261,7 @@ def test_a_closed_seam_seen_to_end_is_searched_not_finished():
         ahead = 300.0 - pose.x
         m = measurement()
         if ahead > 70.0:
-            sy = [-(pose.y + x * math.sin(pose.yaw)) / math.cos(pose.yaw) for x in (65.0, 70.0)]
-            m = measurement(replace(seam_line([("a", 65.0, sy[0]), ("b", 70.0, sy[1])]), ends=(None, (ahead, 0.0))))
+            m = measurement(replace(_x_axis_seam(pose), ends=(None, (ahead, 0.0))))
         d = c.decide(m, pose)
         if d.search or d.finished:
             break
