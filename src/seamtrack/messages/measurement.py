@@ -48,7 +48,11 @@ class CrossingQuality:
     ``contrast`` is 1 - floor / panel level of the break; ``n_left`` and
     ``n_right`` the points used in each panel's fit; ``fit_rms_mm`` the fit's
     RMS residual; ``score`` a summary in [0, 1] (1: clean, both panels fully
-    seen, residuals at the noise of a good stripe).
+    seen, residuals at the noise of a good stripe). ``flush_u_mm`` is the
+    fitted step's standard uncertainty from the fit itself (its residuals, their
+    correlation along the stripe and the points' spread), ``edge_u_mm`` each
+    edge's (left, right) along the stripe from the signal's scatter and slope
+    there: the Type A inputs of the reading's uncertainty (NaN: not known).
     """
 
     contrast: float
@@ -56,6 +60,8 @@ class CrossingQuality:
     n_right: int
     fit_rms_mm: float
     score: float
+    flush_u_mm: float = math.nan
+    edge_u_mm: tuple[float, float] = (math.nan, math.nan)
 
 
 @dataclass(frozen=True)

@@ -271,7 +271,40 @@ def _robust_step_fit(y: np.ndarray, z: np.ndarray, right: np.ndarray, yc: float,
     if np.count_nonzero(keep & right) < 3 or np.count_nonzero(keep & ~right) < 3:
         return None
     rk = z[keep] - (c0 + c1 * t[keep]) - step * right[keep]
-    return float(c0), float(c1), float(step), float(np.sqrt(rk @ rk / len(rk))), keep
+    rms = float(np.sqrt(rk @ rk / len(rk)))
+    return float(c0), float(c1), float(step), rms, keep, _step_std(t, right, keep, rk, rms)
+
+
+# Residual autocorrelation is summed up to this lag (points) for the step's
+# standard uncertainty: speckle moves neighbouring stripe centres together
+# (its grain on the skin spans a few columns), so the fit's points are not
+# independent; beyond ~20 columns (3 mm) the correlation is gone.
+_MAX_LAG = 20
+
+
+def _step_std(t: np.ndarray, right: np.ndarray, keep: np.ndarray, rk: np.ndarray, rms: float) -> float:
+    """Standard uncertainty of the fitted step (Type A, from the fit itself): the
+    least-squares variance sigma^2 (1/n_l + 1/n_r + (mean t_r - mean t_l)^2 / S_tt)
+    times the residuals' integrated autocorrelation 1 + 2 sum rho_k (each side's
+    residuals in stripe order, summed while rho_k stays positive): correlated
+    residuals average down as fewer independent points."""
+    kr = right[keep]
+    tt = t[keep]
+    nl, nr = int(np.count_nonzero(~kr)), int(np.count_nonzero(kr))
+    tl, tr = tt[~kr], tt[kr]
+    stt = float(((tl - tl.mean()) ** 2).sum() + ((tr - tr.mean()) ** 2).sum())
+    var = 1.0 / nl + 1.0 / nr + ((tr.mean() - tl.mean()) ** 2 / stt if stt > 0 else 0.0)
+    c0 = float(rk @ rk)
+    tau = 1.0
+    if c0 > 0:
+        rl, rr = rk[~kr], rk[kr]
+        for lag in range(1, _MAX_LAG + 1):
+            c = (float(rl[lag:] @ rl[:-lag]) if len(rl) > lag else 0.0) + (float(rr[lag:] @ rr[:-lag]) if len(rr) > lag else 0.0)
+            rho = c / c0
+            if rho <= 0:
+                break
+            tau += 2.0 * rho
+    return rms * math.sqrt(var * tau)
 
 
 def find_crossings(image: np.ndarray, profile: Profile, band: StripeBand, head: SensorHead, *,
@@ -390,6 +423,7 @@ def find_crossings(image: np.ndarray, profile: Profile, band: StripeBand, head: 
         ul = jl + (E[jl] - t_l) / max(E[jl] - E[jl + 1], 1e-9)
         ur = jr - (E[jr] - t_r) / max(E[jr] - E[jr - 1], 1e-9)
         width_px = ur - ul
+        edge_px = (_edge_std(E, a, jl, t_l, e_l, True), _edge_std(E, b, jr, t_r, e_r, False))
         if width_px * mm_per_px < min_gap_mm:
             continue
         u_l = float(cols[s0] + ul)
@@ -431,7 +465,7 @@ def find_crossings(image: np.ndarray, profile: Profile, band: StripeBand, head: 
         fit = _robust_step_fit(pts[sel, 1], pts[sel, 2], right, yc, noise_mm)
         if fit is None:
             continue
-        c0, c1, s, rms, keep = fit
+        c0, c1, s, rms, keep, s_std = fit
         flush = s / math.sqrt(1.0 + c1 * c1)
         # edge points on the fitted panel surfaces (not the rounded edge itself)
         point = 0.5 * (e_l + e_r)
@@ -440,13 +474,40 @@ def find_crossings(image: np.ndarray, profile: Profile, band: StripeBand, head: 
         full = fit_mm - edge_clear_mm
         score = (min(1.0, nl / (0.8 * full * px_per_mm)) * min(1.0, nr / (0.8 * full * px_per_mm))
                  * min(1.0, contrast / 0.8) * math.exp(-max(rms - 2 * noise_mm, 0.0) / (5 * noise_mm)))
-        quality = CrossingQuality(float(contrast), nl, nr, rms, float(min(max(score, 0.0), 1.0)))
+        quality = CrossingQuality(float(contrast), nl, nr, rms, float(min(max(score, 0.0), 1.0)),
+                                  flush_u_mm=s_std / math.sqrt(1.0 + c1 * c1),
+                                  edge_u_mm=(edge_px[0] * mm_per_px, edge_px[1] * mm_per_px))
         out.append(StripeCrossing(
             stripe=profile.laser, edge_left=e_l, edge_right=e_r, point=point,
             pixel=np.array([0.5 * (u_l + u_r), 0.5 * (v_el + v_er)]),
             flush_mm=float(flush), panel_slope=float(c1), quality=quality,
         ))
     return out
+
+
+def _edge_std(E: np.ndarray, hole_end: int, j: int, t: float, level: float, left: bool) -> float:
+    """Standard uncertainty (px) of one edge's half-level crossing (Type A, from the
+    image): the panel's signal scatter beside the edge (robust, over the same 9
+    columns its level is the median of), scaled to the half level (speckle and
+    shot noise grow with the light: at the threshold about half the panel's),
+    with the threshold's own scatter (half the median's, 1.25 sigma / 3), over the
+    signal's slope where it crosses the threshold."""
+    panel = E[max(hole_end - 10, 0):max(hole_end - 1, 1)] if left else E[hole_end + 2:hole_end + 12]
+    if len(panel) < 3 or level <= 0:
+        return math.nan
+    sigma = 1.4826 * _med(np.abs(panel - _med(panel)))
+    # the slope at the crossing, between pixels k and k + 1: the mean of the two
+    # central differences beside it (exact on a straight edge, less noisy than the
+    # one-pixel difference, which is as noisy as the signal it divides)
+    k = j if left else j - 1
+    if k - 1 >= 0 and k + 2 < len(E):
+        slope = abs(float(E[k - 1] + E[k] - E[k + 1] - E[k + 2])) / 4.0
+    else:
+        slope = abs(float(E[k] - E[k + 1]))
+    if slope <= 0:
+        return math.nan
+    at_threshold = sigma * min(max(t / level, 0.0), 1.0)
+    return math.hypot(at_threshold, 0.5 * 1.25 * sigma / math.sqrt(len(panel))) / slope
 
 
 # Lit points this far (mm) below the median of the panels around them are the
