@@ -339,6 +339,7 @@ def run(spec: RunSpec, *, on_image: Callable | None = None, on_live: Callable[[s
             rig = build_sim_rig(world, head, robot, noise=spec.noise, seed=spec.seed, link=spec.link,
                                 ambient=spec.ambient, start=start)
             camera, base, observer = rig.camera, rig.base, rig.observer
+            head = rig.head  # with the simulated calibration's stated uncertainty
         else:
             camera, base = _open_hardware(spec, robot)
             observer = None

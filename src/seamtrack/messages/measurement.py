@@ -86,13 +86,21 @@ class Crossing:
     pixel: tuple[float, float]
     gap_source: str = "stripe"
     flush_source: str = "stripe"
+    #: the readings' uncertainties (:class:`seamtrack.uncertainty.ReadingUncertainty`:
+    #: ``u_mm``, ``k``, ``U_mm`` and the budget), None where not evaluated
+    gap_u: Any = field(default=None, compare=False)
+    flush_u: Any = field(default=None, compare=False)
 
     def to_json(self) -> dict[str, Any]:
-        return {
+        out = {
             "stripe": self.stripe, "x_mm": _r(self.x_mm), "y_mm": _r(self.y_mm),
             "gap_mm": _r(self.gap_mm), "flush_mm": _r(self.flush_mm),
             "quality": round(self.quality.score, 3),
         }
+        for name, u in (("gap", self.gap_u), ("flush", self.flush_u)):
+            if u is not None:
+                out[f"{name}_u_mm"], out[f"{name}_U_mm"], out[f"{name}_k"] = _r(u.u_mm, 5), _r(u.U_mm, 5), _r(u.k, 3)
+        return out
 
 
 @dataclass(frozen=True)

@@ -21,6 +21,7 @@ import numpy as np
 
 from seamtrack.geometry import Rigid3, rotation_xyz
 from seamtrack.sensor.model import LaserPlane, SensorHead
+from seamtrack.sensor.uncertainty import HeadUncertainty
 
 __all__ = ["NoiseProfile", "RandomizedProfile", "PROFILES", "profile", "realize", "perturb_head",
            "SpeckleOptics", "speckle_optics", "head_speckle", "STRIPE_SHAPES"]
@@ -351,3 +352,26 @@ def perturb_head(head: SensorHead, noise: NoiseProfile, seed: int | None) -> Sen
         for l in head.lasers
     )
     return replace(head, camera=camera, T_base_cam=T, lasers=lasers)
+
+
+def calibration_uncertainty(head: SensorHead, noise: NoiseProfile) -> HeadUncertainty:
+    """What :func:`perturb_head` draws, stated as a calibrated head file's ``[uncertainty]``
+    table (head-file names and units, with the covariance: the focal lengths move
+    together): the uncertainty a calibration that leaves these residuals would state."""
+    mm, deg = noise.calib_mm, noise.calib_deg
+    height = max(float(head.T_base_cam.t[2]), 1.0)
+    tilt_deg = math.degrees(mm / height)
+    cam = head.camera
+    std: dict[str, float] = {"camera.fx": cam.fx * noise.calib_focal_frac, "camera.fy": cam.fy * noise.calib_focal_frac}
+    std.update({f"camera.dist[{i}]": noise.calib_dist * (1.0 if i < 2 else 0.1) for i in range(len(cam.dist))})
+    std.update({"mount.x_mm": mm, "mount.y_mm": mm, "mount.z_mm": mm, "mount.roll_deg": tilt_deg,
+                "mount.pitch_deg": tilt_deg, "mount.yaw_deg": deg})
+    for las in head.lasers:
+        std.update({f"laser.{las.name}.x_mm": 0.5 * mm, f"laser.{las.name}.tilt_deg": deg,
+                    f"laser.{las.name}.yaw_deg": deg})
+    names = tuple(std)
+    sd = np.array([std[n] for n in names])
+    cov = np.diag(sd ** 2)
+    i, j = names.index("camera.fx"), names.index("camera.fy")
+    cov[i, j] = cov[j, i] = sd[i] * sd[j]
+    return HeadUncertainty(tuple(std.items()), names, tuple(tuple(float(v) for v in row) for row in cov))

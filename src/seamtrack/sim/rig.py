@@ -16,7 +16,7 @@ from seamtrack.robot.base import Base
 from seamtrack.robot.config import RobotConfig
 from seamtrack.sensor.model import SensorHead
 from seamtrack.sim.camera import SimCamera
-from seamtrack.sim.noise import realize
+from seamtrack.sim.noise import calibration_uncertainty, realize
 from seamtrack.sim.render import Motion, Renderer
 from seamtrack.sim.slip_base import PROFILES as SLIP_PROFILES
 from seamtrack.sim.slip_base import SlipBase, SlipPlant
@@ -93,6 +93,9 @@ def build_sim_rig(world: World, head: SensorHead, robot: RobotConfig, *, noise: 
     (default: ``head`` off by the noise profile's calibration residuals)."""
     start = start if start is not None else (world.start or Pose2())
     prof = realize(noise, seed)  # a family (randomized) draws this run's scene
+    # the head the vision uses states what the simulated calibration leaves (the
+    # residuals perturb_head draws): its [uncertainty], as a calibration's file would
+    head = replace(head, uncertainty=calibration_uncertainty(head, prof))
     if not ambient:
         # a band-pass filter in front of the lens: the ambient light all but gone
         prof = replace(prof, ambient=prof.ambient * 0.02)

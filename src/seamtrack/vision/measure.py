@@ -60,6 +60,7 @@ from dataclasses import replace
 import numpy as np
 
 from seamtrack.messages.measurement import CASES, Corner, Crossing, Measurement, SeamLine, StripeLog, Timing
+from seamtrack.uncertainty import attach_uncertainty
 from seamtrack.sensor.checks import window_problems
 from seamtrack.sensor.model import SensorHead
 from seamtrack.vision.ambient import (
@@ -223,6 +224,8 @@ def measure(image: np.ndarray, head: SensorHead, *, use_ambient: bool = True,
         m = Measurement(case, tuple(seams), reason, logs, Timing(), level, tuple(corners), refused=tuple(refused))
         # the last stage: only crossings a laser falling into a real gap can give are kept
         m = apply_gate(m, image, head, CrossingGate(float(z_min_mm), float(z_max_mm)))
+        # each reading's u and U (docs/uncertainty.md)
+        m = attach_uncertainty(m, head, edge_break_mm=edge_break.gap_tolerance_mm)
         t4 = time.perf_counter()
         return replace(m, timing=Timing(t1 - t0, t2 - t1, t3 - t2, t4 - t3, t4 - t0))
 

@@ -162,8 +162,13 @@ class EdgeBreak:
 
     kind: str = "sharp"
     size_mm: float = 0.0
+    #: the drawing's tolerance on the size (``R0.1±0.05``); None: not given, taken as
+    #: half the size (a break is drawn to its size within about that)
+    tolerance_mm: float | None = None
 
     def __post_init__(self) -> None:
+        if self.tolerance_mm is not None and not (0.0 <= self.tolerance_mm <= max(self.size_mm, 0.0)):
+            raise ValueError(f"edge break tolerance_mm must be between 0 and the size, got {self.tolerance_mm}")
         if self.kind not in ("sharp", "round", "chamfer"):
             raise ValueError(f"edge break kind must be sharp, round or chamfer, got {self.kind!r}")
         if not 0.0 <= self.size_mm <= 2.0:
@@ -180,6 +185,17 @@ class EdgeBreak:
         text = str(spec).strip()
         if text.lower() == "sharp":
             return cls()
+        tol = None
+        for sep in ("±", "+-", "+/-"):
+            if sep in text:
+                text, _, t = text.partition(sep)
+                try:
+                    tol = float(t)
+                except ValueError:
+                    tol = math.nan
+                if not (math.isfinite(tol) and tol >= 0):
+                    raise ValueError(f"edge break {spec!r}: the tolerance after {sep} must be a number of mm (R0.1±0.05)")
+                break
         kind = {"r": "round", "c": "chamfer"}.get(text[:1].lower())
         try:
             size = float(text[1:])
@@ -187,10 +203,24 @@ class EdgeBreak:
             size = math.nan
         if kind is None or not math.isfinite(size) or size <= 0.0:
             raise ValueError(f"edge break {spec!r}: expected sharp, R<radius mm> or C<chamfer mm> (e.g. R0.1)")
-        return cls(kind, size)
+        return cls(kind, size, tol)
 
     def __str__(self) -> str:
-        return "sharp" if self.kind == "sharp" else f"{'R' if self.kind == 'round' else 'C'}{self.size_mm!r}"
+        if self.kind == "sharp":
+            return "sharp"
+        tol = "" if self.tolerance_mm is None else f"±{self.tolerance_mm!r}"
+        return f"{'R' if self.kind == 'round' else 'C'}{self.size_mm!r}{tol}"
+
+    @property
+    def gap_tolerance_mm(self) -> float:
+        """Half-width (mm) of the gap's error from the break's size tolerance: both optical
+        edges move together, by the offset's share of the size (0.215 for a round,
+        0.293 for a chamfer) times the tolerance, uniform within it (a drawing's
+        tolerance says where a part lies, not how often)."""
+        if self.kind == "sharp" or self.size_mm <= 0:
+            return 0.0
+        tol = 0.5 * self.size_mm if self.tolerance_mm is None else self.tolerance_mm
+        return 2.0 * self.optical_offset_mm / self.size_mm * tol
 
     @property
     def optical_offset_mm(self) -> float:

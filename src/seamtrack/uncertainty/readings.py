@@ -1,0 +1,118 @@
+"""The budget of one reading, and of a fused one (docs/uncertainty.md).
+
+Gap (wall to wall, perpendicular to the seam):
+
+- Type A, edge localisation: each edge's standard uncertainty along the
+  stripe from the vision (``CrossingQuality.edge_u_mm``: the signal's scatter
+  beside the edge over its slope there), the two edges independent, projected
+  on the seam's normal (times |sin theta|); 8 degrees of freedom each (the
+  scatter is taken over 9 columns).
+- Type B, calibration: the head's parameter covariance through the head
+  model's Jacobians (:mod:`.calibration`), normal.
+- Type B, edge break: the declared break's tolerance moves both optical edges
+  together, uniform over +- ``edge_break_mm`` on the gap.
+
+Flush (right panel minus left, normal to the skin):
+
+- Type A, the panels' fit: the step's standard uncertainty from the fit
+  (``CrossingQuality.flush_u_mm``: residuals, their correlation along the
+  stripe, the points' spread), with n_eff - 3 degrees of freedom (n_eff: the
+  fit's points over the residuals' integrated autocorrelation).
+- Type B, calibration, as for the gap.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+from typing import Any
+
+from seamtrack.sensor.model import SensorHead
+from seamtrack.uncertainty.budget import Component, ReadingUncertainty, combine
+from seamtrack.uncertainty.calibration import CalibrationSensitivity, calibration_sensitivity
+
+__all__ = ["crossing_uncertainty", "attach_uncertainty", "fused_uncertainty", "EDGE_DOF"]
+
+#: Degrees of freedom of one edge's Type A scatter: taken over 9 panel columns.
+EDGE_DOF = 8.0
+
+
+def crossing_uncertainty(crossing: Any, theta: float | None, sens: CalibrationSensitivity, *,
+                         edge_break_mm: float = 0.0) -> tuple[ReadingUncertainty | None, ReadingUncertainty]:
+    """(gap, flush) uncertainty of one :class:`~seamtrack.messages.Crossing` of a line at ``theta``.
+
+    ``edge_break_mm`` is the half-width of the declared edge break's tolerance on the
+    gap (both edges: :attr:`seamtrack.vision.EdgeBreak.gap_tolerance_mm`). The gap's is
+    None where the crossing has no gap (its direction unknown).
+    """
+    q = crossing.quality
+    gap_along = crossing.width_along_mm if crossing.gap_mm is not None else None
+    ub_gap, ub_flush = sens.u(crossing.stripe, crossing.y_mm, gap_along, crossing.flush_mm)
+    # flush
+    n = q.n_left + q.n_right
+    naive = q.fit_rms_mm * math.sqrt(1.0 / max(q.n_left, 1) + 1.0 / max(q.n_right, 1))
+    tau = (q.flush_u_mm / naive) ** 2 if naive > 0 and math.isfinite(q.flush_u_mm) else 1.0
+    dof_f = max(n / max(tau, 1.0) - 3.0, 1.0)
+    flush = combine([Component("fit", "A", _finite(q.flush_u_mm), "normal", dof_f),
+                     Component("calibration", "B", ub_flush)])
+    if crossing.gap_mm is None or theta is None:
+        return None, flush
+    s = abs(math.sin(theta))
+    el, er = (_finite(v) for v in q.edge_u_mm)
+    ua = math.hypot(el, er) * s
+    dof_a = (ua ** 4 / (((el * s) ** 4 + (er * s) ** 4) / EDGE_DOF)) if ua > 0 else math.inf
+    gap = combine([Component("edges", "A", ua, "normal", dof_a),
+                   Component("calibration", "B", ub_gap * s),
+                   Component("edge_break", "B", edge_break_mm / math.sqrt(3.0), "uniform")])
+    return gap, flush
+
+
+def _finite(v: float) -> float:
+    return float(v) if v is not None and math.isfinite(v) else 0.0
+
+
+def attach_uncertainty(measurement: Any, head: SensorHead, *, edge_break_mm: float = 0.0) -> Any:
+    """The :class:`~seamtrack.messages.Measurement` with every crossing's ``gap_u`` and ``flush_u`` set."""
+    if not measurement.seams:
+        return measurement
+    sens = calibration_sensitivity(head)
+    seams = []
+    for line in measurement.seams:
+        if not line.crossings:
+            seams.append(line)
+            continue
+        cs = []
+        for c in line.crossings:
+            g, f = crossing_uncertainty(c, line.theta, sens, edge_break_mm=edge_break_mm)
+            cs.append(replace(c, gap_u=g, flush_u=f))
+        seams.append(replace(line, crossings=tuple(cs)))
+    return replace(measurement, seams=tuple(seams))
+
+
+def fused_uncertainty(members: list[ReadingUncertainty], spread_mm: float, n: int) -> ReadingUncertainty | None:
+    """The uncertainty of the mean of ``n`` raw readings of one stretch.
+
+    Type A averages down: the mean's is sqrt(sum u_A^2) / n (independent
+    frames: the speckle, the pixels and the edges differ from frame to frame),
+    or the stretch's observed spread / sqrt(n) where that is larger (the model
+    missed something the readings show: the seam's own variation within the
+    stretch, an outlier kept). The calibration's part and the edge break's are
+    the same error in every reading of the stretch: they do not average down
+    (their mean over the members is kept).
+    """
+    if not members or n < 1:
+        return None
+    ua2 = [m.part("A") ** 2 for m in members]
+    ua_model = math.sqrt(sum(ua2)) / len(members)
+    ua_obs = spread_mm / math.sqrt(n) if n > 1 else 0.0
+    dofs = [c.dof for m in members for c in m.components if c.kind == "A" and math.isfinite(c.dof)]
+    if ua_obs > ua_model:
+        ua, dof = ua_obs, float(n - 1)
+    else:
+        ua, dof = ua_model, (sum(dofs) if dofs else math.inf)
+    ub = sum(m.part("B", "normal") for m in members) / len(members)
+    uu = sum(m.part("B", "uniform") for m in members) / len(members)
+    comps = [Component("mean", "A", ua, "normal", max(dof, 1.0)), Component("calibration", "B", ub)]
+    if uu > 0:
+        comps.append(Component("edge_break", "B", uu, "uniform"))
+    return combine(comps)
