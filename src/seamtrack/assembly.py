@@ -175,6 +175,19 @@ def make_controller(name: str, head, closed: bool, limits):
     return ContinuousController(ContinuousParams.from_head(head, limits, closed_seam=closed))
 
 
+def _sensor_text(spec: RunSpec, head) -> str:
+    """The head file kept with the run (for replay): the one given, with the simulated
+    calibration's stated uncertainty added where the file states none (what the vision used)."""
+    text = sensor_text_of(spec.sensor_path)
+    unc = getattr(head, "uncertainty", None)
+    if not spec.simulated or unc is None or "[uncertainty" in text:
+        return text
+    from seamtrack.sensor.head_file import uncertainty_lines
+
+    cov = (unc.names, unc.matrix()) if unc.names else None
+    return text.rstrip("\n") + "\n\n" + "\n".join(uncertainty_lines(unc.as_dict(), cov)) + "\n"
+
+
 def declared_edge_break(world):
     """The edge break a simulated part is drawn with (its world file's finish), as a user gives it
     from the drawing: sharp where there is no world (the robot on a real part, unless told) or no
@@ -349,7 +362,7 @@ def run(spec: RunSpec, *, on_image: Callable | None = None, on_live: Callable[[s
             recording = start_recording(
                 db_path=spec.db_path, record=spec.record, tolerances_path=spec.tolerances_path,
                 mcap_path=(spec.mcap_path or out_dir / "run.mcap") if spec.write_log else None,
-                live=spec.live, world=world, head=head, sensor_text=sensor_text_of(spec.sensor_path), robot=robot,
+                live=spec.live, world=world, head=head, sensor_text=_sensor_text(spec, head), robot=robot,
                 controller=spec.controller, noise=spec.noise, seed=spec.seed, simulated=spec.simulated,
                 log_every=spec.log_every or default_log_every(ctl.continuous), edge_break=str(edge_break),
                 on_live=on_live)

@@ -83,7 +83,8 @@ def raw_readings(result: RunResult) -> list:
                 if c.gap_mm is None or c.flush_mm is None:
                     continue
                 p = pose.apply([c.x_mm, c.y_mm])
-                out.append(RawReading(r.index, c.stripe, float(p[0]), float(p[1]), c.gap_mm, c.flush_mm, d))
+                out.append(RawReading(r.index, c.stripe, float(p[0]), float(p[1]), c.gap_mm, c.flush_mm, d,
+                                      c.gap_u, c.flush_u))
     return out
 
 
@@ -100,6 +101,7 @@ def _fused_section(result: RunResult, world) -> dict:
            "gap_spread_mm": _p95_max([f.gap_spread_mm for f in fused if f.n > 1]),
            "flush_spread_mm": _p95_max([f.flush_spread_mm for f in fused if f.n > 1])}
     truths = _raw_truths(result, world) if world is not None else None
+    out["uncertainty"] = uncertainty_section(raw, fused, truths)
     if truths is not None and any(t is not None for t in truths):
         g_err, f_err, s_all = [], [], []
         for f in fused:
@@ -112,6 +114,40 @@ def _fused_section(result: RunResult, world) -> dict:
         out["gap_error_mm"] = _p95_max(g_err)
         out["flush_error_mm"] = _p95_max(f_err)
         out["coverage"] = coverage(world, s_all) if world.seams else None
+    return out
+
+
+def uncertainty_section(raw: list, fused: list, truths: list | None) -> dict:
+    """``summary.json``'s ``uncertainty``: per quantity, the share of readings whose true
+    error lies within +-U (``coverage``; None without truth: on the robot), the median U,
+    the 95th percentile of |error| (U is not to exceed twice it by much), raw and fused."""
+    out: dict = {}
+    for q, col in (("gap", 1), ("flush", 2)):
+        def figures(pairs: list[tuple[float, float | None]]) -> dict:
+            Us = [U for U, _ in pairs]
+            errs = [abs(e) for _, e in pairs if e is not None]
+            covered = [abs(e) <= U for U, e in pairs if e is not None]
+            return {"coverage": float(np.mean(covered)) if covered else None,
+                    "median_U_mm": float(np.median(Us)) if Us else None,
+                    "p95_abs_error_mm": float(np.percentile(errs, 95)) if errs else None,
+                    "n": len(Us)}
+
+        raw_pairs = []
+        for i, r in enumerate(raw):
+            u = getattr(r, f"{q}_u")
+            if u is None:
+                continue
+            t = truths[i] if truths is not None else None
+            raw_pairs.append((u.U_mm, None if t is None else getattr(r, f"{q}_mm") - t[col]))
+        fused_pairs = []
+        for f in fused:
+            U = getattr(f, f"{q}_U")
+            if U is None:
+                continue
+            ts = [truths[i] for i in f.members if truths[i] is not None] if truths is not None else []
+            e = getattr(f, f"{q}_mm") - float(np.mean([t[col] for t in ts])) if ts else None
+            fused_pairs.append((U.U_mm, e))
+        out[q] = figures(raw_pairs) | {"fused": figures(fused_pairs)}
     return out
 
 
@@ -178,6 +214,7 @@ def summarize(result: RunResult, meta: RunMeta, world=None) -> dict:
         summary["coverage"] = coverage(world, [s for s, *_ in readings]) if world.seams else None
         summary["corners"] = corners_passed(world, [e for e in evals if e is not None])
         summary["fused"] = _fused_section(result, world)
+        summary["uncertainty"] = summary["fused"].pop("uncertainty")
     else:
         summary["straight"] = {"images": None, "position_error_mm": empty3, "position_error_at_o_mm": empty3,
                                "angle_error_deg": empty3}
@@ -187,6 +224,7 @@ def summarize(result: RunResult, meta: RunMeta, world=None) -> dict:
         summary["coverage"] = None
         summary["corners"] = None
         summary["fused"] = _fused_section(result, None)
+        summary["uncertainty"] = summary["fused"].pop("uncertainty")
     return summary
 
 

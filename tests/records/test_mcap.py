@@ -77,23 +77,31 @@ def test_plottable_measurement_matches_the_record(short_run):
             assert m["offset_m"] == pytest.approx(rec.measurement.seams[0].offset_mm / 1000, abs=1e-7)
 
 
-def test_replay_of_the_log_finds_zero_differences(short_run):
+def test_replay_of_the_log_finds_zero_differences(short_run, tmp_path):
     from seamtrack.records.replay import replay
-    from seamtrack.sensor.config import load_sensor_config
     from seamtrack.vision.measure import measure
 
     _, mcap, _, result = short_run
-    res = replay(mcap, measure_fn=measure, load_head=lambda text: load_sensor_config(None))
+    # the head kept in the log: the one the run measured with (in simulation with the
+    # simulated calibration's stated uncertainty, which the readings' U come from)
+    res = replay(mcap, measure_fn=measure, load_head=lambda text: _head_of(text, tmp_path))
     assert res["images"] == len(result.records)
     assert (res["identical"], res["different"]) == (len(result.records), 0)
 
 
-def test_replay_reports_a_changed_vision(short_run):
+def test_replay_reports_a_changed_vision(short_run, tmp_path):
     from seamtrack.records.replay import replay
-    from seamtrack.sensor.config import load_sensor_config
     from seamtrack.vision.measure import measure
 
     _, mcap, _, _ = short_run
     res = replay(mcap, measure_fn=lambda img, head, **kw: measure(img, head, use_ambient=False, **kw),
-                 load_head=lambda text: load_sensor_config(None), limit=8)
+                 load_head=lambda text: _head_of(text, tmp_path), limit=8)
     assert res["different"] > 0 and res["first_differences"]
+
+
+def _head_of(text, folder):
+    from seamtrack.sensor.config import load_sensor_config
+
+    p = folder / "logged-sensor.toml"
+    p.write_text(text, encoding="utf-8")
+    return load_sensor_config(p)

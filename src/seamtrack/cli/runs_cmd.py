@@ -146,7 +146,8 @@ def report_command(run_id, db_path, out_path, tolerances_path) -> None:
 
 _EXPORT_COLUMNS = ("run_id", "image_idx", "line", "stripe", "seam", "leg", "leg_source", "s_mm", "s_frame",
                    "gap_mm", "flush_mm", "verdict", "quality", "width_along_mm", "x_mm", "y_mm", "z_mm",
-                   "odom_x_mm", "odom_y_mm", "world_x_mm", "world_y_mm", "true_gap_mm", "true_flush_mm")
+                   "odom_x_mm", "odom_y_mm", "world_x_mm", "world_y_mm", "true_gap_mm", "true_flush_mm",
+                   "gap_u_mm", "gap_U95_mm", "gap_k", "flush_u_mm", "flush_U95_mm", "flush_k")
 
 
 @click.command("export")

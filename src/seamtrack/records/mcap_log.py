@@ -59,7 +59,10 @@ __all__ = ["RunLog", "TOPICS", "SIM_TOPICS", "LOG_SCHEMA", "require_foxglove", "
 #: The log's vocabulary version. 1 (0.1.0, no ``log_schema`` in the metadata):
 #: ``index``, ``theta_deg``, ``l_mm`` ... in mm and degrees. 2: the record
 #: vocabulary (``image_idx``, ``theta_rad``, ``offset_m`` ...), lengths in metres.
-LOG_SCHEMA = 2
+#: 3: each stripe's reading in ``/seam/measurement`` carries its standard and
+#: expanded uncertainties (``gap_u_m``, ``gap_U_m``, ``flush_u_m``, ``flush_U_m``;
+#: docs/uncertainty.md); earlier logs read as before, without them.
+LOG_SCHEMA = 3
 
 #: Target uncompressed size of the log's chunks. A chunk reaches the file only when it is
 #: finished, so this and :data:`FLUSH_EVERY_S` bound what a kill (SIGKILL, a power cut) can
@@ -96,7 +99,8 @@ _MEASUREMENT_SCHEMA = {
         "image_idx": {"type": "integer"}, "case": {"type": "string"}, "n_seams": {"type": "integer"},
         "theta_rad": _NUM, "offset_m": _NUM, "offset_at_o_m": _NUM, "gap_m": _NUM, "flush_m": _NUM,
         "stripes": {"type": "object", "additionalProperties": {
-            "type": "object", "properties": {"gap_m": _NUM, "flush_m": _NUM, "y_m": _NUM}}},
+            "type": "object", "properties": {"gap_m": _NUM, "flush_m": _NUM, "y_m": _NUM, "gap_u_m": _NUM,
+                                             "gap_U_m": _NUM, "flush_u_m": _NUM, "flush_U_m": _NUM}}},
         "vision_ms": _NUM,
     },
 }
@@ -457,7 +461,8 @@ class RunLog:
             "offset_at_o_m": None if first is None else _m(first.offset_at_o_mm),
             "gap_m": _m(float(np.mean(gaps))) if gaps else None,
             "flush_m": _m(float(np.mean(flushes))) if flushes else None,
-            "stripes": {c.stripe: {"gap_m": _m(c.gap_mm), "flush_m": _m(c.flush_mm), "y_m": _m(c.y_mm)}
+            "stripes": {c.stripe: {"gap_m": _m(c.gap_mm), "flush_m": _m(c.flush_mm), "y_m": _m(c.y_mm),
+                                   **_uncertainty_m(c)}
                         for c in (first.crossings if first is not None else ())},
             "vision_ms": _r(rec.vision_ms, 3) if math.isfinite(rec.vision_ms) else None,
         }, t_ns)
@@ -484,3 +489,13 @@ class RunLog:
                 "angle_error_rad": None if ts0 is None or first is None or first.theta is None
                 else _r(first.theta - ts0.theta, 6),
             }, t_ns)
+
+
+def _uncertainty_m(c: Any) -> dict[str, float | None]:
+    """A crossing's u and U of gap and flush, in metres (None where not evaluated)."""
+    out: dict[str, float | None] = {}
+    for name in ("gap", "flush"):
+        u = getattr(c, f"{name}_u", None)
+        out[f"{name}_u_m"] = None if u is None else _m(u.u_mm)
+        out[f"{name}_U_m"] = None if u is None else _m(u.U_mm)
+    return out

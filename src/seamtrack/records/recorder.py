@@ -27,7 +27,7 @@ import numpy as np
 
 from seamtrack.records.store import Store
 
-__all__ = ["Recorder", "image_row", "decision_json", "measurement_json"]
+__all__ = ["Recorder", "image_row", "decision_json", "measurement_json", "uncertainty_columns"]
 
 Locate = Callable[[np.ndarray], "list[tuple[float, int, int] | None]"]
 Evaluate = Callable[[Any], dict[str, Any]]
@@ -92,6 +92,20 @@ def image_row(rec: StepRecord, path_mm: float, evaluation: dict[str, Any] | None
     if evaluation:
         row.update(evaluation)
     return row
+
+
+def uncertainty_columns(c: Any) -> dict[str, float | None]:
+    """The readings columns of a crossing's uncertainties (``gap_u`` / ``flush_u``: u, U, k
+    and its systematic part, the Type B components the readings of one stretch share:
+    calibration, edge break; None where not evaluated)."""
+    out: dict[str, float | None] = {}
+    for name in ("gap", "flush"):
+        u = getattr(c, f"{name}_u", None)
+        out[f"{name}_u_mm"] = None if u is None else u.u_mm
+        out[f"{name}_U95_mm"] = None if u is None else u.U_mm  # U: SQL names ignore case
+        out[f"{name}_k"] = None if u is None else u.k
+        out[f"{name}_u_sys_mm"] = None if u is None else u.part("B")
+    return out
 
 
 def _finite(v: float) -> float | None:
@@ -186,7 +200,7 @@ class Recorder:
                 r = {"image_idx": rec.index, "line": k, "stripe": c.stripe, "x_mm": c.x_mm, "y_mm": c.y_mm,
                      "z_mm": c.z_mm, "odom_x_mm": ox, "odom_y_mm": oy, "gap_mm": c.gap_mm,
                      "flush_mm": c.flush_mm, "width_along_mm": c.width_along_mm, "quality": c.quality.score,
-                     "s_mm": self._path_mm + c.x_mm, "s_frame": "odom"}
+                     "s_mm": self._path_mm + c.x_mm, "s_frame": "odom", **uncertainty_columns(c)}
                 if true_pose is not None:
                     w = true_pose.apply([c.x_mm, c.y_mm])
                     r["world_x_mm"], r["world_y_mm"] = float(w[0]), float(w[1])

@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from seamtrack.records.fused import judged_readings
 from seamtrack.records.tolerances import Tolerances, leg_verdicts, reading_verdict, run_verdict
 
 __all__ = ["build_report", "judge", "worst_readings"]
@@ -42,14 +43,22 @@ def _span(values: Sequence[Any], nd: int) -> str:
 
 
 def judge(run: Row, readings: list[Row], tol: Tolerances) -> Row:
-    """Verdicts of a run: per reading (added as ``verdict``), per leg, and overall."""
+    """Verdicts of a run: per leg and overall on the fused readings where there are any
+    and the raw ones where a stretch has none (docs/readings.md; ``judged``: those
+    rows, each with its ``verdict``); every raw reading gets its own ``verdict`` too
+    (the CSV export's, for traceability)."""
     for r in readings:
         r["verdict"] = reading_verdict(tol, r["gap_mm"], r["flush_mm"])
-    legs = leg_verdicts(tol, readings)
+    judged = judged_readings(readings)
+    for r in judged:
+        r["verdict"] = reading_verdict(tol, r["gap_mm"], r["flush_mm"])
+    legs = leg_verdicts(tol, judged)
     completed = run.get("ended") == "finished"
     return {"verdict": run_verdict(legs, completed=completed), "legs": legs, "completed": completed,
-            "readings": len(readings), "out": sum(r["verdict"] == "out" for r in readings),
-            "unknown": sum(r["verdict"] == "unknown" for r in readings)}
+            "readings": len(judged), "raw_readings": len(readings),
+            "fused": sum(r["kind"] == "fused" for r in judged),
+            "out": sum(r["verdict"] == "out" for r in judged),
+            "unknown": sum(r["verdict"] == "unknown" for r in judged), "judged": judged}
 
 
 def _exceed(tol: Tolerances, r: Row) -> float:
@@ -131,14 +140,15 @@ def build_report(run: Row, images: list[Row], readings: list[Row], tol: Toleranc
             if not j["completed"] else "some legs have too few readings to vouch for them"),
     }[verdict]
     leg_rows = []
+    judged = j["judged"]
     for key, d in legs.items():
-        rs = [r for r in readings if (r.get("seam"), r["leg"]) == key]
+        rs = [r for r in judged if (r.get("seam"), r["leg"]) == key]
         leg_rows.append({**d, "label": leg_label(key), "gap": [r["gap_mm"] for r in rs],
                          "flush": [r["flush_mm"] for r in rs], "s": [r["s_mm"] for r in rs]})
     worst = [{**r, "leg_label": leg_label((r.get("seam"), r["leg"])),
               "x_mm": r["world_x_mm"] if r["world_x_mm"] is not None else r["odom_x_mm"],
               "y_mm": r["world_y_mm"] if r["world_y_mm"] is not None else r["odom_y_mm"]}
-             for r in worst_readings(tol, readings)]
+             for r in worst_readings(tol, judged)]
     cases: dict[str, int] = {}
     for i in images:
         cases[i["case"]] = cases.get(i["case"], 0) + 1

@@ -29,7 +29,7 @@ __all__ = ["Store", "StoreError", "UnknownRun", "SCHEMA_VERSION", "APPLICATION_I
 
 #: 'STK1' — identifies a seamtrack results database among SQLite files.
 APPLICATION_ID = 0x53544B31
-SCHEMA_VERSION = 2
+SCHEMA_VERSION = 3
 DEFAULT_DB = "seamtrack.db"
 
 
@@ -149,9 +149,21 @@ ALTER TABLE images RENAME COLUMN idx TO image_idx;
 ALTER TABLE images RENAME COLUMN case_ TO "case";
 """
 
+
+
+def _readings_uncertainty() -> str:
+    """Every reading's standard and expanded uncertainty (docs/uncertainty.md): u, U and
+    the coverage factor k of gap and flush, and the systematic (Type B: calibration, edge
+    break) part of u, which the readings of one stretch share (it does not average down). U is
+    ``*_U95_mm``: SQL's names ignore case, so ``gap_U_mm`` would be ``gap_u_mm``."""
+    cols = ("gap_u_mm", "gap_U95_mm", "gap_k", "gap_u_sys_mm", "flush_u_mm", "flush_U95_mm", "flush_k",
+            "flush_u_sys_mm")
+    return "\n".join(f"ALTER TABLE readings ADD COLUMN {c} REAL;" for c in cols)
+
+
 # version -> SQL that brings a database from version-1 to version. Never edit a
 # released step: add the next one (and say what it changes in docs/records.md).
-MIGRATIONS: dict[int, str] = {1: _V1, 2: _V2}
+MIGRATIONS: dict[int, str] = {1: _V1, 2: _V2, 3: _readings_uncertainty()}
 
 
 def _utc_now() -> str:
@@ -202,7 +214,8 @@ _IMAGE_COLUMNS = (
 _READING_COLUMNS = (
     "image_idx", "line", "stripe", "x_mm", "y_mm", "z_mm", "odom_x_mm", "odom_y_mm", "world_x_mm", "world_y_mm",
     "s_mm", "s_frame", "seam", "leg", "leg_source", "gap_mm", "flush_mm", "width_along_mm", "quality", "true_gap_mm",
-    "true_flush_mm",
+    "true_flush_mm", "gap_u_mm", "gap_U95_mm", "gap_k", "gap_u_sys_mm", "flush_u_mm", "flush_U95_mm", "flush_k",
+    "flush_u_sys_mm",
 )
 _QUOTED_IMAGE_COLUMNS = ", ".join(f'"{k}"' for k in _IMAGE_COLUMNS)  # "case" is an SQL keyword
 _INSERT_IMAGE = (f"INSERT INTO images (run_id, {_QUOTED_IMAGE_COLUMNS}) "

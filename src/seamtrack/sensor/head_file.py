@@ -85,12 +85,19 @@ def head_toml(head: SensorHead, *, comment: str = "", uncertainty: Mapping[str, 
                 f"half_length_mm = {_num(las.half_length_mm)}", f"thickness_mm = {_num(las.thickness_mm)}",
                 f"edge_falloff = {_num(las.edge_falloff)}"]
     if uncertainty:
-        out += ["", "# One standard deviation of each calibrated parameter (units of the field it names).",
-                "[uncertainty]"]
-        out += [f'"{k}" = {_num(v)}' for k, v in uncertainty.items()]
-        if covariance is not None:
-            names, matrix = covariance
-            m = np.asarray(matrix, dtype=float)
-            out += ["", "[uncertainty.covariance]", "names = [" + ", ".join(f'"{n}"' for n in names) + "]",
-                    "matrix = ["] + ["  [" + ", ".join(_num(v) for v in row) + "]," for row in m] + ["]"]
+        out += ["", *uncertainty_lines(uncertainty, covariance)]
     return "\n".join(out) + "\n"
+
+
+def uncertainty_lines(uncertainty: Mapping[str, float],
+                      covariance: tuple[Sequence[str], np.ndarray] | None = None) -> list[str]:
+    """The head file's ``[uncertainty]`` table (and its covariance), as lines of TOML."""
+    out = ["# One standard deviation of each calibrated parameter (units of the field it names).",
+           "[uncertainty]"]
+    out += [f'"{k}" = {_num(v)}' for k, v in uncertainty.items()]
+    if covariance is not None:
+        names, matrix = covariance
+        m = np.asarray(matrix, dtype=float)
+        out += ["", "[uncertainty.covariance]", "names = [" + ", ".join(f'"{n}"' for n in names) + "]",
+                "matrix = ["] + ["  [" + ", ".join(_num(v) for v in row) + "]," for row in m] + ["]"]
+    return out

@@ -95,7 +95,9 @@ def build_sim_rig(world: World, head: SensorHead, robot: RobotConfig, *, noise: 
     prof = realize(noise, seed)  # a family (randomized) draws this run's scene
     # the head the vision uses states what the simulated calibration leaves (the
     # residuals perturb_head draws): its [uncertainty], as a calibration's file would
-    head = replace(head, uncertainty=calibration_uncertainty(head, prof))
+    # (a head file with its own table keeps it: that is what its vision would use)
+    if head.uncertainty is None:
+        head = replace(head, uncertainty=calibration_uncertainty(head, prof))
     if not ambient:
         # a band-pass filter in front of the lens: the ambient light all but gone
         prof = replace(prof, ambient=prof.ambient * 0.02)

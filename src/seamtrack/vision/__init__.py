@@ -6,7 +6,9 @@ The entry point is :func:`measure` (one image plus the calibrated sensor head
 :mod:`~seamtrack.vision.seam`, :mod:`~seamtrack.vision.ambient`.
 """
 
+from seamtrack.vision.fusion import FusedReading, RawReading, fuse_readings
 from seamtrack.vision.measure import CASES, Crossing, Measurement, SeamLine, StripeLog, Timing, measure
 from seamtrack.vision.seam import EdgeBreak
 
-__all__ = ["measure", "Measurement", "SeamLine", "Crossing", "StripeLog", "Timing", "CASES", "EdgeBreak"]
+__all__ = ["measure", "Measurement", "SeamLine", "Crossing", "StripeLog", "Timing", "CASES", "EdgeBreak",
+           "RawReading", "FusedReading", "fuse_readings"]

@@ -23,6 +23,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from seamtrack.uncertainty import ReadingUncertainty, fused_uncertainty
+
 __all__ = ["RawReading", "FusedReading", "fuse_readings", "WINDOW_MM"]
 
 # The stretch of seam one fused reading stands for (mm): gap and flush change
@@ -58,6 +60,9 @@ class RawReading:
     gap_mm: float
     flush_mm: float
     direction: float | None = None
+    #: the crossing's uncertainties (:class:`seamtrack.uncertainty.ReadingUncertainty`), if evaluated
+    gap_u: ReadingUncertainty | None = None
+    flush_u: ReadingUncertainty | None = None
 
 
 @dataclass(frozen=True)
@@ -84,6 +89,11 @@ class FusedReading:
     flush_u_mm: float | None
     n: int
     members: tuple[int, ...]
+    #: the fused reading's whole budget (Type A averaged down, the calibration's and the
+    #: edge break's parts not: :func:`seamtrack.uncertainty.fused_uncertainty`), None
+    #: where the members carry none
+    gap_U: ReadingUncertainty | None = None
+    flush_U: ReadingUncertainty | None = None
 
     def to_json(self) -> dict:
         r = lambda v: None if v is None else round(float(v), 4)  # noqa: E731
@@ -91,6 +101,8 @@ class FusedReading:
                 "gap_mm": r(self.gap_mm), "flush_mm": r(self.flush_mm),
                 "gap_spread_mm": r(self.gap_spread_mm), "flush_spread_mm": r(self.flush_spread_mm),
                 "gap_u_mm": r(self.gap_u_mm), "flush_u_mm": r(self.flush_u_mm), "n": self.n,
+                "gap_U_mm": None if self.gap_U is None else r(self.gap_U.U_mm),
+                "flush_U_mm": None if self.flush_U is None else r(self.flush_U.U_mm),
                 "members": list(self.members)}
 
 
@@ -155,10 +167,15 @@ def fuse_readings(raw: list[RawReading], *, window_mm: float = WINDOW_MM) -> lis
         fs = float(np.std(f[keep], ddof=1)) if n > 1 else 0.0
         length = float(np.max(np.linalg.norm(xy - xy[0], axis=1))) if len(xy) > 1 else 0.0
         c = xy[keep].mean(axis=0)
+        kept = [i for i, k in zip(idx, keep, strict=True) if k]
+        gu = [raw[i].gap_u for i in kept if raw[i].gap_u is not None]
+        fu = [raw[i].flush_u for i in kept if raw[i].flush_u is not None]
         out.append(FusedReading(
             x_mm=float(c[0]), y_mm=float(c[1]), length_mm=length,
             gap_mm=float(g[keep].mean()), flush_mm=float(f[keep].mean()),
             gap_spread_mm=gs, flush_spread_mm=fs,
             gap_u_mm=gs / math.sqrt(n) if n > 1 else None, flush_u_mm=fs / math.sqrt(n) if n > 1 else None,
-            n=n, members=tuple(idx)))
+            n=n, members=tuple(idx),
+            gap_U=fused_uncertainty(gu, gs, n) if len(gu) == n else None,
+            flush_U=fused_uncertainty(fu, fs, n) if len(fu) == n else None))
     return out

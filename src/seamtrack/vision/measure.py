@@ -60,9 +60,9 @@ from dataclasses import replace
 import numpy as np
 
 from seamtrack.messages.measurement import CASES, Corner, Crossing, Measurement, SeamLine, StripeLog, Timing
-from seamtrack.uncertainty import attach_uncertainty
 from seamtrack.sensor.checks import window_problems
 from seamtrack.sensor.model import SensorHead
+from seamtrack.uncertainty import attach_uncertainty
 from seamtrack.vision.ambient import (
     AmbientLine,
     ambient_level,

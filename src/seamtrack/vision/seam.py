@@ -194,7 +194,8 @@ class EdgeBreak:
                 except ValueError:
                     tol = math.nan
                 if not (math.isfinite(tol) and tol >= 0):
-                    raise ValueError(f"edge break {spec!r}: the tolerance after {sep} must be a number of mm (R0.1±0.05)")
+                    raise ValueError(f"edge break {spec!r}: the tolerance after {sep} must be a number of mm "
+                                     "(R0.1±0.05)")
                 break
         kind = {"r": "round", "c": "chamfer"}.get(text[:1].lower())
         try:
@@ -329,7 +330,8 @@ def _step_std(t: np.ndarray, right: np.ndarray, keep: np.ndarray, rk: np.ndarray
     if c0 > 0:
         rl, rr = rk[~kr], rk[kr]
         for lag in range(1, _MAX_LAG + 1):
-            c = (float(rl[lag:] @ rl[:-lag]) if len(rl) > lag else 0.0) + (float(rr[lag:] @ rr[:-lag]) if len(rr) > lag else 0.0)
+            c = ((float(rl[lag:] @ rl[:-lag]) if len(rl) > lag else 0.0)
+                 + (float(rr[lag:] @ rr[:-lag]) if len(rr) > lag else 0.0))
             rho = c / c0
             if rho <= 0:
                 break
