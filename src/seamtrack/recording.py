@@ -237,6 +237,7 @@ def start_recording(*, db_path: Path | None, record: bool, tolerances_path, mcap
                        mcap_path=str(mcap_path.resolve()) if mcap_path is not None else None)
         run_id = store.begin_run(info)
         recorder = Recorder(store, run_id, locate=_locate_fn(world) if world is not None else None,
+                            leg_of=(lambda s, k: int(world.seams[k].leg_index(s))) if world is not None else None,
                             evaluate=_evaluate_fn(world, head.image_centre_x_mm) if world is not None else None)
     log = None
     if mcap_path is not None or live is not None:

@@ -29,8 +29,12 @@ class TruthCrossing:
     x_mm: float  # base frame
     y_mm: float
     gap_mm: float
-    flush_mm: float
+    flush_mm: float  # as the robot sees it: its right panel minus its left
     s_mm: float  # arc length along the seam
+    #: the seam's own flush there: right of its direction of travel minus left (what is
+    #: stored; it differs in sign from ``flush_mm`` where the leg runs backwards in the
+    #: base frame, as a corner's other leg can)
+    travel_flush_mm: float | None = None
 
 
 @dataclass(frozen=True)

@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 
 from seamtrack.records.store import Store
+from seamtrack.records.travel import travel_signs
 
 __all__ = ["Recorder", "image_row", "decision_json", "measurement_json", "uncertainty_columns"]
 
@@ -36,6 +37,12 @@ Evaluate = Callable[[Any], dict[str, Any]]
 # (the layers of DESIGN.md section 5).
 StepRecord = Any
 Measurement = Any
+
+
+# A located arc length further than this from the crossing's true one lies on the
+# other leg of a corner (a point within a few mm of both legs): well above the
+# crossings' position errors (tenths of a mm), well below a leg's length.
+_NEAR_CORNER_MM = 5.0
 
 
 def _wrap(a: float) -> float:
@@ -127,14 +134,18 @@ class Recorder:
         Simulation: true pose -> the truth-based columns of the images row
         (``position_error_mm``, ``position_error_at_o_mm``, ``angle_error_rad``,
         ``straight``, ``true_s_mm``, ``true_leg``).
+    leg_of : callable, optional
+        Simulation: (arc length, seam index) -> the leg there (with ``locate``).
     corner_deg : float
         Without ``locate``: a seam line whose odom heading differs from the
         current leg's by more than this starts the next leg.
     """
 
     def __init__(self, store: Store, run_id: int, *, locate: Locate | None = None,
-                 evaluate: Evaluate | None = None, corner_deg: float = 30.0) -> None:
+                 evaluate: Evaluate | None = None, corner_deg: float = 30.0,
+                 leg_of: Callable[[float, int], int] | None = None) -> None:
         self.store = store
+        self.leg_of = leg_of
         self.run_id = run_id
         self.locate = locate
         self.evaluate = evaluate
@@ -192,21 +203,27 @@ class Recorder:
         truth = rec.truth
         true_pose = truth.pose if truth is not None else None
         odom_legs = self._odom_legs(rec, seams) if self.locate is None or true_pose is None else None
+        signs = travel_signs(rec.measurement)
         out = []
+        truth_s: list[float | None] = []
         for k, line in enumerate(seams):
+            sign = signs[k]
             for c in line.crossings:
                 ox = pose.x + c_ * c.x_mm - s_ * c.y_mm
                 oy = pose.y + s_ * c.x_mm + c_ * c.y_mm
                 r = {"image_idx": rec.index, "line": k, "stripe": c.stripe, "x_mm": c.x_mm, "y_mm": c.y_mm,
                      "z_mm": c.z_mm, "odom_x_mm": ox, "odom_y_mm": oy, "gap_mm": c.gap_mm,
-                     "flush_mm": c.flush_mm, "width_along_mm": c.width_along_mm, "quality": c.quality.score,
+                     # relative to the seam's direction of travel (records.travel)
+                     "flush_mm": sign * c.flush_mm, "width_along_mm": c.width_along_mm, "quality": c.quality.score,
                      "s_mm": self._path_mm + c.x_mm, "s_frame": "odom", **uncertainty_columns(c)}
                 if true_pose is not None:
                     w = true_pose.apply([c.x_mm, c.y_mm])
                     r["world_x_mm"], r["world_y_mm"] = float(w[0]), float(w[1])
                     t = None if truth is None else truth.crossing_near(c.stripe, c.y_mm)
                     if t is not None:
-                        r["true_gap_mm"], r["true_flush_mm"] = t.gap_mm, t.flush_mm
+                        r["true_gap_mm"] = t.gap_mm
+                        r["true_flush_mm"] = t.travel_flush_mm if t.travel_flush_mm is not None else t.flush_mm
+                    truth_s.append(None if t is None else t.s_mm)
                 if odom_legs is None:
                     r["leg"], r["leg_source"] = None, "world"  # unless located below
                 else:
@@ -214,8 +231,13 @@ class Recorder:
                 out.append(r)
         if odom_legs is None and out and self.locate is not None:
             located = self.locate(np.array([[r["world_x_mm"], r["world_y_mm"]] for r in out]))
-            for r, loc in zip(out, located, strict=True):
+            for r, loc, ts in zip(out, located, truth_s, strict=True):
                 if loc is not None:
                     r["s_mm"], r["seam"], r["leg"] = float(loc[0]), int(loc[1]), int(loc[2])
                     r["s_frame"] = "world"
+                    if ts is not None and abs(ts - loc[0]) > _NEAR_CORNER_MM:
+                        # near a corner the nearest seam point can lie on the other leg: the
+                        # crossing's own arc length (the truth's) says where on the seam it is
+                        r["s_mm"] = float(ts)
+                        r["leg"] = int(self.leg_of(ts, int(loc[1]))) if self.leg_of is not None else r["leg"]
         return out

@@ -134,7 +134,7 @@ def truth_at(world: World, head: SensorHead, pose: Pose2, *, b_mm: float | None 
         for stripe, p, sc in sorted(hits, key=lambda h: (h[0], h[1][1])):
             f = float(seam.flush(sc))
             crossings.append(TruthCrossing(stripe, float(p[0]), float(p[1]), float(seam.gap(sc)),
-                                           f if same_side else -f, float(sc)))
+                                           f if same_side else -f, float(sc), f))
             legs_per_stripe.setdefault(stripe, set()).add((k, leg))
         seams_out.append(TruthSeam(seam.name, leg, theta, offset_b, offset_o, tuple(crossings)))
     counts = [len(v) for v in legs_per_stripe.values()]
