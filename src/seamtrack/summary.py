@@ -100,7 +100,7 @@ def _fused_section(result: RunResult, world) -> dict:
                                                                     if fused else None},
            "gap_spread_mm": _p95_max([f.gap_spread_mm for f in fused if f.n > 1]),
            "flush_spread_mm": _p95_max([f.flush_spread_mm for f in fused if f.n > 1])}
-    truths = _raw_truths(result, world) if world is not None else None
+    truths = raw_truths(result, world) if world is not None else None
     out["uncertainty"] = uncertainty_section(raw, fused, truths)
     if truths is not None and any(t is not None for t in truths):
         g_err, f_err, s_all = [], [], []
@@ -151,7 +151,7 @@ def uncertainty_section(raw: list, fused: list, truths: list | None) -> dict:
     return out
 
 
-def _raw_truths(result: RunResult, world) -> list:
+def raw_truths(result: RunResult, world) -> list:
     """Per raw reading (in :func:`raw_readings`' order): (arc length, true gap, true flush) or None."""
     out = []
     for r in result.records:

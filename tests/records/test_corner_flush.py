@@ -16,10 +16,10 @@ import numpy as np
 import pytest
 
 from seamtrack.geometry import Pose2
+from seamtrack.recording import _locate_fn
 from seamtrack.records.recorder import Recorder
 from seamtrack.records.store import RunInfo, Store
 from seamtrack.records.tolerances import Tolerances
-from seamtrack.recording import _locate_fn
 from seamtrack.sensor.config import load_sensor_config
 from seamtrack.sim.render import Renderer
 from seamtrack.sim.truth import truth_at

@@ -1,0 +1,153 @@
+"""Are the readings' uncertainties true? Coverage of +-U against the simulator's truth.
+
+Usage::
+
+    python benchmarks/bench_coverage.py [--seeds N] [--seam-mm L] [--worlds W,...]
+        [--noises realistic,harsh] [--controllers continuous,stepwise] [--workers 1]
+
+Prints one JSON object. Each run is a mission in simulation (``assembly.run``)
+on a world with seams, a noise profile and a controller, for ``--seam-mm`` of
+seam (``max_seam_mm``: O truly advanced that far), one seed each. A seed
+draws everything of its run: the image noise, the wheels' slip and the
+calibration's residual errors (``sim.noise.perturb_head``: drawn once per
+seed, so all readings of a run share them). The head the vision uses states
+those residuals' distribution as its ``[uncertainty]`` table
+(``sim.noise.calibration_uncertainty``: a head drawn from its stated
+uncertainty, not calibrated from a simulated set: what is tested is the
+propagation of a stated calibration uncertainty to the readings; whether a
+calibration's stated uncertainty is itself true is the calibration's own
+benchmark, bench_calibration).
+
+Per cell (world x noise x controller) and pooled, raw (single-frame) and fused
+readings, for gap and flush: the coverage (share of readings whose true error
+lies within +-U), its 95 % confidence interval, the median U and the 95th
+percentile of |error|. The readings of one run are not independent (they
+share the calibration's draw), so the interval is a cluster bootstrap over
+seeds: the seeds of a cell (or of all cells, for the pooled figure, resampled
+within each cell) drawn with replacement, 2000 times, the coverage recomputed
+from the readings of the seeds drawn; the 2.5 and 97.5 percentiles.
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import json
+import math
+import os
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor
+
+import numpy as np
+
+WORLDS = ("paper-sawtooth", "straight", "curve", "curved-skin")
+
+
+def one_run(args: tuple[str, str, str, int, float]) -> dict:
+    """Per-reading (U, error) pairs of one run, raw and fused, for gap and flush."""
+    world, noise, controller, seed, seam_mm = args
+    from seamtrack.assembly import RunSpec, run
+    from seamtrack.summary import raw_readings, raw_truths
+    from seamtrack.vision import fuse_readings
+
+    spec = RunSpec(world=world, controller=controller, noise=noise, seed=seed, max_seam_mm=seam_mm,
+                   write_folder=False, record=False, write_log=False)
+    t0 = time.perf_counter()
+    out = run(spec)
+    raw = raw_readings(out.result)
+    truths = raw_truths(out.result, out.world)
+    fused = fuse_readings(raw)
+    res: dict = {"world": world, "noise": noise, "controller": controller, "seed": seed,
+                 "ended": out.result.ended, "images": len(out.result.records), "wall_s": time.perf_counter() - t0}
+    for q, col in (("gap", 1), ("flush", 2)):
+        pairs = [(getattr(r, f"{q}_u").U_mm, getattr(r, f"{q}_mm") - t[col])
+                 for r, t in zip(raw, truths, strict=True) if t is not None and getattr(r, f"{q}_u") is not None]
+        res[f"{q}_raw"] = pairs
+        fp = []
+        for f in fused:
+            U = getattr(f, f"{q}_U")
+            ts = [truths[i] for i in f.members if truths[i] is not None]
+            if U is None or not ts:
+                continue
+            fp.append((U.U_mm, getattr(f, f"{q}_mm") - float(np.mean([t[col] for t in ts]))))
+        res[f"{q}_fused"] = fp
+    return res
+
+
+def _cover(runs: list[dict], key: str) -> tuple[int, int]:
+    n = sum(len(r[key]) for r in runs)
+    c = sum(sum(abs(e) <= U for U, e in r[key]) for r in runs)
+    return c, n
+
+
+def figures(groups: list[list[dict]], key: str, rng: np.random.Generator, n_boot: int = 2000) -> dict:
+    """Coverage, its seed-bootstrap interval, median U and p95 |error| over the runs of
+    ``groups`` (each group: the seeds of one cell, resampled within it)."""
+    runs = [r for g in groups for r in g]
+    c, n = _cover(runs, key)
+    U = np.array([u for r in runs for u, _ in r[key]], float)
+    e = np.array([abs(x) for r in runs for _, x in r[key]], float)
+    per = [[(sum(abs(x) <= u for u, x in r[key]), len(r[key])) for r in g] for g in groups]
+    boots = []
+    for _ in range(n_boot):
+        cc = nn = 0
+        for g in per:
+            for i in rng.integers(0, len(g), len(g)):
+                cc += g[i][0]
+                nn += g[i][1]
+        if nn:
+            boots.append(cc / nn)
+    return {"coverage": c / n if n else None,
+            "ci95": [float(np.percentile(boots, 2.5)), float(np.percentile(boots, 97.5))] if boots else None,
+            "median_U_mm": float(np.median(U)) if n else None,
+            "p95_abs_error_mm": float(np.percentile(e, 95)) if n else None,
+            "U_over_p95": float(np.median(U) / np.percentile(e, 95)) if n and np.percentile(e, 95) > 0 else None,
+            "readings": n, "runs": len(runs)}
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seeds", type=int, default=10)
+    ap.add_argument("--first-seed", type=int, default=1)
+    ap.add_argument("--seam-mm", type=float, default=400.0)
+    ap.add_argument("--worlds", default=",".join(WORLDS))
+    ap.add_argument("--noises", default="realistic,harsh")
+    ap.add_argument("--controllers", default="continuous,stepwise")
+    ap.add_argument("--workers", type=int, default=1)
+    a = ap.parse_args(argv)
+    if a.seeds < 1 or not a.seam_mm > 0 or a.workers < 1:
+        print("error: --seeds and --workers must be at least 1, --seam-mm positive", file=sys.stderr)
+        return 2
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    cells = list(itertools.product(a.worlds.split(","), a.noises.split(","), a.controllers.split(",")))
+    jobs = [(w, n, c, s, a.seam_mm) for w, n, c in cells for s in range(a.first_seed, a.first_seed + a.seeds)]
+    t0 = time.perf_counter()
+    if a.workers == 1:
+        runs = [one_run(j) for j in jobs]
+    else:
+        with ProcessPoolExecutor(a.workers) as ex:
+            runs = list(ex.map(one_run, jobs))
+    rng = np.random.default_rng(20261215)
+    by_cell = {cell: [r for r in runs if (r["world"], r["noise"], r["controller"]) == cell] for cell in cells}
+    kinds = [f"{q}_{k}" for q in ("gap", "flush") for k in ("raw", "fused")]
+    table = []
+    for cell, rs in by_cell.items():
+        table.append({"world": cell[0], "noise": cell[1], "controller": cell[2],
+                      "ended": sorted({r["ended"] for r in rs}),
+                      **{k: figures([rs], k, rng) for k in kinds}})
+    pooled = {k: figures(list(by_cell.values()), k, rng) for k in kinds}
+    cov = [c[k]["coverage"] for c in table for k in kinds if c[k]["coverage"] is not None]
+    out = {"benchmark": "coverage", "seeds": a.seeds, "seam_mm": a.seam_mm, "pooled": pooled, "cells": table,
+           "checks": {"pooled_93_97": {k: pooled[k]["coverage"] is not None and 0.93 <= pooled[k]["coverage"] <= 0.97
+                                       for k in kinds},
+                      "cells_90_99": {"within": sum(0.90 <= c <= 0.99 for c in cov), "of": len(cov)},
+                      "median_U_below_2x_p95": all(c[k]["U_over_p95"] is None or c[k]["U_over_p95"] < 2.0
+                                                   for c in table for k in kinds)},
+           "wall_s": time.perf_counter() - t0, "timing_note": "wall time on a shared machine: noisy"}
+    print(json.dumps(out, indent=1, default=lambda v: None if isinstance(v, float) and math.isnan(v) else v))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
