@@ -135,3 +135,20 @@ def test_a_zero_width_finish_is_a_sharp_edge_for_the_run():
                                                f"C{world.seams[0].edge.size_mm!r}")
     with pytest.raises(ValueError, match="needs a size"):
         EdgeBreak("round", 0.0)
+
+
+def test_an_edge_break_callout_carries_its_tolerance_onto_the_gap():
+    import math
+
+    from seamtrack.vision import EdgeBreak
+
+    eb = EdgeBreak.parse("R0.1±0.04")
+    assert (eb.kind, eb.size_mm, eb.tolerance_mm) == ("round", 0.1, 0.04)
+    assert EdgeBreak.parse("C0.2+-0.05").tolerance_mm == 0.05
+    # both optical edges move by (1 - pi/4) of the radius's tolerance
+    assert eb.gap_tolerance_mm == pytest.approx(2 * (1 - math.pi / 4) * 0.04)
+    # undeclared: half the size
+    assert EdgeBreak.parse("R0.1").gap_tolerance_mm == pytest.approx(2 * (1 - math.pi / 4) * 0.05)
+    assert EdgeBreak().gap_tolerance_mm == 0.0
+    with pytest.raises(ValueError, match="tolerance"):
+        EdgeBreak.parse("R0.1±x")

@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from seamtrack.uncertainty import Component, combine
+from seamtrack.uncertainty import Component, ReadingUncertainty, combine
 from seamtrack.vision import RawReading, fuse_readings
 
 __all__ = ["judged_readings"]
@@ -24,7 +24,7 @@ __all__ = ["judged_readings"]
 Row = dict[str, Any]
 
 
-def _budget(r: Row, q: str):
+def _budget(r: Row, q: str) -> ReadingUncertainty | None:
     u, sys_ = r.get(f"{q}_u_mm"), r.get(f"{q}_u_sys_mm")
     if u is None or sys_ is None:
         return None
@@ -55,11 +55,11 @@ def judged_readings(readings: list[Row]) -> list[Row]:
                         "leg_source": first.get("leg_source"), "image_idx": first["image_idx"],
                         "stripe": "+".join(sorted({r["stripe"] for r in rows})),
                         "s_mm": float(np.mean([r["s_mm"] for r in rows])), "gap_mm": f.gap_mm,
-                        "flush_mm": f.flush_mm, "quality": float(np.mean([r["quality"] or 0.0 for r in rows])),
+                        "flush_mm": f.flush_mm, "quality": float(np.mean([float(r["quality"] or 0.0) for r in rows])),
                         "gap_U95_mm": None if f.gap_U is None else f.gap_U.U_mm,
                         "flush_U95_mm": None if f.flush_U is None else f.flush_U.U_mm}
             for key in ("odom_x_mm", "odom_y_mm", "world_x_mm", "world_y_mm", "true_gap_mm", "true_flush_mm"):
-                vals = [r.get(key) for r in rows if r.get(key) is not None]
+                vals = [float(r[key]) for r in rows if r.get(key) is not None]
                 row[key] = float(np.mean(vals)) if vals else None
             out.append(row)
     for i, r in enumerate(readings):

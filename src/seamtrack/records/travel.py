@@ -39,7 +39,8 @@ def _direction(line: Any) -> np.ndarray | None:
 def _crossing_centre(line: Any) -> np.ndarray | None:
     if not line.crossings:
         return None
-    return np.array([[c.x_mm, c.y_mm] for c in line.crossings]).mean(axis=0)
+    centre: np.ndarray = np.array([[c.x_mm, c.y_mm] for c in line.crossings], float).mean(axis=0)
+    return centre
 
 
 def travel_signs(measurement: Any) -> list[int]:

@@ -75,9 +75,9 @@ def perturbed_head(head: SensorHead, name: str, delta: float) -> SensorHead:
         key = name[len("camera."):]
         if key.startswith("dist["):
             i = int(key[5:-1])
-            dist = list(cam.dist)
-            dist[i] += delta
-            return replace(head, camera=replace(cam, dist=tuple(dist)))
+            d = list(cam.dist)
+            d[i] += delta
+            return replace(head, camera=replace(cam, dist=(d[0], d[1], d[2], d[3], d[4])))
         return replace(head, camera=replace(cam, **{key: getattr(cam, key) + delta}))
     if name.startswith("mount."):
         key = name[len("mount."):]
