@@ -27,6 +27,7 @@ import math
 from dataclasses import replace
 from typing import Any
 
+from seamtrack.messages.measurement import Measurement
 from seamtrack.sensor.model import SensorHead
 from seamtrack.uncertainty.budget import Component, ReadingUncertainty, combine
 from seamtrack.uncertainty.calibration import CalibrationSensitivity, calibration_sensitivity
@@ -71,7 +72,7 @@ def _finite(v: float) -> float:
     return float(v) if v is not None and math.isfinite(v) else 0.0
 
 
-def attach_uncertainty(measurement: Any, head: SensorHead, *, edge_break_mm: float = 0.0) -> Any:
+def attach_uncertainty(measurement: Measurement, head: SensorHead, *, edge_break_mm: float = 0.0) -> Measurement:
     """The :class:`~seamtrack.messages.Measurement` with every crossing's ``gap_u`` and ``flush_u`` set."""
     if not measurement.seams:
         return measurement
