@@ -49,5 +49,8 @@ def test_the_systematic_part_does_not_average_down_in_a_fused_reading():
 
 def test_a_fused_reading_takes_the_observed_spread_where_it_exceeds_the_model():
     one = combine([Component("fit", "A", 0.01, "normal", 1e6)])
-    fused = fused_uncertainty([one] * 4, 0.1, 4)
-    assert fused is not None and fused.part("A") == pytest.approx(0.1 / 2)
+    fused = fused_uncertainty([one] * 9, 0.1, 9)
+    assert fused is not None and fused.part("A") == pytest.approx(0.1 / 3)
+    # a spread of too few readings does not overrule the model
+    few = fused_uncertainty([one] * 2, 0.1, 2)
+    assert few is not None and few.part("A") == pytest.approx(0.01 / 2 ** 0.5)

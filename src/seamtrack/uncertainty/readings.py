@@ -36,6 +36,9 @@ __all__ = ["crossing_uncertainty", "attach_uncertainty", "fused_uncertainty", "E
 
 #: Degrees of freedom of one edge's Type A scatter: taken over 9 panel columns.
 EDGE_DOF = 8.0
+#: Readings a stretch needs for its observed spread to overrule the model's Type A
+#: (the fusion's own threshold for rejecting outliers by the spread: fewer say too little).
+MIN_OBSERVED = 6
 
 
 def crossing_uncertainty(crossing: Any, theta: float | None, sens: CalibrationSensitivity, *,
@@ -95,9 +98,11 @@ def fused_uncertainty(members: list[ReadingUncertainty], spread_mm: float, n: in
 
     Type A averages down: the mean's is sqrt(sum u_A^2) / n (independent
     frames: the speckle, the pixels and the edges differ from frame to frame),
-    or the stretch's observed spread / sqrt(n) where that is larger (the model
-    missed something the readings show: the seam's own variation within the
-    stretch, an outlier kept). The calibration's part and the edge break's are
+    or the stretch's observed spread / sqrt(n) where that is larger and rests on
+    :data:`MIN_OBSERVED` readings or more (the model missed something the readings
+    show: the seam's own variation within the stretch, an outlier kept; the spread
+    of fewer is too uncertain to overrule the model by: with n - 1 degrees of
+    freedom its own coverage factor would be 4.3 for three readings, 12.7 for two). The calibration's part and the edge break's are
     the same error in every reading of the stretch: they do not average down
     (their mean over the members is kept).
     """
@@ -107,7 +112,7 @@ def fused_uncertainty(members: list[ReadingUncertainty], spread_mm: float, n: in
     ua_model = math.sqrt(sum(ua2)) / len(members)
     ua_obs = spread_mm / math.sqrt(n) if n > 1 else 0.0
     dofs = [c.dof for m in members for c in m.components if c.kind == "A" and math.isfinite(c.dof)]
-    if ua_obs > ua_model:
+    if n >= MIN_OBSERVED and ua_obs > ua_model:
         ua, dof = ua_obs, float(n - 1)
     else:
         ua, dof = ua_model, (sum(dofs) if dofs else math.inf)
