@@ -12,6 +12,7 @@ import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -26,7 +27,9 @@ class RunMeta:
     controller: str
     noise: str | None
     seed: int | None
-    b_mm: float = 70.0
+    #: the image centre's x ahead of O (the head's front stripe: SensorHead.image_centre_x_mm), where the
+    #: position error is judged; no default, it is the head's, never a number of its own
+    b_mm: float
 
 
 def _deg_stats(st: dict) -> dict:
@@ -153,17 +156,18 @@ def uncertainty_section(raw: list, fused: list, truths: list | None) -> dict:
 
 def raw_truths(result: RunResult, world) -> list:
     """Per raw reading (in :func:`raw_readings`' order): (arc length, true gap, true flush) or None."""
-    out = []
+    out: list[tuple[float, float | None, float | None] | None] = []
     for r in result.records:
+        truth = r.truth
         for line in r.measurement.seams:
             for c in line.crossings:
                 if c.gap_mm is None or c.flush_mm is None:
                     continue
-                t = r.truth.crossing_near(c.stripe, c.y_mm) if r.truth is not None else None
-                if t is None:
+                t = truth.crossing_near(c.stripe, c.y_mm) if truth is not None else None
+                if truth is None or t is None:
                     out.append(None)
                     continue
-                p = r.truth.pose.apply([c.x_mm, c.y_mm])
+                p = truth.pose.apply([c.x_mm, c.y_mm])
                 fld = world.seam_field(np.array([p[0]], np.float32), np.array([p[1]], np.float32))
                 ok = fld.seam[0] >= 0 and abs(fld.distance[0]) <= 5.0
                 out.append((float(fld.s[0]), t.gap_mm, t.flush_mm) if ok else None)
@@ -176,7 +180,7 @@ def summarize(result: RunResult, meta: RunMeta, world=None) -> dict:
     from seamtrack.evaluate import corners_passed, coverage, stats
 
     cases = [r.measurement.case for r in result.records]
-    summary = {
+    summary: dict[str, Any] = {
         "world": meta.world, "controller": meta.controller, "noise": meta.noise, "seed": meta.seed,
         "completed": result.completed, "lost": result.lost, "ended": result.ended, "reason": result.reason,
         "images": len(result.records), "sim_time_s": result.sim_time_s, "wall_time_s": result.wall_time_s,
@@ -235,7 +239,7 @@ def _p95_max(values) -> dict:
     return {"p95": float(np.percentile(v, 95)), "max": float(v.max())}
 
 
-def image_rows(result: RunResult, world=None, b_mm: float = 70.0) -> list[dict]:
+def image_rows(result: RunResult, world=None, *, b_mm: float) -> list[dict]:
     """One row per image: what was measured and done, and (simulation) the truth.
 
     The fields carry the names and units of the database's images table
@@ -269,15 +273,15 @@ def image_rows(result: RunResult, world=None, b_mm: float = 70.0) -> list[dict]:
     return rows
 
 
-def write_run_folder(folder: Path, result: RunResult, summary: dict, world=None, b_mm: float = 70.0,
-                     start_pose=None, *, charts: bool = True) -> list[Path]:
+def write_run_folder(folder: Path, result: RunResult, summary: dict, world=None, *, b_mm: float,
+                     start_pose=None, charts: bool = True) -> list[Path]:
     """summary.json, images.csv and (``charts``) the charts; returns the files written."""
     folder.mkdir(parents=True, exist_ok=True)
     written = []
     p = folder / "summary.json"
     p.write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
     written.append(p)
-    rows = image_rows(result, world, b_mm)
+    rows = image_rows(result, world, b_mm=b_mm)
     p = folder / "images.csv"
     keys: list[str] = []
     for row in rows:
@@ -293,12 +297,12 @@ def write_run_folder(folder: Path, result: RunResult, summary: dict, world=None,
     from seamtrack.vision.fusion import fuse_readings
 
     with p.open("w", newline="", encoding="utf-8") as fh:
-        w = csv.writer(fh)
-        w.writerow(["x_odom_mm", "y_odom_mm", "length_mm", "gap_mm", "flush_mm", "gap_spread_mm",
+        fw = csv.writer(fh)
+        fw.writerow(["x_odom_mm", "y_odom_mm", "length_mm", "gap_mm", "flush_mm", "gap_spread_mm",
                     "flush_spread_mm", "n", "frames"])
         raw = raw_readings(result)
         for f in fuse_readings(raw):
-            w.writerow([round(f.x_mm, 3), round(f.y_mm, 3), round(f.length_mm, 3), round(f.gap_mm, 4),
+            fw.writerow([round(f.x_mm, 3), round(f.y_mm, 3), round(f.length_mm, 3), round(f.gap_mm, 4),
                         round(f.flush_mm, 4), round(f.gap_spread_mm, 4), round(f.flush_spread_mm, 4), f.n,
                         " ".join(str(raw[i].frame) for i in f.members)])
     written.append(p)

@@ -102,8 +102,9 @@ def fused_uncertainty(members: list[ReadingUncertainty], spread_mm: float, n: in
     :data:`MIN_OBSERVED` readings or more (the model missed something the readings
     show: the seam's own variation within the stretch, an outlier kept; the spread
     of fewer is too uncertain to overrule the model by: with n - 1 degrees of
-    freedom its own coverage factor would be 4.3 for three readings, 12.7 for two). The calibration's part and the edge break's are
-    the same error in every reading of the stretch: they do not average down
+    freedom its own coverage factor would be 4.3 for three readings, 12.7 for two).
+    The calibration's part and the edge break's are the same error in every
+    reading of the stretch: they do not average down
     (their mean over the members is kept).
     """
     if not members or n < 1:
