@@ -15,8 +15,9 @@ from seamtrack.vision.edge_break import SHARP, EdgeBreak
 from seamtrack.vision.lines import _combined_gap, _line_flushes
 
 
-def _crossing(stripe="b", y=0.0, width=1.0, flush=0.0, width_sigma=0.05, flush_sigma=0.01, x=70.0):
-    q = CrossingQuality(1.0, 100, 100, 0.05, 1.0)
+def _crossing(stripe="b", y=0.0, width=1.0, flush=0.0, width_sigma=0.05, flush_sigma=0.01, x=70.0,
+              flush_u=math.nan, edge_u=(math.nan, math.nan)):
+    q = CrossingQuality(1.0, 100, 100, 0.05, 1.0, flush_u_mm=flush_u, edge_u_mm=edge_u)
     el, er = np.array([x, y + 0.5 * width, 0.0]), np.array([x, y - 0.5 * width, 0.0])
     return StripeCrossing(stripe, el, er, 0.5 * (el + er), np.zeros(2), flush, 0.0, q,
                           width_sigma_mm=width_sigma, flush_sigma_mm=flush_sigma)
@@ -63,7 +64,7 @@ def test_combined_gap_lies_between_the_two_readings_weighted_by_their_uncertaint
     rng = np.random.default_rng(5)
     line = _line_along_x(1.1 + 0.01 * rng.standard_normal(200))
     c = _crossing(width=1.0, width_sigma=0.05)
-    g = _combined_gap(c, d, line, SHARP)
+    g, _ = _combined_gap(c, d, line, SHARP)
     w, se, _ = line.width_near(c.point[:2], 6.0)
     expect = (w / se**2 + 1.0 / 0.05**2) / (1 / se**2 + 1 / 0.05**2)
     assert min(1.0, w) <= g <= max(1.0, w)
@@ -73,12 +74,14 @@ def test_combined_gap_lies_between_the_two_readings_weighted_by_their_uncertaint
 def test_combined_gap_keeps_the_ambient_reading_when_the_stripe_disagrees_beyond_its_uncertainty():
     line = _line_along_x(1.2)
     c = _crossing(width=0.3, width_sigma=0.02)  # stripe's edges misled by a speckle on a lit floor
-    assert _combined_gap(c, np.array([1.0, 0.0]), line, SHARP) == pytest.approx(1.2)
+    assert _combined_gap(c, np.array([1.0, 0.0]), line, SHARP)[0] == pytest.approx(1.2)
 
 
 def test_combined_gap_without_a_dark_line_is_the_stripes_own():
     c = _crossing(width=0.9)
-    assert _combined_gap(c, np.array([1.0, 0.0]), None, SHARP) == pytest.approx(0.9)
+    g, u = _combined_gap(c, np.array([1.0, 0.0]), None, SHARP)
+    assert g == pytest.approx(0.9)
+    assert math.isnan(u)  # the stripe's alone: the budget takes its Type A from the edges
 
 
 def test_the_declared_edge_break_shifts_the_combined_gap_by_twice_its_offset():
@@ -87,20 +90,39 @@ def test_the_declared_edge_break_shifts_the_combined_gap_by_twice_its_offset():
     c = _crossing(width=1.05)
     edge = EdgeBreak("round", 0.1)
     d = np.array([1.0, 0.0])
-    assert _combined_gap(c, d, line, edge) == pytest.approx(_combined_gap(c, d, line, SHARP)
-                                                            - 2 * edge.optical_offset_mm, abs=1e-12)
+    assert _combined_gap(c, d, line, edge)[0] == pytest.approx(_combined_gap(c, d, line, SHARP)[0]
+                                                               - 2 * edge.optical_offset_mm, abs=1e-12)
 
 
 def test_a_line_crossed_by_both_stripes_gets_one_flush_weighted_by_inverse_variance():
     a = _crossing("a", flush=0.10, flush_sigma=0.01)
     b = _crossing("b", flush=0.04, flush_sigma=0.02)
-    f = _line_flushes([a, b])
+    f, _ = _line_flushes([a, b])
     assert f[0] == f[1] == pytest.approx((0.10 / 0.01**2 + 0.04 / 0.02**2) / (1 / 0.01**2 + 1 / 0.02**2))
 
 
 def test_two_crossings_of_one_stripe_keep_their_own_flush():
     a, b = _crossing("b", flush=0.1), _crossing("b", y=10.0, flush=-0.1)
-    assert _line_flushes([a, b]) == [0.1, -0.1]
+    f, u = _line_flushes([a, b])
+    assert f == [0.1, -0.1] and math.isnan(u)
+
+
+def test_a_combined_reading_states_the_uncertainty_of_its_weighted_mean():
+    # two independent readings x1, x2 with standard uncertainties u1, u2, weighted
+    # w1, w2: the mean's is sqrt((w1 u1)^2 + (w2 u2)^2) / (w1 + w2), whatever the weights
+    a = _crossing("a", flush=0.10, flush_sigma=0.01, flush_u=0.03)
+    b = _crossing("b", flush=0.04, flush_sigma=0.02, flush_u=0.05)
+    _, u = _line_flushes([a, b])
+    w1, w2 = 1 / 0.01**2, 1 / 0.02**2
+    assert u == pytest.approx(math.hypot(w1 * 0.03, w2 * 0.05) / (w1 + w2))
+    rng = np.random.default_rng(5)
+    line = _line_along_x(1.1 + 0.01 * rng.standard_normal(200))
+    c = _crossing(width=1.0, width_sigma=0.05, edge_u=(0.03, 0.04))
+    _, ug = _combined_gap(c, np.array([1.0, 0.0]), line, SHARP)
+    _, se, _ = line.width_near(c.point[:2], 6.0)
+    wa, ws = 1 / se**2, 1 / 0.05**2
+    assert ug == pytest.approx(math.hypot(wa * se, ws * 0.05) / (wa + ws))
+    assert ug < min(se, 0.05)  # two readings together know more than either
 
 
 def _ambient_frame(level_dn, rng, shape=(480, 640), full_well_e=10000.0, max_dn=1023, read_e=4.0):

@@ -48,7 +48,15 @@ class CrossingQuality:
     ``contrast`` is 1 - floor / panel level of the break; ``n_left`` and
     ``n_right`` the points used in each panel's fit; ``fit_rms_mm`` the fit's
     RMS residual; ``score`` a summary in [0, 1] (1: clean, both panels fully
-    seen, residuals at the noise of a good stripe).
+    seen, residuals at the noise of a good stripe). ``flush_u_mm`` is the
+    fitted step's standard uncertainty from the fit itself (its residuals, their
+    correlation along the stripe and the points' spread), ``edge_u_mm`` each
+    edge's (left, right) along the stripe from the signal's scatter and slope
+    there: the Type A inputs of the reading's uncertainty (NaN: not known).
+    Where the vision combined readings (a flush from both stripes' fits, a gap
+    with the ambient image's width), ``flush_u_mm`` is the combined flush's and
+    ``gap_u_mm`` the combined gap's standard uncertainty across the seam; NaN
+    ``gap_u_mm``: the gap is the stripe's alone, its Type A from ``edge_u_mm``.
     """
 
     contrast: float
@@ -56,6 +64,9 @@ class CrossingQuality:
     n_right: int
     fit_rms_mm: float
     score: float
+    flush_u_mm: float = math.nan
+    edge_u_mm: tuple[float, float] = (math.nan, math.nan)
+    gap_u_mm: float = math.nan
 
 
 @dataclass(frozen=True)
@@ -80,13 +91,21 @@ class Crossing:
     pixel: tuple[float, float]
     gap_source: str = "stripe"
     flush_source: str = "stripe"
+    #: the readings' uncertainties (:class:`seamtrack.uncertainty.ReadingUncertainty`:
+    #: ``u_mm``, ``k``, ``U_mm`` and the budget), None where not evaluated
+    gap_u: Any = field(default=None, compare=False)
+    flush_u: Any = field(default=None, compare=False)
 
     def to_json(self) -> dict[str, Any]:
-        return {
+        out = {
             "stripe": self.stripe, "x_mm": _r(self.x_mm), "y_mm": _r(self.y_mm),
             "gap_mm": _r(self.gap_mm), "flush_mm": _r(self.flush_mm),
             "quality": round(self.quality.score, 3),
         }
+        for name, u in (("gap", self.gap_u), ("flush", self.flush_u)):
+            if u is not None:
+                out[f"{name}_u_mm"], out[f"{name}_U_mm"], out[f"{name}_k"] = _r(u.u_mm, 5), _r(u.U_mm, 5), _r(u.k, 3)
+        return out
 
 
 @dataclass(frozen=True)

@@ -16,7 +16,7 @@ from seamtrack.robot.base import Base
 from seamtrack.robot.config import RobotConfig
 from seamtrack.sensor.model import SensorHead
 from seamtrack.sim.camera import SimCamera
-from seamtrack.sim.noise import realize
+from seamtrack.sim.noise import calibration_uncertainty, realize
 from seamtrack.sim.render import Motion, Renderer
 from seamtrack.sim.slip_base import PROFILES as SLIP_PROFILES
 from seamtrack.sim.slip_base import SlipBase, SlipPlant
@@ -95,6 +95,11 @@ def build_sim_rig(world: World, head: SensorHead, robot: RobotConfig, *, noise: 
     picture is of against the odometry (sim.timing; default: the instant it is read)."""
     start = start if start is not None else (world.start or Pose2())
     prof = realize(noise, seed)  # a family (randomized) draws this run's scene
+    # the head the vision uses states what the simulated calibration leaves (the
+    # residuals perturb_head draws): its [uncertainty], as a calibration's file would
+    # (a head file with its own table keeps it: that is what its vision would use)
+    if head.uncertainty is None:
+        head = replace(head, uncertainty=calibration_uncertainty(head, prof))
     if not ambient:
         # a band-pass filter in front of the lens: the ambient light all but gone
         prof = replace(prof, ambient=prof.ambient * 0.02)

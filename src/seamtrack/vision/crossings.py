@@ -178,6 +178,8 @@ class _Edges:
     floor: float
     level: float
     width_sigma_px: float = math.inf
+    #: each edge's standard uncertainty along the stripe (px; Type A, :func:`_edge_std`)
+    u_std: tuple[float, float] = (math.nan, math.nan)
 
 
 def find_crossings(image: np.ndarray, profile: Profile, band: StripeBand, head: SensorHead, *,
@@ -311,7 +313,37 @@ def _break_edges(s: _Search, left_lo: int, i0: int, i1: int, right_hi: int) -> _
         return None
     noise_l, noise_r = _scatter_beside(E, a, b)
     sigma_px = math.hypot(noise_l / max(slope_l, 1e-9), noise_r / max(slope_r, 1e-9))
-    return _Edges(float(cols[s0] + ul), float(cols[s0] + ur), floor, level, sigma_px)
+    u_std = (_edge_std(E, a, int(math.floor(ul)), 0.5 * (e_l + e_floor), e_l, True),
+             _edge_std(E, b, int(math.ceil(ur)), 0.5 * (e_r + e_floor), e_r, False))
+    return _Edges(float(cols[s0] + ul), float(cols[s0] + ur), floor, level, sigma_px, u_std)
+
+
+def _edge_std(E: np.ndarray, hole_end: int, j: int, t: float, level: float, left: bool) -> float:
+    """Standard uncertainty (px) of one edge's half-level crossing (Type A, from the
+    image): the panel's signal scatter beside the edge (robust, over the same 9
+    columns its level is the median of), scaled to the half level (speckle and
+    shot noise grow with the light: at the threshold about half the panel's),
+    with the threshold's own scatter (half the median's, 1.25 sigma / 3), over the
+    signal's slope where it crosses the threshold. ``j`` is the crossing's pixel
+    on the panel's side (left: the last above the threshold; right: the first)."""
+    panel = E[max(hole_end - 10, 0):max(hole_end - 1, 1)] if left else E[hole_end + 2:hole_end + 12]
+    if len(panel) < 3 or level <= 0:
+        return math.nan
+    sigma = 1.4826 * median(np.abs(panel - median(panel)))
+    # the slope at the crossing, between pixels k and k + 1: the mean of the two
+    # central differences beside it (exact on a straight edge, less noisy than the
+    # one-pixel difference, which is as noisy as the signal it divides)
+    k = j if left else j - 1
+    if k < 0 or k + 1 >= len(E):
+        return math.nan
+    if k - 1 >= 0 and k + 2 < len(E):
+        slope = abs(float(E[k - 1] + E[k] - E[k + 1] - E[k + 2])) / 4.0
+    else:
+        slope = abs(float(E[k] - E[k + 1]))
+    if slope <= 0:
+        return math.nan
+    at_threshold = sigma * min(max(t / level, 0.0), 1.0)
+    return math.hypot(at_threshold, 0.5 * 1.25 * sigma / math.sqrt(len(panel))) / slope
 
 
 def _levels_beside(signal: np.ndarray, a: int, b: int) -> tuple[float, float]:
@@ -395,14 +427,16 @@ def _crossing_of(s: _Search, e: _Edges, cl: np.ndarray, cr: np.ndarray) -> Strip
     fit = _robust_step_fit(pts[sel, 1], pts[sel, 2], right, yc, s.noise_mm)
     if fit is None:
         return None
-    _c0, c1, step, rms, keep = fit
+    _c0, c1, step, rms, keep, step_std = fit
     flush = step / math.sqrt(1.0 + c1 * c1)
     contrast = 1.0 - e.floor / e.level
     nl, nr = int(np.count_nonzero(keep & ~right)), int(np.count_nonzero(keep & right))
     full = _FULL_SUPPORT_MM - s.edge_clear_mm
     score = (min(1.0, nl / (0.8 * full * px_per_mm)) * min(1.0, nr / (0.8 * full * px_per_mm))
              * min(1.0, contrast / 0.8) * math.exp(-max(rms - 2 * s.noise_mm, 0.0) / (5 * s.noise_mm)))
-    quality = CrossingQuality(float(contrast), nl, nr, rms, float(min(max(score, 0.0), 1.0)))
+    quality = CrossingQuality(float(contrast), nl, nr, rms, float(min(max(score, 0.0), 1.0)),
+                              flush_u_mm=step_std / math.sqrt(1.0 + c1 * c1),
+                              edge_u_mm=(e.u_std[0] * s.mm_per_px, e.u_std[1] * s.mm_per_px))
     # the crossing on the seam's centre line: the midpoint of the two edges
     return StripeCrossing(
         stripe=s.profile.laser, edge_left=e_l, edge_right=e_r, point=0.5 * (e_l + e_r),
@@ -423,13 +457,13 @@ def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
     return list(zip(starts.tolist(), stops.tolist(), strict=True))
 
 
-_StepFit = tuple[float, float, float, float, np.ndarray]
+_StepFit = tuple[float, float, float, float, np.ndarray, float]
 
 
 def _robust_step_fit(y: np.ndarray, z: np.ndarray, right: np.ndarray, yc: float, min_sigma: float) -> _StepFit | None:
     """Least-squares z = c0 + c1 (y - yc) + s * right with two rounds of 3-sigma rejection.
 
-    Returns (c0, c1, s, rms, keep mask) or None if too few points. The fit is
+    Returns (c0, c1, s, rms, keep mask, standard uncertainty of s) or None if too few points. The fit is
     two lines of one slope, solved from each side's sums (a 3-parameter
     least-squares problem needs no general solver).
     """
@@ -460,7 +494,41 @@ def _robust_step_fit(y: np.ndarray, z: np.ndarray, right: np.ndarray, yc: float,
     if np.count_nonzero(keep & right) < 3 or np.count_nonzero(keep & ~right) < 3:
         return None
     rk = z[keep] - (c0 + c1 * t[keep]) - step * right[keep]
-    return float(c0), float(c1), float(step), float(np.sqrt(rk @ rk / len(rk))), keep
+    rms = float(np.sqrt(rk @ rk / len(rk)))
+    return float(c0), float(c1), float(step), rms, keep, _step_std(t, right, keep, rk, rms)
+
+
+# Residual autocorrelation is summed up to this lag (points) for the step's
+# standard uncertainty: speckle moves neighbouring stripe centres together
+# (its grain on the skin spans a few columns), so the fit's points are not
+# independent; beyond ~20 columns (3 mm) the correlation is gone.
+_MAX_LAG = 20
+
+
+def _step_std(t: np.ndarray, right: np.ndarray, keep: np.ndarray, rk: np.ndarray, rms: float) -> float:
+    """Standard uncertainty of the fitted step (Type A, from the fit itself): the
+    least-squares variance sigma^2 (1/n_l + 1/n_r + (mean t_r - mean t_l)^2 / S_tt)
+    times the residuals' integrated autocorrelation 1 + 2 sum rho_k (each side's
+    residuals in stripe order, summed while rho_k stays positive): correlated
+    residuals average down as fewer independent points."""
+    kr = right[keep]
+    tt = t[keep]
+    nl, nr = int(np.count_nonzero(~kr)), int(np.count_nonzero(kr))
+    tl, tr = tt[~kr], tt[kr]
+    stt = float(((tl - tl.mean()) ** 2).sum() + ((tr - tr.mean()) ** 2).sum())
+    var = 1.0 / nl + 1.0 / nr + ((tr.mean() - tl.mean()) ** 2 / stt if stt > 0 else 0.0)
+    c0 = float(rk @ rk)
+    tau = 1.0
+    if c0 > 0:
+        rl, rr = rk[~kr], rk[kr]
+        for lag in range(1, _MAX_LAG + 1):
+            c = ((float(rl[lag:] @ rl[:-lag]) if len(rl) > lag else 0.0)
+                 + (float(rr[lag:] @ rr[:-lag]) if len(rr) > lag else 0.0))
+            rho = c / c0
+            if rho <= 0:
+                break
+            tau += 2.0 * rho
+    return rms * math.sqrt(var * tau)
 
 
 # Lit points this far (mm) below the median of the panels around them are the

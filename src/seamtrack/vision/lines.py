@@ -281,21 +281,22 @@ def _line_of(cs: list[StripeCrossing], line: AmbientLine | None, b_x: float, b_n
         off_src = "stripe" if on_b else "none"
         if on_b:
             centre = on_b[0].point[:2]
-    flushes = _line_flushes(cs)
+    flushes, flush_u = _line_flushes(cs)
+    gaps = [_combined_gap(c, direction, line if theta_src == "ambient" else None, edge_break)
+            if direction is not None else (None, math.nan) for c in cs]
     crossing_out = tuple(
         Crossing(stripe=c.stripe, x_mm=c.x_mm, y_mm=c.y_mm, z_mm=c.z_mm,
-                 gap_mm=(_combined_gap(c, direction, line if theta_src == "ambient" else None, edge_break)
-                         if direction is not None else None),
-                 flush_mm=f, width_along_mm=c.width_along_mm,
-                 quality=_shallow_quality(c.quality, direction),
+                 gap_mm=g, flush_mm=f, width_along_mm=c.width_along_mm,
+                 quality=replace(_shallow_quality(c.quality, direction), gap_u_mm=gu,
+                                 flush_u_mm=c.quality.flush_u_mm if math.isnan(flush_u) else flush_u),
                  pixel=(float(c.pixel[0]), float(c.pixel[1])))
-        for c, f in zip(cs, flushes, strict=True))
+        for c, f, (g, gu) in zip(cs, flushes, gaps, strict=True))
     return SeamLine(theta, off_b, off_o, (float(centre[0]), float(centre[1])), crossing_out,
                     theta_src, off_src, b_x, line, _ends(line) if theta_src == "ambient" else (None, None))
 
 
 def _combined_gap(c: StripeCrossing, direction: np.ndarray, line: AmbientLine | None,
-                  edge_break: EdgeBreak) -> float:
+                  edge_break: EdgeBreak) -> tuple[float, float]:
     """The gap at crossing ``c``: the stripe's reading (its edges, across the seam of
     ``direction``) and, where the seam's dark line was traced, the ambient image's
     (the line's width near the crossing, less the declared edge break's optical
@@ -311,11 +312,18 @@ def _combined_gap(c: StripeCrossing, direction: np.ndarray, line: AmbientLine | 
     bright sky; there the ambient reading would be wide by one optical offset,
     0.02 mm for a R0.1 round.) Where the two readings disagree beyond
     :data:`_GAP_AGREE_SIGMAS` the ambient one is kept alone.
+
+    Returns the gap and its Type A standard uncertainty across the seam where
+    the ambient image took part (NaN: the stripe's reading alone, whose Type A
+    the uncertainty budget takes from the edges). The combination's is that of
+    a weighted mean of two independent readings, each with the uncertainty the
+    budget gives it (the stripe's from ``CrossingQuality.edge_u_mm`` where
+    known), whatever the weights.
     """
     g_s = gap_across(c, direction, edge_break)
     near = line.width_near(c.point[:2], _AMBIENT_GAP_HALF_MM) if line is not None else None
     if near is None:
-        return g_s
+        return g_s, math.nan
     width, se, _n = near
     g_a = width - 2.0 * edge_break.optical_offset_mm
     s_a = max(se, 1e-4)
@@ -323,22 +331,32 @@ def _combined_gap(c: StripeCrossing, direction: np.ndarray, line: AmbientLine | 
     sin_t = abs(float(direction[0])) / max(float(np.hypot(*direction)), 1e-12)
     s_s = c.width_sigma_mm * sin_t
     if not math.isfinite(s_s) or abs(g_s - g_a) > _GAP_AGREE_SIGMAS * math.hypot(s_s, s_a):
-        return g_a
+        return g_a, s_a
     w_a, w_s = 1.0 / (s_a * s_a), 1.0 / max(s_s * s_s, 1e-12)
-    return (w_a * g_a + w_s * g_s) / (w_a + w_s)
+    u_edges = math.hypot(*c.quality.edge_u_mm) * sin_t
+    u_s = u_edges if math.isfinite(u_edges) else s_s
+    u = math.hypot(w_a * s_a, w_s * u_s) / (w_a + w_s)
+    return (w_a * g_a + w_s * g_s) / (w_a + w_s), u
 
 
-def _line_flushes(cs: list[StripeCrossing]) -> list[float]:
+def _line_flushes(cs: list[StripeCrossing]) -> tuple[list[float], float]:
     """Each crossing's flush: a line crossed once by each of two or more stripes
     gets one flush for all, its stripes' fits weighted by the inverse of their
-    variances (:attr:`StripeCrossing.flush_sigma_mm`); otherwise each its own."""
+    variances (:attr:`StripeCrossing.flush_sigma_mm`); otherwise each its own.
+
+    With the combined flush's standard uncertainty (that of a weighted mean of
+    independent fits, each with its ``CrossingQuality.flush_u_mm``; NaN where
+    none was combined or a fit's is unknown)."""
+    own = [c.flush_mm for c in cs]
     if len(cs) < 2 or len({c.stripe for c in cs}) != len(cs):
-        return [c.flush_mm for c in cs]
+        return own, math.nan
     w = np.array([1.0 / max(c.flush_sigma_mm, 1e-6) ** 2 for c in cs])
     if not np.all(np.isfinite(w)):
-        return [c.flush_mm for c in cs]
-    f = float(w @ np.array([c.flush_mm for c in cs]) / w.sum())
-    return [f] * len(cs)
+        return own, math.nan
+    f = float(w @ np.array(own) / w.sum())
+    u_each = np.array([c.quality.flush_u_mm for c in cs])
+    u = float(np.sqrt(np.sum((w * u_each) ** 2)) / w.sum())
+    return [f] * len(cs), u
 
 
 def _shallow_quality(q: CrossingQuality, direction: np.ndarray | None) -> CrossingQuality:

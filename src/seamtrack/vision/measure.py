@@ -62,6 +62,7 @@ import numpy as np
 
 from seamtrack.messages.measurement import CASES, Case, Corner, Crossing, Measurement, SeamLine, StripeLog, Timing
 from seamtrack.sensor.model import SensorHead
+from seamtrack.uncertainty import attach_uncertainty
 from seamtrack.vision.ambient_trace import MIN_LEVEL_DN, ambient_level, ambient_usable
 from seamtrack.vision.calib import VisionGeometry, vision_geometry
 from seamtrack.vision.case import case_of, in_case_order
@@ -146,6 +147,8 @@ def measure(image: np.ndarray, head: SensorHead, *, use_ambient: bool = True,
                     tuple(seen.corners), refused=tuple(seen.refused))
     # the last stage: only crossings a laser falling into a real gap can give are kept
     m = apply_gate(m, image, head, CrossingGate(float(z_min_mm), float(z_max_mm)))
+    # each reading's u and U (docs/uncertainty.md)
+    m = attach_uncertainty(m, head, edge_break_mm=edge_break.gap_tolerance_mm)
     t4 = time.perf_counter()
     return replace(m, timing=Timing(t1 - t0, t2 - t1, t3 - t2, t4 - t3, t4 - t0))
 
