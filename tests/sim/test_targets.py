@@ -57,3 +57,27 @@ def test_laser_on_adds_light_only_along_the_sheets():
         assert extra[int(round(v)), col] > 0.3
     far = [r for r in range(true.camera.height) if all(abs(r - v) > 8 for v in rows.values())]
     assert np.max(extra[far, col]) < 0.02
+
+
+def test_plate_speckle_is_frozen_while_nothing_moves_and_renews_when_the_plate_travels():
+    # speckle is the lit print's own structure through the optics: the same plate under the same
+    # camera shows the same pattern frame after frame; laid again elsewhere it is a new one
+    board = Board()
+    true = draw_true_head(reference_head(), 6)
+    target = TargetRenderer(board, true, "realistic", 6)
+    x_mid = float(np.mean([true.stripe_on_plane(l, 0.0, board.thickness_mm)[0] for l in true.lasers]))
+    T = plate_pose(board, Placement(x_mid, 0.0, board.thickness_mm))
+    target.render(T, laser=True)
+    first = target.irradiance(T, laser=True)
+    target.render(T, laser=True)
+    assert target.travel_mm == 0.0
+    np.testing.assert_array_equal(target.irradiance(T, laser=True), first)
+    moved = plate_pose(board, Placement(x_mid, 20.0, board.thickness_mm))
+    target.render(moved, laser=True)
+    target.render(T, laser=True)  # back where it was: the travel has renewed the pattern
+    assert target.travel_mm > 10.0
+    again = target.irradiance(T, laser=True)
+    rows = [int(round(true.project_base(true.stripe_on_plane(l, 0.0, board.thickness_mm))[1])) for l in true.lasers]
+    a, b = first[rows].ravel(), again[rows].ravel()
+    # the same light, another grain: the two frames' stripe rows are far from identical
+    assert np.corrcoef(a, b)[0, 1] < 0.95 and abs(a.mean() / b.mean() - 1) < 0.1

@@ -11,8 +11,13 @@ vignetting and lens blur) and sensor (shot and read noise, quantisation):
 what the calibration fits is a pinhole with distortion, what made the image
 is an integral over pixels blurred by a lens, so the simulation does not
 check itself. The laser light on the plate is the true sheets' Gaussian
-profile with the profile's speckle; the skin around the plate is the
-renderer's own frame of a blank skin.
+profile with the renderer's speckle model (:func:`seamtrack.sim.scene.speckle_field`,
+grain and contrast from the head's optics, :func:`seamtrack.sim.noise.head_speckle`):
+a field of the plate's own surface coordinates, so it stays on the print while
+nothing moves and renews as the plate travels under the sensor (the plate laid
+again, the base moved), never redrawn per frame; like the renderer's, it
+multiplies the stripe's image after the lens blur. The skin around the plate
+is the renderer's own frame of a blank skin.
 
 :func:`draw_true_head` draws the head a robot was really built as, off its
 drawing by build tolerances (:class:`BuildTolerances`).
@@ -31,8 +36,9 @@ from seamtrack.calibration.board import Board
 from seamtrack.geometry import Pose2, Rigid3, rotation_xyz
 from seamtrack.sensor.head_file import mount_angles
 from seamtrack.sensor.model import Camera, SensorHead, camera_looking_down
-from seamtrack.sim.noise import NoiseProfile, profile
+from seamtrack.sim.noise import NoiseProfile, head_speckle, profile
 from seamtrack.sim.render import Renderer
+from seamtrack.sim.scene import speckle_field
 from seamtrack.sim.world import Skin, World
 
 __all__ = ["BuildTolerances", "draw_true_head", "Placement", "plate_pose", "TargetRenderer", "bench_world",
@@ -190,13 +196,38 @@ class TargetRenderer:
         # the same head as calibrated and true: the renderer draws no residuals of its own
         self._lit = Renderer(world, true_head, self.noise, seed, true_head=true_head)
         self._dark = Renderer(world, true_head, replace(self.noise, laser=0.0), seed + 1, true_head=true_head)
-        self.rng = np.random.default_rng([seed, 0x7A26E7])
+        # each sheet's speckle on the plate's print: its grain and contrast from the optics, a
+        # pattern of its own (not the skin's: another surface)
+        self._speckle = [(head_speckle(true_head, las, self.noise.stripe_width_mm),
+                          self.noise.speckle_contrast(true_head, las), int(seed) * 16 + 8 + k)
+                         for k, las in enumerate(true_head.lasers)]
+        self.travel_mm = 0.0  # how far the plate has moved under the sensor (its speckle renews with it)
+        self._last_seen: np.ndarray | None = None
+
+    def _advance(self, T_cam_plate: Rigid3) -> None:
+        """Add the plate's travel under the sensor since the last frame: the largest shift, in
+        the plate's own frame, of the points the image's centre and ends see (a turn of the plate
+        moves its far points most)."""
+        cam = self.true_head.camera
+        px = np.array([[cam.cx, cam.cy], [0.0, cam.cy], [cam.width - 1.0, cam.cy]])
+        rays = cam.rays(px)
+        n, t = T_cam_plate.R[:, 2], T_cam_plate.t
+        with np.errstate(divide="ignore", invalid="ignore"):
+            depth = (n @ t) / (rays @ n)
+        seen = (rays * depth[:, None] - t) @ T_cam_plate.R
+        if self._last_seen is not None and np.all(np.isfinite(seen)):
+            self.travel_mm += float(np.max(np.linalg.norm(seen - self._last_seen, axis=1)))
+        self._last_seen = seen
 
     def render(self, T_world_plate: Rigid3, pose: Pose2 = Pose2(), *, laser: bool,
                exposure: float = 1.0) -> np.ndarray:
         """The camera frame (uint8/uint16) with the plate at ``T_world_plate`` and the robot's
         TRUE pose ``pose``; ``laser`` switches the sheets on; ``exposure`` scales the
-        exposure time (the stripes on the white print are brighter than on paint)."""
+        exposure time (the stripes on the white print are brighter than on paint).
+
+        Successive calls are successive frames: the plate's travel under the sensor between
+        them renews its speckle (the same pose twice: the same pattern)."""
+        self._advance(self._lit.camera_pose(pose).inverse() @ T_world_plate)
         irr = self.irradiance(T_world_plate, pose, laser=laser) * np.float32(exposure)
         return self._lit.expose(irr)
 
@@ -226,10 +257,10 @@ class TargetRenderer:
         albedo = cv2.remap(tex, mapx, mapy, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT, borderValue=WHITE)
         albedo = np.where(inside, albedo, np.float32(0.0))
         noise = self.noise
-        light = np.zeros_like(albedo)
+        lights: list[tuple[np.ndarray, int]] = []
         if laser and noise.laser > 0:
             Pb = head.T_base_cam.apply(P.reshape(-1, 3)).astype(np.float32).reshape(P.shape)
-            for las in head.lasers:
+            for k, las in enumerate(head.lasers):
                 dist = Pb @ las.normal.astype(np.float32) - np.float32(las.offset)
                 near = inside & (np.abs(dist) < 4.0 * _HALO_SIGMA_MM + 6.0 * las.sigma_mm)
                 idx = np.flatnonzero(near)
@@ -239,19 +270,25 @@ class TargetRenderer:
                 prof = (np.exp(-0.5 * d2 / las.sigma_mm**2) + _HALO * np.exp(-0.5 * d2 / _HALO_SIGMA_MM**2))
                 y_along = Pb.reshape(-1, 3)[idx] @ las.along.astype(np.float32)
                 lit = (noise.laser * math.cos(las.tilt)) * las.power(y_along) * prof * albedo.reshape(-1)[idx]
-                light.reshape(-1)[idx] += lit.astype(np.float32)
+                light = np.zeros(albedo.size, np.float32)
+                light[idx] = lit.astype(np.float32)
+                lights.append((light.reshape(albedo.shape), k))
 
         def pixels(a: np.ndarray) -> np.ndarray:  # mean over each pixel's sub-pixels
             return a.reshape(H, s, W, s).mean(axis=(1, 3), dtype=np.float32)
 
         cover = pixels(inside.astype(np.float32))
         ambient = np.float32(noise.ambient) * pixels(albedo)
-        stripe = pixels(light)
-        # the profile's speckle contrast (None: from the head's optics, sim.noise)
-        contrast = noise.speckle_contrast(renderer.true_head, renderer.true_head.lasers[0])
-        if contrast > 0 and laser:
-            grain = 1.0 + np.float32(contrast) * self.rng.standard_normal((H, W), dtype=np.float32)
-            stripe *= np.maximum(grain, 0.0)
-        plate = renderer.optics(ambient + stripe)
+        plate = renderer.optics(ambient)
+        if lights:
+            # each pixel's point on the plate's face (the plane's, also where the print ends)
+            qpx, qpy = pixels(np.where(hit, qx, 0.0)), pixels(np.where(hit, qy, 0.0))
+            for light, k in lights:
+                stripe = renderer.optics(pixels(light))
+                opt, contrast, key = self._speckle[k]
+                if contrast > 0:
+                    stripe *= speckle_field(qpx, qpy, grain_mm=opt.grain_mm, contrast=contrast,
+                                            travel_mm=self.travel_mm, decorrelation_mm=opt.decorrelation_mm, key=key)
+                plate += stripe
         seen = cv2.GaussianBlur(cover, (0, 0), noise.psf_px) if noise.psf_px > 0 else cover
         return plate + (1.0 - seen) * skin
