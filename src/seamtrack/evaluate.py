@@ -8,6 +8,18 @@ the straight piece it is on, where a seam bends smoothly), heading within 30°
 of it — over which the headline figures are taken, as in the
 reference experiment. Also the coverage of gap/flush readings along the seam
 and the corners passed.
+
+The frame it scores in is the truth's (``Truth.pose``): the base frame the
+vision's head is given in. For a drawing's head that is the body (x along its
+centre line); for a head calibrated on the robot it is the frame whose x axis
+is the direction that robot really drives when told to go straight — the
+rollers' sideways creep included, which the calibration measures and the
+simulator knows (``SlipPlant.drive_direction``; ``sim.truth.truth_in_frame_of``).
+Both turn about O, so the figures at O are the same; the heading and the
+image centre x = b are those of that frame. Scoring a driving-frame head
+against the body would count the creep angle (0.1-0.4 deg on ``realistic``
+robots) as angle error and b times it as offset at the image centre, though
+the robot then drives exactly along the seam.
 """
 
 from __future__ import annotations

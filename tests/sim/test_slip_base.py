@@ -167,3 +167,25 @@ def test_profiles_order_their_slip_as_documented():
     # sideways and rotation worse than forward, by bias or spread
     assert abs(r.sideways.bias) + r.sideways.spread > abs(r.forward.bias) + r.forward.spread
     assert abs(r.rotation.bias) + r.rotation.spread > abs(r.forward.bias) + r.forward.spread
+
+
+def test_drive_direction_is_the_direction_the_base_really_drives_straight():
+    # creep and forward scale only (no heading drift, no random slip): told to go straight, O
+    # moves on a straight line at exactly the plant's drive_direction from the body's x axis
+    import math
+
+    from seamtrack.robot.config import load_robot_config
+    from seamtrack.sim.slip_base import SlipAxis, SlipBase, SlipProfile
+
+    prof = SlipProfile("creep", forward=SlipAxis(0.0, 0.01, 0.0), creep_fwd=0.05)
+    base = SlipBase(load_robot_config(None), profile=prof, seed=1)
+    try:
+        start = base.true_pose
+        for d in (40.0, 40.0, -20.0):
+            base.move(d, 0.0, 0.0)
+            assert base.wait_until_idle(30.0)
+        dx, dy = start.inverse().apply(base.true_pose.xy)
+        assert abs(base.plant.drive_direction) > math.radians(0.05)  # this seed's robot does creep
+        assert math.isclose(math.atan2(dy, dx), base.plant.drive_direction, abs_tol=1e-6)
+    finally:
+        base.close()

@@ -90,3 +90,30 @@ def test_the_reference_start_is_askew_and_off_the_seam_as_published():
     (s,) = truth_at(SAW, HEAD, SAW.start).seams
     assert 45.0 <= abs(s.offset_at_o_mm) * math.cos(math.radians(20)) <= 50.0
     assert math.isclose(abs(s.theta_deg - 90.0), 20.0, abs_tol=0.1)
+
+
+def test_a_driving_frame_head_is_scored_in_the_frame_turned_about_o_onto_the_driving_direction():
+    # the same physical head and pose: only the frame the figures are given in turns, about O
+    from dataclasses import replace
+
+    from seamtrack.sim.truth import truth_in_frame_of
+
+    w = load_world("straight")
+    pose = pose_on_leg(w.seams[0], 600.0, 4.0, 2.0)
+    creep = math.radians(0.3)
+    body = truth_at(w, HEAD, pose)
+    same = truth_in_frame_of(w, HEAD, pose, vision_head=HEAD, drive_direction=creep)
+    assert same == body  # a body-frame head is scored against the body
+    drive = truth_in_frame_of(w, HEAD, pose, vision_head=replace(HEAD, base_frame="driving"), drive_direction=creep)
+    assert np.allclose(drive.pose.xy, pose.xy) and math.isclose(drive.pose.yaw, pose.yaw + creep)
+    (sb,), (sd,) = body.seams, drive.seams
+    # the frame turned CCW by the creep: the seam's direction in it turns CW, theta grows by it
+    assert math.isclose(sd.theta, sb.theta + creep, abs_tol=1e-9)
+    # the offset at O is where the seam meets the frame's y axis: its perpendicular distance
+    # from O, offset * sin(theta), is the frame's own business no more
+    assert math.isclose(sd.offset_at_o_mm * math.sin(sd.theta), sb.offset_at_o_mm * math.sin(sb.theta), abs_tol=1e-6)
+    # the stripes cross the seam at the same world points, whichever frame they are given in
+    for cb in sb.crossings:
+        cd = next(c for c in sd.crossings if c.stripe == cb.stripe)
+        assert np.allclose(pose.apply([cb.x_mm, cb.y_mm]), drive.pose.apply([cd.x_mm, cd.y_mm]), atol=1e-6)
+        assert math.isclose(cd.gap_mm, cb.gap_mm, abs_tol=1e-9) and math.isclose(cd.flush_mm, cb.flush_mm, abs_tol=1e-9)

@@ -217,6 +217,7 @@ def _assemble(
         T_base_cam=T,
         lasers=tuple(out),
         name=f"{nominal.name} (calibrated)",
+        base_frame="driving",  # the mount's yaw is measured against the direction the base drives
         uncertainty=None,
     )
 

@@ -50,7 +50,12 @@ class TruthSeam:
 @dataclass(frozen=True)
 class Truth:
     """The truth of one capture: the robot's true pose (world frame), the case
-    the stripes truly see, and the seam legs they cross (base frame)."""
+    the stripes truly see, and the seam legs they cross (base frame).
+
+    The base frame is the one the vision's head is given in: the body's, or for
+    a head calibrated against the driving direction (``SensorHead.base_frame``
+    ``"driving"``) the frame turned about O onto the direction this robot really
+    drives in; ``pose`` is that frame's pose (the same O)."""
 
     pose: Pose2
     case: str

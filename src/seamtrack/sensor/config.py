@@ -8,7 +8,7 @@ from pathlib import Path
 
 from seamtrack.configfile import ConfigError, load_toml, raise_problems
 from seamtrack.sensor.checks import check_head
-from seamtrack.sensor.model import LaserPlane, PinholeCamera, SensorHead, camera_looking_down
+from seamtrack.sensor.model import BASE_FRAMES, LaserPlane, PinholeCamera, SensorHead, camera_looking_down
 from seamtrack.sensor.uncertainty import HeadUncertainty
 
 __all__ = ["load_sensor_config", "reference_head", "default_sensor_path", "default_sensor_text", "ConfigError"]
@@ -78,6 +78,7 @@ def load_sensor_config(path: str | Path | None) -> SensorHead:
         raise ConfigError(f"{doc.error('camera', str(exc))}") from None
     cam.finish()
     mount = doc.table("mount", required=True)
+    base_frame = mount.string("frame", "body", choices=BASE_FRAMES)
     T_base_cam = camera_looking_down(
         mount.number("x_mm"),
         mount.number("y_mm", 0.0),
@@ -112,7 +113,7 @@ def load_sensor_config(path: str | Path | None) -> SensorHead:
     doc.finish()
     try:
         head = SensorHead(camera=camera, T_base_cam=T_base_cam, lasers=tuple(lasers), name=name,
-                          uncertainty=uncertainty)
+                          base_frame=base_frame, uncertainty=uncertainty)
     except ValueError as exc:
         raise ConfigError(f"{doc.error('laser', str(exc))}") from None
     raise_problems(doc._label, check_head(head))  # the head as a whole (sensor/checks.py)

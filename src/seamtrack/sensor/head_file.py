@@ -79,6 +79,8 @@ def head_toml(head: SensorHead, *, comment: str = "", uncertainty: Mapping[str, 
             "[mount]", f"x_mm = {_num(t[0])}", f"y_mm = {_num(t[1])}", f"z_mm = {_num(t[2])}",
             f"roll_deg = {_num(math.degrees(roll))}", f"pitch_deg = {_num(math.degrees(pitch))}",
             f"yaw_deg = {_num(math.degrees(yaw))}"]
+    if head.base_frame != "body":
+        out += [f'frame = "{head.base_frame}"   # base x along the direction the base really drives (measured)']
     for las in head.lasers:
         out += ["", "[[laser]]", f'name = "{las.name}"', f"x_mm = {_num(las.x_mm)}",
                 f"tilt_deg = {_num(math.degrees(las.tilt))}", f"yaw_deg = {_num(math.degrees(las.yaw))}",

@@ -22,7 +22,7 @@ import numpy as np
 from seamtrack.geometry import Rigid3, rotation_xyz
 from seamtrack.sensor.uncertainty import HeadUncertainty
 
-__all__ = ["PinholeCamera", "Camera", "LaserPlane", "SensorHead", "camera_looking_down"]
+__all__ = ["PinholeCamera", "Camera", "LaserPlane", "SensorHead", "camera_looking_down", "BASE_FRAMES"]
 
 # The undistortion iterates to convergence (OpenCV's default stops after five
 # fixed iterations, which leaves a visible error towards the corners).
@@ -207,6 +207,10 @@ def camera_looking_down(x_mm: float, y_mm: float, z_mm: float, roll=0.0, pitch=0
     return Rigid3(rotation_xyz(roll, pitch, yaw) @ R_down, np.array([x_mm, y_mm, z_mm]))
 
 
+#: The frames a head's base x axis can be given in (see :attr:`SensorHead.base_frame`).
+BASE_FRAMES = ("body", "driving")
+
+
 @dataclass(frozen=True)
 class SensorHead:
     """Camera plus laser sheets, mounted on the base."""
@@ -215,6 +219,11 @@ class SensorHead:
     T_base_cam: Rigid3
     lasers: tuple[LaserPlane, ...]
     name: str = "reference"
+    #: what the base frame's x axis is: ``"body"``, the body's centre line (a drawing's head), or
+    #: ``"driving"``, the direction the base really drives when told to go straight, rollers'
+    #: sideways creep included (a head calibrated on the robot, which measured that direction);
+    #: both rotate about O. Tracking and every figure in the base frame follow it.
+    base_frame: str = "body"
     #: a calibrated head's parameter uncertainties (its file's optional [uncertainty] table)
     uncertainty: HeadUncertainty | None = field(default=None, compare=False, repr=False)
 
@@ -224,6 +233,8 @@ class SensorHead:
         names = [l.name for l in self.lasers]
         if len(set(names)) != len(names):
             raise ValueError(f"laser names must be unique, got {names}")
+        if self.base_frame not in BASE_FRAMES:
+            raise ValueError(f"base_frame must be one of {', '.join(BASE_FRAMES)}, got {self.base_frame!r}")
         object.__setattr__(self, "lasers", tuple(self.lasers))
 
     def laser(self, name: str) -> LaserPlane:

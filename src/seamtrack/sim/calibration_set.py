@@ -15,10 +15,10 @@ hand's accuracy (+-1 mm along, +-3 mm across, +-1 deg):
   do not saturate): the blank band under the stripes with the plate's face
   from -2.5 to 3 mm (the robot stood on 4, 2.5 and 1.5 mm gauge blocks, the
   plate on the skin or on a 1.5 mm spacer), rolled +-1.5 deg, pitched +-3
-  to 4 deg, turned +-5 deg (16 views);
+  to 4 deg, turned +-5 deg (24 views);
 - ``turn`` and ``drive`` (laser off): the plate flat on the skin, the
-  simulated slipping base turning in place in 4.5 deg steps to +-18 deg, then
-  driving straight in 4 mm steps to +-12 mm, each image with the base's
+  simulated slipping base turning in place in 4.5 deg steps to +-36 deg, then
+  driving straight in 4 mm steps to +-24 mm, each image with the base's
   odometry.
 
 ``truth.json`` keeps what only the simulator knows (the true poses, the
@@ -45,6 +45,7 @@ from seamtrack.sensor.head_file import head_toml
 from seamtrack.sensor.model import SensorHead
 from seamtrack.sim.slip_base import SlipBase
 from seamtrack.sim.targets import BuildTolerances, Placement, TargetRenderer, draw_true_head, plate_pose
+from seamtrack.sim.truth import head_in_drive_frame
 
 __all__ = ["simulate_set", "SimOperator", "SimPlateCamera", "drive_direction", "head_in_drive_frame"]
 
@@ -122,19 +123,6 @@ def drive_direction(poses: list[Pose2]) -> float:
     _, _, vt = np.linalg.svd(T - T.mean(axis=0), full_matrices=False)
     v = vt[0] if vt[0][0] >= 0 else -vt[0]
     return float(math.atan2(v[1], v[0]))
-
-
-def head_in_drive_frame(head: SensorHead, angle: float) -> SensorHead:
-    """``head`` re-expressed in the frame whose x axis is the real driving direction
-    (``angle`` from the base's x axis, about O): what the tracking works in."""
-    from dataclasses import replace
-
-    from seamtrack.geometry import rotation_xyz
-
-    Rz = rotation_xyz(0.0, 0.0, -angle)
-    T = Rigid3(Rz, np.zeros(3)) @ head.T_base_cam
-    lasers = tuple(replace(l, yaw=l.yaw - angle) for l in head.lasers)
-    return replace(head, T_base_cam=T, lasers=lasers)
 
 
 def simulate_set(out: Path, *, nominal: SensorHead, robot: RobotConfig, seed: int, noise: str = "realistic",

@@ -20,7 +20,7 @@ from seamtrack.sim.noise import realize
 from seamtrack.sim.render import Motion, Renderer
 from seamtrack.sim.slip_base import PROFILES as SLIP_PROFILES
 from seamtrack.sim.slip_base import SlipBase, SlipPlant
-from seamtrack.sim.truth import Truth, truth_at
+from seamtrack.sim.truth import Truth, truth_in_frame_of
 from seamtrack.sim.world import World
 
 __all__ = ["SimRig", "build_sim_rig", "start_near_seam"]
@@ -123,6 +123,8 @@ def build_sim_rig(world: World, head: SensorHead, robot: RobotConfig, *, noise: 
     camera = SimCamera(renderer, lambda: plant.true_pose, motion=motion, clock=base.now_s)
 
     def observer() -> Truth:
-        return truth_at(world, renderer.true_head, plant.true_pose, b_mm=head.image_centre_x_mm)
+        # in the frame the vision's head is given in (body, or the robot's driving direction)
+        return truth_in_frame_of(world, renderer.true_head, plant.true_pose, vision_head=head,
+                                 drive_direction=plant.drive_direction, b_mm=head.image_centre_x_mm)
 
     return SimRig(world, head, renderer, base, camera, plant, observer, closers)

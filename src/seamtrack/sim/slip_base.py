@@ -199,6 +199,14 @@ class SlipPlant:
         self.fault = ""
         self._noisy = any((p.forward.noise, p.sideways.noise, p.rotation.noise, p.heading_noise))
 
+    @property
+    def drive_direction(self) -> float:
+        """The direction (rad, from the body's x axis, CCW) this robot really drives in when told
+        to go straight: its rollers' systematic sideways creep, ``atan2(c_fwd, 1 + s_fwd)``
+        (the random slip scatters about it; the heading drift turns the body, not this angle)."""
+        s = self.systematic
+        return math.atan2(s["c_fwd"], 1.0 + s["s_fwd"])
+
     def encoder_counts(self) -> np.ndarray:
         """Cumulative encoder counts, shape (4,), int64 (quadrature edges seen so far)."""
         cpr = self.config.drive.encoder_counts_per_rev

@@ -19,7 +19,7 @@ from seamtrack.messages.truth import Truth, TruthCrossing, TruthSeam  # the reco
 from seamtrack.sensor.model import LaserPlane, SensorHead
 from seamtrack.sim.world import Arc, Segment, World
 
-__all__ = ["TruthCrossing", "TruthSeam", "Truth", "truth_at", "stripe_trace"]
+__all__ = ["TruthCrossing", "TruthSeam", "Truth", "truth_at", "stripe_trace", "head_in_drive_frame", "truth_in_frame_of"]
 
 _TRACE_STEP_MM = 0.5
 
@@ -83,6 +83,36 @@ def _intersections(trace_xy: np.ndarray, piece) -> list[tuple[float, float]]:
 
 def _lift(world: World, xy: np.ndarray) -> np.ndarray:
     return np.array([xy[0], xy[1], float(world.skin.height(xy[0], xy[1]))])
+
+
+def head_in_drive_frame(head: SensorHead, angle: float) -> SensorHead:
+    """``head`` (given in the body frame) re-expressed in the frame whose x axis is the direction
+    the base really drives, ``angle`` (rad, CCW) from the body's x axis, about O."""
+    from dataclasses import replace
+
+    from seamtrack.geometry import rotation_xyz
+
+    T = Rigid3(rotation_xyz(0.0, 0.0, -angle), np.zeros(3)) @ head.T_base_cam
+    lasers = tuple(replace(l, yaw=l.yaw - angle) for l in head.lasers)
+    return replace(head, T_base_cam=T, lasers=lasers, base_frame="driving")
+
+
+def truth_in_frame_of(world: World, true_head: SensorHead, body_pose: Pose2, *, vision_head: SensorHead,
+                      drive_direction: float, b_mm: float | None = None) -> Truth:
+    """The truth of one capture in the base frame the vision's head is given in.
+
+    ``true_head`` is the head as built, in the body frame (what renders); ``body_pose`` the body's
+    TRUE pose. A head in the body frame is scored against the body; a head whose base x is the
+    driving direction (``vision_head.base_frame == "driving"``, a calibrated head) against the
+    frame turned by this robot's ``drive_direction`` about O: the pose, θ, the offsets and the
+    crossings are then those of that frame — the image centre x = b lies on its x axis, the
+    heading is the direction the robot drives in. Scoring such a head against the body would
+    count the creep (a property of the wheels, not an error of tracking) as angle and offset
+    error: b * creep at the image centre."""
+    if vision_head.base_frame != "driving" or true_head.base_frame == "driving":
+        return truth_at(world, true_head, body_pose, b_mm=b_mm)
+    return truth_at(world, head_in_drive_frame(true_head, drive_direction),
+                    body_pose @ Pose2(0.0, 0.0, drive_direction), b_mm=b_mm)
 
 
 def truth_at(world: World, head: SensorHead, pose: Pose2, *, b_mm: float | None = None) -> Truth:
