@@ -13,6 +13,36 @@ from seamtrack.cli.render_cmd import check_writable, load_robot_or_fail, load_se
 SENSOR_HELP = "The drawing's sensor head file (default: the reference head): its model, image size and lasers."
 
 
+# The options several commands share, declared once.
+_SET_OUT = click.option(
+    "--out",
+    "out_dir",
+    required=True,
+    type=click.Path(file_okay=False, path_type=Path),
+    help="Folder to write the set into (created; must be empty or new).",
+)
+_SENSOR = click.option("--sensor", "sensor_path", default=None, type=click.Path(dir_okay=False), help=SENSOR_HELP)
+_ROBOT = click.option(
+    "--robot",
+    "robot_path",
+    default=None,
+    type=click.Path(dir_okay=False),
+    help="Robot file (default: the reference robot).",
+)
+_JSON = click.option("--json", "as_json", is_flag=True, help="Print JSON instead of text.")
+_NOISES = click.Choice(["ideal", "realistic", "harsh"])
+
+
+def _groups(default: int, help: str):
+    return click.option("--groups", type=click.IntRange(0, 50), default=default, show_default=True, help=help)
+
+
+def _new_set_folder(out_dir: Path) -> None:
+    """Refuse a set folder that exists and is not empty (a set is never written over another)."""
+    if out_dir.exists() and (not out_dir.is_dir() or any(out_dir.iterdir())):
+        raise CliError(f"cannot write the set into {out_dir}: it exists and is not an empty folder")
+
+
 def _fail(exc: Exception) -> CliError:
     return CliError(str(exc).splitlines()[0] if str(exc) else exc.__class__.__name__)
 
@@ -38,30 +68,17 @@ def calibrate_group() -> None:
 
 @calibrate_group.command("simulate")
 @click.option("--seed", type=SEED, default=1, show_default=True, help="Seed of the built head, the noise and the slip.")
-@click.option(
-    "--out",
-    "out_dir",
-    required=True,
-    type=click.Path(file_okay=False, path_type=Path),
-    help="Folder to write the set into (created; must be empty or new).",
-)
-@click.option("--noise", type=click.Choice(["ideal", "realistic", "harsh"]), default="realistic", show_default=True)
-@click.option("--sensor", "sensor_path", default=None, type=click.Path(dir_okay=False), help=SENSOR_HELP)
-@click.option(
-    "--robot",
-    "robot_path",
-    default=None,
-    type=click.Path(dir_okay=False),
-    help="Robot file (default: the reference robot).",
-)
+@_SET_OUT
+@click.option("--noise", type=_NOISES, default="realistic", show_default=True)
+@_SENSOR
+@_ROBOT
 def simulate_command(seed, out_dir, noise, sensor_path, robot_path) -> None:
     """Render a complete simulated calibration set, with DIR/true_head.toml (the head that made it)."""
     from seamtrack.sim.calibration_set import simulate_set
 
     nominal = load_sensor_or_fail(sensor_path)
     robot = load_robot_or_fail(robot_path)
-    if out_dir.exists() and (not out_dir.is_dir() or any(out_dir.iterdir())):
-        raise CliError(f"cannot write the set into {out_dir}: it exists and is not an empty folder")
+    _new_set_folder(out_dir)
     check_writable(out_dir / "set.toml") if out_dir.exists() else check_writable(out_dir)
     try:
         truth = simulate_set(out_dir, nominal=nominal, robot=robot, seed=seed, noise=noise)
@@ -95,29 +112,11 @@ class _ConsoleOperator:
     help="sim, or the camera as `seamtrack run --camera` takes it.",
 )
 @click.option("--base", "base_spec", default="sim", show_default=True, help="sim, or serial:DEVICE.")
-@click.option(
-    "--out",
-    "out_dir",
-    required=True,
-    type=click.Path(file_okay=False, path_type=Path),
-    help="Folder to write the set into (created; must be empty or new).",
-)
+@_SET_OUT
 @click.option("--seed", type=SEED, default=1, show_default=True, help="Simulation only: the robot built and its noise.")
-@click.option(
-    "--noise",
-    type=click.Choice(["ideal", "realistic", "harsh"]),
-    default="realistic",
-    show_default=True,
-    help="Simulation only.",
-)
-@click.option("--sensor", "sensor_path", default=None, type=click.Path(dir_okay=False), help=SENSOR_HELP)
-@click.option(
-    "--robot",
-    "robot_path",
-    default=None,
-    type=click.Path(dir_okay=False),
-    help="Robot file (default: the reference robot).",
-)
+@click.option("--noise", type=_NOISES, default="realistic", show_default=True, help="Simulation only.")
+@_SENSOR
+@_ROBOT
 def capture_command(camera_spec, base_spec, out_dir, seed, noise, sensor_path, robot_path) -> None:
     """Make a calibration set: says what plate placements to make, checks each frame as it comes,
     drives the turns and straight drives itself, and says when the set is complete."""
@@ -126,8 +125,7 @@ def capture_command(camera_spec, base_spec, out_dir, seed, noise, sensor_path, r
 
     nominal = load_sensor_or_fail(sensor_path)
     robot = load_robot_or_fail(robot_path)
-    if out_dir.exists() and (not out_dir.is_dir() or any(out_dir.iterdir())):
-        raise CliError(f"cannot write the set into {out_dir}: it exists and is not an empty folder")
+    _new_set_folder(out_dir)
     if (camera_spec == "sim") != (base_spec == "sim"):
         raise CliError("--camera sim and --base sim go together (the simulated camera sees the simulated robot)")
     if camera_spec == "sim":
@@ -165,9 +163,7 @@ def _step(folder: Path, sensor_path: str | None, as_json: bool, step) -> None:
 
 
 def _step_options(f):
-    f = click.option("--json", "as_json", is_flag=True, help="Print JSON instead of text.")(f)
-    f = click.option("--sensor", "sensor_path", default=None, type=click.Path(dir_okay=False), help=SENSOR_HELP)(f)
-    return click.argument("folder", type=click.Path(path_type=Path))(f)
+    return click.argument("folder", type=click.Path(path_type=Path))(_SENSOR(_JSON(f)))
 
 
 @calibrate_group.command("camera")
@@ -217,14 +213,8 @@ def mount_command(folder, sensor_path, as_json) -> None:
     help="Also write the calibration report (one self-contained HTML page).",
 )
 @click.option("--json", "as_json", is_flag=True, help="Print every parameter with its uncertainty as JSON.")
-@click.option("--sensor", "sensor_path", default=None, type=click.Path(dir_okay=False), help=SENSOR_HELP)
-@click.option(
-    "--groups",
-    type=click.IntRange(0, 50),
-    default=10,
-    show_default=True,
-    help="Jackknife groups for the uncertainties (0: none).",
-)
+@_SENSOR
+@_groups(10, "Jackknife groups for the uncertainties (0: none).")
 def all_command(folder, out_path, report_path, as_json, sensor_path, groups) -> None:
     """Camera, lasers and mount in order; writes the calibrated head file (and the report)."""
     from seamtrack.calibration.errors import CalibrationError
@@ -263,14 +253,8 @@ def all_command(folder, out_path, report_path, as_json, sensor_path, groups) -> 
 @calibrate_group.command("check")
 @click.argument("head_path", metavar="HEAD.toml", type=click.Path(dir_okay=False))
 @click.argument("folder", type=click.Path(path_type=Path))
-@click.option("--json", "as_json", is_flag=True)
-@click.option(
-    "--groups",
-    type=click.IntRange(0, 50),
-    default=0,
-    show_default=True,
-    help="Jackknife groups for the fresh set's uncertainty (0: none).",
-)
+@_JSON
+@_groups(0, "Jackknife groups for the fresh set's uncertainty (0: none).")
 def check_command(head_path, folder, as_json, groups) -> None:
     """Check a head file against a fresh set: calibrate the set and compare where it matters."""
     from seamtrack.calibration.compare import compare_heads
@@ -298,7 +282,7 @@ def check_command(head_path, folder, as_json, groups) -> None:
 @calibrate_group.command("compare")
 @click.argument("a_path", metavar="A.toml", type=click.Path(dir_okay=False))
 @click.argument("b_path", metavar="B.toml", type=click.Path(dir_okay=False))
-@click.option("--json", "as_json", is_flag=True)
+@_JSON
 def compare_command(a_path, b_path, as_json) -> None:
     """How far two head files differ: the pixel -> skin mapping of each stripe over the image and the
     ±2.5 mm window, and the seam's θ and offset each would read on the same frame."""
