@@ -123,6 +123,16 @@ def plan_steps(board: Board) -> list[PlateStep]:
         (4.0, 0, 0, 3, 0),
         (4.0, 0, 0, 0, 5),
         (0, 1.5, 0, 0, -5),
+        # a second round at the in-between heights, tilted the other ways: each view's stripe
+        # points carry their own speckle, so more views average the plane's tilt down
+        (2.5, 1.5, 0, 0, 0),
+        (4.0, 0.25, 0, -3, 0),
+        (2.5, 0, 1.5, 0, 0),
+        (2.5, 0, -1.5, 0, 0),
+        (1.5, 1.5, 0, 4, 0),
+        (1.5, 1.5, 0, -4, 0),
+        (4.0, 1.5, 0, 0, -5),
+        (0, 0.25, 0, 0, 5),
     ]
     for support, spacer, roll, pitch, yaw in las:
         note = "band under the stripes" + (f", plate on a {spacer:g} mm spacer" if spacer else "")
@@ -132,12 +142,19 @@ def plan_steps(board: Board) -> list[PlateStep]:
 
 @dataclass(frozen=True)
 class MountMoves:
-    """The base's moves over the plate lying flat: turn sweeps there and back both ways, then drives."""
+    """The base's moves over the plate lying flat: turn sweeps there and back both ways, then drives.
+
+    The turns reach +-36 deg (8 steps of 4.5 deg): the slipping centre's wander (a few
+    hundredths of a mm) biases the camera's x, y from O by about wander / angle turned, so
+    the widest sweep the plate allows (it stays found to about 40 deg) pins it down best.
+    The drives reach +-24 mm (6 steps of 4 mm; the plate's fields stay in view): the
+    direction's error is the board poses' lateral scatter over the drive's length, and the
+    yaw's error, times the stripes' 65-70 mm from O, is a sideways error of the mapping."""
 
     turn_step_deg: float = 4.5
-    turn_steps: int = 4
+    turn_steps: int = 8
     drive_step_mm: float = 4.0
-    drive_steps: int = 3
+    drive_steps: int = 6
     backlash_deg: float = 2.0
 
     def turns(self) -> list[float]:
