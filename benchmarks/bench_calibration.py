@@ -18,7 +18,9 @@ tracking works in and what the calibration defines the yaw against):
   image and the +-2.5 mm height window (seamtrack.calibration.compare), p95
   and max; bounds 0.02 mm (p95) and 0.04 mm (max), per seed;
 - ``yaw_vs_drive_deg``: the mount's yaw against the real driving direction;
-  bound 0.05 deg;
+  bound 0.05 deg; beside it ``yaw_vs_creep_deg``, against the robot's
+  systematic creep angle (the frame a mission's truth uses: the set's own drive
+  scatters about it by its random slip);
 - every parameter's error beside its reported standard deviation, and the
   fraction of (seed, parameter) pairs the 2-sigma interval covers (about
   95 % is what a true uncertainty gives). Parameters the set does not fit
@@ -32,14 +34,17 @@ gap and flush errors against the truth, p95 of each.
 ``--missions`` SEEDS: ``seamtrack run``'s continuous tracker on paper-sawtooth,
 with the calibrated head of that seed as --sensor, the simulated robot the
 same one the set was made with (same seed: same wheel slip), rendered with the
-true head: the straight-run figures against the README's bounds (slow: about a
-minute a run).
+true head: the straight-run figures (at b, at O, angle), corners and coverage
+against the README's bounds (slow: a few minutes a run). The calibrated head
+says ``frame = "driving"``, so the run's truth is in the frame turned about O
+by that robot's creep (seamtrack.evaluate's docstring says why).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 import time
 from pathlib import Path
@@ -55,6 +60,9 @@ from seamtrack.sensor.config import load_sensor_config
 from seamtrack.sim.calibration_set import simulate_set
 
 MAPPING_P95_MM, MAPPING_MAX_MM = 0.02, 0.04
+#: The README's straight-run bounds for the continuous tracker on the reference piece.
+README_TRACKING_BOUNDS = {"position_max_mm": 1.0, "position_rms_mm": 0.3, "angle_max_deg": 0.5,
+                          "angle_rms_deg": 0.2, "coverage": 0.97}
 YAW_MAX_DEG = 0.05
 NOT_FITTED = ("camera.dist[4]",)  # k3: held at the drawing's value
 
@@ -65,6 +73,11 @@ def _seeds(text: str) -> list[int]:
         a, _, b = part.partition("-")
         out += list(range(int(a), int(b or a) + 1))
     return out
+
+
+def creep_deg(systematic: dict) -> float:
+    """The direction a simulated robot drives in when told to go straight (SlipPlant.drive_direction)."""
+    return math.degrees(math.atan2(systematic["c_fwd"], 1.0 + systematic["s_fwd"]))
 
 
 def calibrate_seed(seed: int, noise: str, work: Path) -> dict:
@@ -98,6 +111,11 @@ def calibrate_seed(seed: int, noise: str, work: Path) -> dict:
             "offset_max_mm": diff.offset_max_mm,
             "yaw_vs_drive_deg": params["mount.yaw_deg"]["error"],
             "drive_direction_deg": truth["drive_direction_deg"],
+            # the robot's systematic creep angle (what a mission's truth turns by): the set's own
+            # drive scatters about it by its random slip, which no calibration can tell apart
+            "creep_direction_deg": creep_deg(truth["slip_systematic"]),
+            "yaw_vs_creep_deg": params["mount.yaw_deg"]["error"] + truth["drive_direction_deg"]
+            - creep_deg(truth["slip_systematic"]),
             "nominal_mapping_mm": compare_heads(reference_head(), true_drive).to_json()["mapping_mm"],
             "params": params,
             "covered_2sigma": int(sum(covered)),
@@ -164,12 +182,15 @@ def vision_section(runs: list[dict], frames: int, noise: str) -> dict:
 
 
 def mission_section(runs: list[dict], seeds: list[int], noise: str, work: Path) -> dict:
-    from seamtrack.cli.run_cmd import _controller
-    from seamtrack.mission import MissionParams, run_mission
+    import functools
+
+    from seamtrack.assembly import RunSpec, declared_edge_break, make_controller, mission_params
+    from seamtrack.mission import run_mission
     from seamtrack.sensor.head_file import head_toml
     from seamtrack.sim.rig import build_sim_rig
     from seamtrack.sim.world_file import load_world
     from seamtrack.summary import RunMeta, summarize
+    from seamtrack.vision.measure import measure
 
     world = load_world("paper-sawtooth")
     robot = load_robot_config(None)
@@ -185,9 +206,14 @@ def mission_section(runs: list[dict], seeds: list[int], noise: str, work: Path) 
         head = load_sensor_config(head_path)  # exactly what `seamtrack run --sensor` reads
         true_body = load_sensor_config(folder / "true_head.toml")
         t0 = time.perf_counter()
+        # as `seamtrack run --sensor HEAD.toml --controller continuous` runs it (assembly.run), but
+        # rendered through this robot's TRUE head instead of the profile's residuals about HEAD
+        spec = RunSpec(world=world.name, controller="continuous", noise=noise, seed=seed)
+        measure_fn = functools.partial(measure, edge_break=declared_edge_break(world))
         with build_sim_rig(world, head, robot, noise=noise, seed=seed, link="direct", true_head=true_body) as rig:
-            ctl = _controller("continuous", head, True, robot.limits)
-            result = run_mission(rig.camera, rig.base, ctl, head, params=MissionParams(), observer=rig.observer)
+            ctl = make_controller("continuous", head, True, robot.limits)
+            result = run_mission(rig.camera, rig.base, ctl, head, params=mission_params(spec), observer=rig.observer,
+                                 measure_fn=measure_fn)
         s = summarize(result, RunMeta(world.name, "continuous", noise, seed, head.image_centre_x_mm), world)
         st = s["straight"]
         out.append(
@@ -195,14 +221,33 @@ def mission_section(runs: list[dict], seeds: list[int], noise: str, work: Path) 
                 "seed": seed,
                 "completed": s["completed"],
                 "ended": s["ended"],
+                "head_frame": head.base_frame,
+                "corners": s.get("corners"),
+                "coverage": (s.get("coverage") or {}).get("fraction"),
                 "position_error_mm": st["position_error_mm"],
+                "position_error_at_o_mm": st["position_error_at_o_mm"],
                 "angle_error_deg": st["angle_error_deg"],
                 "gap_error_p95_mm": s.get("gap_error_mm", {}).get("p95"),
                 "flush_error_p95_mm": s.get("flush_error_mm", {}).get("p95"),
                 "wall_s": round(time.perf_counter() - t0, 1),
             }
         )
-    return {"runs": out}
+    b = README_TRACKING_BOUNDS
+
+    def within(r: dict) -> bool:
+        pe, po, ae = r["position_error_mm"], r["position_error_at_o_mm"], r["angle_error_deg"]
+        c = r["corners"] or {}
+        return bool(
+            r["completed"] and c.get("passed") == c.get("total") and (r["coverage"] or 0.0) >= b["coverage"]
+            and all(v is not None for v in (pe["max"], po["max"], ae["max"]))
+            and pe["max"] <= b["position_max_mm"] and pe["rms"] <= b["position_rms_mm"]
+            and po["max"] <= b["position_max_mm"] and po["rms"] <= b["position_rms_mm"]
+            and ae["max"] <= b["angle_max_deg"] and ae["rms"] <= b["angle_rms_deg"]
+        )
+
+    for r in out:
+        r["within_readme_bounds"] = within(r)
+    return {"bounds": b, "runs": out, "all_within": all(r["within_readme_bounds"] for r in out)}
 
 
 def main(argv=None) -> int:
@@ -243,6 +288,8 @@ def main(argv=None) -> int:
             "mapping_p95_mm": {"worst": max(p95s), "median": float(np.median(p95s))},
             "mapping_max_mm": {"worst": max(maxes), "median": float(np.median(maxes))},
             "yaw_vs_drive_deg": {"worst": max(yaws), "median": float(np.median(yaws))},
+            "yaw_vs_creep_deg": {"worst": max(abs(r["yaw_vs_creep_deg"]) for r in res),
+                                 "median": float(np.median([abs(r["yaw_vs_creep_deg"]) for r in res]))},
             "seeds_within_mapping_bounds": int(
                 sum(p <= MAPPING_P95_MM and m <= MAPPING_MAX_MM for p, m in zip(p95s, maxes, strict=False))
             ),
