@@ -19,7 +19,8 @@ from seamtrack.messages.truth import Truth, TruthCrossing, TruthSeam  # the reco
 from seamtrack.sensor.model import LaserPlane, SensorHead
 from seamtrack.sim.world import Arc, Segment, World
 
-__all__ = ["TruthCrossing", "TruthSeam", "Truth", "truth_at", "stripe_trace", "head_in_drive_frame", "truth_in_frame_of"]
+__all__ = ["TruthCrossing", "TruthSeam", "Truth", "truth_at", "stripe_trace", "head_in_drive_frame",
+           "truth_in_frame_of"]
 
 _TRACE_STEP_MM = 0.5
 
