@@ -260,7 +260,12 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     work = Path(args.work)
     work.mkdir(parents=True, exist_ok=True)
-    runs = [calibrate_seed(s, args.noise, work) for s in _seeds(args.seeds)]
+    runs = []
+    for seed in _seeds(args.seeds):
+        runs.append(calibrate_seed(seed, args.noise, work))
+        r = runs[-1]["result"]  # each seed's headline on stderr as it is done (a long run keeps what it did)
+        print(json.dumps({"seed": seed, "mapping_mm": r["mapping_mm"], "yaw_vs_drive_deg": r["yaw_vs_drive_deg"],
+                          "covered_2sigma": [r["covered_2sigma"], r["n_params"]]}), file=sys.stderr, flush=True)
     res = [r["result"] for r in runs]
     p95s = [r["mapping_mm"]["p95"] for r in res]
     maxes = [r["mapping_mm"]["max"] for r in res]
