@@ -42,12 +42,17 @@ def test_plate_corners_are_found_where_the_true_head_images_them():
     assert np.sqrt(np.mean(err**2)) < 0.15
 
 
-def test_laser_on_adds_light_only_along_the_sheets():
+def _band_under_stripes(noise: str, y_mm: float = 0.0):
+    """A seed-6 head and the plate flat on the skin with its blank band under the TRUE stripes."""
     board = Board()
     true = draw_true_head(reference_head(), 6)
-    target = TargetRenderer(board, true, "ideal", 6)
+    target = TargetRenderer(board, true, noise, 6)
     x_mid = float(np.mean([true.stripe_on_plane(l, 0.0, board.thickness_mm)[0] for l in true.lasers]))
-    T = plate_pose(board, Placement(x_mid, 0.0, board.thickness_mm))
+    return board, true, target, x_mid, plate_pose(board, Placement(x_mid, y_mm, board.thickness_mm))
+
+
+def test_laser_on_adds_light_only_along_the_sheets():
+    board, true, target, _, T = _band_under_stripes("ideal")
     on = target.irradiance(T, laser=True)
     off = target.irradiance(T, laser=False)
     extra = on - off
@@ -62,11 +67,7 @@ def test_laser_on_adds_light_only_along_the_sheets():
 def test_plate_speckle_is_frozen_while_nothing_moves_and_renews_when_the_plate_travels():
     # speckle is the lit print's own structure through the optics: the same plate under the same
     # camera shows the same pattern frame after frame; laid again elsewhere it is a new one
-    board = Board()
-    true = draw_true_head(reference_head(), 6)
-    target = TargetRenderer(board, true, "realistic", 6)
-    x_mid = float(np.mean([true.stripe_on_plane(l, 0.0, board.thickness_mm)[0] for l in true.lasers]))
-    T = plate_pose(board, Placement(x_mid, 0.0, board.thickness_mm))
+    board, true, target, x_mid, T = _band_under_stripes("realistic")
     target.render(T, laser=True)
     first = target.irradiance(T, laser=True)
     target.render(T, laser=True)
