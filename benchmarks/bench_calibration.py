@@ -232,6 +232,7 @@ def mission_section(runs: list[dict], seeds: list[int], noise: str, work: Path) 
                 "wall_s": round(time.perf_counter() - t0, 1),
             }
         )
+        print(json.dumps({"mission": out[-1]}, default=float), file=sys.stderr, flush=True)
     b = README_TRACKING_BOUNDS
 
     def within(r: dict) -> bool:
