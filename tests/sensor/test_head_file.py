@@ -64,3 +64,17 @@ def test_laser_from_plane_gives_back_the_sheet():
     back = laser_from_plane(las, -3.0 * las.normal, -3.0 * las.offset)  # any scale, either sign
     assert back.x_mm == pytest.approx(las.x_mm) and back.tilt == pytest.approx(las.tilt)
     assert back.yaw == pytest.approx(las.yaw)
+
+
+def test_the_base_frame_a_head_is_given_in_survives_its_file(tmp_path):
+    # a calibrated head's x is the driving direction: reading it as the body's would turn every
+    # figure by the rollers' creep
+    drive = replace(reference_head(), base_frame="driving")
+    p = tmp_path / "head.toml"
+    p.write_text(head_toml(drive), encoding="utf-8")
+    assert load_sensor_config(p).base_frame == "driving"
+    p.write_text(head_toml(reference_head()), encoding="utf-8")
+    assert load_sensor_config(p).base_frame == "body"
+    p.write_text(head_toml(drive).replace('frame = "driving"', 'frame = "sideways"'), encoding="utf-8")
+    with pytest.raises(ConfigError, match="mount.frame"):
+        load_sensor_config(p)
