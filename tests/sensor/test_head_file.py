@@ -93,3 +93,17 @@ def test_the_writer_writes_every_setting_the_schema_declares():
     for table in (CameraTable, MountTable, LaserTable):
         for key in table.model_fields:
             assert f"\n{key} = " in text, f"head_toml leaves out {table.__name__}.{key}"
+
+
+def test_the_base_frame_a_head_is_given_in_survives_its_file(tmp_path):
+    # a calibrated head's x is the driving direction: reading it as the body's would turn every
+    # figure by the rollers' creep
+    drive = replace(reference_head(), base_frame="driving")
+    p = tmp_path / "head.toml"
+    p.write_text(head_toml(drive), encoding="utf-8")
+    assert load_sensor_config(p).base_frame == "driving"
+    p.write_text(head_toml(reference_head()), encoding="utf-8")
+    assert load_sensor_config(p).base_frame == "body"
+    p.write_text(head_toml(drive).replace('frame = "driving"', 'frame = "sideways"'), encoding="utf-8")
+    with pytest.raises(ConfigError, match="mount.frame"):
+        load_sensor_config(p)

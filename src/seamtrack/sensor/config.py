@@ -84,7 +84,7 @@ class HeadFile(Settings):
                                                          pitch=math.radians(m.pitch_deg),
                                                          yaw=math.radians(m.yaw_deg)),
                           lasers=tuple(laser_of(las) for las in self.laser), name=self.name,
-                          uncertainty=uncertainty)
+                          base_frame=m.frame, uncertainty=uncertainty)
         schema_problems(check_head(head))  # the head as a whole (sensor/checks.py)
         self._head = head
         return self

@@ -17,6 +17,7 @@ from the loaded head (:class:`~seamtrack.sensor.model.SensorHead`).
 from __future__ import annotations
 
 import math
+from typing import Literal
 
 from pydantic import model_validator
 
@@ -64,6 +65,11 @@ class MountTable(Settings):
     roll_deg: float = setting(0.0, doc="tilt about the base x axis", unit="°", ge=-45, le=45)
     pitch_deg: float = setting(0.0, doc="tilt about the base y axis", unit="°", ge=-45, le=45)
     yaw_deg: float = setting(0.0, doc="turn about the base z axis", unit="°", ge=-180, le=180)
+    frame: Literal["body", "driving"] = setting(
+        "body",
+        doc="what the base x axis is: the body's centre line, or the direction the base really drives when "
+        "told to go straight (a head calibrated on the robot, which measured it)",
+    )
 
 
 class LaserTable(Settings):
