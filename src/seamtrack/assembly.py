@@ -45,6 +45,7 @@ __all__ = [
     "make_controller",
     "open_hardware",
     "run",
+    "run_trace",
 ]
 
 CONTROLLERS = ("stepwise", "continuous")
@@ -92,6 +93,13 @@ class RunSpec:
     edge_break: str | None = None  # the part's edge break callout; None: the world's (simulation) or sharp
     sensor_path: str | None = None
     robot_path: str | None = None
+    # simulation: the head that renders (the physical head), given exactly; None: the vision's head off by
+    # the noise profile's calibration residuals (drawn with the seed). A gauge study fixes it across runs.
+    true_sensor_path: str | None = None
+    # traceability (docs/records.md): which part and seam were measured, and by whom
+    part: str | None = None
+    seam_id: str | None = None
+    operator: str | None = None
     start_offset_mm: float | None = None
     start_yaw_deg: float | None = None
     max_speed_mm_s: float | None = None
@@ -131,6 +139,8 @@ class RunSpec:
             v = getattr(self, name)
             if v is not None and not math.isfinite(v):
                 raise RunSetupError(f"{name}: must be a finite number, got {v!r}")
+        if self.true_sensor_path is not None and not self.simulated:
+            raise RunSetupError("true_sensor_path: needs the simulation (on the robot the head is what it is)")
         if self.max_seam_mm is not None and not self.simulated:
             raise RunSetupError("max_seam_mm: needs the simulation (it is judged on the true pose)")
         if self.max_images is not None and self.max_images < 1:
@@ -188,6 +198,21 @@ def declared_edge_break(world):
     return EdgeBreak(*finishes.pop()) if len(finishes) == 1 else None
 
 
+def run_trace(spec: RunSpec):
+    """The traceability record (seamtrack.traceability.Trace) of the run ``spec`` describes: its part,
+    seam and operator, the robot's and head's serials, the calibration the vision measures with.
+    RunSetupError when a file cannot be read; an expired calibration is in ``Trace.warnings()``."""
+    from seamtrack.robot.config import default_robot_text
+    from seamtrack.traceability import TraceError, trace_of
+
+    try:
+        robot_text = default_robot_text() if spec.robot_path is None else Path(spec.robot_path).read_text("utf-8")
+        return trace_of(sensor_text=sensor_text_of(spec.sensor_path), robot_text=robot_text, part=spec.part,
+                        seam_id=spec.seam_id, operator=spec.operator)
+    except (OSError, UnicodeDecodeError, RecordingError, TraceError) as exc:
+        raise RunSetupError(f"traceability: {exc}") from None
+
+
 def _load(spec: RunSpec):
     from seamtrack.robot.config import load_robot_config
     from seamtrack.sensor.config import load_sensor_config
@@ -197,11 +222,12 @@ def _load(spec: RunSpec):
         head = load_sensor_config(spec.sensor_path)
         robot = load_robot_config(spec.robot_path)
         world = load_world(spec.world) if spec.simulated else None
+        true_head = load_sensor_config(spec.true_sensor_path) if spec.true_sensor_path is not None else None
     except ConfigError as exc:
         raise RunSetupError(str(exc)) from None
     if spec.max_speed_mm_s is not None:
         robot = replace(robot, limits=replace(robot.limits, max_speed_mm_s=float(spec.max_speed_mm_s)))
-    return head, robot, world
+    return head, robot, world, true_head
 
 
 def _edge_break(spec: RunSpec, world):
@@ -310,7 +336,8 @@ def run(spec: RunSpec, *, on_image: Callable | None = None, on_live: Callable[[s
     from seamtrack.summary import RunMeta, summarize, write_run_folder
     from seamtrack.vision.measure import measure
 
-    head, robot, world = _load(spec)
+    head, robot, world, true_head = _load(spec)
+    trace = run_trace(spec)
     edge_break = _edge_break(spec, world)
     if spec.seam == "auto":
         closed = bool(world.seams and world.seams[0].closed) if world is not None else True
@@ -337,7 +364,7 @@ def run(spec: RunSpec, *, on_image: Callable | None = None, on_live: Callable[[s
             from seamtrack.sim.rig import build_sim_rig
 
             rig = build_sim_rig(world, head, robot, noise=spec.noise, seed=spec.seed, link=spec.link,
-                                ambient=spec.ambient, start=start)
+                                ambient=spec.ambient, start=start, true_head=true_head)
             camera, base, observer = rig.camera, rig.base, rig.observer
         else:
             camera, base = _open_hardware(spec, robot)
@@ -351,7 +378,7 @@ def run(spec: RunSpec, *, on_image: Callable | None = None, on_live: Callable[[s
                 live=spec.live, world=world, head=head, sensor_text=sensor_text_of(spec.sensor_path), robot=robot,
                 controller=spec.controller, noise=spec.noise, seed=spec.seed, simulated=spec.simulated,
                 log_every=spec.log_every or default_log_every(ctl.continuous), edge_break=str(edge_break),
-                on_live=on_live)
+                on_live=on_live, trace=trace.to_dict())
         except RecordingError as exc:
             raise RunSetupError(str(exc)) from None
 
@@ -382,6 +409,7 @@ def run(spec: RunSpec, *, on_image: Callable | None = None, on_live: Callable[[s
                    spec.seed if spec.simulated else None, head.image_centre_x_mm)
     summary = summarize(result, meta, world)
     summary["edge_break"] = str(edge_break)  # what the gaps were corrected for (wall to wall)
+    summary["traceability"] = {**trace.to_dict(), "warnings": trace.warnings()}
     skipped = getattr(camera, "skipped", None)
     if skipped is not None:  # a folder camera: the files it could not read and skipped
         summary["camera_skipped"] = {"files": len(skipped), "first": [f"{f}: {why}" for f, why in skipped[:5]]}

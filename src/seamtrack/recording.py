@@ -209,10 +209,11 @@ def default_log_every(continuous: bool) -> int:
 def start_recording(*, db_path: Path | None, record: bool, tolerances_path, mcap_path: Path | None,
                     live: tuple[str, int] | None, world, head, sensor_text: str, robot, controller: str,
                     noise, seed, simulated: bool, log_every: int = 1, edge_break: str = "sharp",
-                    on_live=None) -> Recording:
+                    on_live=None, trace: dict | None = None) -> Recording:
     """Open the database and the log for a run about to start (RecordingError on any problem).
 
-    ``on_live(url)`` is told where the live server listens, when there is one.
+    ``on_live(url)`` is told where the live server listens, when there is one; ``trace`` (a
+    traceability.Trace as a dict) goes into the runs row and the log's metadata.
     """
     from seamtrack.records.recorder import Recorder
     from seamtrack.records.store import RunInfo, Store, StoreError
@@ -234,7 +235,7 @@ def start_recording(*, db_path: Path | None, record: bool, tolerances_path, mcap
                        robot=robot.name, robot_config=_jsonable(robot), sensor_name=head.name,
                        sensor_calibration=sensor_text, noise=noise if simulated else None,
                        seed=seed if simulated else None, b_mm=head.image_centre_x_mm, seam_polylines=polylines,
-                       mcap_path=str(mcap_path.resolve()) if mcap_path is not None else None)
+                       mcap_path=str(mcap_path.resolve()) if mcap_path is not None else None, trace=trace)
         run_id = store.begin_run(info)
         recorder = Recorder(store, run_id, locate=_locate_fn(world) if world is not None else None,
                             evaluate=_evaluate_fn(world, head.image_centre_x_mm) if world is not None else None)
@@ -245,7 +246,8 @@ def start_recording(*, db_path: Path | None, record: bool, tolerances_path, mcap
         meta = {"run_id": run_id, "db": str(db.resolve()) if record else None, "controller": controller,
                 "world": world.name if world is not None else None, "noise": noise if simulated else None,
                 "seed": seed if simulated else None, "robot": robot.name, "sensor": head.name,
-                "software_version": __version__, "edge_break": edge_break}
+                "software_version": __version__, "edge_break": edge_break,
+                **{f"trace.{k}": v for k, v in (trace or {}).items()}}
         try:
             log = RunLog(mcap_path, head=head, sensor_toml=sensor_text, meta=meta, tolerances=tol, live=live,
                          world_seams=polylines, image_every=log_every)

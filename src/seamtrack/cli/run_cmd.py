@@ -74,13 +74,16 @@ class _Progress:
 @click.option("--robot", "robot_path", default=None, type=click.Path(dir_okay=False))
 @click.option("--out", "out_dir", default=None, type=click.Path(file_okay=False, path_type=Path),
               help="The run's folder (default runs/WORLD-CONTROLLER-NOISE-sSEED).")
+@click.option("--part", "part_id", default=None, help="Traceability: the part's identifier (serial number).")
+@click.option("--seam-id", default=None, help="Traceability: the seam's identifier on that part.")
+@click.option("--operator", default=None, help="Traceability: who runs the inspection.")
 @click.option("--json", "as_json", is_flag=True, help="Print the summary as one JSON object.")
 @click.option("--verdict-exit", is_flag=True,
               help="Exit 3 when the inspection's verdict is FAIL and 4 when a leg was not measured (a completed "
                    "run exits 0 otherwise, whatever it measured).")
 @recording_options
 def run_command(world_name, controller, noise, seed, link, camera_spec, skip_unreadable, base_spec, ambient, seam,
-                edge_break, sensor_path, robot_path, out_dir, as_json, verdict_exit, db_path, tolerances_path, record,
+                edge_break, sensor_path, robot_path, out_dir, part_id, seam_id, operator, as_json, verdict_exit, db_path, tolerances_path, record,
                 write_log,
                 log_every, mcap_path,
                 live, live_host, live_port) -> None:
@@ -93,7 +96,7 @@ def run_command(world_name, controller, noise, seed, link, camera_spec, skip_unr
     # First of all: from here on Ctrl-C, SIGTERM and SIGHUP stop the run cleanly (docs/stopping.md).
     stop = StopSwitch()
     click.get_current_context().call_on_close(install_stop_signals(stop))
-    from seamtrack.assembly import RunSetupError, RunSpec, run
+    from seamtrack.assembly import RunSetupError, RunSpec, run, run_trace
     from seamtrack.exit_codes import run_exit_code
 
     try:
@@ -103,7 +106,9 @@ def run_command(world_name, controller, noise, seed, link, camera_spec, skip_unr
                        robot_path=robot_path, out_dir=out_dir, record=record, db_path=db_path,
                        tolerances_path=tolerances_path, write_log=write_log, mcap_path=mcap_path,
                        log_every=log_every, live=(live_host, live_port) if live else None,
-                       skip_unreadable=skip_unreadable)
+                       skip_unreadable=skip_unreadable, part=part_id, seam_id=seam_id, operator=operator)
+        for w in run_trace(spec).warnings():  # before anything moves: the operator may stop here
+            click.echo(f"Warning: {w}", err=True)
         label = f"{controller} on {world_name if spec.simulated else 'the robot'}"
         with _Progress(not as_json, label) as progress:
             outcome = run(spec, on_image=progress, stop=stop,

@@ -114,6 +114,23 @@ def _charts(run: Row, images: list[Row], readings: list[Row], tol: Tolerances) -
     return {c.name: markupsafe.Markup(c.svg()) for c in drawn}
 
 
+def trace_rows(run: Row) -> list[tuple[str, str, bool]]:
+    """The run's traceability (seamtrack.traceability) as (label, value, warn) rows; runs recorded
+    before it was kept show "not recorded"."""
+    def v(key: str) -> str:
+        return "–" if run.get(key) is None else str(run[key])
+
+    expired = run.get("calibration_expired")
+    sha = run.get("calibration_sha256")
+    cal = ("not recorded" if sha is None else
+           f"head file SHA-256 {sha}; calibrated {v('calibration_date')}, valid until {v('calibration_valid_until')}"
+           + (" — EXPIRED when the run was made" if expired else "" if expired is not None else " (no expiry stated)"))
+    return [("part", v("part_id"), False), ("seam", v("seam_id"), False), ("operator", v("operator"), False),
+            ("robot", f"{run.get('robot') or '–'}, serial {v('robot_serial')}", False),
+            ("sensor head", f"{run.get('sensor_name') or '–'}, serial {v('sensor_serial')}", False),
+            ("calibration", cal, bool(expired)), ("software", f"seamtrack {run['software_version']}", False)]
+
+
 def build_report(run: Row, images: list[Row], readings: list[Row], tol: Tolerances, *,
                  db_path: str = "") -> str:
     """The report's HTML (one self-contained document)."""
@@ -162,6 +179,6 @@ def build_report(run: Row, images: list[Row], readings: list[Row], tol: Toleranc
         images={"count": len(images), "cases": ", ".join(f"{v} {k}" for k, v in sorted(cases.items())),
                 "searches": sum(i["search"] for i in images),
                 "vision_ms": float(np.median(vis)) if vis else None},
-        corners=summary.get("corners"), meta=meta,
+        corners=summary.get("corners"), meta=meta, trace=trace_rows(run),
         robot_config=json.dumps(run["robot_config"], indent=1) if run.get("robot_config") else None)
     return str(page)

@@ -29,7 +29,7 @@ __all__ = ["Store", "StoreError", "UnknownRun", "SCHEMA_VERSION", "APPLICATION_I
 
 #: 'STK1' — identifies a seamtrack results database among SQLite files.
 APPLICATION_ID = 0x53544B31
-SCHEMA_VERSION = 2
+SCHEMA_VERSION = 3
 DEFAULT_DB = "seamtrack.db"
 
 
@@ -149,9 +149,32 @@ ALTER TABLE images RENAME COLUMN idx TO image_idx;
 ALTER TABLE images RENAME COLUMN case_ TO "case";
 """
 
+
+def _runs_traceability() -> str:
+    """Traceability of every run (docs/records.md): what was measured, with what, by whom.
+    Runs recorded before these columns have them NULL (nothing was recorded then)."""
+    columns = {
+        "part_id": "TEXT",                  # the part's identifier (serial number, tail/station number)
+        "seam_id": "TEXT",                  # the seam's identifier on that part
+        "operator": "TEXT",                 # who ran the inspection
+        "robot_serial": "TEXT",             # the robot file's serial
+        "sensor_serial": "TEXT",            # the head file's serial
+        "calibration_sha256": "TEXT",       # SHA-256 of the head file's text the vision measured with
+        "calibration_date": "TEXT",         # ISO date of that calibration
+        "calibration_valid_until": "TEXT",  # ISO date it expires
+        "calibration_expired": "INTEGER",   # 1: the run was made with an expired calibration; NULL: no expiry stated
+    }
+    return "\n".join(f"ALTER TABLE runs ADD COLUMN {k} {t};" for k, t in columns.items())
+
+
+_V3 = _runs_traceability()
+#: The traceability columns of the runs table, as RunInfo.trace carries them.
+TRACE_COLUMNS = ("part_id", "seam_id", "operator", "robot_serial", "sensor_serial", "calibration_sha256",
+                 "calibration_date", "calibration_valid_until", "calibration_expired")
+
 # version -> SQL that brings a database from version-1 to version. Never edit a
 # released step: add the next one (and say what it changes in docs/records.md).
-MIGRATIONS: dict[int, str] = {1: _V1, 2: _V2}
+MIGRATIONS: dict[int, str] = {1: _V1, 2: _V2, 3: _V3}
 
 
 def _utc_now() -> str:
@@ -190,6 +213,7 @@ class RunInfo:
     seam_polylines: list[Any] | None = None
     mcap_path: str | None = None
     extra: dict[str, Any] | None = None
+    trace: dict[str, Any] | None = None  # traceability.Trace.to_dict(): the TRACE_COLUMNS ("part" as part_id)
 
 
 _IMAGE_COLUMNS = (
@@ -350,15 +374,22 @@ class Store:
 
     # --- writing -----------------------------------------------------------
     def begin_run(self, info: RunInfo) -> int:
-        """Add a run (committed at once) and return its id."""
-        cur = self.conn.execute(
-            "INSERT INTO runs (started_utc, world, site, robot, robot_config, sensor_name, sensor_calibration, "
-            "controller, simulated, noise, seed, software_version, host, pid, b_mm, tolerances, seam_polylines, "
-            "mcap_path, extra) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
-            (_utc_now(), info.world, info.site, info.robot, _json(info.robot_config), info.sensor_name,
-             info.sensor_calibration, info.controller, int(info.simulated), info.noise, info.seed,
-             info.software_version, socket.gethostname(), os.getpid(), info.b_mm, info.tolerances_json,
-             _json(info.seam_polylines), info.mcap_path, _json(info.extra)))
+        """Add a run (committed at once, with its traceability) and return its id."""
+        t = {**(info.trace or {}), "part_id": (info.trace or {}).get("part")}
+        expired = t.get("calibration_expired")
+        values = {
+            "started_utc": _utc_now(), "world": info.world, "site": info.site, "robot": info.robot,
+            "robot_config": _json(info.robot_config), "sensor_name": info.sensor_name,
+            "sensor_calibration": info.sensor_calibration, "controller": info.controller,
+            "simulated": int(info.simulated), "noise": info.noise, "seed": info.seed,
+            "software_version": info.software_version, "host": socket.gethostname(), "pid": os.getpid(),
+            "b_mm": info.b_mm, "tolerances": info.tolerances_json, "seam_polylines": _json(info.seam_polylines),
+            "mcap_path": info.mcap_path, "extra": _json(info.extra),
+            **{k: t.get(k) for k in TRACE_COLUMNS},
+            "calibration_expired": None if expired is None else int(expired),
+        }
+        cur = self.conn.execute(f"INSERT INTO runs ({', '.join(values)}) VALUES ({', '.join('?' * len(values))})",
+                                tuple(values.values()))
         assert cur.lastrowid is not None  # an INSERT sets it
         return cur.lastrowid
 
@@ -413,6 +444,8 @@ class Store:
         for k in ("robot_config", "seam_polylines", "summary", "extra"):
             d[k] = json.loads(d[k]) if d[k] else None
         d["simulated"] = bool(d["simulated"])
+        if d.get("calibration_expired") is not None:
+            d["calibration_expired"] = bool(d["calibration_expired"])
         if d["ended"] is None:
             alive = d["host"] == socket.gethostname() and _pid_alive(d["pid"])
             d["state"] = "running" if alive else "killed"

@@ -59,6 +59,7 @@ def load_robot_config(path: str | Path | None = None) -> RobotConfig:
     """
     doc = load_toml("robot.toml", text=default_robot_text()) if path is None else load_toml(path)
     name = doc.string("name", "robot")
+    doc.string("serial", "")  # traceability: read by seamtrack.traceability into every record of a run
 
     g = doc.table("geometry", required=True)
     length = g.number("footprint_length_mm", positive=True)

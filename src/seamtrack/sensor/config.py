@@ -47,6 +47,20 @@ def _uncertainty(doc) -> HeadUncertainty | None:
         raise doc.error("uncertainty", str(exc)) from None
 
 
+def _traceability(doc) -> None:
+    """``serial`` and the ``[calibration]`` table (date, valid_until, by): checked here, read by
+    seamtrack.traceability into every record of a run (the head itself does not depend on them)."""
+    from seamtrack.traceability import TraceError, calibration_dates
+
+    doc.string("serial", "")
+    if doc.has("calibration"):
+        doc.table("calibration")  # marks it read; its keys are checked below
+        try:
+            calibration_dates(doc._data)
+        except TraceError as exc:
+            raise ConfigError(f"{doc._label}: {exc}") from None
+
+
 def load_sensor_config(path: str | Path | None) -> SensorHead:
     """Read a sensor head from a TOML file; ``None`` gives the reference head.
 
@@ -57,6 +71,7 @@ def load_sensor_config(path: str | Path | None) -> SensorHead:
     else:
         doc = load_toml(path)
     name = doc.string("name", "sensor")
+    _traceability(doc)
     cam = doc.table("camera", required=True)
     try:
         camera = PinholeCamera(
