@@ -17,7 +17,7 @@ import multiprocessing
 import os
 import signal
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from pathlib import Path
 
@@ -75,14 +75,16 @@ class LocalPool:
     def describe(self) -> dict:
         return {"engine": self.name, "workers": self.workers, "start_s": round(self.start_s, 3)}
 
-    def map_unordered(self, runs: list[dict], base_dir: Path) -> Iterator[dict]:
-        """Each run's manifest line as it finishes; at most ``workers`` runs in flight (plus one queued each)."""
+    def map_unordered(self, runs: list[dict], base_dir: Path, fn: Callable[[dict, str], dict] = execute
+                      ) -> Iterator[dict]:
+        """Each run's line (``fn(params, base_dir)``: by default a campaign's manifest line) as it finishes;
+        at most ``workers`` runs in flight (plus one queued each). ``fn`` must be a module-level function."""
         todo = iter(runs)
         pending = set()
 
         def feed() -> None:
             for params in todo:
-                pending.add(self._pool.submit(execute, params, str(base_dir)))
+                pending.add(self._pool.submit(fn, params, str(base_dir)))
                 if len(pending) >= 2 * self.workers:
                     break
 
@@ -104,9 +106,9 @@ class LocalPool:
         self._pool.shutdown(wait=True, cancel_futures=True)
 
 
-def _ray_execute(params: dict, base_dir: str) -> dict:
+def _ray_execute(params: dict, base_dir: str, fn: Callable[[dict, str], dict] = execute) -> dict:
     init_worker()
-    return execute(params, base_dir)
+    return fn(params, base_dir)
 
 
 class RayEngine:
@@ -150,9 +152,10 @@ class RayEngine:
     def describe(self) -> dict:
         return {"engine": self.name, "workers": self.workers, "start_s": round(self.start_s, 3)}
 
-    def map_unordered(self, runs: list[dict], base_dir: Path) -> Iterator[dict]:
+    def map_unordered(self, runs: list[dict], base_dir: Path, fn: Callable[[dict, str], dict] = execute
+                      ) -> Iterator[dict]:
         ray = self._ray
-        refs = [self._remote.remote(p, str(base_dir)) for p in runs]
+        refs = [self._remote.remote(p, str(base_dir), fn) for p in runs]
         self._refs = refs
         while refs:
             done, refs = ray.wait(refs, num_returns=1)

@@ -22,6 +22,7 @@ from seamtrack.cli import (
     run_cmd,
     runs_cmd,
     sensor_cmd,
+    study_cmd,
 )
 from seamtrack.cli.common import COUNT, EDGE_BREAK_HELP, PORT, RUN_ID, SEED, CliError, EdgeBreakType
 
@@ -54,5 +55,6 @@ for _command in (run_cmd.run_command, measure_cmd.measure_command, render_cmd.re
                  render_cmd.worlds_command, sensor_cmd.sensor_command, mcu_cmd.mcu_command,
                  runs_cmd.runs_command, runs_cmd.report_command, runs_cmd.export_command,
                  runs_cmd.replay_command, runs_cmd.db_check_command, log_cmd.log_group,
-                 calibrate_cmd.calibrate_group, campaign_cmd.campaign_command):
+                 calibrate_cmd.calibrate_group, campaign_cmd.campaign_command,
+                 study_cmd.study_command):
     main.add_command(_command)

@@ -105,11 +105,14 @@ def _charts(run: Row, images: list[Row], readings: list[Row], tol: Tolerances) -
     import markupsafe
 
     from seamtrack import charts
+    from seamtrack.records.process import process_chart
 
     drawn = (charts.seam_map(images, readings, seams=run.get("seam_polylines") or ()),
              charts.gap_flush(readings, gap_band_mm=(tol.gap_min_mm, tol.gap_max_mm),
                               flush_band_mm=(-tol.flush_max_abs_mm, tol.flush_max_abs_mm)),
-             charts.tracking(images))
+             charts.tracking(images),
+             process_chart(readings, gap_band_mm=(tol.gap_min_mm, tol.gap_max_mm),
+                           flush_band_mm=(-tol.flush_max_abs_mm, tol.flush_max_abs_mm)))
     # the SVG is matplotlib's own, made safe by construction (no text of ours but escaped titles)
     return {c.name: markupsafe.Markup(c.svg()) for c in drawn}
 
@@ -129,6 +132,15 @@ def trace_rows(run: Row) -> list[tuple[str, str, bool]]:
             ("robot", f"{run.get('robot') or '–'}, serial {v('robot_serial')}", False),
             ("sensor head", f"{run.get('sensor_name') or '–'}, serial {v('sensor_serial')}", False),
             ("calibration", cal, bool(expired)), ("software", f"seamtrack {run['software_version']}", False)]
+
+
+def _performance(readings: list[Row], tol: Tolerances) -> list[Row]:
+    """Pp/Ppk of the run's gap and flush readings along the seam (records.process)."""
+    from seamtrack.records.process import performance
+
+    return [{"name": q, **performance([r[f"{q}_mm"] for r in readings], lo, hi), "lsl": lo, "usl": hi}
+            for q, lo, hi in (("gap", tol.gap_min_mm, tol.gap_max_mm),
+                              ("flush", -tol.flush_max_abs_mm, tol.flush_max_abs_mm))]
 
 
 def build_report(run: Row, images: list[Row], readings: list[Row], tol: Tolerances, *,
@@ -179,6 +191,6 @@ def build_report(run: Row, images: list[Row], readings: list[Row], tol: Toleranc
         images={"count": len(images), "cases": ", ".join(f"{v} {k}" for k, v in sorted(cases.items())),
                 "searches": sum(i["search"] for i in images),
                 "vision_ms": float(np.median(vis)) if vis else None},
-        corners=summary.get("corners"), meta=meta, trace=trace_rows(run),
+        corners=summary.get("corners"), meta=meta, trace=trace_rows(run), performance=_performance(readings, tol),
         robot_config=json.dumps(run["robot_config"], indent=1) if run.get("robot_config") else None)
     return str(page)

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["CONTROL_CONSTANTS", "range_limits", "mean_limits", "study_charts"]
+__all__ = ["CONTROL_CONSTANTS", "D2", "range_limits", "mean_limits", "study_charts", "xbar_r_chart"]
 
 #: n -> (A2, D3, D4) for subgroups of n readings.
 CONTROL_CONSTANTS: dict[int, tuple[float, float, float]] = {
@@ -26,6 +26,9 @@ CONTROL_CONSTANTS: dict[int, tuple[float, float, float]] = {
     6: (0.483, 0.0, 2.004), 7: (0.419, 0.076, 1.924), 8: (0.373, 0.136, 1.864), 9: (0.337, 0.184, 1.816),
     10: (0.308, 0.223, 1.777),
 }
+
+#: n -> d2, the mean range of n normal readings in units of their σ (σ = R̄/d2).
+D2: dict[int, float] = {2: 1.128, 3: 1.693, 4: 2.059, 5: 2.326, 6: 2.534, 7: 2.704, 8: 2.847, 9: 2.970, 10: 3.078}
 
 
 def _constants(n_trials: int) -> tuple[float, float, float]:
