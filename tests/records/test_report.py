@@ -82,7 +82,8 @@ def test_report_renders_in_chromium_offline_with_verdict_and_charts(short_run, t
     assert v.bounding_box()["y"] < first_chart_y
     charts = page.locator("svg.chart")
     names = [charts.nth(i).get_attribute("data-chart") for i in range(charts.count())]
-    assert names == ["map", "gap_flush", "tracking"]  # the run folder's charts (seamtrack.charts)
+    # the run folder's charts (seamtrack.charts) and the process chart (records.process)
+    assert names == ["map", "gap_flush", "process", "tracking"]
     for i in range(charts.count()):
         box = charts.nth(i).bounding_box()
         assert box["width"] > 600 and box["height"] > 300

@@ -6,10 +6,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from tests.study.test_spec import GOOD
 
 from seamtrack.study.runner import StudyError, StudyResult, analyse, capability, study_json
 from seamtrack.study.spec import parse_study_spec
-from tests.study.test_spec import GOOD
 
 
 def _lines(spec, rng, *, ev=0.01, av=0.02, missing=False):

@@ -83,7 +83,8 @@ class _Progress:
                    "run exits 0 otherwise, whatever it measured).")
 @recording_options
 def run_command(world_name, controller, noise, seed, link, camera_spec, skip_unreadable, base_spec, ambient, seam,
-                edge_break, sensor_path, robot_path, out_dir, part_id, seam_id, operator, as_json, verdict_exit, db_path, tolerances_path, record,
+                edge_break, sensor_path, robot_path, out_dir, part_id, seam_id, operator, as_json, verdict_exit,
+                db_path, tolerances_path, record,
                 write_log,
                 log_every, mcap_path,
                 live, live_host, live_port) -> None:

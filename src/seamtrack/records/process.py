@@ -31,7 +31,7 @@ __all__ = ["U_FIELDS", "performance", "process_chart"]
 U_FIELDS = {"gap": "gap_U_mm", "flush": "flush_U_mm"}
 
 
-def performance(values, lsl: float, usl: float) -> dict[str, Any]:
+def performance(values: Sequence[float | None] | np.ndarray, lsl: float, usl: float) -> dict[str, Any]:
     """Pp and Ppk of ``values`` against [lsl, usl] (overall s, ddof = 1); None below 2 values."""
     v = np.asarray([x for x in values if x is not None], dtype=float)
     v = v[np.isfinite(v)]
@@ -44,7 +44,7 @@ def performance(values, lsl: float, usl: float) -> dict[str, Any]:
 
 
 def process_chart(readings: Sequence[dict[str, Any]], *, gap_band_mm: tuple[float, float],
-                  flush_band_mm: tuple[float, float]):
+                  flush_band_mm: tuple[float, float]) -> Any:
     """Gap and flush along the seam with ±U error bars against the tolerance band, Pp/Ppk in the titles."""
     from seamtrack.charts import Chart, _plt
 

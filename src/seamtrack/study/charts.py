@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["CONTROL_CONSTANTS", "D2", "range_limits", "mean_limits", "study_charts", "xbar_r_chart"]
+__all__ = ["CONTROL_CONSTANTS", "D2", "range_limits", "mean_limits", "study_charts"]
 
 #: n -> (A2, D3, D4) for subgroups of n readings.
 CONTROL_CONSTANTS: dict[int, tuple[float, float, float]] = {

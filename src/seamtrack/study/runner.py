@@ -19,6 +19,7 @@ import traceback
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -142,6 +143,7 @@ def execute_trial(params: dict, base_dir: str) -> dict:
     """One study run: its line (``params``, ``stations``, ``summary``, or ``error``). Module-level, so
     that a campaign engine's workers can take it."""
     from seamtrack.assembly import RunSpec, run
+    from seamtrack.campaign.execute import Interrupted
 
     t0 = time.perf_counter()
     line: dict = {"params": {k: v for k, v in params.items() if k != "stations"}}
@@ -154,12 +156,15 @@ def execute_trial(params: dict, base_dir: str) -> dict:
                        write_folder=False, record=False, write_log=False, operator=params["operator_name"],
                        part=params.get("study"))
         outcome = run(spec)
-        if outcome.result.ended == "interrupted":
-            raise KeyboardInterrupt
+        result: Any = outcome.result
+        if result.ended == "interrupted":  # Ctrl-C reached the run: no result (as a campaign's run)
+            raise Interrupted(result.reason)
         s = outcome.summary
         line["summary"] = {k: s.get(k) for k in ("ended", "reason", "completed", "images", "sim_time_s", "corners")}
         line["traceability"] = s.get("traceability")
-        line["stations"], line["legs_found"] = station_readings(params, outcome.result, outcome.world)
+        line["stations"], line["legs_found"] = station_readings(params, result, outcome.world)
+    except Interrupted:
+        raise
     except Exception as exc:  # noqa: BLE001 - one broken run is reported, not hidden
         line["error"] = f"{type(exc).__name__}: {exc}"
         line["traceback"] = traceback.format_exc(limit=6)
@@ -204,6 +209,13 @@ def capability(values, subgroups_axis_last, lsl: float, usl: float) -> dict:
     return {"means": means.tolist(), "ranges": ranges.tolist(), "grand_mean_mm": grand, "rbar_mm": rbar,
             "xbar_limits_mm": [grand - a2 * rbar, grand + a2 * rbar], "r_limits_mm": [d3 * rbar, d4 * rbar],
             "sigma_within_mm": sigma, "cp": cp, "cpk": cpk, "lsl_mm": lsl, "usl_mm": usl}
+
+
+def _spread(name: str, dev: np.ndarray) -> dict:
+    d = dev[np.isfinite(dev)]
+    return {"station": name, "sd_mm": float(np.std(d, ddof=1)) if d.size > 1 else None,
+            "max_abs_mm": float(np.max(np.abs(d))) if d.size else None,
+            "mean_mm": float(np.mean(d)) if d.size else None}
 
 
 def analyse(spec: StudySpec, lines: list[dict]) -> dict:
@@ -253,10 +265,7 @@ def analyse(spec: StudySpec, lines: list[dict]) -> dict:
         dev = (dev + length / 2) % length - length / 2
     out["refind"] = {
         "what": "the true arc length of the reading taken for each station minus the station's own, over every run",
-        "per_station": [{"station": s.name, "sd_mm": float(np.nanstd(dev[i], ddof=1)) if np.sum(np.isfinite(dev[i])) > 1
-                         else None, "max_abs_mm": float(np.nanmax(np.abs(dev[i]))) if np.any(np.isfinite(dev[i])) else None,
-                         "mean_mm": float(np.nanmean(dev[i])) if np.any(np.isfinite(dev[i])) else None}
-                        for i, s in enumerate(spec.stations)],
+        "per_station": [_spread(s.name, dev[i]) for i, s in enumerate(spec.stations)],
         "sd_mm": float(np.nanstd(dev - np.nanmean(dev, axis=(1, 2), keepdims=True), ddof=1)),
         "max_abs_mm": float(np.nanmax(np.abs(dev))),
     }
@@ -264,7 +273,7 @@ def analyse(spec: StudySpec, lines: list[dict]) -> dict:
     return out
 
 
-def run_study(spec: StudySpec, out_dir: Path, engine_factory: Callable[[], object], *,
+def run_study(spec: StudySpec, out_dir: Path, engine_factory: Callable[[], Any], *,
               on_line: Callable[[dict, int, int], None] | None = None) -> StudyResult:
     """Run every trial of ``spec`` on the engine, write ``out_dir/trials.jsonl`` and ``study.json``."""
     out_dir = Path(out_dir)

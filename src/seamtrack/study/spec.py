@@ -238,7 +238,8 @@ def _one_line(exc: ValidationError, data: dict) -> str:
     err = min(exc.errors(), key=lambda e: e["type"] != "extra_forbidden")
     loc = list(err["loc"])
     if len(loc) > 1 and loc[0] == "station" and isinstance(loc[1], int):  # a station by its name
-        stations = data.get("station") if isinstance(data.get("station"), list) else []
+        found = data.get("station")
+        stations: list = found if isinstance(found, list) else []
         name = stations[loc[1]].get("name") if loc[1] < len(stations) and isinstance(stations[loc[1]], dict) else None
         loc[1] = name if isinstance(name, str) else loc[1] + 1
     key = ".".join(str(p) for p in loc if not (isinstance(p, str) and ("[" in p or p.startswith("function"))))

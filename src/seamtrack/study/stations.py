@@ -100,11 +100,12 @@ def split_legs(xy: np.ndarray, direction: list[float | None]) -> list[Leg]:
             legs[-2].append(i)  # the leg just left, still in view while turning
             continue
         pending.append(i)
-        agree = [j for j in pending if direction[j] is not None and _diff(_undirected(direction[j]), a) <= LEG_ANGLE_RAD]
+        dirs = {j: direction[j] for j in pending}
+        agree = [j for j, dj in dirs.items() if dj is not None and _diff(_undirected(dj), a) <= LEG_ANGLE_RAD]
         if len(agree) >= MIN_LEG_READINGS:
             pending = [j for j in pending if j not in agree]
             legs.append(sorted(agree))
-            prev_heading, heading = heading, float(np.median([_undirected(direction[j]) for j in agree]))
+            prev_heading, heading = heading, float(np.median([_undirected(float(dirs[j] or 0.0)) for j in agree]))
     out = []
     for members in legs:
         if len(members) < 2:
@@ -138,9 +139,10 @@ def station_point(legs: list[Leg], corner: int, after_mm: float, start_xy) -> tu
         s = np.asarray(start_xy, dtype=float) - leg.point
         origin = leg.point + float(s @ leg.direction) * leg.direction
     else:
-        origin = _intersect(legs[corner - 1], leg)
-        if origin is None:
+        met = _intersect(legs[corner - 1], leg)
+        if met is None:
             return None
+        origin = met
     return origin + after_mm * leg.direction, corner
 
 
