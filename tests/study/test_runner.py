@@ -6,7 +6,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from tests.study.test_spec import GOOD
 
 from seamtrack.study.runner import StudyError, StudyResult, analyse, capability, study_json
 from seamtrack.study.spec import parse_study_spec
@@ -37,8 +36,8 @@ def _lines(spec, rng, *, ev=0.01, av=0.02, missing=False):
     return lines
 
 
-def test_a_study_of_a_gauge_with_known_spreads_finds_them():
-    spec = parse_study_spec(GOOD)
+def test_a_study_of_a_gauge_with_known_spreads_finds_them(good_spec):
+    spec = parse_study_spec(good_spec)
     a = analyse(spec, _lines(spec, np.random.default_rng(1), ev=0.01, av=0.0))
     for q in ("gap", "flush"):
         # EV estimated with 3 x 3 x 2 = 18 degrees of freedom: within a factor 0.6-1.4 of the truth (χ² 95 %)
@@ -49,8 +48,8 @@ def test_a_study_of_a_gauge_with_known_spreads_finds_them():
     assert 0.25 < a["refind"]["sd_mm"] < 0.8
 
 
-def test_a_missing_station_reading_stops_the_analysis_with_its_name():
-    spec = parse_study_spec(GOOD)
+def test_a_missing_station_reading_stops_the_analysis_with_its_name(good_spec):
+    spec = parse_study_spec(good_spec)
     with pytest.raises(StudyError, match="A .calibration 2, trial 1"):
         analyse(spec, _lines(spec, np.random.default_rng(2), missing=True))
 
@@ -64,10 +63,10 @@ def test_capability_of_a_station_across_runs_uses_rbar_over_d2():
     assert c["cpk"] <= c["cp"]
 
 
-def test_the_study_report_is_one_page_with_its_charts_and_tables(tmp_path):
+def test_the_study_report_is_one_page_with_its_charts_and_tables(good_spec, tmp_path):
     from seamtrack.study.report import write_study_report
 
-    spec = parse_study_spec(GOOD)
+    spec = parse_study_spec(good_spec)
     lines = _lines(spec, np.random.default_rng(3))
     res = StudyResult(spec, lines, analyse(spec, lines), 12.0, Path(tmp_path))
     html = write_study_report(res, tmp_path / "r.html").read_text(encoding="utf-8")

@@ -7,35 +7,14 @@ from click.testing import CliRunner
 
 from seamtrack.study.spec import StudySpecError, parse_study_spec
 
-GOOD = """
-name = "t"
-world = "paper-sawtooth"
-tolerances = "default"
-trials = 3
-[operators]
-vary = "calibration"
-draws = [1, 2, 3]
-[[station]]
-name = "A"
-corner = 0
-after_mm = 100
-[[station]]
-name = "B"
-corner = 1
-after_mm = 175
-[[station]]
-name = "C"
-s_mm = 2500
-"""
-
 
 def _without(text: str, line: str) -> str:
     assert line in text
     return text.replace(line, "")
 
 
-def test_the_good_spec_parses_and_places_its_stations_on_the_seam():
-    spec = parse_study_spec(GOOD)
+def test_the_good_spec_parses_and_places_its_stations_on_the_seam(good_spec):
+    spec = parse_study_spec(good_spec)
     assert [s.name for s in spec.stations] == ["A", "B", "C"]
     assert len(spec.operators) == 3 and spec.trials == 3
     # corner 1 of a run from the start (half way along the second zig-zag edge) is the vertex
@@ -48,19 +27,20 @@ def test_the_good_spec_parses_and_places_its_stations_on_the_seam():
     assert abs(p - mid).max() < 0.5  # the layout's vertices are given to 0.1 mm
 
 
-@pytest.mark.parametrize(("text", "key"), [
-    (GOOD.split("[[station]]")[0], "station"),                                   # no stations
-    (GOOD.replace("draws = [1, 2, 3]", "draws = [1]"), "operators"),             # one operator
-    (GOOD.replace("trials = 3", "trials = 1"), "trials"),                        # one trial
-    (GOOD.replace("s_mm = 2500", "s_mm = 9000"), "station.C.s_mm"),              # off the seam
-    (GOOD.replace("after_mm = 175", "after_mm = 400"), "station.B.after_mm"),    # past the leg's end
-    (GOOD.replace("after_mm = 175", "after_mm = 10"), "station.B"),              # at a corner
-    (_without(GOOD, 'tolerances = "default"\n'), "tolerances"),                  # tolerances missing
-    (GOOD.replace("trials = 3", "trials = 3\ntrails = 3"), "trails"),            # unknown key
-    (GOOD.replace('vary = "calibration"', 'vary = "weather"'), "operators.vary"),
-    (GOOD.replace("corner = 1\n", ""), "station.B"),                              # after_mm without corner
+@pytest.mark.parametrize(("break_it", "key"), [
+    (lambda t: t.split("[[station]]")[0], "station"),                                   # no stations
+    (lambda t: t.replace("draws = [1, 2, 3]", "draws = [1]"), "operators"),             # one operator
+    (lambda t: t.replace("trials = 3", "trials = 1"), "trials"),                        # one trial
+    (lambda t: t.replace("s_mm = 2500", "s_mm = 9000"), "station.C.s_mm"),              # off the seam
+    (lambda t: t.replace("after_mm = 175", "after_mm = 400"), "station.B.after_mm"),    # past the leg's end
+    (lambda t: t.replace("after_mm = 175", "after_mm = 10"), "station.B"),              # at a corner
+    (lambda t: _without(t, 'tolerances = "default"\n'), "tolerances"),                  # tolerances missing
+    (lambda t: t.replace("trials = 3", "trials = 3\ntrails = 3"), "trails"),            # unknown key
+    (lambda t: t.replace('vary = "calibration"', 'vary = "weather"'), "operators.vary"),
+    (lambda t: t.replace("corner = 1\n", ""), "station.B"),                              # after_mm without corner
 ])
-def test_a_bad_spec_is_one_line_naming_the_key(text, key):
+def test_a_bad_spec_is_one_line_naming_the_key(good_spec, break_it, key):
+    text = break_it(good_spec)
     with pytest.raises(StudySpecError) as err:
         parse_study_spec(text, label="s.toml")
     msg = str(err.value)
@@ -68,10 +48,10 @@ def test_a_bad_spec_is_one_line_naming_the_key(text, key):
     assert msg.startswith(f"s.toml: {key}"), msg
 
 
-def test_the_cli_refuses_a_bad_spec_with_exit_2_and_runs_nothing(tmp_path, monkeypatch):
+def test_the_cli_refuses_a_bad_spec_with_exit_2_and_runs_nothing(good_spec, tmp_path, monkeypatch):
     from seamtrack.cli import main
 
-    (tmp_path / "s.toml").write_text(GOOD.replace("trials = 3", "trials = 1"), encoding="utf-8")
+    (tmp_path / "s.toml").write_text(good_spec.replace("trials = 3", "trials = 1"), encoding="utf-8")
     monkeypatch.chdir(tmp_path)
     res = CliRunner().invoke(main, ["study", "s.toml"])
     assert res.exit_code == 2
