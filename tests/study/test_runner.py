@@ -76,3 +76,35 @@ def test_the_study_report_is_one_page_with_its_charts_and_tables(good_spec, tmp_
     out = study_json(res)
     assert set(out) >= {"gap", "flush", "refind", "study"}
     assert out["gap"]["grr_percent_tolerance"] > 0
+
+
+def test_resume_runs_only_the_trials_the_folder_lacks(good_spec, tmp_path, monkeypatch):
+    import json as _json
+
+    from seamtrack.study import runner
+
+    spec = parse_study_spec(good_spec)
+    lines = _lines(spec, np.random.default_rng(4))
+    out = tmp_path / "s"
+    out.mkdir()
+    (out / "spec.toml").write_text(spec.text, encoding="utf-8")
+    # 8 of 9 runs done, the last line cut by a kill
+    (out / "trials.jsonl").write_text("".join(_json.dumps(ln) + "\n" for ln in lines[:8]) + '{"params": {"op',
+                                      encoding="utf-8")
+    asked = []
+
+    class Engine:
+        def map_unordered(self, todo, base_dir, fn):
+            asked.extend((p["operator"], p["trial"]) for p in todo)
+            yield from (lines[8],)
+
+        def close(self, kill=False):
+            pass
+
+    monkeypatch.setattr(runner, "operator_heads", lambda spec, out_dir: ["h"] * len(spec.operators))
+    res = runner.run_study(spec, out, Engine, resume=True)
+    assert asked == [(2, 2)]
+    assert len(res.lines) == 9 and res.analysis["gap"]["n_trials"] == 3
+    with pytest.raises(StudyError, match="another study"):
+        (out / "spec.toml").write_text("other", encoding="utf-8")
+        runner.run_study(spec, out, Engine, resume=True)

@@ -21,8 +21,9 @@ from seamtrack.cli.common import CliError
               help="The study's folder: heads/, trials.jsonl, study.json (default studies/NAME).")
 @click.option("--report", "report_path", default=None, type=click.Path(dir_okay=False, path_type=Path),
               help="Write the study report (one self-contained HTML page) here.")
+@click.option("--resume", is_flag=True, help="Run only the trials the folder's trials.jsonl lacks, then analyse.")
 @click.option("--json", "as_json", is_flag=True, help="Print the study's figures as one JSON object.")
-def study_command(spec_path, workers, ray_address, out_dir, report_path, as_json) -> None:
+def study_command(spec_path, workers, ray_address, out_dir, report_path, resume, as_json) -> None:
     """Run a gauge study: every operator measures every station in every trial; gage R&R by ANOVA.
 
     Exit status: 0 done, 2 bad spec (nothing run), 4 the study could not be completed
@@ -36,6 +37,8 @@ def study_command(spec_path, workers, ray_address, out_dir, report_path, as_json
     except StudySpecError as exc:
         raise CliError(str(exc)) from None
     out_dir = out_dir if out_dir is not None else Path("studies") / spec.name
+    if not resume and (out_dir / "trials.jsonl").exists():
+        raise CliError(f"{out_dir} already holds a study's runs: --resume to go on with them, or --out another folder")
     if report_path is not None and report_path.parent and not report_path.parent.exists():
         raise CliError(f"--report: the folder {report_path.parent} does not exist")
 
@@ -52,7 +55,7 @@ def study_command(spec_path, workers, ray_address, out_dir, report_path, as_json
         click.echo(f"[{finished}/{todo}] {p['operator_name']}, trial {p['trial'] + 1}: {state}", err=True)
 
     try:
-        result = run_study(spec, out_dir, engine, on_line=progress)
+        result = run_study(spec, out_dir, engine, resume=resume, on_line=progress)
     except EngineError as exc:
         raise CliError(str(exc)) from None
     except StudyError as exc:

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import json
 import math
+import sys
 import time
 import traceback
 from collections.abc import Callable
@@ -273,27 +274,53 @@ def analyse(spec: StudySpec, lines: list[dict]) -> dict:
     return out
 
 
-def run_study(spec: StudySpec, out_dir: Path, engine_factory: Callable[[], Any], *,
+def _done_before(spec: StudySpec, out_dir: Path) -> list[dict]:
+    """The finished runs (no error) of this very spec already in ``out_dir/trials.jsonl``."""
+    path = out_dir / "trials.jsonl"
+    if not path.exists():
+        return []
+    old = out_dir / "spec.toml"
+    if old.exists() and old.read_text(encoding="utf-8") != spec.text:
+        raise StudyError(f"{out_dir} holds another study's runs (its spec.toml differs): --out another folder")
+    lines = []
+    for text in path.read_text(encoding="utf-8").splitlines():
+        try:
+            ln = json.loads(text)
+        except json.JSONDecodeError:
+            continue  # the line a kill cut short: that run is run again
+        if "error" not in ln:
+            lines.append(ln)
+    return lines
+
+
+def run_study(spec: StudySpec, out_dir: Path, engine_factory: Callable[[], Any], *, resume: bool = False,
               on_line: Callable[[dict, int, int], None] | None = None) -> StudyResult:
-    """Run every trial of ``spec`` on the engine, write ``out_dir/trials.jsonl`` and ``study.json``."""
+    """Run every trial of ``spec`` on the engine (``resume``: only those ``out_dir/trials.jsonl``
+    lacks), append each run's line as it finishes, write ``study.json``."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
+    before = _done_before(spec, out_dir) if resume else []
+    if not resume and (out_dir / "trials.jsonl").exists():
+        raise StudyError(f"{out_dir} already holds a study's runs: --resume to go on with them, "
+                         "or --out another folder")
     (out_dir / "spec.toml").write_text(spec.text, encoding="utf-8")
     heads = operator_heads(spec, out_dir)
-    todo = plan_trials(spec, heads)
+    done = {(ln["params"]["operator"], ln["params"]["trial"]) for ln in before}
+    todo = [p for p in plan_trials(spec, heads) if (p["operator"], p["trial"]) not in done]
     t0 = time.perf_counter()
-    lines: list[dict] = []
-    engine = engine_factory()
-    try:
-        with (out_dir / "trials.jsonl").open("w", encoding="utf-8") as fh:
-            for line in engine.map_unordered(todo, spec.base_dir, fn=execute_trial):
-                fh.write(json.dumps(line) + "\n")
-                fh.flush()
-                lines.append(line)
-                if on_line is not None:
-                    on_line(line, len(lines), len(todo))
-    finally:
-        engine.close(kill=False)
+    lines: list[dict] = list({(ln["params"]["operator"], ln["params"]["trial"]): ln for ln in before}.values())
+    if todo:
+        engine = engine_factory()
+        try:
+            with (out_dir / "trials.jsonl").open("a", encoding="utf-8") as fh:
+                for line in engine.map_unordered(todo, spec.base_dir, fn=execute_trial):
+                    fh.write(json.dumps(line) + "\n")
+                    fh.flush()
+                    lines.append(line)
+                    if on_line is not None:
+                        on_line(line, len(lines) - len(before), len(todo))
+        finally:
+            engine.close(kill=isinstance(sys.exc_info()[1], KeyboardInterrupt))
     wall = time.perf_counter() - t0
     lines.sort(key=lambda ln: (ln["params"]["operator"], ln["params"]["trial"]))
     analysis = analyse(spec, lines)
@@ -310,5 +337,6 @@ def study_json(result: StudyResult) -> dict:
     out["study"] = {"name": result.spec.name, "stations": len(result.spec.stations),
                     "operators": list(result.spec.operator_names), "vary": result.spec.vary,
                     "trials": result.spec.trials, "runs": len(result.lines), "wall_s": round(result.wall_s, 1),
+                    "run_wall_s": round(sum(float(ln.get("wall_s") or 0.0) for ln in result.lines), 1),
                     "readings": a["kinds"], "out": str(result.out_dir)}
     return out
