@@ -283,12 +283,14 @@ def _key_path(loc: tuple) -> str:
     return ".".join(str(p) for p in loc if not (isinstance(p, str) and ("[" in p or p.startswith("function"))))
 
 
-def _one_line(exc: ValidationError, data: dict) -> str:
+def _one_line(exc: ValidationError, data: dict, named: str = "part") -> str:
+    """pydantic's first error as ``key: what`` (an entry of the array of tables ``named`` by its name)."""
     # a misspelt key is both unknown and missing: the unknown one is the news
     err = min(exc.errors(), key=lambda e: e["type"] != "extra_forbidden")
     loc = list(err["loc"])
-    if len(loc) > 1 and loc[0] == "part" and isinstance(loc[1], int):  # a part by its name, not its index
-        parts = data.get("part") if isinstance(data.get("part"), list) else []
+    if len(loc) > 1 and loc[0] == named and isinstance(loc[1], int):  # an entry by its name, not its index
+        found = data.get(named)
+        parts: list = found if isinstance(found, list) else []
         name = parts[loc[1]].get("name") if loc[1] < len(parts) and isinstance(parts[loc[1]], dict) else None
         loc[1] = name if isinstance(name, str) else loc[1] + 1
     key = _key_path(tuple(loc))

@@ -234,24 +234,12 @@ def _place(stations: list[_Station], world, label: str) -> tuple[Station, ...]:
 
 
 def _one_line(exc: ValidationError, data: dict) -> str:
-    # a misspelt key is both unknown and missing: the unknown one is the news
+    from seamtrack.campaign.spec import _one_line as campaign_one_line
+
     err = min(exc.errors(), key=lambda e: e["type"] != "extra_forbidden")
-    loc = list(err["loc"])
-    if len(loc) > 1 and loc[0] == "station" and isinstance(loc[1], int):  # a station by its name
-        found = data.get("station")
-        stations: list = found if isinstance(found, list) else []
-        name = stations[loc[1]].get("name") if loc[1] < len(stations) and isinstance(stations[loc[1]], dict) else None
-        loc[1] = name if isinstance(name, str) else loc[1] + 1
-    key = ".".join(str(p) for p in loc if not (isinstance(p, str) and ("[" in p or p.startswith("function"))))
-    if err["type"] == "extra_forbidden":
-        return f"{key}: unknown key"
-    if err["type"] == "missing":
-        if key == "station":
-            return "station: missing: give at least 2 [[station]] tables"
-        return f"{key}: missing (required)"
-    if err["type"] == "too_short" and key == "station":
-        return "station: a study needs at least 2 stations (its parts)"
-    return f"{key}: {str(err['msg']).removeprefix('Value error, ')}"
+    if tuple(err["loc"]) == ("station",) and err["type"] in ("missing", "too_short"):
+        return "station: a study needs at least 2 stations (its parts): give [[station]] tables"
+    return campaign_one_line(exc, data, named="station")
 
 
 def parse_study_spec(text: str, *, label: str = "study", base_dir: Path = Path(".")) -> StudySpec:
