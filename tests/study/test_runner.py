@@ -108,3 +108,19 @@ def test_resume_runs_only_the_trials_the_folder_lacks(good_spec, tmp_path, monke
     with pytest.raises(StudyError, match="another study"):
         (out / "spec.toml").write_text("other", encoding="utf-8")
         runner.run_study(spec, out, Engine, resume=True)
+
+
+def test_every_run_renders_with_the_one_physical_head_and_each_operator_measures_with_its_own(good_spec, tmp_path):
+    from seamtrack.sensor.config import load_sensor_config
+    from seamtrack.study.runner import operator_heads, plan_trials
+
+    spec = parse_study_spec(good_spec)
+    heads = operator_heads(spec, tmp_path)
+    runs = plan_trials(spec, heads)
+    assert len(runs) == 9 and len({r["seed"] for r in runs}) == 9
+    assert len({r["true_head"] for r in runs}) == 1 and runs[0]["true_head"] is not None
+    # three calibrations, each shared by that operator's trials, and each off the physical head
+    assert len({r["vision_head"] for r in runs}) == 3
+    true = load_sensor_config(runs[0]["true_head"])
+    for h in heads:
+        assert not np.allclose(load_sensor_config(h).T_base_cam.t, true.T_base_cam.t)

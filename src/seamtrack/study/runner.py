@@ -65,7 +65,15 @@ def operator_heads(spec: StudySpec, out_dir: Path) -> list[str]:
 
 
 def plan_trials(spec: StudySpec, heads: list[str]) -> list[dict]:
-    """One params mapping per run (operator-major), what :func:`execute_trial` takes."""
+    """One params mapping per run (operator-major), what :func:`execute_trial` takes.
+
+    Every run renders with the same head, the spec's file exactly (``true_head``: the physical head
+    of the study); were it left to the run, each run would draw its own calibration error and the
+    operators' calibrations would not be what differs between them.
+    """
+    from seamtrack.sensor.config import default_sensor_path
+
+    true_head = spec.sensor_path if spec.sensor_path is not None else str(default_sensor_path())
     stations = [{"name": s.name, "corner": s.corner, "after_mm": s.after_mm, "s_mm": s.s_mm,
                  "true_s_mm": s.true_s_mm} for s in spec.stations]
     runs = []
@@ -73,7 +81,7 @@ def plan_trials(spec: StudySpec, heads: list[str]) -> list[dict]:
         for t in range(spec.trials):
             p = {"operator": j, "operator_name": name, "trial": t, "world": spec.world,
                  "controller": spec.controller, "noise": spec.noise, "seed": spec.run_seed(j, t),
-                 "vision_head": heads[j], "true_head": spec.sensor_path, "tolerances": spec.tolerances_path,
+                 "vision_head": heads[j], "true_head": true_head, "tolerances": spec.tolerances_path,
                  "max_time_s": spec.max_time_s, "window_mm": spec.window_mm, "stations": stations,
                  "study": spec.name}
             if spec.vary == "start":
