@@ -23,14 +23,14 @@ def _rows(with_u: bool):
     for k, s in enumerate(np.linspace(0, 1000, 50)):
         r = {"s_mm": float(s), "gap_mm": 1.0 + 0.001 * k, "flush_mm": 0.1}
         if with_u:
-            r["gap_U_mm"], r["flush_U_mm"] = 0.06, 0.05
+            r["gap_U95_mm"], r["flush_U95_mm"] = 0.06, 0.05
         rows.append(r)
     return rows
 
 
 def test_readings_with_u_get_error_bars_and_the_titles_say_pp_not_cpk():
     svg = process_chart(_rows(True), gap_band_mm=(0.5, 1.5), flush_band_mm=(-0.3, 0.3)).svg()
-    assert "reading ± U (k = 2)" in svg
+    assert "reading ± U (95 %)" in svg
     assert "Pp " in svg and "Ppk" in svg and "not Cpk" in svg
     bare = process_chart(_rows(False), gap_band_mm=(0.5, 1.5), flush_band_mm=(-0.3, 0.3)).svg()
     assert "no U recorded" in bare and "± U" not in bare

@@ -12,9 +12,11 @@ their overall standard deviation s:
 labelled Pp/Ppk, never Cpk. Control charts (X̄–R) and Cp/Cpk belong to a
 station measured across runs: the gauge study's report draws them.
 
-A reading's U is the ``gap_U_mm`` / ``flush_U_mm`` field of its row when the
-records carry one (the uncertainty budget's expanded uncertainty, k = 2);
-without it the points are drawn bare.
+A reading's U is the ``gap_U95_mm`` / ``flush_U95_mm`` field of its row (the
+database's column: SQL names ignore case, so not ``gap_U_mm``), or
+``gap_U_mm`` / ``flush_U_mm`` (the fused readings' JSON), when the records
+carry one (the uncertainty budget's expanded uncertainty); without it the
+points are drawn bare.
 """
 
 from __future__ import annotations
@@ -27,8 +29,15 @@ import numpy as np
 
 __all__ = ["U_FIELDS", "performance", "process_chart"]
 
-#: The row field holding each quantity's expanded uncertainty U (mm), where the records have it.
-U_FIELDS = {"gap": "gap_U_mm", "flush": "flush_U_mm"}
+#: The row fields that may hold each quantity's expanded uncertainty U (mm), the first present wins.
+U_FIELDS = {"gap": ("gap_U95_mm", "gap_U_mm"), "flush": ("flush_U95_mm", "flush_U_mm")}
+
+
+def _u_of(row: dict[str, Any], q: str) -> float:
+    for key in U_FIELDS[q]:
+        if row.get(key) is not None:
+            return float(row[key])
+    return math.nan
 
 
 def performance(values: Sequence[float | None] | np.ndarray, lsl: float, usl: float) -> dict[str, Any]:
@@ -54,13 +63,13 @@ def process_chart(readings: Sequence[dict[str, Any]], *, gap_band_mm: tuple[floa
     s = np.array([r["s_mm"] for r in rows], dtype=float)
     for ax, q, band in ((axes[0], "gap", gap_band_mm), (axes[1], "flush", flush_band_mm)):
         v = np.array([np.nan if r.get(f"{q}_mm") is None else r[f"{q}_mm"] for r in rows], dtype=float)
-        u = np.array([np.nan if r.get(U_FIELDS[q]) is None else r[U_FIELDS[q]] for r in rows], dtype=float)
+        u = np.array([_u_of(r, q) for r in rows], dtype=float)
         ax.axhspan(band[0], band[1], color="tab:green", alpha=0.10, lw=0, label="tolerance band")
         for b in band:
             ax.axhline(b, color="tab:green", lw=0.8, ls="--")
         if np.isfinite(u).any():
             ax.errorbar(s, v, yerr=np.where(np.isfinite(u), u, 0.0), fmt=".", ms=3, lw=0.5, capsize=0,
-                        color="tab:blue", ecolor="0.6", label="reading ± U (k = 2)")
+                        color="tab:blue", ecolor="0.6", label="reading ± U (95 %)")
         else:
             ax.plot(s, v, ".", ms=3, color="tab:blue", label="reading (no U recorded)")
         p = performance(v, *band)
