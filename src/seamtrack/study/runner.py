@@ -65,7 +65,7 @@ def operator_heads(spec: StudySpec, out_dir: Path) -> list[str]:
 
 
 def plan_trials(spec: StudySpec, heads: list[str]) -> list[dict]:
-    """One params mapping per run (operator-major), what :func:`execute_trial` takes.
+    """One params mapping per run (trial-major), what :func:`execute_trial` takes.
 
     Every run renders with the same head, the spec's file exactly (``true_head``: the physical head
     of the study); were it left to the run, each run would draw its own calibration error and the
@@ -77,12 +77,14 @@ def plan_trials(spec: StudySpec, heads: list[str]) -> list[dict]:
     stations = [{"name": s.name, "corner": s.corner, "after_mm": s.after_mm, "s_mm": s.s_mm,
                  "true_s_mm": s.true_s_mm} for s in spec.stations]
     runs = []
-    for j, name in enumerate(spec.operator_names):
-        for t in range(spec.trials):
+    # trial-major: a study stopped part way has whole trials of every operator (a smaller balanced study)
+    for t in range(spec.trials):
+        for j, name in enumerate(spec.operator_names):
             p = {"operator": j, "operator_name": name, "trial": t, "world": spec.world,
                  "controller": spec.controller, "noise": spec.noise, "seed": spec.run_seed(j, t),
                  "vision_head": heads[j], "true_head": true_head, "tolerances": spec.tolerances_path,
-                 "max_time_s": spec.max_time_s, "window_mm": spec.window_mm, "stations": stations,
+                 "max_time_s": spec.max_time_s, "max_seam_mm": spec.max_seam_mm, "window_mm": spec.window_mm,
+                 "stations": stations,
                  "study": spec.name}
             if spec.vary == "start":
                 p["start_offset_mm"], p["start_yaw_deg"] = (float(v) for v in spec.operators[j])
@@ -161,7 +163,8 @@ def execute_trial(params: dict, base_dir: str) -> dict:
                        seed=int(params["seed"]), sensor_path=params["vision_head"],
                        true_sensor_path=params.get("true_head"), robot_path=params.get("robot"),
                        start_offset_mm=params.get("start_offset_mm"), start_yaw_deg=params.get("start_yaw_deg"),
-                       max_time_s=params.get("max_time_s"), tolerances_path=params.get("tolerances"),
+                       max_time_s=params.get("max_time_s"), max_seam_mm=params.get("max_seam_mm"),
+                       tolerances_path=params.get("tolerances"),
                        write_folder=False, record=False, write_log=False, operator=params["operator_name"],
                        part=params.get("study"))
         outcome = run(spec)

@@ -109,6 +109,7 @@ class _Spec(BaseModel):
     trials: int
     window_mm: float = 5.0
     max_time_s: float = 300.0
+    max_seam_mm: float | None = None
     operators: _Operators
     station: list[_Station] = Field(min_length=2)
 
@@ -121,10 +122,10 @@ class _Spec(BaseModel):
             raise ValueError(f"at most 10 trials (the control-chart constants are tabulated to 10), got {v}")
         return v
 
-    @field_validator("window_mm", "max_time_s")
+    @field_validator("window_mm", "max_time_s", "max_seam_mm")
     @classmethod
     def _positive(cls, v):
-        if not (math.isfinite(v) and v > 0):
+        if v is not None and not (math.isfinite(v) and v > 0):
             raise ValueError(f"must be a positive number, got {v!r}")
         return v
 
@@ -166,6 +167,7 @@ class StudySpec:
     trials: int
     window_mm: float
     max_time_s: float
+    max_seam_mm: float | None  # a partial lap: each run ends once O has followed this much seam
     vary: str
     operators: tuple  # draws (int), starts ((offset_mm, yaw_deg)) or robot paths (str)
     operator_names: tuple[str, ...]
@@ -201,8 +203,9 @@ def corners_ahead(world) -> tuple[int, float, list[float]]:
     return k, s0, ahead
 
 
-def _place(stations: list[_Station], world, label: str) -> tuple[Station, ...]:
-    """Each station's arc length on the world's seam; StudySpecError for one off the seam or at a corner."""
+def _place(stations: list[_Station], world, label: str, max_seam_mm: float | None = None) -> tuple[Station, ...]:
+    """Each station's arc length on the world's seam; StudySpecError for one off the seam, at a
+    corner, or (``max_seam_mm``: a partial lap) beyond the lap's end."""
     k, s0, ahead = corners_ahead(world)
     seam = world.seams[k]
     length = seam.length
@@ -229,6 +232,11 @@ def _place(stations: list[_Station], world, label: str) -> tuple[Station, ...]:
         if near < MIN_CORNER_CLEARANCE_MM:
             raise StudySpecError(f"{key}: {near:.0f} mm from a corner; keep stations at least "
                                  f"{MIN_CORNER_CLEARANCE_MM:g} mm from corners (a stripe there crosses both legs)")
+        if max_seam_mm is not None:
+            along = (true_s - s0) % length if seam.closed else true_s - s0
+            if along > max_seam_mm:
+                raise StudySpecError(f"{key}: {along:.0f} mm along the seam from the start, beyond the partial lap's "
+                                     f"max_seam_mm = {max_seam_mm:g}")
         out.append(Station(st.name, st.corner, st.after_mm, st.s_mm, true_s))
     return tuple(out)
 
@@ -302,9 +310,9 @@ def parse_study_spec(text: str, *, label: str = "study", base_dir: Path = Path("
                 load_robot_config(r)
             except ConfigError as exc:
                 raise StudySpecError(f"{label}: operators.robots: {exc}") from None
-    stations = _place(list(m.station), world, label)
+    stations = _place(list(m.station), world, label, m.max_seam_mm)
     return StudySpec(m.name, m.description, world_ref, m.controller, m.noise, sensor, tol, m.seed, m.trials,
-                     m.window_mm, m.max_time_s, ops.vary, operators, op_names, stations, text, base_dir)
+                     m.window_mm, m.max_time_s, m.max_seam_mm, ops.vary, operators, op_names, stations, text, base_dir)
 
 
 def load_study_spec(path: str | Path) -> StudySpec:
