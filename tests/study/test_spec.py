@@ -38,6 +38,7 @@ def test_the_good_spec_parses_and_places_its_stations_on_the_seam(good_spec):
     (lambda t: t.replace("trials = 3", "trials = 3\ntrails = 3"), "trails"),            # unknown key
     (lambda t: t.replace('vary = "calibration"', 'vary = "weather"'), "operators.vary"),
     (lambda t: t.replace("corner = 1\n", ""), "station.B"),                              # after_mm without corner
+    (lambda t: t.replace("trials = 3", "trials = 3\nmax_seam_mm = 1000"), "station.C"),   # beyond a partial lap
 ])
 def test_a_bad_spec_is_one_line_naming_the_key(good_spec, break_it, key):
     text = break_it(good_spec)
