@@ -84,3 +84,25 @@ def test_past_the_start_is_measured_from_where_o_was_placed():
     start = np.array([-65.0, 0.0])  # O, 65 mm behind the first stripe reading
     point, k = station_point(legs, 0, 100.0, start)
     assert k == 0 and abs(point[0] - 35.0) < 0.3 and abs(point[1]) < 0.3
+
+
+def test_a_zig_zag_whose_alternate_legs_run_the_same_way_is_split_at_every_corner():
+    """The reference piece's zig-zag: legs at +40° and -40° in turn, so the leg after next is
+    parallel to the one just left; it is a new leg, not the old one still in view."""
+    rng = np.random.default_rng(8)
+    pts, dirs = [], []
+    p = np.zeros(2)
+    corners = []
+    for k in range(4):
+        a = math.radians(40.0 if k % 2 == 0 else -40.0)
+        u = np.array([math.cos(a), math.sin(a)])
+        for s in np.arange(0.0, 350.0, 3.0):
+            pts.append(p + s * u + rng.normal(0, 0.05, 2))
+            dirs.append(a + rng.normal(0, 0.01))
+        p = p + 350.0 * u
+        corners.append(p.copy())
+    legs = split_legs(np.array(pts), dirs)
+    assert len(legs) == 4
+    for k in (1, 2, 3):
+        found = station_point(legs, k, 0.0, pts[0])
+        assert np.hypot(*(found[0] - corners[k - 1])) < 0.3

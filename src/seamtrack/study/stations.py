@@ -30,6 +30,9 @@ LEG_ANGLE_RAD = math.radians(25.0)
 #: A new leg is taken as found once this many readings agree on its direction (one or two
 #: frames of a stray line are not a corner).
 MIN_LEG_READINGS = 6
+#: A reading of the previous leg's direction belongs to it only this near its last reading (the
+#: stripes reach 70 mm to each side, so the leg just left stays in view that close to the corner).
+PREVIOUS_LEG_MM = 100.0
 
 
 @dataclass(frozen=True)
@@ -96,8 +99,11 @@ def split_legs(xy: np.ndarray, direction: list[float | None]) -> list[Leg]:
             heading = _undirected(heading + 0.1 * (((a - heading + math.pi / 2) % math.pi) - math.pi / 2))
             pending = [j for j in pending if i - j < 60]  # a stray line long ago is no corner
             continue
-        if prev_heading is not None and _diff(a, prev_heading) <= LEG_ANGLE_RAD and len(legs) > 1:
-            legs[-2].append(i)  # the leg just left, still in view while turning
+        if (prev_heading is not None and _diff(a, prev_heading) <= LEG_ANGLE_RAD and len(legs) > 1
+                and float(np.hypot(*(xy[i] - xy[legs[-2][-1]]))) <= PREVIOUS_LEG_MM):
+            # the leg just left, still in view while turning (near where it was last read: on a
+            # zig-zag the leg after next runs the same way, and is not this one)
+            legs[-2].append(i)
             continue
         pending.append(i)
         dirs = {j: direction[j] for j in pending}
