@@ -122,7 +122,7 @@ def _values(v: Any, kind: str) -> tuple:
     items = v if isinstance(v, list) else [v]
     if not items:
         raise ValueError("empty: give at least one value")
-    out = []
+    out: list[str | bool | int | float] = []
     for x in items:
         if kind == "str" and isinstance(x, str) and x or kind == "bool" and isinstance(x, bool):
             out.append(x)
