@@ -74,6 +74,7 @@ class RobotFile(Settings):
     in rpm."""
 
     name: str = setting("robot", doc="the robot's name (kept with every run)")
+    serial: str | None = setting(None, doc="the robot's serial number (traceability)")
     geometry: GeometryTable = setting(doc="the body and its wheels")
     drive: DriveTable = setting(doc="encoders and motors")
     limits: LimitsTable = setting(doc="the motion limits")

@@ -13,6 +13,7 @@ from __future__ import annotations
 import math
 from importlib import resources
 from pathlib import Path
+from typing import Any
 
 from pydantic import PrivateAttr, field_validator, model_validator
 
@@ -60,6 +61,20 @@ class HeadFile(Settings):
     mount: MountTable = setting(doc="the camera's mount")
     laser: list[LaserTable] = setting(doc="the laser sheets", min_length=1)
     uncertainty: UncertaintyTable | None = setting(None, doc="a calibrated head's parameter uncertainties")
+    # traceability (seamtrack.traceability reads them from the file's text into every record of a run)
+    serial: str | None = setting(None, doc="the head's serial number")
+    calibration: dict[str, Any] | None = setting(None, doc="the calibration's date, valid_until (and by)")
+
+    @field_validator("calibration")
+    @classmethod
+    def _calibration_dates(cls, v: dict[str, Any] | None) -> dict[str, Any] | None:
+        from seamtrack.traceability import TraceError, calibration_dates
+
+        try:
+            calibration_dates({"calibration": v} if v is not None else {})
+        except TraceError as exc:
+            raise ValueError(str(exc)) from None
+        return v
 
     _head: SensorHead = PrivateAttr()
 
