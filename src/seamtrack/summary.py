@@ -137,18 +137,18 @@ def uncertainty_section(raw: list, fused: list, truths: list | None) -> dict:
 
         raw_pairs = []
         for i, r in enumerate(raw):
-            u = getattr(r, f"{q}_u")
+            u, value = (r.gap_u, r.gap_mm) if q == "gap" else (r.flush_u, r.flush_mm)
             if u is None:
                 continue
             t = truths[i] if truths is not None else None
-            raw_pairs.append((u.U_mm, None if t is None else getattr(r, f"{q}_mm") - t[col]))
+            raw_pairs.append((u.U_mm, None if t is None else value - t[col]))
         fused_pairs = []
         for f in fused:
-            U = getattr(f, f"{q}_U")
+            U, fvalue = (f.gap_U, f.gap_mm) if q == "gap" else (f.flush_U, f.flush_mm)
             if U is None:
                 continue
             ts = [truths[i] for i in f.members if truths[i] is not None] if truths is not None else []
-            e = getattr(f, f"{q}_mm") - float(np.mean([t[col] for t in ts])) if ts else None
+            e = fvalue - float(np.mean([t[col] for t in ts])) if ts else None
             fused_pairs.append((U.U_mm, e))
         out[q] = figures(raw_pairs) | {"fused": figures(fused_pairs)}
     return out

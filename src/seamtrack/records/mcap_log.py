@@ -494,8 +494,7 @@ class RunLog:
 def _uncertainty_m(c: Any) -> dict[str, float | None]:
     """A crossing's u and U of gap and flush, in metres (None where not evaluated)."""
     out: dict[str, float | None] = {}
-    for name in ("gap", "flush"):
-        u = getattr(c, f"{name}_u", None)
+    for name, u in (("gap", c.gap_u), ("flush", c.flush_u)):
         out[f"{name}_u_m"] = None if u is None else _m(u.u_mm)
         out[f"{name}_U_m"] = None if u is None else _m(u.U_mm)
     return out

@@ -106,8 +106,7 @@ def uncertainty_columns(c: Any) -> dict[str, float | None]:
     and its systematic part, the Type B components the readings of one stretch share:
     calibration, edge break; None where not evaluated)."""
     out: dict[str, float | None] = {}
-    for name in ("gap", "flush"):
-        u = getattr(c, f"{name}_u", None)
+    for name, u in (("gap", c.gap_u), ("flush", c.flush_u)):
         out[f"{name}_u_mm"] = None if u is None else u.u_mm
         out[f"{name}_U95_mm"] = None if u is None else u.U_mm  # U: SQL names ignore case
         out[f"{name}_k"] = None if u is None else u.k
