@@ -52,27 +52,22 @@ def repeated():
     return out
 
 
-def test_the_flush_scatter_is_what_its_type_a_says(repeated):
-    readings = repeated[True]
+def _scatter_over_type_a(readings, quantity: str) -> float:
+    """The sample std of the readings of ``quantity`` over the median of their Type A u."""
     assert len(readings) >= 20
-    spread = float(np.std([c.flush_mm for c in readings], ddof=1))
-    u = float(np.median([c.flush_u.part("A") for c in readings]))
-    # a sample std of 20+ readings lies within 0.7-1.3 of the true one at 2 sigma
-    assert 0.6 < spread / u < 1.5
+    spread = float(np.std([getattr(c, f"{quantity}_mm") for c in readings], ddof=1))
+    u = float(np.median([getattr(c, f"{quantity}_u").part("A") for c in readings]))
+    return spread / u
+
+
+# a sample std of 20+ readings lies within 0.7-1.3 of the true one at 2 sigma
+def test_the_flush_scatter_is_what_its_type_a_says(repeated):
+    assert 0.6 < _scatter_over_type_a(repeated[True], "flush") < 1.5
 
 
 def test_the_gap_scatter_is_what_its_type_a_says(repeated):
-    readings = repeated[False]
-    assert len(readings) >= 20
-    spread = float(np.std([c.gap_mm for c in readings], ddof=1))
-    u = float(np.median([c.gap_u.part("A") for c in readings]))
-    assert 0.6 < spread / u < 1.5
+    assert 0.6 < _scatter_over_type_a(repeated[False], "gap") < 1.5
 
 
 def test_the_combined_gap_never_understates_the_scatter(repeated):
-    readings = repeated[True]
-    assert len(readings) >= 20
-    spread = float(np.std([c.gap_mm for c in readings], ddof=1))
-    u = float(np.median([c.gap_u.part("A") for c in readings]))
-    # 20+ readings: the sample std is within 1.3x of the true one at 2 sigma
-    assert spread / u < 1.5
+    assert _scatter_over_type_a(repeated[True], "gap") < 1.5
