@@ -21,6 +21,7 @@ that a misspelt key is reported too.
 
 from __future__ import annotations
 
+import datetime as _dt
 import math
 import tomllib
 from dataclasses import dataclass
@@ -235,8 +236,8 @@ def _type_name(annotation: Any) -> str:
         return " or ".join(_type_name(a) for a in args)
     if isinstance(annotation, type) and issubclass(annotation, BaseModel):
         return "table"
-    return {float: "number", int: "whole number", str: "string", bool: "true/false"}.get(annotation,
-                                                                                       str(annotation))
+    names = {float: "number", int: "whole number", str: "string", bool: "true/false", _dt.date: "date"}
+    return names.get(annotation, str(annotation))
 
 
 # each bound pydantic keeps in a field's metadata: its attribute and how the page writes it

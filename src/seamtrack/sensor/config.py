@@ -13,7 +13,6 @@ from __future__ import annotations
 import math
 from importlib import resources
 from pathlib import Path
-from typing import Any
 
 from pydantic import PrivateAttr, field_validator, model_validator
 
@@ -27,7 +26,7 @@ from seamtrack.configfile import (
     setting,
 )
 from seamtrack.sensor.checks import check_head
-from seamtrack.sensor.head_schema import CameraTable, LaserTable, MountTable, UncertaintyTable
+from seamtrack.sensor.head_schema import CalibrationTable, CameraTable, LaserTable, MountTable, UncertaintyTable
 from seamtrack.sensor.model import LaserPlane, PinholeCamera, SensorHead, camera_looking_down
 from seamtrack.sensor.uncertainty import HeadUncertainty
 
@@ -63,18 +62,7 @@ class HeadFile(Settings):
     uncertainty: UncertaintyTable | None = setting(None, doc="a calibrated head's parameter uncertainties")
     # traceability (seamtrack.traceability reads them from the file's text into every record of a run)
     serial: str | None = setting(None, doc="the head's serial number")
-    calibration: dict[str, Any] | None = setting(None, doc="the calibration's date, valid_until (and by)")
-
-    @field_validator("calibration")
-    @classmethod
-    def _calibration_dates(cls, v: dict[str, Any] | None) -> dict[str, Any] | None:
-        from seamtrack.traceability import TraceError, calibration_dates
-
-        try:
-            calibration_dates({"calibration": v} if v is not None else {})
-        except TraceError as exc:
-            raise ValueError(str(exc)) from None
-        return v
+    calibration: CalibrationTable | None = setting(None, doc="the calibration's date and expiry")
 
     _head: SensorHead = PrivateAttr()
 

@@ -16,10 +16,11 @@ from the loaded head (:class:`~seamtrack.sensor.model.SensorHead`).
 
 from __future__ import annotations
 
+import datetime as _dt
 import math
-from typing import Literal
+from typing import Any, Literal
 
-from pydantic import model_validator
+from pydantic import field_validator, model_validator
 
 from seamtrack.configfile import Settings, problem, setting
 
@@ -125,3 +126,32 @@ class UncertaintyTable(Settings, extra="allow"):
 
     def std(self) -> tuple[tuple[str, float], ...]:
         return tuple((k, float(v)) for k, v in (self.model_extra or {}).items())
+
+
+class CalibrationTable(Settings):
+    """When the head was calibrated and until when the calibration holds (the records'
+    traceability; a run after ``valid_until`` warns and is flagged). TOML dates, or ISO
+    strings."""
+
+    date: _dt.date | None = setting(None, doc="the calibration's date (2026-12-01)")
+    valid_until: _dt.date | None = setting(None, doc="the last day the calibration holds")
+    by: str | None = setting(None, doc="who (or what procedure) calibrated it")
+
+    @field_validator("date", "valid_until", mode="before")
+    @classmethod
+    def _iso_date(cls, v: Any) -> Any:
+        if isinstance(v, _dt.datetime):
+            return v.date()
+        if isinstance(v, str):
+            try:
+                return _dt.date.fromisoformat(v)
+            except ValueError:
+                raise ValueError(f"expected a date (2026-12-01), got {v!r}") from None
+        return v
+
+    @model_validator(mode="after")
+    def _in_order(self) -> CalibrationTable:
+        if self.date is not None and self.valid_until is not None and self.valid_until < self.date:
+            raise ValueError(f"valid_until {self.valid_until} is before the calibration's date {self.date}")
+        return self
+
