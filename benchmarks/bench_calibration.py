@@ -61,8 +61,13 @@ from seamtrack.sim.calibration_set import simulate_set
 
 MAPPING_P95_MM, MAPPING_MAX_MM = 0.02, 0.04
 #: The README's straight-run bounds for the continuous tracker on the reference piece.
-README_TRACKING_BOUNDS = {"position_max_mm": 1.0, "position_rms_mm": 0.3, "angle_max_deg": 0.5,
-                          "angle_rms_deg": 0.2, "coverage": 0.97}
+README_TRACKING_BOUNDS = {
+    "position_max_mm": 1.0,
+    "position_rms_mm": 0.3,
+    "angle_max_deg": 0.5,
+    "angle_rms_deg": 0.2,
+    "coverage": 0.97,
+}
 YAW_MAX_DEG = 0.05
 NOT_FITTED = ("camera.dist[4]",)  # k3: held at the drawing's value
 
@@ -114,7 +119,8 @@ def calibrate_seed(seed: int, noise: str, work: Path) -> dict:
             # the robot's systematic creep angle (what a mission's truth turns by): the set's own
             # drive scatters about it by its random slip, which no calibration can tell apart
             "creep_direction_deg": creep_deg(truth["slip_systematic"]),
-            "yaw_vs_creep_deg": params["mount.yaw_deg"]["error"] + truth["drive_direction_deg"]
+            "yaw_vs_creep_deg": params["mount.yaw_deg"]["error"]
+            + truth["drive_direction_deg"]
             - creep_deg(truth["slip_systematic"]),
             "nominal_mapping_mm": compare_heads(reference_head(), true_drive).to_json()["mapping_mm"],
             "params": params,
@@ -212,8 +218,15 @@ def mission_section(runs: list[dict], seeds: list[int], noise: str, work: Path) 
         measure_fn = functools.partial(measure, edge_break=declared_edge_break(world))
         with build_sim_rig(world, head, robot, noise=noise, seed=seed, link="direct", true_head=true_body) as rig:
             ctl = make_controller("continuous", head, True, robot.limits)
-            result = run_mission(rig.camera, rig.base, ctl, head, params=mission_params(spec), observer=rig.observer,
-                                 measure_fn=measure_fn)
+            result = run_mission(
+                rig.camera,
+                rig.base,
+                ctl,
+                head,
+                params=mission_params(spec),
+                observer=rig.observer,
+                measure_fn=measure_fn,
+            )
         s = summarize(result, RunMeta(world.name, "continuous", noise, seed, head.image_centre_x_mm), world)
         st = s["straight"]
         out.append(
@@ -239,11 +252,16 @@ def mission_section(runs: list[dict], seeds: list[int], noise: str, work: Path) 
         pe, po, ae = r["position_error_mm"], r["position_error_at_o_mm"], r["angle_error_deg"]
         c = r["corners"] or {}
         return bool(
-            r["completed"] and c.get("passed") == c.get("total") and (r["coverage"] or 0.0) >= b["coverage"]
+            r["completed"]
+            and c.get("passed") == c.get("total")
+            and (r["coverage"] or 0.0) >= b["coverage"]
             and all(v is not None for v in (pe["max"], po["max"], ae["max"]))
-            and pe["max"] <= b["position_max_mm"] and pe["rms"] <= b["position_rms_mm"]
-            and po["max"] <= b["position_max_mm"] and po["rms"] <= b["position_rms_mm"]
-            and ae["max"] <= b["angle_max_deg"] and ae["rms"] <= b["angle_rms_deg"]
+            and pe["max"] <= b["position_max_mm"]
+            and pe["rms"] <= b["position_rms_mm"]
+            and po["max"] <= b["position_max_mm"]
+            and po["rms"] <= b["position_rms_mm"]
+            and ae["max"] <= b["angle_max_deg"]
+            and ae["rms"] <= b["angle_rms_deg"]
         )
 
     for r in out:
@@ -265,8 +283,18 @@ def main(argv=None) -> int:
     for seed in _seeds(args.seeds):
         runs.append(calibrate_seed(seed, args.noise, work))
         r = runs[-1]["result"]  # each seed's headline on stderr as it is done (a long run keeps what it did)
-        print(json.dumps({"seed": seed, "mapping_mm": r["mapping_mm"], "yaw_vs_drive_deg": r["yaw_vs_drive_deg"],
-                          "covered_2sigma": [r["covered_2sigma"], r["n_params"]]}), file=sys.stderr, flush=True)
+        print(
+            json.dumps(
+                {
+                    "seed": seed,
+                    "mapping_mm": r["mapping_mm"],
+                    "yaw_vs_drive_deg": r["yaw_vs_drive_deg"],
+                    "covered_2sigma": [r["covered_2sigma"], r["n_params"]],
+                }
+            ),
+            file=sys.stderr,
+            flush=True,
+        )
     res = [r["result"] for r in runs]
     p95s = [r["mapping_mm"]["p95"] for r in res]
     maxes = [r["mapping_mm"]["max"] for r in res]
@@ -294,8 +322,10 @@ def main(argv=None) -> int:
             "mapping_p95_mm": {"worst": max(p95s), "median": float(np.median(p95s))},
             "mapping_max_mm": {"worst": max(maxes), "median": float(np.median(maxes))},
             "yaw_vs_drive_deg": {"worst": max(yaws), "median": float(np.median(yaws))},
-            "yaw_vs_creep_deg": {"worst": max(abs(r["yaw_vs_creep_deg"]) for r in res),
-                                 "median": float(np.median([abs(r["yaw_vs_creep_deg"]) for r in res]))},
+            "yaw_vs_creep_deg": {
+                "worst": max(abs(r["yaw_vs_creep_deg"]) for r in res),
+                "median": float(np.median([abs(r["yaw_vs_creep_deg"]) for r in res])),
+            },
             "seeds_within_mapping_bounds": int(
                 sum(p <= MAPPING_P95_MM and m <= MAPPING_MAX_MM for p, m in zip(p95s, maxes, strict=False))
             ),

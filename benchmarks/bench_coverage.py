@@ -51,18 +51,36 @@ def one_run(args: tuple[str, str, str, int, float]) -> dict:
     from seamtrack.summary import raw_readings, raw_truths
     from seamtrack.vision import fuse_readings
 
-    spec = RunSpec(world=world, controller=controller, noise=noise, seed=seed, max_seam_mm=seam_mm,
-                   write_folder=False, record=False, write_log=False)
+    spec = RunSpec(
+        world=world,
+        controller=controller,
+        noise=noise,
+        seed=seed,
+        max_seam_mm=seam_mm,
+        write_folder=False,
+        record=False,
+        write_log=False,
+    )
     t0 = time.perf_counter()
     out = run(spec)
     raw = raw_readings(out.result)
     truths = raw_truths(out.result, out.world)
     fused = fuse_readings(raw)
-    res: dict = {"world": world, "noise": noise, "controller": controller, "seed": seed,
-                 "ended": out.result.ended, "images": len(out.result.records), "wall_s": time.perf_counter() - t0}
+    res: dict = {
+        "world": world,
+        "noise": noise,
+        "controller": controller,
+        "seed": seed,
+        "ended": out.result.ended,
+        "images": len(out.result.records),
+        "wall_s": time.perf_counter() - t0,
+    }
     for q, col in (("gap", 1), ("flush", 2)):
-        pairs = [(getattr(r, f"{q}_u").U_mm, getattr(r, f"{q}_mm") - t[col])
-                 for r, t in zip(raw, truths, strict=True) if t is not None and getattr(r, f"{q}_u") is not None]
+        pairs = [
+            (getattr(r, f"{q}_u").U_mm, getattr(r, f"{q}_mm") - t[col])
+            for r, t in zip(raw, truths, strict=True)
+            if t is not None and getattr(r, f"{q}_u") is not None
+        ]
         res[f"{q}_raw"] = pairs
         fp = []
         for f in fused:
@@ -98,12 +116,15 @@ def figures(groups: list[list[dict]], key: str, rng: np.random.Generator, n_boot
                 nn += g[i][1]
         if nn:
             boots.append(cc / nn)
-    return {"coverage": c / n if n else None,
-            "ci95": [float(np.percentile(boots, 2.5)), float(np.percentile(boots, 97.5))] if boots else None,
-            "median_U_mm": float(np.median(U)) if n else None,
-            "p95_abs_error_mm": float(np.percentile(e, 95)) if n else None,
-            "U_over_p95": float(np.median(U) / np.percentile(e, 95)) if n and np.percentile(e, 95) > 0 else None,
-            "readings": n, "runs": len(runs)}
+    return {
+        "coverage": c / n if n else None,
+        "ci95": [float(np.percentile(boots, 2.5)), float(np.percentile(boots, 97.5))] if boots else None,
+        "median_U_mm": float(np.median(U)) if n else None,
+        "p95_abs_error_mm": float(np.percentile(e, 95)) if n else None,
+        "U_over_p95": float(np.median(U) / np.percentile(e, 95)) if n and np.percentile(e, 95) > 0 else None,
+        "readings": n,
+        "runs": len(runs),
+    }
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -133,18 +154,35 @@ def main(argv: list[str] | None = None) -> int:
     kinds = [f"{q}_{k}" for q in ("gap", "flush") for k in ("raw", "fused")]
     table = []
     for cell, rs in by_cell.items():
-        table.append({"world": cell[0], "noise": cell[1], "controller": cell[2],
-                      "ended": sorted({r["ended"] for r in rs}),
-                      **{k: figures([rs], k, rng) for k in kinds}})
+        table.append(
+            {
+                "world": cell[0],
+                "noise": cell[1],
+                "controller": cell[2],
+                "ended": sorted({r["ended"] for r in rs}),
+                **{k: figures([rs], k, rng) for k in kinds},
+            }
+        )
     pooled = {k: figures(list(by_cell.values()), k, rng) for k in kinds}
     cov = [c[k]["coverage"] for c in table for k in kinds if c[k]["coverage"] is not None]
-    out = {"benchmark": "coverage", "seeds": a.seeds, "seam_mm": a.seam_mm, "pooled": pooled, "cells": table,
-           "checks": {"pooled_93_97": {k: pooled[k]["coverage"] is not None and 0.93 <= pooled[k]["coverage"] <= 0.97
-                                       for k in kinds},
-                      "cells_90_99": {"within": sum(0.90 <= c <= 0.99 for c in cov), "of": len(cov)},
-                      "median_U_below_2x_p95": all(c[k]["U_over_p95"] is None or c[k]["U_over_p95"] < 2.0
-                                                   for c in table for k in kinds)},
-           "wall_s": time.perf_counter() - t0, "timing_note": "wall time on a shared machine: noisy"}
+    out = {
+        "benchmark": "coverage",
+        "seeds": a.seeds,
+        "seam_mm": a.seam_mm,
+        "pooled": pooled,
+        "cells": table,
+        "checks": {
+            "pooled_93_97": {
+                k: pooled[k]["coverage"] is not None and 0.93 <= pooled[k]["coverage"] <= 0.97 for k in kinds
+            },
+            "cells_90_99": {"within": sum(0.90 <= c <= 0.99 for c in cov), "of": len(cov)},
+            "median_U_below_2x_p95": all(
+                c[k]["U_over_p95"] is None or c[k]["U_over_p95"] < 2.0 for c in table for k in kinds
+            ),
+        },
+        "wall_s": time.perf_counter() - t0,
+        "timing_note": "wall time on a shared machine: noisy",
+    }
     print(json.dumps(out, indent=1, default=lambda v: None if isinstance(v, float) and math.isnan(v) else v))
     return 0
 

@@ -61,9 +61,15 @@ def record_run(world_name: str, noise: str, seed: int, n: int, cache: Path) -> l
     frames: list[tuple[np.ndarray, Pose2]] = []
     edge = assembly.declared_edge_break(world)
     try:
-        run_mission(rig.camera, rig.base, ctl, head, params=MissionParams(max_images=n),
-                    measure_fn=functools.partial(measure, edge_break=edge) if edge else measure,
-                    on_frame=lambda rec, frame: frames.append((frame.image.copy(), rec.odometry.pose)))
+        run_mission(
+            rig.camera,
+            rig.base,
+            ctl,
+            head,
+            params=MissionParams(max_images=n),
+            measure_fn=functools.partial(measure, edge_break=edge) if edge else measure,
+            on_frame=lambda rec, frame: frames.append((frame.image.copy(), rec.odometry.pose)),
+        )
     finally:
         rig.close()
     tag.mkdir(parents=True, exist_ok=True)
@@ -95,8 +101,14 @@ def replay(frames, head, edge, closed: bool, limits) -> dict[str, np.ndarray]:
 
 
 def figures(t: dict[str, np.ndarray]) -> dict:
-    return {k: {"p50": round(float(np.percentile(v, 50)), 3), "p95": round(float(np.percentile(v, 95)), 3),
-                "max": round(float(v.max()), 3)} for k, v in t.items()}
+    return {
+        k: {
+            "p50": round(float(np.percentile(v, 50)), 3),
+            "p95": round(float(np.percentile(v, 95)), 3),
+            "max": round(float(v.max()), 3),
+        }
+        for k, v in t.items()
+    }
 
 
 def main(argv=None) -> int:
@@ -117,9 +129,16 @@ def main(argv=None) -> int:
     edge = assembly.declared_edge_break(world) or "sharp"
     passes = [replay(frames, head, edge, closed, robot.limits) for _ in range(args.repeat)]
     least = {k: np.min([p[k] for p in passes], axis=0) for k in passes[0]}
-    out = {"frames": len(frames), "world": args.world, "noise": args.noise, "seed": args.seed,
-           "repeat": args.repeat, "cpu": sorted(os.sched_getaffinity(0)), "ms_least_over_repeats": figures(least),
-           "ms_first_repeat": figures(passes[0])}
+    out = {
+        "frames": len(frames),
+        "world": args.world,
+        "noise": args.noise,
+        "seed": args.seed,
+        "repeat": args.repeat,
+        "cpu": sorted(os.sched_getaffinity(0)),
+        "ms_least_over_repeats": figures(least),
+        "ms_first_repeat": figures(passes[0]),
+    }
     if args.profile:
         prof = cProfile.Profile(time.thread_time)
         prof.enable()
@@ -129,9 +148,14 @@ def main(argv=None) -> int:
         rows = sorted(st.stats.items(), key=lambda kv: -kv[1][3])[:40]  # type: ignore[attr-defined]
         per = 1e3 / len(frames)
         out["profile_ms_per_frame"] = [
-            {"function": f"{Path(f[0]).name}:{f[1]}:{f[2]}", "own": round(v[2] * per, 3),
-             "cumulative": round(v[3] * per, 3), "calls_per_frame": round(v[1] / len(frames), 1)}
-            for f, v in rows]
+            {
+                "function": f"{Path(f[0]).name}:{f[1]}:{f[2]}",
+                "own": round(v[2] * per, 3),
+                "cumulative": round(v[3] * per, 3),
+                "calls_per_frame": round(v[1] / len(frames), 1),
+            }
+            for f, v in rows
+        ]
     print(json.dumps(out))
     return 0
 

@@ -91,15 +91,28 @@ def fuzz_vision(n_frames: int, seed: int, n_dark: int) -> dict:
                 key = w.split(":")[0]
                 why[key] = why.get(key, 0) + 1
             if m.case != "none" or m.crossed_seams:
-                invented.append({"frame_seed": frame_seed, "case": m.case,
-                                 "flush_mm": [round(c.flush_mm, 3) for s in m.crossed_seams for c in s.crossings]})
-        out[kind] = {"frames": n, "invented": len(invented), "refused_crossings": refused,
-                     "refused_by_reason": why, "examples": invented[:5],
-                     "seconds": round(time.perf_counter() - t0, 1)}
+                invented.append(
+                    {
+                        "frame_seed": frame_seed,
+                        "case": m.case,
+                        "flush_mm": [round(c.flush_mm, 3) for s in m.crossed_seams for c in s.crossings],
+                    }
+                )
+        out[kind] = {
+            "frames": n,
+            "invented": len(invented),
+            "refused_crossings": refused,
+            "refused_by_reason": why,
+            "examples": invented[:5],
+            "seconds": round(time.perf_counter() - t0, 1),
+        }
     main = [out[k] for k in VISION_KINDS]
-    out["total"] = {"frames": sum(d["frames"] for d in main), "invented": sum(d["invented"] for d in main),
-                    "bound": 0,
-                    "note": "dark-ink reported apart: a mark darker than the gap test is a gap to one frame"}
+    out["total"] = {
+        "frames": sum(d["frames"] for d in main),
+        "invented": sum(d["invented"] for d in main),
+        "bound": 0,
+        "note": "dark-ink reported apart: a mark darker than the gap test is a gap to one frame",
+    }
     return out
 
 
@@ -111,11 +124,13 @@ def _random_message(rng: np.random.Generator) -> P.Message:
     cls = _MESSAGES[rng.integers(len(_MESSAGES))]
     kwargs = {}
     for name, kind, count in cls._SPEC:
+
         def one(kind=kind):  # called at once, in this iteration
             if kind == "f":
                 return float(np.float32(rng.normal(0.0, 10.0 ** rng.uniform(-3, 4))))
             lo, hi = kind
             return int(rng.integers(lo, hi + 1))
+
         kwargs[name] = one() if count == 1 else tuple(one() for _ in range(count))
     return cls(**kwargs, seq=int(rng.integers(0, 1 << 16)))
 
@@ -151,9 +166,9 @@ def _mutate(rng: np.random.Generator, kind: str, frame: bytes, other: bytes) -> 
     elif kind == "truncate-splice":
         o = _body(other)
         if rng.random() < 0.5 or len(o) < 2:
-            b = b[:int(rng.integers(0, len(b)))]
+            b = b[: int(rng.integers(0, len(b)))]
         else:
-            b = b[:int(rng.integers(1, len(b)))] + o[int(rng.integers(1, len(o))):]
+            b = b[: int(rng.integers(1, len(b)))] + o[int(rng.integers(1, len(o))) :]
     elif kind == "random":
         n = int(rng.integers(1, P.MAX_ENCODED_FRAME + 8))
         lo = 0 if rng.random() < 0.3 else 1
@@ -170,7 +185,7 @@ def _bad_values(rng: np.random.Generator, frame: bytes) -> bytes:
     from cobs import cobs
 
     body = bytearray(cobs.decode(bytes(frame[1:-1])))
-    header, payload = body[:P.HEADER_SIZE], body[P.HEADER_SIZE:-P.CRC_SIZE]
+    header, payload = body[: P.HEADER_SIZE], body[P.HEADER_SIZE : -P.CRC_SIZE]
     cls = P._TYPES[header[1]]
     values = list(struct.unpack("<" + cls.LAYOUT, bytes(payload)))
     floats = [k for k, v in enumerate(values) if isinstance(v, float)]
@@ -179,7 +194,7 @@ def _bad_values(rng: np.random.Generator, frame: bytes) -> bytes:
         payload = bytearray(struct.pack("<" + cls.LAYOUT, *values))
     else:
         if rng.random() < 0.5 and len(payload):
-            payload = payload[:int(rng.integers(0, len(payload)))]
+            payload = payload[: int(rng.integers(0, len(payload)))]
         else:
             payload = payload + bytes(rng.integers(0, 256, int(rng.integers(1, 5)), dtype=np.uint8))
     new = bytes(header) + bytes(payload)
@@ -192,8 +207,10 @@ DECODER_KINDS = ("intact", "bitflip", "burst", "insert-delete", "truncate-splice
 
 def fuzz_decoder(n_frames: int, seed: int, n_stream: int) -> dict:
     rng = np.random.default_rng([seed, 0xDEC0])
-    res = {k: {"frames": 0, "accepted_corrupt": 0, "accepted_as_sent": 0, "unknown_type_returned": 0}
-           for k in DECODER_KINDS}
+    res = {
+        k: {"frames": 0, "accepted_corrupt": 0, "accepted_as_sent": 0, "unknown_type_returned": 0}
+        for k in DECODER_KINDS
+    }
     prev_msg = _random_message(rng)
     prev = P.encode(prev_msg)
     examples = []
@@ -222,11 +239,18 @@ def fuzz_decoder(n_frames: int, seed: int, n_stream: int) -> dict:
     corrupt = sum(r["frames"] for k, r in res.items() if k not in ("intact", "crc-valid-bad-values"))
     crc_only = corrupt / 2.0**32
     stream = _stream_check(rng, n_stream)
-    return {"by_kind": res,
-            "total": {"frames": n_frames, "accepted_corrupt": sum(r["accepted_corrupt"] for r in res.values()),
-                      "bound": 0, "intact_all_accepted": intact["accepted_as_sent"] == intact["frames"],
-                      "expected_if_crc_were_the_only_check": crc_only},
-            "stream": stream, "examples": examples}
+    return {
+        "by_kind": res,
+        "total": {
+            "frames": n_frames,
+            "accepted_corrupt": sum(r["accepted_corrupt"] for r in res.values()),
+            "bound": 0,
+            "intact_all_accepted": intact["accepted_as_sent"] == intact["frames"],
+            "expected_if_crc_were_the_only_check": crc_only,
+        },
+        "stream": stream,
+        "examples": examples,
+    }
 
 
 def _stream_check(rng: np.random.Generator, n: int) -> dict:
@@ -252,12 +276,17 @@ def _stream_check(rng: np.random.Generator, n: int) -> dict:
     got = []
     data = b"".join(parts) + b"\x00"
     for k in range(0, len(data), 997):
-        got.extend(dec.feed(data[k:k + 997]))
+        got.extend(dec.feed(data[k : k + 997]))
     out = [P.encode(g) for g in got]
     not_sent = sum(f not in encoded for f in out)
     seen = set(out)
-    return {"frames": n, "intact_sent": len(intact), "messages_out": len(got), "not_sent": not_sent,
-            "intact_lost": sum(f not in seen for f in intact)}
+    return {
+        "frames": n,
+        "intact_sent": len(intact),
+        "messages_out": len(got),
+        "not_sent": not_sent,
+        "intact_lost": sum(f not in seen for f in intact),
+    }
 
 
 def main(argv=None) -> int:
@@ -276,13 +305,20 @@ def main(argv=None) -> int:
     t1 = time.perf_counter()
     decoder = fuzz_decoder(args.decoder_frames, args.seed, args.stream_frames)
     t2 = time.perf_counter()
-    out = {"vision": vision, "decoder": decoder,
-           "seconds": {"vision": round(t1 - t0, 1), "decoder": round(t2 - t1, 1), "total": round(t2 - t0, 1)},
-           "args": vars(args)}
+    out = {
+        "vision": vision,
+        "decoder": decoder,
+        "seconds": {"vision": round(t1 - t0, 1), "decoder": round(t2 - t1, 1), "total": round(t2 - t0, 1)},
+        "args": vars(args),
+    }
     print(json.dumps(out, indent=1))
-    ok = vision["total"]["invented"] == 0 and decoder["total"]["accepted_corrupt"] == 0 \
-        and decoder["stream"]["not_sent"] == 0 and decoder["stream"]["intact_lost"] == 0 \
+    ok = (
+        vision["total"]["invented"] == 0
+        and decoder["total"]["accepted_corrupt"] == 0
+        and decoder["stream"]["not_sent"] == 0
+        and decoder["stream"]["intact_lost"] == 0
         and decoder["total"]["intact_all_accepted"]
+    )
     return 0 if ok else 1
 
 

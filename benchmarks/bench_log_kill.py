@@ -67,8 +67,11 @@ _CHILD = textwrap.dedent("""
 #: case -> (controller, log every n-th frame's image; None: as `seamtrack run` does). The third
 #: logs no image (the first frame's only): a chunk then takes ~20 s to fill, so what bounds the
 #: loss is the flusher alone, as on a slow real-time run.
-CASES = {"stepwise": ("stepwise", None), "continuous": ("continuous", None),
-         "continuous-no-images": ("continuous", 10**9)}
+CASES = {
+    "stepwise": ("stepwise", None),
+    "continuous": ("continuous", None),
+    "continuous-no-images": ("continuous", 10**9),
+}
 
 
 def _frames_on_disk(path: Path) -> list[int]:
@@ -87,8 +90,9 @@ def one_kill(case: str, delay_s: float, tmp: Path) -> dict:
     controller, log_every = CASES[case]
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT / "src"), os.environ.get("PYTHONPATH", "")])}
     code = _CHILD.format(tmp=str(tmp), controller=controller, log_every=log_every)
-    child = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
-                             text=True, env=env)
+    child = subprocess.Popen(
+        [sys.executable, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True, env=env
+    )
     logged: list[tuple[int, float]] = []
     first = child.stdout.readline().split()
     logged.append((int(first[0]), float(first[1])))
@@ -106,10 +110,15 @@ def one_kill(case: str, delay_s: float, tmp: Path) -> dict:
             logged.append((int(i), float(t)))
     on_disk = set(_frames_on_disk(tmp / "run.mcap"))
     lost = [(i, t) for i, t in logged if i not in on_disk]
-    return {"case": case, "kill_after_s": round(delay_s, 3), "frames_logged": len(logged),
-            "frames_on_disk": len(on_disk), "lost": len(lost),
-            "max_lost_age_s": round(max((t_kill - t for _, t in lost), default=0.0), 3),
-            "replayed_is_prefix": sorted(on_disk) == list(range(len(on_disk)))}
+    return {
+        "case": case,
+        "kill_after_s": round(delay_s, 3),
+        "frames_logged": len(logged),
+        "frames_on_disk": len(on_disk),
+        "lost": len(lost),
+        "max_lost_age_s": round(max((t_kill - t for _, t in lost), default=0.0), 3),
+        "replayed_is_prefix": sorted(on_disk) == list(range(len(on_disk))),
+    }
 
 
 def main() -> None:
@@ -124,13 +133,28 @@ def main() -> None:
             with tempfile.TemporaryDirectory() as d:
                 runs.append(one_kill(case, rng.uniform(2.0, 12.0), Path(d)))
     by = {c: [r for r in runs if r["case"] == c] for c in CASES}
-    print(json.dumps({
-        "benchmark": "log_kill", "host": platform.node(), "python": platform.python_version(),
-        "flush_every_s": FLUSH_EVERY_S, "chunk_bytes": CHUNK_BYTES,
-        "summary": {c: {"kills": len(v), "worst_lost_age_s": max(r["max_lost_age_s"] for r in v),
+    print(
+        json.dumps(
+            {
+                "benchmark": "log_kill",
+                "host": platform.node(),
+                "python": platform.python_version(),
+                "flush_every_s": FLUSH_EVERY_S,
+                "chunk_bytes": CHUNK_BYTES,
+                "summary": {
+                    c: {
+                        "kills": len(v),
+                        "worst_lost_age_s": max(r["max_lost_age_s"] for r in v),
                         "worst_lost_frames": max(r["lost"] for r in v),
-                        "all_prefix": all(r["replayed_is_prefix"] for r in v)} for c, v in by.items()},
-        "runs": runs}, indent=1))
+                        "all_prefix": all(r["replayed_is_prefix"] for r in v),
+                    }
+                    for c, v in by.items()
+                },
+                "runs": runs,
+            },
+            indent=1,
+        )
+    )
 
 
 if __name__ == "__main__":

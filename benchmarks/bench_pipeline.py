@@ -56,8 +56,9 @@ def _pin(k: int) -> None:
         os.sched_setaffinity(0, {cpus[k % len(cpus)]})
 
 
-def camera(shm_name: str, shape, dtype: str, run: tuple, rate: float, slots: int, busy, todo, ready,
-           n_workers: int) -> None:
+def camera(
+    shm_name: str, shape, dtype: str, run: tuple, rate: float, slots: int, busy, todo, ready, n_workers: int
+) -> None:
     """Plays the recorded run's frames back at ``rate``, once every vision worker is ready:
     frame k is exposed at t0 + k / rate."""
     _pin(0)
@@ -86,8 +87,7 @@ def camera(shm_name: str, shape, dtype: str, run: tuple, rate: float, slots: int
         shm.close()
 
 
-def vision_worker(index: int, shm_name: str, shape, dtype: str, slots: int, busy, todo, done,
-                  edge: str, ready) -> None:
+def vision_worker(index: int, shm_name: str, shape, dtype: str, slots: int, busy, todo, done, edge: str, ready) -> None:
     """Measures the frames as they come; sends each measurement on with its times."""
     _pin(1 + index)
     import cv2
@@ -120,8 +120,11 @@ def percentiles(v) -> dict:
     a = np.asarray(v, float)
     if not len(a):
         return {"p50": None, "p95": None, "max": None}
-    return {"p50": round(float(np.percentile(a, 50)), 2), "p95": round(float(np.percentile(a, 95)), 2),
-            "max": round(float(a.max()), 2)}
+    return {
+        "p50": round(float(np.percentile(a, 50)), 2),
+        "p95": round(float(np.percentile(a, 95)), 2),
+        "max": round(float(a.max()), 2),
+    }
 
 
 def main(argv=None) -> int:
@@ -153,10 +156,17 @@ def main(argv=None) -> int:
     shm = shared_memory.SharedMemory(create=True, size=int(np.prod(shape)) * itemsize * slots)
     busy = ctx.Array("b", slots, lock=False)
     todo, done, ready = ctx.Queue(), ctx.Queue(), ctx.Semaphore(0)
-    workers = [ctx.Process(target=vision_worker, args=(i, shm.name, shape, dtype, slots, busy, todo, done, edge,
-                                                       ready), daemon=True) for i in range(args.workers)]
-    cam = ctx.Process(target=camera, args=(shm.name, shape, dtype, run, args.rate, slots, busy, todo, ready,
-                                           args.workers), daemon=True)
+    workers = [
+        ctx.Process(
+            target=vision_worker, args=(i, shm.name, shape, dtype, slots, busy, todo, done, edge, ready), daemon=True
+        )
+        for i in range(args.workers)
+    ]
+    cam = ctx.Process(
+        target=camera,
+        args=(shm.name, shape, dtype, run, args.rate, slots, busy, todo, ready, args.workers),
+        daemon=True,
+    )
     lat, waits, vis, passing, control, dropped = [], [], [], [], [], 0
     t_cmds = []
     try:
@@ -198,13 +208,23 @@ def main(argv=None) -> int:
         shm.close()
         shm.unlink()
     span = t_cmds[-1] - t_cmds[0] if len(t_cmds) > 1 else float("nan")
-    out = {"rate_hz": args.rate, "workers": args.workers, "frames": len(poses), "commands": len(lat),
-           "dropped": dropped, "sustained_hz": round((len(t_cmds) - 1) / span, 2) if span > 0 else None,
-           "cpus": n_cpus,
-           "load_1min": round(os.getloadavg()[0], 1),
-           "latency_exposure_to_command_ms": percentiles(lat),
-           "parts_ms": {"wait_for_worker": percentiles(waits), "vision": percentiles(vis),
-                        "pass_on_and_order": percentiles(passing), "control": percentiles(control)}}
+    out = {
+        "rate_hz": args.rate,
+        "workers": args.workers,
+        "frames": len(poses),
+        "commands": len(lat),
+        "dropped": dropped,
+        "sustained_hz": round((len(t_cmds) - 1) / span, 2) if span > 0 else None,
+        "cpus": n_cpus,
+        "load_1min": round(os.getloadavg()[0], 1),
+        "latency_exposure_to_command_ms": percentiles(lat),
+        "parts_ms": {
+            "wait_for_worker": percentiles(waits),
+            "vision": percentiles(vis),
+            "pass_on_and_order": percentiles(passing),
+            "control": percentiles(control),
+        },
+    }
     print(json.dumps(out))
     return 0
 

@@ -57,10 +57,22 @@ def one_run(mode: str, controller: str, max_images: int, tmp: Path) -> dict:
     c0 = time.process_time()
     rec = None
     if mode != "bare":
-        rec = start_recording(db_path=db, record=True, tolerances_path=None,
-                              mcap_path=mcap if mode.startswith("db_mcap") else None, live=None, world=world,
-                              head=head, sensor_text=sensor_text_of(None), robot=robot, controller=controller,
-                              noise="realistic", seed=1, simulated=True, log_every=every)
+        rec = start_recording(
+            db_path=db,
+            record=True,
+            tolerances_path=None,
+            mcap_path=mcap if mode.startswith("db_mcap") else None,
+            live=None,
+            world=world,
+            head=head,
+            sensor_text=sensor_text_of(None),
+            robot=robot,
+            controller=controller,
+            noise="realistic",
+            seed=1,
+            simulated=True,
+            log_every=every,
+        )
     commit_s: list[float] = []
 
     def on_image(r):
@@ -70,18 +82,30 @@ def one_run(mode: str, controller: str, max_images: int, tmp: Path) -> dict:
             commit_s.append(time.perf_counter() - t)
 
     with build_sim_rig(world, head, robot, noise="realistic", seed=1) as rig:
-        result = run_mission(rig.camera, rig.base, make_controller(controller, head, closed, robot.limits), head,
-                             params=MissionParams(max_images=max_images), observer=rig.observer,
-                             on_image=on_image, on_frame=rec.on_frame if rec is not None else None)
+        result = run_mission(
+            rig.camera,
+            rig.base,
+            make_controller(controller, head, closed, robot.limits),
+            head,
+            params=MissionParams(max_images=max_images),
+            observer=rig.observer,
+            on_image=on_image,
+            on_frame=rec.on_frame if rec is not None else None,
+        )
     t_loop = time.perf_counter() - t0
     if rec is not None:
         rec.finish(result, None)
     wall = time.perf_counter() - t0
-    return {"wall_s": wall, "cpu_s": time.process_time() - c0, "loop_s": t_loop, "sim_time_s": result.sim_time_s,
-            "images": len(result.records),
-            "db_commit_ms_median": statistics.median(commit_s) * 1000 if commit_s else None,
-            "db_bytes": db.stat().st_size + sum(p.stat().st_size for p in tmp.glob(f"{mode}.db-*"))
-            if db.exists() else 0, "mcap_bytes": mcap.stat().st_size if mcap.exists() else 0}
+    return {
+        "wall_s": wall,
+        "cpu_s": time.process_time() - c0,
+        "loop_s": t_loop,
+        "sim_time_s": result.sim_time_s,
+        "images": len(result.records),
+        "db_commit_ms_median": statistics.median(commit_s) * 1000 if commit_s else None,
+        "db_bytes": db.stat().st_size + sum(p.stat().st_size for p in tmp.glob(f"{mode}.db-*")) if db.exists() else 0,
+        "mcap_bytes": mcap.stat().st_size if mcap.exists() else 0,
+    }
 
 
 def bench(controller: str, max_images: int, repeats: int, tmp: Path) -> dict:
@@ -97,12 +121,13 @@ def bench(controller: str, max_images: int, repeats: int, tmp: Path) -> dict:
     bare_cpu = min(r["cpu_s"] for r in runs["bare"])
     for mode, rs in runs.items():
         best = min(rs, key=lambda r: r["wall_s"])
-        out[mode] = {**{k: (round(v, 4) if isinstance(v, float) else v) for k, v in best.items()},
-                     "overhead_pct": round(100.0 * (best["wall_s"] - bare) / bare, 2),
-                     "cpu_overhead_pct": round(100.0 * (min(r["cpu_s"] for r in rs) - bare_cpu) / bare_cpu, 2),
-                     # a real run lasts its simulated time: the extra CPU as a share of it
-                     "real_time_cpu_pct": round(100.0 * (min(r["cpu_s"] for r in rs) - bare_cpu)
-                                                / best["sim_time_s"], 2)}
+        out[mode] = {
+            **{k: (round(v, 4) if isinstance(v, float) else v) for k, v in best.items()},
+            "overhead_pct": round(100.0 * (best["wall_s"] - bare) / bare, 2),
+            "cpu_overhead_pct": round(100.0 * (min(r["cpu_s"] for r in rs) - bare_cpu) / bare_cpu, 2),
+            # a real run lasts its simulated time: the extra CPU as a share of it
+            "real_time_cpu_pct": round(100.0 * (min(r["cpu_s"] for r in rs) - bare_cpu) / best["sim_time_s"], 2),
+        }
     out["images"] = runs["bare"][0]["images"]
     return out
 
@@ -116,14 +141,16 @@ def main() -> None:
         tmp = Path(d)
         res = {
             "machine": {"python": platform.python_version(), "cpus": os.cpu_count(), "platform": platform.platform()},
-            "repeats": args.repeats, "timing": "best of repeats; overhead relative to the best bare run",
+            "repeats": args.repeats,
+            "timing": "best of repeats; overhead relative to the best bare run",
             "stepwise": bench("stepwise", 20000, args.repeats, tmp),
             "continuous": bench("continuous", args.continuous_images, args.repeats, tmp),
             "target_overhead_pct": 10.0,
         }
     # the target is on recording as a run does it by default; every frame of a continuous run is shown beside it
-    res["within_target"] = {f"{c}.{m}": res[c][m]["overhead_pct"] <= 10.0
-                            for c in ("stepwise", "continuous") for m in ("db", "db_mcap")}
+    res["within_target"] = {
+        f"{c}.{m}": res[c][m]["overhead_pct"] <= 10.0 for c in ("stepwise", "continuous") for m in ("db", "db_mcap")
+    }
     res["load_average_1min"] = os.getloadavg()[0]  # other work on the machine skews wall times
     print(json.dumps(res, indent=2))
 

@@ -52,41 +52,60 @@ def time_run(extra: list[str]) -> dict:
         wall = time.perf_counter() - t0
         after = resource.getrusage(resource.RUSAGE_CHILDREN)
         cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
-        row = {"args": cmd[3:], "exit_code": proc.returncode, "wall_s": round(wall, 2), "cpu_s": round(cpu, 2),
-               "load_avg_1min": round(load, 2)}
+        row = {
+            "args": cmd[3:],
+            "exit_code": proc.returncode,
+            "wall_s": round(wall, 2),
+            "cpu_s": round(cpu, 2),
+            "load_avg_1min": round(load, 2),
+        }
         if proc.returncode != 0:
             row["stderr"] = proc.stderr.strip().splitlines()[-5:]
             return row
         s = json.loads(proc.stdout.strip().splitlines()[-1])
-        row.update({
-            "completed": s["completed"], "images": s["images"], "sim_time_s": round(s["sim_time_s"], 2),
-            "mission_wall_s": round(s["wall_time_s"], 2),
-            "corners": s.get("corners"),
-            "recorded_db": (Path(tmp) / "seamtrack.db").exists(),
-            "wrote_mcap": (out / "run.mcap").exists(),
-        })
+        row.update(
+            {
+                "completed": s["completed"],
+                "images": s["images"],
+                "sim_time_s": round(s["sim_time_s"], 2),
+                "mission_wall_s": round(s["wall_time_s"], 2),
+                "corners": s.get("corners"),
+                "recorded_db": (Path(tmp) / "seamtrack.db").exists(),
+                "wrote_mcap": (out / "run.mcap").exists(),
+            }
+        )
         return row
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--repeat", type=int, default=1,
-                    help="runs of each kind (the slowest is reported against the bound)")
+    ap.add_argument(
+        "--repeat", type=int, default=1, help="runs of each kind (the slowest is reported against the bound)"
+    )
     args = ap.parse_args()
     default = [time_run([]) for _ in range(args.repeat)]
     bare = [time_run(["--no-record", "--no-log"]) for _ in range(args.repeat)]
     ok = all(r["exit_code"] == 0 for r in default + bare)
     worst = max(r["wall_s"] for r in default)
-    print(json.dumps({
-        "benchmark": "reference_run",
-        "machine": {"python": platform.python_version(), "cpus": os.cpu_count(), "platform": platform.platform()},
-        "bound_wall_s": BOUND_S,
-        "default": default,
-        "no_record_no_log": bare,
-        "wall_s": worst,
-        "wall_s_no_record_no_log": max(r["wall_s"] for r in bare),
-        "pass": ok and worst <= BOUND_S and all(r.get("completed") for r in default),
-    }, indent=2))
+    print(
+        json.dumps(
+            {
+                "benchmark": "reference_run",
+                "machine": {
+                    "python": platform.python_version(),
+                    "cpus": os.cpu_count(),
+                    "platform": platform.platform(),
+                },
+                "bound_wall_s": BOUND_S,
+                "default": default,
+                "no_record_no_log": bare,
+                "wall_s": worst,
+                "wall_s_no_record_no_log": max(r["wall_s"] for r in bare),
+                "pass": ok and worst <= BOUND_S and all(r.get("completed") for r in default),
+            },
+            indent=2,
+        )
+    )
 
 
 if __name__ == "__main__":

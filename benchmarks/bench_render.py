@@ -43,9 +43,14 @@ def main() -> None:
     args = ap.parse_args()
     cv2.setNumThreads(1)
     head = reference_head()
-    result = {"benchmark": "render", "frame": f"{head.camera.width}x{head.camera.height}",
-              "noise": "realistic", "threads": 1, "machine": platform.processor() or platform.machine(),
-              "worlds": {}}
+    result = {
+        "benchmark": "render",
+        "frame": f"{head.camera.width}x{head.camera.height}",
+        "noise": "realistic",
+        "threads": 1,
+        "machine": platform.processor() or platform.machine(),
+        "worlds": {},
+    }
     worst = 0.0
     for name in builtin_worlds():
         world = load_world(name)
@@ -58,8 +63,10 @@ def main() -> None:
             r.render(pose, motion=Motion(vx=150.0) if i % 2 else None)
             times.append(time.perf_counter() - t0)
         ms = np.array(times) * 1000
-        result["worlds"][name] = {"median_ms": round(float(np.median(ms)), 2),
-                                  "p95_ms": round(float(np.percentile(ms, 95)), 2)}
+        result["worlds"][name] = {
+            "median_ms": round(float(np.median(ms)), 2),
+            "p95_ms": round(float(np.percentile(ms, 95)), 2),
+        }
         worst = max(worst, float(np.median(ms)))
     result["worst_median_ms"] = round(worst, 2)
     result["bound_ms"] = 50.0

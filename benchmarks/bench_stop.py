@@ -55,7 +55,7 @@ BOUND_MS = 50.0
 
 # The worker: runs `seamtrack run` in a loop on "go" lines; reports phase times (monotonic,
 # the same clock as ours) and what the run left behind, one JSON line per run.
-_WORKER = textwrap.dedent(r'''
+_WORKER = textwrap.dedent(r"""
     import json, sys, time, signal
     from pathlib import Path
     from seamtrack.stopping import StopSwitch, install_stop_signals
@@ -111,7 +111,7 @@ _WORKER = textwrap.dedent(r'''
         print(json.dumps({"run": k, "code": code or 0, "phases": phases, "ended": row["ended"],
                           "reason": row.get("reason"),
                           "summary": summary is not None, "log": (out / "run.mcap").exists()}), flush=True)
-''')
+""")
 
 
 def render_frames(folder: Path, n: int, seed: int) -> None:
@@ -150,8 +150,10 @@ def main() -> None:
     rng = random.Random(args.seed)
     cfg = load_robot_config()
     t_bench = time.monotonic()
-    with tempfile.TemporaryDirectory(prefix="bench_stop.") as tmp, \
-            VirtualMcu(SlipPlant(cfg, profile="ideal"), clock="realtime") as mcu:
+    with (
+        tempfile.TemporaryDirectory(prefix="bench_stop.") as tmp,
+        VirtualMcu(SlipPlant(cfg, profile="ideal"), clock="realtime") as mcu,
+    ):
         work = Path(tmp)
         render_frames(work / "frames", args.frames, args.seed)
         seen: list[tuple[float, str, int]] = []
@@ -162,11 +164,21 @@ def main() -> None:
                 seen.append((t, type(m).__name__, m.seq))
 
         mcu.on_receive = tap
-        env = {**os.environ, "PYTHONPATH": os.pathsep.join(p for p in [str(Path(__file__).parents[1] / "src"),
-                                                                        os.environ.get("PYTHONPATH", "")] if p)}
-        worker = subprocess.Popen([sys.executable, "-c", _WORKER, mcu.device, str(work / "frames"), str(work)],
-                                  stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
-                                  text=True, env=env, bufsize=1)
+        env = {
+            **os.environ,
+            "PYTHONPATH": os.pathsep.join(
+                p for p in [str(Path(__file__).parents[1] / "src"), os.environ.get("PYTHONPATH", "")] if p
+            ),
+        }
+        worker = subprocess.Popen(
+            [sys.executable, "-c", _WORKER, mcu.device, str(work / "frames"), str(work)],
+            stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.DEVNULL,
+            text=True,
+            env=env,
+            bufsize=1,
+        )
         lines: list[dict] = []
         got = threading.Condition()
 
@@ -242,8 +254,9 @@ def main() -> None:
         problems: list[dict] = []
         while len(results) < args.signals:
             signum = rng.choice([signal.SIGINT, signal.SIGTERM])
-            delay = (("base_open", rng.uniform(0.0, open_s)) if rng.random() < 0.8
-                     else ("start", rng.uniform(0.0, whole)))
+            delay = (
+                ("base_open", rng.uniform(0.0, open_s)) if rng.random() < 0.8 else ("start", rng.uniform(0.0, whole))
+            )
             done, t_sig, frames = run_once(delay, signum)
             with got:  # a base_open line the draw did not wait for
                 lines[:] = [d for d in lines if "base_open" not in d]
@@ -257,18 +270,42 @@ def main() -> None:
             first_stop = next(((s, q) for s, q in stops if s >= t_sig), None)
             # A motion command that reaches the MCU after the STOP is executed only if its seq is
             # newer than the STOP's (docs/protocol.md section 5): an older one is refused as stale.
-            after = [t for t, n, q in frames if n in ("Velocity", "Move") and first_stop is not None
-                     and t > first_stop[0] and 0 < (q - first_stop[1]) % 65536 < 32768]
+            after = [
+                t
+                for t, n, q in frames
+                if n in ("Velocity", "Move")
+                and first_stop is not None
+                and t > first_stop[0]
+                and 0 < (q - first_stop[1]) % 65536 < 32768
+            ]
             if first_stop is None:
                 after = [t for t in motion if t > t_sig]
-            refused_late = sum(1 for t, n, q in frames if n in ("Velocity", "Move") and first_stop is not None
-                               and t > first_stop[0] and not 0 < (q - first_stop[1]) % 65536 < 32768)
+            refused_late = sum(
+                1
+                for t, n, q in frames
+                if n in ("Velocity", "Move")
+                and first_stop is not None
+                and t > first_stop[0]
+                and not 0 < (q - first_stop[1]) % 65536 < 32768
+            )
             counts["late_motion_refused_as_stale"] = counts.get("late_motion_refused_as_stale", 0) + refused_late
-            phase = ("set-up" if t_sig < p.get("mission_start", 1e18) else
-                     "mission" if t_sig < p.get("mission_end", 1e18) else
-                     "closing" if t_sig < p.get("base_closed", 1e18) else "writing")
-            rec = {"signal": signal.Signals(signum).name, "phase": phase, "moving": moving,
-                   "code": done["code"], "ended": done["ended"], "summary": done["summary"]}
+            phase = (
+                "set-up"
+                if t_sig < p.get("mission_start", 1e18)
+                else "mission"
+                if t_sig < p.get("mission_end", 1e18)
+                else "closing"
+                if t_sig < p.get("base_closed", 1e18)
+                else "writing"
+            )
+            rec = {
+                "signal": signal.Signals(signum).name,
+                "phase": phase,
+                "moving": moving,
+                "code": done["code"],
+                "ended": done["ended"],
+                "summary": done["summary"],
+            }
             ended_counts[done["ended"] or "open"] = ended_counts.get(done["ended"] or "open", 0) + 1
             if done["ended"] not in ("interrupted", None) and len(other_reasons) < 5:
                 other_reasons.append(f"{phase}: {done['ended']}: {done.get('reason')}")
@@ -286,8 +323,13 @@ def main() -> None:
             else:
                 counts["idle"] += 1
             expected_code = (128 + signum) if done["ended"] == "interrupted" else None
-            bad = (after or (moving and rec.get("latency_ms") is None) or done["ended"] is None
-                   or not done["summary"] or (expected_code is not None and done["code"] != expected_code))
+            bad = (
+                after
+                or (moving and rec.get("latency_ms") is None)
+                or done["ended"] is None
+                or not done["summary"]
+                or (expected_code is not None and done["code"] != expected_code)
+            )
             if bad:
                 problems.append({**rec, "motion_after_signal": len(after), "phases": p, "t_sig": t_sig})
             results.append(rec)
@@ -300,27 +342,45 @@ def main() -> None:
     report = {
         "benchmark": "bench_stop",
         "what": "time from a SIGINT/SIGTERM to the first STOP frame at the MCU, robot code path "
-                "(folder camera, SerialBase hardware mode on a pty, virtual MCU real-time clock)",
-        "signals_sent": len(results), "runs": k, "signals_not_sent_run_already_over": counts["not_sent"],
-        "signals_while_moving": counts["moving"], "signals_while_idle": counts["idle"],
+        "(folder camera, SerialBase hardware mode on a pty, virtual MCU real-time clock)",
+        "signals_sent": len(results),
+        "runs": k,
+        "signals_not_sent_run_already_over": counts["not_sent"],
+        "signals_while_moving": counts["moving"],
+        "signals_while_idle": counts["idle"],
         "by_phase": by_phase,
-        "latency_ms": {"median": _pct(latencies, 0.5), "p95": _pct(latencies, 0.95), "p99": _pct(latencies, 0.99),
-                       "max": max(latencies) if latencies else None},
+        "latency_ms": {
+            "median": _pct(latencies, 0.5),
+            "p95": _pct(latencies, 0.95),
+            "p99": _pct(latencies, 0.99),
+            "max": max(latencies) if latencies else None,
+        },
         "latency_split_ms": {
-            "signal_to_emergency_stop_call": {"median": _pct(to_call, 0.5), "p95": _pct(to_call, 0.95),
-                                              "max": max(to_call) if to_call else None},
-            "frame_written_to_read_by_mcu": {"median": _pct(to_mcu, 0.5), "p95": _pct(to_mcu, 0.95),
-                                             "max": max(to_mcu) if to_mcu else None}},
-        "runs_ended": ended_counts, "other_endings": other_reasons,
-        "bound_ms": BOUND_MS, "within_bound": bool(latencies) and max(latencies) <= BOUND_MS,
+            "signal_to_emergency_stop_call": {
+                "median": _pct(to_call, 0.5),
+                "p95": _pct(to_call, 0.95),
+                "max": max(to_call) if to_call else None,
+            },
+            "frame_written_to_read_by_mcu": {
+                "median": _pct(to_mcu, 0.5),
+                "p95": _pct(to_mcu, 0.95),
+                "max": max(to_mcu) if to_mcu else None,
+            },
+        },
+        "runs_ended": ended_counts,
+        "other_endings": other_reasons,
+        "bound_ms": BOUND_MS,
+        "within_bound": bool(latencies) and max(latencies) <= BOUND_MS,
         "over_bound": sum(v > BOUND_MS for v in latencies),
         "motion_executable_after_stop": sum(p.get("motion_after_signal", 0) for p in problems),
         "late_motion_refused_as_stale": counts.get("late_motion_refused_as_stale", 0),
-        "runs_with_a_problem": len(problems), "problems": problems[:10],
+        "runs_with_a_problem": len(problems),
+        "problems": problems[:10],
         "exit_codes": sorted({r["code"] for r in results}),
-        "frames_per_run": args.frames, "seed": args.seed, "wall_s": round(time.monotonic() - t_bench, 1),
-        "machine": {"python": platform.python_version(), "cpus": os.cpu_count(),
-                    "load_1min": os.getloadavg()[0]},
+        "frames_per_run": args.frames,
+        "seed": args.seed,
+        "wall_s": round(time.monotonic() - t_bench, 1),
+        "machine": {"python": platform.python_version(), "cpus": os.cpu_count(), "load_1min": os.getloadavg()[0]},
     }
     print(json.dumps(report, indent=2))
 

@@ -114,24 +114,32 @@ def check(table: dict) -> dict:
     if "reference" in parts:
         out["reference"] = _reference(parts["reference"]["by_controller"])
     if "harsh" in parts:
-        out["harsh"] = _section(parts["harsh"]["by_controller"]["continuous"], pos_max=HARSH_POS_MAX_MM,
-                                with_rms=False, with_angle=False)
+        out["harsh"] = _section(
+            parts["harsh"]["by_controller"]["continuous"], pos_max=HARSH_POS_MAX_MM, with_rms=False, with_angle=False
+        )
     for name in ("no_ambient", "worlds"):
         if name in parts:
             out[name] = _section(parts[name]["by_controller"]["continuous"])
     continuous = [agg for p in parts.values() for c, agg in p["by_controller"].items() if c == "continuous"]
-    worst_p95 = max((a["frame_ms_p95"]["max_over_runs"] for a in continuous
-                     if a["frame_ms_p95"]["max_over_runs"] is not None), default=None)
+    worst_p95 = max(
+        (a["frame_ms_p95"]["max_over_runs"] for a in continuous if a["frame_ms_p95"]["max_over_runs"] is not None),
+        default=None,
+    )
     step = parts.get("reference", {}).get("by_controller", {}).get("stepwise")
-    out["frame_cost_ms"] = {"worst_run_p95": worst_p95, "bound_ms": FRAME_MS_MAX,
-                            "bound_on": "the worst run's own p95",
-                            "stepwise_worst_run_p95": step["frame_ms_p95"]["max_over_runs"] if step else None,
-                            "pass": _le(worst_p95, FRAME_MS_MAX)}
+    out["frame_cost_ms"] = {
+        "worst_run_p95": worst_p95,
+        "bound_ms": FRAME_MS_MAX,
+        "bound_on": "the worst run's own p95",
+        "stepwise_worst_run_p95": step["frame_ms_p95"]["max_over_runs"] if step else None,
+        "pass": _le(worst_p95, FRAME_MS_MAX),
+    }
     full = set(parts) == set(SECTIONS) and set(parts["reference"]["by_controller"]) == {"continuous", "stepwise"}
     out["pass"] = all(v["pass"] for v in out.values()) if full else None
     if not full:
-        out["partial"] = {"sections": list(parts), "reference_controllers":
-                          list(parts.get("reference", {}).get("by_controller", {}))}
+        out["partial"] = {
+            "sections": list(parts),
+            "reference_controllers": list(parts.get("reference", {}).get("by_controller", {})),
+        }
     return out
 
 
@@ -140,18 +148,25 @@ def _reference(ref: dict) -> dict:
     if cont is None:
         return {"stepwise": step, "pass": None}
     ref_bounds = straight_bounds(cont)
-    ref_bounds.update({
-        "every_corner_passed": cont["corners"]["total"] > 0 and cont["corners"]["passed"] == cont["corners"]["total"],
-        f"coverage_min_ge_{COVERAGE_MIN:g}": cont["coverage_fraction"]["min"] is not None
-        and cont["coverage_fraction"]["min"] >= COVERAGE_MIN,
-        "no_search_at_corners": cont["runs"] > 0 and cont["searches_at_corners"] == 0 and not cont["errors"],
-    })
+    ref_bounds.update(
+        {
+            "every_corner_passed": cont["corners"]["total"] > 0
+            and cont["corners"]["passed"] == cont["corners"]["total"],
+            f"coverage_min_ge_{COVERAGE_MIN:g}": cont["coverage_fraction"]["min"] is not None
+            and cont["coverage_fraction"]["min"] >= COVERAGE_MIN,
+            "no_search_at_corners": cont["runs"] > 0 and cont["searches_at_corners"] == 0 and not cont["errors"],
+        }
+    )
     if step is not None:
         ref_bounds[f"time_ratio_le_{TIME_RATIO_MAX:.3f}"] = _le(cont.get("sim_time_ratio_to_stepwise"), TIME_RATIO_MAX)
-    return {"continuous": cont, "stepwise": step,
-            "time_ratio_continuous_over_stepwise": cont.get("sim_time_ratio_to_stepwise"),
-            "time_ratio_per_seed_max": cont.get("sim_time_ratio_to_stepwise_worst_pair"),
-            "bounds": ref_bounds, "pass": all(ref_bounds.values())}
+    return {
+        "continuous": cont,
+        "stepwise": step,
+        "time_ratio_continuous_over_stepwise": cont.get("sim_time_ratio_to_stepwise"),
+        "time_ratio_per_seed_max": cont.get("sim_time_ratio_to_stepwise_worst_pair"),
+        "bounds": ref_bounds,
+        "pass": all(ref_bounds.values()),
+    }
 
 
 def main() -> None:
@@ -163,8 +178,11 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, default=None, help="the reference part's seeds 1..N (harsh, no_ambient: ..5)")
     ap.add_argument("--quick", action="store_true", help="--seeds 2")
     ap.add_argument("--only", action="append", choices=SECTIONS, default=None, help="only this part (repeatable)")
-    ap.add_argument("--controllers", default="continuous,stepwise",
-                    help="controllers of the reference part, comma-separated (default both)")
+    ap.add_argument(
+        "--controllers",
+        default="continuous,stepwise",
+        help="controllers of the reference part, comma-separated (default both)",
+    )
     args = ap.parse_args()
     if args.workers < 1:
         ap.error("--workers must be at least 1")
@@ -186,10 +204,20 @@ def main() -> None:
         status = run_campaign(spec, out_dir, lambda: LocalPool(args.workers), resume=args.resume)
         table = write_report(spec, out_dir)
     result = {
-        "benchmark": "tracking", "spec": str(args.spec), "campaign": str(out_dir),
-        "machine": {"python": platform.python_version(), "cpus": os.cpu_count(), "workers": args.workers,
-                    "load_avg_1min_at_start": round(load0, 2), "load_avg_1min_at_end": round(os.getloadavg()[0], 2)},
-        "wall_s": round(status.wall_s, 1), "runs": status.total, "ran": status.ran, "engine": status.engine,
+        "benchmark": "tracking",
+        "spec": str(args.spec),
+        "campaign": str(out_dir),
+        "machine": {
+            "python": platform.python_version(),
+            "cpus": os.cpu_count(),
+            "workers": args.workers,
+            "load_avg_1min_at_start": round(load0, 2),
+            "load_avg_1min_at_end": round(os.getloadavg()[0], 2),
+        },
+        "wall_s": round(status.wall_s, 1),
+        "runs": status.total,
+        "ran": status.ran,
+        "engine": status.engine,
         **check(table),
     }
     print(json.dumps(result, indent=2, default=float))

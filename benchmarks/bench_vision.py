@@ -127,8 +127,10 @@ def double_poses(world, head, rng, n):
 
 
 def plain_poses(rng, n):
-    return [Pose2(float(rng.uniform(-300, 1300)), float(rng.uniform(-60, 60)), float(rng.uniform(-math.pi, math.pi)))
-            for _ in range(n)]
+    return [
+        Pose2(float(rng.uniform(-300, 1300)), float(rng.uniform(-60, 60)), float(rng.uniform(-math.pi, math.pi)))
+        for _ in range(n)
+    ]
 
 
 def match(measured, truth_seam):
@@ -151,8 +153,13 @@ def stats(a, nd=4):
     a = np.asarray(a, float)
     if len(a) == 0:
         return {"n": 0}
-    return {"n": int(len(a)), "mean": round(float(a.mean()), nd), "std": round(float(a.std()), nd),
-            "p95_abs": round(float(np.percentile(np.abs(a), 95)), nd), "max_abs": round(float(np.abs(a).max()), nd)}
+    return {
+        "n": int(len(a)),
+        "mean": round(float(a.mean()), nd),
+        "std": round(float(a.std()), nd),
+        "p95_abs": round(float(np.percentile(np.abs(a), 95)), nd),
+        "max_abs": round(float(np.abs(a).max()), nd),
+    }
 
 
 def true_stripe_rows(world, renderer, pose, laser_name, columns):
@@ -201,8 +208,12 @@ MATCH_MM = 1.5
 
 
 # stripe b's distance before the corner (mm; negative: past it)
-DIST_BINS = (("b 20..10 mm before", 10.0, 20.01), ("10..0 before", 0.0, 10.0), ("0..8 past", -8.0, 0.0),
-             ("8..15 past", -15.01, -8.0))
+DIST_BINS = (
+    ("b 20..10 mm before", 10.0, 20.01),
+    ("10..0 before", 0.0, 10.0),
+    ("0..8 past", -8.0, 0.0),
+    ("8..15 past", -15.01, -8.0),
+)
 
 
 def corner_kind(turn: float) -> str:
@@ -284,9 +295,21 @@ def corner_section(head, seed, per_corner):
         (a_in, b_in), (a_out, b_out) = legs_around(seam, k)
         seg_in = (inv.apply(a_in), inv.apply(b_in))
         seg_out = (inv.apply(a_out), inv.apply(b_out))
-        st = by_kind.setdefault(kind, {"frames": 0, "next_reported": 0, "next_by_stripes": 0,
-                                       "next_ambient_only": 0, "theta_err": [], "corner_found": 0,
-                                       "corner_err_mm": [], "turn_err_deg": [], "case": {}, "bins": {}})
+        st = by_kind.setdefault(
+            kind,
+            {
+                "frames": 0,
+                "next_reported": 0,
+                "next_by_stripes": 0,
+                "next_ambient_only": 0,
+                "theta_err": [],
+                "corner_found": 0,
+                "corner_err_mm": [],
+                "turn_err_deg": [],
+                "case": {},
+                "bins": {},
+            },
+        )
         st["frames"] += 1
         b = next(lab for lab, lo, hi in DIST_BINS if lo <= d < hi)
         bin_st = st["bins"].setdefault(b, [0, 0])
@@ -317,10 +340,12 @@ def corner_section(head, seed, per_corner):
     for kind, st in sorted(by_kind.items()):
         f = st["frames"]
         out[kind] = {
-            "frames": f, "cases": st["case"],
+            "frames": f,
+            "cases": st["case"],
             "next_leg_reported": round(st["next_reported"] / f, 3),
-            "next_leg_reported_by_distance": {lab: round(st["bins"][lab][1] / st["bins"][lab][0], 3)
-                                              for lab, _, _ in DIST_BINS if lab in st["bins"]},
+            "next_leg_reported_by_distance": {
+                lab: round(st["bins"][lab][1] / st["bins"][lab][0], 3) for lab, _, _ in DIST_BINS if lab in st["bins"]
+            },
             "next_leg_by_stripes": round(st["next_by_stripes"] / f, 3),
             "next_leg_ambient_only": round(st["next_ambient_only"] / f, 3),
             "next_leg_theta_deg": stats(st["theta_err"], 3),
@@ -328,9 +353,12 @@ def corner_section(head, seed, per_corner):
             "corner_point_mm": stats(st["corner_err_mm"], 3),
             "corner_turn_deg": stats(st["turn_err_deg"], 3),
         }
-    return {"frames": n_frames, "window": "stripe b from 20 mm before to 15 mm past the corner, "
-                                         "within 2 mm and 2 deg of the incoming leg",
-            "lines_matching_no_leg": false_lines, "by_corner": out}
+    return {
+        "frames": n_frames,
+        "window": "stripe b from 20 mm before to 15 mm past the corner, within 2 mm and 2 deg of the incoming leg",
+        "lines_matching_no_leg": false_lines,
+        "by_corner": out,
+    }
 
 
 def ideal_centres(head, rng, per_world):
@@ -343,15 +371,19 @@ def ideal_centres(head, rng, per_world):
             r = Renderer(world, head, "ideal", seed=i)
             img = r.render(pose)
             for band in geo.bands:
-                sp = extract_stripe(img, band, max_value=head.camera.max_value, min_peak=0.04 * head.camera.max_value,
-                                    read_noise=1.0)
+                sp = extract_stripe(
+                    img, band, max_value=head.camera.max_value, min_peak=0.04 * head.camera.max_value, read_noise=1.0
+                )
                 v, ok = true_stripe_rows(world, r, pose, band.name, sp.u)
                 ok &= sp.valid
                 errs.append(sp.v[ok] - v[ok])
     e = np.concatenate(errs)
-    return {"n_points": int(len(e)), "median_abs_px": round(float(np.median(np.abs(e))), 4),
-            "p95_abs_px": round(float(np.percentile(np.abs(e), 95)), 4),
-            "max_abs_px": round(float(np.abs(e).max()), 4)}
+    return {
+        "n_points": int(len(e)),
+        "median_abs_px": round(float(np.median(np.abs(e))), 4),
+        "p95_abs_px": round(float(np.percentile(np.abs(e), 95)), 4),
+        "max_abs_px": round(float(np.abs(e).max()), 4),
+    }
 
 
 def make_jobs(head, rng, n):
@@ -425,14 +457,22 @@ def accuracy(head, jobs, noise_of, seed: int) -> dict:
                     gap[light].append(c.gap_mm - tc.gap_mm)
     n = len(jobs)
     return {
-        "frames": n, "case_accuracy": round(case_ok / n, 4), "case_errors": confusion,
-        "frames_unread_with_reason": unreadable, "unread_reasons": reasons, "legs_not_matched": missed,
-        "theta_deg": stats(theta), "offset_mm": stats(off),
-        "gap_mm": {k: stats(v) for k, v in gap.items()}, "flush_mm": {k: stats(v) for k, v in flush.items()},
+        "frames": n,
+        "case_accuracy": round(case_ok / n, 4),
+        "case_errors": confusion,
+        "frames_unread_with_reason": unreadable,
+        "unread_reasons": reasons,
+        "legs_not_matched": missed,
+        "theta_deg": stats(theta),
+        "offset_mm": stats(off),
+        "gap_mm": {k: stats(v) for k, v in gap.items()},
+        "flush_mm": {k: stats(v) for k, v in flush.items()},
         "false_seams_on_seamless": false_seams,
-        "vision_ms_one_call_shared_machine": {k: {"median": round(float(np.median(v)), 2),
-                                                  "p95": round(float(np.percentile(v, 95)), 2)}
-                                              for k, v in times.items() if v},
+        "vision_ms_one_call_shared_machine": {
+            k: {"median": round(float(np.median(v)), 2), "p95": round(float(np.percentile(v, 95)), 2)}
+            for k, v in times.items()
+            if v
+        },
     }
 
 
@@ -444,8 +484,9 @@ SWEEPS = {  # one factor at a time on `realistic` (issue 13's ranges and beyond)
 }
 
 
-def family_section(head, seed: int, per_world: int, sweep_per_world: int, *, randomized: bool = True,
-                   sweeps: bool = True) -> dict:
+def family_section(
+    head, seed: int, per_world: int, sweep_per_world: int, *, randomized: bool = True, sweeps: bool = True
+) -> dict:
     """Single-frame figures on `randomized` (every frame its own run: its own
     scene, head and noise) and one-factor sweeps on `realistic`."""
     from seamtrack.sim.noise import realize
@@ -476,12 +517,17 @@ def _sweeps(head, seed: int, sweep_per_world: int) -> dict:
             else:
                 prof = replace(base, **{factor: v})
             a = accuracy(head, sweep_jobs, lambda k, p=prof: p, seed + 17)
-            rows.append({"value": v, "case_accuracy": a["case_accuracy"],
-                         "theta_p95_deg": a["theta_deg"].get("p95_abs"),
-                         "offset_p95_mm": a["offset_mm"].get("p95_abs"),
-                         "gap_p95_mm": {k: g.get("p95_abs") for k, g in a["gap_mm"].items()},
-                         "flush_p95_mm": {k: g.get("p95_abs") for k, g in a["flush_mm"].items()},
-                         "false_seams_on_seamless": a["false_seams_on_seamless"]})
+            rows.append(
+                {
+                    "value": v,
+                    "case_accuracy": a["case_accuracy"],
+                    "theta_p95_deg": a["theta_deg"].get("p95_abs"),
+                    "offset_p95_mm": a["offset_mm"].get("p95_abs"),
+                    "gap_p95_mm": {k: g.get("p95_abs") for k, g in a["gap_mm"].items()},
+                    "flush_p95_mm": {k: g.get("p95_abs") for k, g in a["flush_mm"].items()},
+                    "false_seams_on_seamless": a["false_seams_on_seamless"],
+                }
+            )
         sweeps[factor] = rows
     return sweeps
 
@@ -510,28 +556,56 @@ def main(argv=None) -> int:
     ap.add_argument("--repeat", type=int, default=200, help="timed calls per speed frame")
     ap.add_argument("--per-corner", type=int, default=16, help="poses per corner of paper-sawtooth (default 16)")
     ap.add_argument("--corners-only", action="store_true", help="only the corner section")
-    ap.add_argument("--family-only", action="store_true",
-                    help="only the issue 13 section: randomized figures and one-factor sweeps")
-    ap.add_argument("--family-per-world", type=int, default=100,
-                    help="randomized frames per world and kind (default 100: 500+ frames)")
+    ap.add_argument(
+        "--family-only", action="store_true", help="only the issue 13 section: randomized figures and one-factor sweeps"
+    )
+    ap.add_argument(
+        "--family-per-world",
+        type=int,
+        default=100,
+        help="randomized frames per world and kind (default 100: 500+ frames)",
+    )
     ap.add_argument("--sweep-per-world", type=int, default=8, help="frames per world and kind in each sweep step")
-    ap.add_argument("--family-part", choices=["all", "randomized", "sweeps"], default="all",
-                    help="with --family-only: both parts, or one (to run them in two processes)")
+    ap.add_argument(
+        "--family-part",
+        choices=["all", "randomized", "sweeps"],
+        default="all",
+        help="with --family-only: both parts, or one (to run them in two processes)",
+    )
     args = ap.parse_args(argv)
     if args.family_only:
         cv2.setNumThreads(1)
         head = reference_head()
-        json.dump({"benchmark": "vision-family", "head": head.name,
-                   "family": family_section(head, args.seed, args.family_per_world, args.sweep_per_world,
-                                            randomized=args.family_part != "sweeps",
-                                            sweeps=args.family_part != "randomized")},
-                  sys.stdout, indent=1)
+        json.dump(
+            {
+                "benchmark": "vision-family",
+                "head": head.name,
+                "family": family_section(
+                    head,
+                    args.seed,
+                    args.family_per_world,
+                    args.sweep_per_world,
+                    randomized=args.family_part != "sweeps",
+                    sweeps=args.family_part != "randomized",
+                ),
+            },
+            sys.stdout,
+            indent=1,
+        )
         print()
         return 0
     if args.corners_only:
         cv2.setNumThreads(1)
-        json.dump({"benchmark": "vision-corners", "head": reference_head().name, "noise": "realistic",
-                   "corners": corner_section(reference_head(), args.seed, args.per_corner)}, sys.stdout, indent=1)
+        json.dump(
+            {
+                "benchmark": "vision-corners",
+                "head": reference_head().name,
+                "noise": "realistic",
+                "corners": corner_section(reference_head(), args.seed, args.per_corner),
+            },
+            sys.stdout,
+            indent=1,
+        )
         print()
         return 0
     cv2.setNumThreads(1)
@@ -627,10 +701,13 @@ def main(argv=None) -> int:
             stages.append(mm.timing.to_json())
         med = float(np.median(totals))
         timing[kind] = {
-            "median_ms": round(med * 1000, 3), "p95_ms": round(float(np.percentile(totals, 95)) * 1000, 3),
+            "median_ms": round(med * 1000, 3),
+            "p95_ms": round(float(np.percentile(totals, 95)) * 1000, 3),
             "frames_per_s": round(1.0 / med, 1),
-            "stages_median_ms": {s: round(float(np.median([t[s] for t in stages])), 3)
-                                 for s in ("stripes", "profiles", "crossings", "lines")},
+            "stages_median_ms": {
+                s: round(float(np.median([t[s] for t in stages])), 3)
+                for s in ("stripes", "profiles", "crossings", "lines")
+            },
         }
 
     # diagnostic: the same kind of single-seam frames with no calibration residuals
@@ -661,17 +738,22 @@ def main(argv=None) -> int:
         "case_errors": case_confusion,
         "legs_not_found": missed_legs,
         "single_both_stripes": {
-            "theta_deg": stats(theta_err), "theta_source": theta_src,
+            "theta_deg": stats(theta_err),
+            "theta_source": theta_src,
             "offset_mm_at_true_b": stats(off_err),
             "offset_mm_nominal_b": stats(off_err_nominal),
         },
         "diagnostic_no_calibration_error": {"offset_mm": stats(diag_off), "theta_deg": stats(diag_theta)},
-        "double_first_seam": {"n": double_n, "order_correct": double_order_ok,
-                              "theta_deg": stats(double_theta_err)},
-        "edge_break_declared": {name: f"{e.kind} {e.size_mm:g} mm" for name, e in sorted(edges.items())
-                                if name != "plain"},
-        "crossings": {"y_mm": stats(y_err), "gap_mm": stats(gap_err), "flush_mm": stats(flush_err),
-                      "gap_mm_by_world": {k: stats(v) for k, v in sorted(gap_by_world.items())}},
+        "double_first_seam": {"n": double_n, "order_correct": double_order_ok, "theta_deg": stats(double_theta_err)},
+        "edge_break_declared": {
+            name: f"{e.kind} {e.size_mm:g} mm" for name, e in sorted(edges.items()) if name != "plain"
+        },
+        "crossings": {
+            "y_mm": stats(y_err),
+            "gap_mm": stats(gap_err),
+            "flush_mm": stats(flush_err),
+            "gap_mm_by_world": {k: stats(v) for k, v in sorted(gap_by_world.items())},
+        },
         "false_seams_on_seamless": false_seams,
         "ambient_only_lines_on_single_frames": extra_ambient_lines,
         "corners": corners,
@@ -683,8 +765,7 @@ def main(argv=None) -> int:
             "offset_p95<=0.2mm": (p95(off_err) or math.inf) <= 0.2,
             "gap_p95<=0.05mm": (p95(gap_err) or math.inf) <= 0.05,
             "flush_p95<=0.03mm": (p95(flush_err) or math.inf) <= 0.03,
-            "false_seams==0": false_seams == 0 and extra_ambient_lines == 0
-                              and corners["lines_matching_no_leg"] == 0,
+            "false_seams==0": false_seams == 0 and extra_ambient_lines == 0 and corners["lines_matching_no_leg"] == 0,
             "ideal_centre_p95<=0.05px": ideal["p95_abs_px"] <= 0.05,
             "speed>=200fps": all(t["frames_per_s"] >= 200 for t in timing.values()),
         },

@@ -182,11 +182,24 @@ def main(argv=None) -> int:
             same += 1
     if before is None:
         args.record.write_text(json.dumps({"frames": recs}))
-        print(json.dumps({"recorded": n, "file": str(args.record), "cases": cases,
-                          "vision": str(Path(vision.__file__).parent)}))
+        print(
+            json.dumps(
+                {"recorded": n, "file": str(args.record), "cases": cases, "vision": str(Path(vision.__file__).parent)}
+            )
+        )
         return 0
-    print(json.dumps({"frames": n, "identical": same, "cases": cases, "vision": str(Path(vision.__file__).parent),
-                      "first_differences": [{"at": p, "before": a, "after": b} for p, a, b in diffs]}, default=str))
+    print(
+        json.dumps(
+            {
+                "frames": n,
+                "identical": same,
+                "cases": cases,
+                "vision": str(Path(vision.__file__).parent),
+                "first_differences": [{"at": p, "before": a, "after": b} for p, a, b in diffs],
+            },
+            default=str,
+        )
+    )
     return 0 if same == n else 1
 
 

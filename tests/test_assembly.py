@@ -23,8 +23,14 @@ def _rows(path):
 
 
 def test_the_same_spec_gives_the_same_images_csv(tmp_path):
-    spec = {"world": "straight", "controller": "stepwise", "seed": 4, "max_images": 4, "record": False,
-            "write_log": False}
+    spec = {
+        "world": "straight",
+        "controller": "stepwise",
+        "seed": 4,
+        "max_images": 4,
+        "record": False,
+        "write_log": False,
+    }
     a = run(RunSpec(**spec, out_dir=tmp_path / "a"))
     b = run(RunSpec(**spec, out_dir=tmp_path / "b"))
     assert _rows(tmp_path / "a" / "images.csv") == _rows(tmp_path / "b" / "images.csv")
@@ -49,8 +55,18 @@ def test_a_start_relative_to_the_seam_is_that_far_off_and_askew(world_name, offs
 
 def test_a_partial_lap_ends_once_that_much_seam_is_done():
     limit = 120.0
-    out = run(RunSpec(world="straight", controller="stepwise", seed=1, max_seam_mm=limit, max_time_s=60,
-                      write_folder=False, record=False, write_log=False))
+    out = run(
+        RunSpec(
+            world="straight",
+            controller="stepwise",
+            seed=1,
+            max_seam_mm=limit,
+            max_time_s=60,
+            write_folder=False,
+            record=False,
+            write_log=False,
+        )
+    )
     assert out.result.ended == "limit" and out.result.reason.startswith("partial lap")
     s = [r.truth.pose.x for r in out.result.records]  # the straight seam runs along +x from x = 0
     done = s[-1] - s[0]
@@ -105,6 +121,16 @@ def test_the_continuous_trackers_clock_ticks_at_the_cameras_frame_rate(monkeypat
         return ctl
 
     monkeypatch.setattr(assembly, "make_controller", spy)
-    run(RunSpec(world="straight", controller="continuous", seed=1, frame_rate_hz=60.0, max_images=2,
-                write_folder=False, record=False, write_log=False))
+    run(
+        RunSpec(
+            world="straight",
+            controller="continuous",
+            seed=1,
+            frame_rate_hz=60.0,
+            max_images=2,
+            write_folder=False,
+            record=False,
+            write_log=False,
+        )
+    )
     assert made and made[0].p.frame_period_s == pytest.approx(1.0 / 60.0)

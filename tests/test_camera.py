@@ -24,8 +24,8 @@ def _frame(value: int) -> np.ndarray:
 @pytest.fixture
 def folder(tmp_path):
     cv2.imwrite(str(tmp_path / "00.png"), _frame(1))
-    (tmp_path / "01.png").write_bytes(png_bomb(40_000, 40_000))   # a header bomb
-    (tmp_path / "02.png").write_bytes(b"truncated")                # not an image
+    (tmp_path / "01.png").write_bytes(png_bomb(40_000, 40_000))  # a header bomb
+    (tmp_path / "02.png").write_bytes(b"truncated")  # not an image
     cv2.imwrite(str(tmp_path / "03.png"), _frame(3))
     return tmp_path
 
@@ -81,10 +81,24 @@ def test_a_run_on_a_folder_camera_skipping_unreadable_files_says_how_many(tmp_pa
         cv2.imwrite(str(frames / f"{2 * i:02d}.png"), r.render(Pose2(x, 0.0, math.radians(2.0))))
     (frames / "01.png").write_bytes(png_bomb(40_000, 40_000))
     with VirtualMcu(SlipPlant(load_robot_config(None), profile="ideal"), clock="realtime") as mcu:
-        res = CliRunner().invoke(main, ["run", "--camera", f"folder:{frames}", "--base", f"serial:{mcu.device}",
-                                        "--skip-unreadable", "--controller", "continuous", "--no-record", "--no-log",
-                                        "--out", str(tmp_path / "o"),
-                                        "--json"])
+        res = CliRunner().invoke(
+            main,
+            [
+                "run",
+                "--camera",
+                f"folder:{frames}",
+                "--base",
+                f"serial:{mcu.device}",
+                "--skip-unreadable",
+                "--controller",
+                "continuous",
+                "--no-record",
+                "--no-log",
+                "--out",
+                str(tmp_path / "o"),
+                "--json",
+            ],
+        )
     assert res.exit_code == 4, res.output  # the folder ran out of frames: not completed (docs/stopping.md)
     s = json.loads(res.stdout.strip().splitlines()[-1])
     assert s["images"] == 2

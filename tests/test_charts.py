@@ -18,12 +18,26 @@ def _images(n: int = 30, *, truth: bool = True, following: bool | None = None) -
     rows = []
     for k in range(n):
         ox, oy, oyaw = 10.0 * k, 0.02 * k * k, 0.004 * k
-        row = {"image_idx": k, "odom_x_mm": ox, "odom_y_mm": oy, "odom_yaw_rad": oyaw, "search": k == 7,
-               "offset_mm": 0.3 * math.sin(k), "theta_rad": math.pi / 2 + 0.001 * k}
+        row = {
+            "image_idx": k,
+            "odom_x_mm": ox,
+            "odom_y_mm": oy,
+            "odom_yaw_rad": oyaw,
+            "search": k == 7,
+            "offset_mm": 0.3 * math.sin(k),
+            "theta_rad": math.pi / 2 + 0.001 * k,
+        }
         if truth:
-            row.update({"true_x_mm": tx + c * ox - s * oy, "true_y_mm": ty + s * ox + c * oy,
-                        "true_yaw_rad": oyaw + dyaw, "position_error_mm": 0.1 * math.cos(k),
-                        "angle_error_rad": 0.001 * math.sin(k), "straight": k > 5})
+            row.update(
+                {
+                    "true_x_mm": tx + c * ox - s * oy,
+                    "true_y_mm": ty + s * ox + c * oy,
+                    "true_yaw_rad": oyaw + dyaw,
+                    "position_error_mm": 0.1 * math.cos(k),
+                    "angle_error_rad": 0.001 * math.sin(k),
+                    "straight": k > 5,
+                }
+            )
         if following is not None:
             row["following"] = following
         rows.append(row)
@@ -38,8 +52,7 @@ def _line(chart: charts.Chart, label: str) -> np.ndarray:
 def test_the_odometry_path_starts_where_the_first_image_truly_was():
     ch = charts.seam_map(_images())
     # the odometry here is the truth in another frame: placed at the first true pose, it is the true path
-    np.testing.assert_allclose(_line(ch, "odometry path (from the true start)"), _line(ch, "true path of O"),
-                               atol=1e-9)
+    np.testing.assert_allclose(_line(ch, "odometry path (from the true start)"), _line(ch, "true path of O"), atol=1e-9)
 
 
 def test_without_truth_the_map_is_in_the_odometry_frame():
@@ -51,10 +64,24 @@ def test_without_truth_the_map_is_in_the_odometry_frame():
 
 def test_charts_on_one_page_keep_their_ids_apart_and_fetch_nothing():
     rows = _images()
-    readings = [{"s_mm": 5.0 * k, "gap_mm": 1.0, "flush_mm": 0.1, "verdict": "out" if k == 3 else "ok",
-                 "image_idx": k, "stripe": "a", "world_x_mm": 0.0, "world_y_mm": 0.0} for k in range(12)]
-    svgs = [charts.seam_map(rows, readings).svg(), charts.gap_flush(readings, gap_band_mm=(0.5, 1.5)).svg(),
-            charts.tracking(rows).svg()]
+    readings = [
+        {
+            "s_mm": 5.0 * k,
+            "gap_mm": 1.0,
+            "flush_mm": 0.1,
+            "verdict": "out" if k == 3 else "ok",
+            "image_idx": k,
+            "stripe": "a",
+            "world_x_mm": 0.0,
+            "world_y_mm": 0.0,
+        }
+        for k in range(12)
+    ]
+    svgs = [
+        charts.seam_map(rows, readings).svg(),
+        charts.gap_flush(readings, gap_band_mm=(0.5, 1.5)).svg(),
+        charts.tracking(rows).svg(),
+    ]
     ids = [re.findall(r'\sid="([^"]+)"', s) for s in svgs]
     every = [i for chart_ids in ids for i in chart_ids]
     assert len(every) == len(set(every))

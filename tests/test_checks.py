@@ -30,18 +30,23 @@ def _frames(n: int) -> list[np.ndarray]:
     out = []
     for i in range(n):
         img = np.full((H, W), 40, np.uint8)
-        img[100 + 4 * i:104 + 4 * i, :] = 220
+        img[100 + 4 * i : 104 + 4 * i, :] = 220
         out.append(img)
     return out
 
 
 # --- cameras -----------------------------------------------------------------------------------------
 
+
 def test_a_folder_of_images_passes_the_camera_check_and_ends(tmp_path: Path):
     for i, img in enumerate(_frames(4)):
         cv2.imwrite(str(tmp_path / f"f{i:03d}.png"), img)
-    assert check_camera(FolderCamera(tmp_path), frames=4, ends=True, size=(W, H)) == \
-        ["frames", "time_stamps", "end", "close"]
+    assert check_camera(FolderCamera(tmp_path), frames=4, ends=True, size=(W, H)) == [
+        "frames",
+        "time_stamps",
+        "end",
+        "close",
+    ]
 
 
 def test_a_folder_replays_its_images_in_name_order_with_their_pixels(tmp_path: Path):
@@ -171,12 +176,15 @@ class _Moody(_Blind):
         return Decision((Drive(50.0, self.k * side, 0.0),), search=not m.seams)
 
 
-@pytest.mark.parametrize("controller,check,what", [
-    (_Blind, "corrects_towards_a_seam_to_the_side", "towards it"),
-    (_Blind, "searches_or_stops_when_no_seam_is_seen", "neither searched"),
-    (_MovesWhileContinuous, "follows_a_seam_straight_ahead", "answered with a Move"),
-    (_Moody, "same_pictures_same_answers", "differently"),
-])
+@pytest.mark.parametrize(
+    "controller,check,what",
+    [
+        (_Blind, "corrects_towards_a_seam_to_the_side", "towards it"),
+        (_Blind, "searches_or_stops_when_no_seam_is_seen", "neither searched"),
+        (_MovesWhileContinuous, "follows_a_seam_straight_ahead", "answered with a Move"),
+        (_Moody, "same_pictures_same_answers", "differently"),
+    ],
+)
 def test_the_controller_check_fails_a_broken_controller(controller, check, what):
     with pytest.raises(ConformanceError, match=what):
         check_controller(controller, only=[check])

@@ -35,8 +35,10 @@ def test_a_smooth_bend_is_not_a_straight_run():
 
 
 def test_the_approach_is_left_out_until_on_the_seam_and_50_mm_further():
-    evals = [ImageEval(0, 0, s, 1.0, d, 0.0, True) for s, d in
-             [(100, 40.0), (110, 10.0), (120, 4.0), (150, 1.0), (169, 0.5), (171, 0.2), (200, 0.1)]]
+    evals = [
+        ImageEval(0, 0, s, 1.0, d, 0.0, True)
+        for s, d in [(100, 40.0), (110, 10.0), (120, 4.0), (150, 1.0), (169, 0.5), (171, 0.2), (200, 0.1)]
+    ]
     assert following(evals) == [False, False, False, False, False, True, True]
 
 

@@ -15,6 +15,7 @@ from seamtrack.image_file import MAX_FRAME_PIXELS, ImageFileError, decode_frame,
 def png_bomb(width: int, height: int, depth: int = 8) -> bytes:
     """A small PNG whose header declares width x height (grey): a decompression bomb's header
     with a little compressed data behind it (the real bombs carry ~1.5 MB of zeros)."""
+
     def chunk(kind: bytes, body: bytes) -> bytes:
         return struct.pack(">I", len(body)) + kind + body + struct.pack(">I", zlib.crc32(kind + body))
 
@@ -26,6 +27,7 @@ def png_bomb(width: int, height: int, depth: int = 8) -> bytes:
 @pytest.fixture
 def no_decoding(monkeypatch):
     """Make any decode by OpenCV fail the test: the refusal must come from the header alone."""
+
     def boom(*a, **k):
         raise AssertionError("OpenCV was asked to decode the image")
 
@@ -47,8 +49,17 @@ def test_a_png_header_bomb_is_refused_before_decoding(no_decoding, side):
 def test_other_formats_are_judged_by_their_header_too(no_decoding):
     # a TIFF header declaring 10 000 x 10 000 16-bit (100 Mpx), its one strip never written
     n = 10_000
-    tags = [(256, 4, 1, n), (257, 4, 1, n), (258, 3, 1, 16), (259, 3, 1, 1), (262, 3, 1, 1), (273, 4, 1, 200),
-            (277, 3, 1, 1), (278, 4, 1, n), (279, 4, 1, 2 * n * n)]
+    tags = [
+        (256, 4, 1, n),
+        (257, 4, 1, n),
+        (258, 3, 1, 16),
+        (259, 3, 1, 1),
+        (262, 3, 1, 1),
+        (273, 4, 1, 200),
+        (277, 3, 1, 1),
+        (278, 4, 1, n),
+        (279, 4, 1, 2 * n * n),
+    ]
     ifd = struct.pack("<H", len(tags)) + b"".join(struct.pack("<HHII", *t) for t in tags) + b"\0\0\0\0"
     tiff = b"II*\x00" + struct.pack("<I", 8) + ifd
     assert (read_header(tiff).format, read_header(tiff).width, read_header(tiff).height) == ("TIFF", n, n)
@@ -70,8 +81,10 @@ def test_a_real_frame_decodes_to_its_raw_values():
     assert read_header(png.tobytes()).bit_depth == 16 and MAX_FRAME_PIXELS >= 256 * 1024
 
 
-@pytest.mark.parametrize("data, why", [(b"", "empty"), (b"\x89PNG\r\n\x1a\n\0\0", "cut short"),
-                                       (b"not an image at all", "not an image file")])
+@pytest.mark.parametrize(
+    "data, why",
+    [(b"", "empty"), (b"\x89PNG\r\n\x1a\n\0\0", "cut short"), (b"not an image at all", "not an image file")],
+)
 def test_what_is_not_an_image_says_so(data, why):
     with pytest.raises(ImageFileError, match=why):
         decode_frame(data)

@@ -25,8 +25,13 @@ def test_the_old_import_paths_give_the_very_same_types():
     assert (D, M) == (messages.Decision, messages.Move)
     assert Drive is T is Motion is messages.Twist  # one body-velocity type
     assert (Measurement, SeamLine, Crossing, Corner, CrossingQuality, Truth) == (
-        messages.Measurement, messages.SeamLine, messages.Crossing, messages.Corner, messages.CrossingQuality,
-        messages.Truth)
+        messages.Measurement,
+        messages.SeamLine,
+        messages.Crossing,
+        messages.Corner,
+        messages.CrossingQuality,
+        messages.Truth,
+    )
 
 
 def test_the_messages_import_nothing_of_the_project_but_geometry_and_themselves():

@@ -142,8 +142,11 @@ def test_serial_link_gives_the_direct_result_with_slip_noise():
     assert [_case(r) for r in direct.records] == [_case(r) for r in serial.records]
     for a, b in zip(direct.records, serial.records, strict=True):
         assert [type(x) for x in a.decision.actions] == [type(x) for x in b.decision.actions]
-        assert (a.decision.search, a.decision.finished, a.decision.lost) == \
-               (b.decision.search, b.decision.finished, b.decision.lost)
+        assert (a.decision.search, a.decision.finished, a.decision.lost) == (
+            b.decision.search,
+            b.decision.finished,
+            b.decision.lost,
+        )
         assert _dxy(a.truth.pose, b.truth.pose) <= 0.5 and _dyaw(a.truth.pose, b.truth.pose) <= math.radians(0.3)
         assert _dxy(a.odometry.pose, b.odometry.pose) <= 0.5
         assert _dyaw(a.odometry.pose, b.odometry.pose) <= math.radians(0.3)
@@ -153,8 +156,9 @@ def test_serial_link_gives_the_direct_result_with_slip_noise():
 @pytest.mark.parametrize("seed", [1, 2, 3, 4, 5])
 def test_default_run_completes_the_reference_piece(tmp_path, seed):
     """`seamtrack run` with its defaults (stepwise, paper-sawtooth, realistic): once round, every corner passed."""
-    r = CliRunner().invoke(main, ["run", "--seed", str(seed), "--json", "--no-record", "--no-log",
-                                  "--out", str(tmp_path / "run")])
+    r = CliRunner().invoke(
+        main, ["run", "--seed", str(seed), "--json", "--no-record", "--no-log", "--out", str(tmp_path / "run")]
+    )
     assert r.exit_code == 0, r.output
     s = json.loads(next(line for line in reversed(r.output.splitlines()) if line.startswith("{")))
     assert (s["world"], s["controller"], s["noise"], s["seed"]) == ("paper-sawtooth", "stepwise", "realistic", seed)
@@ -163,6 +167,7 @@ def test_default_run_completes_the_reference_piece(tmp_path, seed):
 
 
 # --- faults and Ctrl-C -----------------------------------------------------------------------------
+
 
 class FailingCamera(Camera):
     """The simulated camera, raising ``exc`` at capture number ``at`` (1-based)."""
@@ -189,9 +194,11 @@ class SpyBase:
     def __getattr__(self, name):
         attr = getattr(self.base, name)
         if name in ("move", "drive", "stop"):
+
             def logged(*args, **kw):
                 self.calls.append(name)
                 return attr(*args, **kw)
+
             return logged
         return attr
 
@@ -236,13 +243,19 @@ def test_camera_fault_and_ctrl_c_stop_the_wheels_and_keep_the_records(link, exc,
 def test_a_fault_in_the_first_capture_still_stops_the_base():
     with build_sim_rig(WORLD, HEAD, ROBOT, noise="ideal", seed=1) as rig:
         base = SpyBase(rig.base)
-        result = run_mission(FailingCamera(rig.camera, at=1, exc=CameraError("no device")), base, DriveForward(), HEAD,
-                             observer=rig.observer)
+        result = run_mission(
+            FailingCamera(rig.camera, at=1, exc=CameraError("no device")),
+            base,
+            DriveForward(),
+            HEAD,
+            observer=rig.observer,
+        )
     assert result.ended == "fault" and result.records == []
     assert base.calls == ["stop"]
 
 
 # --- stop requests (issue 11 items 1, 3) ----------------------------------------------------------
+
 
 @pytest.mark.parametrize("link", ["direct", "serial"])
 def test_a_stop_request_while_an_image_is_logged_ends_the_run_and_stops_the_wheels(link):
@@ -258,8 +271,9 @@ def test_a_stop_request_while_an_image_is_logged_ends_the_run_and_stops_the_whee
 
     with build_sim_rig(WORLD, HEAD, ROBOT, noise="realistic", seed=1, link=link) as rig:
         base = SpyBase(rig.base)
-        result = run_mission(rig.camera, base, DriveForward(), HEAD, observer=rig.observer, on_frame=on_frame,
-                             stop=stop)
+        result = run_mission(
+            rig.camera, base, DriveForward(), HEAD, observer=rig.observer, on_frame=on_frame, stop=stop
+        )
         assert result.ended == "interrupted" and result.reason == "test: stop while logging"
         assert [r.index for r in result.records] == list(range(5))
         # no motion command after the request: the last drive came before image 4 was logged

@@ -20,6 +20,7 @@ SRC = Path(__file__).parents[1] / "src" / "seamtrack"
 
 # --- the switch ---------------------------------------------------------------------------------
 
+
 def test_a_request_runs_every_armed_action_at_once_and_latches():
     switch, calls = StopSwitch(), []
     with switch.armed(lambda: calls.append("a")), switch.armed(lambda: calls.append("b")):
@@ -52,6 +53,7 @@ def test_a_failing_action_does_not_keep_the_others_from_running():
 
 
 # --- signals ------------------------------------------------------------------------------------
+
 
 @pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM, signal.SIGHUP])
 def test_a_signal_runs_the_armed_stop_on_the_watcher_thread_while_the_main_thread_is_busy(signum):
@@ -95,13 +97,24 @@ def test_no_keyboard_interrupt_is_raised_while_installed():
 
 # --- exit codes ---------------------------------------------------------------------------------
 
-@pytest.mark.parametrize("ended,verdict,signum,code", [
-    ("finished", "pass", None, 0), ("finished", None, None, 0), ("finished", "fail", None, 3),
-    ("finished", "incomplete", None, 4), ("lost", "incomplete", None, 4), ("camera", None, None, 4),
-    ("limit", "fail", None, 3), ("fault", "fail", None, 5), ("error", None, None, 5),
-    ("interrupted", "pass", signal.SIGINT, 130), ("interrupted", None, signal.SIGTERM, 143),
-    ("interrupted", None, None, 130),
-])
+
+@pytest.mark.parametrize(
+    "ended,verdict,signum,code",
+    [
+        ("finished", "pass", None, 0),
+        ("finished", None, None, 0),
+        ("finished", "fail", None, 3),
+        ("finished", "incomplete", None, 4),
+        ("lost", "incomplete", None, 4),
+        ("camera", None, None, 4),
+        ("limit", "fail", None, 3),
+        ("fault", "fail", None, 5),
+        ("error", None, None, 5),
+        ("interrupted", "pass", signal.SIGINT, 130),
+        ("interrupted", None, signal.SIGTERM, 143),
+        ("interrupted", None, None, 130),
+    ],
+)
 def test_exit_codes_tell_how_a_run_ended(ended, verdict, signum, code):
     assert run_exit_code(ended, verdict, signum) == code
 
@@ -130,8 +143,10 @@ def _names(node) -> set[str]:
 
 def _reraises(handler: ast.ExceptHandler) -> bool:
     last = handler.body[-1]
-    return isinstance(last, ast.Raise) and (last.exc is None or (
-        handler.name is not None and isinstance(last.exc, ast.Name) and last.exc.id == handler.name))
+    return isinstance(last, ast.Raise) and (
+        last.exc is None
+        or (handler.name is not None and isinstance(last.exc, ast.Name) and last.exc.id == handler.name)
+    )
 
 
 def test_no_code_outside_the_stop_path_swallows_a_keyboard_interrupt():

@@ -18,8 +18,9 @@ def _head(extra_top: str = "", calibration: str = "") -> str:
 
 def test_the_record_names_serials_dates_and_the_files_hash():
     text = _head('serial = "SH-7"', "date = 2026-01-10\nvalid_until = 2026-07-10")
-    t = trace_of(sensor_text=text, robot_text='serial = "R-1"\n', part="P", seam_id="S", operator="O",
-                 today=dt.date(2026, 3, 1))
+    t = trace_of(
+        sensor_text=text, robot_text='serial = "R-1"\n', part="P", seam_id="S", operator="O", today=dt.date(2026, 3, 1)
+    )
     assert (t.part, t.seam_id, t.operator, t.robot_serial, t.sensor_serial) == ("P", "S", "O", "R-1", "SH-7")
     assert (t.calibration_date, t.calibration_valid_until, t.calibration_expired) == ("2026-01-10", "2026-07-10", False)
     assert t.warnings() == []
@@ -35,8 +36,10 @@ def test_an_expired_calibration_is_a_warning_and_a_flag():
     assert trace_of(sensor_text=_head(), robot_text=None).calibration_expired is None  # no expiry stated
 
 
-@pytest.mark.parametrize("cal", ['date = "yesterday"', "date = 2026-02-01\nvalid_until = 2026-01-01",
-                                 "date = 2026-01-01\nexpires = 2027-01-01"])
+@pytest.mark.parametrize(
+    "cal",
+    ['date = "yesterday"', "date = 2026-02-01\nvalid_until = 2026-01-01", "date = 2026-01-01\nexpires = 2027-01-01"],
+)
 def test_the_head_loader_refuses_a_bad_calibration_table_naming_it(tmp_path, cal):
     p = tmp_path / "h.toml"
     p.write_text(_head(calibration=cal), encoding="utf-8")
@@ -55,8 +58,17 @@ def test_a_run_records_its_trace_in_the_row_the_log_and_the_summary(tmp_path):
 
     head = tmp_path / "h.toml"
     head.write_text(_head('serial = "SH-9"', "date = 2020-01-01\nvalid_until = 2020-06-01"), encoding="utf-8")
-    out = run(RunSpec(sensor_path=str(head), max_images=2, out_dir=tmp_path / "run", db_path=tmp_path / "r.db",
-                      part="P-1", seam_id="S-2", operator="ana"))
+    out = run(
+        RunSpec(
+            sensor_path=str(head),
+            max_images=2,
+            out_dir=tmp_path / "run",
+            db_path=tmp_path / "r.db",
+            part="P-1",
+            seam_id="S-2",
+            operator="ana",
+        )
+    )
     tr = out.summary["traceability"]
     assert tr["calibration_expired"] is True and tr["warnings"]
     with Store(tmp_path / "r.db") as st:
@@ -64,6 +76,7 @@ def test_a_run_records_its_trace_in_the_row_the_log_and_the_summary(tmp_path):
     assert (row["part_id"], row["seam_id"], row["operator"], row["sensor_serial"]) == ("P-1", "S-2", "ana", "SH-9")
     assert row["calibration_sha256"] == tr["calibration_sha256"] and row["calibration_expired"] is True
     log = LogFile(tmp_path / "run" / "run.mcap")
-    meta = next(dict(m.metadata) for m in log.records(break_chunks=False)
-                if isinstance(m, Metadata) and m.name == "seamtrack")
+    meta = next(
+        dict(m.metadata) for m in log.records(break_chunks=False) if isinstance(m, Metadata) and m.name == "seamtrack"
+    )
     assert meta["trace.part"] == "P-1" and meta["trace.calibration_sha256"] == tr["calibration_sha256"]

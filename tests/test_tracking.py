@@ -69,14 +69,20 @@ def _run(world, seed: int, *, controller=None, max_images: int = 20000) -> RunRe
     closed = bool(world.seams and world.seams[0].closed)
     ctl = controller or ContinuousController(ContinuousParams.from_head(HEAD, ROBOT.limits, closed_seam=closed))
     with build_sim_rig(world, HEAD, ROBOT, noise="realistic", seed=seed) as rig:
-        return run_mission(rig.camera, rig.base, ctl, HEAD, params=MissionParams(max_images=max_images),
-                           observer=rig.observer)
+        return run_mission(
+            rig.camera, rig.base, ctl, HEAD, params=MissionParams(max_images=max_images), observer=rig.observer
+        )
 
 
 def _searches_at_corners(world, result: RunResult) -> int:
     corners = [c[1] for s in world.seams for c in s.corners]
-    return sum(1 for r in result.records if r.decision.search and r.truth is not None
-               and min(math.dist(r.truth.pose.xy, c) for c in corners) <= CORNER_RADIUS_MM)
+    return sum(
+        1
+        for r in result.records
+        if r.decision.search
+        and r.truth is not None
+        and min(math.dist(r.truth.pose.xy, c) for c in corners) <= CORNER_RADIUS_MM
+    )
 
 
 def test_continuous_tracker_goes_once_round_a_small_loop_on_the_seam(tmp_path: Path):
@@ -187,8 +193,9 @@ def test_started_off_the_seam_and_heading_away_it_finds_the_seam_and_follows_it(
     ctl = ContinuousController(ContinuousParams.from_head(HEAD, ROBOT.limits, closed_seam=closed))
     start = Pose2(100.0, 40.0, math.radians(30.0))
     with build_sim_rig(world, HEAD, ROBOT, noise="realistic", seed=1, start=start) as rig:
-        result = run_mission(rig.camera, rig.base, ctl, HEAD, params=MissionParams(max_images=400),
-                             observer=rig.observer)
+        result = run_mission(
+            rig.camera, rig.base, ctl, HEAD, params=MissionParams(max_images=400), observer=rig.observer
+        )
     assert result.records[0].measurement.case == "none"  # it did start with nothing in sight
     assert result.ended == "finished", result.reason
     poses = [r.truth.pose for r in result.records]

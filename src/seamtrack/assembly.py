@@ -135,8 +135,9 @@ class RunSpec:
         if self.seam not in ("auto", "closed", "open"):
             raise RunSetupError(f"seam: expected auto, closed or open, got {self.seam!r}")
         if (self.camera == "sim") != (self.base == "sim"):
-            raise RunSetupError("--camera sim and --base sim go together (the simulated camera sees the simulated "
-                                "robot)")
+            raise RunSetupError(
+                "--camera sim and --base sim go together (the simulated camera sees the simulated robot)"
+            )
         for name in ("max_speed_mm_s", "frame_rate_hz", "max_time_s", "max_seam_mm"):
             v = getattr(self, name)
             if v is not None and not (math.isfinite(v) and v > 0):
@@ -189,8 +190,9 @@ def make_controller(name: str, head, closed: bool, limits, *, frame_period_s: fl
         raise ValueError(f"unknown controller {name!r}")
     from seamtrack.control.continuous import ContinuousController, ContinuousParams
 
-    return ContinuousController(ContinuousParams.from_head(head, limits, closed_seam=closed,
-                                                           frame_period_s=frame_period_s))
+    return ContinuousController(
+        ContinuousParams.from_head(head, limits, closed_seam=closed, frame_period_s=frame_period_s)
+    )
 
 
 def _sensor_text(spec: RunSpec, head) -> str:
@@ -212,8 +214,10 @@ def declared_edge_break(world):
     seam, None where its seams are finished differently (one ``measure`` setting will not do)."""
     from seamtrack.vision.edge_break import EdgeBreak
 
-    finishes = {("sharp", 0.0) if s.edge.width <= 0 else (s.edge.kind, s.edge.width)
-                for s in (world.seams if world is not None else ())}
+    finishes = {
+        ("sharp", 0.0) if s.edge.width <= 0 else (s.edge.kind, s.edge.width)
+        for s in (world.seams if world is not None else ())
+    }
     if not finishes:
         return EdgeBreak()
     return EdgeBreak(*finishes.pop()) if len(finishes) == 1 else None
@@ -228,8 +232,13 @@ def run_trace(spec: RunSpec):
 
     try:
         robot_text = default_robot_text() if spec.robot_path is None else Path(spec.robot_path).read_text("utf-8")
-        return trace_of(sensor_text=sensor_text_of(spec.sensor_path), robot_text=robot_text, part=spec.part,
-                        seam_id=spec.seam_id, operator=spec.operator)
+        return trace_of(
+            sensor_text=sensor_text_of(spec.sensor_path),
+            robot_text=robot_text,
+            part=spec.part,
+            seam_id=spec.seam_id,
+            operator=spec.operator,
+        )
     except (OSError, UnicodeDecodeError, RecordingError, TraceError) as exc:
         raise RunSetupError(f"traceability: {exc}") from None
 
@@ -351,8 +360,9 @@ def default_out_dir(spec: RunSpec, world) -> Path:
     return Path("runs") / f"{tag}-{spec.controller}-{spec.noise if spec.simulated else 'hw'}-s{spec.seed}"
 
 
-def run(spec: RunSpec, *, on_image: Callable | None = None, on_live: Callable[[str], None] | None = None,
-        stop=None) -> RunOutcome:
+def run(
+    spec: RunSpec, *, on_image: Callable | None = None, on_live: Callable[[str], None] | None = None, stop=None
+) -> RunOutcome:
     """Assemble the run ``spec`` describes, run it to its end and summarise it.
 
     ``on_image(record)`` is called with every image record as it is made
@@ -394,8 +404,17 @@ def run(spec: RunSpec, *, on_image: Callable | None = None, on_live: Callable[[s
         if spec.simulated:
             from seamtrack.sim.rig import build_sim_rig
 
-            rig = build_sim_rig(world, head, robot, noise=spec.noise, seed=spec.seed, link=spec.link,
-                                ambient=spec.ambient, start=start, true_head=true_head)
+            rig = build_sim_rig(
+                world,
+                head,
+                robot,
+                noise=spec.noise,
+                seed=spec.seed,
+                link=spec.link,
+                ambient=spec.ambient,
+                start=start,
+                true_head=true_head,
+            )
             camera, base, observer = rig.camera, rig.base, rig.observer
             head = rig.head  # with the simulated calibration's stated uncertainty
         else:
@@ -408,12 +427,24 @@ def run(spec: RunSpec, *, on_image: Callable | None = None, on_live: Callable[[s
             mcap_path = spec.mcap_path if spec.mcap_path is not None else _folder(out_dir) / "run.mcap"
         try:
             recording = start_recording(
-                db_path=spec.db_path, record=spec.record, tolerances_path=spec.tolerances_path,
+                db_path=spec.db_path,
+                record=spec.record,
+                tolerances_path=spec.tolerances_path,
                 mcap_path=mcap_path,
-                live=spec.live, world=world, head=head, sensor_text=_sensor_text(spec, head), robot=robot,
-                controller=spec.controller, noise=spec.noise, seed=spec.seed, simulated=spec.simulated,
-                log_every=spec.log_every or default_log_every(ctl.continuous), edge_break=str(edge_break),
-                on_live=on_live, trace=trace.to_dict())
+                live=spec.live,
+                world=world,
+                head=head,
+                sensor_text=_sensor_text(spec, head),
+                robot=robot,
+                controller=spec.controller,
+                noise=spec.noise,
+                seed=spec.seed,
+                simulated=spec.simulated,
+                log_every=spec.log_every or default_log_every(ctl.continuous),
+                edge_break=str(edge_break),
+                on_live=on_live,
+                trace=trace.to_dict(),
+            )
         except RecordingError as exc:
             raise RunSetupError(str(exc)) from None
 
@@ -425,9 +456,19 @@ def run(spec: RunSpec, *, on_image: Callable | None = None, on_live: Callable[[s
         ran = False
         try:
             until = seam_progress_limit(world, spec.max_seam_mm) if spec.max_seam_mm and world is not None else None
-            result = run_mission(camera, base, ctl, head, params=params, observer=observer, on_image=image,
-                                 measure_fn=functools.partial(measure, edge_break=edge_break),
-                                 on_frame=recording.on_frame, stop=stop, until=until)
+            result = run_mission(
+                camera,
+                base,
+                ctl,
+                head,
+                params=params,
+                observer=observer,
+                on_image=image,
+                measure_fn=functools.partial(measure, edge_break=edge_break),
+                on_frame=recording.on_frame,
+                stop=stop,
+                until=until,
+            )
             ran = True
         finally:
             if not ran:  # the records are closed as aborted; what ended the run goes on up
@@ -440,8 +481,13 @@ def run(spec: RunSpec, *, on_image: Callable | None = None, on_live: Callable[[s
                 c()
             except Exception:  # noqa: BLE001 - closing must go on
                 pass
-    meta = RunMeta(world.name if world else "robot", spec.controller, spec.noise if spec.simulated else None,
-                   spec.seed if spec.simulated else None, head.image_centre_x_mm)
+    meta = RunMeta(
+        world.name if world else "robot",
+        spec.controller,
+        spec.noise if spec.simulated else None,
+        spec.seed if spec.simulated else None,
+        head.image_centre_x_mm,
+    )
     summary = summarize(result, meta, world)
     summary["edge_break"] = str(edge_break)  # what the gaps were corrected for (wall to wall)
     summary["traceability"] = {**trace.to_dict(), "warnings": trace.warnings()}
@@ -454,6 +500,7 @@ def run(spec: RunSpec, *, on_image: Callable | None = None, on_live: Callable[[s
     charts = not (stop is not None and stop.requested)
     files: list[Path] = []
     if spec.write_folder:
-        files = write_run_folder(_folder(out_dir), result, summary, world, b_mm=head.image_centre_x_mm,
-                                 start_pose=start, charts=charts)
+        files = write_run_folder(
+            _folder(out_dir), result, summary, world, b_mm=head.image_centre_x_mm, start_pose=start, charts=charts
+        )
     return RunOutcome(spec, result, summary, recording, out_dir, head, warning, files, world, charts)

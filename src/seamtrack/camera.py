@@ -90,8 +90,14 @@ class FolderCamera(Camera):
     summary to say.
     """
 
-    def __init__(self, folder: str | Path, *, period_s: float = 0.04, skip_unreadable: bool = False,
-                 max_pixels: int | None = None) -> None:
+    def __init__(
+        self,
+        folder: str | Path,
+        *,
+        period_s: float = 0.04,
+        skip_unreadable: bool = False,
+        max_pixels: int | None = None,
+    ) -> None:
         from seamtrack.image_file import MAX_FRAME_PIXELS
 
         self.folder = Path(folder)

@@ -81,7 +81,7 @@ def inline_svg(fig: Any, name: str, titles: Mapping[str, str] | None = None, *, 
         fig.savefig(buf, format="svg", metadata={"Date": None}, bbox_inches="tight" if tight else None)
     plt.close(fig)
     text = buf.getvalue()
-    text = text[text.index("<svg"):]
+    text = text[text.index("<svg") :]
     text = re.sub(r"<metadata>.*?</metadata>", "", text, flags=re.S)
     head_end = text.index(">")
     head = text[:head_end]
@@ -90,8 +90,12 @@ def inline_svg(fig: Any, name: str, titles: Mapping[str, str] | None = None, *, 
     head += f' class="chart" role="img" aria-label="{name}" data-chart="{name}"'
     text = head + text[head_end:]
     # matplotlib names its elements per figure (figure_1, axes_1, ...)
-    text = re.sub(r'id="((?:figure|axes|patch|line2d|text|matplotlib\.axis|xtick|ytick|legend|'
-                  r'PathCollection|LineCollection|Poly)[\w.]*)"', rf'id="{name}-\1"', text)
+    text = re.sub(
+        r'id="((?:figure|axes|patch|line2d|text|matplotlib\.axis|xtick|ytick|legend|'
+        r'PathCollection|LineCollection|Poly)[\w.]*)"',
+        rf'id="{name}-\1"',
+        text,
+    )
     for gid, title in (titles or {}).items():
         esc = title.replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;")
         text = text.replace(f'<g id="{gid}">', f'<g id="{gid}"><title>{esc}</title>', 1)
@@ -107,12 +111,21 @@ def _reading_title(r: Row) -> str:
     def f(v: Any, nd: int) -> str:
         return "–" if v is None else f"{v:.{nd}f}"
 
-    return (f"image {r.get('image_idx')} stripe {r.get('stripe', '')} s={f(r.get('s_mm'), 1)} mm: "
-            f"gap {f(r.get('gap_mm'), 3)} mm, flush {f(r.get('flush_mm'), 3)} mm ({r.get('verdict', '')})")
+    return (
+        f"image {r.get('image_idx')} stripe {r.get('stripe', '')} s={f(r.get('s_mm'), 1)} mm: "
+        f"gap {f(r.get('gap_mm'), 3)} mm, flush {f(r.get('flush_mm'), 3)} mm ({r.get('verdict', '')})"
+    )
 
 
-def seam_map(images: Sequence[Row], readings: Sequence[Row] = (), *, seams: Iterable[Any] = (),
-             corners: Iterable[Sequence[float]] = (), start_pose: Any = None, title: str | None = None) -> Chart:
+def seam_map(
+    images: Sequence[Row],
+    readings: Sequence[Row] = (),
+    *,
+    seams: Iterable[Any] = (),
+    corners: Iterable[Sequence[float]] = (),
+    start_pose: Any = None,
+    title: str | None = None,
+) -> Chart:
     """The run on the map: seams (polylines, mm), the path of O, readings, searches.
 
     Where the images carry the truth (``true_x_mm``) the map is in the world
@@ -168,13 +181,18 @@ def seam_map(images: Sequence[Row], readings: Sequence[Row] = (), *, seams: Iter
         ax.plot(rx[ok], ry[ok], ".", color=VERDICT_COLOURS["ok"], ms=2.5, zorder=3, label="reading in tolerance")
         styles: tuple[tuple[str, str, dict[str, Any]], ...] = (
             ("unknown", "gap unknown", {"marker": "o", "ms": 3.5, "mfc": VERDICT_COLOURS["unknown"], "mec": "none"}),
-            ("out", "out of tolerance", {"marker": "o", "ms": 9, "mfc": "none", "mew": 1.6,
-                                         "mec": VERDICT_COLOURS["out"]}))
+            (
+                "out",
+                "out of tolerance",
+                {"marker": "o", "ms": 9, "mfc": "none", "mew": 1.6, "mec": VERDICT_COLOURS["out"]},
+            ),
+        )
         for v, label, style in styles:
             idx = np.flatnonzero(verdict == v)
             for n, k in enumerate(idx):
-                (pt,) = ax.plot(rx[k:k + 1], ry[k:k + 1], ls="none", zorder=5, label=label if n == 0 else None,
-                                **style)
+                (pt,) = ax.plot(
+                    rx[k : k + 1], ry[k : k + 1], ls="none", zorder=5, label=label if n == 0 else None, **style
+                )
                 if n < _MAX_TOOLTIPS:
                     gid = f"map-{v}-{n}"
                     pt.set_gid(gid)
@@ -190,8 +208,12 @@ def seam_map(images: Sequence[Row], readings: Sequence[Row] = (), *, seams: Iter
     return ch
 
 
-def gap_flush(readings: Sequence[Row], *, gap_band_mm: tuple[float, float] | None = None,
-              flush_band_mm: tuple[float, float] | None = None) -> Chart:
+def gap_flush(
+    readings: Sequence[Row],
+    *,
+    gap_band_mm: tuple[float, float] | None = None,
+    flush_band_mm: tuple[float, float] | None = None,
+) -> Chart:
     """Gap and flush along the seam (``s_mm``): measured (by verdict where judged), true, tolerance bands."""
     plt = _plt()
     fig, axes = plt.subplots(2, 1, figsize=(9, 5.6), sharex=True)
@@ -200,8 +222,10 @@ def gap_flush(readings: Sequence[Row], *, gap_band_mm: tuple[float, float] | Non
     rows = [readings[k] for k in order]
     s = _col(rows, "s_mm")
     verdict = np.array([r.get("verdict", "ok") for r in rows])
-    for ax, key, band, ylabel in ((axes[0], "gap_mm", gap_band_mm, "gap, mm"),
-                                  (axes[1], "flush_mm", flush_band_mm, "flush (right − left), mm")):
+    for ax, key, band, ylabel in (
+        (axes[0], "gap_mm", gap_band_mm, "gap, mm"),
+        (axes[1], "flush_mm", flush_band_mm, "flush (right − left), mm"),
+    ):
         name = key.removesuffix("_mm")
         if band is not None:
             ax.axhspan(band[0], band[1], color=VERDICT_COLOURS["ok"], alpha=0.12, lw=0, label="tolerance")
@@ -212,16 +236,28 @@ def gap_flush(readings: Sequence[Row], *, gap_band_mm: tuple[float, float] | Non
             ax.plot(s, true, "-", color="0.5", lw=1.0, label="true (simulation)")
         v = _col(rows, key)
         ok = verdict == "ok"
-        (pts,) = ax.plot(s[ok], v[ok], ".", color=_PATH if band is None else VERDICT_COLOURS["ok"], ms=3.5,
-                         label="measured" if band is None else "measured, in tolerance")
+        (pts,) = ax.plot(
+            s[ok],
+            v[ok],
+            ".",
+            color=_PATH if band is None else VERDICT_COLOURS["ok"],
+            ms=3.5,
+            label="measured" if band is None else "measured, in tolerance",
+        )
         pts.set_gid(f"{name}-readings")
         for bad, label in (("unknown", "gap unknown"), ("out", "out of tolerance")):
             idx = np.flatnonzero(verdict == bad)
             for n, k in enumerate(idx):
                 if not math.isfinite(v[k]):
                     continue
-                (pt,) = ax.plot(s[k:k + 1], v[k:k + 1], "o", color=VERDICT_COLOURS[bad], ms=5 if bad == "out" else 4,
-                                label=label if n == 0 else None)
+                (pt,) = ax.plot(
+                    s[k : k + 1],
+                    v[k : k + 1],
+                    "o",
+                    color=VERDICT_COLOURS[bad],
+                    ms=5 if bad == "out" else 4,
+                    label=label if n == 0 else None,
+                )
                 if n < _MAX_TOOLTIPS:
                     gid = f"{name}-{bad}-{n}"
                     pt.set_gid(gid)
@@ -248,18 +284,21 @@ def tracking(images: Sequence[Row]) -> Chart:
     ch = Chart(fig, "tracking")
     idx = _col(images, "image_idx")
     counted = bool(images) and all("following" in i for i in images)
-    straight = np.array([counted and bool(i.get("straight")) and bool(i.get("following")) for i in images],
-                        dtype=bool)
+    straight = np.array([counted and bool(i.get("straight")) and bool(i.get("following")) for i in images], dtype=bool)
     has_truth = any(i.get("position_error_mm") is not None for i in images)
     measured = (_col(images, "offset_mm"), np.degrees(_col(images, "theta_rad") - math.pi / 2))
     true = (_col(images, "position_error_mm"), np.degrees(_col(images, "angle_error_rad")))
-    for ax, meas, err, unit, what in ((axes[0], measured[0], true[0], "mm", ("l", "position error at x = b")),
-                                      (axes[1], measured[1], true[1], "°", ("θ − 90°", "angle error"))):
+    for ax, meas, err, unit, what in (
+        (axes[0], measured[0], true[0], "mm", ("l", "position error at x = b")),
+        (axes[1], measured[1], true[1], "°", ("θ − 90°", "angle error")),
+    ):
         ax.axhline(0.0, color="0.6", lw=0.8, ls=":")
         series = [(meas, np.ones_like(straight), "#6baed6", f"measured {what[0]}")]
         if has_truth and counted:
-            series += [(err, ~straight, _OTHER, f"true {what[1]}: approach, corners, turns"),
-                       (err, straight, _TRUE_ERR, f"true {what[1]}: straight runs")]
+            series += [
+                (err, ~straight, _OTHER, f"true {what[1]}: approach, corners, turns"),
+                (err, straight, _TRUE_ERR, f"true {what[1]}: straight runs"),
+            ]
         elif has_truth:
             series += [(err, np.ones_like(straight), _TRUE_ERR, f"true {what[1]}")]
         for v, sel, colour, label in series:
@@ -267,12 +306,19 @@ def tracking(images: Sequence[Row]) -> Chart:
             beyond = sel & (np.abs(v) > _TRACKING_LIMIT)
             ax.plot(idx[inside], v[inside], ".", color=colour, ms=3.5, label=label)
             if beyond.any():
-                ax.plot(idx[beyond], np.clip(v[beyond], -_TRACKING_LIMIT, _TRACKING_LIMIT), "o", mfc="none",
-                        mec=colour, ms=4.5)
+                ax.plot(
+                    idx[beyond],
+                    np.clip(v[beyond], -_TRACKING_LIMIT, _TRACKING_LIMIT),
+                    "o",
+                    mfc="none",
+                    mec=colour,
+                    ms=4.5,
+                )
         if has_truth and straight.any() and np.isfinite(err[straight]).any():
             m = float(np.nanmax(np.abs(err[straight])))
-            ax.text(0.01, 0.95, f"straight-run max |error| {m:.2f} {unit}", transform=ax.transAxes, va="top",
-                    fontsize=8)
+            ax.text(
+                0.01, 0.95, f"straight-run max |error| {m:.2f} {unit}", transform=ax.transAxes, va="top", fontsize=8
+            )
         ax.set_yscale("symlog", linthresh=0.1, linscale=0.5)
         ax.set_ylim(-_TRACKING_LIMIT * 1.3, _TRACKING_LIMIT * 1.3)
         ax.set_ylabel(f"{what[0]} / error, {unit}")

@@ -32,9 +32,24 @@ import annotated_types
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 from pydantic_core import PydanticCustomError, PydanticUndefined
 
-__all__ = ["ConfigError", "Problem", "Section", "Settings", "default_of", "load_settings", "load_toml",
-           "one_line", "one_or_many", "parse_settings", "problem", "raise_problems", "read_text", "schema_problems",
-           "setting", "settings_reference"]
+__all__ = [
+    "ConfigError",
+    "Problem",
+    "Section",
+    "Settings",
+    "default_of",
+    "load_settings",
+    "load_toml",
+    "one_line",
+    "one_or_many",
+    "parse_settings",
+    "problem",
+    "raise_problems",
+    "read_text",
+    "schema_problems",
+    "setting",
+    "settings_reference",
+]
 
 
 class ConfigError(ValueError):
@@ -79,6 +94,7 @@ def schema_problems(problems) -> None:
 
 
 # --- settings declared once (pydantic) -----------------------------------------------------------
+
 
 class Settings(BaseModel):
     """A table of a settings file: unknown keys refused, no coercion (a string is no number, a
@@ -168,10 +184,15 @@ def _message(err: Any) -> str:
     kind, ctx, value = err["type"], err.get("ctx") or {}, err.get("input")
     got = f", got {_got(value)}"
     simple = {
-        "float_type": "expected a number", "finite_number": "expected a finite number",
-        "int_type": "expected a whole number", "int_from_float": "expected a whole number",
-        "string_type": "expected a string", "bool_type": "expected true or false",
-        "list_type": "expected a list", "model_type": "expected a table", "dict_type": "expected a table",
+        "float_type": "expected a number",
+        "finite_number": "expected a finite number",
+        "int_type": "expected a whole number",
+        "int_from_float": "expected a whole number",
+        "string_type": "expected a string",
+        "bool_type": "expected true or false",
+        "list_type": "expected a list",
+        "model_type": "expected a table",
+        "dict_type": "expected a table",
     }
     if kind in simple:
         return simple[kind] + got
@@ -215,6 +236,7 @@ def one_line(exc: ValidationError) -> str:
 
 # --- the reference page ----------------------------------------------------------------------------
 
+
 def _type_name(annotation: Any) -> str:
     origin = get_origin(annotation)
     if origin is Annotated:  # a list's items with their own bounds: [x, y] pairs, radii >= 0
@@ -241,17 +263,29 @@ def _type_name(annotation: Any) -> str:
 
 
 # each bound pydantic keeps in a field's metadata: its attribute and how the page writes it
-_BOUND_WORDS = ((annotated_types.Gt, "gt", "> {}"), (annotated_types.Ge, "ge", "≥ {}"),
-                (annotated_types.Lt, "lt", "< {}"), (annotated_types.Le, "le", "≤ {}"),
-                (annotated_types.MinLen, "min_length", "at least {} values"),
-                (annotated_types.MaxLen, "max_length", "at most {} values"))
+_BOUND_WORDS = (
+    (annotated_types.Gt, "gt", "> {}"),
+    (annotated_types.Ge, "ge", "≥ {}"),
+    (annotated_types.Lt, "lt", "< {}"),
+    (annotated_types.Le, "le", "≤ {}"),
+    (annotated_types.MinLen, "min_length", "at least {} values"),
+    (annotated_types.MaxLen, "max_length", "at most {} values"),
+)
 
 
 def _bounds_text(info: Any) -> str:
-    words = [form.format(_bound(getattr(m, attr))) for m in info.metadata
-             for kind, attr, form in _BOUND_WORDS if isinstance(m, kind)]
-    if len(words) >= 2 and words[-2].startswith("at least") and words[-1].startswith("at most") \
-            and words[-2].split()[2] == words[-1].split()[2]:
+    words = [
+        form.format(_bound(getattr(m, attr)))
+        for m in info.metadata
+        for kind, attr, form in _BOUND_WORDS
+        if isinstance(m, kind)
+    ]
+    if (
+        len(words) >= 2
+        and words[-2].startswith("at least")
+        and words[-1].startswith("at most")
+        and words[-2].split()[2] == words[-1].split()[2]
+    ):
         words[-2:] = [f"exactly {words[-1].split()[2]} values"]
     return ", ".join(words).replace("at least 1 values", "not empty")
 
@@ -264,8 +298,15 @@ def _default_text(info: Any) -> str:
         return "none"
     if isinstance(value, BaseModel):
         given = value.model_dump(exclude_defaults=True)
-        return ("`{" + ", ".join(f"{k} = {v:g}" if isinstance(v, float) else f"{k} = {v}" for k, v in given.items())
-                + "}`") if given else "its own defaults"
+        return (
+            (
+                "`{"
+                + ", ".join(f"{k} = {v:g}" if isinstance(v, float) else f"{k} = {v}" for k, v in given.items())
+                + "}`"
+            )
+            if given
+            else "its own defaults"
+        )
     if isinstance(value, list) and not value:
         return "`[]`" if not _table_models(info.annotation) else "none"
     if isinstance(value, bool):
@@ -297,8 +338,10 @@ def settings_reference(model: type[BaseModel], *, prefix: str = "", level: int =
             continue
         extra = info.json_schema_extra if isinstance(info.json_schema_extra, dict) else {}
         doc = (info.description or "").replace("|", "\\|").replace("\n", " ")
-        rows.append(f"| `{name}` | {_type_name(info.annotation)} | {_default_text(info)} | "
-                    f"{_bounds_text(info)} | {extra.get('unit', '')} | {doc} |")
+        rows.append(
+            f"| `{name}` | {_type_name(info.annotation)} | {_default_text(info)} | "
+            f"{_bounds_text(info)} | {extra.get('unit', '')} | {doc} |"
+        )
     out = []
     if model.__doc__:
         out.append(" ".join(model.__doc__.split()))
@@ -356,8 +399,16 @@ class Section:
             return default
         return self._data[key]
 
-    def number(self, key: str, default: float | None = None, *, min: float | None = None,
-               max: float | None = None, positive: bool = False, required: bool = False) -> float:
+    def number(
+        self,
+        key: str,
+        default: float | None = None,
+        *,
+        min: float | None = None,
+        max: float | None = None,
+        positive: bool = False,
+        required: bool = False,
+    ) -> float:
         value = self._get(key, default, required or default is None)
         if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
             raise self.error(key, f"expected a number, got {value!r}")
@@ -369,8 +420,7 @@ class Section:
             raise self.error(key, f"must be at most {max}, got {value!r}")
         return float(value)
 
-    def integer(self, key: str, default: int | None = None, *, min: int | None = None,
-                max: int | None = None) -> int:
+    def integer(self, key: str, default: int | None = None, *, min: int | None = None, max: int | None = None) -> int:
         value = self._get(key, default, default is None)
         if isinstance(value, bool) or not isinstance(value, int):
             raise self.error(key, f"expected a whole number, got {value!r}")
@@ -418,8 +468,10 @@ class Section:
         """A list of equally long lists of finite numbers."""
         value = self._get(key, None, True)
         ok = isinstance(value, list) and all(
-            isinstance(r, list) and all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
-                                        for v in r) for r in value)
+            isinstance(r, list)
+            and all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in r)
+            for r in value
+        )
         if not ok or len({len(r) for r in value}) > 1:
             raise self.error(key, "expected rows of numbers, all of one length")
         return [[float(v) for v in r] for r in value]
@@ -427,7 +479,8 @@ class Section:
     def points(self, key: str, *, min_count: int = 2) -> list[tuple[float, float]]:
         value = self._get(key, None, True)
         ok = isinstance(value, list) and all(
-            isinstance(p, list) and len(p) == 2
+            isinstance(p, list)
+            and len(p) == 2
             and all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in p)
             for p in value
         )
@@ -455,5 +508,7 @@ class Section:
         """Raise if the table holds keys that nothing read (a misspelt field)."""
         unknown = sorted(set(self._data) - self._read)
         if unknown:
-            raise ConfigError(f"{self._label}: unknown field {self._prefix}{unknown[0]}"
-                              + (f" (and {len(unknown) - 1} more)" if len(unknown) > 1 else ""))
+            raise ConfigError(
+                f"{self._label}: unknown field {self._prefix}{unknown[0]}"
+                + (f" (and {len(unknown) - 1} more)" if len(unknown) > 1 else "")
+            )

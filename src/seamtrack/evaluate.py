@@ -98,9 +98,14 @@ def evaluate_pose(world: World, pose: Pose2, b_mm: float) -> ImageEval:
     # corners do (no pose puts both O and the image centre on an arc)
     piece, s_piece = seam.piece_at(s)
     on_segment = isinstance(piece, Segment) and (
-        s_piece - piece.s0 >= STRAIGHT_END_MM and piece.s0 + piece.length - s_piece >= STRAIGHT_END_MM)
-    straight = (s_leg - lo >= STRAIGHT_END_MM and hi - s_leg >= STRAIGHT_END_MM and on_segment
-                and abs(angle_error) <= STRAIGHT_HEADING)
+        s_piece - piece.s0 >= STRAIGHT_END_MM and piece.s0 + piece.length - s_piece >= STRAIGHT_END_MM
+    )
+    straight = (
+        s_leg - lo >= STRAIGHT_END_MM
+        and hi - s_leg >= STRAIGHT_END_MM
+        and on_segment
+        and abs(angle_error) <= STRAIGHT_HEADING
+    )
     return ImageEval(k, leg, s, abs(d_c), abs(d_o), angle_error, bool(straight))
 
 
@@ -200,8 +205,12 @@ def corners_passed(world: World, evals: list[ImageEval], *, follow_mm: float = 2
                 if e.leg == before:
                     seen_before = True
                     follows = 0
-                elif (seen_before and e.leg == after and e.position_error_at_o_mm <= follow_mm
-                      and abs(e.angle_error) <= STRAIGHT_HEADING):
+                elif (
+                    seen_before
+                    and e.leg == after
+                    and e.position_error_at_o_mm <= follow_mm
+                    and abs(e.angle_error) <= STRAIGHT_HEADING
+                ):
                     follows += 1
                     if follows >= 2:
                         done = True

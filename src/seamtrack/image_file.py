@@ -38,10 +38,10 @@ class ImageFileError(ValueError):
 class ImageHeader:
     """What an image file declares, before it is decoded."""
 
-    format: str          # "PNG", "TIFF", "JPEG", ... (Pillow's names)
+    format: str  # "PNG", "TIFF", "JPEG", ... (Pillow's names)
     width: int
     height: int
-    channels: int        # samples a pixel (1: grey; a palette image counts 1)
+    channels: int  # samples a pixel (1: grey; a palette image counts 1)
     bit_depth: int | None  # bits a sample (PNG: from the header; others: None where the header does not say)
 
     @property
@@ -62,8 +62,9 @@ def _png_header(data: bytes) -> ImageHeader:
     if zlib.crc32(data[12:29]) != crc:
         raise ImageFileError("a PNG file whose header fails its checksum")
     if colour not in _PNG_CHANNELS or depth not in (1, 2, 4, 8, 16) or width == 0 or height == 0:
-        raise ImageFileError(f"a PNG header that is not valid ({width}x{height}, bit depth {depth}, "
-                             f"colour type {colour})")
+        raise ImageFileError(
+            f"a PNG header that is not valid ({width}x{height}, bit depth {depth}, colour type {colour})"
+        )
     return ImageHeader("PNG", width, height, _PNG_CHANNELS[colour], depth)
 
 
@@ -83,15 +84,17 @@ def read_header(data: bytes) -> ImageHeader:
                 channels = len(im.getbands())
                 fmt = im.format or "?"
     except Image.DecompressionBombError:
-        raise ImageFileError("the file declares an image of hundreds of megapixels, more than a camera frame "
-                             "can be: not decoded") from None
+        raise ImageFileError(
+            "the file declares an image of hundreds of megapixels, more than a camera frame can be: not decoded"
+        ) from None
     except (UnidentifiedImageError, OSError, ValueError, SyntaxError) as exc:
         raise ImageFileError(f"not an image file that can be read ({exc})") from None
     return ImageHeader(fmt, int(width), int(height), int(channels), None)
 
 
-def decode_frame(data: bytes, *, max_pixels: int = MAX_FRAME_PIXELS,
-                 shape: tuple[int, int] | None = None) -> np.ndarray:
+def decode_frame(
+    data: bytes, *, max_pixels: int = MAX_FRAME_PIXELS, shape: tuple[int, int] | None = None
+) -> np.ndarray:
     """Decode an image file's bytes into raw pixel values, after checking its header.
 
     Parameters
@@ -114,8 +117,10 @@ def decode_frame(data: bytes, *, max_pixels: int = MAX_FRAME_PIXELS,
         raise ImageFileError("an empty file")
     head = read_header(data)
     if head.pixels > max_pixels:
-        raise ImageFileError(f"the file declares a {head.width}x{head.height} image ({head.pixels / 1e6:.0f} Mpx), "
-                             f"more than a camera frame can be ({max_pixels / 1e6:.0f} Mpx): not decoded")
+        raise ImageFileError(
+            f"the file declares a {head.width}x{head.height} image ({head.pixels / 1e6:.0f} Mpx), "
+            f"more than a camera frame can be ({max_pixels / 1e6:.0f} Mpx): not decoded"
+        )
     if shape is not None and (head.height, head.width) != tuple(shape):
         raise ImageFileError(f"a {head.width}x{head.height} image, but the head's camera is {shape[1]}x{shape[0]}")
     try:
@@ -125,6 +130,7 @@ def decode_frame(data: bytes, *, max_pixels: int = MAX_FRAME_PIXELS,
     if img is None:
         raise ImageFileError("not an image file OpenCV can decode")
     if img.shape[:2] != (head.height, head.width):  # the header lied, or was read wrong: trust neither
-        raise ImageFileError(f"decoded as {img.shape[1]}x{img.shape[0]}, but its header says "
-                             f"{head.width}x{head.height}")
+        raise ImageFileError(
+            f"decoded as {img.shape[1]}x{img.shape[0]}, but its header says {head.width}x{head.height}"
+        )
     return img

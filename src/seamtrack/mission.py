@@ -134,26 +134,43 @@ def _control_exposure(camera: Camera, m: Measurement, head: SensorHead, image: n
         clipped = float(np.mean(image[uv[:, 1], uv[:, 0]] >= head.camera.max_value))
     levels = [s.level for s in m.stripes if s.level > 0]
     level = sorted(levels)[len(levels) // 2] if levels else 0.0
-    exp, power = next_exposure(level, max_value=head.camera.max_value, exposure_s=ctl.exposure_s,
-                               exposure_limits_s=ctl.exposure_limits_s, laser_power=ctl.laser_power,
-                               power_limits=ctl.power_limits, saturated="saturated" in m.reason,
-                               dark="dark" in m.reason, clipped=clipped)
+    exp, power = next_exposure(
+        level,
+        max_value=head.camera.max_value,
+        exposure_s=ctl.exposure_s,
+        exposure_limits_s=ctl.exposure_limits_s,
+        laser_power=ctl.laser_power,
+        power_limits=ctl.power_limits,
+        saturated="saturated" in m.reason,
+        dark="dark" in m.reason,
+        clipped=clipped,
+    )
     if exp != ctl.exposure_s or power != ctl.laser_power:
         camera.set_exposure(exp, power)
 
+
 def _no_seam_reason(result: RunResult, note: str) -> str:
     n = len(result.records)
-    return (f"no seam seen in any of the {n} image{'s' if n != 1 else ''} (nothing to follow: the robot off "
-            f"the seam, a seamless skin, or a head that sees nothing); the controller: {note}")
+    return (
+        f"no seam seen in any of the {n} image{'s' if n != 1 else ''} (nothing to follow: the robot off "
+        f"the seam, a seamless skin, or a head that sees nothing); the controller: {note}"
+    )
 
 
-def run_mission(camera: Camera, base: Base, controller: Controller, head: SensorHead, *,
-                params: MissionParams = MissionParams(),
-                observer: Callable[[], Truth] | None = None,
-                on_image: Callable[[ImageRecord], None] | None = None,
-                on_frame: Callable[[ImageRecord, Any], None] | None = None,
-                measure_fn: Callable[..., Measurement] = measure, stop: StopSwitch | None = None,
-                until: Callable[[ImageRecord], str] | None = None) -> RunResult:
+def run_mission(
+    camera: Camera,
+    base: Base,
+    controller: Controller,
+    head: SensorHead,
+    *,
+    params: MissionParams = MissionParams(),
+    observer: Callable[[], Truth] | None = None,
+    on_image: Callable[[ImageRecord], None] | None = None,
+    on_frame: Callable[[ImageRecord, Any], None] | None = None,
+    measure_fn: Callable[..., Measurement] = measure,
+    stop: StopSwitch | None = None,
+    until: Callable[[ImageRecord], str] | None = None,
+) -> RunResult:
     """Run the tracking loop until it ends; never raises for a fault, Ctrl-C or a lost seam.
 
     ``observer`` (simulation only) is called at each capture and the
@@ -197,8 +214,9 @@ def run_mission(camera: Camera, base: Base, controller: Controller, head: Sensor
             tc = time.perf_counter()
             decision = controller.decide(m, odom.pose)
             te = time.perf_counter()
-            rec = ImageRecord(len(result.records), base.now_s() - t0, m, odom, decision, truth,
-                              (tc - tv) * 1000.0, (te - tc) * 1000.0)
+            rec = ImageRecord(
+                len(result.records), base.now_s() - t0, m, odom, decision, truth, (tc - tv) * 1000.0, (te - tc) * 1000.0
+            )
             result.records.append(rec)
             seen_seam = seen_seam or m.case != "none"
             if on_image is not None:

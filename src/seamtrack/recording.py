@@ -87,14 +87,20 @@ class Recording:
             self.store = None
 
     def describe(self) -> dict:
-        return {"run_id": self.run_id, "db": str(self.db_path) if self.run_id is not None else None,
-                "log": str(self.log.path) if self.log is not None and self.log.path is not None else None}
+        return {
+            "run_id": self.run_id,
+            "db": str(self.db_path) if self.run_id is not None else None,
+            "log": str(self.log.path) if self.log is not None and self.log.path is not None else None,
+        }
 
     def describe_line(self) -> str:
         parts = []
         if self.run_id is not None:
-            parts.append(f"  run {self.run_id} recorded in {self.db_path} (seamtrack report {self.run_id}"
-                         + (f" --db {self.db_path}" if str(self.db_path) != "seamtrack.db" else "") + ")")
+            parts.append(
+                f"  run {self.run_id} recorded in {self.db_path} (seamtrack report {self.run_id}"
+                + (f" --db {self.db_path}" if str(self.db_path) != "seamtrack.db" else "")
+                + ")"
+            )
         if self.log is not None and self.log.path is not None:
             parts.append(f"  log: {self.log.path} (Foxglove; seamtrack replay {self.log.path})")
         return "\n".join(parts) if parts else "  not recorded (--no-record --no-log)"
@@ -176,9 +182,14 @@ def _evaluate_fn(world, b_mm: float):
         e = evaluate_pose(world, pose, b_mm)
         if e.seam < 0:
             return None
-        return {"position_error_mm": e.position_error_mm, "position_error_at_o_mm": e.position_error_at_o_mm,
-                "angle_error_rad": e.angle_error, "straight": int(e.straight), "true_s_mm": e.s_mm,
-                "true_leg": e.leg}
+        return {
+            "position_error_mm": e.position_error_mm,
+            "position_error_at_o_mm": e.position_error_at_o_mm,
+            "angle_error_rad": e.angle_error,
+            "straight": int(e.straight),
+            "true_s_mm": e.s_mm,
+            "true_leg": e.leg,
+        }
 
     return evaluate
 
@@ -206,10 +217,26 @@ def default_log_every(continuous: bool) -> int:
     return 5 if continuous else 1
 
 
-def start_recording(*, db_path: Path | None, record: bool, tolerances_path, mcap_path: Path | None,
-                    live: tuple[str, int] | None, world, head, sensor_text: str, robot, controller: str,
-                    noise, seed, simulated: bool, log_every: int = 1, edge_break: str = "sharp",
-                    on_live=None, trace: dict | None = None) -> Recording:
+def start_recording(
+    *,
+    db_path: Path | None,
+    record: bool,
+    tolerances_path,
+    mcap_path: Path | None,
+    live: tuple[str, int] | None,
+    world,
+    head,
+    sensor_text: str,
+    robot,
+    controller: str,
+    noise,
+    seed,
+    simulated: bool,
+    log_every: int = 1,
+    edge_break: str = "sharp",
+    on_live=None,
+    trace: dict | None = None,
+) -> Recording:
     """Open the database and the log for a run about to start (RecordingError on any problem).
 
     ``on_live(url)`` is told where the live server listens, when there is one; ``trace`` (a
@@ -230,28 +257,59 @@ def start_recording(*, db_path: Path | None, record: bool, tolerances_path, mcap
             store = Store(db, create=True)
         except StoreError as exc:
             raise RecordingError(str(exc)) from None
-        info = RunInfo(controller=controller, simulated=simulated, software_version=__version__,
-                       tolerances_json=tol.to_json(), world=world.name if world is not None else None,
-                       robot=robot.name, robot_config=_jsonable(robot), sensor_name=head.name,
-                       sensor_calibration=sensor_text, noise=noise if simulated else None,
-                       seed=seed if simulated else None, b_mm=head.image_centre_x_mm, seam_polylines=polylines,
-                       mcap_path=str(mcap_path.resolve()) if mcap_path is not None else None, trace=trace)
+        info = RunInfo(
+            controller=controller,
+            simulated=simulated,
+            software_version=__version__,
+            tolerances_json=tol.to_json(),
+            world=world.name if world is not None else None,
+            robot=robot.name,
+            robot_config=_jsonable(robot),
+            sensor_name=head.name,
+            sensor_calibration=sensor_text,
+            noise=noise if simulated else None,
+            seed=seed if simulated else None,
+            b_mm=head.image_centre_x_mm,
+            seam_polylines=polylines,
+            mcap_path=str(mcap_path.resolve()) if mcap_path is not None else None,
+            trace=trace,
+        )
         run_id = store.begin_run(info)
-        recorder = Recorder(store, run_id, locate=_locate_fn(world) if world is not None else None,
-                            leg_of=(lambda s, k: int(world.seams[k].leg_index(s))) if world is not None else None,
-                            evaluate=_evaluate_fn(world, head.image_centre_x_mm) if world is not None else None)
+        recorder = Recorder(
+            store,
+            run_id,
+            locate=_locate_fn(world) if world is not None else None,
+            leg_of=(lambda s, k: int(world.seams[k].leg_index(s))) if world is not None else None,
+            evaluate=_evaluate_fn(world, head.image_centre_x_mm) if world is not None else None,
+        )
     log = None
     if mcap_path is not None or live is not None:
         from seamtrack.records.mcap_log import RunLog
 
-        meta = {"run_id": run_id, "db": str(db.resolve()) if record else None, "controller": controller,
-                "world": world.name if world is not None else None, "noise": noise if simulated else None,
-                "seed": seed if simulated else None, "robot": robot.name, "sensor": head.name,
-                "software_version": __version__, "edge_break": edge_break,
-                **{f"trace.{k}": v for k, v in (trace or {}).items()}}
+        meta = {
+            "run_id": run_id,
+            "db": str(db.resolve()) if record else None,
+            "controller": controller,
+            "world": world.name if world is not None else None,
+            "noise": noise if simulated else None,
+            "seed": seed if simulated else None,
+            "robot": robot.name,
+            "sensor": head.name,
+            "software_version": __version__,
+            "edge_break": edge_break,
+            **{f"trace.{k}": v for k, v in (trace or {}).items()},
+        }
         try:
-            log = RunLog(mcap_path, head=head, sensor_toml=sensor_text, meta=meta, tolerances=tol, live=live,
-                         world_seams=polylines, image_every=log_every)
+            log = RunLog(
+                mcap_path,
+                head=head,
+                sensor_toml=sensor_text,
+                meta=meta,
+                tolerances=tol,
+                live=live,
+                world_seams=polylines,
+                image_every=log_every,
+            )
         except (ImportError, OSError, RuntimeError) as exc:
             text = str(exc) if isinstance(exc, ImportError) else f"cannot open the log: {exc}"
             if store is not None and run_id is not None:  # what the check above could not foresee (a live port

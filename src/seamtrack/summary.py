@@ -67,8 +67,15 @@ def _readings(result: RunResult, world):
                 f = world.seam_field(np.array([p[0]], np.float32), np.array([p[1]], np.float32))
                 if f.seam[0] < 0 or abs(f.distance[0]) > 5.0:
                     continue
-                out.append((float(f.s[0]), c.gap_mm, c.flush_mm,
-                            None if t is None else t.gap_mm, None if t is None else t.flush_mm))
+                out.append(
+                    (
+                        float(f.s[0]),
+                        c.gap_mm,
+                        c.flush_mm,
+                        None if t is None else t.gap_mm,
+                        None if t is None else t.flush_mm,
+                    )
+                )
     return out
 
 
@@ -86,8 +93,9 @@ def raw_readings(result: RunResult) -> list:
                 if c.gap_mm is None or c.flush_mm is None:
                     continue
                 p = pose.apply([c.x_mm, c.y_mm])
-                out.append(RawReading(r.index, c.stripe, float(p[0]), float(p[1]), c.gap_mm, c.flush_mm, d,
-                                      c.gap_u, c.flush_u))
+                out.append(
+                    RawReading(r.index, c.stripe, float(p[0]), float(p[1]), c.gap_mm, c.flush_mm, d, c.gap_u, c.flush_u)
+                )
     return out
 
 
@@ -98,11 +106,15 @@ def _fused_section(result: RunResult, world) -> dict:
 
     raw = raw_readings(result)
     fused = fuse_readings(raw)
-    out = {"window_mm": WINDOW_MM, "raw_readings": len(raw), "fused_readings": len(fused),
-           "readings_per_fused": _p95_max([f.n for f in fused]) | {"mean": float(np.mean([f.n for f in fused]))
-                                                                    if fused else None},
-           "gap_spread_mm": _p95_max([f.gap_spread_mm for f in fused if f.n > 1]),
-           "flush_spread_mm": _p95_max([f.flush_spread_mm for f in fused if f.n > 1])}
+    out = {
+        "window_mm": WINDOW_MM,
+        "raw_readings": len(raw),
+        "fused_readings": len(fused),
+        "readings_per_fused": _p95_max([f.n for f in fused])
+        | {"mean": float(np.mean([f.n for f in fused])) if fused else None},
+        "gap_spread_mm": _p95_max([f.gap_spread_mm for f in fused if f.n > 1]),
+        "flush_spread_mm": _p95_max([f.flush_spread_mm for f in fused if f.n > 1]),
+    }
     truths = raw_truths(result, world) if world is not None else None
     out["uncertainty"] = uncertainty_section(raw, fused, truths)
     if truths is not None and any(t is not None for t in truths):
@@ -126,14 +138,17 @@ def uncertainty_section(raw: list, fused: list, truths: list | None) -> dict:
     the 95th percentile of |error| (U is not to exceed twice it by much), raw and fused."""
     out: dict = {}
     for q, col in (("gap", 1), ("flush", 2)):
+
         def figures(pairs: list[tuple[float, float | None]]) -> dict:
             Us = [U for U, _ in pairs]
             errs = [abs(e) for _, e in pairs if e is not None]
             covered = [abs(e) <= U for U, e in pairs if e is not None]
-            return {"coverage": float(np.mean(covered)) if covered else None,
-                    "median_U_mm": float(np.median(Us)) if Us else None,
-                    "p95_abs_error_mm": float(np.percentile(errs, 95)) if errs else None,
-                    "n": len(Us)}
+            return {
+                "coverage": float(np.mean(covered)) if covered else None,
+                "median_U_mm": float(np.median(Us)) if Us else None,
+                "p95_abs_error_mm": float(np.percentile(errs, 95)) if errs else None,
+                "n": len(Us),
+            }
 
         raw_pairs = []
         for i, r in enumerate(raw):
@@ -181,9 +196,17 @@ def summarize(result: RunResult, meta: RunMeta, world=None) -> dict:
 
     cases = [r.measurement.case for r in result.records]
     summary: dict[str, Any] = {
-        "world": meta.world, "controller": meta.controller, "noise": meta.noise, "seed": meta.seed,
-        "completed": result.completed, "lost": result.lost, "ended": result.ended, "reason": result.reason,
-        "images": len(result.records), "sim_time_s": result.sim_time_s, "wall_time_s": result.wall_time_s,
+        "world": meta.world,
+        "controller": meta.controller,
+        "noise": meta.noise,
+        "seed": meta.seed,
+        "completed": result.completed,
+        "lost": result.lost,
+        "ended": result.ended,
+        "reason": result.reason,
+        "images": len(result.records),
+        "sim_time_s": result.sim_time_s,
+        "wall_time_s": result.wall_time_s,
         "path_mm": result.odometry_path_mm,
         "searches": sum(1 for r in result.records if r.decision.search),
         "cases": cases,
@@ -192,8 +215,7 @@ def summarize(result: RunResult, meta: RunMeta, world=None) -> dict:
     empty3 = {"max": None, "rms": None, "mean": None}
     if truth_ok:
         evals = _evaluations(result, world, meta.b_mm)
-        straight = [(r, e) for r, e, c in zip(result.records, evals, _counted(evals), strict=True)
-                    if c and e.straight]
+        straight = [(r, e) for r, e, c in zip(result.records, evals, _counted(evals), strict=True) if c and e.straight]
         true_xy = np.array([r.truth.pose.xy for r in result.records if r.truth is not None])
         summary["path_mm"] = float(np.linalg.norm(np.diff(true_xy, axis=0), axis=1).sum()) if len(true_xy) > 1 else 0.0
         summary["straight"] = {
@@ -220,8 +242,12 @@ def summarize(result: RunResult, meta: RunMeta, world=None) -> dict:
         summary["fused"] = _fused_section(result, world)
         summary["uncertainty"] = summary["fused"].pop("uncertainty")
     else:
-        summary["straight"] = {"images": None, "position_error_mm": empty3, "position_error_at_o_mm": empty3,
-                               "angle_error_deg": empty3}
+        summary["straight"] = {
+            "images": None,
+            "position_error_mm": empty3,
+            "position_error_at_o_mm": empty3,
+            "angle_error_deg": empty3,
+        }
         summary["measured"] = {"position_mm": empty3, "angle_deg": empty3}
         summary["gap_error_mm"] = {"p95": None, "max": None}
         summary["flush_error_mm"] = {"p95": None, "max": None}
@@ -252,29 +278,41 @@ def image_rows(result: RunResult, world=None, *, b_mm: float) -> list[dict]:
         m = r.measurement
         first = m.seams[0] if m.seams else None
         row = {
-            "image_idx": r.index, "t_s": round(r.t_s, 4), "case": m.case,
+            "image_idx": r.index,
+            "t_s": round(r.t_s, 4),
+            "case": m.case,
             "theta_rad": None if first is None else first.theta,
             "offset_mm": None if first is None else first.offset_mm,
             "offset_at_o_mm": None if first is None else first.offset_at_o_mm,
-            "odom_x_mm": r.odometry.pose.x, "odom_y_mm": r.odometry.pose.y,
+            "odom_x_mm": r.odometry.pose.x,
+            "odom_y_mm": r.odometry.pose.y,
             "odom_yaw_rad": r.odometry.pose.yaw,
-            "search": r.decision.search, "note": r.decision.note,
-            "vision_ms": round(r.vision_ms, 3), "control_ms": round(r.control_ms, 3),
+            "search": r.decision.search,
+            "note": r.decision.note,
+            "vision_ms": round(r.vision_ms, 3),
+            "control_ms": round(r.control_ms, 3),
         }
         if r.truth is not None:
             pose = r.truth.pose
             row.update({"true_x_mm": pose.x, "true_y_mm": pose.y, "true_yaw_rad": pose.yaw})
         if e is not None:
-            row.update({"position_error_mm": e.position_error_mm, "position_error_at_o_mm": e.position_error_at_o_mm,
-                        "angle_error_rad": e.angle_error, "straight": e.straight,
-                        "following": c,
-                        "true_s_mm": e.s_mm})
+            row.update(
+                {
+                    "position_error_mm": e.position_error_mm,
+                    "position_error_at_o_mm": e.position_error_at_o_mm,
+                    "angle_error_rad": e.angle_error,
+                    "straight": e.straight,
+                    "following": c,
+                    "true_s_mm": e.s_mm,
+                }
+            )
         rows.append(row)
     return rows
 
 
-def write_run_folder(folder: Path, result: RunResult, summary: dict, world=None, *, b_mm: float,
-                     start_pose=None, charts: bool = True) -> list[Path]:
+def write_run_folder(
+    folder: Path, result: RunResult, summary: dict, world=None, *, b_mm: float, start_pose=None, charts: bool = True
+) -> list[Path]:
     """summary.json, images.csv and (``charts``) the charts; returns the files written."""
     folder.mkdir(parents=True, exist_ok=True)
     written = []
@@ -298,13 +336,34 @@ def write_run_folder(folder: Path, result: RunResult, summary: dict, world=None,
 
     with p.open("w", newline="", encoding="utf-8") as fh:
         fw = csv.writer(fh)
-        fw.writerow(["x_odom_mm", "y_odom_mm", "length_mm", "gap_mm", "flush_mm", "gap_spread_mm",
-                    "flush_spread_mm", "n", "frames"])
+        fw.writerow(
+            [
+                "x_odom_mm",
+                "y_odom_mm",
+                "length_mm",
+                "gap_mm",
+                "flush_mm",
+                "gap_spread_mm",
+                "flush_spread_mm",
+                "n",
+                "frames",
+            ]
+        )
         raw = raw_readings(result)
         for f in fuse_readings(raw):
-            fw.writerow([round(f.x_mm, 3), round(f.y_mm, 3), round(f.length_mm, 3), round(f.gap_mm, 4),
-                        round(f.flush_mm, 4), round(f.gap_spread_mm, 4), round(f.flush_spread_mm, 4), f.n,
-                        " ".join(str(raw[i].frame) for i in f.members)])
+            fw.writerow(
+                [
+                    round(f.x_mm, 3),
+                    round(f.y_mm, 3),
+                    round(f.length_mm, 3),
+                    round(f.gap_mm, 4),
+                    round(f.flush_mm, 4),
+                    round(f.gap_spread_mm, 4),
+                    round(f.flush_spread_mm, 4),
+                    f.n,
+                    " ".join(str(raw[i].frame) for i in f.members),
+                ]
+            )
     written.append(p)
     if not charts:
         return written
@@ -323,11 +382,23 @@ def _draw_charts(folder: Path, result: RunResult, rows: list[dict], world, start
 
     seams = [_seam_xy(seam) for seam in world.seams] if world is not None else []
     corners = [c for seam in world.seams for _, c, _ in seam.corners] if world is not None else []
-    readings = [{"s_mm": s, "gap_mm": g, "flush_mm": f, "true_gap_mm": tg, "true_flush_mm": tf}
-                for s, g, f, tg, tf in (_readings(result, world) if world is not None else [])]
-    drawn = [("map.png", charts.seam_map(rows, seams=seams, corners=corners, start_pose=start_pose,
-                                         title=f"{result.controller}: {len(rows)} images, ended {result.ended}")),
-             ("errors.png", charts.tracking(rows))]
+    readings = [
+        {"s_mm": s, "gap_mm": g, "flush_mm": f, "true_gap_mm": tg, "true_flush_mm": tf}
+        for s, g, f, tg, tf in (_readings(result, world) if world is not None else [])
+    ]
+    drawn = [
+        (
+            "map.png",
+            charts.seam_map(
+                rows,
+                seams=seams,
+                corners=corners,
+                start_pose=start_pose,
+                title=f"{result.controller}: {len(rows)} images, ended {result.ended}",
+            ),
+        ),
+        ("errors.png", charts.tracking(rows)),
+    ]
     if readings:
         drawn.append(("gap_flush.png", charts.gap_flush(readings)))
     return [chart.save_png(folder / name) for name, chart in drawn]

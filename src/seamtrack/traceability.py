@@ -59,9 +59,11 @@ class Trace:
         """What a user must be told before trusting the run's readings."""
         out = []
         if self.calibration_expired:
-            out.append(f"the sensor head's calibration expired on {self.calibration_valid_until} "
-                       f"(calibrated {self.calibration_date or 'on an unstated date'}): recalibrate before "
-                       "trusting these readings; the run is recorded with calibration_expired = true")
+            out.append(
+                f"the sensor head's calibration expired on {self.calibration_valid_until} "
+                f"(calibrated {self.calibration_date or 'on an unstated date'}): recalibrate before "
+                "trusting these readings; the run is recorded with calibration_expired = true"
+            )
         return out
 
 
@@ -104,8 +106,15 @@ def _serial(doc: dict, what: str) -> str | None:
     return v.strip()
 
 
-def trace_of(*, sensor_text: str, robot_text: str | None, part: str | None = None, seam_id: str | None = None,
-             operator: str | None = None, today: _dt.date | None = None) -> Trace:
+def trace_of(
+    *,
+    sensor_text: str,
+    robot_text: str | None,
+    part: str | None = None,
+    seam_id: str | None = None,
+    operator: str | None = None,
+    today: _dt.date | None = None,
+) -> Trace:
     """The traceability record of a run measuring with the head file ``sensor_text`` on the robot
     file ``robot_text`` (their serials and the calibration's dates); ``today`` decides expiry (UTC)."""
     try:
@@ -116,8 +125,11 @@ def trace_of(*, sensor_text: str, robot_text: str | None, part: str | None = Non
     date, until = calibration_dates(head)
     today = today or _dt.datetime.now(_dt.UTC).date()
     return Trace(
-        part=part, seam_id=seam_id, operator=operator,
-        robot_serial=_serial(robot, "robot"), sensor_serial=_serial(head, "sensor head"),
+        part=part,
+        seam_id=seam_id,
+        operator=operator,
+        robot_serial=_serial(robot, "robot"),
+        sensor_serial=_serial(head, "sensor head"),
         calibration_sha256=hashlib.sha256(sensor_text.encode("utf-8")).hexdigest(),
         calibration_date=None if date is None else date.isoformat(),
         calibration_valid_until=None if until is None else until.isoformat(),

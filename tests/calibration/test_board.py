@@ -15,9 +15,10 @@ def test_board_file_round_trips(tmp_path):
     assert load_board(p) == b
 
 
-@pytest.mark.parametrize("field,value,word", [("dictionary", '"DICT_NOPE"', "dictionary"),
-                                               ("marker_mm", "7.0", "marker_mm"),
-                                               ("squares_x", "2", "squares_x")])
+@pytest.mark.parametrize(
+    "field,value,word",
+    [("dictionary", '"DICT_NOPE"', "dictionary"), ("marker_mm", "7.0", "marker_mm"), ("squares_x", "2", "squares_x")],
+)
 def test_bad_board_file_names_the_field(tmp_path, field, value, word):
     text = board_toml(Board()).replace(f"{field} = ", f"{field} = {value}\n#", 1)
     p = tmp_path / "board.toml"

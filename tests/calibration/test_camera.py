@@ -21,8 +21,9 @@ def _views(camera, rng, noise_px=0.05, n=14):
     centre = np.array([BOARD.field_size_mm[0] / 2, BOARD.pattern_size_mm[1] / 2, 0.0])
     out = []
     for k in range(n):
-        R = rotation_xyz(math.radians(rng.uniform(-20, 20)), math.radians(rng.uniform(-20, 20)),
-                         math.radians(rng.uniform(-5, 5)))
+        R = rotation_xyz(
+            math.radians(rng.uniform(-20, 20)), math.radians(rng.uniform(-20, 20)), math.radians(rng.uniform(-5, 5))
+        )
         t = np.array([rng.uniform(-10, 10), rng.uniform(-5, 5), rng.uniform(140, 170)]) - R @ centre
         pc = pts @ R.T + t
         px = camera.project(pc)
@@ -35,8 +36,14 @@ def _views(camera, rng, noise_px=0.05, n=14):
 
 def test_intrinsics_are_recovered_within_their_reported_uncertainty():
     nominal = reference_head().camera
-    true = replace(nominal, fx=nominal.fx * 1.01, fy=nominal.fy * 1.01, cx=nominal.cx + 12, cy=nominal.cy - 9,
-                   dist=(-0.055, 0.012, 0.0003, -0.0002, 0.0))
+    true = replace(
+        nominal,
+        fx=nominal.fx * 1.01,
+        fy=nominal.fy * 1.01,
+        cx=nominal.cx + 12,
+        cy=nominal.cy - 9,
+        dist=(-0.055, 0.012, 0.0003, -0.0002, 0.0),
+    )
     cal = calibrate_camera(_views(true, np.random.default_rng(4)), nominal)
     assert 0.03 < cal.rms_px < 0.08  # the 0.05 px corner noise, per axis times sqrt(2) at most
     for name, value in zip(("fx", "fy", "cx", "cy"), (true.fx, true.fy, true.cx, true.cy), strict=False):

@@ -16,7 +16,7 @@ BOARD = Board()
 def _plate_frame() -> np.ndarray:
     img = BOARD.pattern_image(30)[:256]  # the front field, 30 px a square
     out = np.full((256, 1024), 230, np.uint8)
-    out[:, 2:2 + img.shape[1]] = np.where(img > 127, 230, 15)
+    out[:, 2 : 2 + img.shape[1]] = np.where(img > 127, 230, 15)
     return out
 
 
@@ -46,6 +46,7 @@ class FakeBase:
     def odometry(self):
         class Reading:
             pose = self.pose
+
         return Reading()
 
 

@@ -21,8 +21,11 @@ def test_a_head_against_itself_differs_by_nothing():
 def test_a_whole_head_moved_sideways_maps_every_point_that_far_off():
     h = reference_head()
     shift = 0.05
-    moved = replace(h, T_base_cam=Rigid3(h.T_base_cam.R, h.T_base_cam.t + np.array([0.0, shift, 0.0])),
-                    lasers=tuple(replace(l, yaw=l.yaw) for l in h.lasers))
+    moved = replace(
+        h,
+        T_base_cam=Rigid3(h.T_base_cam.R, h.T_base_cam.t + np.array([0.0, shift, 0.0])),
+        lasers=tuple(replace(l, yaw=l.yaw) for l in h.lasers),
+    )
     # the sheets do not move with the camera here: the camera's shift changes where pixels map on them
     d = compare_heads(moved, h)
     assert d.mapping_max_mm > 0.5 * shift

@@ -35,8 +35,11 @@ def _view(head, pose: Pose2, kind, T_world_plate, odo=None):
 def _moves(head, *, drive_deg=0.0, step_mm=(0.0, 0.0), creep_mm_per_rad=(0.0, 0.0), span_deg=18.0):
     T_plate = plate_pose(BOARD, Placement(67.5, 0.0, BOARD.thickness_mm))
     views = []
-    angles = np.radians(np.concatenate([np.linspace(0, span_deg, 5), np.linspace(span_deg, -span_deg, 9)[1:],
-                                        np.linspace(-span_deg, 0, 5)[1:]]))
+    angles = np.radians(
+        np.concatenate(
+            [np.linspace(0, span_deg, 5), np.linspace(span_deg, -span_deg, 9)[1:], np.linspace(-span_deg, 0, 5)[1:]]
+        )
+    )
     turned = np.concatenate([[0.0], np.cumsum(np.abs(np.diff(angles)))])
     for k, (a, tu) in enumerate(zip(angles, turned, strict=False)):
         o = np.array(creep_mm_per_rad) * tu + (np.array(step_mm) if k >= 5 else 0.0)

@@ -23,15 +23,36 @@ final_position_error_max_mm = 5.0
 
 
 def _line(params, *, ended="limit", reason="partial lap: 100 mm of seam followed", final=1.0, pos=0.5, images=10):
-    straight = {"images": images, "position_error_mm": {"max": pos, "rms": pos / 2, "mean": pos / 2},
-                "position_error_at_o_mm": {"max": pos, "rms": pos / 2, "mean": pos / 2},
-                "angle_error_deg": {"max": 0.1, "rms": 0.05, "mean": 0.05}}
-    summary = {"world": params["world"], "controller": params["controller"], "noise": "realistic", "seed": 1,
-               "completed": ended == "finished", "lost": ended == "lost", "ended": ended, "reason": reason,
-               "images": 20, "sim_time_s": 5.0, "searches": 0, "straight": straight,
-               "coverage": {"fraction": 0.5}, "corners": {"passed": 0, "total": 0}}
-    figures = {"frame_ms_p50": 5.0, "frame_ms_p95": 7.0, "searches_at_corners": 0,
-               "final_position_error_mm": final, "final_position_error_at_o_mm": final, "final_angle_error_deg": 0.2}
+    straight = {
+        "images": images,
+        "position_error_mm": {"max": pos, "rms": pos / 2, "mean": pos / 2},
+        "position_error_at_o_mm": {"max": pos, "rms": pos / 2, "mean": pos / 2},
+        "angle_error_deg": {"max": 0.1, "rms": 0.05, "mean": 0.05},
+    }
+    summary = {
+        "world": params["world"],
+        "controller": params["controller"],
+        "noise": "realistic",
+        "seed": 1,
+        "completed": ended == "finished",
+        "lost": ended == "lost",
+        "ended": ended,
+        "reason": reason,
+        "images": 20,
+        "sim_time_s": 5.0,
+        "searches": 0,
+        "straight": straight,
+        "coverage": {"fraction": 0.5},
+        "corners": {"passed": 0, "total": 0},
+    }
+    figures = {
+        "frame_ms_p50": 5.0,
+        "frame_ms_p95": 7.0,
+        "searches_at_corners": 0,
+        "final_position_error_mm": final,
+        "final_position_error_at_o_mm": final,
+        "final_angle_error_deg": 0.2,
+    }
     return {"key": run_key(params), "params": params, "summary": summary, "figures": figures, "wall_s": 1.0}
 
 
@@ -51,8 +72,10 @@ def test_success_follows_the_criteria():
 
 def test_the_envelope_is_the_success_rate_on_the_offset_yaw_grid():
     spec = parse_spec(ENVELOPE)
-    lines = [_line(p, final=7.0 if (p["controller"] == "stepwise" and p["start_offset_mm"] == 30) else 1.0)
-             for p in spec.runs()]
+    lines = [
+        _line(p, final=7.0 if (p["controller"] == "stepwise" and p["start_offset_mm"] == 30) else 1.0)
+        for p in spec.runs()
+    ]
     t = campaign_table(spec, lines)
     assert t["overall"]["runs"] == 12 and t["overall"]["success"] == 10
     env = {e["group"]["controller"]: e for e in t["envelope"]}
@@ -73,7 +96,7 @@ def test_the_page_is_self_contained_and_the_table_is_json(tmp_path):
     assert json.loads((tmp_path / "report.json").read_text(encoding="utf-8"))["overall"] == table["overall"]
     html = (tmp_path / "report.html").read_text(encoding="utf-8")
     assert "data:image/png;base64," in html  # the envelope picture inlined
-    assert "src=\"http" not in html and "href=\"http" not in html  # nothing fetched from elsewhere
+    assert 'src="http' not in html and 'href="http' not in html  # nothing fetched from elsewhere
     assert (tmp_path / "envelope-start.png").stat().st_size > 1000
 
 

@@ -22,8 +22,14 @@ SRC = str(Path(__file__).parents[2] / "src")
 def _campaign(*args: str) -> subprocess.Popen:
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([SRC, os.environ.get("PYTHONPATH", "")])}
     # a session of its own, so that the kill takes the campaign and its workers at once
-    return subprocess.Popen([sys.executable, "-m", "seamtrack", "campaign", *args], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, env=env, start_new_session=True)
+    return subprocess.Popen(
+        [sys.executable, "-m", "seamtrack", "campaign", *args],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=env,
+        start_new_session=True,
+    )
 
 
 def _table(out: Path) -> dict:
@@ -64,7 +70,7 @@ def test_killed_mid_way_then_resumed_gives_the_uninterrupted_manifest(small_spec
     # every run once: nothing finished before the kill was run again, nothing is missing
     assert sorted(ln["key"] for ln in a) == sorted(keys) == sorted(ln["key"] for ln in b)
     # the lines from before the kill are still there, untouched
-    assert a[:len(before)] == before
+    assert a[: len(before)] == before
     # run for run the same results (timings aside) and the same report
     assert sorted(map(result_of, a), key=lambda r: r["key"]) == sorted(map(result_of, b), key=lambda r: r["key"])
     assert _table(killed) == _table(whole)

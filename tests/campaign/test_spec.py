@@ -34,8 +34,10 @@ def test_a_run_is_known_by_its_parameters_alone():
 
 
 def test_ranges_include_both_ends_and_multiply():
-    spec = parse_spec(SIMPLEST + "start_offsets_mm = {from = -60, to = 60, step = 15}\n"
-                                 "start_yaws_deg = {from = -45, to = 45, step = 7.5}\n")
+    spec = parse_spec(
+        SIMPLEST + "start_offsets_mm = {from = -60, to = 60, step = 15}\n"
+        "start_yaws_deg = {from = -45, to = 45, step = 7.5}\n"
+    )
     assert spec.dimensions["start_offset_mm"] == tuple(float(v) for v in range(-60, 61, 15))
     assert spec.dimensions["start_yaw_deg"][0] == -45.0 and spec.dimensions["start_yaw_deg"][-1] == 45.0
     assert len(spec.runs()) == 4 * 9 * 13
@@ -57,23 +59,26 @@ def test_the_run_settings_reach_every_run():
     assert all(r["max_seam_mm"] == 150 and r["max_time_s"] == 10 for r in spec.runs())
 
 
-@pytest.mark.parametrize("change, key", [
-    (('worlds = ["straight"]', 'worlds = ["nowhere"]'), "campaign.worlds"),
-    (('seeds = [1, 2]', 'seeds = []'), "campaign.seeds"),
-    (('controllers = ["continuous", "stepwise"]', 'controllers = []'), "campaign.controllers"),
-    (('seeds = [1, 2]', 'seeds = {from = 5, to = 1}'), "campaign.seeds"),
-    (('noise = ["realistic"]', 'noise = ["realistic"]\nwrolds = ["straight"]'), "campaign.wrolds"),
-    (('[campaign]', '[campaing]'), "campaing"),
-    (('controllers = ["continuous", "stepwise"]', 'controllers = ["pid"]'), "campaign.controllers"),
-    (('noise = ["realistic"]', 'noise = ["loud"]'), "campaign.noise"),
-    (('seeds = [1, 2]', 'seeds = [1, 1]'), "campaign.seeds"),
-    (('seeds = [1, 2]', 'seeds = [1.5]'), "campaign.seeds"),
-    (('seeds = [1, 2]', 'seeds = [1]\nstart_offsets_mm = {uniform = [-1, 1]}'), "campaign.start_offsets_mm"),
-    (('seeds = [1, 2]', 'seeds = [1]\nframe_rates_hz = [100]'), "campaign.frame_rates_hz"),
-    (('seeds = [1, 2]', 'seeds = [1]\nedge_breaks = ["Z3"]'), "campaign.edge_breaks"),
-    (('seeds = [1, 2]', 'seeds = [1]\nmax_time_s = -1'), "campaign.max_time_s"),
-    (('seeds = [1, 2]', 'seeds = [1]\n[success]\nposition_error_mm = 1'), "success.position_error_mm"),
-])
+@pytest.mark.parametrize(
+    "change, key",
+    [
+        (('worlds = ["straight"]', 'worlds = ["nowhere"]'), "campaign.worlds"),
+        (("seeds = [1, 2]", "seeds = []"), "campaign.seeds"),
+        (('controllers = ["continuous", "stepwise"]', "controllers = []"), "campaign.controllers"),
+        (("seeds = [1, 2]", "seeds = {from = 5, to = 1}"), "campaign.seeds"),
+        (('noise = ["realistic"]', 'noise = ["realistic"]\nwrolds = ["straight"]'), "campaign.wrolds"),
+        (("[campaign]", "[campaing]"), "campaing"),
+        (('controllers = ["continuous", "stepwise"]', 'controllers = ["pid"]'), "campaign.controllers"),
+        (('noise = ["realistic"]', 'noise = ["loud"]'), "campaign.noise"),
+        (("seeds = [1, 2]", "seeds = [1, 1]"), "campaign.seeds"),
+        (("seeds = [1, 2]", "seeds = [1.5]"), "campaign.seeds"),
+        (("seeds = [1, 2]", "seeds = [1]\nstart_offsets_mm = {uniform = [-1, 1]}"), "campaign.start_offsets_mm"),
+        (("seeds = [1, 2]", "seeds = [1]\nframe_rates_hz = [100]"), "campaign.frame_rates_hz"),
+        (("seeds = [1, 2]", 'seeds = [1]\nedge_breaks = ["Z3"]'), "campaign.edge_breaks"),
+        (("seeds = [1, 2]", "seeds = [1]\nmax_time_s = -1"), "campaign.max_time_s"),
+        (("seeds = [1, 2]", "seeds = [1]\n[success]\nposition_error_mm = 1"), "success.position_error_mm"),
+    ],
+)
 def test_a_bad_spec_names_the_key(change, key):
     text = SIMPLEST.replace(*change)
     with pytest.raises(SpecError) as info:
@@ -90,9 +95,9 @@ def test_the_kinds_of_mistake_say_what_is_wrong():
         return str(info.value)
 
     assert "unknown world 'nowhere'" in err(('"straight"]', '"nowhere"]'))
-    assert "empty" in err(('seeds = [1, 2]', 'seeds = []'))
-    assert "has no values" in err(('seeds = [1, 2]', 'seeds = {from = 5, to = 1}'))
-    assert "unknown key" in err(('seeds = [1, 2]', 'seeds = [1]\nspeeds = [100]'))
+    assert "empty" in err(("seeds = [1, 2]", "seeds = []"))
+    assert "has no values" in err(("seeds = [1, 2]", "seeds = {from = 5, to = 1}"))
+    assert "unknown key" in err(("seeds = [1, 2]", "seeds = [1]\nspeeds = [100]"))
 
 
 def test_a_bad_spec_exits_2_with_one_line_and_runs_nothing(tmp_path):
@@ -117,7 +122,9 @@ def test_world_files_are_read_relative_to_the_spec(tmp_path):
         parse_spec(SIMPLEST.replace('"straight"]', '"mine.toml"]'), base_dir=tmp_path / "elsewhere")
 
 
-PARTS = SIMPLEST + """
+PARTS = (
+    SIMPLEST
+    + """
 [[part]]
 name = "reference"
 
@@ -134,6 +141,7 @@ position_error_max_mm = 2.0
 name = "again"
 controllers = ["stepwise"]
 """
+)
 
 
 def test_parts_are_the_union_of_their_products_each_run_once():

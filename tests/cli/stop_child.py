@@ -17,7 +17,7 @@ import sys
 import time
 
 moment, signum, events_path = sys.argv[1], int(sys.argv[2]), sys.argv[3]
-run_args = sys.argv[sys.argv.index("--") + 1:]
+run_args = sys.argv[sys.argv.index("--") + 1 :]
 events = {"frames": [], "signal_t": None}
 
 
@@ -58,22 +58,28 @@ mcu.Firmware.receive = receive
 
 if moment == "setup":
     from seamtrack import assembly  # the run assembly opens the records
+
     real_start = assembly.start_recording
     assembly.start_recording = lambda *a, **k: (real_start(*a, **k), fire())[0]
 elif moment == "commit":
     from seamtrack.records.recorder import Recorder
+
     at_call(Recorder, "__call__", n=3)
 elif moment == "logging":
     from seamtrack.records.mcap_log import RunLog
+
     at_call(RunLog, "_log_image", n=3)
 elif moment == "serial":
     from seamtrack.robot.serial_base import SerialBase
+
     at_call(SerialBase, "_step", n=15)
 elif moment == "summary":
     import seamtrack.summary as summary
+
     at_call(summary, "summarize")
 elif moment == "writing":
     import seamtrack.summary as summary
+
     at_call(summary, "write_run_folder")
 else:
     raise SystemExit(f"unknown moment {moment}")

@@ -1,6 +1,5 @@
 """`seamtrack mcu`."""
 
-
 import pytest
 from click.testing import CliRunner
 

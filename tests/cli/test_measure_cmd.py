@@ -22,8 +22,10 @@ def frames(tmp_path_factory):
     d = tmp_path_factory.mktemp("frames")
     head = reference_head()
     seam = d / "seam.png"
-    cv2.imwrite(str(seam), Renderer(load_world("straight"), head, "realistic", seed=1)
-                .render(Pose2(300.0, 10.0, math.radians(-20.0))))
+    cv2.imwrite(
+        str(seam),
+        Renderer(load_world("straight"), head, "realistic", seed=1).render(Pose2(300.0, 10.0, math.radians(-20.0))),
+    )
     plain = d / "plain.png"
     cv2.imwrite(str(plain), Renderer(load_world("plain"), head, "realistic", seed=1).render(Pose2(100.0, 0.0, 0.2)))
     junk = d / "junk.png"
@@ -85,8 +87,13 @@ def test_a_png_header_bomb_is_one_line_and_never_decoded(tmp_path):
         p.write_bytes(mod.png_bomb(side, side))
         paths.append(str(p))
     src = str(Path(__file__).parents[2] / "src")
-    out = subprocess.run([sys.executable, "-m", "seamtrack", "measure", *paths], capture_output=True, text=True,
-                         env={"PYTHONPATH": src, "PATH": "/usr/bin:/bin"}, timeout=120)
+    out = subprocess.run(
+        [sys.executable, "-m", "seamtrack", "measure", *paths],
+        capture_output=True,
+        text=True,
+        env={"PYTHONPATH": src, "PATH": "/usr/bin:/bin"},
+        timeout=120,
+    )
     assert out.returncode == 2 and "Traceback" not in out.stderr, out.stderr
     errors = out.stderr.strip().splitlines()
     assert len(errors) == 2 and all(e.startswith("Error: cannot measure") and "not decoded" in e for e in errors)

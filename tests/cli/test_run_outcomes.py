@@ -25,8 +25,20 @@ def test_an_unwritable_log_is_bad_input_and_leaves_no_run_row(tmp_path):
     blocker = tmp_path / "file"
     blocker.write_text("not a folder")
     db = tmp_path / "runs.db"
-    r = CliRunner().invoke(main, ["run", "--world", "straight", "--db", str(db), "--out", str(tmp_path / "run"),
-                                  "--mcap", str(blocker / "run.mcap")])
+    r = CliRunner().invoke(
+        main,
+        [
+            "run",
+            "--world",
+            "straight",
+            "--db",
+            str(db),
+            "--out",
+            str(tmp_path / "run"),
+            "--mcap",
+            str(blocker / "run.mcap"),
+        ],
+    )
     assert r.exit_code == 2, r.output
     assert "cannot open the log" in r.output and "Traceback" not in r.output
     assert _runs(db) == []
@@ -39,8 +51,23 @@ def test_a_live_port_in_use_ends_the_row_with_the_reason(tmp_path):
         s.bind(("127.0.0.1", 0))
         s.listen()
         port = s.getsockname()[1]
-        r = CliRunner().invoke(main, ["run", "--world", "straight", "--db", str(db), "--out", str(tmp_path / "run"),
-                                      "--live", "--live-host", "127.0.0.1", "--live-port", str(port)])
+        r = CliRunner().invoke(
+            main,
+            [
+                "run",
+                "--world",
+                "straight",
+                "--db",
+                str(db),
+                "--out",
+                str(tmp_path / "run"),
+                "--live",
+                "--live-host",
+                "127.0.0.1",
+                "--live-port",
+                str(port),
+            ],
+        )
     assert r.exit_code == 2, r.output
     assert "Traceback" not in r.output
     for run in _runs(db):  # whatever was begun is ended, with why
@@ -75,14 +102,29 @@ def _frames(folder, n, *, corrupt_last=False):
 
 
 @pytest.mark.timeout(120)
-@pytest.mark.parametrize("corrupt,code,ended", [(True, 5, "fault"), (False, 4, "camera")],
-                         ids=["camera-fault", "frames-ran-out"])
+@pytest.mark.parametrize(
+    "corrupt,code,ended", [(True, 5, "fault"), (False, 4, "camera")], ids=["camera-fault", "frames-ran-out"]
+)
 def test_the_exit_code_says_how_a_robot_run_ended(tmp_path, mcu, corrupt, code, ended):
     """Old code: 0 after a camera fault and after the camera ran out, as after a completed run."""
     frames = _frames(tmp_path / "frames", 3, corrupt_last=corrupt)
     db = tmp_path / "runs.db"
-    r = CliRunner().invoke(main, ["run", "--camera", f"folder:{frames}", "--base", f"serial:{mcu.device}",
-                                  "--db", str(db), "--out", str(tmp_path / "run"), "--controller", "continuous"])
+    r = CliRunner().invoke(
+        main,
+        [
+            "run",
+            "--camera",
+            f"folder:{frames}",
+            "--base",
+            f"serial:{mcu.device}",
+            "--db",
+            str(db),
+            "--out",
+            str(tmp_path / "run"),
+            "--controller",
+            "continuous",
+        ],
+    )
     assert r.exit_code == code, r.output
     (run,) = _runs(db)
     assert run["ended"] == ended

@@ -23,9 +23,15 @@ SRC = Path(__file__).parents[2] / "src"
 ENV = {**os.environ, "PYTHONPATH": os.pathsep.join(p for p in [str(SRC), os.environ.get("PYTHONPATH", "")] if p)}
 
 # (moment, signal, during the mission?) — each moment once, the two signals alternated
-CASES = [("setup", signal.SIGTERM, True), ("commit", signal.SIGINT, True), ("logging", signal.SIGINT, True),
-         ("logging", signal.SIGTERM, True), ("serial", signal.SIGTERM, True), ("summary", signal.SIGINT, False),
-         ("writing", signal.SIGTERM, False)]
+CASES = [
+    ("setup", signal.SIGTERM, True),
+    ("commit", signal.SIGINT, True),
+    ("logging", signal.SIGINT, True),
+    ("logging", signal.SIGTERM, True),
+    ("serial", signal.SIGTERM, True),
+    ("summary", signal.SIGINT, False),
+    ("writing", signal.SIGTERM, False),
+]
 
 
 def _read_log_images(path: Path) -> int:
@@ -40,10 +46,29 @@ def _read_log_images(path: Path) -> int:
 def test_a_signal_stops_the_wheels_first_then_closes_the_records(tmp_path, moment, signum, in_mission):
     events = tmp_path / "events.json"
     out, db = tmp_path / "run", tmp_path / "runs.db"
-    args = ["run", "--world", "straight", "--controller", "continuous", "--link", "serial", "--log-every", "1",
-            "--out", str(out), "--db", str(db), "--json"]
-    p = subprocess.run([sys.executable, str(CHILD), moment, str(int(signum)), str(events), "--", *args],
-                       capture_output=True, text=True, env=ENV, timeout=230)
+    args = [
+        "run",
+        "--world",
+        "straight",
+        "--controller",
+        "continuous",
+        "--link",
+        "serial",
+        "--log-every",
+        "1",
+        "--out",
+        str(out),
+        "--db",
+        str(db),
+        "--json",
+    ]
+    p = subprocess.run(
+        [sys.executable, str(CHILD), moment, str(int(signum)), str(events), "--", *args],
+        capture_output=True,
+        text=True,
+        env=ENV,
+        timeout=230,
+    )
     assert "Traceback" not in p.stderr, p.stderr[-3000:]
     ev = json.loads(events.read_text())
     t_sig = ev["signal_t"]
@@ -83,8 +108,9 @@ def robot_frames(tmp_path_factory):
     r, s = Renderer(world, load_sensor_config(None), "realistic", 3), world.start
     for i in range(100):  # 4 s at 40 ms a frame: long enough to be signalled mid-run
         d = 6.0 * (i % 10)
-        cv2.imwrite(str(folder / f"f{i:04d}.png"), r.render(Pose2(s.x + d * math.cos(s.yaw),
-                                                                    s.y + d * math.sin(s.yaw), s.yaw)))
+        cv2.imwrite(
+            str(folder / f"f{i:04d}.png"), r.render(Pose2(s.x + d * math.cos(s.yaw), s.y + d * math.sin(s.yaw), s.yaw))
+        )
     return folder
 
 
@@ -98,10 +124,28 @@ def test_sigterm_on_the_robot_code_path_puts_stop_on_the_wire_before_exit(tmp_pa
     with VirtualMcu(SlipPlant(load_robot_config(), profile="ideal"), clock="realtime") as mcu:
         seen: list[tuple[float, str]] = []
         mcu.on_receive = lambda t, m: seen.append((t, type(m).__name__))
-        child = subprocess.Popen([sys.executable, "-m", "seamtrack", "run", "--camera", f"folder:{robot_frames}",
-                                  "--base", f"serial:{mcu.device}", "--controller", "continuous",
-                                  "--out", str(tmp_path / "run"), "--db", str(tmp_path / "runs.db")],
-                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV)
+        child = subprocess.Popen(
+            [
+                sys.executable,
+                "-m",
+                "seamtrack",
+                "run",
+                "--camera",
+                f"folder:{robot_frames}",
+                "--base",
+                f"serial:{mcu.device}",
+                "--controller",
+                "continuous",
+                "--out",
+                str(tmp_path / "run"),
+                "--db",
+                str(tmp_path / "runs.db"),
+            ],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+            env=ENV,
+        )
         try:
             deadline = time.monotonic() + 200
             while sum(n == "Velocity" for _, n in seen) < 5 and time.monotonic() < deadline:

@@ -35,8 +35,9 @@ def test_on_the_seam_it_drives_at_full_speed_straight_ahead():
     assert abs(d.vy) < 1e-6 and abs(d.omega) < 1e-6
 
 
-@pytest.mark.parametrize("y,psi,sign_vy,sign_w", [(2.0, 0.0, 1, 0), (-2.0, 0.0, -1, 0), (0.0, 2.0, 0, 1),
-                                                  (0.0, -2.0, 0, -1)])
+@pytest.mark.parametrize(
+    "y,psi,sign_vy,sign_w", [(2.0, 0.0, 1, 0), (-2.0, 0.0, -1, 0), (0.0, 2.0, 0, 1), (0.0, -2.0, 0, -1)]
+)
 def test_it_corrects_sideways_and_in_heading_at_once_towards_the_seam(y, psi, sign_vy, sign_w):
     c = settled_controller()
     d = drive_of(c.decide(measurement(line(y, psi)), Pose2()))
@@ -113,6 +114,7 @@ def test_a_seam_found_by_the_search_at_the_start_is_acquired():
 
 # --- driven by its own commands (the pose moves exactly as told, one frame period a picture) -------
 
+
 def _step(pose: Pose2, d: Drive, dt: float) -> Pose2:
     """The pose after driving the body-frame twist ``d`` for ``dt`` (exact, no slip)."""
     dx, dy = d.vx * dt, d.vy * dt
@@ -125,8 +127,9 @@ def _x_axis_seam(pose: Pose2):
     stripe (x = const in the body frame) crosses it."""
     from seamtrack.messages.examples import seam_line
 
-    return seam_line([(name, x, -(pose.y + x * math.sin(pose.yaw)) / math.cos(pose.yaw))
-                      for name, x in (("a", 65.0), ("b", 70.0))])
+    return seam_line(
+        [(name, x, -(pose.y + x * math.sin(pose.yaw)) / math.cos(pose.yaw)) for name, x in (("a", 65.0), ("b", 70.0))]
+    )
 
 
 def _follow_x_axis(c: ContinuousController, pictures: int) -> Pose2:
@@ -226,7 +229,6 @@ def test_at_an_open_seams_end_seen_in_the_ambient_image_the_run_finishes_at_once
     # nothing, the seam has ended: finished within a few pictures, no search
     from dataclasses import replace
 
-
     c = ContinuousController(ContinuousParams(speed=150.0, closed_seam=False))
     end_x = 300.0
     pose = Pose2()
@@ -253,7 +255,6 @@ def test_at_an_open_seams_end_seen_in_the_ambient_image_the_run_finishes_at_once
 def test_a_closed_seam_seen_to_end_is_searched_not_finished():
     # on a closed seam a line seen to stop is a corner whose next leg is not in view: search
     from dataclasses import replace
-
 
     c = ContinuousController(ContinuousParams(speed=150.0, closed_seam=True))
     pose = Pose2()

@@ -43,6 +43,7 @@ def test_after_a_turn_ended_on_odometry_the_next_leg_keeps_what_was_seen_of_it()
 
 # --- a picture's lines placed in the odom frame --------------------------------------------------
 
+
 def test_a_line_weighs_the_sum_of_its_crossings_quality():
     import math
 
@@ -68,8 +69,9 @@ def test_an_ambient_only_line_carries_no_stripe_weight_and_is_marked_so():
 
     crossed = straight_line(math.radians(90.0), 1.0, quality=0.8)
     # the same kind of line seen only in the ambient image: no crossings, its point where it was traced
-    ahead = replace(straight_line(math.radians(30.0), -20.0), crossings=(), theta_source="ambient",
-                    offset_source="ambient")
+    ahead = replace(
+        straight_line(math.radians(30.0), -20.0), crossings=(), theta_source="ambient", offset_source="ambient"
+    )
     obs = observations_of(measurement(crossed, ahead), Pose2(100.0, 0.0, math.pi / 2), t_s=0.5)
     assert [o.ambient for o in obs] == [False, True]
     assert obs[0].weight == pytest.approx(1.6) and obs[1].weight == 0.0
@@ -81,6 +83,7 @@ def test_an_ambient_only_line_carries_no_stripe_weight_and_is_marked_so():
 
 
 # --- where the corner is: the vision's corners and the legs' intersection --------------------------
+
 
 def test_far_off_vision_corners_give_way_to_the_legs_intersection():
     # the vision located "corners" 200+ mm away (two other lines crossing far off, seen along this leg);

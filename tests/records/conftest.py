@@ -7,8 +7,9 @@ from pathlib import Path
 import pytest
 
 
-def record_short_run(tmp: Path, *, images: int = 24, world_name: str = "paper-sawtooth", log: bool = True,
-                     controller: str = "stepwise"):
+def record_short_run(
+    tmp: Path, *, images: int = 24, world_name: str = "paper-sawtooth", log: bool = True, controller: str = "stepwise"
+):
     """Run a mission of ``images`` images through the library's run assembly, as `seamtrack run` does.
 
     Returns (db path, mcap path or None, run id, RunResult).
@@ -17,8 +18,20 @@ def record_short_run(tmp: Path, *, images: int = 24, world_name: str = "paper-sa
 
     db = tmp / "runs.db"
     mcap = tmp / "run.mcap" if log else None
-    out = run(RunSpec(world=world_name, controller=controller, noise="realistic", seed=1, max_images=images,
-                      write_folder=False, record=True, db_path=db, write_log=log, mcap_path=mcap))
+    out = run(
+        RunSpec(
+            world=world_name,
+            controller=controller,
+            noise="realistic",
+            seed=1,
+            max_images=images,
+            write_folder=False,
+            record=True,
+            db_path=db,
+            write_log=log,
+            mcap_path=mcap,
+        )
+    )
     assert out.warning is None
     return db, mcap, out.recording.run_id, out.result
 

@@ -17,8 +17,14 @@ SRC = str(Path(__file__).parents[2] / "src")
 
 def seamtrack(*args, cwd=None):
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([SRC, os.environ.get("PYTHONPATH", "")])}
-    return subprocess.run([sys.executable, "-m", "seamtrack", *map(str, args)], capture_output=True, text=True,
-                          env=env, cwd=cwd, timeout=300)
+    return subprocess.run(
+        [sys.executable, "-m", "seamtrack", *map(str, args)],
+        capture_output=True,
+        text=True,
+        env=env,
+        cwd=cwd,
+        timeout=300,
+    )
 
 
 def test_run_records_into_the_database_and_says_the_run_id(tmp_path):
@@ -85,9 +91,11 @@ def test_errors_are_one_line_exit_2_and_nothing_is_overwritten(short_run, tmp_pa
     before = target.read_bytes() if target.exists() else None
     out = tmp_path / "existing.out"
     out.write_text("keep me")
-    args = {"report": ["report", run_id, "--db", target, "--out", out],
-            "export": ["export", run_id, "--db", target, "--csv", out],
-            "runs": ["runs", "--db", target]}[command]
+    args = {
+        "report": ["report", run_id, "--db", target, "--out", out],
+        "export": ["export", run_id, "--db", target, "--csv", out],
+        "runs": ["runs", "--db", target],
+    }[command]
     p = seamtrack(*args)
     assert p.returncode == 2
     lines = p.stderr.strip().splitlines()

@@ -39,8 +39,9 @@ def corner_rows(short_run, tmp_path_factory):
     assert acute, "the reference piece has acute corners"
     db = tmp_path_factory.mktemp("corner") / "c.db"
     with Store(db, create=True) as st:
-        rid = st.begin_run(RunInfo(controller="stepwise", simulated=True, software_version="t",
-                                   tolerances_json=Tolerances().to_json()))
+        rid = st.begin_run(
+            RunInfo(controller="stepwise", simulated=True, software_version="t", tolerances_json=Tolerances().to_json())
+        )
         rec = Recorder(st, rid, locate=_locate_fn(world), leg_of=lambda s, k: int(world.seams[k].leg_index(s)))
         template = result.records[0]
         i = 0

@@ -29,8 +29,11 @@ def test_reflections_add_no_reading_and_do_not_fail_the_run(short_run, tmp_path)
     r = fuzz_renderer("reflection-no-laser", 11, load_world("plain"), head)
     template = result.records[0]
     with Store(tmp_path / "clutter.db", create=True) as st:
-        rid = st.begin_run(RunInfo(controller="stepwise", simulated=False, software_version="t",
-                                   tolerances_json=Tolerances().to_json()))
+        rid = st.begin_run(
+            RunInfo(
+                controller="stepwise", simulated=False, software_version="t", tolerances_json=Tolerances().to_json()
+            )
+        )
         rec = Recorder(st, rid)
         refused = 0
         for i in range(16):

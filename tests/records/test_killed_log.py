@@ -73,15 +73,17 @@ def _images_in_finished_chunks(path: Path) -> list[int]:
 
 def _seamtrack(*args):
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([SRC, os.environ.get("PYTHONPATH", "")])}
-    return subprocess.run([sys.executable, "-m", "seamtrack", *map(str, args)], capture_output=True, text=True,
-                          env=env, timeout=300)
+    return subprocess.run(
+        [sys.executable, "-m", "seamtrack", *map(str, args)], capture_output=True, text=True, env=env, timeout=300
+    )
 
 
 def test_a_run_killed_mid_run_replays_every_image_before_the_last_finished_chunk(tmp_path):
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([SRC, os.environ.get("PYTHONPATH", "")])}
     code = _CHILD.format(tmp=str(tmp_path))
-    child = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                             text=True, env=env)
+    child = subprocess.Popen(
+        [sys.executable, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env
+    )
     logged: list[tuple[int, float]] = []
     n_before_kill = 10 + random.Random().randrange(10)  # a different moment each time
     deadline = time.monotonic() + 180
@@ -152,14 +154,21 @@ def test_the_writer_flushes_its_open_chunk_within_the_flush_interval(tmp_path):
     world, head, robot = load_world("straight"), load_sensor_config(None), load_robot_config(None)
     frames = []
     with build_sim_rig(world, head, robot, noise="realistic", seed=1) as rig:
-        run_mission(rig.camera, rig.base, make_controller("stepwise", head, False, robot.limits), head,
-                    params=MissionParams(max_images=3), observer=rig.observer,
-                    on_frame=lambda rec, frame: frames.append((rec, frame)))
+        run_mission(
+            rig.camera,
+            rig.base,
+            make_controller("stepwise", head, False, robot.limits),
+            head,
+            params=MissionParams(max_images=3),
+            observer=rig.observer,
+            on_frame=lambda rec, frame: frames.append((rec, frame)),
+        )
 
     def commands_on_disk(flush_every_s: float) -> int:
         path = tmp_path / f"f{flush_every_s}.mcap"
-        log = RunLog(path, head=head, sensor_toml=default_sensor_text(), meta={}, image_every=1000,
-                     flush_every_s=flush_every_s)
+        log = RunLog(
+            path, head=head, sensor_toml=default_sensor_text(), meta={}, image_every=1000, flush_every_s=flush_every_s
+        )
         try:
             for rec, frame in frames:
                 log.on_frame(rec, frame)

@@ -24,8 +24,7 @@ def test_every_channel_has_its_schema_and_one_message_per_image(short_run):
     _, mcap, run_id, result = short_run
     summary, metadata = _summary(mcap)
     n = len(result.records)
-    channels = {c.topic: (summary.schemas[c.schema_id].name, c.message_encoding)
-                for c in summary.channels.values()}
+    channels = {c.topic: (summary.schemas[c.schema_id].name, c.message_encoding) for c in summary.channels.values()}
     expected = {**TOPICS, **SIM_TOPICS}
     assert {t: s for t, (s, _) in channels.items()} == expected
     for topic, (schema, encoding) in channels.items():
@@ -94,8 +93,12 @@ def test_replay_reports_a_changed_vision(short_run, tmp_path):
     from seamtrack.vision.measure import measure
 
     _, mcap, _, _ = short_run
-    res = replay(mcap, measure_fn=lambda img, head, **kw: measure(img, head, use_ambient=False, **kw),
-                 load_head=lambda text: _head_of(text, tmp_path), limit=8)
+    res = replay(
+        mcap,
+        measure_fn=lambda img, head, **kw: measure(img, head, use_ambient=False, **kw),
+        load_head=lambda text: _head_of(text, tmp_path),
+        limit=8,
+    )
     assert res["different"] > 0 and res["first_differences"]
 
 

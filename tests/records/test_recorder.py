@@ -14,8 +14,11 @@ def test_legs_from_odometry_match_the_true_legs_one_to_one(short_run, tmp_path):
     with Store(db) as st:
         true = [(r["image_idx"], r["line"], r["leg"]) for r in st.readings(run_id)]
     with Store(tmp_path / "hw.db", create=True) as st:
-        rid = st.begin_run(RunInfo(controller="stepwise", simulated=False, software_version="t",
-                                   tolerances_json=Tolerances().to_json()))
+        rid = st.begin_run(
+            RunInfo(
+                controller="stepwise", simulated=False, software_version="t", tolerances_json=Tolerances().to_json()
+            )
+        )
         rec = Recorder(st, rid)  # no locate: as on the robot
         for r in result.records:
             rec(dataclasses.replace(r, truth=None))

@@ -26,11 +26,14 @@ _CHILD = textwrap.dedent("""
 
 
 def test_sigkill_mid_run_keeps_every_image_before_it(tmp_path):
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(Path(__file__).parents[2] / "src"),
-                                                        os.environ.get("PYTHONPATH", "")])}
+    env = {
+        **os.environ,
+        "PYTHONPATH": os.pathsep.join([str(Path(__file__).parents[2] / "src"), os.environ.get("PYTHONPATH", "")]),
+    }
     code = _CHILD.format(tmp=str(tmp_path))
-    child = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                             text=True, env=env)
+    child = subprocess.Popen(
+        [sys.executable, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env
+    )
     committed = []
     deadline = time.monotonic() + 120
     try:
@@ -51,7 +54,7 @@ def test_sigkill_mid_run_keeps_every_image_before_it(tmp_path):
         assert run["state"] == "killed" and run["ended"] is None
         idx = [i["image_idx"] for i in st.images(run["id"])]
         # every image reported committed is there; at most the one in flight at the kill more
-        assert idx[:len(committed)] == committed
+        assert idx[: len(committed)] == committed
         assert idx == list(range(len(idx))) and len(idx) - len(committed) <= 1
         readings = st.readings(run["id"])
         assert {r["image_idx"] for r in readings} <= set(idx)

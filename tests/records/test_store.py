@@ -11,21 +11,52 @@ from seamtrack.records.tolerances import Tolerances
 
 
 def _info(**kw):
-    base = {"controller": "stepwise", "simulated": True, "software_version": "test",
-            "tolerances_json": Tolerances().to_json(), "world": "w", "noise": "ideal", "seed": 3}
+    base = {
+        "controller": "stepwise",
+        "simulated": True,
+        "software_version": "test",
+        "tolerances_json": Tolerances().to_json(),
+        "world": "w",
+        "noise": "ideal",
+        "seed": 3,
+    }
     base.update(kw)
     return RunInfo(**base)
 
 
 def _image(idx):
-    return {"image_idx": idx, "t_s": 0.1 * idx, "odom_x_mm": 1.0, "odom_y_mm": 2.0, "odom_yaw_rad": 0.1, "path_mm": 0.0,
-            "case": "single", "n_seams": 1, "command": "[]", "search": 0, "finished": 0, "lost": 0}
+    return {
+        "image_idx": idx,
+        "t_s": 0.1 * idx,
+        "odom_x_mm": 1.0,
+        "odom_y_mm": 2.0,
+        "odom_yaw_rad": 0.1,
+        "path_mm": 0.0,
+        "case": "single",
+        "n_seams": 1,
+        "command": "[]",
+        "search": 0,
+        "finished": 0,
+        "lost": 0,
+    }
 
 
 def _reading(idx, gap=1.0, flush=0.1):
-    return {"image_idx": idx, "line": 0, "stripe": "a", "x_mm": 65.0, "y_mm": 1.0, "odom_x_mm": 0.0,
-            "odom_y_mm": 0.0, "s_mm": 10.0 * idx, "s_frame": "odom", "leg": 0, "leg_source": "odom",
-            "gap_mm": gap, "flush_mm": flush}
+    return {
+        "image_idx": idx,
+        "line": 0,
+        "stripe": "a",
+        "x_mm": 65.0,
+        "y_mm": 1.0,
+        "odom_x_mm": 0.0,
+        "odom_y_mm": 0.0,
+        "s_mm": 10.0 * idx,
+        "s_frame": "odom",
+        "leg": 0,
+        "leg_source": "odom",
+        "gap_mm": gap,
+        "flush_mm": flush,
+    }
 
 
 def test_new_database_is_wal_with_version_and_application_id(tmp_path):
@@ -135,7 +166,12 @@ def test_reading_a_zero_byte_database_lists_no_runs(tmp_path):
     p = tmp_path / "new.db"
     p.touch()
     env_src = str(Path(__file__).parents[2] / "src")
-    out = subprocess.run([sys.executable, "-m", "seamtrack", "runs", "--db", str(p)], capture_output=True, text=True,
-                         env={"PYTHONPATH": env_src, "PATH": "/usr/bin:/bin"}, timeout=120)
+    out = subprocess.run(
+        [sys.executable, "-m", "seamtrack", "runs", "--db", str(p)],
+        capture_output=True,
+        text=True,
+        env={"PYTHONPATH": env_src, "PATH": "/usr/bin:/bin"},
+        timeout=120,
+    )
     assert out.returncode == 0, out.stderr
     assert "no runs in" in out.stdout

@@ -49,10 +49,13 @@ _DRIVER = textwrap.dedent("""
 
 
 def test_a_four_way_creation_race_over_100_new_files_never_fails(tmp_path):
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(Path(__file__).parents[2] / "src"),
-                                                        os.environ.get("PYTHONPATH", "")])}
-    out = subprocess.run([sys.executable, "-c", _DRIVER, str(tmp_path), "100", "4"], capture_output=True,
-                         text=True, env=env, timeout=600)
+    env = {
+        **os.environ,
+        "PYTHONPATH": os.pathsep.join([str(Path(__file__).parents[2] / "src"), os.environ.get("PYTHONPATH", "")]),
+    }
+    out = subprocess.run(
+        [sys.executable, "-c", _DRIVER, str(tmp_path), "100", "4"], capture_output=True, text=True, env=env, timeout=600
+    )
     assert out.returncode == 0, out.stderr[-2000:]
     failures = [line for line in out.stdout.splitlines() if line.strip()]
     assert failures == [], f"{len(failures)} of 400 opens failed, e.g. {failures[:5]}"

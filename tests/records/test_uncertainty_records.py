@@ -63,8 +63,11 @@ def test_the_csv_export_carries_u_and_U(short_run, tmp_path):
 
     db, _, run_id, _ = short_run
     out = tmp_path / "r.csv"
-    p = subprocess.run([sys.executable, "-m", "seamtrack", "export", str(run_id), "--csv", str(out), "--db", str(db)],
-                       capture_output=True, text=True)
+    p = subprocess.run(
+        [sys.executable, "-m", "seamtrack", "export", str(run_id), "--csv", str(out), "--db", str(db)],
+        capture_output=True,
+        text=True,
+    )
     assert p.returncode == 0, p.stderr
     rows = list(csv.DictReader(out.open()))
     assert rows and all(float(r["flush_U95_mm"]) > 0 for r in rows)

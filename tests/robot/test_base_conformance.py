@@ -12,8 +12,11 @@ from seamtrack.sim.slip_base import SlipBase, SlipPlant
 CFG = load_robot_config()
 # A move closes on encoder odometry within the motion controller's tolerance (0.25 mm,
 # 0.002 rad) plus one encoder count (0.19 mm of rolling); the battery between cut-off and full.
-TOL = BaseTolerances(pos_mm=0.25 + CFG.mm_per_count, yaw=0.002 + CFG.mm_per_count / CFG.geometry.k_mm,
-                     battery_v=(CFG.battery_cutoff_v, CFG.battery_full_v))
+TOL = BaseTolerances(
+    pos_mm=0.25 + CFG.mm_per_count,
+    yaw=0.002 + CFG.mm_per_count / CFG.geometry.k_mm,
+    battery_v=(CFG.battery_cutoff_v, CFG.battery_full_v),
+)
 
 
 class _SerialOnVirtualMcu(SerialBase):

@@ -11,6 +11,7 @@ from seamtrack.robot import protocol as P
 def read_all(port, n_expected_bytes, timeout_s=2.0):
     """Read until n bytes arrived or the time-out passed."""
     import time
+
     end = time.monotonic() + timeout_s
     data = b""
     while len(data) < n_expected_bytes and time.monotonic() < end:
@@ -35,9 +36,15 @@ def write_all(fd, data):
 
 
 ONE_OF_EACH = [
-    P.Heartbeat(seq=1), P.Velocity(120.5, -40.25, 0.3, seq=2), P.Move(500.0, -12.5, 1.5707963, seq=3),
-    P.Stop(seq=4), P.ClearFault(seq=5), P.SetLimits(150, 300, 1.0, 3.0, 12.5, seq=6), P.SimStep(10_000, seq=7),
-    P.Ack(ack_seq=3, ack_type=3, seq=8), P.Nack(nack_seq=4, nack_type=2, reason=3, seq=9),
+    P.Heartbeat(seq=1),
+    P.Velocity(120.5, -40.25, 0.3, seq=2),
+    P.Move(500.0, -12.5, 1.5707963, seq=3),
+    P.Stop(seq=4),
+    P.ClearFault(seq=5),
+    P.SetLimits(150, 300, 1.0, 3.0, 12.5, seq=6),
+    P.SimStep(10_000, seq=7),
+    P.Ack(ack_seq=3, ack_type=3, seq=8),
+    P.Nack(nack_seq=4, nack_type=2, reason=3, seq=9),
     P.Odometry(t_us=4_000_000_000, counts=(2**31 - 1, -(2**31), 0, 17), wheel_speed=(1.5, -1.5, 0, 3), seq=10),
     P.Status(t_us=5, state=2, faults=int(P.Fault.WATCHDOG | P.Fault.STALL), move_seq=3, seq=11),
     P.Battery(t_us=6, voltage_v=12.3, current_a=0.75, seq=12),
@@ -77,8 +84,9 @@ def _hostile_stream(rng: random.Random, n: int):
     """
     valid, out = [], bytearray()
     for i in range(n):
-        m = P.Odometry(t_us=i * 10_000, counts=(i, -i, 2 * i, 3 * i),
-                       wheel_speed=(0.1 * i, 0.2, 0.3, -0.4), seq=i & 0xFFFF)
+        m = P.Odometry(
+            t_us=i * 10_000, counts=(i, -i, 2 * i, 3 * i), wheel_speed=(0.1 * i, 0.2, 0.3, -0.4), seq=i & 0xFFFF
+        )
         frame = P.encode(m)
         kind = rng.randrange(5)
         if kind == 0:  # random garbage, zeros included

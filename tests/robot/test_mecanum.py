@@ -10,8 +10,9 @@ from hypothesis import strategies as st
 from seamtrack.robot.mecanum import MecanumGeometry, MotionLimits, Twist, integrate_twist, limit_accel, limit_twist
 
 GEOM = MecanumGeometry(40.0, 100.0, 95.0)
-LIMITS = MotionLimits(max_speed_mm_s=150.0, max_accel_mm_s2=300.0, max_yaw_rate=1.0, max_yaw_accel=3.0,
-                      max_wheel_speed=12.0)
+LIMITS = MotionLimits(
+    max_speed_mm_s=150.0, max_accel_mm_s2=300.0, max_yaw_rate=1.0, max_yaw_accel=3.0, max_wheel_speed=12.0
+)
 speeds = st.floats(-500, 500, allow_nan=False)
 rates = st.floats(-3, 3, allow_nan=False)
 

@@ -30,9 +30,12 @@ MESSAGES = st.one_of(
     st.builds(P.Odometry, u32, four(i32), four(f32), seq=seqs),
     st.builds(P.Status, u32, u8, u16, u16, seq=seqs),
     st.builds(P.Battery, u32, f32, f32, seq=seqs),
-    st.builds(P.UnknownMessage,
-              type_byte=u8.filter(lambda t: t not in {c.TYPE for c in P.HOST_TO_MCU + P.MCU_TO_HOST}),
-              data=st.binary(max_size=P.MAX_PAYLOAD), seq=seqs),
+    st.builds(
+        P.UnknownMessage,
+        type_byte=u8.filter(lambda t: t not in {c.TYPE for c in P.HOST_TO_MCU + P.MCU_TO_HOST}),
+        data=st.binary(max_size=P.MAX_PAYLOAD),
+        seq=seqs,
+    ),
 )
 
 
@@ -73,14 +76,31 @@ def test_crc_check_value():
 
 def test_every_message_type_has_its_documented_payload_length():
     # docs/protocol.md section 4
-    documented = {0x01: 0, 0x02: 12, 0x03: 12, 0x04: 0, 0x05: 0, 0x06: 20, 0x3F: 4,
-                  0x40: 3, 0x41: 4, 0x42: 36, 0x43: 9, 0x44: 12}
+    documented = {
+        0x01: 0,
+        0x02: 12,
+        0x03: 12,
+        0x04: 0,
+        0x05: 0,
+        0x06: 20,
+        0x3F: 4,
+        0x40: 3,
+        0x41: 4,
+        0x42: 36,
+        0x43: 9,
+        0x44: 12,
+    }
     actual = {c.TYPE: struct.calcsize("<" + c.LAYOUT) for c in P.HOST_TO_MCU + P.MCU_TO_HOST}
     assert actual == documented
 
 
-@pytest.mark.parametrize("m", [P.Velocity(100.0, -3.5, 0.25, seq=513),
-                               P.Odometry(t_us=123456, counts=(1, -2, 3, -4), wheel_speed=(0.5, 1, 2, 3), seq=9)])
+@pytest.mark.parametrize(
+    "m",
+    [
+        P.Velocity(100.0, -3.5, 0.25, seq=513),
+        P.Odometry(t_us=123456, counts=(1, -2, 3, -4), wheel_speed=(0.5, 1, 2, 3), seq=9),
+    ],
+)
 def test_every_single_bit_flip_is_rejected(m):
     frame = P.encode(m)
     for i in range(1, len(frame) - 1):  # the bytes between the delimiters

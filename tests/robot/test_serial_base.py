@@ -161,6 +161,7 @@ def test_lockstep_runs_are_deterministic_for_a_seed():
             base.move(0.0, 0.0, math.pi / 2)
             base.wait_until_idle(10.0)
             return plant.true_pose, base.odometry().pose, base.now_s()
+
     assert run() == run()
 
 
@@ -186,6 +187,7 @@ def test_odometry_time_survives_the_mcu_clock_wrapping(lockstep):
 
 
 # --- stopping and closing (issue 11 items 1, 14, 15) ---
+
 
 def _tap(mcu):
     seen: list[tuple[float, object]] = []
@@ -217,7 +219,7 @@ def test_an_emergency_stop_from_another_thread_reaches_the_mcu_while_the_mission
     base.wait(1.0)  # 100 SIM_STEPs; the STOP lands after the 20th
     kinds = [type(m) for m in seen]
     assert Stop in kinds, "no STOP reached the MCU"
-    assert Velocity not in kinds[kinds.index(Stop):]
+    assert Velocity not in kinds[kinds.index(Stop) :]
     assert kinds.index(Stop) < len(kinds) - 50  # it went out while wait() was still stepping
     with pytest.raises(Halted):
         base.drive(50.0, 0.0, 0.0)

@@ -24,16 +24,19 @@ def test_the_reference_head_has_no_problem():
     assert check_head(load_sensor_config(None)) == []
 
 
-@pytest.mark.parametrize("old, new, field, why", [
-    ("cx = 511.5", "cx = 100000000.0", "camera.cx", "off the axis"),        # principal point 100 m off
-    ("z_mm = 160.0", "z_mm = 1000000000.0", "tilt_deg", "resolve the flush"),  # camera 1000 km up
-    ("x_mm = 65.0", "x_mm = 5000.0", "laser[0]", "out of the camera's view"),  # a laser 5 m ahead
-    ("x_mm = 70.0", "x_mm = 65.0", "laser[", "too close"),                     # two lasers on one line
-    ("tilt_deg = 30.0", "tilt_deg = 0.0", "laser[0].tilt_deg", "resolve the flush"),  # no triangulation
-    ("fx = 1092.0", "fx = 1e-300", "camera.fx", "off the axis"),
-    ("dist = [-0.06, 0.01, 0.0, 0.0, 0.0]", "dist = [1e6, 0.0, 0.0, 0.0, 0.0]", "camera.dist", "fisheye"),
-    ("dist = [-0.06, 0.01, 0.0, 0.0, 0.0]", "dist = [-2.0, 0.0, 0.0, 0.0, 0.0]", "camera.dist", "fisheye"),
-])
+@pytest.mark.parametrize(
+    "old, new, field, why",
+    [
+        ("cx = 511.5", "cx = 100000000.0", "camera.cx", "off the axis"),  # principal point 100 m off
+        ("z_mm = 160.0", "z_mm = 1000000000.0", "tilt_deg", "resolve the flush"),  # camera 1000 km up
+        ("x_mm = 65.0", "x_mm = 5000.0", "laser[0]", "out of the camera's view"),  # a laser 5 m ahead
+        ("x_mm = 70.0", "x_mm = 65.0", "laser[", "too close"),  # two lasers on one line
+        ("tilt_deg = 30.0", "tilt_deg = 0.0", "laser[0].tilt_deg", "resolve the flush"),  # no triangulation
+        ("fx = 1092.0", "fx = 1e-300", "camera.fx", "off the axis"),
+        ("dist = [-0.06, 0.01, 0.0, 0.0, 0.0]", "dist = [1e6, 0.0, 0.0, 0.0, 0.0]", "camera.dist", "fisheye"),
+        ("dist = [-0.06, 0.01, 0.0, 0.0, 0.0]", "dist = [-2.0, 0.0, 0.0, 0.0, 0.0]", "camera.dist", "fisheye"),
+    ],
+)
 def test_an_absurd_head_is_refused_naming_the_field(tmp_path, old, new, field, why):
     with pytest.raises(ConfigError) as err:
         _load(tmp_path, old, new)

@@ -38,8 +38,13 @@ def test_uncertainty_table_is_read_and_a_head_without_it_still_loads(tmp_path):
     h = _tilted_head()
     names = ["camera.fx", "mount.yaw_deg"]
     p = tmp_path / "head.toml"
-    p.write_text(head_toml(h, uncertainty={"camera.fx": 0.5, "mount.yaw_deg": 0.01},
-                           covariance=(names, np.array([[0.25, 1e-4], [1e-4, 1e-4]]))))
+    p.write_text(
+        head_toml(
+            h,
+            uncertainty={"camera.fx": 0.5, "mount.yaw_deg": 0.01},
+            covariance=(names, np.array([[0.25, 1e-4], [1e-4, 1e-4]])),
+        )
+    )
     u = load_sensor_config(p).uncertainty
     assert u.as_dict() == {"camera.fx": 0.5, "mount.yaw_deg": 0.01}
     assert u.names == tuple(names) and u.matrix()[0, 1] == pytest.approx(1e-4)
@@ -70,9 +75,14 @@ def test_every_setting_of_the_head_file_is_written_and_read_back(tmp_path):
     # a head whose every optional setting differs from its default: a writer that leaves one out
     # reads back the default instead (the f-number, pixel pitch and wavelength set the speckle)
     h = _tilted_head()
-    h = replace(h, camera=replace(h.camera, f_number=2.8, pixel_um=3.45, bit_depth=12, exposure_s=0.0008),
-                lasers=tuple(replace(l, wavelength_nm=450.0, half_length_mm=60.0, thickness_mm=0.25,
-                                     edge_falloff=0.2) for l in h.lasers), name="bench")
+    h = replace(
+        h,
+        camera=replace(h.camera, f_number=2.8, pixel_um=3.45, bit_depth=12, exposure_s=0.0008),
+        lasers=tuple(
+            replace(l, wavelength_nm=450.0, half_length_mm=60.0, thickness_mm=0.25, edge_falloff=0.2) for l in h.lasers
+        ),
+        name="bench",
+    )
     p = tmp_path / "head.toml"
     p.write_text(head_toml(h))
     back = load_sensor_config(p)
@@ -89,6 +99,7 @@ def test_a_laser_from_a_fitted_plane_keeps_its_wavelength():
 
 def test_the_writer_writes_every_setting_the_schema_declares():
     from seamtrack.sensor.head_schema import CameraTable, LaserTable, MountTable
+
     text = head_toml(reference_head())
     for table in (CameraTable, MountTable, LaserTable):
         for key in table.model_fields:

@@ -27,6 +27,7 @@ class Host:
     def send(self, msg, raw: bytes | None = None):
         self.seq += 1
         from dataclasses import replace
+
         msg = replace(msg, seq=self.seq)
         self.port.write(raw if raw is not None else P.encode(msg))
         return msg
@@ -142,12 +143,13 @@ def test_reports_arrive_at_their_documented_rates(lockstep_host):
     host, _ = lockstep_host
     _step(host, 1.0, chunk=0.05)
     count = lambda cls: sum(isinstance(m, cls) for m in host.received)  # noqa: E731
-    assert count(P.Odometry) == pytest.approx(100, abs=1)   # every 10 ms
-    assert count(P.Status) >= 10                           # every 100 ms (and on change)
-    assert count(P.Battery) == pytest.approx(1, abs=1)      # every second
+    assert count(P.Odometry) == pytest.approx(100, abs=1)  # every 10 ms
+    assert count(P.Status) >= 10  # every 100 ms (and on change)
+    assert count(P.Battery) == pytest.approx(1, abs=1)  # every second
 
 
 # --- firmware logic, sans I/O ---
+
 
 def _firmware(lockstep=True):
     return Firmware(SlipPlant(CFG, profile="ideal"), lockstep=lockstep)
@@ -184,8 +186,11 @@ def test_a_real_time_mcu_refuses_sim_step():
 
 def test_set_limits_cannot_exceed_the_hard_limits():
     fw = _firmware()
-    fw.receive(P.SetLimits(max_speed_mm_s=1e6, max_accel_mm_s2=1e6, max_yaw_rate=1e3, max_yaw_accel=1e3,
-                           max_wheel_speed=1e3, seq=1))
+    fw.receive(
+        P.SetLimits(
+            max_speed_mm_s=1e6, max_accel_mm_s2=1e6, max_yaw_rate=1e3, max_yaw_accel=1e3, max_wheel_speed=1e3, seq=1
+        )
+    )
     assert fw.drivetrain.controller.limits == CFG.limits
 
 
@@ -197,12 +202,14 @@ def test_an_absurd_move_is_refused():
 
 # --- the sequence rule (docs/protocol.md section 5; issue 11 item 15) ---
 
+
 def _fed(fw, seconds, first_seq):
     """Let ``seconds`` pass with a fresh HEARTBEAT every 100 ms (the ramp to rest takes 0.5 s,
     longer than the watchdog: the host keeps feeding it, as docs/protocol.md section 7 says)."""
     for i in range(round(seconds / 0.1)):
         fw.receive(P.Heartbeat(seq=(first_seq + i) & 0xFFFF))
         fw.advance(0.1)
+
 
 def test_a_new_payload_under_the_last_seq_is_refused_not_acknowledged():
     """Old code: a VELOCITY 0 with the seq of the last VELOCITY 100 was ACKed and not executed."""

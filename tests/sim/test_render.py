@@ -34,12 +34,12 @@ def stripe_centres(image, v_guess, half=4):
         if lo < 12 or hi > img.shape[0] - 12:
             continue
         col = img[:, u]
-        bg = np.median(np.r_[col[lo - 10:lo - 5], col[hi + 5:hi + 10]])
+        bg = np.median(np.r_[col[lo - 10 : lo - 5], col[hi + 5 : hi + 10]])
         w = col[lo:hi] - bg
         k = int(np.argmax(w))
-        if k == 0 or k == len(w) - 1 or np.any(w[k - 1:k + 2] <= 0):
+        if k == 0 or k == len(w) - 1 or np.any(w[k - 1 : k + 2] <= 0):
             continue
-        a, b, c = np.log(w[k - 1:k + 2])
+        a, b, c = np.log(w[k - 1 : k + 2])
         out[u] = lo + k + 0.5 * (a - c) / (a - 2 * b + c)
     return out
 
@@ -102,8 +102,9 @@ def test_the_gap_is_a_break_in_the_stripe_as_wide_as_the_true_gap():
     las = r.true_head.laser("b")
     rows = predicted_rows(r.true_head, las)
     u = np.arange(img.shape[1])
-    peak = np.array([img[int(round(rows[k])) - 2:int(round(rows[k])) + 3, k].max() if np.isfinite(rows[k]) else np.nan
-                     for k in u])
+    peak = np.array(
+        [img[int(round(rows[k])) - 2 : int(round(rows[k])) + 3, k].max() if np.isfinite(rows[k]) else np.nan for k in u]
+    )
     ambient = np.median(img[20:40, :])
     lit = np.nanmedian(peak)
     dark = peak < ambient + 0.5 * (lit - ambient)
@@ -151,6 +152,7 @@ def test_motion_blur_smears_the_stripe_along_the_motion():
     pose = Pose2(0, 0, 0)
     still = r.irradiance(pose)
     moving = r.irradiance(pose, motion=Motion(vx=800.0))  # 0.4 mm in 0.5 ms: ~2.7 px across the stripe
+
     def stripe_height(im):
         rows = im[:, 300:700].mean(axis=1)
         return rows.max() - np.median(rows)
@@ -183,6 +185,6 @@ def test_curved_skin_bends_the_stripe_the_way_the_surface_drops():
     cu = int(HEAD.camera.cx)
     # 60 mm to the side the skin is 60^2 / (2 * 2500) = 0.72 mm lower: the stripe moves away
     # from the sheet's source (forward, image up) by 0.72 * tan 30° = 0.42 mm, about 2.8 px
-    side = np.nanmean(got[cu + 380:cu + 420] - flat_rows[cu + 380:cu + 420])
-    centre = np.nanmean(got[cu - 20:cu + 20] - flat_rows[cu - 20:cu + 20])
+    side = np.nanmean(got[cu + 380 : cu + 420] - flat_rows[cu + 380 : cu + 420])
+    centre = np.nanmean(got[cu - 20 : cu + 20] - flat_rows[cu - 20 : cu + 20])
     assert -4.5 < side - centre < -1.5

@@ -13,9 +13,9 @@ from seamtrack.sim.slip_base import PROFILES, Motors, SlipBase, get_profile
 
 CFG = load_robot_config()
 SIDE = 500.0
-POS_TOL = 0.25 + CFG.mm_per_count            # one move's closing tolerance + one count
+POS_TOL = 0.25 + CFG.mm_per_count  # one move's closing tolerance + one count
 YAW_TOL = 0.002 + CFG.mm_per_count / CFG.geometry.k_mm
-FRESH_SEEDS = range(100, 112)                # not the seeds the documented ranges came from
+FRESH_SEEDS = range(100, 112)  # not the seeds the documented ranges came from
 
 # The documented 5th-95th percentile ranges (slip_base module docstring).
 REALISTIC_TURN_SQUARE_MM = (6.0, 54.0)
@@ -116,6 +116,7 @@ def test_a_seed_reproduces_a_run_exactly():
         b.move(300.0, 40.0, 1.0)
         b.wait_until_idle(20.0)
         return b.true_pose, b.odometry().pose
+
     assert run(5) == run(5)
     assert run(5)[0] != run(6)[0]
 
@@ -129,6 +130,7 @@ def test_time_is_simulated_not_the_wall_clock():
 def test_the_world_guard_stops_the_robot_where_it_trips():
     def guard(p):
         return "left the skin at x > 50 mm" if p.x > 50.0 else ""
+
     b = SlipBase(CFG, profile="ideal", guard=guard)
     b.move(200.0, 0.0, 0.0)
     with pytest.raises(MotionFault, match="left the skin"):

@@ -55,6 +55,7 @@ def test_field_is_frozen_without_travel_and_renews_with_it():
 
 def _stripe_contrast(img, head, name):
     from seamtrack.vision.calib import vision_geometry
+
     band = vision_geometry(head).band(name)
     k = np.arange(band.rows)[:, None]
     B = img[band.row0[None, :] + k, band.columns[None, :]].astype(float)

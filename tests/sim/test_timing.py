@@ -55,8 +55,9 @@ def test_the_simulated_camera_renders_where_the_timing_says():
 
     r = Spy(world, head, "ideal", 1)
     pose = Pose2(500.0, 0.0, 0.0)
-    cam = SimCamera(r, lambda: pose, motion=lambda: Twist(300.0, 0.0, 0.0),
-                    timing=FrameTiming(mid_exposure=True, skew_s=0.005))
+    cam = SimCamera(
+        r, lambda: pose, motion=lambda: Twist(300.0, 0.0, 0.0), timing=FrameTiming(mid_exposure=True, skew_s=0.005)
+    )
     cam.capture()
     age = 0.005 + 0.5 * head.camera.exposure_s
     assert seen[0].x == pytest.approx(500.0 - 300.0 * age)

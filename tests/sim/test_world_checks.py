@@ -39,21 +39,33 @@ def test_builtin_worlds_have_no_problem(name):
     assert check_world(load_world(name)) == []
 
 
-@pytest.mark.parametrize("seam, field, why", [
-    ("points_mm = [[0, 0], [1e9, 0]]", "seam[0].points_mm[1]", "outside the skin"),
-    ("points_mm = [[0, 0], [1000, 0]]\n[seam.gap_mm]\nmean = 1.0\nvariation = [[nan, 100.0, 0.0]]",
-     "seam[0].gap_mm.variation[0]", "finite"),
-    ("points_mm = [[0, 0], [1000, 0]]\n[seam.flush_mm]\nmean = 0.1\nvariation = [[0.1, inf, 0.0]]",
-     "seam[0].flush_mm.variation[0]", "finite"),
-    ("points_mm = [[0, 0], [1000, 0]]\n[seam.gap_mm]\nmean = 1.0\nvariation = [[0.1, 0.5, 0.0]]",
-     "seam[0].gap_mm.variation[0]", "at least 10"),
-    ("points_mm = [[0, 0], [1000, 0], [1000, 200], [500, -100]]", "seam[0].points_mm", "crosses"),
-    ("points_mm = [[0, 0], [1000, 0], [500, 0]]", "seam[0].points_mm[1]", "fold back"),
-    ("points_mm = [[0, 0], [1000, 0], [0, 5]]", "seam[0].points_mm[1]", "fold back"),
-    ("points_mm = [[0, 0], [2000, 900]]", "seam[0].points_mm[1]", "outside the skin"),
-    ("points_mm = [[0, 0], [0.001, 0]]", "seam[0].points_mm", "at least 1 mm"),
-    ("points_mm = [[0, 0], [5, 0]]", "seam[0].points_mm", "at least 10 mm"),
-])
+@pytest.mark.parametrize(
+    "seam, field, why",
+    [
+        ("points_mm = [[0, 0], [1e9, 0]]", "seam[0].points_mm[1]", "outside the skin"),
+        (
+            "points_mm = [[0, 0], [1000, 0]]\n[seam.gap_mm]\nmean = 1.0\nvariation = [[nan, 100.0, 0.0]]",
+            "seam[0].gap_mm.variation[0]",
+            "finite",
+        ),
+        (
+            "points_mm = [[0, 0], [1000, 0]]\n[seam.flush_mm]\nmean = 0.1\nvariation = [[0.1, inf, 0.0]]",
+            "seam[0].flush_mm.variation[0]",
+            "finite",
+        ),
+        (
+            "points_mm = [[0, 0], [1000, 0]]\n[seam.gap_mm]\nmean = 1.0\nvariation = [[0.1, 0.5, 0.0]]",
+            "seam[0].gap_mm.variation[0]",
+            "at least 10",
+        ),
+        ("points_mm = [[0, 0], [1000, 0], [1000, 200], [500, -100]]", "seam[0].points_mm", "crosses"),
+        ("points_mm = [[0, 0], [1000, 0], [500, 0]]", "seam[0].points_mm[1]", "fold back"),
+        ("points_mm = [[0, 0], [1000, 0], [0, 5]]", "seam[0].points_mm[1]", "fold back"),
+        ("points_mm = [[0, 0], [2000, 900]]", "seam[0].points_mm[1]", "outside the skin"),
+        ("points_mm = [[0, 0], [0.001, 0]]", "seam[0].points_mm", "at least 1 mm"),
+        ("points_mm = [[0, 0], [5, 0]]", "seam[0].points_mm", "at least 10 mm"),
+    ],
+)
 def test_a_bad_world_is_refused_naming_the_field(tmp_path, seam, field, why):
     with pytest.raises(ConfigError) as err:
         _load(tmp_path, seam)
@@ -78,8 +90,9 @@ def _straight(length_mm: float, n_vertices: int = 2) -> World:
     """A world built directly (no loader: nothing bounds it) with one straight seam along x."""
     x = np.linspace(0.0, length_mm, n_vertices)
     y = np.where(np.arange(n_vertices) % 2 == 1, 0.05, 0.0)  # a zig-zag of 0.05 mm: a straight seam to the eye
-    return World("long", Skin(extent=(-1000.0, -1000.0, length_mm + 1000.0, 1000.0)),
-                 seams=(Seam("s", np.column_stack([x, y])),))
+    return World(
+        "long", Skin(extent=(-1000.0, -1000.0, length_mm + 1000.0, 1000.0)), seams=(Seam("s", np.column_stack([x, y])),)
+    )
 
 
 def _frame_peak_bytes(world: World) -> int:
@@ -115,8 +128,9 @@ def test_a_frame_touches_only_the_pieces_near_the_view(monkeypatch):
     calls = []
     for name in ("field", "bbox"):
         orig = getattr(world_mod.Segment, name)
-        monkeypatch.setattr(world_mod.Segment, name,
-                            lambda self, *a, _o=orig, _n=name: calls.append(_n) or _o(self, *a))
+        monkeypatch.setattr(
+            world_mod.Segment, name, lambda self, *a, _o=orig, _n=name: calls.append(_n) or _o(self, *a)
+        )
     orig_x = truth_mod._intersections
     monkeypatch.setattr(truth_mod, "_intersections", lambda *a: calls.append("truth") or orig_x(*a))
     r.render(pose)

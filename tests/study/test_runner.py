@@ -24,15 +24,38 @@ def _lines(spec, rng, *, ev=0.01, av=0.02, missing=False):
             for st in spec.stations:
                 g = float(seam.gap(st.true_s_mm)) + op_off[j] + rng.normal(0, ev)
                 f = float(seam.flush(st.true_s_mm)) + op_off[j] + rng.normal(0, ev)
-                stations.append({"station": st.name, "kind": "fused", "gap_mm": g, "flush_mm": f,
-                                 "gap_u_mm": ev, "flush_u_mm": ev, "n": 4, "point_odom_xy": (0.0, 0.0),
-                                 "distance_mm": 1.0, "true_s_mm": st.true_s_mm + rng.normal(0, 0.5)})
+                stations.append(
+                    {
+                        "station": st.name,
+                        "kind": "fused",
+                        "gap_mm": g,
+                        "flush_mm": f,
+                        "gap_u_mm": ev,
+                        "flush_u_mm": ev,
+                        "n": 4,
+                        "point_odom_xy": (0.0, 0.0),
+                        "distance_mm": 1.0,
+                        "true_s_mm": st.true_s_mm + rng.normal(0, 0.5),
+                    }
+                )
             if missing and j == 1 and t == 0:
                 stations[0]["gap_mm"] = None
-            lines.append({"params": {"operator": j, "operator_name": name, "trial": t, "seed": t,
-                                     "vision_head": f"/x/calibration-{j}.toml"},
-                          "summary": {"ended": "finished", "images": 100}, "stations": stations,
-                          "traceability": {"calibration_sha256": "ab" * 32}, "wall_s": 1.0, "legs_found": 10})
+            lines.append(
+                {
+                    "params": {
+                        "operator": j,
+                        "operator_name": name,
+                        "trial": t,
+                        "seed": t,
+                        "vision_head": f"/x/calibration-{j}.toml",
+                    },
+                    "summary": {"ended": "finished", "images": 100},
+                    "stations": stations,
+                    "traceability": {"calibration_sha256": "ab" * 32},
+                    "wall_s": 1.0,
+                    "legs_found": 10,
+                }
+            )
     return lines
 
 
@@ -89,8 +112,9 @@ def test_resume_runs_only_the_trials_the_folder_lacks(good_spec, tmp_path, monke
     out.mkdir()
     (out / "spec.toml").write_text(spec.text, encoding="utf-8")
     # 8 of 9 runs done, the last line cut by a kill
-    (out / "trials.jsonl").write_text("".join(_json.dumps(ln) + "\n" for ln in lines[:8]) + '{"params": {"op',
-                                      encoding="utf-8")
+    (out / "trials.jsonl").write_text(
+        "".join(_json.dumps(ln) + "\n" for ln in lines[:8]) + '{"params": {"op', encoding="utf-8"
+    )
     asked = []
 
     class Engine:

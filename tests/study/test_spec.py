@@ -27,19 +27,22 @@ def test_the_good_spec_parses_and_places_its_stations_on_the_seam(good_spec):
     assert abs(p - mid).max() < 0.5  # the layout's vertices are given to 0.1 mm
 
 
-@pytest.mark.parametrize(("break_it", "key"), [
-    (lambda t: t.split("[[station]]")[0], "station"),                                   # no stations
-    (lambda t: t.replace("draws = [1, 2, 3]", "draws = [1]"), "operators"),             # one operator
-    (lambda t: t.replace("trials = 3", "trials = 1"), "trials"),                        # one trial
-    (lambda t: t.replace("s_mm = 2500", "s_mm = 9000"), "station.C.s_mm"),              # off the seam
-    (lambda t: t.replace("after_mm = 175", "after_mm = 400"), "station.B.after_mm"),    # past the leg's end
-    (lambda t: t.replace("after_mm = 175", "after_mm = 10"), "station.B"),              # at a corner
-    (lambda t: _without(t, 'tolerances = "default"\n'), "tolerances"),                  # tolerances missing
-    (lambda t: t.replace("trials = 3", "trials = 3\ntrails = 3"), "trails"),            # unknown key
-    (lambda t: t.replace('vary = "calibration"', 'vary = "weather"'), "operators.vary"),
-    (lambda t: t.replace("corner = 1\n", ""), "station.B"),                              # after_mm without corner
-    (lambda t: t.replace("trials = 3", "trials = 3\nmax_seam_mm = 1000"), "station.C"),   # beyond a partial lap
-])
+@pytest.mark.parametrize(
+    ("break_it", "key"),
+    [
+        (lambda t: t.split("[[station]]")[0], "station"),  # no stations
+        (lambda t: t.replace("draws = [1, 2, 3]", "draws = [1]"), "operators"),  # one operator
+        (lambda t: t.replace("trials = 3", "trials = 1"), "trials"),  # one trial
+        (lambda t: t.replace("s_mm = 2500", "s_mm = 9000"), "station.C.s_mm"),  # off the seam
+        (lambda t: t.replace("after_mm = 175", "after_mm = 400"), "station.B.after_mm"),  # past the leg's end
+        (lambda t: t.replace("after_mm = 175", "after_mm = 10"), "station.B"),  # at a corner
+        (lambda t: _without(t, 'tolerances = "default"\n'), "tolerances"),  # tolerances missing
+        (lambda t: t.replace("trials = 3", "trials = 3\ntrails = 3"), "trails"),  # unknown key
+        (lambda t: t.replace('vary = "calibration"', 'vary = "weather"'), "operators.vary"),
+        (lambda t: t.replace("corner = 1\n", ""), "station.B"),  # after_mm without corner
+        (lambda t: t.replace("trials = 3", "trials = 3\nmax_seam_mm = 1000"), "station.C"),  # beyond a partial lap
+    ],
+)
 def test_a_bad_spec_is_one_line_naming_the_key(good_spec, break_it, key):
     text = break_it(good_spec)
     with pytest.raises(StudySpecError) as err:

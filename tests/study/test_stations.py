@@ -62,8 +62,10 @@ def test_an_obtuse_corner_of_40_degrees_is_a_corner_too():
 def test_the_station_takes_the_nearest_fused_reading_of_its_leg_within_the_window():
     rng = np.random.default_rng(6)
     xy, dirs, corner, turn = _ell(rng)
-    raw = [RawReading(i, "a", float(p[0]), float(p[1]), 1.0 + 0.001 * i, 0.1, float(d))
-           for i, (p, d) in enumerate(zip(xy, dirs, strict=True))]
+    raw = [
+        RawReading(i, "a", float(p[0]), float(p[1]), 1.0 + 0.001 * i, 0.1, float(d))
+        for i, (p, d) in enumerate(zip(xy, dirs, strict=True))
+    ]
     fused = fuse_readings(raw)
     legs = split_legs(xy, dirs)
     point, k = station_point(legs, 1, 150.0, xy[0])

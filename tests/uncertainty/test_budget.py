@@ -36,7 +36,7 @@ def test_few_degrees_of_freedom_widen_the_factor_as_students_t():
 def test_combined_uncertainty_is_the_root_sum_of_squares_with_welch_satterthwaite_dof():
     r = combine([Component("a", "A", 0.03, "normal", 10), Component("b", "B", 0.04)])
     assert r.u_mm == pytest.approx(0.05)
-    assert r.dof == pytest.approx(0.05 ** 4 / (0.03 ** 4 / 10))
+    assert r.dof == pytest.approx(0.05**4 / (0.03**4 / 10))
     assert r.U_mm == pytest.approx(r.k * r.u_mm)
 
 
@@ -44,7 +44,7 @@ def test_the_systematic_part_does_not_average_down_in_a_fused_reading():
     one = combine([Component("fit", "A", 0.03, "normal", 1e6), Component("calibration", "B", 0.02)])
     fused = fused_uncertainty([one] * 4, 0.0, 4)
     assert fused is not None
-    assert fused.u_mm == pytest.approx(math.sqrt(0.03 ** 2 / 4 + 0.02 ** 2), rel=1e-6)
+    assert fused.u_mm == pytest.approx(math.sqrt(0.03**2 / 4 + 0.02**2), rel=1e-6)
 
 
 def test_a_fused_reading_takes_the_observed_spread_where_it_exceeds_the_model():
@@ -53,4 +53,4 @@ def test_a_fused_reading_takes_the_observed_spread_where_it_exceeds_the_model():
     assert fused is not None and fused.part("A") == pytest.approx(0.1 / 3)
     # a spread of too few readings does not overrule the model
     few = fused_uncertainty([one] * 2, 0.1, 2)
-    assert few is not None and few.part("A") == pytest.approx(0.01 / 2 ** 0.5)
+    assert few is not None and few.part("A") == pytest.approx(0.01 / 2**0.5)

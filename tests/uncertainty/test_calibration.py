@@ -16,13 +16,28 @@ from seamtrack.uncertainty.calibration import _measure, calibration_sensitivity,
 @pytest.fixture(scope="module")
 def head():
     h = load_sensor_config(None)
-    std = {"camera.fx": 2.0, "camera.cx": 0.5, "mount.z_mm": 0.2, "mount.roll_deg": 0.05, "laser.a.tilt_deg": 0.1,
-           "laser.a.x_mm": 0.05, "camera.dist[0]": 0.002}
+    std = {
+        "camera.fx": 2.0,
+        "camera.cx": 0.5,
+        "mount.z_mm": 0.2,
+        "mount.roll_deg": 0.05,
+        "laser.a.tilt_deg": 0.1,
+        "laser.a.x_mm": 0.05,
+        "camera.dist[0]": 0.002,
+    }
     return replace(h, uncertainty=HeadUncertainty(tuple(std.items())))
 
 
-@pytest.mark.parametrize("name, delta", [("camera.fx", 3.0), ("mount.yaw_deg", 0.2), ("laser.b.tilt_deg", -0.5),
-                                         ("camera.dist[1]", 0.01), ("mount.x_mm", 1.0)])
+@pytest.mark.parametrize(
+    "name, delta",
+    [
+        ("camera.fx", 3.0),
+        ("mount.yaw_deg", 0.2),
+        ("laser.b.tilt_deg", -0.5),
+        ("camera.dist[1]", 0.01),
+        ("mount.x_mm", 1.0),
+    ],
+)
 def test_a_parameter_moves_by_what_it_was_moved(head, name, delta):
     moved = perturbed_head(head, name, delta)
     assert parameter_value(moved, name) == pytest.approx(parameter_value(head, name) + delta, abs=1e-9)

@@ -9,9 +9,19 @@ import pytest
 def outcome(tmp_path_factory):
     from seamtrack.assembly import RunSpec, run
 
-    return run(RunSpec(world="straight", controller="continuous", noise="realistic", seed=2, max_images=30,
-                       write_folder=False, record=False, write_log=False,
-                       out_dir=tmp_path_factory.mktemp("u")))
+    return run(
+        RunSpec(
+            world="straight",
+            controller="continuous",
+            noise="realistic",
+            seed=2,
+            max_images=30,
+            write_folder=False,
+            record=False,
+            write_log=False,
+            out_dir=tmp_path_factory.mktemp("u"),
+        )
+    )
 
 
 def test_the_summary_reports_coverage_and_median_U_for_gap_and_flush(outcome):

@@ -66,6 +66,7 @@ def distance_to_line(p, seg) -> float:
 
 # --- 1. shallow crossings just past a 100° corner ----------------------------
 
+
 def test_the_issue_example_past_a_100_degree_corner_is_a_single_seam(head, render_frame):
     pose = Pose2(221.48, 514.49, math.radians(-40.0))
     img, truth, _ = render_frame("paper-sawtooth", pose, "realistic", 0)
@@ -88,8 +89,11 @@ def test_past_a_100_degree_corner_the_next_legs_crossings_are_found(head, render
     shallow = [t for t in truth.seams if min(t.theta_deg, 180.0 - t.theta_deg) < 15.0]
     assert shallow, "the pose should put the stripes across the next leg"
     t = shallow[0]
-    s = next(s for s in m.crossed_seams
-             if any(abs(c.y_mm - tc.y_mm) < 1.0 for c in s.crossings for tc in t.crossings if c.stripe == tc.stripe))
+    s = next(
+        s
+        for s in m.crossed_seams
+        if any(abs(c.y_mm - tc.y_mm) < 1.0 for c in s.crossings for tc in t.crossings if c.stripe == tc.stripe)
+    )
     assert len(s.crossings) == len(t.crossings)
     # the dark line is followed over tens of mm, gap centres good to a few hundredths of a mm: 1° is generous
     assert s.theta_source == "ambient" and abs(s.theta_deg - t.theta_deg) < 1.0
@@ -119,6 +123,7 @@ def test_a_seam_8_degrees_from_the_stripes_is_crossed_by_both(head, render_frame
 
 # --- 2. lines no stripe crosses -------------------------------------------------
 
+
 @pytest.mark.parametrize("k, d, seed", [(6, 8.0, 0), (6, 12.0, 1), (7, 8.0, 1), (7, 12.0, 2)])
 def test_approaching_a_90_degree_corner_the_parallel_next_leg_is_reported(head, render_frame, k, d, seed):
     pose = corner_pose(k, d, lateral_mm=seed - 1.0, askew_deg=0.7 * seed - 0.7)
@@ -147,8 +152,9 @@ def test_past_a_90_degree_corner_an_ambient_line_does_not_make_a_seam_case(head,
     assert m.seams and all(not s.crossings for s in m.seams)
     assert "ambient" in m.reason
     _, leg_out, _, _ = legs_in_base(6, pose)
-    assert any(undirected_error_deg(s.theta, leg_out) < 2.0 and distance_to_line(s.point, leg_out) < 1.0
-               for s in m.seams)
+    assert any(
+        undirected_error_deg(s.theta, leg_out) < 2.0 and distance_to_line(s.point, leg_out) < 1.0 for s in m.seams
+    )
 
 
 def test_ambient_only_lines_come_after_the_crossed_ones(head, render_frame):
@@ -192,6 +198,7 @@ def test_without_ambient_light_no_ambient_only_line(head, render_frame):
 
 
 # --- 3. where a line ends ---------------------------------------------------------
+
 
 @pytest.mark.parametrize("k, d, seed", [(6, 10.0, 0), (7, 12.0, 1), (0, 10.0, 2), (1, -8.0, 3), (0, -8.0, 4)])
 def test_a_corner_in_view_is_located(head, render_frame, k, d, seed):

@@ -70,15 +70,23 @@ def test_gap_across_takes_both_edges_offsets_off():
     assert gap_across(c, d, EdgeBreak("chamfer", 0.1)) == pytest.approx(1.2 - 0.2 * (1 - math.sqrt(0.5)), abs=1e-12)
 
 
-@pytest.mark.parametrize("kwargs", [{"kind": "fillet", "size_mm": 0.1}, {"kind": "round", "size_mm": -0.1},
-                                    {"kind": "round", "size_mm": 3.0}, {"kind": "sharp", "size_mm": 0.1}])
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        {"kind": "fillet", "size_mm": 0.1},
+        {"kind": "round", "size_mm": -0.1},
+        {"kind": "round", "size_mm": 3.0},
+        {"kind": "sharp", "size_mm": 0.1},
+    ],
+)
 def test_a_bad_edge_break_is_refused(kwargs):
     with pytest.raises(ValueError):
         EdgeBreak(**kwargs)
 
 
-@pytest.mark.parametrize("world,edge", [("curved-skin", EdgeBreak("round", 0.15)),
-                                        ("curve", EdgeBreak("chamfer", 0.1))])
+@pytest.mark.parametrize(
+    "world,edge", [("curved-skin", EdgeBreak("round", 0.15)), ("curve", EdgeBreak("chamfer", 0.1))]
+)
 def test_thedeclared_edge_break_reads_the_gap_wall_to_wall(head, render_frame, seam_pose, world, edge):
     # ideal frames (no noise, no calibration error): the optical gap is wider
     # than the walls' by 2 x the offset (0.064 mm for R0.15, 0.059 mm for C0.1);
@@ -88,8 +96,9 @@ def test_thedeclared_edge_break_reads_the_gap_wall_to_wall(head, render_frame, s
     # figure (they widen the gap by ~92 % of it: up to 0.006 mm less), inside
     # 0.015 mm
     errors_raw, errors = [], []
-    for i, (s, askew, off) in enumerate([(300, 12, 20), (500, -25, -35), (700, 30, 40), (900, -8, 5),
-                                          (1100, 20, -50), (1300, -35, 25)]):
+    for i, (s, askew, off) in enumerate(
+        [(300, 12, 20), (500, -25, -35), (700, 30, 40), (900, -8, 5), (1100, 20, -50), (1300, -35, 25)]
+    ):
         img, truth, _ = render_frame(world, seam_pose(world, s, askew, off), "ideal", i)
         raw, declared = measure(img, head), measure(img, head, edge_break=edge)
         for sr, sd in zip(raw.seams, declared.seams, strict=True):
@@ -107,8 +116,15 @@ def test_thedeclared_edge_break_reads_the_gap_wall_to_wall(head, render_frame, s
     assert abs(np.mean(errors)) < 0.015
 
 
-@pytest.mark.parametrize("spec, want", [("sharp", EdgeBreak()), ("R0.1", EdgeBreak("round", 0.1)),
-                                        ("c0.25", EdgeBreak("chamfer", 0.25)), (" R0.15 ", EdgeBreak("round", 0.15))])
+@pytest.mark.parametrize(
+    "spec, want",
+    [
+        ("sharp", EdgeBreak()),
+        ("R0.1", EdgeBreak("round", 0.1)),
+        ("c0.25", EdgeBreak("chamfer", 0.25)),
+        (" R0.15 ", EdgeBreak("round", 0.15)),
+    ],
+)
 def test_edge_break_from_a_drawing_callout(spec, want):
     assert EdgeBreak.parse(spec) == want
     assert EdgeBreak.parse(str(want)) == want  # the callout round-trips
@@ -131,8 +147,11 @@ def test_a_zero_width_finish_is_a_sharp_edge_for_the_run():
     world = load_world("straight")
     flat = replace(world, seams=tuple(replace(s, edge=EdgeProfile("round", 0.0)) for s in world.seams))
     assert declared_edge_break(flat) == EdgeBreak()
-    assert str(declared_edge_break(world)) in ("sharp", f"R{world.seams[0].edge.size_mm!r}",
-                                               f"C{world.seams[0].edge.size_mm!r}")
+    assert str(declared_edge_break(world)) in (
+        "sharp",
+        f"R{world.seams[0].edge.size_mm!r}",
+        f"C{world.seams[0].edge.size_mm!r}",
+    )
     with pytest.raises(ValueError, match="needs a size"):
         EdgeBreak("round", 0.0)
 

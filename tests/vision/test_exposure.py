@@ -17,8 +17,7 @@ from seamtrack.vision.exposure import TARGET_FRACTION, next_exposure
 
 def test_step_is_bounded_and_dead_band_holds():
     full = 1023
-    e, p = next_exposure(TARGET_FRACTION * full * 1.05, max_value=full, exposure_s=1e-3,
-                         exposure_limits_s=(1e-4, 1e-2))
+    e, p = next_exposure(TARGET_FRACTION * full * 1.05, max_value=full, exposure_s=1e-3, exposure_limits_s=(1e-4, 1e-2))
     assert e == 1e-3 and p is None
     e, _ = next_exposure(10.0, max_value=full, exposure_s=1e-3, exposure_limits_s=(1e-4, 1e-2))
     assert e == pytest.approx(2e-3)  # at most doubled per frame

@@ -9,9 +9,18 @@ from seamtrack.vision.fusion import RawReading, fuse_readings
 
 
 def _along(n, step_mm, gap, flush, sigma, rng, direction=0.0, y0=0.0):
-    return [RawReading(i, "ab"[i % 2], i * step_mm * math.cos(direction), y0 + i * step_mm * math.sin(direction),
-                       gap + sigma * rng.standard_normal(), flush + sigma * rng.standard_normal(), direction)
-            for i in range(n)]
+    return [
+        RawReading(
+            i,
+            "ab"[i % 2],
+            i * step_mm * math.cos(direction),
+            y0 + i * step_mm * math.sin(direction),
+            gap + sigma * rng.standard_normal(),
+            flush + sigma * rng.standard_normal(),
+            direction,
+        )
+        for i in range(n)
+    ]
 
 
 def test_fused_noise_falls_with_the_square_root_of_the_readings():

@@ -50,13 +50,16 @@ def test_real_crossings_pass_the_gate(head, render_frame, seam_pose):
     assert gate_crossing(c, img, head) == ""
 
 
-@pytest.mark.parametrize("change, why", [
-    # the two panels must both lie in the height window (default -2.5..2.5 mm): a flush of
-    # 6 mm cannot be, whatever the height of the seam; neither can a crossing 3 mm up
-    ({"flush_mm": 6.0}, "height window"),
-    ({"z_mm": 3.0}, "height window"),
-    ({"flush_mm": float("nan")}, "non-finite"),
-])
+@pytest.mark.parametrize(
+    "change, why",
+    [
+        # the two panels must both lie in the height window (default -2.5..2.5 mm): a flush of
+        # 6 mm cannot be, whatever the height of the seam; neither can a crossing 3 mm up
+        ({"flush_mm": 6.0}, "height window"),
+        ({"z_mm": 3.0}, "height window"),
+        ({"flush_mm": float("nan")}, "non-finite"),
+    ],
+)
 def test_gate_refuses_figures_the_head_cannot_measure(head, render_frame, seam_pose, change, why):
     img, c = _real_crossing(head, render_frame, seam_pose)
     assert why in gate_crossing(dataclasses.replace(c, **change), img, head)
@@ -77,8 +80,8 @@ def test_a_break_the_ambient_light_shows_bright_is_refused(head, render_frame, s
     img, c = _real_crossing(head, render_frame, seam_pose)
     flat = img.copy()
     u, v = int(round(c.pixel[0])), int(round(c.pixel[1]))
-    paint = int(img[v + 8, u - 40:u + 40].mean())
-    flat[v - 3:v + 4, u - 6:u + 7] = paint
+    paint = int(img[v + 8, u - 40 : u + 40].mean())
+    flat[v - 3 : v + 4, u - 6 : u + 7] = paint
     assert "not dark" in gate_crossing(c, flat, head)
 
 

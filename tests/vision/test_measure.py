@@ -93,14 +93,17 @@ def test_ambient_only_frame_is_none_no_laser(head):
     assert m.case == "none" and "no laser stripe" in m.reason
 
 
-@pytest.mark.parametrize("bad, error", [
-    ([[1, 2], [3, 4]], TypeError),
-    ("image.png", TypeError),
-    (np.zeros((256, 1024), np.float32), TypeError),
-    (np.zeros((256, 1024, 3), np.uint16), ValueError),
-    (np.zeros((255, 1024), np.uint16), ValueError),
-    (np.zeros((0, 0), np.uint16), ValueError),
-])
+@pytest.mark.parametrize(
+    "bad, error",
+    [
+        ([[1, 2], [3, 4]], TypeError),
+        ("image.png", TypeError),
+        (np.zeros((256, 1024), np.float32), TypeError),
+        (np.zeros((256, 1024, 3), np.uint16), ValueError),
+        (np.zeros((255, 1024), np.uint16), ValueError),
+        (np.zeros((0, 0), np.uint16), ValueError),
+    ],
+)
 def test_bad_input_raises_a_clear_error(head, bad, error):
     with pytest.raises(error, match="image"):
         measure(bad, head)
@@ -142,9 +145,11 @@ def test_vision_never_imports_the_simulator():
     pattern = re.compile(r"^\s*(from|import)\s+seamtrack\.sim\b", re.M)
     for path in src.glob("*.py"):
         assert not pattern.search(path.read_text()), path.name
-    code = ("import sys, seamtrack.vision; "
-            "bad = [m for m in sys.modules if m.startswith('seamtrack.sim')]; "
-            "sys.exit(1 if bad else 0)")
+    code = (
+        "import sys, seamtrack.vision; "
+        "bad = [m for m in sys.modules if m.startswith('seamtrack.sim')]; "
+        "sys.exit(1 if bad else 0)"
+    )
     assert subprocess.run([sys.executable, "-c", code]).returncode == 0
 
 

@@ -12,8 +12,9 @@ from seamtrack.vision.stripes import extract_stripe
 
 def _profiles(head, img):
     geo = vision_geometry(head)
-    return [make_profile(head, extract_stripe(img, b, max_value=1023, min_peak=40.0, read_noise=1.0))
-            for b in geo.bands]
+    return [
+        make_profile(head, extract_stripe(img, b, max_value=1023, min_peak=40.0, read_noise=1.0)) for b in geo.bands
+    ]
 
 
 def test_profile_points_lie_on_their_laser_sheet(head, render_frame):

@@ -97,7 +97,7 @@ def _oblique_gap_scene(slope, ambient_shift_px=0.0, width_px=8.0, u0=100.0, v0=3
     from scipy import ndimage
 
     H, W = 60, 200
-    vv, uu = np.mgrid[0:H * sub, 0:W * sub]
+    vv, uu = np.mgrid[0 : H * sub, 0 : W * sub]
     v = (vv + 0.5) / sub - 0.5
     u = (uu + 0.5) / sub - 0.5
     centre = u0 + slope * (v - v0)
@@ -113,8 +113,8 @@ def _oblique_gap_scene(slope, ambient_shift_px=0.0, width_px=8.0, u0=100.0, v0=3
 
 def _half_crossings(E, a, b):
     """The edge rule of find_crossings: half way from each side's level to the floor."""
-    lev_l, lev_r = np.median(E[a - 10:a - 1]), np.median(E[b + 2:b + 12])
-    m = a + int(np.argmin(E[a:b + 1]))
+    lev_l, lev_r = np.median(E[a - 10 : a - 1]), np.median(E[b + 2 : b + 12])
+    m = a + int(np.argmin(E[a : b + 1]))
     floor = max(E[m], 0.0)
     tl, tr = 0.5 * (lev_l + floor), 0.5 * (lev_r + floor)
     jl = np.flatnonzero(E[:m] >= tl)[-1]
@@ -160,8 +160,14 @@ def test_the_gap_does_not_move_with_the_ambient_light(head, seam_pose):
     world = load_world("straight")
     dark = dataclasses.replace(PROFILES["ideal"], ambient=0.0)
     diffs = []
-    for s, askew, off in [(300, 25, 50), (700, -20, -50), (1100, 10, 45), (1500, -30, -40), (500, 35, 30),
-                          (900, 5, -55)]:
+    for s, askew, off in [
+        (300, 25, 50),
+        (700, -20, -50),
+        (1100, 10, 45),
+        (1500, -30, -40),
+        (500, 35, 30),
+        (900, 5, -55),
+    ]:
         pose = seam_pose("straight", s, askew, off)
         (ts,) = truth_at(world, head, pose).seams
         d = np.array([math.sin(ts.theta), math.cos(ts.theta)])

@@ -15,12 +15,31 @@ from seamtrack.vision.edge_break import SHARP, EdgeBreak
 from seamtrack.vision.lines import _combined_gap, _line_flushes
 
 
-def _crossing(stripe="b", y=0.0, width=1.0, flush=0.0, width_sigma=0.05, flush_sigma=0.01, x=70.0,
-              flush_u=math.nan, edge_u=(math.nan, math.nan)):
+def _crossing(
+    stripe="b",
+    y=0.0,
+    width=1.0,
+    flush=0.0,
+    width_sigma=0.05,
+    flush_sigma=0.01,
+    x=70.0,
+    flush_u=math.nan,
+    edge_u=(math.nan, math.nan),
+):
     q = CrossingQuality(1.0, 100, 100, 0.05, 1.0, flush_u_mm=flush_u, edge_u_mm=edge_u)
     el, er = np.array([x, y + 0.5 * width, 0.0]), np.array([x, y - 0.5 * width, 0.0])
-    return StripeCrossing(stripe, el, er, 0.5 * (el + er), np.zeros(2), flush, 0.0, q,
-                          width_sigma_mm=width_sigma, flush_sigma_mm=flush_sigma)
+    return StripeCrossing(
+        stripe,
+        el,
+        er,
+        0.5 * (el + er),
+        np.zeros(2),
+        flush,
+        0.0,
+        q,
+        width_sigma_mm=width_sigma,
+        flush_sigma_mm=flush_sigma,
+    )
 
 
 def _line_along_x(widths, y=0.0):
@@ -29,9 +48,16 @@ def _line_along_x(widths, y=0.0):
     xs = np.arange(40.0, 100.0, 0.3)
     w = np.broadcast_to(np.asarray(widths, float), xs.shape).copy()
     pts = np.column_stack([xs, np.full_like(xs, y)])
-    return AmbientLine(point=np.array([70.0, y]), direction=np.array([1.0, 0.0]), points=pts, rms_mm=0.01,
-                       length_mm=float(np.ptp(xs)), contrast=0.8, width_mm=float(np.median(w)),
-                       station_widths_mm=w)
+    return AmbientLine(
+        point=np.array([70.0, y]),
+        direction=np.array([1.0, 0.0]),
+        points=pts,
+        rms_mm=0.01,
+        length_mm=float(np.ptp(xs)),
+        contrast=0.8,
+        width_mm=float(np.median(w)),
+        station_widths_mm=w,
+    )
 
 
 def test_width_near_takes_only_the_stations_near_the_point():
@@ -90,8 +116,9 @@ def test_the_declared_edge_break_shifts_the_combined_gap_by_twice_its_offset():
     c = _crossing(width=1.05)
     edge = EdgeBreak("round", 0.1)
     d = np.array([1.0, 0.0])
-    assert _combined_gap(c, d, line, edge)[0] == pytest.approx(_combined_gap(c, d, line, SHARP)[0]
-                                                               - 2 * edge.optical_offset_mm, abs=1e-12)
+    assert _combined_gap(c, d, line, edge)[0] == pytest.approx(
+        _combined_gap(c, d, line, SHARP)[0] - 2 * edge.optical_offset_mm, abs=1e-12
+    )
 
 
 def test_a_line_crossed_by_both_stripes_gets_one_flush_weighted_by_inverse_variance():
@@ -146,4 +173,3 @@ def test_ambient_light_of_40_dn_and_more_is_used(level_dn):
 def test_a_frame_of_read_noise_alone_has_no_ambient_light():
     img = _ambient_frame(0.0, np.random.default_rng(1), read_e=8.0)
     assert not ambient_usable(img, ambient_level(img))
-

@@ -86,8 +86,9 @@ class LocalPool:
     def describe(self) -> dict:
         return {"engine": self.name, "workers": self.workers, "start_s": round(self.start_s, 3)}
 
-    def map_unordered(self, runs: list[dict], base_dir: Path, fn: Callable[[dict, str], dict] = execute
-                      ) -> Iterator[dict]:
+    def map_unordered(
+        self, runs: list[dict], base_dir: Path, fn: Callable[[dict, str], dict] = execute
+    ) -> Iterator[dict]:
         """Each run's line (``fn(params, base_dir)``: by default a campaign's manifest line) as it finishes;
         at most ``workers`` runs in flight (plus one queued each). ``fn`` must be a module-level function."""
         todo = iter(runs)
@@ -163,8 +164,9 @@ class RayEngine:
     def describe(self) -> dict:
         return {"engine": self.name, "workers": self.workers, "start_s": round(self.start_s, 3)}
 
-    def map_unordered(self, runs: list[dict], base_dir: Path, fn: Callable[[dict, str], dict] = execute
-                      ) -> Iterator[dict]:
+    def map_unordered(
+        self, runs: list[dict], base_dir: Path, fn: Callable[[dict, str], dict] = execute
+    ) -> Iterator[dict]:
         ray = self._ray
         refs = [self._remote.remote(p, str(base_dir), fn) for p in runs]
         self._refs = refs

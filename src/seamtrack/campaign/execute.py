@@ -88,8 +88,11 @@ def figures_of(result, world, b_mm: float) -> dict:
             if min(float(np.hypot(*(xy - c))) for c in corners) <= CORNER_RADIUS_MM:
                 at_corners += 1
     last = next((r for r in reversed(result.records) if r.truth is not None), None)
-    final = evaluate_pose(world, last.truth.pose, b_mm) if last is not None and last.truth is not None \
-        and world is not None else None
+    final = (
+        evaluate_pose(world, last.truth.pose, b_mm)
+        if last is not None and last.truth is not None and world is not None
+        else None
+    )
     on = final if final is not None and final.seam >= 0 else None  # the last image, when O was on a seam
     poses = [r.truth.pose for r in result.records if r.truth is not None]
     acquired = acquired_at(world, poses, b_mm) if world is not None and poses else None

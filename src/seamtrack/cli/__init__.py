@@ -51,10 +51,21 @@ def run() -> None:
     sys.exit(code if isinstance(code, int) else 0)
 
 
-for _command in (run_cmd.run_command, measure_cmd.measure_command, render_cmd.render_command,
-                 render_cmd.worlds_command, sensor_cmd.sensor_command, mcu_cmd.mcu_command,
-                 runs_cmd.runs_command, runs_cmd.report_command, runs_cmd.export_command,
-                 runs_cmd.replay_command, runs_cmd.db_check_command, log_cmd.log_group,
-                 calibrate_cmd.calibrate_group, campaign_cmd.campaign_command,
-                 study_cmd.study_command):
+for _command in (
+    run_cmd.run_command,
+    measure_cmd.measure_command,
+    render_cmd.render_command,
+    render_cmd.worlds_command,
+    sensor_cmd.sensor_command,
+    mcu_cmd.mcu_command,
+    runs_cmd.runs_command,
+    runs_cmd.report_command,
+    runs_cmd.export_command,
+    runs_cmd.replay_command,
+    runs_cmd.db_check_command,
+    log_cmd.log_group,
+    calibrate_cmd.calibrate_group,
+    campaign_cmd.campaign_command,
+    study_cmd.study_command,
+):
     main.add_command(_command)

@@ -13,13 +13,27 @@ from seamtrack.cli.common import CliError
 
 @click.command("campaign")
 @click.argument("spec_path", metavar="SPEC.toml", type=click.Path(dir_okay=False, path_type=Path))
-@click.option("--workers", type=click.IntRange(min=1), default=None,
-              help="Worker processes (default: one per core; with --ray local, the CPUs of the local instance).")
-@click.option("--ray", "ray_address", default=None, metavar="ADDRESS|auto|local",
-              help="Run on Ray: a cluster's address, auto (the running cluster) or local (an instance started "
-                   "here). Needs the cluster extra: pip install -e \".[cluster]\".")
-@click.option("--out", "out_dir", default=None, type=click.Path(file_okay=False, path_type=Path),
-              help="The campaign's folder: manifest.jsonl, report.html, report.json (default campaigns/NAME).")
+@click.option(
+    "--workers",
+    type=click.IntRange(min=1),
+    default=None,
+    help="Worker processes (default: one per core; with --ray local, the CPUs of the local instance).",
+)
+@click.option(
+    "--ray",
+    "ray_address",
+    default=None,
+    metavar="ADDRESS|auto|local",
+    help="Run on Ray: a cluster's address, auto (the running cluster) or local (an instance started "
+    'here). Needs the cluster extra: pip install -e ".[cluster]".',
+)
+@click.option(
+    "--out",
+    "out_dir",
+    default=None,
+    type=click.Path(file_okay=False, path_type=Path),
+    help="The campaign's folder: manifest.jsonl, report.html, report.json (default campaigns/NAME).",
+)
 @click.option("--resume", is_flag=True, help="Run only what the folder's manifest lacks, then report.")
 @click.option("--json", "as_json", is_flag=True, help="Print the outcome as one JSON object.")
 def campaign_command(spec_path, workers, ray_address, out_dir, resume, as_json) -> None:
@@ -60,17 +74,31 @@ def campaign_command(spec_path, workers, ray_address, out_dir, resume, as_json) 
         raise CliError(f"{out_dir}: {exc}") from None
     finally:
         if isinstance(sys.exc_info()[1], KeyboardInterrupt):  # the engine is stopped; the entry point exits 130
-            click.echo(f"stopped: the runs finished so far are in {out_dir / 'manifest.jsonl'} "
-                       "(--resume goes on with the rest)", err=True)
+            click.echo(
+                f"stopped: the runs finished so far are in {out_dir / 'manifest.jsonl'} "
+                "(--resume goes on with the rest)",
+                err=True,
+            )
     report = write_report(spec, out_dir)
-    out = {"campaign": spec.name, "out": str(out_dir), "runs": status.total, "done_before": status.done_before,
-           "ran": status.ran, "errors": status.errors, "wall_s": round(status.wall_s, 2),
-           "engine": status.engine, "success_rate": report["overall"]["success_rate"],
-           "report": str(out_dir / "report.html"), "table": str(out_dir / "report.json")}
+    out = {
+        "campaign": spec.name,
+        "out": str(out_dir),
+        "runs": status.total,
+        "done_before": status.done_before,
+        "ran": status.ran,
+        "errors": status.errors,
+        "wall_s": round(status.wall_s, 2),
+        "engine": status.engine,
+        "success_rate": report["overall"]["success_rate"],
+        "report": str(out_dir / "report.html"),
+        "table": str(out_dir / "report.json"),
+    }
     if as_json:
         click.echo(json.dumps(out))
     else:
         rate = out["success_rate"]
-        click.echo(f"campaign {spec.name}: {status.total} runs ({status.done_before} done before, {status.ran} now"
-                   f"{f', {status.errors} in error' if status.errors else ''}); success "
-                   f"{'n/a' if rate is None else f'{100 * rate:.1f} %'}; report {out['report']}")
+        click.echo(
+            f"campaign {spec.name}: {status.total} runs ({status.done_before} done before, {status.ran} now"
+            f"{f', {status.errors} in error' if status.errors else ''}); success "
+            f"{'n/a' if rate is None else f'{100 * rate:.1f} %'}; report {out['report']}"
+        )

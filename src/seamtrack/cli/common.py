@@ -41,6 +41,8 @@ PORT = click.IntRange(0, 65535)
 COUNT = click.IntRange(1, INT64_MAX)
 
 
-EDGE_BREAK_HELP = ("The panels' edge break, from the part's drawing: sharp, R<mm> (round) or C<mm> (45° chamfer); "
-                   "the gap is then reported wall to wall, as a feeler gauge reads it (a model: see "
-                   "vision.EdgeBreak).")
+EDGE_BREAK_HELP = (
+    "The panels' edge break, from the part's drawing: sharp, R<mm> (round) or C<mm> (45° chamfer); "
+    "the gap is then reported wall to wall, as a feeler gauge reads it (a model: see "
+    "vision.EdgeBreak)."
+)

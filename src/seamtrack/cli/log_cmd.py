@@ -17,8 +17,13 @@ def log_group() -> None:
 
 @log_group.command("recover")
 @click.argument("log_path", type=click.Path(dir_okay=False, path_type=Path))
-@click.option("--out", "out_path", default=None, type=click.Path(dir_okay=False, path_type=Path),
-              help="The recovered log (default LOG-recovered.mcap beside it).")
+@click.option(
+    "--out",
+    "out_path",
+    default=None,
+    type=click.Path(dir_okay=False, path_type=Path),
+    help="The recovered log (default LOG-recovered.mcap beside it).",
+)
 @click.option("--json", "as_json", is_flag=True, help="Print what was recovered as one JSON object.")
 def recover_command(log_path: Path, out_path: Path | None, as_json: bool) -> None:
     """Write every message a (killed) run's log still holds into a complete MCAP file.

@@ -39,21 +39,33 @@ def _summary(path: str, m) -> str:
         off = "l ?" if s.offset_mm is None else f"l {s.offset_mm:+.2f} mm"
         cs = ", ".join(
             f"{c.stripe}: y {c.y_mm:+.2f}, gap {'?' if c.gap_mm is None else f'{c.gap_mm:.3f}'}, "
-            f"flush {c.flush_mm:+.3f}" for c in s.crossings)
+            f"flush {c.flush_mm:+.3f}"
+            for c in s.crossings
+        )
         parts.append(f"{th}, {off} [{cs}]")
     return f"{path}: {m.case}; " + "; ".join(parts)
 
 
 @click.command("measure")
 @click.argument("images", nargs=-1, required=True)
-@click.option("--sensor", "sensor_path", default=None, type=click.Path(dir_okay=False),
-              help="Sensor head file (default: the reference head; see `seamtrack sensor`).")
+@click.option(
+    "--sensor",
+    "sensor_path",
+    default=None,
+    type=click.Path(dir_okay=False),
+    help="Sensor head file (default: the reference head; see `seamtrack sensor`).",
+)
 @click.option("--json", "as_json", is_flag=True, help="One JSON object per image per line (JSON Lines).")
-@click.option("--stripes-only", "no_ambient", is_flag=True,
-              help="Measure from the laser stripes alone, ignoring the ambient-lit skin in the image.")
+@click.option(
+    "--stripes-only",
+    "no_ambient",
+    is_flag=True,
+    help="Measure from the laser stripes alone, ignoring the ambient-lit skin in the image.",
+)
 @click.option("--edge-break", type=EdgeBreakType(), default="sharp", show_default=True, help=EDGE_BREAK_HELP)
-def measure_command(images: tuple[str, ...], sensor_path: str | None, as_json: bool, no_ambient: bool,
-                    edge_break) -> None:
+def measure_command(
+    images: tuple[str, ...], sensor_path: str | None, as_json: bool, no_ambient: bool, edge_break
+) -> None:
     """Measure the seams, gap and flush in camera IMAGES (PNG, raw pixel values)."""
     from seamtrack.sensor.config import ConfigError, load_sensor_config
     from seamtrack.vision import measure

@@ -73,21 +73,51 @@ def worlds_command() -> None:
 
 
 @click.command("render")
-@click.option("--world", "world_name", default="paper-sawtooth", show_default=True,
-              help="Built-in world name or a world file (TOML).")
-@click.option("--pose", "pose_text", default=None,
-              help="Robot pose X_MM,Y_MM,YAW_DEG in the world frame (default: the world's start).")
-@click.option("--out", "out_path", required=True, type=click.Path(dir_okay=False, path_type=Path),
-              help="Image to write (PNG; 16-bit for cameras deeper than 8 bits, raw pixel values).")
-@click.option("--truth", "truth_path", default=None, type=click.Path(dir_okay=False, path_type=Path),
-              help="Also write the ground truth of the pose as JSON.")
-@click.option("--noise", type=click.Choice(["ideal", "realistic", "harsh", "randomized"]), default="realistic",
-              show_default=True)
+@click.option(
+    "--world",
+    "world_name",
+    default="paper-sawtooth",
+    show_default=True,
+    help="Built-in world name or a world file (TOML).",
+)
+@click.option(
+    "--pose",
+    "pose_text",
+    default=None,
+    help="Robot pose X_MM,Y_MM,YAW_DEG in the world frame (default: the world's start).",
+)
+@click.option(
+    "--out",
+    "out_path",
+    required=True,
+    type=click.Path(dir_okay=False, path_type=Path),
+    help="Image to write (PNG; 16-bit for cameras deeper than 8 bits, raw pixel values).",
+)
+@click.option(
+    "--truth",
+    "truth_path",
+    default=None,
+    type=click.Path(dir_okay=False, path_type=Path),
+    help="Also write the ground truth of the pose as JSON.",
+)
+@click.option(
+    "--noise", type=click.Choice(["ideal", "realistic", "harsh", "randomized"]), default="realistic", show_default=True
+)
 @click.option("--seed", type=SEED, default=0, show_default=True, help="Seed of the noise and calibration error.")
-@click.option("--sensor", "sensor_path", default=None, type=click.Path(dir_okay=False),
-              help="Sensor head file (default: the reference head; see `seamtrack sensor`).")
-@click.option("--preview", "preview_path", default=None, type=click.Path(dir_okay=False, path_type=Path),
-              help="Also write an 8-bit PNG scaled to full brightness, for looking at.")
+@click.option(
+    "--sensor",
+    "sensor_path",
+    default=None,
+    type=click.Path(dir_okay=False),
+    help="Sensor head file (default: the reference head; see `seamtrack sensor`).",
+)
+@click.option(
+    "--preview",
+    "preview_path",
+    default=None,
+    type=click.Path(dir_okay=False, path_type=Path),
+    help="Also write an 8-bit PNG scaled to full brightness, for looking at.",
+)
 def render_command(world_name, pose_text, out_path, truth_path, noise, seed, sensor_path, preview_path) -> None:
     """Render the camera frame of the sensor head at a robot pose."""
     import cv2

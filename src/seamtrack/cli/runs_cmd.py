@@ -24,13 +24,23 @@ __all__ = ["db_option", "tolerances_option", "recording_options"]
 
 
 def db_option(f):
-    return click.option("--db", "db_path", default=None, type=click.Path(dir_okay=False, path_type=Path),
-                        help="Results database (default ./seamtrack.db, or $SEAMTRACK_DB).")(f)
+    return click.option(
+        "--db",
+        "db_path",
+        default=None,
+        type=click.Path(dir_okay=False, path_type=Path),
+        help="Results database (default ./seamtrack.db, or $SEAMTRACK_DB).",
+    )(f)
 
 
 def tolerances_option(f):
-    return click.option("--tolerances", "tolerances_path", default=None, type=click.Path(dir_okay=False),
-                        help="Tolerances file (TOML; default gap 0.5–1.5 mm, |flush| ≤ 0.3 mm).")(f)
+    return click.option(
+        "--tolerances",
+        "tolerances_path",
+        default=None,
+        type=click.Path(dir_okay=False),
+        help="Tolerances file (TOML; default gap 0.5–1.5 mm, |flush| ≤ 0.3 mm).",
+    )(f)
 
 
 def load_tolerances_or_fail(path):
@@ -68,9 +78,18 @@ def runs_command(db_path, as_json) -> None:
         runs = store.runs()
         rows = []
         for r in runs:
-            rows.append({"id": r["id"], "started_utc": r["started_utc"], "world": r["world"] or r["site"] or "",
-                         "controller": r["controller"], "images": r["n_images"], "readings": r["n_readings"],
-                         "state": r["state"], "verdict": _verdict_of(store, r)})
+            rows.append(
+                {
+                    "id": r["id"],
+                    "started_utc": r["started_utc"],
+                    "world": r["world"] or r["site"] or "",
+                    "controller": r["controller"],
+                    "images": r["n_images"],
+                    "readings": r["n_readings"],
+                    "state": r["state"],
+                    "verdict": _verdict_of(store, r),
+                }
+            )
     except sqlite3.DatabaseError as exc:
         raise CliError(f"{store.path} is not a usable seamtrack database ({exc})") from None
     finally:
@@ -82,11 +101,15 @@ def runs_command(db_path, as_json) -> None:
     if not rows:
         click.echo(f"no runs in {store.path}")
         return
-    click.echo(f"{'id':>4}  {'started (UTC)':<25}  {'world':<16} {'controller':<10} {'images':>6} "
-               f"{'readings':>8}  {'ended':<11} verdict")
+    click.echo(
+        f"{'id':>4}  {'started (UTC)':<25}  {'world':<16} {'controller':<10} {'images':>6} "
+        f"{'readings':>8}  {'ended':<11} verdict"
+    )
     for r in rows:
-        click.echo(f"{r['id']:>4}  {r['started_utc']:<25}  {r['world'][:16]:<16} {r['controller'][:10]:<10} "
-                   f"{r['images']:>6} {r['readings']:>8}  {r['state']:<11} {r['verdict'].upper()}")
+        click.echo(
+            f"{r['id']:>4}  {r['started_utc']:<25}  {r['world'][:16]:<16} {r['controller'][:10]:<10} "
+            f"{r['images']:>6} {r['readings']:>8}  {r['state']:<11} {r['verdict'].upper()}"
+        )
 
 
 def _load_run(db_path, run_id: int):
@@ -121,10 +144,20 @@ def _write_atomic(path: Path, text: str) -> None:
 @click.command("report")
 @click.argument("run_id", type=RUN_ID)
 @db_option
-@click.option("--out", "out_path", default=None, type=click.Path(dir_okay=False, path_type=Path),
-              help="The report file (default report-RUN_ID.html).")
-@click.option("--tolerances", "tolerances_path", default=None, type=click.Path(dir_okay=False),
-              help="Judge against these tolerances instead of those the run was recorded with.")
+@click.option(
+    "--out",
+    "out_path",
+    default=None,
+    type=click.Path(dir_okay=False, path_type=Path),
+    help="The report file (default report-RUN_ID.html).",
+)
+@click.option(
+    "--tolerances",
+    "tolerances_path",
+    default=None,
+    type=click.Path(dir_okay=False),
+    help="Judge against these tolerances instead of those the run was recorded with.",
+)
 def report_command(run_id, db_path, out_path, tolerances_path) -> None:
     """Write the inspection report of a run: one self-contained HTML file."""
     from seamtrack.records.report import build_report, judge
@@ -140,21 +173,55 @@ def report_command(run_id, db_path, out_path, tolerances_path) -> None:
     text = build_report(run, images, readings, tol, db_path=str(store.path))
     _write_atomic(out_path, text)
     v = judge(run, readings, tol)
-    click.echo(f"run {run_id}: {v['verdict'].upper()} ({v['out']} of {v['readings']} readings out of tolerance); "
-               f"report written to {out_path}")
+    click.echo(
+        f"run {run_id}: {v['verdict'].upper()} ({v['out']} of {v['readings']} readings out of tolerance); "
+        f"report written to {out_path}"
+    )
 
 
-_EXPORT_COLUMNS = ("run_id", "image_idx", "line", "stripe", "seam", "leg", "leg_source", "s_mm", "s_frame",
-                   "gap_mm", "flush_mm", "verdict", "quality", "width_along_mm", "x_mm", "y_mm", "z_mm",
-                   "odom_x_mm", "odom_y_mm", "world_x_mm", "world_y_mm", "true_gap_mm", "true_flush_mm",
-                   "gap_u_mm", "gap_U95_mm", "gap_k", "flush_u_mm", "flush_U95_mm", "flush_k")
+_EXPORT_COLUMNS = (
+    "run_id",
+    "image_idx",
+    "line",
+    "stripe",
+    "seam",
+    "leg",
+    "leg_source",
+    "s_mm",
+    "s_frame",
+    "gap_mm",
+    "flush_mm",
+    "verdict",
+    "quality",
+    "width_along_mm",
+    "x_mm",
+    "y_mm",
+    "z_mm",
+    "odom_x_mm",
+    "odom_y_mm",
+    "world_x_mm",
+    "world_y_mm",
+    "true_gap_mm",
+    "true_flush_mm",
+    "gap_u_mm",
+    "gap_U95_mm",
+    "gap_k",
+    "flush_u_mm",
+    "flush_U95_mm",
+    "flush_k",
+)
 
 
 @click.command("export")
 @click.argument("run_id", type=RUN_ID)
 @db_option
-@click.option("--csv", "csv_path", required=True, type=click.Path(dir_okay=False, path_type=Path),
-              help="The CSV file to write (one row per reading).")
+@click.option(
+    "--csv",
+    "csv_path",
+    required=True,
+    type=click.Path(dir_okay=False, path_type=Path),
+    help="The CSV file to write (one row per reading).",
+)
 @tolerances_option
 def export_command(run_id, db_path, csv_path, tolerances_path) -> None:
     """Export a run's gap and flush readings, with their verdicts, as CSV."""
@@ -178,8 +245,13 @@ def export_command(run_id, db_path, csv_path, tolerances_path) -> None:
 
 @click.command("replay")
 @click.argument("log_path", type=click.Path(dir_okay=False, path_type=Path))
-@click.option("--sensor", "sensor_path", default=None, type=click.Path(dir_okay=False),
-              help="Measure with this calibration instead of the one in the log.")
+@click.option(
+    "--sensor",
+    "sensor_path",
+    default=None,
+    type=click.Path(dir_okay=False),
+    help="Measure with this calibration instead of the one in the log.",
+)
 @click.option("--json", "as_json", is_flag=True, help="Print the comparison as one JSON object.")
 @click.option("--limit", type=COUNT, default=None, help="Only the first N images.")
 def replay_command(log_path, sensor_path, as_json, limit) -> None:
@@ -215,8 +287,10 @@ def replay_command(log_path, sensor_path, as_json, limit) -> None:
     if as_json:
         click.echo(json.dumps(res))
     else:
-        click.echo(f"{res['images']} images re-measured from {log_path}: {res['identical']} identical, "
-                   f"{res['different']} different ({res['case_changes']} case changes)")
+        click.echo(
+            f"{res['images']} images re-measured from {log_path}: {res['identical']} identical, "
+            f"{res['different']} different ({res['case_changes']} case changes)"
+        )
         for k, v in res["max_abs_diff"].items():
             if v:
                 click.echo(f"  max |Δ{k}| {v:g}")
@@ -224,9 +298,11 @@ def replay_command(log_path, sensor_path, as_json, limit) -> None:
             click.echo(f"  image {d['index']}: {', '.join(d['fields'][:6])}")
         if res.get("cut"):
             cut = res["cut"]
-            click.echo(f"  note: {cut['describe']}" + (f"; {cut['unpaired']} image(s) without their logged result "
-                                                       "not compared" if cut["unpaired"] else "")
-                       + f" (seamtrack log recover {log_path} writes a complete copy)")
+            click.echo(
+                f"  note: {cut['describe']}"
+                + (f"; {cut['unpaired']} image(s) without their logged result not compared" if cut["unpaired"] else "")
+                + f" (seamtrack log recover {log_path} writes a complete copy)"
+            )
     if res["different"]:
         raise SystemExit(1)
 
@@ -248,26 +324,47 @@ def db_check_command(db_path) -> None:
 
 
 def live_option(f):
-    f = click.option("--live-port", type=PORT, default=8765, show_default=True,
-                     help="Port of the live Foxglove WebSocket.")(f)
-    f = click.option("--live-host", default="127.0.0.1", show_default=True,
-                     help="Address the live server binds to (localhost unless told otherwise).")(f)
-    return click.option("--live", is_flag=True,
-                        help="Serve the run's channels live to the Foxglove app (WebSocket).")(f)
+    f = click.option(
+        "--live-port", type=PORT, default=8765, show_default=True, help="Port of the live Foxglove WebSocket."
+    )(f)
+    f = click.option(
+        "--live-host",
+        default="127.0.0.1",
+        show_default=True,
+        help="Address the live server binds to (localhost unless told otherwise).",
+    )(f)
+    return click.option("--live", is_flag=True, help="Serve the run's channels live to the Foxglove app (WebSocket).")(
+        f
+    )
 
 
 def recording_options(f):
     """The options `seamtrack run` takes for recording."""
     f = live_option(f)
-    f = click.option("--mcap", "mcap_path", default=None, type=click.Path(dir_okay=False, path_type=Path),
-                     help="The run's MCAP log (default OUT/run.mcap).")(f)
-    f = click.option("--log-every", type=COUNT, default=None,
-                     help="Log the camera frame of every N-th image only (the rest of the log is kept for all). "
-                          "Default: every image of a stop-and-go run, every 5th (5 a second) of a continuous one, "
-                          "whose 25 frames a second would cost more to encode than to measure.")(f)
-    f = click.option("--log/--no-log", "write_log", default=True, show_default=True,
-                     help="Write the MCAP log (images, stripes, transforms) for Foxglove.")(f)
-    f = click.option("--record/--no-record", default=True, show_default=True,
-                     help="Record the run in the results database.")(f)
+    f = click.option(
+        "--mcap",
+        "mcap_path",
+        default=None,
+        type=click.Path(dir_okay=False, path_type=Path),
+        help="The run's MCAP log (default OUT/run.mcap).",
+    )(f)
+    f = click.option(
+        "--log-every",
+        type=COUNT,
+        default=None,
+        help="Log the camera frame of every N-th image only (the rest of the log is kept for all). "
+        "Default: every image of a stop-and-go run, every 5th (5 a second) of a continuous one, "
+        "whose 25 frames a second would cost more to encode than to measure.",
+    )(f)
+    f = click.option(
+        "--log/--no-log",
+        "write_log",
+        default=True,
+        show_default=True,
+        help="Write the MCAP log (images, stripes, transforms) for Foxglove.",
+    )(f)
+    f = click.option(
+        "--record/--no-record", default=True, show_default=True, help="Record the run in the results database."
+    )(f)
     f = tolerances_option(f)
     return db_option(f)

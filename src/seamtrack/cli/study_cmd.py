@@ -13,14 +13,34 @@ from seamtrack.cli.common import CliError
 
 @click.command("study")
 @click.argument("spec_path", metavar="SPEC.toml", type=click.Path(dir_okay=False, path_type=Path))
-@click.option("--workers", type=click.IntRange(min=1), default=1, show_default=True,
-              help="Worker processes (each runs one trial at a time).")
-@click.option("--ray", "ray_address", default=None, metavar="ADDRESS|auto|local",
-              help="Run the trials on Ray (as seamtrack campaign does).")
-@click.option("--out", "out_dir", default=None, type=click.Path(file_okay=False, path_type=Path),
-              help="The study's folder: heads/, trials.jsonl, study.json (default studies/NAME).")
-@click.option("--report", "report_path", default=None, type=click.Path(dir_okay=False, path_type=Path),
-              help="Write the study report (one self-contained HTML page) here.")
+@click.option(
+    "--workers",
+    type=click.IntRange(min=1),
+    default=1,
+    show_default=True,
+    help="Worker processes (each runs one trial at a time).",
+)
+@click.option(
+    "--ray",
+    "ray_address",
+    default=None,
+    metavar="ADDRESS|auto|local",
+    help="Run the trials on Ray (as seamtrack campaign does).",
+)
+@click.option(
+    "--out",
+    "out_dir",
+    default=None,
+    type=click.Path(file_okay=False, path_type=Path),
+    help="The study's folder: heads/, trials.jsonl, study.json (default studies/NAME).",
+)
+@click.option(
+    "--report",
+    "report_path",
+    default=None,
+    type=click.Path(dir_okay=False, path_type=Path),
+    help="Write the study report (one self-contained HTML page) here.",
+)
 @click.option("--resume", is_flag=True, help="Run only the trials the folder's trials.jsonl lacks, then analyse.")
 @click.option("--json", "as_json", is_flag=True, help="Print the study's figures as one JSON object.")
 def study_command(spec_path, workers, ray_address, out_dir, report_path, resume, as_json) -> None:
@@ -49,9 +69,12 @@ def study_command(spec_path, workers, ray_address, out_dir, report_path, resume,
         if as_json:
             return
         p = line["params"]
-        state = f"ERROR {line['error'][:80]}" if "error" in line else \
-            f"{line['summary']['ended']}, {sum(s['kind'] != 'none' for s in line['stations'])} of " \
+        state = (
+            f"ERROR {line['error'][:80]}"
+            if "error" in line
+            else f"{line['summary']['ended']}, {sum(s['kind'] != 'none' for s in line['stations'])} of "
             f"{len(line['stations'])} stations read, in {line['wall_s']:.0f} s"
+        )
         click.echo(f"[{finished}/{todo}] {p['operator_name']}, trial {p['trial'] + 1}: {state}", err=True)
 
     try:
@@ -74,8 +97,12 @@ def study_command(spec_path, workers, ray_address, out_dir, report_path, resume,
         return
     for q in ("gap", "flush"):
         d = out[q]
-        click.echo(f"{q}: %GRR {d['grr_percent_tolerance']:.1f} % of the tolerance, {d['grr_percent_tv']:.1f} % of TV, "
-                   f"ndc {d['ndc']} ({d['rating']}); EV {d['ev_mm']:.4f} AV {d['av_mm']:.4f} PV {d['pv_mm']:.4f} mm")
+        click.echo(
+            f"{q}: %GRR {d['grr_percent_tolerance']:.1f} % of the tolerance, {d['grr_percent_tv']:.1f} % of TV, "
+            f"ndc {d['ndc']} ({d['rating']}); EV {d['ev_mm']:.4f} AV {d['av_mm']:.4f} PV {d['pv_mm']:.4f} mm"
+        )
     r = out["refind"]
-    click.echo(f"stations found again within {r['max_abs_mm']:.1f} mm (sd {r['sd_mm']:.2f} mm) of where they are; "
-               f"{out['study']['runs']} runs in {out['study']['wall_s']:.0f} s; {out_dir / 'study.json'}")
+    click.echo(
+        f"stations found again within {r['max_abs_mm']:.1f} mm (sd {r['sd_mm']:.2f} mm) of where they are; "
+        f"{out['study']['runs']} runs in {out['study']['wall_s']:.0f} s; {out_dir / 'study.json'}"
+    )

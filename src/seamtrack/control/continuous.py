@@ -187,15 +187,28 @@ class ContinuousParams:
         return self.end_agree_mm + self.speed * self.frame_period_s
 
     @classmethod
-    def from_head(cls, head: SensorHead, limits: MotionLimits, *, closed_seam: bool = True,
-                  frame_period_s: float = 0.04, **overrides: Any) -> ContinuousParams:
+    def from_head(
+        cls,
+        head: SensorHead,
+        limits: MotionLimits,
+        *,
+        closed_seam: bool = True,
+        frame_period_s: float = 0.04,
+        **overrides: Any,
+    ) -> ContinuousParams:
         """The tracker for a sensor head (its stripes' x) on a base with these motion
         limits (:class:`seamtrack.robot.mecanum.MotionLimits`: speed, acceleration,
         turn rate and angular acceleration), at the camera's frame period."""
-        return cls(stripe_xs_mm=tuple(float(l.x_mm) for l in head.lasers), speed=float(limits.max_speed_mm_s),
-                   accel=float(limits.max_accel_mm_s2), omega_max=float(limits.max_yaw_rate),
-                   yaw_accel=float(limits.max_yaw_accel), closed_seam=closed_seam, frame_period_s=frame_period_s,
-                   **overrides)
+        return cls(
+            stripe_xs_mm=tuple(float(l.x_mm) for l in head.lasers),
+            speed=float(limits.max_speed_mm_s),
+            accel=float(limits.max_accel_mm_s2),
+            omega_max=float(limits.max_yaw_rate),
+            yaw_accel=float(limits.max_yaw_accel),
+            closed_seam=closed_seam,
+            frame_period_s=frame_period_s,
+            **overrides,
+        )
 
 
 @dataclass(frozen=True)
@@ -254,8 +267,11 @@ class ContinuousController:
         self.mode = Mode.ACQUIRE
         self._s = _State()
         self._handlers: dict[Mode, Callable[[Pose2], Decision]] = {
-            Mode.ACQUIRE: self._on_acquire, Mode.FOLLOW: self._on_follow, Mode.TURN: self._on_turn,
-            Mode.TO_END: self._on_to_end, Mode.SEARCH: self._on_search,
+            Mode.ACQUIRE: self._on_acquire,
+            Mode.FOLLOW: self._on_follow,
+            Mode.TURN: self._on_turn,
+            Mode.TO_END: self._on_to_end,
+            Mode.SEARCH: self._on_search,
         }
 
     @property
@@ -283,7 +299,8 @@ class ContinuousController:
         # odometry lags the camera then, and they would bend the map; following a bend is
         # steady driving
         steady = self.mode in (Mode.FOLLOW, Mode.TO_END) or (
-            self.mode is not Mode.ACQUIRE and abs(s.last_omega) < p.steady_turn_rate)
+            self.mode is not Mode.ACQUIRE and abs(s.last_omega) < p.steady_turn_rate
+        )
         assigned = self.map.add(obs, steady=steady, now=self.t_s)
         if self.mode is not Mode.TURN:
             self.map.observe_corners(corners_of(m, pose))
@@ -415,8 +432,9 @@ class ContinuousController:
         # corner back to its place under the stripes
         vx = omega * pivot[1] + p.k_corner * (pivot[0] - s.pivot_body[0])
         vy = -omega * pivot[0] + p.k_corner * (pivot[1] - s.pivot_body[1])
-        return Decision((Drive(float(vx), float(vy), omega),),
-                        note=f"turning at the corner, {math.degrees(rem):+.1f} deg to go")
+        return Decision(
+            (Drive(float(vx), float(vy), omega),), note=f"turning at the corner, {math.degrees(rem):+.1f} deg to go"
+        )
 
     def _stopping_rate(self, rem: float) -> float:
         """The fastest turn rate (rad/s) that still stops within ``rem`` (rad): held for one
@@ -430,8 +448,9 @@ class ContinuousController:
     def _start_search(self, pose: Pose2, note: str) -> Decision:
         # turn either way in widening sweeps (relative to the heading at the start of the search)
         p = self.p
-        self._s.search = _Search((p.search_first_turn, -p.search_first_turn, p.search_turn, -p.search_turn),
-                                 pose.xy.copy(), pose.yaw)
+        self._s.search = _Search(
+            (p.search_first_turn, -p.search_first_turn, p.search_turn, -p.search_turn), pose.xy.copy(), pose.yaw
+        )
         # corners located before the search and not taken then are no guide to what it finds
         self.map.forget_seen_corners()
         self.mode = Mode.SEARCH
@@ -447,8 +466,9 @@ class ContinuousController:
             # and it must be a corner the leg can have (its turn, its length), as one ahead must be
             # (judged from where the search began: O is held there, and turning drifts it a little)
             corner = self.map.corner(near=sr.centre, reach_mm=p.search_reach_mm)
-            if corner is not None and self._plausible(corner, Pose2(float(sr.centre[0]), float(sr.centre[1]),
-                                                                    pose.yaw)):
+            if corner is not None and self._plausible(
+                corner, Pose2(float(sr.centre[0]), float(sr.centre[1]), pose.yaw)
+            ):
                 s.corner = corner
                 s.search = None
                 self.mode = Mode.TURN
@@ -480,7 +500,7 @@ class ContinuousController:
         fit = leg.local_fit(pose.xy, p.window_mm)
         if fit is not None:
             return fit[0], fit[1], True
-        pts = np.asarray((leg.points + leg.unsteady)[-p.extrapolate_points:]).reshape(-1, 2)
+        pts = np.asarray((leg.points + leg.unsteady)[-p.extrapolate_points :]).reshape(-1, 2)
         d = leg.recent_direction() if leg.directions else None
         if d is None:
             d = leg.direction
@@ -548,8 +568,11 @@ class ContinuousController:
         # the stripes are past the last point seen on this leg and see nothing of it: it ends there
         if not p.closed_seam and self.map.next is None and leg.end_seen_near(last, p.end_within_mm):
             # and the ambient image showed the line stop there with nothing leaving it: the seam's end
-            return Decision((Drive(),), finished=True,
-                            note="the seam has ended: seen to stop, and the stripes past it cross nothing")
+            return Decision(
+                (Drive(),),
+                finished=True,
+                note="the seam has ended: seen to stop, and the stripes past it cross nothing",
+            )
         self.mode = Mode.TO_END
         ahead = float((last - pose.xy) @ st.direction)
         speed = min(speed, math.sqrt(2 * p.accel * max(ahead, 0.0)))
@@ -645,4 +668,3 @@ class ContinuousController:
         ahead = float((s.start_xy - pose.xy) @ h)
         # past the start by more than odometry drifts in a loop, so the readings close it
         return ahead <= -p.close_overrun_mm
-

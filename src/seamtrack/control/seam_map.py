@@ -104,8 +104,13 @@ def corners_of(m: Measurement, pose: Pose2) -> list[SeenCorner]:
     """The corners a Measurement located, in the odom frame: (point, travel in, travel out)."""
     out = []
     for c in m.corners:
-        out.append((pose.apply(np.array(c.point, dtype=float)), pose.rotate(np.array(c.travel_in, dtype=float)),
-                    pose.rotate(np.array(c.travel_out, dtype=float))))
+        out.append(
+            (
+                pose.apply(np.array(c.point, dtype=float)),
+                pose.rotate(np.array(c.travel_in, dtype=float)),
+                pose.rotate(np.array(c.travel_out, dtype=float)),
+            )
+        )
     return out
 
 
@@ -164,8 +169,7 @@ class Leg:
     def along(self, p: Vec, origin: Vec) -> float:
         return float((p - origin) @ self.direction)
 
-    def local_fit(self, centre: Vec, half_window_mm: float,
-                  min_points: int = 6) -> tuple[Vec, Vec, float, int] | None:
+    def local_fit(self, centre: Vec, half_window_mm: float, min_points: int = 6) -> tuple[Vec, Vec, float, int] | None:
         """Line through the points within ``half_window_mm`` (along the leg) of
         ``centre``'s projection: (point, direction) or None."""
         if len(self.points) < min_points:
@@ -290,8 +294,10 @@ class SeamMap:
             return
         for point, t_in, t_out in corners:
             out = t_out / float(np.linalg.norm(t_out))
-            if (float(t_in @ self.current.direction) > math.cos(self.same_line)
-                    and _angle_between_lines(out, self.current.direction) > self.same_line):
+            if (
+                float(t_in @ self.current.direction) > math.cos(self.same_line)
+                and _angle_between_lines(out, self.current.direction) > self.same_line
+            ):
                 self.corner_seen.append((point, out))
         if len(self.corner_seen) > 50:
             del self.corner_seen[:-50]
@@ -333,8 +339,7 @@ class SeamMap:
         travel: Vec = d2 if (p2 - c) @ d2 >= 0 else -d2
         return c, travel, self._turn_of(travel)
 
-    def corner(self, *, near: Vec | None = None, reach_mm: float = math.inf,
-               agree_mm: float = 15.0) -> Corner | None:
+    def corner(self, *, near: Vec | None = None, reach_mm: float = math.inf, agree_mm: float = 15.0) -> Corner | None:
         """(corner point, next leg's travel direction, turn angle) once a next
         leg is known, else None. The travel direction points from the corner
         towards where the next leg was seen.
@@ -388,8 +393,11 @@ class SeamMap:
             # the next leg as seen is kept if it runs the way the robot turned to; otherwise it was
             # some other line, and the new leg starts afresh from the corner
             nxt = self.next
-            leg = nxt if nxt is not None and _angle_between_lines(nxt.direction, travel) <= self.same_line \
+            leg = (
+                nxt
+                if nxt is not None and _angle_between_lines(nxt.direction, travel) <= self.same_line
                 else Leg(travel)
+            )
             leg.unsteady.append((float(corner_point[0]), float(corner_point[1])))
         leg.direction = travel
         leg.start = np.array(corner_point, dtype=float)

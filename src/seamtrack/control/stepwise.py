@@ -136,8 +136,10 @@ class StepwiseController:
                 return self._then_step(moves, "double")
             known = [s for s in m.seams if s.theta is not None]
             line = known[0] if known else m.seams[0]
-            return self._then_step(single_seam_adjustment(line.theta, _offset(line, p.b_mm), p.b_mm),
-                                   "double read as single (next leg's direction unknown)")
+            return self._then_step(
+                single_seam_adjustment(line.theta, _offset(line, p.b_mm), p.b_mm),
+                "double read as single (next leg's direction unknown)",
+            )
         line = m.seams[0]
         return self._then_step(single_seam_adjustment(line.theta, _offset(line, p.b_mm), p.b_mm), "single")
 

@@ -31,8 +31,22 @@ from seamtrack.messages.measurement import (
 from seamtrack.messages.truth import Truth, TruthCrossing, TruthSeam
 
 __all__ = [
-    "Measurement", "SeamLine", "Crossing", "CrossingQuality", "Corner", "StripeLog", "Timing", "TracedLine",
-    "CASES", "Case",
-    "Decision", "Move", "Twist", "Drive", "Action",
-    "Truth", "TruthSeam", "TruthCrossing",
+    "Measurement",
+    "SeamLine",
+    "Crossing",
+    "CrossingQuality",
+    "Corner",
+    "StripeLog",
+    "Timing",
+    "TracedLine",
+    "CASES",
+    "Case",
+    "Decision",
+    "Move",
+    "Twist",
+    "Drive",
+    "Action",
+    "Truth",
+    "TruthSeam",
+    "TruthCrossing",
 ]

@@ -32,15 +32,27 @@ REFERENCE_STRIPES: tuple[tuple[str, float], ...] = (("a", 65.0), ("b", 70.0))
 
 def _crossing(stripe: str, x: float, y: float, theta: float | None, gap_mm: float, quality: float) -> Crossing:
     sin_t = abs(math.sin(theta)) if theta is not None else 1.0
-    return Crossing(stripe=stripe, x_mm=float(x), y_mm=float(y), z_mm=0.0,
-                    gap_mm=gap_mm if theta is not None else None, flush_mm=0.0,
-                    width_along_mm=gap_mm / max(sin_t, 1e-6),
-                    quality=CrossingQuality(contrast=0.9, n_left=40, n_right=40, fit_rms_mm=0.01, score=quality),
-                    pixel=(math.nan, math.nan))
+    return Crossing(
+        stripe=stripe,
+        x_mm=float(x),
+        y_mm=float(y),
+        z_mm=0.0,
+        gap_mm=gap_mm if theta is not None else None,
+        flush_mm=0.0,
+        width_along_mm=gap_mm / max(sin_t, 1e-6),
+        quality=CrossingQuality(contrast=0.9, n_left=40, n_right=40, fit_rms_mm=0.01, score=quality),
+        pixel=(math.nan, math.nan),
+    )
 
 
-def seam_line(points: Sequence[tuple[str, float, float]], *, theta: float | None = None, b_mm: float = 70.0,
-              quality: float = 1.0, gap_mm: float = 1.0) -> SeamLine:
+def seam_line(
+    points: Sequence[tuple[str, float, float]],
+    *,
+    theta: float | None = None,
+    b_mm: float = 70.0,
+    quality: float = 1.0,
+    gap_mm: float = 1.0,
+) -> SeamLine:
     """A seam line through crossings ``(stripe, x_mm, y_mm)`` (stripe order).
 
     ``theta`` given: the direction as the ambient image would give it
@@ -72,12 +84,18 @@ def seam_line(points: Sequence[tuple[str, float, float]], *, theta: float | None
     s, c = math.sin(theta), math.cos(theta)
     off_b = cy + (b_mm - cx) * c / s if abs(s) > 1e-6 else None
     off_o = cy - cx * c / s if abs(s) > 1e-6 else None
-    return SeamLine(theta, off_b, off_o, (cx, cy), crossings, source, "stripes" if off_b is not None else "none",
-                    b_mm)
+    return SeamLine(theta, off_b, off_o, (cx, cy), crossings, source, "stripes" if off_b is not None else "none", b_mm)
 
 
-def straight_line(theta: float, offset_at_o_mm: float, *, stripes: Sequence[tuple[str, float]] = REFERENCE_STRIPES,
-                  b_mm: float = 70.0, quality: float = 1.0, ambient_direction: bool = False) -> SeamLine:
+def straight_line(
+    theta: float,
+    offset_at_o_mm: float,
+    *,
+    stripes: Sequence[tuple[str, float]] = REFERENCE_STRIPES,
+    b_mm: float = 70.0,
+    quality: float = 1.0,
+    ambient_direction: bool = False,
+) -> SeamLine:
     """The straight seam at angle ``theta`` through (0, ``offset_at_o_mm``), crossed by every stripe.
 
     ``ambient_direction``: the direction is the ambient image's (else the stripes' crossings').

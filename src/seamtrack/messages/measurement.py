@@ -16,8 +16,18 @@ from typing import Any, Literal, Protocol
 
 import numpy as np
 
-__all__ = ["CASES", "Case", "CrossingQuality", "Crossing", "TracedLine", "SeamLine", "Corner", "StripeLog",
-           "Timing", "Measurement"]
+__all__ = [
+    "CASES",
+    "Case",
+    "CrossingQuality",
+    "Crossing",
+    "TracedLine",
+    "SeamLine",
+    "Corner",
+    "StripeLog",
+    "Timing",
+    "Measurement",
+]
 
 #: What the stripes cross (DESIGN.md section 3): no seam, one seam line, two or more.
 Case = Literal["none", "single", "double"]
@@ -98,8 +108,11 @@ class Crossing:
 
     def to_json(self) -> dict[str, Any]:
         out = {
-            "stripe": self.stripe, "x_mm": _r(self.x_mm), "y_mm": _r(self.y_mm),
-            "gap_mm": _r(self.gap_mm), "flush_mm": _r(self.flush_mm),
+            "stripe": self.stripe,
+            "x_mm": _r(self.x_mm),
+            "y_mm": _r(self.y_mm),
+            "gap_mm": _r(self.gap_mm),
+            "flush_mm": _r(self.flush_mm),
             "quality": round(self.quality.score, 3),
         }
         for name, u in (("gap", self.gap_u), ("flush", self.flush_u)):
@@ -215,14 +228,19 @@ class SeamLine:
 
     def to_json(self) -> dict[str, Any]:
         return {
-            "theta_deg": _r(self.theta_deg, 3), "offset_mm": _r(self.offset_mm),
+            "theta_deg": _r(self.theta_deg, 3),
+            "offset_mm": _r(self.offset_mm),
             "offset_at_o_mm": _r(self.offset_at_o_mm),
             "point_mm": [_r(v) for v in self.point],
             "end_point_mm": None if self.end_point is None else [_r(v) for v in self.end_point],
             "crossings": [c.to_json() for c in self.crossings],
-            "evidence": {"theta": self.theta_source, "offset": self.offset_source,
-                         "gap": "stripe", "flush": "stripe",
-                         "ambient_length_mm": _r(self.ambient.length_mm, 1) if self.ambient else None},
+            "evidence": {
+                "theta": self.theta_source,
+                "offset": self.offset_source,
+                "gap": "stripe",
+                "flush": "stripe",
+                "ambient_length_mm": _r(self.ambient.length_mm, 1) if self.ambient else None,
+            },
         }
 
 
@@ -257,8 +275,12 @@ class Corner:
         return math.degrees(self.turn)
 
     def to_json(self) -> dict[str, Any]:
-        return {"point_mm": [_r(v) for v in self.point], "incoming": self.incoming, "outgoing": self.outgoing,
-                "turn_deg": _r(self.turn_deg, 2)}
+        return {
+            "point_mm": [_r(v) for v in self.point],
+            "incoming": self.incoming,
+            "outgoing": self.outgoing,
+            "turn_deg": _r(self.turn_deg, 2),
+        }
 
 
 @dataclass(frozen=True)
@@ -287,8 +309,13 @@ class Timing:
     total: float = 0.0
 
     def to_json(self) -> dict[str, Any]:
-        stages = {"stripes": self.stripes, "profiles": self.profiles, "crossings": self.crossings,
-                  "lines": self.lines, "total": self.total}
+        stages = {
+            "stripes": self.stripes,
+            "profiles": self.profiles,
+            "crossings": self.crossings,
+            "lines": self.lines,
+            "total": self.total,
+        }
         return {k: round(v * 1000.0, 4) for k, v in stages.items()}
 
 

@@ -81,10 +81,17 @@ class Truth:
             "pose": {"x_mm": self.pose.x, "y_mm": self.pose.y, "yaw_deg": math.degrees(self.pose.yaw)},
             "case": self.case,
             "seams": [
-                {"theta_deg": s.theta_deg, "offset_mm": s.offset_mm, "offset_at_o_mm": s.offset_at_o_mm,
-                 "seam": s.seam, "leg": s.leg,
-                 "crossings": [{"stripe": c.stripe, "y_mm": c.y_mm, "gap_mm": c.gap_mm, "flush_mm": c.flush_mm}
-                               for c in s.crossings]}
+                {
+                    "theta_deg": s.theta_deg,
+                    "offset_mm": s.offset_mm,
+                    "offset_at_o_mm": s.offset_at_o_mm,
+                    "seam": s.seam,
+                    "leg": s.leg,
+                    "crossings": [
+                        {"stripe": c.stripe, "y_mm": c.y_mm, "gap_mm": c.gap_mm, "flush_mm": c.flush_mm}
+                        for c in s.crossings
+                    ],
+                }
                 for s in self.seams
             ],
         }

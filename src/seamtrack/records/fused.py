@@ -28,8 +28,9 @@ def _budget(r: Row, q: str) -> ReadingUncertainty | None:
     u, sys_ = r.get(f"{q}_u_mm"), r.get(f"{q}_u_sys_mm")
     if u is None or sys_ is None:
         return None
-    return combine([Component("single", "A", math.sqrt(max(u * u - sys_ * sys_, 0.0))),
-                    Component("systematic", "B", sys_)])
+    return combine(
+        [Component("single", "A", math.sqrt(max(u * u - sys_ * sys_, 0.0))), Component("systematic", "B", sys_)]
+    )
 
 
 def judged_readings(readings: list[Row]) -> list[Row]:
@@ -42,22 +43,41 @@ def judged_readings(readings: list[Row]) -> list[Row]:
     out: list[Row] = []
     taken: set[int] = set()
     for (seam, leg), idx in groups.items():
-        raw = [RawReading(int(readings[i]["image_idx"]), str(readings[i]["stripe"]), float(readings[i]["odom_x_mm"]),
-                          float(readings[i]["odom_y_mm"]), readings[i]["gap_mm"], readings[i]["flush_mm"], None,
-                          _budget(readings[i], "gap"), _budget(readings[i], "flush"))
-               for i in idx]
+        raw = [
+            RawReading(
+                int(readings[i]["image_idx"]),
+                str(readings[i]["stripe"]),
+                float(readings[i]["odom_x_mm"]),
+                float(readings[i]["odom_y_mm"]),
+                readings[i]["gap_mm"],
+                readings[i]["flush_mm"],
+                None,
+                _budget(readings[i], "gap"),
+                _budget(readings[i], "flush"),
+            )
+            for i in idx
+        ]
         for f in fuse_readings(raw):
             members = [idx[j] for j in f.members]
             taken.update(members)
             rows = [readings[i] for i in members]
             first = rows[0]
-            row: Row = {"kind": "fused", "members": members, "n": f.n, "seam": seam, "leg": leg,
-                        "leg_source": first.get("leg_source"), "image_idx": first["image_idx"],
-                        "stripe": "+".join(sorted({r["stripe"] for r in rows})),
-                        "s_mm": float(np.mean([r["s_mm"] for r in rows])), "gap_mm": f.gap_mm,
-                        "flush_mm": f.flush_mm, "quality": float(np.mean([float(r["quality"] or 0.0) for r in rows])),
-                        "gap_U95_mm": None if f.gap_U is None else f.gap_U.U_mm,
-                        "flush_U95_mm": None if f.flush_U is None else f.flush_U.U_mm}
+            row: Row = {
+                "kind": "fused",
+                "members": members,
+                "n": f.n,
+                "seam": seam,
+                "leg": leg,
+                "leg_source": first.get("leg_source"),
+                "image_idx": first["image_idx"],
+                "stripe": "+".join(sorted({r["stripe"] for r in rows})),
+                "s_mm": float(np.mean([r["s_mm"] for r in rows])),
+                "gap_mm": f.gap_mm,
+                "flush_mm": f.flush_mm,
+                "quality": float(np.mean([float(r["quality"] or 0.0) for r in rows])),
+                "gap_U95_mm": None if f.gap_U is None else f.gap_U.U_mm,
+                "flush_U95_mm": None if f.flush_U is None else f.flush_U.U_mm,
+            }
             for key in ("odom_x_mm", "odom_y_mm", "world_x_mm", "world_y_mm", "true_gap_mm", "true_flush_mm"):
                 vals = [float(r[key]) for r in rows if r.get(key) is not None]
                 row[key] = float(np.mean(vals)) if vals else None

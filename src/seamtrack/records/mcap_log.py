@@ -94,21 +94,49 @@ SIM_TOPICS = {
 _NUM = {"type": ["number", "null"]}
 _METRES = "lengths in metres (REP-103), angles in radians; names as in the results database"
 _MEASUREMENT_SCHEMA = {
-    "type": "object", "title": "seamtrack.SeamMeasurement", "description": _METRES,
+    "type": "object",
+    "title": "seamtrack.SeamMeasurement",
+    "description": _METRES,
     "properties": {
-        "image_idx": {"type": "integer"}, "case": {"type": "string"}, "n_seams": {"type": "integer"},
-        "theta_rad": _NUM, "offset_m": _NUM, "offset_at_o_m": _NUM, "gap_m": _NUM, "flush_m": _NUM,
-        "stripes": {"type": "object", "additionalProperties": {
-            "type": "object", "properties": {"gap_m": _NUM, "flush_m": _NUM, "y_m": _NUM, "gap_u_m": _NUM,
-                                             "gap_U_m": _NUM, "flush_u_m": _NUM, "flush_U_m": _NUM}}},
+        "image_idx": {"type": "integer"},
+        "case": {"type": "string"},
+        "n_seams": {"type": "integer"},
+        "theta_rad": _NUM,
+        "offset_m": _NUM,
+        "offset_at_o_m": _NUM,
+        "gap_m": _NUM,
+        "flush_m": _NUM,
+        "stripes": {
+            "type": "object",
+            "additionalProperties": {
+                "type": "object",
+                "properties": {
+                    "gap_m": _NUM,
+                    "flush_m": _NUM,
+                    "y_m": _NUM,
+                    "gap_u_m": _NUM,
+                    "gap_U_m": _NUM,
+                    "flush_u_m": _NUM,
+                    "flush_U_m": _NUM,
+                },
+            },
+        },
         "vision_ms": _NUM,
     },
 }
 _TRUTH_SCHEMA = {
-    "type": "object", "title": "seamtrack.SeamTruth", "description": _METRES,
-    "properties": {"image_idx": {"type": "integer"}, "true_case": {"type": "string"}, "true_theta_rad": _NUM,
-                   "true_offset_m": _NUM, "true_offset_at_o_m": _NUM, "position_error_m": _NUM,
-                   "angle_error_rad": _NUM},
+    "type": "object",
+    "title": "seamtrack.SeamTruth",
+    "description": _METRES,
+    "properties": {
+        "image_idx": {"type": "integer"},
+        "true_case": {"type": "string"},
+        "true_theta_rad": _NUM,
+        "true_offset_m": _NUM,
+        "true_offset_at_o_m": _NUM,
+        "position_error_m": _NUM,
+        "angle_error_rad": _NUM,
+    },
 }
 
 
@@ -120,9 +148,9 @@ def require_foxglove() -> Any:
         import foxglove.mcap
         import foxglove.messages
     except ImportError as exc:
-        raise ImportError('MCAP logs and --live need the foxglove-sdk package: '
-                          'pip install foxglove-sdk mcap mcap-protobuf-support') \
-            from exc
+        raise ImportError(
+            "MCAP logs and --live need the foxglove-sdk package: pip install foxglove-sdk mcap mcap-protobuf-support"
+        ) from exc
     return foxglove
 
 
@@ -171,10 +199,20 @@ class RunLog:
         the log complete for replay; more saves CPU and disk at high frame rates.
     """
 
-    def __init__(self, path: Path | None, *, head: Any, sensor_toml: str, meta: dict[str, Any],
-                 tolerances: Tolerances | None = None, live: tuple[str, int] | None = None,
-                 world_seams: list[np.ndarray] | None = None, epoch_s: float | None = None,
-                 image_every: int = 1, flush_every_s: float = FLUSH_EVERY_S) -> None:
+    def __init__(
+        self,
+        path: Path | None,
+        *,
+        head: Any,
+        sensor_toml: str,
+        meta: dict[str, Any],
+        tolerances: Tolerances | None = None,
+        live: tuple[str, int] | None = None,
+        world_seams: list[np.ndarray] | None = None,
+        epoch_s: float | None = None,
+        image_every: int = 1,
+        flush_every_s: float = FLUSH_EVERY_S,
+    ) -> None:
         if image_every < 1:
             raise ValueError("image_every must be at least 1")
         if not (math.isfinite(flush_every_s) and flush_every_s > 0):
@@ -203,8 +241,9 @@ class RunLog:
         self.flushes = 0
         if path is not None:
             path.parent.mkdir(parents=True, exist_ok=True)
-            opts = fg.mcap.MCAPWriteOptions(compression=fg.mcap.MCAPCompression.Zstd, compression_level=1,
-                                            chunk_size=CHUNK_BYTES)
+            opts = fg.mcap.MCAPWriteOptions(
+                compression=fg.mcap.MCAPCompression.Zstd, compression_level=1, chunk_size=CHUNK_BYTES
+            )
             self.writer = fg.open_mcap(str(path), allow_overwrite=True, context=self.ctx, writer_options=opts)
             md = {k: str(v) for k, v in meta.items() if v is not None}
             md["epoch_s"] = repr(self.epoch_s)
@@ -307,11 +346,20 @@ class RunLog:
         from foxglove.messages import Color, LinePrimitive, LinePrimitiveLineType, Point3, SceneEntity, SceneUpdate
 
         ts = self._stamp(0.0)
-        lines = [LinePrimitive(type=LinePrimitiveLineType.LineStrip, thickness=0.002,
-                               points=[Point3(x=float(x) / 1000, y=float(y) / 1000, z=0.0) for x, y in s],
-                               color=Color(r=0.5, g=0.5, b=0.5, a=1.0)) for s in seams]
-        self._log("/world/seam", SceneUpdate(entities=[SceneEntity(timestamp=ts, frame_id="world", id="seam",
-                                                                   lines=lines)]), int((self.epoch_s) * 1e9))
+        lines = [
+            LinePrimitive(
+                type=LinePrimitiveLineType.LineStrip,
+                thickness=0.002,
+                points=[Point3(x=float(x) / 1000, y=float(y) / 1000, z=0.0) for x, y in s],
+                color=Color(r=0.5, g=0.5, b=0.5, a=1.0),
+            )
+            for s in seams
+        ]
+        self._log(
+            "/world/seam",
+            SceneUpdate(entities=[SceneEntity(timestamp=ts, frame_id="world", id="seam", lines=lines)]),
+            int((self.epoch_s) * 1e9),
+        )
 
     def _verdict_colour(self, gap: float | None, flush: float | None) -> Any:
         from foxglove.messages import Color
@@ -363,27 +411,48 @@ class RunLog:
             # 1024 x 256 realistic frame: 233 kB either way) at a third of the CPU (about
             # 2.8 ms against 7.9 ms a frame on this machine). The live WebSocket (--live) has no
             # chunks and gets the stored rows, about 525 kB a frame: meant for a local link.
-            ok, png = cv2.imencode(".png", image, [cv2.IMWRITE_PNG_COMPRESSION, 0,
-                                                   cv2.IMWRITE_PNG_FILTER, cv2.IMWRITE_PNG_FILTER_SUB])
+            ok, png = cv2.imencode(
+                ".png", image, [cv2.IMWRITE_PNG_COMPRESSION, 0, cv2.IMWRITE_PNG_FILTER, cv2.IMWRITE_PNG_FILTER_SUB]
+            )
             if not ok:
                 raise RuntimeError("PNG encoding failed")
-            self._log("/camera/image", CompressedImage(timestamp=ts, frame_id="camera", data=png.tobytes(),
-                                                       format="png"), t_ns)
+            self._log(
+                "/camera/image",
+                CompressedImage(timestamp=ts, frame_id="camera", data=png.tobytes(), format="png"),
+                t_ns,
+            )
         cam = self.head.camera
         K = [cam.fx, 0.0, cam.cx, 0.0, cam.fy, cam.cy, 0.0, 0.0, 1.0]
         if with_image:  # fixed for the run: with each logged frame, which is what it describes
-            self._log("/camera/calibration", CameraCalibration(
-                timestamp=ts, frame_id="camera", width=cam.width, height=cam.height, distortion_model="plumb_bob",
-                D=list(cam.dist), K=K, R=[1.0, 0, 0, 0, 1.0, 0, 0, 0, 1.0],
-                P=[cam.fx, 0.0, cam.cx, 0.0, 0.0, cam.fy, cam.cy, 0.0, 0.0, 0.0, 1.0, 0.0]), t_ns)
+            self._log(
+                "/camera/calibration",
+                CameraCalibration(
+                    timestamp=ts,
+                    frame_id="camera",
+                    width=cam.width,
+                    height=cam.height,
+                    distortion_model="plumb_bob",
+                    D=list(cam.dist),
+                    K=K,
+                    R=[1.0, 0, 0, 0, 1.0, 0, 0, 0, 1.0],
+                    P=[cam.fx, 0.0, cam.cx, 0.0, 0.0, cam.fy, cam.cy, 0.0, 0.0, 0.0, 1.0, 0.0],
+                ),
+                t_ns,
+            )
         # annotations ------------------------------------------------------------
         points, circles, texts = [], [], []
         stripe_colour = Color(r=0.0, g=1.0, b=1.0, a=0.8)
         for st in m.stripes:
             px = st.pixels[::4]  # every 4th lit column: the stripe's shape, at a quarter of the cost
-            points.append(PointsAnnotation(timestamp=ts, type=PointsAnnotationType.Points, thickness=2.0,
-                                           outline_color=stripe_colour,
-                                           points=[Point2(x=float(u), y=float(v)) for u, v in px]))
+            points.append(
+                PointsAnnotation(
+                    timestamp=ts,
+                    type=PointsAnnotationType.Points,
+                    thickness=2.0,
+                    outline_color=stripe_colour,
+                    points=[Point2(x=float(u), y=float(v)) for u, v in px],
+                )
+            )
         line_colour = Color(r=1.0, g=0.85, b=0.0, a=1.0)
         for line in seams:
             if line.theta is not None and line.crossings:
@@ -392,13 +461,25 @@ class RunLog:
                 y = [line.offset_at(float(v)) for v in x]
                 if all(v is not None for v in y):
                     uv = self.head.project_base(np.column_stack([x, y, np.zeros_like(x)]))
-                    points.append(PointsAnnotation(timestamp=ts, type=PointsAnnotationType.LineStrip,
-                                                   thickness=2.0, outline_color=line_colour,
-                                                   points=[Point2(x=float(u), y=float(v)) for u, v in uv]))
+                    points.append(
+                        PointsAnnotation(
+                            timestamp=ts,
+                            type=PointsAnnotationType.LineStrip,
+                            thickness=2.0,
+                            outline_color=line_colour,
+                            points=[Point2(x=float(u), y=float(v)) for u, v in uv],
+                        )
+                    )
             for c in line.crossings:
-                circles.append(CircleAnnotation(timestamp=ts, position=Point2(x=float(c.pixel[0]), y=float(c.pixel[1])),
-                                                diameter=14.0, thickness=2.0,
-                                                outline_color=self._verdict_colour(c.gap_mm, c.flush_mm)))
+                circles.append(
+                    CircleAnnotation(
+                        timestamp=ts,
+                        position=Point2(x=float(c.pixel[0]), y=float(c.pixel[1])),
+                        diameter=14.0,
+                        thickness=2.0,
+                        outline_color=self._verdict_colour(c.gap_mm, c.flush_mm),
+                    )
+                )
         first = seams[0] if seams else None
         label = f"#{rec.index} {m.case}"
         if first is not None:
@@ -406,17 +487,30 @@ class RunLog:
                 label += f"  θ {math.degrees(first.theta):.2f}°"
             if first.offset_mm is not None:
                 label += f"  l {first.offset_mm:+.2f} mm"
-        texts.append(TextAnnotation(timestamp=ts, position=Point2(x=8.0, y=20.0), text=label, font_size=16.0,
-                                    text_color=Color(r=1, g=1, b=1, a=1), background_color=Color(r=0, g=0, b=0, a=0.6)))
+        texts.append(
+            TextAnnotation(
+                timestamp=ts,
+                position=Point2(x=8.0, y=20.0),
+                text=label,
+                font_size=16.0,
+                text_color=Color(r=1, g=1, b=1, a=1),
+                background_color=Color(r=0, g=0, b=0, a=0.6),
+            )
+        )
         self._log("/camera/annotations", ImageAnnotations(circles=circles, points=points, texts=texts), t_ns)
         # transforms ---------------------------------------------------------------
         odo = rec.odometry.pose
 
-        def tf(parent: str, child: str, x_mm: float, y_mm: float, z_mm: float,
-               q: tuple[float, float, float, float]) -> Any:
-            return FrameTransform(timestamp=ts, parent_frame_id=parent, child_frame_id=child,
-                                  translation=Vector3(x=x_mm / 1000, y=y_mm / 1000, z=z_mm / 1000),
-                                  rotation=Quaternion(x=q[0], y=q[1], z=q[2], w=q[3]))
+        def tf(
+            parent: str, child: str, x_mm: float, y_mm: float, z_mm: float, q: tuple[float, float, float, float]
+        ) -> Any:
+            return FrameTransform(
+                timestamp=ts,
+                parent_frame_id=parent,
+                child_frame_id=child,
+                translation=Vector3(x=x_mm / 1000, y=y_mm / 1000, z=z_mm / 1000),
+                rotation=Quaternion(x=q[0], y=q[1], z=q[2], w=q[3]),
+            )
 
         if rec.truth is not None:
             T_wo = rec.truth.pose @ odo.inverse()
@@ -427,8 +521,9 @@ class RunLog:
         if self._q_base_cam is None:  # the mount is fixed: once
             self._q_base_cam = _quat_matrix(T.R)
         b_c = tf("base", "camera", float(T.t[0]), float(T.t[1]), float(T.t[2]), self._q_base_cam)
-        self._log("/tf", FrameTransforms(transforms=[w_o, tf("odom", "base", odo.x, odo.y, 0.0, _quat_z(odo.yaw)),
-                                                     b_c]), t_ns)
+        self._log(
+            "/tf", FrameTransforms(transforms=[w_o, tf("odom", "base", odo.x, odo.y, 0.0, _quat_z(odo.yaw)), b_c]), t_ns
+        )
         # the seam as mapped -----------------------------------------------------------
         c_, s_ = math.cos(odo.yaw), math.sin(odo.yaw)
         spheres: list[Any] = []
@@ -436,36 +531,57 @@ class RunLog:
         for line in seams:
             for c in line.crossings:
                 ox, oy = odo.x + c_ * c.x_mm - s_ * c.y_mm, odo.y + s_ * c.x_mm + c_ * c.y_mm
-                spheres.append(SpherePrimitive(pose=Pose(position=Vector3(x=ox / 1000, y=oy / 1000, z=0.0),
-                                                         orientation=Quaternion(w=1.0)),
-                                               size=Vector3(x=0.004, y=0.004, z=0.004),
-                                               color=self._verdict_colour(c.gap_mm, c.flush_mm)))
+                spheres.append(
+                    SpherePrimitive(
+                        pose=Pose(position=Vector3(x=ox / 1000, y=oy / 1000, z=0.0), orientation=Quaternion(w=1.0)),
+                        size=Vector3(x=0.004, y=0.004, z=0.004),
+                        color=self._verdict_colour(c.gap_mm, c.flush_mm),
+                    )
+                )
         if first is not None and first.crossings:
             c0 = first.crossings[-1]
             p = (odo.x + c_ * c0.x_mm - s_ * c0.y_mm, odo.y + s_ * c0.x_mm + c_ * c0.y_mm)
             if self._last_map_point is not None and math.dist(p, self._last_map_point) < 200.0:
-                lines.append(LinePrimitive(type=LinePrimitiveLineType.LineStrip, thickness=0.002,
-                                           points=[Point3(x=q[0] / 1000, y=q[1] / 1000, z=0.0)
-                                                   for q in (self._last_map_point, p)],
-                                           color=Color(r=1.0, g=0.85, b=0.0, a=1.0)))
+                lines.append(
+                    LinePrimitive(
+                        type=LinePrimitiveLineType.LineStrip,
+                        thickness=0.002,
+                        points=[Point3(x=q[0] / 1000, y=q[1] / 1000, z=0.0) for q in (self._last_map_point, p)],
+                        color=Color(r=1.0, g=0.85, b=0.0, a=1.0),
+                    )
+                )
             self._last_map_point = p
-        self._log("/seam/map", SceneUpdate(entities=[SceneEntity(timestamp=ts, frame_id="odom", id=f"seam/{rec.index}",
-                                                                 spheres=spheres, lines=lines)]), t_ns)
+        self._log(
+            "/seam/map",
+            SceneUpdate(
+                entities=[
+                    SceneEntity(timestamp=ts, frame_id="odom", id=f"seam/{rec.index}", spheres=spheres, lines=lines)
+                ]
+            ),
+            t_ns,
+        )
         # plottable figures, the full measurement, the command ----------------------------
         gaps = [c.gap_mm for s in seams[:1] for c in s.crossings if c.gap_mm is not None]
         flushes = [c.flush_mm for s in seams[:1] for c in s.crossings if c.flush_mm is not None]
-        self._log("/seam/measurement", {
-            "image_idx": rec.index, "case": m.case, "n_seams": len(seams),
-            "theta_rad": None if first is None else _r(first.theta, 6),
-            "offset_m": None if first is None else _m(first.offset_mm),
-            "offset_at_o_m": None if first is None else _m(first.offset_at_o_mm),
-            "gap_m": _m(float(np.mean(gaps))) if gaps else None,
-            "flush_m": _m(float(np.mean(flushes))) if flushes else None,
-            "stripes": {c.stripe: {"gap_m": _m(c.gap_mm), "flush_m": _m(c.flush_mm), "y_m": _m(c.y_mm),
-                                   **_uncertainty_m(c)}
-                        for c in (first.crossings if first is not None else ())},
-            "vision_ms": _r(rec.vision_ms, 3) if math.isfinite(rec.vision_ms) else None,
-        }, t_ns)
+        self._log(
+            "/seam/measurement",
+            {
+                "image_idx": rec.index,
+                "case": m.case,
+                "n_seams": len(seams),
+                "theta_rad": None if first is None else _r(first.theta, 6),
+                "offset_m": None if first is None else _m(first.offset_mm),
+                "offset_at_o_m": None if first is None else _m(first.offset_at_o_mm),
+                "gap_m": _m(float(np.mean(gaps))) if gaps else None,
+                "flush_m": _m(float(np.mean(flushes))) if flushes else None,
+                "stripes": {
+                    c.stripe: {"gap_m": _m(c.gap_mm), "flush_m": _m(c.flush_mm), "y_m": _m(c.y_mm), **_uncertainty_m(c)}
+                    for c in (first.crossings if first is not None else ())
+                },
+                "vision_ms": _r(rec.vision_ms, 3) if math.isfinite(rec.vision_ms) else None,
+            },
+            t_ns,
+        )
         if with_image:
             raw = m.to_json()
             raw.pop("timing_ms", None)
@@ -474,21 +590,38 @@ class RunLog:
         from seamtrack.records.recorder import decision_json
 
         d = rec.decision
-        self._log("/robot/command", {"image_idx": rec.index, "actions": decision_json(d), "note": d.note,
-                                     "search": d.search, "finished": d.finished, "lost": d.lost}, t_ns)
+        self._log(
+            "/robot/command",
+            {
+                "image_idx": rec.index,
+                "actions": decision_json(d),
+                "note": d.note,
+                "search": d.search,
+                "finished": d.finished,
+                "lost": d.lost,
+            },
+            t_ns,
+        )
         if self.simulated and rec.truth is not None:
             truth = rec.truth
             ts0 = truth.seams[0] if truth.seams else None
-            self._log("/seam/truth", {
-                "image_idx": rec.index, "true_case": truth.case,
-                "true_theta_rad": None if ts0 is None else _r(ts0.theta, 6),
-                "true_offset_m": None if ts0 is None else _m(ts0.offset_mm),
-                "true_offset_at_o_m": None if ts0 is None else _m(ts0.offset_at_o_mm),
-                "position_error_m": None if ts0 is None or first is None or first.offset_mm is None
-                else _m(first.offset_mm - ts0.offset_mm),
-                "angle_error_rad": None if ts0 is None or first is None or first.theta is None
-                else _r(first.theta - ts0.theta, 6),
-            }, t_ns)
+            self._log(
+                "/seam/truth",
+                {
+                    "image_idx": rec.index,
+                    "true_case": truth.case,
+                    "true_theta_rad": None if ts0 is None else _r(ts0.theta, 6),
+                    "true_offset_m": None if ts0 is None else _m(ts0.offset_mm),
+                    "true_offset_at_o_m": None if ts0 is None else _m(ts0.offset_at_o_mm),
+                    "position_error_m": None
+                    if ts0 is None or first is None or first.offset_mm is None
+                    else _m(first.offset_mm - ts0.offset_mm),
+                    "angle_error_rad": None
+                    if ts0 is None or first is None or first.theta is None
+                    else _r(first.theta - ts0.theta, 6),
+                },
+                t_ns,
+            )
 
 
 def _uncertainty_m(c: Any) -> dict[str, float | None]:

@@ -33,23 +33,29 @@ class LogReadError(RuntimeError):
 class Cut:
     """Where a log that was not finished stops being readable."""
 
-    read_bytes: int      # end of the last whole record read (a chunk, checked)
+    read_bytes: int  # end of the last whole record read (a chunk, checked)
     file_bytes: int
-    why: str             # what stopped the reading
+    why: str  # what stopped the reading
 
     @property
     def lost_bytes(self) -> int:
         return self.file_bytes - self.read_bytes
 
     def describe(self) -> str:
-        tail = (f"the rest ({self.lost_bytes} bytes: {self.why})" if self.lost_bytes else self.why)
-        return (f"the log is cut short (its run was killed, or it is still being written): read to byte "
-                f"{self.read_bytes} of {self.file_bytes}; {tail}; what was still in the writer's open chunk "
-                f"is lost")
+        tail = f"the rest ({self.lost_bytes} bytes: {self.why})" if self.lost_bytes else self.why
+        return (
+            f"the log is cut short (its run was killed, or it is still being written): read to byte "
+            f"{self.read_bytes} of {self.file_bytes}; {tail}; what was still in the writer's open chunk "
+            f"is lost"
+        )
 
     def to_json(self) -> dict[str, Any]:
-        return {"read_bytes": self.read_bytes, "file_bytes": self.file_bytes, "lost_bytes": self.lost_bytes,
-                "why": self.why}
+        return {
+            "read_bytes": self.read_bytes,
+            "file_bytes": self.file_bytes,
+            "lost_bytes": self.lost_bytes,
+            "why": self.why,
+        }
 
 
 def _mcap() -> tuple[Any, Any, type[Exception]]:
@@ -91,23 +97,33 @@ class LogFile:
         except ImportError:  # pragma: no cover - mcap requires it for zstd chunks
             zstd_errors = ()
         self.cut, self.complete, self.chunks = None, False, 0
-        bad: tuple[type[Exception], ...] = (McapError, struct.error, ValueError, EOFError, UnicodeDecodeError,
-                                            *zstd_errors)
+        bad: tuple[type[Exception], ...] = (
+            McapError,
+            struct.error,
+            ValueError,
+            EOFError,
+            UnicodeDecodeError,
+            *zstd_errors,
+        )
         try:
             fh = open(self.path, "rb")
         except OSError as exc:
             raise LogReadError(f"cannot read {self.path}: {exc.strerror or exc}") from None
         with fh:
-            reader = stream_reader.StreamReader(fh, emit_chunks=True, validate_crcs=False,
-                                                record_size_limit=max(self.file_bytes, 1))
+            reader = stream_reader.StreamReader(
+                fh, emit_chunks=True, validate_crcs=False, record_size_limit=max(self.file_bytes, 1)
+            )
             end = 0
             seen_header = False
             it = iter(reader.records)
             while True:
                 try:
                     rec = next(it)
-                    inner = (stream_reader.breakup_chunk(rec, validate_crc=True)
-                             if isinstance(rec, records.Chunk) and break_chunks else None)
+                    inner = (
+                        stream_reader.breakup_chunk(rec, validate_crc=True)
+                        if isinstance(rec, records.Chunk) and break_chunks
+                        else None
+                    )
                 except StopIteration:
                     break
                 except bad as exc:
@@ -154,8 +170,14 @@ class RecoverResult:
     cut: Cut | None
 
     def to_json(self) -> dict[str, Any]:
-        return {"source": self.source, "out": self.out, "messages": self.messages, "chunks_read": self.chunks_read,
-                "complete": self.cut is None, "cut": None if self.cut is None else self.cut.to_json()}
+        return {
+            "source": self.source,
+            "out": self.out,
+            "messages": self.messages,
+            "chunks_read": self.chunks_read,
+            "complete": self.cut is None,
+            "cut": None if self.cut is None else self.cut.to_json(),
+        }
 
 
 def recover(src: str | Path, dst: str | Path) -> RecoverResult:
@@ -196,17 +218,18 @@ def recover(src: str | Path, dst: str | Path) -> RecoverResult:
                         if rec.schema_id and rec.schema_id not in schema_ids:
                             pending[rec.id] = rec  # its schema comes later (not in our logs)
                             continue
-                        channel_ids[rec.id] = w.register_channel(rec.topic, rec.message_encoding,
-                                                                 schema_ids.get(rec.schema_id, 0), rec.metadata)
+                        channel_ids[rec.id] = w.register_channel(
+                            rec.topic, rec.message_encoding, schema_ids.get(rec.schema_id, 0), rec.metadata
+                        )
                 elif isinstance(rec, Message):
                     if rec.channel_id not in channel_ids and rec.channel_id in pending:
                         ch = pending.pop(rec.channel_id)
-                        channel_ids[ch.id] = w.register_channel(ch.topic, ch.message_encoding,
-                                                                schema_ids.get(ch.schema_id, 0), ch.metadata)
+                        channel_ids[ch.id] = w.register_channel(
+                            ch.topic, ch.message_encoding, schema_ids.get(ch.schema_id, 0), ch.metadata
+                        )
                     if rec.channel_id not in channel_ids:
                         continue  # a message of a channel never declared: nothing can read it
-                    w.add_message(channel_ids[rec.channel_id], rec.log_time, rec.data, rec.publish_time,
-                                  rec.sequence)
+                    w.add_message(channel_ids[rec.channel_id], rec.log_time, rec.data, rec.publish_time, rec.sequence)
                     n += 1
                 elif isinstance(rec, Metadata):
                     w.add_metadata(rec.name, rec.metadata)

@@ -52,8 +52,9 @@ def performance(values: Sequence[float | None] | np.ndarray, lsl: float, usl: fl
     return {"n": int(v.size), "mean_mm": mean, "s_mm": s, "pp": pp, "ppk": ppk}
 
 
-def process_chart(readings: Sequence[dict[str, Any]], *, gap_band_mm: tuple[float, float],
-                  flush_band_mm: tuple[float, float]) -> Any:
+def process_chart(
+    readings: Sequence[dict[str, Any]], *, gap_band_mm: tuple[float, float], flush_band_mm: tuple[float, float]
+) -> Any:
     """Gap and flush along the seam with ±U error bars against the tolerance band, Pp/Ppk in the titles."""
     from seamtrack.charts import Chart, _plt
 
@@ -68,15 +69,24 @@ def process_chart(readings: Sequence[dict[str, Any]], *, gap_band_mm: tuple[floa
         for b in band:
             ax.axhline(b, color="tab:green", lw=0.8, ls="--")
         if np.isfinite(u).any():
-            ax.errorbar(s, v, yerr=np.where(np.isfinite(u), u, 0.0), fmt=".", ms=3, lw=0.5, capsize=0,
-                        color="tab:blue", ecolor="0.6", label="reading ± U (95 %)")
+            ax.errorbar(
+                s,
+                v,
+                yerr=np.where(np.isfinite(u), u, 0.0),
+                fmt=".",
+                ms=3,
+                lw=0.5,
+                capsize=0,
+                color="tab:blue",
+                ecolor="0.6",
+                label="reading ± U (95 %)",
+            )
         else:
             ax.plot(s, v, ".", ms=3, color="tab:blue", label="reading (no U recorded)")
         p = performance(v, *band)
         pp = "–" if p["pp"] is None else f"{p['pp']:.2f}"
         ppk = "–" if p["ppk"] is None else f"{p['ppk']:.2f}"
-        ax.set_title(f"{q}: Pp {pp}, Ppk {ppk} (overall s of {p['n']} readings along the seam; not Cpk)",
-                     fontsize=9)
+        ax.set_title(f"{q}: Pp {pp}, Ppk {ppk} (overall s of {p['n']} readings along the seam; not Cpk)", fontsize=9)
         ax.set_ylabel(f"{q}, mm")
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8, loc="best")

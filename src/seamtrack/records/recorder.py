@@ -54,8 +54,7 @@ def decision_json(decision: Any) -> list[dict[str, Any]]:
     out = []
     for a in decision.actions:
         if hasattr(a, "forward_mm"):
-            out.append({"move": {"forward_mm": a.forward_mm, "left_mm": a.left_mm, "yaw_rad": a.yaw,
-                                 "why": a.why}})
+            out.append({"move": {"forward_mm": a.forward_mm, "left_mm": a.left_mm, "yaw_rad": a.yaw, "why": a.why}})
         else:
             out.append({"drive": {"vx_mm_s": a.vx, "vy_mm_s": a.vy, "omega_rad_s": a.omega}})
     return out
@@ -77,14 +76,26 @@ def image_row(rec: StepRecord, path_mm: float, evaluation: dict[str, Any] | None
     if first is not None and first.crossings:
         quality = float(np.mean([c.quality.score for c in first.crossings]))
     row = {
-        "image_idx": rec.index, "t_s": rec.t_s, "odom_x_mm": odo.pose.x, "odom_y_mm": odo.pose.y,
-        "odom_yaw_rad": odo.pose.yaw, "odom_sigma_xy_mm": odo.sigma_xy_mm, "path_mm": path_mm,
-        "case": m.case, "reason": m.reason or None, "n_seams": len(seams),
+        "image_idx": rec.index,
+        "t_s": rec.t_s,
+        "odom_x_mm": odo.pose.x,
+        "odom_y_mm": odo.pose.y,
+        "odom_yaw_rad": odo.pose.yaw,
+        "odom_sigma_xy_mm": odo.sigma_xy_mm,
+        "path_mm": path_mm,
+        "case": m.case,
+        "reason": m.reason or None,
+        "n_seams": len(seams),
         "theta_rad": None if first is None else first.theta,
         "offset_mm": None if first is None else first.offset_mm,
         "offset_at_o_mm": None if first is None else first.offset_at_o_mm,
-        "quality": quality, "command": json.dumps(decision_json(d)), "note": d.note, "search": int(d.search),
-        "finished": int(d.finished), "lost": int(d.lost), "vision_ms": _finite(rec.vision_ms),
+        "quality": quality,
+        "command": json.dumps(decision_json(d)),
+        "note": d.note,
+        "search": int(d.search),
+        "finished": int(d.finished),
+        "lost": int(d.lost),
+        "vision_ms": _finite(rec.vision_ms),
         "control_ms": _finite(rec.control_ms),
         "measurement": json.dumps(measurement_json(m), separators=(",", ":")),
     }
@@ -94,8 +105,9 @@ def image_row(rec: StepRecord, path_mm: float, evaluation: dict[str, Any] | None
         row.update({"true_x_mm": pose.x, "true_y_mm": pose.y, "true_yaw_rad": pose.yaw, "true_case": truth.case})
         if truth.seams:
             ts = truth.seams[0]
-            row.update({"true_theta_rad": ts.theta, "true_offset_mm": ts.offset_mm,
-                        "true_offset_at_o_mm": ts.offset_at_o_mm})
+            row.update(
+                {"true_theta_rad": ts.theta, "true_offset_mm": ts.offset_mm, "true_offset_at_o_mm": ts.offset_at_o_mm}
+            )
     if evaluation:
         row.update(evaluation)
     return row
@@ -140,9 +152,16 @@ class Recorder:
         current leg's by more than this starts the next leg.
     """
 
-    def __init__(self, store: Store, run_id: int, *, locate: Locate | None = None,
-                 evaluate: Evaluate | None = None, corner_deg: float = 30.0,
-                 leg_of: Callable[[float, int], int] | None = None) -> None:
+    def __init__(
+        self,
+        store: Store,
+        run_id: int,
+        *,
+        locate: Locate | None = None,
+        evaluate: Evaluate | None = None,
+        corner_deg: float = 30.0,
+        leg_of: Callable[[float, int], int] | None = None,
+    ) -> None:
         self.store = store
         self.leg_of = leg_of
         self.run_id = run_id
@@ -210,11 +229,24 @@ class Recorder:
             for c in line.crossings:
                 ox = pose.x + c_ * c.x_mm - s_ * c.y_mm
                 oy = pose.y + s_ * c.x_mm + c_ * c.y_mm
-                r = {"image_idx": rec.index, "line": k, "stripe": c.stripe, "x_mm": c.x_mm, "y_mm": c.y_mm,
-                     "z_mm": c.z_mm, "odom_x_mm": ox, "odom_y_mm": oy, "gap_mm": c.gap_mm,
-                     # relative to the seam's direction of travel (records.travel)
-                     "flush_mm": sign * c.flush_mm, "width_along_mm": c.width_along_mm, "quality": c.quality.score,
-                     "s_mm": self._path_mm + c.x_mm, "s_frame": "odom", **uncertainty_columns(c)}
+                r = {
+                    "image_idx": rec.index,
+                    "line": k,
+                    "stripe": c.stripe,
+                    "x_mm": c.x_mm,
+                    "y_mm": c.y_mm,
+                    "z_mm": c.z_mm,
+                    "odom_x_mm": ox,
+                    "odom_y_mm": oy,
+                    "gap_mm": c.gap_mm,
+                    # relative to the seam's direction of travel (records.travel)
+                    "flush_mm": sign * c.flush_mm,
+                    "width_along_mm": c.width_along_mm,
+                    "quality": c.quality.score,
+                    "s_mm": self._path_mm + c.x_mm,
+                    "s_frame": "odom",
+                    **uncertainty_columns(c),
+                }
                 if true_pose is not None:
                     w = true_pose.apply([c.x_mm, c.y_mm])
                     r["world_x_mm"], r["world_y_mm"] = float(w[0]), float(w[1])

@@ -112,9 +112,10 @@ def read_log(path: Path) -> tuple[dict[str, dict[str, str]], LoggedFrames]:
 
         from seamtrack.records.mcap_read import LogFile, LogReadError
     except ImportError as exc:
-        raise ReplayError('replay needs the mcap and mcap-protobuf-support packages: '
-                          'pip install foxglove-sdk mcap mcap-protobuf-support') \
-            from exc
+        raise ReplayError(
+            "replay needs the mcap and mcap-protobuf-support packages: "
+            "pip install foxglove-sdk mcap mcap-protobuf-support"
+        ) from exc
     import cv2
     from mcap.records import Metadata
 
@@ -125,8 +126,9 @@ def read_log(path: Path) -> tuple[dict[str, dict[str, str]], LoggedFrames]:
         raise ReplayError(f"{path} is not a readable MCAP log ({exc})") from None
     schema = metadata.get("seamtrack", {}).get("log_schema", "1")  # version 1 wrote none
     if not schema.isdigit() or int(schema) > LOG_SCHEMA:
-        raise ReplayError(f"{path} has log schema {schema}, newer than this seamtrack reads ({LOG_SCHEMA}): "
-                          "upgrade seamtrack")
+        raise ReplayError(
+            f"{path} has log schema {schema}, newer than this seamtrack reads ({LOG_SCHEMA}): upgrade seamtrack"
+        )
     factory = DecoderFactory()
     decoders: dict[int, Callable[[bytes], Any]] = {}
 
@@ -144,8 +146,9 @@ def read_log(path: Path) -> tuple[dict[str, dict[str, str]], LoggedFrames]:
     return metadata, LoggedFrames(log, decode_image)
 
 
-def replay(path: Path, *, measure_fn: Callable[..., Any], load_head: Callable[[str], object],
-           limit: int | None = None) -> dict[str, Any]:
+def replay(
+    path: Path, *, measure_fn: Callable[..., Any], load_head: Callable[[str], object], limit: int | None = None
+) -> dict[str, Any]:
     """Re-measure every logged image; a summary of the differences (JSON-able)."""
     metadata, frames = read_log(Path(path))
     sensor = metadata.get("seamtrack.sensor", {}).get("toml")
@@ -179,13 +182,26 @@ def replay(path: Path, *, measure_fn: Callable[..., Any], load_head: Callable[[s
             if leaf in max_abs and isinstance(a, (int, float)) and isinstance(b, (int, float)):
                 max_abs[leaf] = max(max_abs[leaf], abs(float(a) - float(b)))
         if len(first) < 20:
-            first.append({"index": idx, "fields": [p for p, _, _ in diffs],
-                          "logged_case": logged.get("case"), "case": now.get("case")})
+            first.append(
+                {
+                    "index": idx,
+                    "fields": [p for p, _, _ in diffs],
+                    "logged_case": logged.get("case"),
+                    "case": now.get("case"),
+                }
+            )
     cut = None if stopped_early else frames.cut  # known only where the file was read to its end
     if n == 0:
         raise ReplayError(f"{path} holds no images to replay" + (f" ({cut.describe()})" if cut else ""))
-    return {"log": str(path), "run": metadata.get("seamtrack", {}), "images": n, "identical": same,
-            "different": n - same, "case_changes": case_changes, "max_abs_diff": max_abs,
-            "first_differences": first, "complete": None if stopped_early else cut is None,
-            "cut": None if cut is None else {**cut.to_json(), "describe": cut.describe(),
-                                             "unpaired": frames.unpaired}}
+    return {
+        "log": str(path),
+        "run": metadata.get("seamtrack", {}),
+        "images": n,
+        "identical": same,
+        "different": n - same,
+        "case_changes": case_changes,
+        "max_abs_diff": max_abs,
+        "first_differences": first,
+        "complete": None if stopped_early else cut is None,
+        "cut": None if cut is None else {**cut.to_json(), "describe": cut.describe(), "unpaired": frames.unpaired},
+    }

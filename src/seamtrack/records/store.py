@@ -24,8 +24,7 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
-__all__ = ["Store", "StoreError", "UnknownRun", "SCHEMA_VERSION", "APPLICATION_ID", "DEFAULT_DB",
-           "default_db_path"]
+__all__ = ["Store", "StoreError", "UnknownRun", "SCHEMA_VERSION", "APPLICATION_ID", "DEFAULT_DB", "default_db_path"]
 
 #: 'STK1' — identifies a seamtrack results database among SQLite files.
 APPLICATION_ID = 0x53544B31
@@ -155,8 +154,16 @@ def _readings_uncertainty() -> str:
     the coverage factor k of gap and flush, and the systematic (Type B: calibration, edge
     break) part of u, which the readings of one stretch share (it does not average down). U is
     ``*_U95_mm``: SQL's names ignore case, so ``gap_U_mm`` would be ``gap_u_mm``."""
-    cols = ("gap_u_mm", "gap_U95_mm", "gap_k", "gap_u_sys_mm", "flush_u_mm", "flush_U95_mm", "flush_k",
-            "flush_u_sys_mm")
+    cols = (
+        "gap_u_mm",
+        "gap_U95_mm",
+        "gap_k",
+        "gap_u_sys_mm",
+        "flush_u_mm",
+        "flush_U95_mm",
+        "flush_k",
+        "flush_u_sys_mm",
+    )
     return "\n".join(f"ALTER TABLE readings ADD COLUMN {c} REAL;" for c in cols)
 
 
@@ -164,15 +171,15 @@ def _runs_traceability() -> str:
     """Traceability of every run (docs/records.md): what was measured, with what, by whom.
     Runs recorded before these columns have them NULL (nothing was recorded then)."""
     columns = {
-        "part_id": "TEXT",                  # the part's identifier (serial number, tail/station number)
-        "seam_id": "TEXT",                  # the seam's identifier on that part
-        "operator": "TEXT",                 # who ran the inspection
-        "robot_serial": "TEXT",             # the robot file's serial
-        "sensor_serial": "TEXT",            # the head file's serial
-        "calibration_sha256": "TEXT",       # SHA-256 of the head file's text the vision measured with
-        "calibration_date": "TEXT",         # ISO date of that calibration
+        "part_id": "TEXT",  # the part's identifier (serial number, tail/station number)
+        "seam_id": "TEXT",  # the seam's identifier on that part
+        "operator": "TEXT",  # who ran the inspection
+        "robot_serial": "TEXT",  # the robot file's serial
+        "sensor_serial": "TEXT",  # the head file's serial
+        "calibration_sha256": "TEXT",  # SHA-256 of the head file's text the vision measured with
+        "calibration_date": "TEXT",  # ISO date of that calibration
         "calibration_valid_until": "TEXT",  # ISO date it expires
-        "calibration_expired": "INTEGER",   # 1: the run was made with an expired calibration; NULL: no expiry stated
+        "calibration_expired": "INTEGER",  # 1: the run was made with an expired calibration; NULL: no expiry stated
     }
     return "\n".join(f"ALTER TABLE runs ADD COLUMN {k} {t};" for k, t in columns.items())
 
@@ -180,8 +187,17 @@ def _runs_traceability() -> str:
 # version 3: both arrived in the same release, so one step
 _V3 = _readings_uncertainty() + "\n" + _runs_traceability()
 #: The traceability columns of the runs table, as RunInfo.trace carries them.
-TRACE_COLUMNS = ("part_id", "seam_id", "operator", "robot_serial", "sensor_serial", "calibration_sha256",
-                 "calibration_date", "calibration_valid_until", "calibration_expired")
+TRACE_COLUMNS = (
+    "part_id",
+    "seam_id",
+    "operator",
+    "robot_serial",
+    "sensor_serial",
+    "calibration_sha256",
+    "calibration_date",
+    "calibration_valid_until",
+    "calibration_expired",
+)
 
 # version -> SQL that brings a database from version-1 to version. Never edit a
 # released step: add the next one (and say what it changes in docs/records.md).
@@ -228,23 +244,81 @@ class RunInfo:
 
 
 _IMAGE_COLUMNS = (
-    "image_idx", "t_s", "odom_x_mm", "odom_y_mm", "odom_yaw_rad", "odom_sigma_xy_mm", "path_mm", "case", "reason",
-    "n_seams", "theta_rad", "offset_mm", "offset_at_o_mm", "quality", "command", "note", "search", "finished",
-    "lost", "vision_ms", "control_ms", "measurement", "true_x_mm", "true_y_mm", "true_yaw_rad", "true_case",
-    "true_theta_rad", "true_offset_mm", "true_offset_at_o_mm", "position_error_mm", "position_error_at_o_mm",
-    "angle_error_rad", "straight", "true_s_mm", "true_leg",
+    "image_idx",
+    "t_s",
+    "odom_x_mm",
+    "odom_y_mm",
+    "odom_yaw_rad",
+    "odom_sigma_xy_mm",
+    "path_mm",
+    "case",
+    "reason",
+    "n_seams",
+    "theta_rad",
+    "offset_mm",
+    "offset_at_o_mm",
+    "quality",
+    "command",
+    "note",
+    "search",
+    "finished",
+    "lost",
+    "vision_ms",
+    "control_ms",
+    "measurement",
+    "true_x_mm",
+    "true_y_mm",
+    "true_yaw_rad",
+    "true_case",
+    "true_theta_rad",
+    "true_offset_mm",
+    "true_offset_at_o_mm",
+    "position_error_mm",
+    "position_error_at_o_mm",
+    "angle_error_rad",
+    "straight",
+    "true_s_mm",
+    "true_leg",
 )
 _READING_COLUMNS = (
-    "image_idx", "line", "stripe", "x_mm", "y_mm", "z_mm", "odom_x_mm", "odom_y_mm", "world_x_mm", "world_y_mm",
-    "s_mm", "s_frame", "seam", "leg", "leg_source", "gap_mm", "flush_mm", "width_along_mm", "quality", "true_gap_mm",
-    "true_flush_mm", "gap_u_mm", "gap_U95_mm", "gap_k", "gap_u_sys_mm", "flush_u_mm", "flush_U95_mm", "flush_k",
+    "image_idx",
+    "line",
+    "stripe",
+    "x_mm",
+    "y_mm",
+    "z_mm",
+    "odom_x_mm",
+    "odom_y_mm",
+    "world_x_mm",
+    "world_y_mm",
+    "s_mm",
+    "s_frame",
+    "seam",
+    "leg",
+    "leg_source",
+    "gap_mm",
+    "flush_mm",
+    "width_along_mm",
+    "quality",
+    "true_gap_mm",
+    "true_flush_mm",
+    "gap_u_mm",
+    "gap_U95_mm",
+    "gap_k",
+    "gap_u_sys_mm",
+    "flush_u_mm",
+    "flush_U95_mm",
+    "flush_k",
     "flush_u_sys_mm",
 )
 _QUOTED_IMAGE_COLUMNS = ", ".join(f'"{k}"' for k in _IMAGE_COLUMNS)  # "case" is an SQL keyword
-_INSERT_IMAGE = (f"INSERT INTO images (run_id, {_QUOTED_IMAGE_COLUMNS}) "
-                 f"VALUES ({', '.join('?' * (len(_IMAGE_COLUMNS) + 1))})")
-_INSERT_READING = (f"INSERT INTO readings (run_id, {', '.join(_READING_COLUMNS)}) "
-                   f"VALUES ({', '.join('?' * (len(_READING_COLUMNS) + 1))})")
+_INSERT_IMAGE = (
+    f"INSERT INTO images (run_id, {_QUOTED_IMAGE_COLUMNS}) VALUES ({', '.join('?' * (len(_IMAGE_COLUMNS) + 1))})"
+)
+_INSERT_READING = (
+    f"INSERT INTO readings (run_id, {', '.join(_READING_COLUMNS)}) "
+    f"VALUES ({', '.join('?' * (len(_READING_COLUMNS) + 1))})"
+)
 
 
 class Store:
@@ -264,8 +338,9 @@ class Store:
         self._timeout_s = 10.0
         self.empty = False
         try:
-            self.conn = sqlite3.connect(str(self.path), timeout=self._timeout_s, isolation_level=None,
-                                        check_same_thread=False)
+            self.conn = sqlite3.connect(
+                str(self.path), timeout=self._timeout_s, isolation_level=None, check_same_thread=False
+            )
         except sqlite3.Error as exc:
             raise StoreError(f"cannot open the database {self.path}: {exc}") from None
         self.conn.row_factory = sqlite3.Row
@@ -284,7 +359,8 @@ class Store:
         that the three are of the same moment (another process may be creating the file)."""
         row = self.conn.execute(
             "SELECT (SELECT application_id FROM pragma_application_id), "
-            "(SELECT user_version FROM pragma_user_version), (SELECT count(*) FROM sqlite_master)").fetchone()
+            "(SELECT user_version FROM pragma_user_version), (SELECT count(*) FROM sqlite_master)"
+        ).fetchone()
         return int(row[0]), int(row[1]), int(row[2])
 
     def _refuse(self, app: int, version: int, n_objects: int) -> None:
@@ -292,8 +368,10 @@ class Store:
         if app != APPLICATION_ID and n_objects:
             raise StoreError(f"{self.path} is not a seamtrack results database")
         if app == APPLICATION_ID and version > SCHEMA_VERSION:
-            raise StoreError(f"{self.path} has schema version {version}, newer than this seamtrack reads "
-                             f"({SCHEMA_VERSION}): upgrade seamtrack")
+            raise StoreError(
+                f"{self.path} has schema version {version}, newer than this seamtrack reads "
+                f"({SCHEMA_VERSION}): upgrade seamtrack"
+            )
 
     def _prepare(self, create: bool) -> None:
         """Check the file, and (``create``) make or migrate it, safely against any number of
@@ -361,8 +439,10 @@ class Store:
                 if "locked" not in str(exc) and "busy" not in str(exc):
                     raise
             if time.monotonic() > deadline:
-                raise StoreError(f"{self.path}: could not switch the journal to WAL within "
-                                 f"{self._timeout_s:g} s (another process holds the database)")
+                raise StoreError(
+                    f"{self.path}: could not switch the journal to WAL within "
+                    f"{self._timeout_s:g} s (another process holds the database)"
+                )
             time.sleep(delay)
             delay = min(2 * delay, 0.05)
 
@@ -390,18 +470,31 @@ class Store:
         t = {**(info.trace or {}), "part_id": (info.trace or {}).get("part")}
         expired = t.get("calibration_expired")
         values = {
-            "started_utc": _utc_now(), "world": info.world, "site": info.site, "robot": info.robot,
-            "robot_config": _json(info.robot_config), "sensor_name": info.sensor_name,
-            "sensor_calibration": info.sensor_calibration, "controller": info.controller,
-            "simulated": int(info.simulated), "noise": info.noise, "seed": info.seed,
-            "software_version": info.software_version, "host": socket.gethostname(), "pid": os.getpid(),
-            "b_mm": info.b_mm, "tolerances": info.tolerances_json, "seam_polylines": _json(info.seam_polylines),
-            "mcap_path": info.mcap_path, "extra": _json(info.extra),
+            "started_utc": _utc_now(),
+            "world": info.world,
+            "site": info.site,
+            "robot": info.robot,
+            "robot_config": _json(info.robot_config),
+            "sensor_name": info.sensor_name,
+            "sensor_calibration": info.sensor_calibration,
+            "controller": info.controller,
+            "simulated": int(info.simulated),
+            "noise": info.noise,
+            "seed": info.seed,
+            "software_version": info.software_version,
+            "host": socket.gethostname(),
+            "pid": os.getpid(),
+            "b_mm": info.b_mm,
+            "tolerances": info.tolerances_json,
+            "seam_polylines": _json(info.seam_polylines),
+            "mcap_path": info.mcap_path,
+            "extra": _json(info.extra),
             **{k: t.get(k) for k in TRACE_COLUMNS},
             "calibration_expired": None if expired is None else int(expired),
         }
-        cur = self.conn.execute(f"INSERT INTO runs ({', '.join(values)}) VALUES ({', '.join('?' * len(values))})",
-                                tuple(values.values()))
+        cur = self.conn.execute(
+            f"INSERT INTO runs ({', '.join(values)}) VALUES ({', '.join('?' * len(values))})", tuple(values.values())
+        )
         assert cur.lastrowid is not None  # an INSERT sets it
         return cur.lastrowid
 
@@ -420,8 +513,10 @@ class Store:
                 c.execute("ROLLBACK")
 
     def end_run(self, run_id: int, ended: str, reason: str, summary: dict[str, Any] | None = None) -> None:
-        self.conn.execute("UPDATE runs SET ended_utc = ?, ended = ?, reason = ?, summary = ? WHERE id = ?",
-                          (_utc_now(), ended, reason, _json(summary), run_id))
+        self.conn.execute(
+            "UPDATE runs SET ended_utc = ?, ended = ?, reason = ?, summary = ? WHERE id = ?",
+            (_utc_now(), ended, reason, _json(summary), run_id),
+        )
 
     def set_mcap_path(self, run_id: int, path: str | None) -> None:
         self.conn.execute("UPDATE runs SET mcap_path = ? WHERE id = ?", (path, run_id))
@@ -435,7 +530,8 @@ class Store:
         rows = self.conn.execute(
             "SELECT r.*, (SELECT count(*) FROM images i WHERE i.run_id = r.id) AS n_images, "
             "(SELECT count(*) FROM readings g WHERE g.run_id = r.id) AS n_readings "
-            "FROM runs r ORDER BY r.id DESC").fetchall()
+            "FROM runs r ORDER BY r.id DESC"
+        ).fetchall()
         return [self._run_dict(r) for r in rows]
 
     def run(self, run_id: int) -> dict[str, Any]:
@@ -444,11 +540,14 @@ class Store:
         r = self.conn.execute(
             "SELECT r.*, (SELECT count(*) FROM images i WHERE i.run_id = r.id) AS n_images, "
             "(SELECT count(*) FROM readings g WHERE g.run_id = r.id) AS n_readings "
-            "FROM runs r WHERE r.id = ?", (run_id,)).fetchone()
+            "FROM runs r WHERE r.id = ?",
+            (run_id,),
+        ).fetchone()
         if r is None:
             n = self.conn.execute("SELECT count(*) FROM runs").fetchone()[0]
-            raise UnknownRun(f"no run {run_id} in {self.path} ({n} run{'s' if n != 1 else ''}; "
-                             "`seamtrack runs` lists them)")
+            raise UnknownRun(
+                f"no run {run_id} in {self.path} ({n} run{'s' if n != 1 else ''}; `seamtrack runs` lists them)"
+            )
         return self._run_dict(r)
 
     def _run_dict(self, r: sqlite3.Row) -> dict[str, Any]:
@@ -474,8 +573,9 @@ class Store:
     def readings(self, run_id: int) -> list[dict[str, Any]]:
         if self.empty:
             return []
-        rows = self.conn.execute("SELECT * FROM readings WHERE run_id = ? ORDER BY image_idx, line, stripe",
-                                 (run_id,)).fetchall()
+        rows = self.conn.execute(
+            "SELECT * FROM readings WHERE run_id = ? ORDER BY image_idx, line, stripe", (run_id,)
+        ).fetchall()
         return [dict(r) for r in rows]
 
 

@@ -49,8 +49,7 @@ class FlushTable(Settings):
 class LegTable(Settings):
     """`[leg]`: when a leg counts as measured."""
 
-    min_readings: int = setting(3, doc="a leg with fewer gap-and-flush readings is \"not measured\", not passed",
-                                ge=1)
+    min_readings: int = setting(3, doc='a leg with fewer gap-and-flush readings is "not measured", not passed', ge=1)
 
 
 class ToleranceFile(Settings):
@@ -63,8 +62,7 @@ class ToleranceFile(Settings):
     leg: LegTable = setting(LegTable(), doc="when a leg is measured")
 
     def tolerances(self) -> Tolerances:
-        return Tolerances(self.gap.min_mm, self.gap.max_mm, self.flush.max_abs_mm, self.leg.min_readings,
-                          self.name)
+        return Tolerances(self.gap.min_mm, self.gap.max_mm, self.flush.max_abs_mm, self.leg.min_readings, self.name)
 
 
 @dataclass(frozen=True)
@@ -107,8 +105,7 @@ class Tolerances:
         return cls(**json.loads(text)) if text else cls()
 
     def describe(self) -> str:
-        return (f"gap {self.gap_min_mm:g}–{self.gap_max_mm:g} mm, |flush| ≤ {self.flush_max_abs_mm:g} mm "
-                f"({self.name})")
+        return f"gap {self.gap_min_mm:g}–{self.gap_max_mm:g} mm, |flush| ≤ {self.flush_max_abs_mm:g} mm ({self.name})"
 
 
 def _default_text() -> str:
@@ -136,8 +133,9 @@ def reading_verdict(tol: Tolerances, gap_mm: float | None, flush_mm: float | Non
     return "ok"
 
 
-def leg_verdicts(tol: Tolerances,
-                 readings: Iterable[Mapping[str, Any]]) -> dict[tuple[int | None, int], dict[str, Any]]:
+def leg_verdicts(
+    tol: Tolerances, readings: Iterable[Mapping[str, Any]]
+) -> dict[tuple[int | None, int], dict[str, Any]]:
     """Per leg (seam, leg): {"verdict", "readings", "out", "unknown"}.
 
     ``readings`` are mappings with ``seam`` (may be None), ``leg``, ``gap_mm``
@@ -156,6 +154,7 @@ def leg_verdicts(tol: Tolerances,
     for d in legs.values():
         judged = d["readings"] - d["unknown"]
         d["verdict"] = "fail" if d["out"] else ("pass" if judged >= tol.min_readings else "not measured")
+
     def order(key: tuple[int | None, int]) -> tuple[int, int]:
         return (-1 if key[0] is None else key[0], key[1])
 

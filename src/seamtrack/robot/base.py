@@ -42,8 +42,7 @@ import numpy as np
 from seamtrack.geometry import Pose2
 from seamtrack.robot.mecanum import MotionLimits, Twist
 
-__all__ = ["BaseState", "Odometry", "BaseStatus", "Base", "LinkError", "MotionFault", "Halted", "MotionLimits",
-           "Twist"]
+__all__ = ["BaseState", "Odometry", "BaseStatus", "Base", "LinkError", "MotionFault", "Halted", "MotionLimits", "Twist"]
 
 
 class LinkError(RuntimeError):
@@ -61,9 +60,9 @@ class Halted(LinkError):
 
 
 class BaseState(enum.Enum):
-    IDLE = "idle"      #: not moving; a relative move, if one was started, is done
+    IDLE = "idle"  #: not moving; a relative move, if one was started, is done
     MOVING = "moving"  #: a move or a non-zero velocity command is under way
-    FAULT = "fault"    #: stopped by a fault; see BaseStatus.fault
+    FAULT = "fault"  #: stopped by a fault; see BaseStatus.fault
 
 
 @dataclass(frozen=True)

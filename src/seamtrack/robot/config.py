@@ -88,26 +88,45 @@ class RobotFile(Settings):
     def _whole_robot(self) -> RobotFile:
         g, d, lim, o, k, b = self.geometry, self.drive, self.limits, self.odometry, self.link, self.battery
         if lim.max_wheel_speed_rpm > d.free_speed_rpm:
-            raise problem("limits.max_wheel_speed_rpm", f"must not exceed drive.free_speed_rpm "
-                                                        f"({d.free_speed_rpm:g}), got {lim.max_wheel_speed_rpm:g}")
+            raise problem(
+                "limits.max_wheel_speed_rpm",
+                f"must not exceed drive.free_speed_rpm ({d.free_speed_rpm:g}), got {lim.max_wheel_speed_rpm:g}",
+            )
         self._config = RobotConfig(
             name=self.name,
             geometry=MecanumGeometry(g.wheel_radius_mm, g.wheelbase_mm / 2.0, g.track_mm / 2.0),
-            limits=MotionLimits(max_speed_mm_s=lim.max_speed_mm_s, max_accel_mm_s2=lim.max_accel_mm_s2,
-                                max_yaw_rate=math.radians(lim.max_yaw_rate_deg_s),
-                                max_yaw_accel=math.radians(lim.max_yaw_accel_deg_s2),
-                                max_wheel_speed=_rpm(lim.max_wheel_speed_rpm)),
-            drive=DriveParams(encoder_counts_per_rev=d.encoder_counts_per_rev, free_speed=_rpm(d.free_speed_rpm),
-                              motor_time_constant_s=d.motor_time_constant_ms / 1000.0),
-            odometry=OdometryNoise(forward_frac=o.forward_frac, sideways_frac=o.sideways_frac,
-                                   rotation_frac=o.rotation_frac,
-                                   heading_per_mm=math.radians(o.heading_deg_per_m) / 1000.0,
-                                   correlation_mm=o.correlation_mm, correlation_rad=math.radians(o.correlation_deg)),
-            link=LinkSettings(baudrate=k.baudrate, watchdog_s=k.watchdog_ms / 1000.0,
-                              heartbeat_s=k.heartbeat_ms / 1000.0, ack_timeout_s=k.ack_timeout_ms / 1000.0,
-                              retries=k.retries, reply_timeout_s=k.reply_timeout_ms / 1000.0),
+            limits=MotionLimits(
+                max_speed_mm_s=lim.max_speed_mm_s,
+                max_accel_mm_s2=lim.max_accel_mm_s2,
+                max_yaw_rate=math.radians(lim.max_yaw_rate_deg_s),
+                max_yaw_accel=math.radians(lim.max_yaw_accel_deg_s2),
+                max_wheel_speed=_rpm(lim.max_wheel_speed_rpm),
+            ),
+            drive=DriveParams(
+                encoder_counts_per_rev=d.encoder_counts_per_rev,
+                free_speed=_rpm(d.free_speed_rpm),
+                motor_time_constant_s=d.motor_time_constant_ms / 1000.0,
+            ),
+            odometry=OdometryNoise(
+                forward_frac=o.forward_frac,
+                sideways_frac=o.sideways_frac,
+                rotation_frac=o.rotation_frac,
+                heading_per_mm=math.radians(o.heading_deg_per_m) / 1000.0,
+                correlation_mm=o.correlation_mm,
+                correlation_rad=math.radians(o.correlation_deg),
+            ),
+            link=LinkSettings(
+                baudrate=k.baudrate,
+                watchdog_s=k.watchdog_ms / 1000.0,
+                heartbeat_s=k.heartbeat_ms / 1000.0,
+                ack_timeout_s=k.ack_timeout_ms / 1000.0,
+                retries=k.retries,
+                reply_timeout_s=k.reply_timeout_ms / 1000.0,
+            ),
             footprint_mm=(g.footprint_length_mm, g.footprint_width_mm),
-            battery_full_v=b.full_v, battery_cutoff_v=b.cutoff_v)
+            battery_full_v=b.full_v,
+            battery_cutoff_v=b.cutoff_v,
+        )
         return self
 
     @property

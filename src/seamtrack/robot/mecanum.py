@@ -96,12 +96,17 @@ class MecanumGeometry:
     def jacobian(self) -> np.ndarray:
         """J, shape (4, 3): wheel speeds (rad/s) = J @ (vx, vy, omega)."""
         r, k = self.wheel_radius_mm, self.k_mm
-        j = np.array([
-            [1.0, -1.0, -k],
-            [1.0, 1.0, k],
-            [1.0, 1.0, -k],
-            [1.0, -1.0, k],
-        ]) / r
+        j = (
+            np.array(
+                [
+                    [1.0, -1.0, -k],
+                    [1.0, 1.0, k],
+                    [1.0, 1.0, -k],
+                    [1.0, -1.0, k],
+                ]
+            )
+            / r
+        )
         j.setflags(write=False)
         return j
 
@@ -109,11 +114,13 @@ class MecanumGeometry:
     def jacobian_pinv(self) -> np.ndarray:
         """Shape (3, 4): (vx, vy, omega) = pinv @ wheel speeds."""
         r, k = self.wheel_radius_mm, self.k_mm
-        p = np.array([
-            [1.0, 1.0, 1.0, 1.0],
-            [-1.0, 1.0, 1.0, -1.0],
-            [-1.0 / k, 1.0 / k, -1.0 / k, 1.0 / k],
-        ]) * (r / 4.0)
+        p = np.array(
+            [
+                [1.0, 1.0, 1.0, 1.0],
+                [-1.0, 1.0, 1.0, -1.0],
+                [-1.0 / k, 1.0 / k, -1.0 / k, 1.0 / k],
+            ]
+        ) * (r / 4.0)
         p.setflags(write=False)
         return p
 
@@ -149,8 +156,7 @@ class MotionLimits:
     max_wheel_speed: float = 2.0 * math.pi * default_of(LimitsTable, "max_wheel_speed_rpm") / 60.0
 
     def __post_init__(self) -> None:
-        for name in ("max_speed_mm_s", "max_accel_mm_s2", "max_yaw_rate", "max_yaw_accel",
-                     "max_wheel_speed"):
+        for name in ("max_speed_mm_s", "max_accel_mm_s2", "max_yaw_rate", "max_yaw_accel", "max_wheel_speed"):
             value = float(getattr(self, name))
             if not (math.isfinite(value) and value > 0):
                 raise ValueError(f"MotionLimits.{name} must be a positive number, got {value!r}")

@@ -36,7 +36,7 @@ class MoveTuning:
     robot (0.19 mm of wheel travel; 0.001 rad of turn per count on every wheel).
     """
 
-    gain: float = 8.0          # 1/s
+    gain: float = 8.0  # 1/s
     decel_share: float = 0.6
     tol_mm: float = 0.25
     tol_rad: float = 0.002
@@ -54,8 +54,7 @@ class Mode(enum.Enum):
 class MotionController:
     """Command executor. Call :meth:`step` every control tick with the encoder pose."""
 
-    def __init__(self, geometry: MecanumGeometry, limits: MotionLimits,
-                 tuning: MoveTuning = MoveTuning()) -> None:
+    def __init__(self, geometry: MecanumGeometry, limits: MotionLimits, tuning: MoveTuning = MoveTuning()) -> None:
         self.geometry = geometry
         self.limits = limits
         self.tuning = tuning

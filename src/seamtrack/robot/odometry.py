@@ -76,9 +76,9 @@ class OdometryNoise:
         """Covariance, shape (3, 3), of one step's body displacement ``d`` (mm, mm, rad)."""
         lx, ly, lt = abs(d.vx), abs(d.vy), abs(d.omega)
         L, Lt = self.correlation_mm, self.correlation_rad
-        var_x = self.forward_frac ** 2 * L * lx
-        var_y = self.sideways_frac ** 2 * L * ly
-        var_t = self.rotation_frac ** 2 * Lt * lt + self.heading_per_mm ** 2 * L * (lx + ly)
+        var_x = self.forward_frac**2 * L * lx
+        var_y = self.sideways_frac**2 * L * ly
+        var_t = self.rotation_frac**2 * Lt * lt + self.heading_per_mm**2 * L * (lx + ly)
         return np.diag([var_x, var_y, var_t])
 
 
@@ -94,8 +94,7 @@ class DeadReckoner:
     :meth:`update`; the first call only sets the reference.
     """
 
-    def __init__(self, geometry: MecanumGeometry, noise: OdometryNoise | None = None,
-                 pose: Pose2 = Pose2()) -> None:
+    def __init__(self, geometry: MecanumGeometry, noise: OdometryNoise | None = None, pose: Pose2 = Pose2()) -> None:
         self.geometry = geometry
         self.noise = noise
         self.pose = pose
@@ -128,9 +127,7 @@ class DeadReckoner:
             # Linearised propagation: P <- F P F^T + G Q G^T with the step's
             # body displacement rotated into the odom frame at the step start.
             c, s = math.cos(self.pose.yaw), math.sin(self.pose.yaw)
-            F = np.array([[1.0, 0.0, -s * dx - c * dy],
-                          [0.0, 1.0, c * dx - s * dy],
-                          [0.0, 0.0, 1.0]])
+            F = np.array([[1.0, 0.0, -s * dx - c * dy], [0.0, 1.0, c * dx - s * dy], [0.0, 0.0, 1.0]])
             G = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
             self.cov = F @ self.cov @ F.T + G @ self.noise.step_cov(d) @ G.T
         self.pose = self.pose @ Pose2(dx, dy, dth)

@@ -83,7 +83,6 @@ MAX_PAYLOAD = 48
 MAX_ENCODED_FRAME = HEADER_SIZE + MAX_PAYLOAD + CRC_SIZE + 2
 
 
-
 @dataclass(frozen=True)
 class LinkSettings:
     """Timing of the link (seconds), shared by both ends.
@@ -116,13 +115,16 @@ class LinkSettings:
         if not (isinstance(self.baudrate, int) and self.baudrate > 0):
             raise ValueError(f"LinkSettings.baudrate must be a positive whole number, got {self.baudrate!r}")
         if self.heartbeat_s >= self.watchdog_s / 2:
-            raise ValueError(f"LinkSettings.heartbeat_s ({self.heartbeat_s}) must be under half "
-                             f"the watchdog time ({self.watchdog_s}) so that one lost heartbeat is survived")
+            raise ValueError(
+                f"LinkSettings.heartbeat_s ({self.heartbeat_s}) must be under half "
+                f"the watchdog time ({self.watchdog_s}) so that one lost heartbeat is survived"
+            )
 
 
 #: CRC-32/MPEG-2: the STM32 hardware CRC unit's own polynomial and initial value.
-_CRC32_MPEG2 = Configuration(width=32, polynomial=0x04C11DB7, init_value=0xFFFFFFFF, final_xor_value=0,
-                             reverse_input=False, reverse_output=False)
+_CRC32_MPEG2 = Configuration(
+    width=32, polynomial=0x04C11DB7, init_value=0xFFFFFFFF, final_xor_value=0, reverse_input=False, reverse_output=False
+)
 _CRC = Calculator(_CRC32_MPEG2, optimized=True)
 
 
@@ -139,33 +141,33 @@ def frame_crc(data: bytes) -> int:
 class MotorState(enum.IntEnum):
     """``Status.state``: what the MCU is doing."""
 
-    IDLE = 0      #: wheels commanded to zero, no move under way
-    MOVING = 1    #: following a velocity command or executing a relative move
-    FAULT = 2     #: a latched fault stopped the wheels; see ``Status.faults``
+    IDLE = 0  #: wheels commanded to zero, no move under way
+    MOVING = 1  #: following a velocity command or executing a relative move
+    FAULT = 2  #: a latched fault stopped the wheels; see ``Status.faults``
 
 
 class Fault(enum.IntFlag):
     """``Status.faults`` bits. Latched until CLEAR_FAULT (which fails while the cause persists)."""
 
     NONE = 0
-    WATCHDOG = 1 << 0       #: no valid command or heartbeat within the watchdog time
-    OVERCURRENT = 1 << 1    #: a motor driver reported over-current
-    STALL = 1 << 2          #: a wheel did not turn although driven
-    UNDERVOLTAGE = 1 << 3   #: battery below its cut-off
-    ENCODER = 1 << 4        #: an encoder reading is implausible
-    OVERTEMP = 1 << 5       #: driver over-temperature
-    ESTOP = 1 << 6          #: the emergency stop input is open
-    INTERNAL = 1 << 7       #: firmware assertion / reset cause
-    SIM_EDGE = 1 << 15      #: simulation only: the simulated robot left the skin (world guard)
+    WATCHDOG = 1 << 0  #: no valid command or heartbeat within the watchdog time
+    OVERCURRENT = 1 << 1  #: a motor driver reported over-current
+    STALL = 1 << 2  #: a wheel did not turn although driven
+    UNDERVOLTAGE = 1 << 3  #: battery below its cut-off
+    ENCODER = 1 << 4  #: an encoder reading is implausible
+    OVERTEMP = 1 << 5  #: driver over-temperature
+    ESTOP = 1 << 6  #: the emergency stop input is open
+    INTERNAL = 1 << 7  #: firmware assertion / reset cause
+    SIM_EDGE = 1 << 15  #: simulation only: the simulated robot left the skin (world guard)
 
 
 class NackReason(enum.IntEnum):
-    UNKNOWN_TYPE = 1   #: the type is not one the MCU implements
-    BAD_VALUE = 2      #: a field is outside what the MCU accepts
-    FAULTED = 3        #: motion refused while a fault is latched
-    UNSUPPORTED = 4    #: known but not available here (SIM_STEP on hardware or a real-time clock)
-    FAULT_PERSISTS = 5 #: CLEAR_FAULT refused: the cause is still present
-    SEQUENCE = 6       #: the seq repeats the last command's with other content, or is older than it
+    UNKNOWN_TYPE = 1  #: the type is not one the MCU implements
+    BAD_VALUE = 2  #: a field is outside what the MCU accepts
+    FAULTED = 3  #: motion refused while a fault is latched
+    UNSUPPORTED = 4  #: known but not available here (SIM_STEP on hardware or a real-time clock)
+    FAULT_PERSISTS = 5  #: CLEAR_FAULT refused: the cause is still present
+    SEQUENCE = 6  #: the seq repeats the last command's with other content, or is older than it
 
 
 _F32 = struct.Struct("<f")
@@ -239,12 +241,13 @@ class Message:
         values = struct.unpack("<" + cls.LAYOUT, payload)
         kwargs, i = {}, 0
         for name, _kind, count in cls._SPEC:
-            kwargs[name] = values[i] if count == 1 else tuple(values[i:i + count])
+            kwargs[name] = values[i] if count == 1 else tuple(values[i : i + count])
             i += count
         return cls(**kwargs, seq=seq)
 
 
 # --- host -> MCU ---------------------------------------------------------------------
+
 
 @dataclass(frozen=True)
 class Heartbeat(Message):
@@ -309,9 +312,13 @@ class SetLimits(Message):
 
     TYPE: ClassVar[int] = 0x06
     LAYOUT: ClassVar[str] = "fffff"
-    _SPEC: ClassVar[tuple] = (("max_speed_mm_s", "f", 1), ("max_accel_mm_s2", "f", 1),
-                              ("max_yaw_rate", "f", 1), ("max_yaw_accel", "f", 1),
-                              ("max_wheel_speed", "f", 1))
+    _SPEC: ClassVar[tuple] = (
+        ("max_speed_mm_s", "f", 1),
+        ("max_accel_mm_s2", "f", 1),
+        ("max_yaw_rate", "f", 1),
+        ("max_yaw_accel", "f", 1),
+        ("max_wheel_speed", "f", 1),
+    )
     max_speed_mm_s: float = 0.0
     max_accel_mm_s2: float = 0.0
     max_yaw_rate: float = 0.0
@@ -338,10 +345,10 @@ class SimStep(Message):
 class Freshness(enum.Enum):
     """What a command's seq makes it, against the last fresh command (docs/protocol.md section 5)."""
 
-    FRESH = "fresh"        #: newer than the last: execute, remember, feed the watchdog
-    REPEAT = "repeat"      #: the very frame again (a retry): answer again, do not execute
+    FRESH = "fresh"  #: newer than the last: execute, remember, feed the watchdog
+    REPEAT = "repeat"  #: the very frame again (a retry): answer again, do not execute
     CONFLICT = "conflict"  #: the last seq with other content: refuse (NACK SEQUENCE)
-    STALE = "stale"        #: older than the last: refuse (NACK SEQUENCE)
+    STALE = "stale"  #: older than the last: refuse (NACK SEQUENCE)
 
 
 def freshness(last: Message | None, msg: Message) -> Freshness:
@@ -360,6 +367,7 @@ def freshness(last: Message | None, msg: Message) -> Freshness:
 
 # --- MCU -> host ---------------------------------------------------------------------
 
+
 @dataclass(frozen=True)
 class Ack(Message):
     """The command ``ack_seq`` of type ``ack_type`` was received intact and accepted."""
@@ -377,8 +385,7 @@ class Nack(Message):
 
     TYPE: ClassVar[int] = 0x41
     LAYOUT: ClassVar[str] = "HBB"
-    _SPEC: ClassVar[tuple] = (("nack_seq", _U16, 1), ("nack_type", (0, 255), 1),
-                              ("reason", (0, 255), 1))
+    _SPEC: ClassVar[tuple] = (("nack_seq", _U16, 1), ("nack_type", (0, 255), 1), ("reason", (0, 255), 1))
     nack_seq: int = 0
     nack_type: int = 0
     reason: int = 0
@@ -406,8 +413,7 @@ class Status(Message):
 
     TYPE: ClassVar[int] = 0x43
     LAYOUT: ClassVar[str] = "IBHH"
-    _SPEC: ClassVar[tuple] = (("t_us", _U32, 1), ("state", (0, 255), 1), ("faults", _U16, 1),
-                              ("move_seq", _U16, 1))
+    _SPEC: ClassVar[tuple] = (("t_us", _U32, 1), ("state", (0, 255), 1), ("faults", _U16, 1), ("move_seq", _U16, 1))
     t_us: int = 0
     state: int = 0
     faults: int = 0
@@ -469,19 +475,26 @@ def encode(message: Message) -> bytes:
 class DecoderStats:
     """Counts of what a :class:`Decoder` dropped, by reason (and what it kept)."""
 
-    frames: int = 0         #: frames accepted
-    cobs_errors: int = 0    #: not valid COBS
-    short: int = 0          #: too short to hold a header and CRC
-    crc_errors: int = 0     #: CRC mismatch
-    version_errors: int = 0 #: another protocol version
+    frames: int = 0  #: frames accepted
+    cobs_errors: int = 0  #: not valid COBS
+    short: int = 0  #: too short to hold a header and CRC
+    crc_errors: int = 0  #: CRC mismatch
+    version_errors: int = 0  #: another protocol version
     length_errors: int = 0  #: payload length wrong for its type
-    value_errors: int = 0   #: a field out of range (e.g. a NaN float)
-    overflows: int = 0      #: no delimiter within MAX_ENCODED_FRAME bytes
+    value_errors: int = 0  #: a field out of range (e.g. a NaN float)
+    overflows: int = 0  #: no delimiter within MAX_ENCODED_FRAME bytes
 
     @property
     def dropped(self) -> int:
-        return (self.cobs_errors + self.short + self.crc_errors + self.version_errors
-                + self.length_errors + self.value_errors + self.overflows)
+        return (
+            self.cobs_errors
+            + self.short
+            + self.crc_errors
+            + self.version_errors
+            + self.length_errors
+            + self.value_errors
+            + self.overflows
+        )
 
 
 @dataclass
@@ -508,7 +521,7 @@ class Decoder:
                     self._buffer.clear()
                 return out
             chunk = bytes(self._buffer[:end])
-            del self._buffer[:end + 1]
+            del self._buffer[: end + 1]
             if self._overflowed:
                 self._overflowed = False
                 continue

@@ -88,8 +88,7 @@ def describe_faults(faults: int) -> str:
     return "|".join(names) or "none"
 
 
-_STATE = {MotorState.IDLE: BaseState.IDLE, MotorState.MOVING: BaseState.MOVING,
-          MotorState.FAULT: BaseState.FAULT}
+_STATE = {MotorState.IDLE: BaseState.IDLE, MotorState.MOVING: BaseState.MOVING, MotorState.FAULT: BaseState.FAULT}
 
 
 class SerialBase(Base):
@@ -108,8 +107,7 @@ class SerialBase(Base):
     #: max_speed / max_accel = 0.5 s).
     close_timeout_s: float = 2.0
 
-    def __init__(self, url: str, config: RobotConfig, *, mode: LinkMode | str,
-                 sim_chunk_s: float = 0.01) -> None:
+    def __init__(self, url: str, config: RobotConfig, *, mode: LinkMode | str, sim_chunk_s: float = 0.01) -> None:
         try:
             self.mode = LinkMode(mode)
         except ValueError:
@@ -119,12 +117,12 @@ class SerialBase(Base):
         self.limits = config.limits
         self.link = config.link
         # A simulated MCU shares the machine with the mission; give it time.
-        self._ack_timeout = self.link.ack_timeout_s if self.mode is LinkMode.HARDWARE else max(
-            self.link.ack_timeout_s, 0.25)
+        self._ack_timeout = (
+            self.link.ack_timeout_s if self.mode is LinkMode.HARDWARE else max(self.link.ack_timeout_s, 0.25)
+        )
         self._chunk_us = max(1, round(check_duration("sim_chunk_s", sim_chunk_s) * 1e6))
         try:
-            self._port = serial.serial_for_url(url, baudrate=self.link.baudrate, timeout=0.005,
-                                               write_timeout=1.0)
+            self._port = serial.serial_for_url(url, baudrate=self.link.baudrate, timeout=0.005, write_timeout=1.0)
         except (serial.SerialException, ValueError, OSError) as exc:
             raise LinkError(f"cannot open the motor-controller port {url!r}: {exc}") from None
         self._decoder = Decoder()
@@ -175,20 +173,32 @@ class SerialBase(Base):
                 # conflict, the next one is).
                 self._counter = itertools.count(self._seq + jump)
         except LinkError as exc:
-            raise LinkError(f"no motor controller answers on {self.url!r}: {exc} — is it powered, "
-                            f"connected and at {self.link.baudrate} baud?") from None
+            raise LinkError(
+                f"no motor controller answers on {self.url!r}: {exc} — is it powered, "
+                f"connected and at {self.link.baudrate} baud?"
+            ) from None
         probe = self._request(SimStep(dt_us=0), accept_nack=True)
         is_sim = isinstance(probe, Ack)
         if self.mode is LinkMode.LOCKSTEP and not is_sim:
-            raise LinkError(f"the motor controller on {self.url!r} runs in real time (it refused SIM_STEP); "
-                            "open it with mode=LinkMode.HARDWARE")
+            raise LinkError(
+                f"the motor controller on {self.url!r} runs in real time (it refused SIM_STEP); "
+                "open it with mode=LinkMode.HARDWARE"
+            )
         if self.mode is LinkMode.HARDWARE and is_sim:
-            raise LinkError(f"the motor controller on {self.url!r} is a lockstep simulation (it accepted "
-                            "SIM_STEP); open it with mode=LinkMode.LOCKSTEP")
+            raise LinkError(
+                f"the motor controller on {self.url!r} is a lockstep simulation (it accepted "
+                "SIM_STEP); open it with mode=LinkMode.LOCKSTEP"
+            )
         lim = self.limits
-        self._request(SetLimits(max_speed_mm_s=lim.max_speed_mm_s, max_accel_mm_s2=lim.max_accel_mm_s2,
-                                max_yaw_rate=lim.max_yaw_rate, max_yaw_accel=lim.max_yaw_accel,
-                                max_wheel_speed=lim.max_wheel_speed))
+        self._request(
+            SetLimits(
+                max_speed_mm_s=lim.max_speed_mm_s,
+                max_accel_mm_s2=lim.max_accel_mm_s2,
+                max_yaw_rate=lim.max_yaw_rate,
+                max_yaw_accel=lim.max_yaw_accel,
+                max_wheel_speed=lim.max_wheel_speed,
+            )
+        )
         # A watchdog trip latched before we connected is the previous session's
         # link loss, not news: clear it. Any other fault stays for the mission to see.
         if self._status is not None and self._status.faults == Fault.WATCHDOG:
@@ -306,8 +316,10 @@ class SerialBase(Base):
             self._read_some()
             now = time.monotonic()
             if now - self._last_rx > self.link.reply_timeout_s:
-                self._fail(f"no frame from the motor controller on {self.url!r} for "
-                           f"{(now - self._last_rx) * 1000:.0f} ms (link down or MCU hung)")
+                self._fail(
+                    f"no frame from the motor controller on {self.url!r} for "
+                    f"{(now - self._last_rx) * 1000:.0f} ms (link down or MCU hung)"
+                )
                 break
             if now - self._last_tx >= self.link.heartbeat_s:
                 try:
@@ -368,15 +380,19 @@ class SerialBase(Base):
         if reply is None:
             if self._error:
                 raise LinkError(self._error)
-            text = (f"no acknowledgement of {what} from the motor controller on {self.url!r} after "
-                    f"{tries} tries over {tries * self._ack_timeout * 1000:.0f} ms")
+            text = (
+                f"no acknowledgement of {what} from the motor controller on {self.url!r} after "
+                f"{tries} tries over {tries * self._ack_timeout * 1000:.0f} ms"
+            )
             self._fail(text)
             raise LinkError(text)
         if isinstance(reply, Nack) and not accept_nack:
             reason = NackReason(reply.reason).name if reply.reason in NackReason._value2member_map_ else reply.reason
             if reply.reason == NackReason.FAULTED:
-                raise MotionFault(f"the motor controller refused {what}: it is in fault "
-                                  f"({describe_faults(self._status.faults if self._status else 0)})")
+                raise MotionFault(
+                    f"the motor controller refused {what}: it is in fault "
+                    f"({describe_faults(self._status.faults if self._status else 0)})"
+                )
             raise LinkError(f"the motor controller refused {what}: {reason}")
         return reply
 
@@ -403,8 +419,7 @@ class SerialBase(Base):
             raise LinkError(self._error)
         st = self._status
         if st is not None and st.state == MotorState.FAULT:
-            raise MotionFault(f"the motor controller on {self.url!r} reports a fault: "
-                              f"{describe_faults(st.faults)}")
+            raise MotionFault(f"the motor controller on {self.url!r} reports a fault: {describe_faults(st.faults)}")
 
     def _idle(self) -> bool:
         st = self._status
@@ -521,8 +536,9 @@ class SerialBase(Base):
             raise LinkError(self._error)
         reply = self._request(ClearFault(), accept_nack=True)
         if isinstance(reply, Nack):
-            raise MotionFault(f"the motor controller keeps its fault: "
-                              f"{describe_faults(self._status.faults if self._status else 0)}")
+            raise MotionFault(
+                f"the motor controller keeps its fault: {describe_faults(self._status.faults if self._status else 0)}"
+            )
 
     @property
     def decoder_stats(self):

@@ -48,8 +48,16 @@ import numpy as np
 from seamtrack.configfile import Problem
 from seamtrack.sensor.model import SensorHead
 
-__all__ = ["check_head", "window_problems", "MAX_HALF_FOV_DEG", "MAX_ROUND_TRIP_PX", "MIN_STRIPE_IN_VIEW_MM",
-           "EDGE_MARGIN_PX", "MIN_SHIFT_PX", "MAX_DISTORTION"]
+__all__ = [
+    "check_head",
+    "window_problems",
+    "MAX_HALF_FOV_DEG",
+    "MAX_ROUND_TRIP_PX",
+    "MIN_STRIPE_IN_VIEW_MM",
+    "EDGE_MARGIN_PX",
+    "MIN_SHIFT_PX",
+    "MAX_DISTORTION",
+]
 
 MAX_HALF_FOV_DEG = 80.0
 MAX_ROUND_TRIP_PX = 0.01
@@ -84,10 +92,15 @@ def _fov_problems(head: SensorHead) -> list[Problem]:
         f = getattr(cam, key)
         reach = max(abs(0 - centre), abs(size - 1 - centre))
         if not f * t >= reach:
-            out.append(Problem(f"camera.{key}, camera.{c_key}", f"the image's edge lies {reach:.4g} px from the "
-                               f"principal point ({c_key} = {centre:g}), "
-                               f"{reach / f:.3g} focal lengths ({key} = {f:g}): "
-                               f"more than {MAX_HALF_FOV_DEG:g}° off the axis, no lens of this model"))
+            out.append(
+                Problem(
+                    f"camera.{key}, camera.{c_key}",
+                    f"the image's edge lies {reach:.4g} px from the "
+                    f"principal point ({c_key} = {centre:g}), "
+                    f"{reach / f:.3g} focal lengths ({key} = {f:g}): "
+                    f"more than {MAX_HALF_FOV_DEG:g}° off the axis, no lens of this model",
+                )
+            )
     return out
 
 
@@ -108,20 +121,31 @@ def _distortion_problems(head: SensorHead) -> list[Problem]:
         ratio = np.where(rn > 1e-9, rd / np.maximum(rn, 1e-300), 1.0)
     worst_ratio = float(np.max(np.abs(np.log(np.where(np.isfinite(ratio) & (ratio > 0), ratio, np.inf)))))
     if not worst_ratio <= math.log(1.0 + MAX_DISTORTION):
-        return [Problem("camera.dist", f"distorts the image by up to a factor {math.exp(worst_ratio):.3g} in radius "
-                                       f"(at most {1 + MAX_DISTORTION:g}: beyond it is a fisheye, not the "
-                                       "Brown-Conrady model)")]
+        return [
+            Problem(
+                "camera.dist",
+                f"distorts the image by up to a factor {math.exp(worst_ratio):.3g} in radius "
+                f"(at most {1 + MAX_DISTORTION:g}: beyond it is a fisheye, not the "
+                "Brown-Conrady model)",
+            )
+        ]
     worst = float(np.max(np.where(np.isfinite(err), err, np.inf)))
     if not worst <= MAX_ROUND_TRIP_PX or not np.all(det > 0):
-        return [Problem("camera.dist", f"not invertible over the image (a pixel's ray maps back "
-                                       f"{worst:.3g} px away; at most {MAX_ROUND_TRIP_PX:g} px, with a monotonic "
-                                       "distortion)")]
+        return [
+            Problem(
+                "camera.dist",
+                f"not invertible over the image (a pixel's ray maps back "
+                f"{worst:.3g} px away; at most {MAX_ROUND_TRIP_PX:g} px, with a monotonic "
+                "distortion)",
+            )
+        ]
     return []
 
 
 @lru_cache(maxsize=32)
-def window_problems(head: SensorHead, z_min_mm: float = -2.5, z_max_mm: float = 2.5,
-                    flush_resolution_mm: float | None = 0.03) -> tuple[Problem, ...]:
+def window_problems(
+    head: SensorHead, z_min_mm: float = -2.5, z_max_mm: float = 2.5, flush_resolution_mm: float | None = 0.03
+) -> tuple[Problem, ...]:
     """Checks 4-6 of the module's docstring for a height window (cached per head and window);
     ``flush_resolution_mm=None`` leaves out check 6 (the flush resolution)."""
     cam = head.camera
@@ -137,15 +161,25 @@ def window_problems(head: SensorHead, z_min_mm: float = -2.5, z_max_mm: float = 
                 p = head.stripe_on_plane(las, y, z)
                 pc = head.T_cam_base.apply(p)
                 uv = head.camera.project(pc)
-                inside = ((pc[:, 2] > 0) & (uv[:, 0] >= EDGE_MARGIN_PX) & (uv[:, 0] <= cam.width - 1 - EDGE_MARGIN_PX)
-                          & (uv[:, 1] >= EDGE_MARGIN_PX) & (uv[:, 1] <= cam.height - 1 - EDGE_MARGIN_PX))
+                inside = (
+                    (pc[:, 2] > 0)
+                    & (uv[:, 0] >= EDGE_MARGIN_PX)
+                    & (uv[:, 0] <= cam.width - 1 - EDGE_MARGIN_PX)
+                    & (uv[:, 1] >= EDGE_MARGIN_PX)
+                    & (uv[:, 1] <= cam.height - 1 - EDGE_MARGIN_PX)
+                )
                 near = np.abs(y) <= 0.5 * min(MIN_STRIPE_IN_VIEW_MM, 2 * las.half_length_mm)
                 seen.append(bool(np.all(inside[near])))
                 if not seen[-1]:
                     c = uv[len(y) // 2]
-                    out.append(Problem(f"{field} (x_mm, tilt_deg)", f"stripe {las.name!r} is out of the camera's "
-                                       f"view at z = {z:g} mm (its middle at pixel ({c[0]:.4g}, {c[1]:.4g}) of a "
-                                       f"{cam.width}x{cam.height} image, {EDGE_MARGIN_PX:g} px margin)"))
+                    out.append(
+                        Problem(
+                            f"{field} (x_mm, tilt_deg)",
+                            f"stripe {las.name!r} is out of the camera's "
+                            f"view at z = {z:g} mm (its middle at pixel ({c[0]:.4g}, {c[1]:.4g}) of a "
+                            f"{cam.width}x{cam.height} image, {EDGE_MARGIN_PX:g} px margin)",
+                        )
+                    )
                     break
         if not all(seen):
             continue
@@ -155,23 +189,34 @@ def window_problems(head: SensorHead, z_min_mm: float = -2.5, z_max_mm: float = 
             pair = head.project_base(head.stripe_on_plane(las, np.zeros(2), np.array([-dz, dz])))
         shift = float(np.hypot(*(pair[1] - pair[0])))
         if flush_resolution_mm is not None and not shift >= MIN_SHIFT_PX:
-            out.append(Problem(f"{field}.tilt_deg", f"a {flush_resolution_mm:g} mm height step moves stripe "
-                               f"{las.name!r} by {shift:.3g} px: at least {MIN_SHIFT_PX:g} px to resolve the flush "
-                               "(lean the sheet more, or bring the camera closer)"))
+            out.append(
+                Problem(
+                    f"{field}.tilt_deg",
+                    f"a {flush_resolution_mm:g} mm height step moves stripe "
+                    f"{las.name!r} by {shift:.3g} px: at least {MIN_SHIFT_PX:g} px to resolve the flush "
+                    "(lean the sheet more, or bring the camera closer)",
+                )
+            )
         rows.append((i, float(centre[1, 1]), float(centre[:, 1].min()), float(centre[:, 1].max())))
     rows.sort(key=lambda r: r[1])
     for (i, v0, lo0, hi0), (j, v1, lo1, hi1) in itertools.pairwise(rows):
         mid = 0.5 * (v0 + v1)
         if hi0 + _STRIPE_HALF_PX > mid or lo1 - _STRIPE_HALF_PX < mid:
             a, b = head.lasers[i].name, head.lasers[j].name
-            out.append(Problem(f"laser[{j}].x_mm", f"stripes {a!r} and {b!r} are too close: over the height window "
-                               f"(z {z_min_mm:g} to {z_max_mm:g} mm) they reach rows {lo0:.1f}-{hi0:.1f} and "
-                               f"{lo1:.1f}-{hi1:.1f}, across the middle {mid:.1f} between them"))
+            out.append(
+                Problem(
+                    f"laser[{j}].x_mm",
+                    f"stripes {a!r} and {b!r} are too close: over the height window "
+                    f"(z {z_min_mm:g} to {z_max_mm:g} mm) they reach rows {lo0:.1f}-{hi0:.1f} and "
+                    f"{lo1:.1f}-{hi1:.1f}, across the middle {mid:.1f} between them",
+                )
+            )
     return tuple(out)
 
 
-def check_head(head: SensorHead, *, z_min_mm: float = -2.5, z_max_mm: float = 2.5,
-               flush_resolution_mm: float = 0.03) -> list[Problem]:
+def check_head(
+    head: SensorHead, *, z_min_mm: float = -2.5, z_max_mm: float = 2.5, flush_resolution_mm: float = 0.03
+) -> list[Problem]:
     """Everything wrong with a sensor head as a whole (empty: nothing). See the module docstring."""
     out = _finite_problems(head)
     if out:

@@ -46,17 +46,29 @@ def laser_from_plane(like: LaserPlane, normal_base, offset: float) -> LaserPlane
         n, d = -n, -d
     tilt = math.asin(max(-1.0, min(1.0, float(n[2]))))
     yaw = math.atan2(float(n[1]), float(n[0]))
-    return LaserPlane(name=like.name, x_mm=d / math.cos(tilt), tilt=tilt, yaw=yaw,
-                      half_length_mm=like.half_length_mm, thickness_mm=like.thickness_mm,
-                      edge_falloff=like.edge_falloff, wavelength_nm=like.wavelength_nm)
+    return LaserPlane(
+        name=like.name,
+        x_mm=d / math.cos(tilt),
+        tilt=tilt,
+        yaw=yaw,
+        half_length_mm=like.half_length_mm,
+        thickness_mm=like.thickness_mm,
+        edge_falloff=like.edge_falloff,
+        wavelength_nm=like.wavelength_nm,
+    )
 
 
 def _num(v: float) -> str:
     return repr(float(v))
 
 
-def head_toml(head: SensorHead, *, comment: str = "", uncertainty: Mapping[str, float] | None = None,
-              covariance: tuple[Sequence[str], np.ndarray] | None = None) -> str:
+def head_toml(
+    head: SensorHead,
+    *,
+    comment: str = "",
+    uncertainty: Mapping[str, float] | None = None,
+    covariance: tuple[Sequence[str], np.ndarray] | None = None,
+) -> str:
     """The head file's text.
 
     Parameters
@@ -75,35 +87,61 @@ def head_toml(head: SensorHead, *, comment: str = "", uncertainty: Mapping[str, 
     roll, pitch, yaw = mount_angles(head)
     t = head.T_base_cam.t
     out = [f"# {line}" if line else "#" for line in comment.splitlines()]
-    out += [f'name = "{head.name}"', "", "[camera]",
-            f"width = {cam.width}", f"height = {cam.height}",
-            f"fx = {_num(cam.fx)}", f"fy = {_num(cam.fy)}", f"cx = {_num(cam.cx)}", f"cy = {_num(cam.cy)}",
-            "dist = [" + ", ".join(_num(d) for d in cam.dist) + "]   # Brown–Conrady k1, k2, p1, p2, k3",
-            f"bit_depth = {cam.bit_depth}", f"exposure_ms = {_num(cam.exposure_s * 1000.0)}",
-            f"f_number = {_num(cam.f_number)}", f"pixel_um = {_num(cam.pixel_um)}", "",
-            "[mount]", f"x_mm = {_num(t[0])}", f"y_mm = {_num(t[1])}", f"z_mm = {_num(t[2])}",
-            f"roll_deg = {_num(math.degrees(roll))}", f"pitch_deg = {_num(math.degrees(pitch))}",
-            f"yaw_deg = {_num(math.degrees(yaw))}"]
+    out += [
+        f'name = "{head.name}"',
+        "",
+        "[camera]",
+        f"width = {cam.width}",
+        f"height = {cam.height}",
+        f"fx = {_num(cam.fx)}",
+        f"fy = {_num(cam.fy)}",
+        f"cx = {_num(cam.cx)}",
+        f"cy = {_num(cam.cy)}",
+        "dist = [" + ", ".join(_num(d) for d in cam.dist) + "]   # Brown–Conrady k1, k2, p1, p2, k3",
+        f"bit_depth = {cam.bit_depth}",
+        f"exposure_ms = {_num(cam.exposure_s * 1000.0)}",
+        f"f_number = {_num(cam.f_number)}",
+        f"pixel_um = {_num(cam.pixel_um)}",
+        "",
+        "[mount]",
+        f"x_mm = {_num(t[0])}",
+        f"y_mm = {_num(t[1])}",
+        f"z_mm = {_num(t[2])}",
+        f"roll_deg = {_num(math.degrees(roll))}",
+        f"pitch_deg = {_num(math.degrees(pitch))}",
+        f"yaw_deg = {_num(math.degrees(yaw))}",
+    ]
     out += [f'frame = "{head.base_frame}"   # base x: "body" (the centre line) or "driving" (as it drives, measured)']
     for las in head.lasers:
-        out += ["", "[[laser]]", f'name = "{las.name}"', f"x_mm = {_num(las.x_mm)}",
-                f"tilt_deg = {_num(math.degrees(las.tilt))}", f"yaw_deg = {_num(math.degrees(las.yaw))}",
-                f"half_length_mm = {_num(las.half_length_mm)}", f"thickness_mm = {_num(las.thickness_mm)}",
-                f"edge_falloff = {_num(las.edge_falloff)}", f"wavelength_nm = {_num(las.wavelength_nm)}"]
+        out += [
+            "",
+            "[[laser]]",
+            f'name = "{las.name}"',
+            f"x_mm = {_num(las.x_mm)}",
+            f"tilt_deg = {_num(math.degrees(las.tilt))}",
+            f"yaw_deg = {_num(math.degrees(las.yaw))}",
+            f"half_length_mm = {_num(las.half_length_mm)}",
+            f"thickness_mm = {_num(las.thickness_mm)}",
+            f"edge_falloff = {_num(las.edge_falloff)}",
+            f"wavelength_nm = {_num(las.wavelength_nm)}",
+        ]
     if uncertainty:
         out += ["", *uncertainty_lines(uncertainty, covariance)]
     return "\n".join(out) + "\n"
 
 
-def uncertainty_lines(uncertainty: Mapping[str, float],
-                      covariance: tuple[Sequence[str], np.ndarray] | None = None) -> list[str]:
+def uncertainty_lines(
+    uncertainty: Mapping[str, float], covariance: tuple[Sequence[str], np.ndarray] | None = None
+) -> list[str]:
     """The head file's ``[uncertainty]`` table (and its covariance), as lines of TOML."""
-    out = ["# One standard deviation of each calibrated parameter (units of the field it names).",
-           "[uncertainty]"]
+    out = ["# One standard deviation of each calibrated parameter (units of the field it names).", "[uncertainty]"]
     out += [f'"{k}" = {_num(v)}' for k, v in uncertainty.items()]
     if covariance is not None:
         names, matrix = covariance
         m = np.asarray(matrix, dtype=float)
-        out += ["", "[uncertainty.covariance]", "names = [" + ", ".join(f'"{n}"' for n in names) + "]",
-                "matrix = ["] + ["  [" + ", ".join(_num(v) for v in row) + "]," for row in m] + ["]"]
+        out += (
+            ["", "[uncertainty.covariance]", "names = [" + ", ".join(f'"{n}"' for n in names) + "]", "matrix = ["]
+            + ["  [" + ", ".join(_num(v) for v in row) + "]," for row in m]
+            + ["]"]
+        )
     return out

@@ -154,4 +154,3 @@ class CalibrationTable(Settings):
         if self.date is not None and self.valid_until is not None and self.valid_until < self.date:
             raise ValueError(f"valid_until {self.valid_until} is before the calibration's date {self.date}")
         return self
-

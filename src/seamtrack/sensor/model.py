@@ -306,4 +306,3 @@ class SensorHead:
 
     def with_camera(self, **changes) -> SensorHead:
         return replace(self, camera=replace(self.camera, **changes))
-

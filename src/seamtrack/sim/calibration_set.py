@@ -72,8 +72,15 @@ class SimOperator:
     def place(self, step: PlateStep) -> None:
         head = self.camera.target.true_head
         x = _stripe_mid_x(head, step.face_mm) if step.x_mm is None else step.x_mm
-        p = Placement(x + self.rng.uniform(-1, 1), step.y_mm + self.rng.uniform(-3, 3), step.face_mm,
-                      step.yaw_deg + self.rng.uniform(-1, 1), step.roll_deg, step.pitch_deg, step.support_mm)
+        p = Placement(
+            x + self.rng.uniform(-1, 1),
+            step.y_mm + self.rng.uniform(-3, 3),
+            step.face_mm,
+            step.yaw_deg + self.rng.uniform(-1, 1),
+            step.roll_deg,
+            step.pitch_deg,
+            step.support_mm,
+        )
         # the plate is laid in the world where the robot stands now
         self.camera.T_world_plate = self.camera.T_world_base() @ plate_pose(self.camera.target.board, p)
         self.placements.append(asdict(p))
@@ -106,8 +113,9 @@ class SimPlateCamera:
 
     def capture(self) -> Frame:
         pose = self.base.true_pose
-        img = self.target.render(self.T_world_plate, pose, laser=self.laser,
-                                 exposure=self.laser_exposure if self.laser else 1.0)
+        img = self.target.render(
+            self.T_world_plate, pose, laser=self.laser, exposure=self.laser_exposure if self.laser else 1.0
+        )
         self.poses.append(pose)
         return Frame(img, self.base.now_s(), "sim:calibration plate")
 
@@ -125,9 +133,18 @@ def drive_direction(poses: list[Pose2]) -> float:
     return float(math.atan2(v[1], v[0]))
 
 
-def simulate_set(out: Path, *, nominal: SensorHead, robot: RobotConfig, seed: int, noise: str = "realistic",
-                 board: Board = Board(), moves: MountMoves = MountMoves(),
-                 tolerances: BuildTolerances = BuildTolerances(), progress=None) -> dict:
+def simulate_set(
+    out: Path,
+    *,
+    nominal: SensorHead,
+    robot: RobotConfig,
+    seed: int,
+    noise: str = "realistic",
+    board: Board = Board(),
+    moves: MountMoves = MountMoves(),
+    tolerances: BuildTolerances = BuildTolerances(),
+    progress=None,
+) -> dict:
     """Render a complete set into the folder ``out`` (created) by running
     :func:`~seamtrack.calibration.capture.capture_set` on a simulated robot with a simulated
     operator; returns the truth record (also written as ``truth.json``)."""
@@ -139,29 +156,49 @@ def simulate_set(out: Path, *, nominal: SensorHead, robot: RobotConfig, seed: in
     operator = SimOperator(camera, seed, log=progress)
     kept: list[Pose2] = []
     try:
-        images = capture_set(camera, base, board, out, operator, moves=moves,
-                             on_image=lambda im: kept.append(camera.poses[-1]))
+        images = capture_set(
+            camera, base, board, out, operator, moves=moves, on_image=lambda im: kept.append(camera.poses[-1])
+        )
     finally:
         base.close()
     drive_poses = [p for p, im in zip(kept, images, strict=False) if im.kind == "drive"]
     angle = drive_direction(drive_poses)
-    (out / "set.toml").write_text(manifest_toml(images, comment=(
-        f"Simulated calibration set: seed {seed}, noise {noise} (seamtrack calibrate simulate).")), encoding="utf-8")
-    (out / "true_head.toml").write_text(head_toml(true_head, comment=(
-        f"The TRUE head that rendered this set (seed {seed}): the drawing's head off by build tolerances\n"
-        f"(uniform within: focal {tolerances.focal_frac:.1%}, principal point {tolerances.principal_px:g} px,\n"
-        f"mount {tolerances.mount_mm:g} mm / {tolerances.mount_deg:g} deg, lasers {tolerances.laser_mm:g} mm / "
-        f"{tolerances.laser_deg:g} deg).")), encoding="utf-8")
-    (out / "true_head_drive_frame.toml").write_text(head_toml(head_in_drive_frame(true_head, angle), comment=(
-        f"The TRUE head of this set with its x axis along the direction this base really drives\n"
-        f"({math.degrees(angle):+.4f} deg from its body's x axis: the rollers' creep). Tracking works in this\n"
-        "frame and calibration measures it: compare a calibrated head with this file.")), encoding="utf-8")
+    (out / "set.toml").write_text(
+        manifest_toml(
+            images, comment=(f"Simulated calibration set: seed {seed}, noise {noise} (seamtrack calibrate simulate).")
+        ),
+        encoding="utf-8",
+    )
+    (out / "true_head.toml").write_text(
+        head_toml(
+            true_head,
+            comment=(
+                f"The TRUE head that rendered this set (seed {seed}): the drawing's head off by build tolerances\n"
+                f"(uniform within: focal {tolerances.focal_frac:.1%}, principal point {tolerances.principal_px:g} px,\n"
+                f"mount {tolerances.mount_mm:g} mm / {tolerances.mount_deg:g} deg, lasers {tolerances.laser_mm:g} mm / "
+                f"{tolerances.laser_deg:g} deg)."
+            ),
+        ),
+        encoding="utf-8",
+    )
+    (out / "true_head_drive_frame.toml").write_text(
+        head_toml(
+            head_in_drive_frame(true_head, angle),
+            comment=(
+                f"The TRUE head of this set with its x axis along the direction this base really drives\n"
+                f"({math.degrees(angle):+.4f} deg from its body's x axis: the rollers' creep). Tracking works in this\n"
+                "frame and calibration measures it: compare a calibrated head with this file."
+            ),
+        ),
+        encoding="utf-8",
+    )
     truth = {
-        "seed": seed, "noise": noise, "tolerances": asdict(tolerances),
+        "seed": seed,
+        "noise": noise,
+        "tolerances": asdict(tolerances),
         "drive_direction_deg": math.degrees(angle),
         "slip_systematic": {k: float(v) for k, v in base.plant.systematic.items()},
-        "images": [{"file": im.file, "pose": [p.x, p.y, p.yaw]}
-                   for im, p in zip(images, kept, strict=False)],
+        "images": [{"file": im.file, "pose": [p.x, p.y, p.yaw]} for im, p in zip(images, kept, strict=False)],
         "placements": operator.placements,
     }
     (out / "truth.json").write_text(json.dumps(truth, indent=2) + "\n", encoding="utf-8")

@@ -22,9 +22,15 @@ class SimCamera(Camera):
     a picture of the instant of capture).
     """
 
-    def __init__(self, renderer: Renderer, true_pose: Callable[[], Pose2], *,
-                 motion: Callable[[], Motion] | None = None, clock: Callable[[], float] | None = None,
-                 timing: FrameTiming | None = None) -> None:
+    def __init__(
+        self,
+        renderer: Renderer,
+        true_pose: Callable[[], Pose2],
+        *,
+        motion: Callable[[], Motion] | None = None,
+        clock: Callable[[], float] | None = None,
+        timing: FrameTiming | None = None,
+    ) -> None:
         self.renderer = renderer
         self._true_pose = true_pose
         self._motion = motion

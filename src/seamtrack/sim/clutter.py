@@ -34,8 +34,17 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-__all__ = ["Mark", "draw_marks", "random_marks", "clutter_frame", "stripe_targets", "fuzz_frame", "KINDS",
-           "FUZZ_KINDS", "DARK_INK"]
+__all__ = [
+    "Mark",
+    "draw_marks",
+    "random_marks",
+    "clutter_frame",
+    "stripe_targets",
+    "fuzz_frame",
+    "KINDS",
+    "FUZZ_KINDS",
+    "DARK_INK",
+]
 
 KINDS = ("reflection", "scratch", "ink", "dark-ink")
 FUZZ_KINDS = ("reflection-no-laser",) + KINDS
@@ -104,8 +113,9 @@ def _line_through(rng: np.random.Generator, point, angle: float, length: float):
     return (float(p0[0]), float(p0[1])), (float(p1[0]), float(p1[1]))
 
 
-def random_marks(rng: np.random.Generator, kind: str, shape: tuple[int, int], targets, mm_per_px: float,
-                 n: int) -> list[Mark]:
+def random_marks(
+    rng: np.random.Generator, kind: str, shape: tuple[int, int], targets, mm_per_px: float, n: int
+) -> list[Mark]:
     """``n`` marks of one kind, each through a point drawn from ``targets`` ((K, 2) pixels:
     where the stripes can lie), of random direction (half of them within ~6° of the rows,
     along the stripes, where they are most like one), length and width."""
@@ -180,11 +190,13 @@ def fuzz_frame(kind: str, seed: int, renderer, *, max_marks: int = 6) -> np.ndar
     world, head = renderer.world, renderer.calibrated_head
     x0, y0, x1, y1 = world.skin.extent
     reach = 150.0  # keep the camera's patch on the skin
-    pose = Pose2(rng.uniform(x0 + reach, x1 - reach), rng.uniform(y0 + reach, y1 - reach),
-                 rng.uniform(-math.pi, math.pi))
+    pose = Pose2(
+        rng.uniform(x0 + reach, x1 - reach), rng.uniform(y0 + reach, y1 - reach), rng.uniform(-math.pi, math.pi)
+    )
     cam = head.camera
     mm_per_px = float(head.T_base_cam.t[2]) / cam.fx
     mark_kind = "reflection" if kind == "reflection-no-laser" else kind
-    marks = random_marks(rng, mark_kind, (cam.height, cam.width), stripe_targets(head), mm_per_px,
-                         int(rng.integers(1, max_marks + 1)))
+    marks = random_marks(
+        rng, mark_kind, (cam.height, cam.width), stripe_targets(head), mm_per_px, int(rng.integers(1, max_marks + 1))
+    )
     return clutter_frame(renderer, pose, marks)

@@ -88,8 +88,9 @@ class Firmware:
     step_s : control-loop period.
     """
 
-    def __init__(self, plant: SlipPlant, *, lockstep: bool, step_s: float = 0.005,
-                 reports: ReportPeriods = ReportPeriods()) -> None:
+    def __init__(
+        self, plant: SlipPlant, *, lockstep: bool, step_s: float = 0.005, reports: ReportPeriods = ReportPeriods()
+    ) -> None:
         self.plant = plant
         self.config = plant.config
         self.lockstep = lockstep
@@ -100,7 +101,7 @@ class Firmware:
         self.watchdog_s = plant.config.link.watchdog_s
         self.t_us = 0
         self.faults = Fault.NONE
-        self.persistent = Fault.NONE      # injected causes that block CLEAR_FAULT
+        self.persistent = Fault.NONE  # injected causes that block CLEAR_FAULT
         self.move_seq = 0
         self._tx_seq = 0
         self._silence_s = 0.0
@@ -128,8 +129,13 @@ class Firmware:
 
     def _status(self) -> Status:
         self._last_status = (self.state, int(self.faults), self.move_seq)
-        return Status(t_us=self.t_us & 0xFFFFFFFF, state=int(self.state), faults=int(self.faults),
-                      move_seq=self.move_seq, seq=self._seq())
+        return Status(
+            t_us=self.t_us & 0xFFFFFFFF,
+            state=int(self.state),
+            faults=int(self.faults),
+            move_seq=self.move_seq,
+            seq=self._seq(),
+        )
 
     def _status_if_changed(self) -> list[Message]:
         if self._last_status != (self.state, int(self.faults), self.move_seq):
@@ -138,13 +144,18 @@ class Firmware:
 
     def _odometry(self) -> Odometry:
         counts = tuple(_wrap_i32(c) for c in self.plant.encoder_counts())
-        return Odometry(t_us=self.t_us & 0xFFFFFFFF, counts=counts,
-                        wheel_speed=tuple(float(w) for w in self.drivetrain.motors.speed), seq=self._seq())
+        return Odometry(
+            t_us=self.t_us & 0xFFFFFFFF,
+            counts=counts,
+            wheel_speed=tuple(float(w) for w in self.drivetrain.motors.speed),
+            seq=self._seq(),
+        )
 
     def _battery(self) -> Battery:
         current = 0.3 + 0.08 * float(np.sum(np.abs(self.drivetrain.duty))) * 10.0
-        return Battery(t_us=self.t_us & 0xFFFFFFFF, voltage_v=self.plant.battery_v(), current_a=current,
-                       seq=self._seq())
+        return Battery(
+            t_us=self.t_us & 0xFFFFFFFF, voltage_v=self.plant.battery_v(), current_a=current, seq=self._seq()
+        )
 
     def trip(self, fault: Fault, *, persistent: bool = False) -> None:
         """Latch a fault and stop the wheels at once (also the test hook for injected faults)."""
@@ -162,8 +173,7 @@ class Firmware:
         """Handle one decoded message; return what to send back, in order."""
         self.frames_handled += 1
         if isinstance(msg, UnknownMessage):
-            return [Nack(nack_seq=msg.seq, nack_type=msg.type_byte, reason=NackReason.UNKNOWN_TYPE,
-                         seq=self._seq())]
+            return [Nack(nack_seq=msg.seq, nack_type=msg.type_byte, reason=NackReason.UNKNOWN_TYPE, seq=self._seq())]
         if not isinstance(msg, HOST_TO_MCU):
             return []  # our own kind of message (a loopback, a second MCU): not a command
         # The sequence rule (docs/protocol.md section 5): only a fresh command is executed,
@@ -205,15 +215,19 @@ class Firmware:
             self.faults = Fault.NONE
             return self._status_if_changed() + [self._ack(msg)]
         if isinstance(msg, SetLimits):
-            values = (msg.max_speed_mm_s, msg.max_accel_mm_s2, msg.max_yaw_rate, msg.max_yaw_accel,
-                      msg.max_wheel_speed)
+            values = (msg.max_speed_mm_s, msg.max_accel_mm_s2, msg.max_yaw_rate, msg.max_yaw_accel, msg.max_wheel_speed)
             if not all(v > 0 for v in values):
                 return [self._nack(msg, NackReason.BAD_VALUE)]
             h = self.hard_limits
-            ctl.set_limits(MotionLimits(
-                min(values[0], h.max_speed_mm_s), min(values[1], h.max_accel_mm_s2),
-                min(values[2], h.max_yaw_rate), min(values[3], h.max_yaw_accel),
-                min(values[4], h.max_wheel_speed)))
+            ctl.set_limits(
+                MotionLimits(
+                    min(values[0], h.max_speed_mm_s),
+                    min(values[1], h.max_accel_mm_s2),
+                    min(values[2], h.max_yaw_rate),
+                    min(values[3], h.max_yaw_accel),
+                    min(values[4], h.max_wheel_speed),
+                )
+            )
             return [self._ack(msg)]
         # motion commands
         if self.faults:
@@ -221,8 +235,7 @@ class Firmware:
         if isinstance(msg, Velocity):
             ctl.set_velocity(Twist(msg.vx, msg.vy, msg.omega))
         elif isinstance(msg, Move):
-            if (abs(msg.forward_mm) > _MAX_MOVE_MM or abs(msg.left_mm) > _MAX_MOVE_MM
-                    or abs(msg.yaw) > _MAX_MOVE_RAD):
+            if abs(msg.forward_mm) > _MAX_MOVE_MM or abs(msg.left_mm) > _MAX_MOVE_MM or abs(msg.yaw) > _MAX_MOVE_RAD:
                 return [self._nack(msg, NackReason.BAD_VALUE)]
             self.drivetrain.move(msg.forward_mm, msg.left_mm, msg.yaw)
             self.move_seq = msg.seq
@@ -234,8 +247,11 @@ class Firmware:
         out: list[Message] = []
         step_us = round(self.step_s * 1e6)
         end_us = self.t_us + round(dt_s * 1e6)
-        periods = {"odometry": self.reports.odometry_s, "status": self.reports.status_s,
-                   "battery": self.reports.battery_s}
+        periods = {
+            "odometry": self.reports.odometry_s,
+            "status": self.reports.status_s,
+            "battery": self.reports.battery_s,
+        }
         while self.t_us + step_us <= end_us:
             self.drivetrain.step(self.step_s)
             self.t_us += step_us
@@ -245,8 +261,7 @@ class Firmware:
             if self._silence_s > self.watchdog_s and self.state is MotorState.MOVING:
                 self.trip(Fault.WATCHDOG)
             out += self._status_if_changed()
-            for name, make in (("odometry", self._odometry), ("status", self._status),
-                               ("battery", self._battery)):
+            for name, make in (("odometry", self._odometry), ("status", self._status), ("battery", self._battery)):
                 if self.t_us >= self._next_report[name]:
                     out.append(make())
                     self._next_report[name] = self.t_us + round(periods[name] * 1e6)
@@ -265,8 +280,14 @@ class VirtualMcu:
     clock : ``"lockstep"`` or ``"realtime"`` (see the module docstring).
     """
 
-    def __init__(self, plant: SlipPlant, *, clock: str = "lockstep", step_s: float = 0.005,
-                 reports: ReportPeriods = ReportPeriods()) -> None:
+    def __init__(
+        self,
+        plant: SlipPlant,
+        *,
+        clock: str = "lockstep",
+        step_s: float = 0.005,
+        reports: ReportPeriods = ReportPeriods(),
+    ) -> None:
         if clock not in ("lockstep", "realtime"):
             raise ValueError(f"clock must be 'lockstep' or 'realtime', got {clock!r}")
         self.clock = clock

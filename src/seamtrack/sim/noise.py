@@ -23,8 +23,18 @@ from seamtrack.geometry import Rigid3, rotation_xyz
 from seamtrack.sensor.model import LaserPlane, SensorHead
 from seamtrack.sensor.uncertainty import HeadUncertainty
 
-__all__ = ["NoiseProfile", "RandomizedProfile", "PROFILES", "profile", "realize", "perturb_head",
-           "SpeckleOptics", "speckle_optics", "head_speckle", "STRIPE_SHAPES"]
+__all__ = [
+    "NoiseProfile",
+    "RandomizedProfile",
+    "PROFILES",
+    "profile",
+    "realize",
+    "perturb_head",
+    "SpeckleOptics",
+    "speckle_optics",
+    "head_speckle",
+    "STRIPE_SHAPES",
+]
 
 
 # --- speckle from the optics ---------------------------------------------------
@@ -93,8 +103,15 @@ def _cells_1d(x: float) -> float:
     return max(1.0 / inv, 1.0)
 
 
-def speckle_optics(wavelength_nm: float, f_number: float, magnification: float, pixel_um: float, *,
-                   sheet_width_mm: float = 0.5, depolarised: bool = True) -> SpeckleOptics:
+def speckle_optics(
+    wavelength_nm: float,
+    f_number: float,
+    magnification: float,
+    pixel_um: float,
+    *,
+    sheet_width_mm: float = 0.5,
+    depolarised: bool = True,
+) -> SpeckleOptics:
     """Speckle grain and contrast from the optics (see the derivation above).
 
     Parameters
@@ -117,8 +134,13 @@ def speckle_optics(wavelength_nm: float, f_number: float, magnification: float, 
     grain_um = 1.22 * wavelength_nm * 1e-3 * (1.0 + magnification) * f_number
     cells = _cells_1d(pixel_um / grain_um) ** 2 * (2.0 if depolarised else 1.0)
     grain_mm = grain_um / magnification * 1e-3
-    return SpeckleOptics(grain_um, grain_mm, cells, 1.0 / math.sqrt(cells),
-                         max(sheet_width_mm, grain_mm, pixel_um / magnification * 1e-3))
+    return SpeckleOptics(
+        grain_um,
+        grain_mm,
+        cells,
+        1.0 / math.sqrt(cells),
+        max(sheet_width_mm, grain_mm, pixel_um / magnification * 1e-3),
+    )
 
 
 def head_speckle(head: SensorHead, laser: LaserPlane, width_mm: float | None = None) -> SpeckleOptics:
@@ -126,8 +148,13 @@ def head_speckle(head: SensorHead, laser: LaserPlane, width_mm: float | None = N
     cam = head.camera
     mm_per_px = float(head.T_base_cam.t[2]) / cam.fx
     m = cam.pixel_um * 1e-3 / mm_per_px
-    return speckle_optics(laser.wavelength_nm, cam.f_number, m, cam.pixel_um,
-                          sheet_width_mm=width_mm if width_mm is not None else 4.0 * laser.sigma_mm)
+    return speckle_optics(
+        laser.wavelength_nm,
+        cam.f_number,
+        m,
+        cam.pixel_um,
+        sheet_width_mm=width_mm if width_mm is not None else 4.0 * laser.sigma_mm,
+    )
 
 
 STRIPE_SHAPES = ("gaussian", "tophat", "skewed")
@@ -196,9 +223,23 @@ class NoiseProfile:
     paint: float = 1.0
 
     def __post_init__(self) -> None:
-        for name in ("ambient", "laser", "power_ripple", "read_noise_e", "vignetting",
-                     "psf_px", "calib_mm", "calib_deg", "ambient_gradient", "floor_reflectance",
-                     "groove_depth_mm", "gloss", "ink_lines", "scratches", "stripe_skew"):
+        for name in (
+            "ambient",
+            "laser",
+            "power_ripple",
+            "read_noise_e",
+            "vignetting",
+            "psf_px",
+            "calib_mm",
+            "calib_deg",
+            "ambient_gradient",
+            "floor_reflectance",
+            "groove_depth_mm",
+            "gloss",
+            "ink_lines",
+            "scratches",
+            "stripe_skew",
+        ):
             if getattr(self, name) < 0:
                 raise ValueError(f"noise {name} must not be negative")
         if self.speckle is not None and not 0.0 <= self.speckle <= 1.5:
@@ -271,23 +312,41 @@ class RandomizedProfile:
         keep = sig_px / math.sqrt(sig_px * sig_px + psf * psf)
         laser = u(self.laser_peak_dn) / (full * albedo * math.cos(math.radians(30.0)) * keep)
         return NoiseProfile(
-            name=self.name, ambient=amb / (full * albedo), laser=laser, speckle=u(self.speckle),
-            power_ripple=u(self.power_ripple), read_noise_e=u(self.read_noise_e), psf_px=psf,
+            name=self.name,
+            ambient=amb / (full * albedo),
+            laser=laser,
+            speckle=u(self.speckle),
+            power_ripple=u(self.power_ripple),
+            read_noise_e=u(self.read_noise_e),
+            psf_px=psf,
             ambient_gradient=u(self.ambient_gradient),
             floor_reflectance=u((0.1, 0.3)) if sealed else u(self.floor_reflectance),
             groove_depth_mm=u((0.2, 0.8)) if sealed else u(self.groove_depth_mm),
-            stripe_shape=shape, stripe_width_mm=width,
+            stripe_shape=shape,
+            stripe_width_mm=width,
             stripe_skew=u((0.15, 0.5)) if shape == "skewed" else 0.0,
-            rolloff=u(self.rolloff), gloss=u(self.gloss),
-            ink_lines=u(self.ink_lines), scratches=u(self.scratches),
+            rolloff=u(self.rolloff),
+            gloss=u(self.gloss),
+            ink_lines=u(self.ink_lines),
+            scratches=u(self.scratches),
         )
 
 
 PROFILES: dict[str, NoiseProfile | RandomizedProfile] = {
     "ideal": NoiseProfile(
-        "ideal", speckle=0.0, power_ripple=0.0, read_noise_e=0.0, vignetting=0.0, motion_blur=False,
-        calib_mm=0.0, calib_deg=0.0, calib_focal_frac=0.0, calib_dist=0.0, full_well_e=math.inf,
-        ambient_gradient=0.0, floor_reflectance=0.0,
+        "ideal",
+        speckle=0.0,
+        power_ripple=0.0,
+        read_noise_e=0.0,
+        vignetting=0.0,
+        motion_blur=False,
+        calib_mm=0.0,
+        calib_deg=0.0,
+        calib_focal_frac=0.0,
+        calib_dist=0.0,
+        full_well_e=math.inf,
+        ambient_gradient=0.0,
+        floor_reflectance=0.0,
     ),
     # speckle from the optics of the head (reference head: 660 nm, f/5.6, 5.5 um
     # pixels at 0.147 mm on the skin: grain 4.7 um, contrast ~0.44); a groove
@@ -295,10 +354,24 @@ PROFILES: dict[str, NoiseProfile | RandomizedProfile] = {
     # the vision does not yet hold against them (issue 13; randomized and harsh have them).
     "realistic": NoiseProfile("realistic", gloss=0.2),
     "harsh": NoiseProfile(
-        "harsh", ambient=0.8, laser=2.6, speckle=0.7, power_ripple=0.15, read_noise_e=12.0,
-        vignetting=0.4, psf_px=0.9, calib_mm=0.1, calib_deg=0.06, calib_focal_frac=0.0008,
-        calib_dist=0.002, effective_bits=8, ambient_gradient=0.3, floor_reflectance=0.2, gloss=0.6,
-        ink_lines=2.0, scratches=4.0,
+        "harsh",
+        ambient=0.8,
+        laser=2.6,
+        speckle=0.7,
+        power_ripple=0.15,
+        read_noise_e=12.0,
+        vignetting=0.4,
+        psf_px=0.9,
+        calib_mm=0.1,
+        calib_deg=0.06,
+        calib_focal_frac=0.0008,
+        calib_dist=0.002,
+        effective_bits=8,
+        ambient_gradient=0.3,
+        floor_reflectance=0.2,
+        gloss=0.6,
+        ink_lines=2.0,
+        scratches=4.0,
     ),
     "randomized": RandomizedProfile(),
 }
@@ -340,15 +413,18 @@ def perturb_head(head: SensorHead, noise: NoiseProfile, seed: int | None) -> Sen
     cam = head.camera
     height = max(float(head.T_base_cam.t[2]), 1.0)
     f = 1.0 + noise.calib_focal_frac * rng.standard_normal()
-    dist = tuple(d + noise.calib_dist * rng.standard_normal() * (1.0 if i < 2 else 0.1)
-                 for i, d in enumerate(cam.dist))
+    dist = tuple(d + noise.calib_dist * rng.standard_normal() * (1.0 if i < 2 else 0.1) for i, d in enumerate(cam.dist))
     camera = replace(cam, fx=cam.fx * f, fy=cam.fy * f, dist=dist)
     tilt = mm / height
     dR = rotation_xyz(tilt * rng.standard_normal(), tilt * rng.standard_normal(), rad * rng.standard_normal())
     T = Rigid3(dR @ head.T_base_cam.R, head.T_base_cam.t + mm * rng.standard_normal(3))
     lasers = tuple(
-        replace(l, x_mm=l.x_mm + 0.5 * mm * rng.standard_normal(), tilt=l.tilt + rad * rng.standard_normal(),
-                yaw=l.yaw + rad * rng.standard_normal())
+        replace(
+            l,
+            x_mm=l.x_mm + 0.5 * mm * rng.standard_normal(),
+            tilt=l.tilt + rad * rng.standard_normal(),
+            yaw=l.yaw + rad * rng.standard_normal(),
+        )
         for l in head.lasers
     )
     return replace(head, camera=camera, T_base_cam=T, lasers=lasers)
@@ -364,14 +440,23 @@ def calibration_uncertainty(head: SensorHead, noise: NoiseProfile) -> HeadUncert
     cam = head.camera
     std: dict[str, float] = {"camera.fx": cam.fx * noise.calib_focal_frac, "camera.fy": cam.fy * noise.calib_focal_frac}
     std.update({f"camera.dist[{i}]": noise.calib_dist * (1.0 if i < 2 else 0.1) for i in range(len(cam.dist))})
-    std.update({"mount.x_mm": mm, "mount.y_mm": mm, "mount.z_mm": mm, "mount.roll_deg": tilt_deg,
-                "mount.pitch_deg": tilt_deg, "mount.yaw_deg": deg})
+    std.update(
+        {
+            "mount.x_mm": mm,
+            "mount.y_mm": mm,
+            "mount.z_mm": mm,
+            "mount.roll_deg": tilt_deg,
+            "mount.pitch_deg": tilt_deg,
+            "mount.yaw_deg": deg,
+        }
+    )
     for las in head.lasers:
-        std.update({f"laser.{las.name}.x_mm": 0.5 * mm, f"laser.{las.name}.tilt_deg": deg,
-                    f"laser.{las.name}.yaw_deg": deg})
+        std.update(
+            {f"laser.{las.name}.x_mm": 0.5 * mm, f"laser.{las.name}.tilt_deg": deg, f"laser.{las.name}.yaw_deg": deg}
+        )
     names = tuple(std)
     sd = np.array([std[n] for n in names])
-    cov = np.diag(sd ** 2)
+    cov = np.diag(sd**2)
     i, j = names.index("camera.fx"), names.index("camera.fy")
     cov[i, j] = cov[j, i] = sd[i] * sd[j]
     return HeadUncertainty(tuple(std.items()), names, tuple(tuple(float(v) for v in row) for row in cov))

@@ -108,8 +108,15 @@ class Renderer:
     seed : int or None
     """
 
-    def __init__(self, world: World, head: SensorHead, noise: str | NoiseProfile | RandomizedProfile = "realistic",
-                 seed: int | None = 0, *, true_head: SensorHead | None = None) -> None:
+    def __init__(
+        self,
+        world: World,
+        head: SensorHead,
+        noise: str | NoiseProfile | RandomizedProfile = "realistic",
+        seed: int | None = 0,
+        *,
+        true_head: SensorHead | None = None,
+    ) -> None:
         self.world = world
         self.noise = realize(noise, seed)
         self.calibrated_head = head
@@ -224,8 +231,10 @@ class Renderer:
     def _band_margin(self) -> float:
         """How far (mm) from a sheet's nominal trace its light can land: the
         largest height offset on the skin, through the sheet's lean."""
-        hmax = max((0.5 * max(abs(s.flush.min), abs(s.flush.max)) + s.edge.width for s in self.world.seams),
-                   default=0.0) + 0.05
+        hmax = (
+            max((0.5 * max(abs(s.flush.min), abs(s.flush.max)) + s.edge.width for s in self.world.seams), default=0.0)
+            + 0.05
+        )
         tilt = max(abs(l.tilt) for l in self.true_head.lasers)
         if self.noise.floor_reflectance > 0 and self.world.seams:  # the floor's stripe, D tan(tilt) along
             hmax = max(hmax, self.noise.groove_depth_mm)
@@ -260,8 +269,9 @@ class Renderer:
         tv = (py / np.float32(_TEXEL_MM)).reshape(H, W) % np.float32(_TILE)
         albedo = cv2.remap(self._texture, tu, tv, cv2.INTER_LINEAR, borderMode=cv2.BORDER_WRAP).reshape(-1)
         albedo *= np.float32(skin.albedo * noise.paint)
-        clutter = clutter_albedo(px, py, near, seed=self._seed, ink=noise.ink_lines, scratches=noise.scratches,
-                                 footprint_mm=float(fp))
+        clutter = clutter_albedo(
+            px, py, near, seed=self._seed, ink=noise.ink_lines, scratches=noise.scratches, footprint_mm=float(fp)
+        )
         if clutter is not None:
             albedo *= clutter
         x0, y0, x1, y1 = skin.extent
@@ -314,20 +324,46 @@ class Renderer:
                 if noise.gloss > 0:
                     e = near_seam[sb_gap[near_seam] < 1.0]
                     ne = n_s[:, sb_gap[near_seam] < 1.0]
-                    light[e] += lit[e] * self._line_profile(dist[e], half_w) * self._glint(
-                        sb_shade[e], sb_d[e], ne, prop_w, ox - bx[e], oy - by[e], oz - bz[e])
+                    light[e] += (
+                        lit[e]
+                        * self._line_profile(dist[e], half_w)
+                        * self._glint(sb_shade[e], sb_d[e], ne, prop_w, ox - bx[e], oy - by[e], oz - bz[e])
+                    )
                 if noise.floor_reflectance > 0:
                     g = near_seam[sb_gap[near_seam] > 0]
                     ng = n_s[:, sb_gap[near_seam] > 0]
-                    light[g] += lit[g] * sb_gap[g] * np.float32(noise.floor_reflectance) * self._floor_light(
-                        bx[g], by[g], bz[g], bdx[g], bdy[g], bdz[g], sb_d[g], sb_g[g], ng, n_w, off_w, prop_w,
-                        half_w)
+                    light[g] += (
+                        lit[g]
+                        * sb_gap[g]
+                        * np.float32(noise.floor_reflectance)
+                        * self._floor_light(
+                            bx[g],
+                            by[g],
+                            bz[g],
+                            bdx[g],
+                            bdy[g],
+                            bdz[g],
+                            sb_d[g],
+                            sb_g[g],
+                            ng,
+                            n_w,
+                            off_w,
+                            prop_w,
+                            half_w,
+                        )
+                    )
             laser_img[idx] += light
             opt, contrast, k = self._speckle[las.name]
             if contrast > 0:
-                speckle[idx] = speckle_field(px[idx], py[idx], grain_mm=opt.grain_mm, contrast=contrast,
-                                             travel_mm=self.travel_mm, decorrelation_mm=opt.decorrelation_mm,
-                                             key=self._seed * 16 + k)
+                speckle[idx] = speckle_field(
+                    px[idx],
+                    py[idx],
+                    grain_mm=opt.grain_mm,
+                    contrast=contrast,
+                    travel_mm=self.travel_mm,
+                    decorrelation_mm=opt.decorrelation_mm,
+                    key=self._seed * 16 + k,
+                )
 
         img = img.reshape(H, W)
         laser_img = laser_img.reshape(H, W)
@@ -356,8 +392,10 @@ class Renderer:
         key = (g, self._gradient)
         if getattr(self, "_amb_key", None) != key:
             c, s_ = self._gradient
-            u, v = np.meshgrid((np.arange(cam.width) - cam.cx) / (0.5 * cam.width),
-                               (np.arange(cam.height) - cam.cy) / (0.5 * cam.height))
+            u, v = np.meshgrid(
+                (np.arange(cam.width) - cam.cx) / (0.5 * cam.width),
+                (np.arange(cam.height) - cam.cy) / (0.5 * cam.height),
+            )
             f = 1.0 + g * (c * u + s_ * v) / (abs(c) + abs(s_))
             self._amb = np.maximum(f, 0.0).astype(np.float32).reshape(-1)
             self._amb_key = key
@@ -424,8 +462,12 @@ class Renderer:
         if len(centres) == 0:
             return []
         radius = self.world.rivet_radius
-        sel = ((centres[:, 0] > near[0] - radius - 1) & (centres[:, 0] < near[2] + radius + 1)
-               & (centres[:, 1] > near[1] - radius - 1) & (centres[:, 1] < near[3] + radius + 1))
+        sel = (
+            (centres[:, 0] > near[0] - radius - 1)
+            & (centres[:, 0] < near[2] + radius + 1)
+            & (centres[:, 1] > near[1] - radius - 1)
+            & (centres[:, 1] < near[3] + radius + 1)
+        )
         if not sel.any():
             return []
         cam = self.true_head.camera
@@ -521,7 +563,14 @@ class _Rivet:
         return np.where(rho2 < r2, np.float32(self.proud_mm) * (np.float32(1.0) - rho2 / r2), np.float32(0.0))
 
 
-def render(world: World, head: SensorHead, pose: Pose2, *, noise: str = "realistic", seed: int | None = 0,
-           motion: Motion | None = None) -> np.ndarray:
+def render(
+    world: World,
+    head: SensorHead,
+    pose: Pose2,
+    *,
+    noise: str = "realistic",
+    seed: int | None = 0,
+    motion: Motion | None = None,
+) -> np.ndarray:
     """One frame (a convenience over :class:`Renderer`)."""
     return Renderer(world, head, noise, seed).render(pose, motion=motion)

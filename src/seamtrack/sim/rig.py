@@ -87,9 +87,19 @@ def start_near_seam(world: World, offset_mm: float, yaw: float) -> Pose2:
     return Pose2(float(xy[0]), float(xy[1]), float(math.atan2(t[1], t[0]) + yaw))
 
 
-def build_sim_rig(world: World, head: SensorHead, robot: RobotConfig, *, noise: str = "realistic", seed: int = 1,
-                  link: str = "direct", ambient: bool = True, start: Pose2 | None = None,
-                  true_head: SensorHead | None = None, timing: FrameTiming | None = None) -> SimRig:
+def build_sim_rig(
+    world: World,
+    head: SensorHead,
+    robot: RobotConfig,
+    *,
+    noise: str = "realistic",
+    seed: int = 1,
+    link: str = "direct",
+    ambient: bool = True,
+    start: Pose2 | None = None,
+    true_head: SensorHead | None = None,
+    timing: FrameTiming | None = None,
+) -> SimRig:
     """Everything a simulated mission needs, seeded. ``true_head`` is the head that renders
     (default: ``head`` off by the noise profile's calibration residuals); ``timing`` when each
     picture is of against the odometry (sim.timing; default: the instant it is read)."""
@@ -133,7 +143,13 @@ def build_sim_rig(world: World, head: SensorHead, robot: RobotConfig, *, noise: 
 
     def observer() -> Truth:
         # in the frame the vision's head is given in (body, or the robot's driving direction)
-        return truth_in_frame_of(world, renderer.true_head, plant.true_pose, vision_head=head,
-                                 drive_direction=plant.drive_direction, b_mm=head.image_centre_x_mm)
+        return truth_in_frame_of(
+            world,
+            renderer.true_head,
+            plant.true_pose,
+            vision_head=head,
+            drive_direction=plant.drive_direction,
+            b_mm=head.image_centre_x_mm,
+        )
 
     return SimRig(world, head, renderer, base, camera, plant, observer, closers)

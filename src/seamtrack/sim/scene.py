@@ -55,13 +55,25 @@ def _value_noise(x: np.ndarray, y: np.ndarray, cell: float, key: int) -> np.ndar
     ix = ix.astype(np.int64)
     iy = iy.astype(np.int64)
     w00, w10, w01, w11 = (1 - tx) * (1 - ty), tx * (1 - ty), (1 - tx) * ty, tx * ty
-    g = (w00 * _gauss_at(ix, iy, key) + w10 * _gauss_at(ix + 1, iy, key)
-         + w01 * _gauss_at(ix, iy + 1, key) + w11 * _gauss_at(ix + 1, iy + 1, key))
+    g = (
+        w00 * _gauss_at(ix, iy, key)
+        + w10 * _gauss_at(ix + 1, iy, key)
+        + w01 * _gauss_at(ix, iy + 1, key)
+        + w11 * _gauss_at(ix + 1, iy + 1, key)
+    )
     return g / np.sqrt(w00 * w00 + w10 * w10 + w01 * w01 + w11 * w11)
 
 
-def speckle_field(x: np.ndarray, y: np.ndarray, *, grain_mm: float, contrast: float, travel_mm: float,
-                  decorrelation_mm: float, key: int) -> np.ndarray:
+def speckle_field(
+    x: np.ndarray,
+    y: np.ndarray,
+    *,
+    grain_mm: float,
+    contrast: float,
+    travel_mm: float,
+    decorrelation_mm: float,
+    key: int,
+) -> np.ndarray:
     """Multiplicative speckle (mean 1, std ``contrast``) at skin points (x, y).
 
     Parameters
@@ -118,8 +130,16 @@ def _segments(cx: int, cy: int, seed: int, ink: float, scratches: float) -> list
     return out
 
 
-def clutter_albedo(x: np.ndarray, y: np.ndarray, near: tuple[float, float, float, float], *, seed: int,
-                   ink: float, scratches: float, footprint_mm: float) -> np.ndarray | None:
+def clutter_albedo(
+    x: np.ndarray,
+    y: np.ndarray,
+    near: tuple[float, float, float, float],
+    *,
+    seed: int,
+    ink: float,
+    scratches: float,
+    footprint_mm: float,
+) -> np.ndarray | None:
     """Albedo factor of the paint's clutter at skin points (x, y), or None where there is none.
 
     ``ink`` and ``scratches`` are mean counts per 100 x 100 mm cell; each line
@@ -130,10 +150,17 @@ def clutter_albedo(x: np.ndarray, y: np.ndarray, near: tuple[float, float, float
         return None
     c0x, c0y = math.floor((near[0] - 45) / CLUTTER_CELL_MM), math.floor((near[1] - 45) / CLUTTER_CELL_MM)
     c1x, c1y = math.floor((near[2] + 45) / CLUTTER_CELL_MM), math.floor((near[3] + 45) / CLUTTER_CELL_MM)
-    segs = [s for cx in range(c0x, c1x + 1) for cy in range(c0y, c1y + 1)
-            for s in _segments(cx, cy, seed, ink, scratches)]
-    segs = [s for s in segs if max(s[0], s[2]) > near[0] - 1 and min(s[0], s[2]) < near[2] + 1
-            and max(s[1], s[3]) > near[1] - 1 and min(s[1], s[3]) < near[3] + 1]
+    segs = [
+        s for cx in range(c0x, c1x + 1) for cy in range(c0y, c1y + 1) for s in _segments(cx, cy, seed, ink, scratches)
+    ]
+    segs = [
+        s
+        for s in segs
+        if max(s[0], s[2]) > near[0] - 1
+        and min(s[0], s[2]) < near[2] + 1
+        and max(s[1], s[3]) > near[1] - 1
+        and min(s[1], s[3]) < near[3] + 1
+    ]
     if not segs:
         return None
     out = np.ones(np.shape(x), np.float32)
@@ -141,8 +168,9 @@ def clutter_albedo(x: np.ndarray, y: np.ndarray, near: tuple[float, float, float
     for x0, y0, x1, y1, w, f in segs:
         dx, dy = x1 - x0, y1 - y0
         L2 = dx * dx + dy * dy
-        t = np.clip(((x - np.float32(x0)) * np.float32(dx) + (y - np.float32(y0)) * np.float32(dy)) / np.float32(L2),
-                    0.0, 1.0)
+        t = np.clip(
+            ((x - np.float32(x0)) * np.float32(dx) + (y - np.float32(y0)) * np.float32(dy)) / np.float32(L2), 0.0, 1.0
+        )
         d = np.hypot(x - (np.float32(x0) + t * np.float32(dx)), y - (np.float32(y0) + t * np.float32(dy)))
         # the fraction of the pixel the line covers
         cover = np.clip((np.float32(0.5 * w) + 0.5 * fp - d) / fp, 0.0, min(1.0, w / float(fp)))

@@ -89,8 +89,17 @@ from seamtrack.robot.mecanum import Twist, integrate_twist, limit_twist
 from seamtrack.robot.motion import MotionController
 from seamtrack.robot.odometry import DeadReckoner, counts_to_angles
 
-__all__ = ["SlipAxis", "SlipProfile", "PROFILES", "get_profile", "SlipPlant", "Motors", "DriveTrain",
-           "SlipBase", "Guard"]
+__all__ = [
+    "SlipAxis",
+    "SlipProfile",
+    "PROFILES",
+    "get_profile",
+    "SlipPlant",
+    "Motors",
+    "DriveTrain",
+    "SlipBase",
+    "Guard",
+]
 
 #: A world hook: given the TRUE pose after a step, return "" if all is well, or
 #: a reason (e.g. "left the skin at x=...") to fault the base and stop it.
@@ -101,9 +110,9 @@ Guard = Callable[[Pose2], str]
 class SlipAxis:
     """Scale error of one kind of motion, as a fraction (true / encoder - 1)."""
 
-    bias: float = 0.0     #: systematic mean, the same for every simulated robot
-    spread: float = 0.0   #: one sigma of the per-robot systematic part
-    noise: float = 0.0    #: one sigma of the random part over one noise length
+    bias: float = 0.0  #: systematic mean, the same for every simulated robot
+    spread: float = 0.0  #: one sigma of the per-robot systematic part
+    noise: float = 0.0  #: one sigma of the random part over one noise length
 
 
 @dataclass(frozen=True)
@@ -114,11 +123,11 @@ class SlipProfile:
     forward: SlipAxis = SlipAxis()
     sideways: SlipAxis = SlipAxis()
     rotation: SlipAxis = SlipAxis()
-    heading_fwd_per_mm: float = 0.0    #: spread of systematic yaw drift, rad per mm forward
-    heading_side_per_mm: float = 0.0   #: spread of systematic yaw drift, rad per mm sideways
-    heading_noise: float = 0.0         #: one sigma random yaw (rad) per noise length of translation
-    creep_fwd: float = 0.0             #: spread of sideways creep per mm forward (fraction)
-    creep_side: float = 0.0            #: spread of forward creep per mm sideways (fraction)
+    heading_fwd_per_mm: float = 0.0  #: spread of systematic yaw drift, rad per mm forward
+    heading_side_per_mm: float = 0.0  #: spread of systematic yaw drift, rad per mm sideways
+    heading_noise: float = 0.0  #: one sigma random yaw (rad) per noise length of translation
+    creep_fwd: float = 0.0  #: spread of sideways creep per mm forward (fraction)
+    creep_side: float = 0.0  #: spread of forward creep per mm sideways (fraction)
     noise_length_mm: float = 100.0
     noise_length_rad: float = math.pi / 2
 
@@ -173,8 +182,15 @@ class SlipPlant:
     guard : optional world hook, see :data:`Guard`.
     """
 
-    def __init__(self, config: RobotConfig, *, profile: str | SlipProfile = "realistic", seed: int = 0,
-                 start_pose: Pose2 = Pose2(), guard: Guard | None = None) -> None:
+    def __init__(
+        self,
+        config: RobotConfig,
+        *,
+        profile: str | SlipProfile = "realistic",
+        seed: int = 0,
+        start_pose: Pose2 = Pose2(),
+        guard: Guard | None = None,
+    ) -> None:
         self.config = config
         self.profile = get_profile(profile)
         self.rng = np.random.default_rng(seed)
@@ -229,8 +245,7 @@ class SlipPlant:
                 n = self.rng.standard_normal(3)
                 dx += n[0] * p.forward.noise * math.sqrt(L * ax)
                 dy += n[1] * p.sideways.noise * math.sqrt(L * ay)
-                dth += n[2] * math.sqrt(p.rotation.noise ** 2 * Lr * at
-                                        + p.heading_noise ** 2 * (ax + ay) / L)
+                dth += n[2] * math.sqrt(p.rotation.noise**2 * Lr * at + p.heading_noise**2 * (ax + ay) / L)
         return Twist(dx, dy, dth)
 
     def step(self, wheel_speeds, dt_s: float) -> None:
@@ -329,8 +344,16 @@ class SlipBase(Base):
     :meth:`wait_until_idle`, by whole steps of ``step_s``.
     """
 
-    def __init__(self, config: RobotConfig, *, profile: str | SlipProfile = "realistic", seed: int = 0,
-                 start_pose: Pose2 = Pose2(), step_s: float = 0.005, guard: Guard | None = None) -> None:
+    def __init__(
+        self,
+        config: RobotConfig,
+        *,
+        profile: str | SlipProfile = "realistic",
+        seed: int = 0,
+        start_pose: Pose2 = Pose2(),
+        step_s: float = 0.005,
+        guard: Guard | None = None,
+    ) -> None:
         if not (0.0005 <= step_s <= 0.01):
             raise ValueError(f"step_s must be in [0.5 ms, 10 ms], got {step_s!r}")
         self.config = config
@@ -379,8 +402,7 @@ class SlipBase(Base):
     def drive(self, vx: float, vy: float, omega: float) -> None:
         self._check()
         self._check_halt()
-        self.drivetrain.controller.set_velocity(limit_twist(Twist(vx, vy, omega), self.limits,
-                                                            self.config.geometry))
+        self.drivetrain.controller.set_velocity(limit_twist(Twist(vx, vy, omega), self.limits, self.config.geometry))
 
     def stop(self) -> None:
         self.drivetrain.controller.stop()

@@ -41,8 +41,16 @@ from seamtrack.sim.render import Renderer
 from seamtrack.sim.scene import speckle_field
 from seamtrack.sim.world import Skin, World
 
-__all__ = ["BuildTolerances", "draw_true_head", "Placement", "plate_pose", "TargetRenderer", "bench_world",
-           "WHITE", "BLACK"]
+__all__ = [
+    "BuildTolerances",
+    "draw_true_head",
+    "Placement",
+    "plate_pose",
+    "TargetRenderer",
+    "bench_world",
+    "WHITE",
+    "BLACK",
+]
 
 #: Diffuse albedo of the plate's white print and of its black squares (matte laser print on a plate).
 WHITE = 0.80
@@ -89,18 +97,35 @@ def draw_true_head(nominal: SensorHead, seed: int, tolerances: BuildTolerances =
     cam = nominal.camera
     f = 1.0 + u(tol.focal_frac)
     k1, k2, p1, p2, k3 = cam.dist
-    camera = replace(cam, fx=cam.fx * f, fy=cam.fy * f, cx=cam.cx + u(tol.principal_px),
-                     cy=cam.cy + u(tol.principal_px),
-                     dist=(k1 + u(tol.k1), k2 + u(tol.k2), p1 + u(tol.tangential), p2 + u(tol.tangential), k3))
+    camera = replace(
+        cam,
+        fx=cam.fx * f,
+        fy=cam.fy * f,
+        cx=cam.cx + u(tol.principal_px),
+        cy=cam.cy + u(tol.principal_px),
+        dist=(k1 + u(tol.k1), k2 + u(tol.k2), p1 + u(tol.tangential), p2 + u(tol.tangential), k3),
+    )
     roll, pitch, yaw = mount_angles(nominal)
     t = nominal.T_base_cam.t + u(tol.mount_mm, 3)
     d = np.radians(u(tol.mount_deg, 3))
     T = camera_looking_down(t[0], t[1], t[2], roll + d[0], pitch + d[1], yaw + d[2])
-    lasers = tuple(replace(l, x_mm=l.x_mm + u(tol.laser_mm), tilt=l.tilt + math.radians(u(tol.laser_deg)),
-                           yaw=l.yaw + math.radians(u(tol.laser_deg)))
-                   for l in nominal.lasers)
-    return replace(nominal, camera=camera, T_base_cam=T, lasers=lasers, name=f"{nominal.name} as built (seed {seed})",
-                   uncertainty=None)
+    lasers = tuple(
+        replace(
+            l,
+            x_mm=l.x_mm + u(tol.laser_mm),
+            tilt=l.tilt + math.radians(u(tol.laser_deg)),
+            yaw=l.yaw + math.radians(u(tol.laser_deg)),
+        )
+        for l in nominal.lasers
+    )
+    return replace(
+        nominal,
+        camera=camera,
+        T_base_cam=T,
+        lasers=lasers,
+        name=f"{nominal.name} as built (seed {seed})",
+        uncertainty=None,
+    )
 
 
 @dataclass(frozen=True)
@@ -134,16 +159,23 @@ def plate_pose(board: Board, placement: Placement) -> Rigid3:
     """T_base_plate of a placement."""
     x0, y0, x1, y1 = board.band_rect_mm
     centre = np.array([0.5 * board.field_size_mm[0], 0.5 * (y0 + y1), 0.0])
-    R = rotation_xyz(math.radians(placement.roll_deg), math.radians(placement.pitch_deg),
-                     math.radians(placement.yaw_deg)) @ _FACE_UP
+    R = (
+        rotation_xyz(
+            math.radians(placement.roll_deg), math.radians(placement.pitch_deg), math.radians(placement.yaw_deg)
+        )
+        @ _FACE_UP
+    )
     t = np.array([placement.x_mm, placement.y_mm, placement.z_mm]) - R @ centre
     return Rigid3(R, t)
 
 
 def bench_world() -> World:
     """The skin the robot stands on while it is calibrated: plain, flat, no seams or rivets."""
-    return World("calibration bench", Skin(extent=(-2000.0, -2000.0, 2000.0, 2000.0)),
-                 description="a blank skin (or bench) under the calibration plate")
+    return World(
+        "calibration bench",
+        Skin(extent=(-2000.0, -2000.0, 2000.0, 2000.0)),
+        description="a blank skin (or bench) under the calibration plate",
+    )
 
 
 @lru_cache(maxsize=4)
@@ -184,8 +216,15 @@ class TargetRenderer:
         Sub-pixels per pixel along each axis.
     """
 
-    def __init__(self, board: Board, true_head: SensorHead, noise: str | NoiseProfile = "realistic",
-                 seed: int = 0, *, supersample: int = 3) -> None:
+    def __init__(
+        self,
+        board: Board,
+        true_head: SensorHead,
+        noise: str | NoiseProfile = "realistic",
+        seed: int = 0,
+        *,
+        supersample: int = 3,
+    ) -> None:
         if supersample < 1:
             raise ValueError("supersample must be at least 1")
         self.board = board
@@ -198,9 +237,14 @@ class TargetRenderer:
         self._dark = Renderer(world, true_head, replace(self.noise, laser=0.0), seed + 1, true_head=true_head)
         # each sheet's speckle on the plate's print: its grain and contrast from the optics, a
         # pattern of its own (not the skin's: another surface)
-        self._speckle = [(head_speckle(true_head, las, self.noise.stripe_width_mm),
-                          self.noise.speckle_contrast(true_head, las), int(seed) * 16 + 8 + k)
-                         for k, las in enumerate(true_head.lasers)]
+        self._speckle = [
+            (
+                head_speckle(true_head, las, self.noise.stripe_width_mm),
+                self.noise.speckle_contrast(true_head, las),
+                int(seed) * 16 + 8 + k,
+            )
+            for k, las in enumerate(true_head.lasers)
+        ]
         self.travel_mm = 0.0  # how far the plate has moved under the sensor (its speckle renews with it)
         self._last_seen: np.ndarray | None = None
 
@@ -219,8 +263,7 @@ class TargetRenderer:
             self.travel_mm += float(np.max(np.linalg.norm(seen - self._last_seen, axis=1)))
         self._last_seen = seen
 
-    def render(self, T_world_plate: Rigid3, pose: Pose2 = Pose2(), *, laser: bool,
-               exposure: float = 1.0) -> np.ndarray:
+    def render(self, T_world_plate: Rigid3, pose: Pose2 = Pose2(), *, laser: bool, exposure: float = 1.0) -> np.ndarray:
         """The camera frame (uint8/uint16) with the plate at ``T_world_plate`` and the robot's
         TRUE pose ``pose``; ``laser`` switches the sheets on; ``exposure`` scales the
         exposure time (the stripes on the white print are brighter than on paint).
@@ -267,7 +310,7 @@ class TargetRenderer:
                 if idx.size == 0:
                     continue
                 d2 = dist.reshape(-1)[idx] ** 2
-                prof = (np.exp(-0.5 * d2 / las.sigma_mm**2) + _HALO * np.exp(-0.5 * d2 / _HALO_SIGMA_MM**2))
+                prof = np.exp(-0.5 * d2 / las.sigma_mm**2) + _HALO * np.exp(-0.5 * d2 / _HALO_SIGMA_MM**2)
                 y_along = Pb.reshape(-1, 3)[idx] @ las.along.astype(np.float32)
                 lit = (noise.laser * math.cos(las.tilt)) * las.power(y_along) * prof * albedo.reshape(-1)[idx]
                 light = np.zeros(albedo.size, np.float32)
@@ -287,8 +330,15 @@ class TargetRenderer:
                 stripe = renderer.optics(pixels(light))
                 opt, contrast, key = self._speckle[k]
                 if contrast > 0:
-                    stripe *= speckle_field(qpx, qpy, grain_mm=opt.grain_mm, contrast=contrast,
-                                            travel_mm=self.travel_mm, decorrelation_mm=opt.decorrelation_mm, key=key)
+                    stripe *= speckle_field(
+                        qpx,
+                        qpy,
+                        grain_mm=opt.grain_mm,
+                        contrast=contrast,
+                        travel_mm=self.travel_mm,
+                        decorrelation_mm=opt.decorrelation_mm,
+                        key=key,
+                    )
                 plate += stripe
         seen = cv2.GaussianBlur(cover, (0, 0), noise.psf_px) if noise.psf_px > 0 else cover
         return plate + (1.0 - seen) * skin

@@ -19,8 +19,15 @@ from seamtrack.messages.truth import Truth, TruthCrossing, TruthSeam  # the reco
 from seamtrack.sensor.model import LaserPlane, SensorHead
 from seamtrack.sim.world import Arc, Segment, World
 
-__all__ = ["TruthCrossing", "TruthSeam", "Truth", "truth_at", "stripe_trace", "head_in_drive_frame",
-           "truth_in_frame_of"]
+__all__ = [
+    "TruthCrossing",
+    "TruthSeam",
+    "Truth",
+    "truth_at",
+    "stripe_trace",
+    "head_in_drive_frame",
+    "truth_in_frame_of",
+]
 
 _TRACE_STEP_MM = 0.5
 
@@ -98,8 +105,15 @@ def head_in_drive_frame(head: SensorHead, angle: float) -> SensorHead:
     return replace(head, T_base_cam=T, lasers=lasers, base_frame="driving")
 
 
-def truth_in_frame_of(world: World, true_head: SensorHead, body_pose: Pose2, *, vision_head: SensorHead,
-                      drive_direction: float, b_mm: float | None = None) -> Truth:
+def truth_in_frame_of(
+    world: World,
+    true_head: SensorHead,
+    body_pose: Pose2,
+    *,
+    vision_head: SensorHead,
+    drive_direction: float,
+    b_mm: float | None = None,
+) -> Truth:
     """The truth of one capture in the base frame the vision's head is given in.
 
     ``true_head`` is the head as built, in the body frame (what renders); ``body_pose`` the body's
@@ -112,8 +126,9 @@ def truth_in_frame_of(world: World, true_head: SensorHead, body_pose: Pose2, *, 
     error: b * creep at the image centre."""
     if vision_head.base_frame != "driving" or true_head.base_frame == "driving":
         return truth_at(world, true_head, body_pose, b_mm=b_mm)
-    return truth_at(world, head_in_drive_frame(true_head, drive_direction),
-                    body_pose @ Pose2(0.0, 0.0, drive_direction), b_mm=b_mm)
+    return truth_at(
+        world, head_in_drive_frame(true_head, drive_direction), body_pose @ Pose2(0.0, 0.0, drive_direction), b_mm=b_mm
+    )
 
 
 def truth_at(world: World, head: SensorHead, pose: Pose2, *, b_mm: float | None = None) -> Truth:
@@ -164,8 +179,11 @@ def truth_at(world: World, head: SensorHead, pose: Pose2, *, b_mm: float | None 
         crossings = []
         for stripe, p, sc in sorted(hits, key=lambda h: (h[0], h[1][1])):
             f = float(seam.flush(sc))
-            crossings.append(TruthCrossing(stripe, float(p[0]), float(p[1]), float(seam.gap(sc)),
-                                           f if same_side else -f, float(sc), f))
+            crossings.append(
+                TruthCrossing(
+                    stripe, float(p[0]), float(p[1]), float(seam.gap(sc)), f if same_side else -f, float(sc), f
+                )
+            )
             legs_per_stripe.setdefault(stripe, set()).add((k, leg))
         seams_out.append(TruthSeam(seam.name, leg, theta, offset_b, offset_o, tuple(crossings)))
     counts = [len(v) for v in legs_per_stripe.values()]

@@ -37,8 +37,16 @@ from seamtrack.sim.world_schema import (
 )
 
 __all__ = [
-    "Variation", "EdgeProfile", "Segment", "Arc", "Seam", "Skin", "RivetRow", "World",
-    "SeamField", "CORNER_MIN_TURN",
+    "Variation",
+    "EdgeProfile",
+    "Segment",
+    "Arc",
+    "Seam",
+    "Skin",
+    "RivetRow",
+    "World",
+    "SeamField",
+    "CORNER_MIN_TURN",
 ]
 
 CORNER_MIN_TURN = math.radians(1.0)
@@ -174,8 +182,12 @@ class Segment:
         return d, t + np.float32(self.s0), on, t
 
     def bbox(self) -> tuple[float, float, float, float]:
-        return (min(self.a[0], self.b[0]), min(self.a[1], self.b[1]),
-                max(self.a[0], self.b[0]), max(self.a[1], self.b[1]))
+        return (
+            min(self.a[0], self.b[0]),
+            min(self.a[1], self.b[1]),
+            max(self.a[0], self.b[0]),
+            max(self.a[1], self.b[1]),
+        )
 
 
 @dataclass(frozen=True)
@@ -317,8 +329,9 @@ class Seam:
             raise ValueError("fillet radii must not be negative")
         object.__setattr__(self, "fillets", fil)
         if self.gap.min <= MIN_GAP_MM:
-            raise ValueError(f"seam {self.name}: gap must stay above {MIN_GAP_MM:g} mm (its minimum is "
-                             f"{self.gap.min:.3f})")
+            raise ValueError(
+                f"seam {self.name}: gap must stay above {MIN_GAP_MM:g} mm (its minimum is {self.gap.min:.3f})"
+            )
         if self.gap.max > MAX_GAP_MM:
             raise ValueError(f"seam {self.name}: gap must stay at most {MAX_GAP_MM:g} mm")
         if max(abs(self.flush.min), abs(self.flush.max)) > MAX_FLUSH_MM:
@@ -382,8 +395,7 @@ class Seam:
         """Indices (in travel order) of the pieces whose bounding box, grown by ``margin_mm``,
         meets ``box`` (x0, y0, x1, y1)."""
         x0, y0, x1, y1 = box
-        hits = self._piece_index.query(shapely.box(x0 - margin_mm, y0 - margin_mm, x1 + margin_mm,
-                                                   y1 + margin_mm))
+        hits = self._piece_index.query(shapely.box(x0 - margin_mm, y0 - margin_mm, x1 + margin_mm, y1 + margin_mm))
         return sorted(int(i) for i in hits)
 
     def piece_at(self, s: float):
@@ -455,8 +467,9 @@ class Skin:
         if self.kind not in ("flat", "cylinder"):
             raise ValueError(f"skin kind must be flat or cylinder, got {self.kind!r}")
         if self.kind == "cylinder" and not (MIN_CYLINDER_RADIUS_MM <= self.radius_mm < 1e7):
-            raise ValueError(f"a cylinder skin needs radius_mm of at least {MIN_CYLINDER_RADIUS_MM:g} "
-                             "(gentle curvature)")
+            raise ValueError(
+                f"a cylinder skin needs radius_mm of at least {MIN_CYLINDER_RADIUS_MM:g} (gentle curvature)"
+            )
         x0, y0, x1, y1 = self.extent
         if not (x1 > x0 and y1 > y0):
             raise ValueError("skin extent must be [x_min, y_min, x_max, y_max] with max > min")

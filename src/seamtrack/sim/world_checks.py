@@ -39,8 +39,16 @@ from seamtrack.configfile import Problem
 from seamtrack.sim.world import World
 from seamtrack.sim.world_schema import MAX_VERTICES, MIN_WAVELENGTH_MM
 
-__all__ = ["check_world", "MAX_COORD_MM", "MAX_VERTICES", "MIN_SEAM_MM", "MIN_SEGMENT_MM", "MAX_TURN_DEG",
-           "MIN_WAVELENGTH_MM", "MAX_RIVETS"]
+__all__ = [
+    "check_world",
+    "MAX_COORD_MM",
+    "MAX_VERTICES",
+    "MIN_SEAM_MM",
+    "MIN_SEGMENT_MM",
+    "MAX_TURN_DEG",
+    "MIN_WAVELENGTH_MM",
+    "MAX_RIVETS",
+]
 
 MAX_COORD_MM = 50_000.0
 MIN_SEAM_MM = 10.0
@@ -57,8 +65,12 @@ def _variation_problems(var, field: str) -> list[Problem]:
         if not (math.isfinite(a) and math.isfinite(ph)):
             out.append(Problem(f"{field}.variation[{i}]", "amplitude and phase must be finite numbers"))
         if not (math.isfinite(lam) and lam >= MIN_WAVELENGTH_MM):
-            out.append(Problem(f"{field}.variation[{i}]", f"wavelength_mm must be a finite number of at least "
-                                                          f"{MIN_WAVELENGTH_MM:g} mm, got {lam!r}"))
+            out.append(
+                Problem(
+                    f"{field}.variation[{i}]",
+                    f"wavelength_mm must be a finite number of at least {MIN_WAVELENGTH_MM:g} mm, got {lam!r}",
+                )
+            )
     return out
 
 
@@ -73,29 +85,45 @@ def _seam_problems(seam, k: int, skin) -> list[Problem]:
     off = np.flatnonzero(~skin.inside(v[:, 0], v[:, 1]))
     if off.size:
         x, y = v[off[0]]
-        out.append(Problem(f"{field}.points_mm[{off[0]}]", f"({x:g}, {y:g}) lies outside the skin's extent_mm "
-                                                           f"{list(skin.extent)}"))
+        out.append(
+            Problem(
+                f"{field}.points_mm[{off[0]}]", f"({x:g}, {y:g}) lies outside the skin's extent_mm {list(skin.extent)}"
+            )
+        )
     ring = np.vstack([v, v[:1]]) if seam.closed else v
     steps = np.linalg.norm(np.diff(ring, axis=0), axis=1)
     short = np.flatnonzero(steps < MIN_SEGMENT_MM)
     if short.size:
-        out.append(Problem(f"{field}.points_mm[{short[0]}]", f"a segment of {steps[short[0]]:.3g} mm: every "
-                                                             f"segment must be at least {MIN_SEGMENT_MM:g} mm"))
+        out.append(
+            Problem(
+                f"{field}.points_mm[{short[0]}]",
+                f"a segment of {steps[short[0]]:.3g} mm: every segment must be at least {MIN_SEGMENT_MM:g} mm",
+            )
+        )
     if float(steps.sum()) < MIN_SEAM_MM:
-        out.append(Problem(f"{field}.points_mm", f"the seam is {steps.sum():.3g} mm long: at least "
-                                                 f"{MIN_SEAM_MM:g} mm"))
+        out.append(Problem(f"{field}.points_mm", f"the seam is {steps.sum():.3g} mm long: at least {MIN_SEAM_MM:g} mm"))
     if out:
         return out
     d = np.diff(ring, axis=0)
     u = d / np.linalg.norm(d, axis=1, keepdims=True)
     pairs = (u, np.roll(u, -1, axis=0)) if seam.closed else (u[:-1], u[1:])
-    turn = np.degrees(np.abs(np.arctan2(pairs[0][:, 0] * pairs[1][:, 1] - pairs[0][:, 1] * pairs[1][:, 0],
-                                        np.einsum("ij,ij->i", pairs[0], pairs[1]))))
+    turn = np.degrees(
+        np.abs(
+            np.arctan2(
+                pairs[0][:, 0] * pairs[1][:, 1] - pairs[0][:, 1] * pairs[1][:, 0],
+                np.einsum("ij,ij->i", pairs[0], pairs[1]),
+            )
+        )
+    )
     sharp = np.flatnonzero(turn > MAX_TURN_DEG)
     if sharp.size:
         j = (int(sharp[0]) + 1) % len(v)
-        out.append(Problem(f"{field}.points_mm[{j}]", f"turns by {turn[sharp[0]]:.1f}° (at most {MAX_TURN_DEG:g}°: "
-                                                      "the seam must not fold back on itself)"))
+        out.append(
+            Problem(
+                f"{field}.points_mm[{j}]",
+                f"turns by {turn[sharp[0]]:.1f}° (at most {MAX_TURN_DEG:g}°: the seam must not fold back on itself)",
+            )
+        )
     path = shapely.LinearRing(v) if seam.closed else shapely.LineString(v)
     if not path.is_simple:
         out.append(Problem(f"{field}.points_mm", "the seam crosses or runs back over itself"))
@@ -107,8 +135,13 @@ def check_world(world: World) -> list[Problem]:
     skin = world.skin
     out = []
     if not all(math.isfinite(c) and abs(c) <= MAX_COORD_MM for c in skin.extent):
-        out.append(Problem("skin.extent_mm", f"every coordinate must lie within ±{MAX_COORD_MM:g} mm "
-                                             f"(the renderer's float32 precision), got {list(skin.extent)}"))
+        out.append(
+            Problem(
+                "skin.extent_mm",
+                f"every coordinate must lie within ±{MAX_COORD_MM:g} mm "
+                f"(the renderer's float32 precision), got {list(skin.extent)}",
+            )
+        )
     for k, seam in enumerate(world.seams):
         out += _seam_problems(seam, k, skin)
     total = 0

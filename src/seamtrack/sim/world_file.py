@@ -41,8 +41,9 @@ def load_world(name_or_path: str | Path) -> World:
         return load_settings(WorldFile, f"{text}.toml", text=src).world
     path = Path(text)
     if not path.exists():
-        raise ConfigError(f"unknown world {text!r}: not a built-in world ({', '.join(builtin_worlds())}) "
-                          "and no such file")
+        raise ConfigError(
+            f"unknown world {text!r}: not a built-in world ({', '.join(builtin_worlds())}) and no such file"
+        )
     return load_settings(WorldFile, path).world
 
 
@@ -53,9 +54,16 @@ def parse_world(text: str, label: str = "world.toml") -> World:
 
 def _skin(t: SkinTable) -> Skin:
     x0, y0, x1, y1 = t.extent_mm
-    return Skin(kind=t.kind, radius_mm=t.radius_mm if t.kind == "cylinder" and t.radius_mm else math.inf,
-                axis_point=(t.axis_point_mm[0], t.axis_point_mm[1]), axis_deg=t.axis_deg, extent=(x0, y0, x1, y1),
-                albedo=t.albedo, texture=t.texture, texture_seed=t.texture_seed)
+    return Skin(
+        kind=t.kind,
+        radius_mm=t.radius_mm if t.kind == "cylinder" and t.radius_mm else math.inf,
+        axis_point=(t.axis_point_mm[0], t.axis_point_mm[1]),
+        axis_deg=t.axis_deg,
+        extent=(x0, y0, x1, y1),
+        albedo=t.albedo,
+        texture=t.texture,
+        texture_seed=t.texture_seed,
+    )
 
 
 def _variation(t: VariationTable) -> Variation:
@@ -64,8 +72,15 @@ def _variation(t: VariationTable) -> Variation:
 
 def _seam(t: SeamTable, i: int) -> Seam:
     try:
-        return Seam(t.name or f"seam{i + 1}", np.array(t.points_mm), closed=t.closed, gap=_variation(t.gap_mm),
-                    flush=_variation(t.flush_mm), edge=EdgeProfile(t.edge, t.edge_mm), fillets=tuple(t.fillet_mm))
+        return Seam(
+            t.name or f"seam{i + 1}",
+            np.array(t.points_mm),
+            closed=t.closed,
+            gap=_variation(t.gap_mm),
+            flush=_variation(t.flush_mm),
+            edge=EdgeProfile(t.edge, t.edge_mm),
+            fillets=tuple(t.fillet_mm),
+        )
     except ValueError as exc:  # the path's own geometry: vertices and fillets
         raise problem(f"seam[{i}].{'fillet_mm' if 'fillet' in str(exc) else 'points_mm'}", str(exc)) from None
 
@@ -93,12 +108,15 @@ class WorldFile(Settings):
             if names.index(name) != i:
                 raise problem(f"seam[{i}].name", f"seam names must be unique: {name!r} is given twice")
         seams = tuple(_seam(t, i) for i, t in enumerate(self.seam))
-        rivets = tuple(RivetRow((r.start_mm[0], r.start_mm[1]), (r.end_mm[0], r.end_mm[1]), r.pitch_mm,
-                                r.head_diameter_mm) for r in self.rivets)
+        rivets = tuple(
+            RivetRow((r.start_mm[0], r.start_mm[1]), (r.end_mm[0], r.end_mm[1]), r.pitch_mm, r.head_diameter_mm)
+            for r in self.rivets
+        )
         st = self.start
         start = None if st is None else Pose2(st.x_mm, st.y_mm, math.radians(st.yaw_deg))
-        world = World(name=self.name, skin=_skin(self.skin), seams=seams, rivets=rivets, start=start,
-                      description=self.description)
+        world = World(
+            name=self.name, skin=_skin(self.skin), seams=seams, rivets=rivets, start=start, description=self.description
+        )
         schema_problems(check_world(world))  # the world as a whole (sim/world_checks.py)
         self._world = world
         return self

@@ -54,12 +54,18 @@ def repeatability_agreement(ev_mm: float, dof: int, type_a_u_mm) -> dict:
     sigma = float(np.sqrt(np.mean(u**2)))
     lo, hi = (math.sqrt(stats.chi2.ppf(q, dof) / dof) for q in (0.025, 0.975))
     ratio = ev_mm / sigma if sigma > 0 else math.inf
-    return {"type_a_u_mm": sigma, "ev_mm": ev_mm, "ratio": ratio, "interval": [lo, hi],
-            "agrees": bool(lo <= ratio <= hi)}
+    return {
+        "type_a_u_mm": sigma,
+        "ev_mm": ev_mm,
+        "ratio": ratio,
+        "interval": [lo, hi],
+        "agrees": bool(lo <= ratio <= hi),
+    }
 
 
-def analyse_quantity(quantity: str, readings, *, tolerance_mm: float | None, truth=None,
-                     type_a_u_mm=None) -> QuantityStudy:
+def analyse_quantity(
+    quantity: str, readings, *, tolerance_mm: float | None, truth=None, type_a_u_mm=None
+) -> QuantityStudy:
     """Gage R&R (and, with ``truth`` of shape (stations,), bias and linearity) of one quantity."""
     x = np.asarray(readings, dtype=float)
     g = gage_rr(x, tolerance_mm=tolerance_mm)

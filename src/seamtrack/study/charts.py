@@ -22,8 +22,14 @@ __all__ = ["CONTROL_CONSTANTS", "D2", "range_limits", "mean_limits", "study_char
 
 #: n -> (A2, D3, D4) for subgroups of n readings.
 CONTROL_CONSTANTS: dict[int, tuple[float, float, float]] = {
-    2: (1.880, 0.0, 3.267), 3: (1.023, 0.0, 2.574), 4: (0.729, 0.0, 2.282), 5: (0.577, 0.0, 2.114),
-    6: (0.483, 0.0, 2.004), 7: (0.419, 0.076, 1.924), 8: (0.373, 0.136, 1.864), 9: (0.337, 0.184, 1.816),
+    2: (1.880, 0.0, 3.267),
+    3: (1.023, 0.0, 2.574),
+    4: (0.729, 0.0, 2.282),
+    5: (0.577, 0.0, 2.114),
+    6: (0.483, 0.0, 2.004),
+    7: (0.419, 0.076, 1.924),
+    8: (0.373, 0.136, 1.864),
+    9: (0.337, 0.184, 1.816),
     10: (0.308, 0.223, 1.777),
 }
 
@@ -85,8 +91,13 @@ def study_charts(readings, *, quantity: str, unit: str = "mm", operators=None, p
     ax.axhline(ucl, color="tab:red", ls="--", lw=0.8, label="UCL = D4·R̄")
     if lcl > 0:
         ax.axhline(lcl, color="tab:red", ls="--", lw=0.8)
-    ax.set(xticks=pos, xticklabels=parts, xlabel="part (station)", ylabel=f"range of trials ({unit})",
-           title=f"{quantity}: range chart")
+    ax.set(
+        xticks=pos,
+        xticklabels=parts,
+        xlabel="part (station)",
+        ylabel=f"range of trials ({unit})",
+        title=f"{quantity}: range chart",
+    )
     ax.legend(fontsize=7, ncol=o + 2)
     out["range"] = _svg(fig, "range")
 
@@ -96,8 +107,13 @@ def study_charts(readings, *, quantity: str, unit: str = "mm", operators=None, p
         ax.plot(pos, means[:, j], "o-", ms=4, lw=0.8, label=operators[j])
     ax.axhline(grand, color="k", lw=0.8, label="x̿")
     ax.axhspan(mlcl, mucl, color="tab:red", alpha=0.12, label="x̿ ± A2·R̄ (the gauge's noise)")
-    ax.set(xticks=pos, xticklabels=parts, xlabel="part (station)", ylabel=f"mean of trials ({unit})",
-           title=f"{quantity}: mean chart by operator")
+    ax.set(
+        xticks=pos,
+        xticklabels=parts,
+        xlabel="part (station)",
+        ylabel=f"mean of trials ({unit})",
+        title=f"{quantity}: mean chart by operator",
+    )
     ax.legend(fontsize=7, ncol=o + 2)
     out["mean"] = _svg(fig, "mean")
 
@@ -106,8 +122,13 @@ def study_charts(readings, *, quantity: str, unit: str = "mm", operators=None, p
     for j in range(o):
         ax.plot(pos, dev[:, j], "o-", ms=4, lw=0.8, label=operators[j])
     ax.axhline(0.0, color="k", lw=0.6)
-    ax.set(xticks=pos, xticklabels=parts, xlabel="part (station)",
-           ylabel=f"operator mean − part mean ({unit})", title=f"{quantity}: operator × part interaction")
+    ax.set(
+        xticks=pos,
+        xticklabels=parts,
+        xlabel="part (station)",
+        ylabel=f"operator mean − part mean ({unit})",
+        title=f"{quantity}: operator × part interaction",
+    )
     ax.legend(fontsize=7, ncol=o)
     out["interaction"] = _svg(fig, "interaction")
 
@@ -115,8 +136,13 @@ def study_charts(readings, *, quantity: str, unit: str = "mm", operators=None, p
     for j in range(o):
         xs = np.repeat(pos + (j - (o - 1) / 2) * width, x.shape[2])
         ax.plot(xs, x[:, j, :].ravel(), "o", ms=3, alpha=0.8, label=operators[j])
-    ax.set(xticks=pos, xticklabels=parts, xlabel="part (station)", ylabel=f"{quantity} ({unit})",
-           title=f"{quantity}: every reading of each part")
+    ax.set(
+        xticks=pos,
+        xticklabels=parts,
+        xlabel="part (station)",
+        ylabel=f"{quantity} ({unit})",
+        title=f"{quantity}: every reading of each part",
+    )
     ax.legend(fontsize=7, ncol=o)
     out["spread"] = _svg(fig, "spread")
     return out

@@ -42,8 +42,16 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import stats
 
-__all__ = ["AnovaRow", "GageRR", "gage_rr", "BiasLinearity", "bias_linearity", "ACCEPTABLE_PERCENT",
-           "MARGINAL_PERCENT", "MIN_NDC"]
+__all__ = [
+    "AnovaRow",
+    "GageRR",
+    "gage_rr",
+    "BiasLinearity",
+    "bias_linearity",
+    "ACCEPTABLE_PERCENT",
+    "MARGINAL_PERCENT",
+    "MIN_NDC",
+]
 
 #: %GRR at or below which a gauge is acceptable (AIAG MSA).
 ACCEPTABLE_PERCENT = 10.0
@@ -118,13 +126,22 @@ class GageRR:
 
     def to_dict(self) -> dict:
         return {
-            "n_parts": self.n_parts, "n_operators": self.n_operators, "n_trials": self.n_trials,
-            "ev_mm": self.ev, "av_mm": self.av, "interaction_mm": self.interaction, "grr_mm": self.grr,
-            "pv_mm": self.pv, "tv_mm": self.tv, "tolerance_mm": self.tolerance_mm,
-            "grr_percent_tv": self.grr_percent_tv, "grr_percent_tolerance": self.grr_percent_tolerance,
-            "ndc": self.ndc, "rating": self.rating(), "interaction_pooled": self.interaction_pooled,
-            "anova": [{"source": r.source, "df": r.df, "ss": r.ss, "ms": r.ms, "f": r.f, "p": r.p}
-                      for r in self.anova],
+            "n_parts": self.n_parts,
+            "n_operators": self.n_operators,
+            "n_trials": self.n_trials,
+            "ev_mm": self.ev,
+            "av_mm": self.av,
+            "interaction_mm": self.interaction,
+            "grr_mm": self.grr,
+            "pv_mm": self.pv,
+            "tv_mm": self.tv,
+            "tolerance_mm": self.tolerance_mm,
+            "grr_percent_tv": self.grr_percent_tv,
+            "grr_percent_tolerance": self.grr_percent_tolerance,
+            "ndc": self.ndc,
+            "rating": self.rating(),
+            "interaction_pooled": self.interaction_pooled,
+            "anova": [{"source": r.source, "df": r.df, "ss": r.ss, "ms": r.ms, "f": r.f, "p": r.p} for r in self.anova],
         }
 
 
@@ -195,13 +212,14 @@ def gage_rr(readings, *, tolerance_mm: float | None = None, alpha_interaction: f
     if pooled:
         rows.append(AnovaRow("repeatability (pooled with interaction)", df_err, ss_int + ss_eq, ms_err))
     else:
-        rows += [AnovaRow("operator x part", df_int, ss_int, ms_int, f_int, p_int),
-                 AnovaRow("repeatability", df_eq, ss_eq, ms_eq)]
+        rows += [
+            AnovaRow("operator x part", df_int, ss_int, ms_int, f_int, p_int),
+            AnovaRow("repeatability", df_eq, ss_eq, ms_eq),
+        ]
     rows.append(AnovaRow("total", p * o * r - 1, ss_total, ss_total / (p * o * r - 1)))
     ev, av, inter, pv = (math.sqrt(v) for v in (var_repeat, var_op, var_int, var_part))
     grr = math.sqrt(ev * ev + av * av + inter * inter)
-    return GageRR(p, o, r, tuple(rows), pooled, ev, av, inter, grr, pv, math.sqrt(grr * grr + pv * pv),
-                  tolerance_mm)
+    return GageRR(p, o, r, tuple(rows), pooled, ev, av, inter, grr, pv, math.sqrt(grr * grr + pv * pv), tolerance_mm)
 
 
 @dataclass(frozen=True)
@@ -223,9 +241,15 @@ class BiasLinearity:
     r_squared: float
 
     def to_dict(self) -> dict:
-        return {"bias_mm": self.bias_mm, "bias_p": self.bias_p, "slope": self.slope,
-                "intercept_mm": self.intercept_mm, "slope_p": self.slope_p,
-                "intercept_p": self.intercept_p, "r_squared": self.r_squared}
+        return {
+            "bias_mm": self.bias_mm,
+            "bias_p": self.bias_p,
+            "slope": self.slope,
+            "intercept_mm": self.intercept_mm,
+            "slope_p": self.slope_p,
+            "intercept_p": self.intercept_p,
+            "r_squared": self.r_squared,
+        }
 
 
 def bias_linearity(readings, reference) -> BiasLinearity:

@@ -37,8 +37,13 @@ def _num(v: Any, nd: int = 3) -> str:
 def _environment() -> Any:
     import jinja2
 
-    env = jinja2.Environment(loader=jinja2.PackageLoader("seamtrack.study", "templates"), autoescape=True,
-                             undefined=jinja2.StrictUndefined, trim_blocks=True, lstrip_blocks=True)
+    env = jinja2.Environment(
+        loader=jinja2.PackageLoader("seamtrack.study", "templates"),
+        autoescape=True,
+        undefined=jinja2.StrictUndefined,
+        trim_blocks=True,
+        lstrip_blocks=True,
+    )
     env.filters["num"] = _num
     return env
 
@@ -78,25 +83,59 @@ def build_study_report(result) -> str:
     for q in ("gap", "flush"):
         d = a[q]
         x = np.array(d["readings_mm"], dtype=float)
-        charts = {k: markupsafe.Markup(v) for k, v in
-                  study_charts(x, quantity=q, operators=list(spec.operator_names), parts=parts).items()}
+        charts = {
+            k: markupsafe.Markup(v)
+            for k, v in study_charts(x, quantity=q, operators=list(spec.operator_names), parts=parts).items()
+        }
         caps = []
         for name, cap in zip(parts, d["stations_capability"], strict=True):
-            caps.append({**cap, "station": name, "svg": markupsafe.Markup(
-                xbar_r_svg(cap, quantity=q, station=name, subgroups=list(spec.operator_names)))})
-        components = [(k, d[f"{k}_mm"], 100.0 * d[f"{k}_mm"] / d["tv_mm"] if d["tv_mm"] > 0 else None)
-                      for k in ("ev", "av", "interaction", "grr", "pv", "tv")]
-        quantities.append({"name": q, "d": d, "charts": charts, "caps": caps, "components": components,
-                           "ndc_ok": d["ndc"] >= MIN_NDC})
-    runs = [{"operator": ln["params"]["operator_name"], "trial": ln["params"]["trial"] + 1,
-             "seed": ln["params"]["seed"], "ended": ln["summary"]["ended"], "images": ln["summary"]["images"],
-             "head": os.path.basename(ln["params"]["vision_head"]),
-             "sha": (ln.get("traceability") or {}).get("calibration_sha256", "")[:16],
-             "wall_s": ln["wall_s"], "legs": ln.get("legs_found")} for ln in result.lines]
-    page = _environment().get_template("study.html.j2").render(
-        title=f"Gauge study — {spec.name}", spec=spec, quantities=quantities, refind=a["refind"], runs=runs,
-        kinds=a["kinds"], wall_s=result.wall_s, acceptable=ACCEPTABLE_PERCENT, marginal=MARGINAL_PERCENT,
-        min_ndc=MIN_NDC, stations=spec.stations)
+            caps.append(
+                {
+                    **cap,
+                    "station": name,
+                    "svg": markupsafe.Markup(
+                        xbar_r_svg(cap, quantity=q, station=name, subgroups=list(spec.operator_names))
+                    ),
+                }
+            )
+        components = [
+            (k, d[f"{k}_mm"], 100.0 * d[f"{k}_mm"] / d["tv_mm"] if d["tv_mm"] > 0 else None)
+            for k in ("ev", "av", "interaction", "grr", "pv", "tv")
+        ]
+        quantities.append(
+            {"name": q, "d": d, "charts": charts, "caps": caps, "components": components, "ndc_ok": d["ndc"] >= MIN_NDC}
+        )
+    runs = [
+        {
+            "operator": ln["params"]["operator_name"],
+            "trial": ln["params"]["trial"] + 1,
+            "seed": ln["params"]["seed"],
+            "ended": ln["summary"]["ended"],
+            "images": ln["summary"]["images"],
+            "head": os.path.basename(ln["params"]["vision_head"]),
+            "sha": (ln.get("traceability") or {}).get("calibration_sha256", "")[:16],
+            "wall_s": ln["wall_s"],
+            "legs": ln.get("legs_found"),
+        }
+        for ln in result.lines
+    ]
+    page = (
+        _environment()
+        .get_template("study.html.j2")
+        .render(
+            title=f"Gauge study — {spec.name}",
+            spec=spec,
+            quantities=quantities,
+            refind=a["refind"],
+            runs=runs,
+            kinds=a["kinds"],
+            wall_s=result.wall_s,
+            acceptable=ACCEPTABLE_PERCENT,
+            marginal=MARGINAL_PERCENT,
+            min_ndc=MIN_NDC,
+            stations=spec.stations,
+        )
+    )
     return str(page)
 
 

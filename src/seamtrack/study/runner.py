@@ -57,10 +57,15 @@ def operator_heads(spec: StudySpec, out_dir: Path) -> list[str]:
     for name, draw in zip(spec.operator_names, draws, strict=True):
         head = perturb_head(nominal, realize(spec.noise, int(draw)), int(draw))
         fname = f"calibration-{draw}.toml"
-        out.append(_write_head(out_dir / "heads" / fname, head,
-                               f"{name}: the head {spec.sensor_path or 'reference'} as a calibration would leave it:\n"
-                               f"off by the {spec.noise} profile's calibration residuals, draw {draw} "
-                               "(seamtrack study)."))
+        out.append(
+            _write_head(
+                out_dir / "heads" / fname,
+                head,
+                f"{name}: the head {spec.sensor_path or 'reference'} as a calibration would leave it:\n"
+                f"off by the {spec.noise} profile's calibration residuals, draw {draw} "
+                "(seamtrack study).",
+            )
+        )
     return out
 
 
@@ -74,18 +79,31 @@ def plan_trials(spec: StudySpec, heads: list[str]) -> list[dict]:
     from seamtrack.sensor.config import default_sensor_path
 
     true_head = spec.sensor_path if spec.sensor_path is not None else str(default_sensor_path())
-    stations = [{"name": s.name, "corner": s.corner, "after_mm": s.after_mm, "s_mm": s.s_mm,
-                 "true_s_mm": s.true_s_mm} for s in spec.stations]
+    stations = [
+        {"name": s.name, "corner": s.corner, "after_mm": s.after_mm, "s_mm": s.s_mm, "true_s_mm": s.true_s_mm}
+        for s in spec.stations
+    ]
     runs = []
     # trial-major: a study stopped part way has whole trials of every operator (a smaller balanced study)
     for t in range(spec.trials):
         for j, name in enumerate(spec.operator_names):
-            p = {"operator": j, "operator_name": name, "trial": t, "world": spec.world,
-                 "controller": spec.controller, "noise": spec.noise, "seed": spec.run_seed(j, t),
-                 "vision_head": heads[j], "true_head": true_head, "tolerances": spec.tolerances_path,
-                 "max_time_s": spec.max_time_s, "max_seam_mm": spec.max_seam_mm, "window_mm": spec.window_mm,
-                 "stations": stations,
-                 "study": spec.name}
+            p = {
+                "operator": j,
+                "operator_name": name,
+                "trial": t,
+                "world": spec.world,
+                "controller": spec.controller,
+                "noise": spec.noise,
+                "seed": spec.run_seed(j, t),
+                "vision_head": heads[j],
+                "true_head": true_head,
+                "tolerances": spec.tolerances_path,
+                "max_time_s": spec.max_time_s,
+                "max_seam_mm": spec.max_seam_mm,
+                "window_mm": spec.window_mm,
+                "stations": stations,
+                "study": spec.name,
+            }
             if spec.vary == "start":
                 p["start_offset_mm"], p["start_yaw_deg"] = (float(v) for v in spec.operators[j])
             if spec.vary == "robot":
@@ -98,8 +116,11 @@ def _member_truth(members, truths) -> dict:
     ts = [truths[i] for i in members if truths[i] is not None]
     if not ts:
         return {"true_s_mm": None, "reading_true_gap_mm": None, "reading_true_flush_mm": None}
-    return {"true_s_mm": float(np.mean([t[0] for t in ts])), "reading_true_gap_mm": float(np.mean([t[1] for t in ts])),
-            "reading_true_flush_mm": float(np.mean([t[2] for t in ts]))}
+    return {
+        "true_s_mm": float(np.mean([t[0] for t in ts])),
+        "reading_true_gap_mm": float(np.mean([t[1] for t in ts])),
+        "reading_true_flush_mm": float(np.mean([t[2] for t in ts])),
+    }
 
 
 def station_readings(params: dict, result, world) -> tuple[list[dict], int]:
@@ -131,9 +152,21 @@ def station_readings(params: dict, result, world) -> tuple[list[dict], int]:
                     best = (d, f)
             from seamtrack.study.stations import StationReading
 
-            reading = (StationReading("fused", best[1].gap_mm, best[1].flush_mm, best[1].gap_u_mm, best[1].flush_u_mm,
-                                      best[1].n, None, best[0], tuple(best[1].members)) if best is not None else
-                       StationReading("none", None, None, None, None, 0, None, None, ()))
+            reading = (
+                StationReading(
+                    "fused",
+                    best[1].gap_mm,
+                    best[1].flush_mm,
+                    best[1].gap_u_mm,
+                    best[1].flush_u_mm,
+                    best[1].n,
+                    None,
+                    best[0],
+                    tuple(best[1].members),
+                )
+                if best is not None
+                else StationReading("none", None, None, None, None, 0, None, None, ())
+            )
         else:
             found = station_point(legs, st["corner"], st["after_mm"], start_xy)
             if found is None:
@@ -141,9 +174,18 @@ def station_readings(params: dict, result, world) -> tuple[list[dict], int]:
             else:
                 point, k = found
                 reading = locate_station(point, legs[k].members, raw, fused, params["window_mm"])
-        row.update({"kind": reading.kind, "gap_mm": reading.gap_mm, "flush_mm": reading.flush_mm,
-                    "gap_u_mm": reading.gap_u_mm, "flush_u_mm": reading.flush_u_mm, "n": reading.n,
-                    "point_odom_xy": reading.point_xy, "distance_mm": reading.distance_mm})
+        row.update(
+            {
+                "kind": reading.kind,
+                "gap_mm": reading.gap_mm,
+                "flush_mm": reading.flush_mm,
+                "gap_u_mm": reading.gap_u_mm,
+                "flush_u_mm": reading.flush_u_mm,
+                "n": reading.n,
+                "point_odom_xy": reading.point_xy,
+                "distance_mm": reading.distance_mm,
+            }
+        )
         if world is not None:
             row.update(_member_truth(reading.members, truths))
         out.append(row)
@@ -159,14 +201,25 @@ def execute_trial(params: dict, base_dir: str) -> dict:
     t0 = time.perf_counter()
     line: dict = {"params": {k: v for k, v in params.items() if k != "stations"}}
     try:
-        spec = RunSpec(world=params["world"], controller=params["controller"], noise=params["noise"],
-                       seed=int(params["seed"]), sensor_path=params["vision_head"],
-                       true_sensor_path=params.get("true_head"), robot_path=params.get("robot"),
-                       start_offset_mm=params.get("start_offset_mm"), start_yaw_deg=params.get("start_yaw_deg"),
-                       max_time_s=params.get("max_time_s"), max_seam_mm=params.get("max_seam_mm"),
-                       tolerances_path=params.get("tolerances"),
-                       write_folder=False, record=False, write_log=False, operator=params["operator_name"],
-                       part=params.get("study"))
+        spec = RunSpec(
+            world=params["world"],
+            controller=params["controller"],
+            noise=params["noise"],
+            seed=int(params["seed"]),
+            sensor_path=params["vision_head"],
+            true_sensor_path=params.get("true_head"),
+            robot_path=params.get("robot"),
+            start_offset_mm=params.get("start_offset_mm"),
+            start_yaw_deg=params.get("start_yaw_deg"),
+            max_time_s=params.get("max_time_s"),
+            max_seam_mm=params.get("max_seam_mm"),
+            tolerances_path=params.get("tolerances"),
+            write_folder=False,
+            record=False,
+            write_log=False,
+            operator=params["operator_name"],
+            part=params.get("study"),
+        )
         outcome = run(spec)
         result: Any = outcome.result
         if result.ended == "interrupted":  # Ctrl-C reached the run: no result (as a campaign's run)
@@ -218,16 +271,29 @@ def capability(values, subgroups_axis_last, lsl: float, usl: float) -> dict:
     sigma = rbar / D2[n]
     cp = (usl - lsl) / (6 * sigma) if sigma > 0 else math.inf
     cpk = min(usl - grand, grand - lsl) / (3 * sigma) if sigma > 0 else math.inf
-    return {"means": means.tolist(), "ranges": ranges.tolist(), "grand_mean_mm": grand, "rbar_mm": rbar,
-            "xbar_limits_mm": [grand - a2 * rbar, grand + a2 * rbar], "r_limits_mm": [d3 * rbar, d4 * rbar],
-            "sigma_within_mm": sigma, "cp": cp, "cpk": cpk, "lsl_mm": lsl, "usl_mm": usl}
+    return {
+        "means": means.tolist(),
+        "ranges": ranges.tolist(),
+        "grand_mean_mm": grand,
+        "rbar_mm": rbar,
+        "xbar_limits_mm": [grand - a2 * rbar, grand + a2 * rbar],
+        "r_limits_mm": [d3 * rbar, d4 * rbar],
+        "sigma_within_mm": sigma,
+        "cp": cp,
+        "cpk": cpk,
+        "lsl_mm": lsl,
+        "usl_mm": usl,
+    }
 
 
 def _spread(name: str, dev: np.ndarray) -> dict:
     d = dev[np.isfinite(dev)]
-    return {"station": name, "sd_mm": float(np.std(d, ddof=1)) if d.size > 1 else None,
-            "max_abs_mm": float(np.max(np.abs(d))) if d.size else None,
-            "mean_mm": float(np.mean(d)) if d.size else None}
+    return {
+        "station": name,
+        "sd_mm": float(np.std(d, ddof=1)) if d.size > 1 else None,
+        "max_abs_mm": float(np.max(np.abs(d))) if d.size else None,
+        "mean_mm": float(np.mean(d)) if d.size else None,
+    }
 
 
 def analyse(spec: StudySpec, lines: list[dict]) -> dict:
@@ -239,16 +305,19 @@ def analyse(spec: StudySpec, lines: list[dict]) -> dict:
     errors = [ln for ln in lines if "error" in ln]
     if errors:
         ln = errors[0]
-        raise StudyError(f"run of {ln['params']['operator_name']}, trial {ln['params']['trial'] + 1} failed: "
-                         f"{ln['error']}")
+        raise StudyError(
+            f"run of {ln['params']['operator_name']}, trial {ln['params']['trial'] + 1} failed: {ln['error']}"
+        )
     missing = []
     for ln in lines:
         for st in ln["stations"]:
             if st["gap_mm"] is None or st["flush_mm"] is None:
                 missing.append(f"{st['station']} ({ln['params']['operator_name']}, trial {ln['params']['trial'] + 1})")
     if missing:
-        raise StudyError(f"{len(missing)} station readings missing (no reading within {spec.window_mm:g} mm), "
-                         f"the first: {missing[0]}; the design must be complete: move the station or widen window_mm")
+        raise StudyError(
+            f"{len(missing)} station readings missing (no reading within {spec.window_mm:g} mm), "
+            f"the first: {missing[0]}; the design must be complete: move the station or widen window_mm"
+        )
     tol = load_tolerances(spec.tolerances_path)
     bands = {"gap": (tol.gap_min_mm, tol.gap_max_mm), "flush": (-tol.flush_max_abs_mm, tol.flush_max_abs_mm)}
     truth_s = np.array([s.true_s_mm for s in spec.stations], dtype=float)
@@ -304,16 +373,23 @@ def _done_before(spec: StudySpec, out_dir: Path) -> list[dict]:
     return lines
 
 
-def run_study(spec: StudySpec, out_dir: Path, engine_factory: Callable[[], Any], *, resume: bool = False,
-              on_line: Callable[[dict, int, int], None] | None = None) -> StudyResult:
+def run_study(
+    spec: StudySpec,
+    out_dir: Path,
+    engine_factory: Callable[[], Any],
+    *,
+    resume: bool = False,
+    on_line: Callable[[dict, int, int], None] | None = None,
+) -> StudyResult:
     """Run every trial of ``spec`` on the engine (``resume``: only those ``out_dir/trials.jsonl``
     lacks), append each run's line as it finishes, write ``study.json``."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     before = _done_before(spec, out_dir) if resume else []
     if not resume and (out_dir / "trials.jsonl").exists():
-        raise StudyError(f"{out_dir} already holds a study's runs: --resume to go on with them, "
-                         "or --out another folder")
+        raise StudyError(
+            f"{out_dir} already holds a study's runs: --resume to go on with them, or --out another folder"
+        )
     (out_dir / "spec.toml").write_text(spec.text, encoding="utf-8")
     heads = operator_heads(spec, out_dir)
     done = {(ln["params"]["operator"], ln["params"]["trial"]) for ln in before}
@@ -345,9 +421,16 @@ def study_json(result: StudyResult) -> dict:
     a = result.analysis
     out = {q: a[q] for q in ("gap", "flush")}
     out["refind"] = a["refind"]
-    out["study"] = {"name": result.spec.name, "stations": len(result.spec.stations),
-                    "operators": list(result.spec.operator_names), "vary": result.spec.vary,
-                    "trials": result.spec.trials, "runs": len(result.lines), "wall_s": round(result.wall_s, 1),
-                    "run_wall_s": round(sum(float(ln.get("wall_s") or 0.0) for ln in result.lines), 1),
-                    "readings": a["kinds"], "out": str(result.out_dir)}
+    out["study"] = {
+        "name": result.spec.name,
+        "stations": len(result.spec.stations),
+        "operators": list(result.spec.operator_names),
+        "vary": result.spec.vary,
+        "trials": result.spec.trials,
+        "runs": len(result.lines),
+        "wall_s": round(result.wall_s, 1),
+        "run_wall_s": round(sum(float(ln.get("wall_s") or 0.0) for ln in result.lines), 1),
+        "readings": a["kinds"],
+        "out": str(result.out_dir),
+    }
     return out

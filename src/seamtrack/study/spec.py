@@ -39,8 +39,7 @@ from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
-__all__ = ["Station", "StudySpec", "StudySpecError", "load_study_spec", "parse_study_spec",
-           "MIN_CORNER_CLEARANCE_MM"]
+__all__ = ["Station", "StudySpec", "StudySpecError", "load_study_spec", "parse_study_spec", "MIN_CORNER_CLEARANCE_MM"]
 
 #: A station nearer than this to a corner is refused: there a stripe (70 mm to each side of the
 #: centre line, ahead of O) crosses both legs, and a reading may belong to either.
@@ -224,19 +223,27 @@ def _place(stations: list[_Station], world, label: str, max_seam_mm: float | Non
                 raise StudySpecError(f"{key}.corner: a run meets {len(ahead)} corners, not {st.corner}")
             lo, hi = bounds[st.corner], bounds[st.corner + 1]
             if st.after_mm >= hi - lo:
-                raise StudySpecError(f"{key}.after_mm: {st.after_mm:g} mm is past the end of its leg "
-                                     f"({hi - lo:.1f} mm long): off the seam or on the next leg")
+                raise StudySpecError(
+                    f"{key}.after_mm: {st.after_mm:g} mm is past the end of its leg "
+                    f"({hi - lo:.1f} mm long): off the seam or on the next leg"
+                )
             true_s = (lo + st.after_mm) % length if seam.closed else lo + st.after_mm
-        near = min((min(abs(true_s - c), length - abs(true_s - c)) if seam.closed else abs(true_s - c)
-                    for c in all_corners), default=math.inf)
+        near = min(
+            (min(abs(true_s - c), length - abs(true_s - c)) if seam.closed else abs(true_s - c) for c in all_corners),
+            default=math.inf,
+        )
         if near < MIN_CORNER_CLEARANCE_MM:
-            raise StudySpecError(f"{key}: {near:.0f} mm from a corner; keep stations at least "
-                                 f"{MIN_CORNER_CLEARANCE_MM:g} mm from corners (a stripe there crosses both legs)")
+            raise StudySpecError(
+                f"{key}: {near:.0f} mm from a corner; keep stations at least "
+                f"{MIN_CORNER_CLEARANCE_MM:g} mm from corners (a stripe there crosses both legs)"
+            )
         if max_seam_mm is not None:
             along = (true_s - s0) % length if seam.closed else true_s - s0
             if along > max_seam_mm:
-                raise StudySpecError(f"{key}: {along:.0f} mm along the seam from the start, beyond the partial lap's "
-                                     f"max_seam_mm = {max_seam_mm:g}")
+                raise StudySpecError(
+                    f"{key}: {along:.0f} mm along the seam from the start, beyond the partial lap's "
+                    f"max_seam_mm = {max_seam_mm:g}"
+                )
         out.append(Station(st.name, st.corner, st.after_mm, st.s_mm, true_s))
     return tuple(out)
 
@@ -299,8 +306,10 @@ def parse_study_spec(text: str, *, label: str = "study", base_dir: Path = Path("
         op_names = tuple(f"start {o:g} mm, {y:g}°" for o, y in ops.starts)
         for o, y in ops.starts:
             if not (math.isfinite(o) and math.isfinite(y) and abs(o) <= 70 and abs(y) <= 60):
-                raise StudySpecError(f"{label}: operators.starts: [{o:g}, {y:g}] is outside ±70 mm, ±60° "
-                                     "(the stripes' reach and the trackers' start envelope)")
+                raise StudySpecError(
+                    f"{label}: operators.starts: [{o:g}, {y:g}] is outside ±70 mm, ±60° "
+                    "(the stripes' reach and the trackers' start envelope)"
+                )
     else:
         assert ops.robots is not None
         operators = tuple(path(r) for r in ops.robots)
@@ -311,8 +320,26 @@ def parse_study_spec(text: str, *, label: str = "study", base_dir: Path = Path("
             except ConfigError as exc:
                 raise StudySpecError(f"{label}: operators.robots: {exc}") from None
     stations = _place(list(m.station), world, label, m.max_seam_mm)
-    return StudySpec(m.name, m.description, world_ref, m.controller, m.noise, sensor, tol, m.seed, m.trials,
-                     m.window_mm, m.max_time_s, m.max_seam_mm, ops.vary, operators, op_names, stations, text, base_dir)
+    return StudySpec(
+        m.name,
+        m.description,
+        world_ref,
+        m.controller,
+        m.noise,
+        sensor,
+        tol,
+        m.seed,
+        m.trials,
+        m.window_mm,
+        m.max_time_s,
+        m.max_seam_mm,
+        ops.vary,
+        operators,
+        op_names,
+        stations,
+        text,
+        base_dir,
+    )
 
 
 def load_study_spec(path: str | Path) -> StudySpec:

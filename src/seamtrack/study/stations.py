@@ -99,8 +99,12 @@ def split_legs(xy: np.ndarray, direction: list[float | None]) -> list[Leg]:
             heading = _undirected(heading + 0.1 * (((a - heading + math.pi / 2) % math.pi) - math.pi / 2))
             pending = [j for j in pending if i - j < 60]  # a stray line long ago is no corner
             continue
-        if (prev_heading is not None and _diff(a, prev_heading) <= LEG_ANGLE_RAD and len(legs) > 1
-                and float(np.hypot(*(xy[i] - xy[legs[-2][-1]]))) <= PREVIOUS_LEG_MM):
+        if (
+            prev_heading is not None
+            and _diff(a, prev_heading) <= LEG_ANGLE_RAD
+            and len(legs) > 1
+            and float(np.hypot(*(xy[i] - xy[legs[-2][-1]]))) <= PREVIOUS_LEG_MM
+        ):
             # the leg just left, still in view while turning (near where it was last read: on a
             # zig-zag the leg after next runs the same way, and is not this one)
             legs[-2].append(i)
@@ -167,8 +171,17 @@ def locate_station(point, members_allowed, raw, fused, window_mm: float) -> Stat
             best = (d, f)
     if best is not None:
         d, f = best
-        return StationReading("fused", f.gap_mm, f.flush_mm, f.gap_u_mm, f.flush_u_mm, f.n, (float(p[0]), float(p[1])),
-                              d, tuple(f.members))
+        return StationReading(
+            "fused",
+            f.gap_mm,
+            f.flush_mm,
+            f.gap_u_mm,
+            f.flush_u_mm,
+            f.n,
+            (float(p[0]), float(p[1])),
+            d,
+            tuple(f.members),
+        )
     raw_xy = np.array([[r.x_mm, r.y_mm] for r in raw], dtype=float).reshape(-1, 2)
     idx = np.arange(len(raw_xy)) if allowed is None else np.array(sorted(allowed), dtype=int)
     if idx.size:
@@ -176,6 +189,7 @@ def locate_station(point, members_allowed, raw, fused, window_mm: float) -> Stat
         k = int(np.argmin(dist))
         if dist[k] <= window_mm:
             r = raw[int(idx[k])]  # a single reading: its own noise is not known from itself (no u)
-            return StationReading("raw", r.gap_mm, r.flush_mm, None, None, 1, (float(p[0]), float(p[1])),
-                                  float(dist[k]), (int(idx[k]),))
+            return StationReading(
+                "raw", r.gap_mm, r.flush_mm, None, None, 1, (float(p[0]), float(p[1])), float(dist[k]), (int(idx[k]),)
+            )
     return StationReading("none", None, None, None, None, 0, (float(p[0]), float(p[1])), None, ())

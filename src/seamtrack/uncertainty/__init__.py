@@ -11,6 +11,15 @@ from seamtrack.uncertainty.budget import Component, ReadingUncertainty, combine,
 from seamtrack.uncertainty.calibration import CalibrationSensitivity, calibration_sensitivity, perturbed_head
 from seamtrack.uncertainty.readings import attach_uncertainty, crossing_uncertainty, fused_uncertainty
 
-__all__ = ["Component", "ReadingUncertainty", "combine", "coverage_factor", "CalibrationSensitivity",
-           "calibration_sensitivity", "perturbed_head", "attach_uncertainty", "crossing_uncertainty",
-           "fused_uncertainty"]
+__all__ = [
+    "Component",
+    "ReadingUncertainty",
+    "combine",
+    "coverage_factor",
+    "CalibrationSensitivity",
+    "calibration_sensitivity",
+    "perturbed_head",
+    "attach_uncertainty",
+    "crossing_uncertainty",
+    "fused_uncertainty",
+]

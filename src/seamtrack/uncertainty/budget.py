@@ -54,12 +54,21 @@ class ReadingUncertainty:
 
     def part(self, kind: str, distribution: str | None = None) -> float:
         """Root-sum-square of the components of one kind (and distribution)."""
-        return math.sqrt(sum(c.u_mm ** 2 for c in self.components
-                             if c.kind == kind and (distribution is None or c.distribution == distribution)))
+        return math.sqrt(
+            sum(
+                c.u_mm**2
+                for c in self.components
+                if c.kind == kind and (distribution is None or c.distribution == distribution)
+            )
+        )
 
     def to_json(self) -> dict:
-        return {"u_mm": round(self.u_mm, 5), "U_mm": round(self.U_mm, 5), "k": round(self.k, 3),
-                "components": {c.name: round(c.u_mm, 5) for c in self.components}}
+        return {
+            "u_mm": round(self.u_mm, 5),
+            "U_mm": round(self.U_mm, 5),
+            "k": round(self.k, 3),
+            "components": {c.name: round(c.u_mm, 5) for c in self.components},
+        }
 
 
 def _normal_uniform_coverage(c: float, sigma: float, a: float) -> float:
@@ -111,10 +120,10 @@ def coverage_factor(u_normal: float, u_uniform: float, dof: float = math.inf) ->
     dof) and the result interpolated by the parts' shares of the variance (GUM
     annex G's practice; exact at both ends).
     """
-    var = u_normal ** 2 + u_uniform ** 2
+    var = u_normal**2 + u_uniform**2
     if not var > 0:
         return float(stats.norm.ppf(0.5 + COVERAGE_PROBABILITY / 2))
-    w = u_uniform ** 2 / var
+    w = u_uniform**2 / var
     k = _k_conv(int(round(w * 1000)))
     d = 10_000 if not math.isfinite(dof) else max(1, int(round(dof)))
     return k * ((1.0 - w) * _t_ratio(d) + w)
@@ -123,10 +132,10 @@ def coverage_factor(u_normal: float, u_uniform: float, dof: float = math.inf) ->
 def combine(components: tuple[Component, ...] | list[Component]) -> ReadingUncertainty:
     """The combined standard uncertainty, its Welch–Satterthwaite dof, k and U."""
     comps = tuple(c for c in components if c.u_mm is not None and math.isfinite(c.u_mm))
-    un2 = sum(c.u_mm ** 2 for c in comps if c.distribution == "normal")
-    uu2 = sum(c.u_mm ** 2 for c in comps if c.distribution == "uniform")
-    denom = sum(c.u_mm ** 4 / c.dof for c in comps if c.distribution == "normal" and math.isfinite(c.dof) and c.dof > 0)
-    dof = un2 ** 2 / denom if denom > 0 else math.inf
+    un2 = sum(c.u_mm**2 for c in comps if c.distribution == "normal")
+    uu2 = sum(c.u_mm**2 for c in comps if c.distribution == "uniform")
+    denom = sum(c.u_mm**4 / c.dof for c in comps if c.distribution == "normal" and math.isfinite(c.dof) and c.dof > 0)
+    dof = un2**2 / denom if denom > 0 else math.inf
     u = math.sqrt(un2 + uu2)
     k = coverage_factor(math.sqrt(un2), math.sqrt(uu2), dof)
     return ReadingUncertainty(u, k, k * u, dof, comps)

@@ -51,15 +51,16 @@ def parameter_value(head: SensorHead, name: str) -> float:
     """A head parameter by its head-file name (units of the file: mm, deg, px)."""
     cam = head.camera
     if name.startswith("camera."):
-        key = name[len("camera."):]
+        key = name[len("camera.") :]
         if key.startswith("dist["):
             return float(cam.dist[int(key[5:-1])])
         return float(getattr(cam, key))
     if name.startswith("mount."):
-        key = name[len("mount."):]
+        key = name[len("mount.") :]
         t = head.T_base_cam.t
-        angles = dict(zip(("roll_deg", "pitch_deg", "yaw_deg"), (math.degrees(a) for a in mount_angles(head)),
-                          strict=True))
+        angles = dict(
+            zip(("roll_deg", "pitch_deg", "yaw_deg"), (math.degrees(a) for a in mount_angles(head)), strict=True)
+        )
         return float({"x_mm": t[0], "y_mm": t[1], "z_mm": t[2], **angles}[key])
     if name.startswith("laser."):
         _, laser, key = name.split(".", 2)
@@ -72,7 +73,7 @@ def perturbed_head(head: SensorHead, name: str, delta: float) -> SensorHead:
     """``head`` with the parameter ``name`` (head-file name and units) moved by ``delta``."""
     cam = head.camera
     if name.startswith("camera."):
-        key = name[len("camera."):]
+        key = name[len("camera.") :]
         if key.startswith("dist["):
             i = int(key[5:-1])
             d = list(cam.dist)
@@ -80,14 +81,19 @@ def perturbed_head(head: SensorHead, name: str, delta: float) -> SensorHead:
             return replace(head, camera=replace(cam, dist=(d[0], d[1], d[2], d[3], d[4])))
         return replace(head, camera=replace(cam, **{key: getattr(cam, key) + delta}))
     if name.startswith("mount."):
-        key = name[len("mount."):]
+        key = name[len("mount.") :]
         t = head.T_base_cam.t
         v = {"x_mm": t[0], "y_mm": t[1], "z_mm": t[2]}
-        v.update(zip(("roll_deg", "pitch_deg", "yaw_deg"), (math.degrees(a) for a in mount_angles(head)),
-                     strict=True))
+        v.update(zip(("roll_deg", "pitch_deg", "yaw_deg"), (math.degrees(a) for a in mount_angles(head)), strict=True))
         v[key] += delta
-        T = camera_looking_down(v["x_mm"], v["y_mm"], v["z_mm"], math.radians(v["roll_deg"]),
-                                math.radians(v["pitch_deg"]), math.radians(v["yaw_deg"]))
+        T = camera_looking_down(
+            v["x_mm"],
+            v["y_mm"],
+            v["z_mm"],
+            math.radians(v["roll_deg"]),
+            math.radians(v["pitch_deg"]),
+            math.radians(v["yaw_deg"]),
+        )
         return replace(head, T_base_cam=T)
     if name.startswith("laser."):
         _, laser, key = name.split(".", 2)
@@ -179,7 +185,7 @@ def calibration_sensitivity(head: SensorHead) -> CalibrationSensitivity:
             cov = unc.matrix()
         else:
             names = tuple(n for n, _ in unc.std)
-            cov = np.diag([s ** 2 for _, s in unc.std])
+            cov = np.diag([s**2 for _, s in unc.std])
         keep = [i for i, n in enumerate(names) if _known(head, n)]
         names = tuple(names[i] for i in keep)
         cov = cov[np.ix_(keep, keep)]
@@ -192,8 +198,11 @@ def calibration_sensitivity(head: SensorHead) -> CalibrationSensitivity:
             for p, name in enumerate(names):
                 h = max(math.sqrt(max(cov[p, p], 0.0)), 1e-9)
                 hp = perturbed_head(head, name, h)
-                d = {(g, f): ((m := _measure(hp, head, las, g, f))[0] - base[g, f][0],
-                              m[1] - base[g, f][1]) for g in _GAPS for f in _FLUSHES}
+                d = {
+                    (g, f): ((m := _measure(hp, head, las, g, f))[0] - base[g, f][0], m[1] - base[g, f][1])
+                    for g in _GAPS
+                    for f in _FLUSHES
+                }
                 # gap: value-independent and proportional parts from the two test gaps
                 g0, g1 = _GAPS
                 dg0, dg1 = d[g0, 0.0][0] / h, d[g1, 0.0][0] / h

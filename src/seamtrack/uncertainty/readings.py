@@ -41,8 +41,9 @@ EDGE_DOF = 8.0
 MIN_OBSERVED = 6
 
 
-def crossing_uncertainty(crossing: Any, theta: float | None, sens: CalibrationSensitivity, *,
-                         edge_break_mm: float = 0.0) -> tuple[ReadingUncertainty | None, ReadingUncertainty]:
+def crossing_uncertainty(
+    crossing: Any, theta: float | None, sens: CalibrationSensitivity, *, edge_break_mm: float = 0.0
+) -> tuple[ReadingUncertainty | None, ReadingUncertainty]:
     """(gap, flush) uncertainty of one :class:`~seamtrack.messages.Crossing` of a line at ``theta``.
 
     ``edge_break_mm`` is the half-width of the declared edge break's tolerance on the
@@ -57,8 +58,9 @@ def crossing_uncertainty(crossing: Any, theta: float | None, sens: CalibrationSe
     naive = q.fit_rms_mm * math.sqrt(1.0 / max(q.n_left, 1) + 1.0 / max(q.n_right, 1))
     tau = (q.flush_u_mm / naive) ** 2 if naive > 0 and math.isfinite(q.flush_u_mm) else 1.0
     dof_f = max(n / max(tau, 1.0) - 3.0, 1.0)
-    flush = combine([Component("fit", "A", _finite(q.flush_u_mm), "normal", dof_f),
-                     Component("calibration", "B", ub_flush)])
+    flush = combine(
+        [Component("fit", "A", _finite(q.flush_u_mm), "normal", dof_f), Component("calibration", "B", ub_flush)]
+    )
     if crossing.gap_mm is None or theta is None:
         return None, flush
     s = abs(math.sin(theta))
@@ -69,10 +71,14 @@ def crossing_uncertainty(crossing: Any, theta: float | None, sens: CalibrationSe
     else:
         el, er = (_finite(v) for v in q.edge_u_mm)
         ua = math.hypot(el, er) * s
-        dof_a = (ua ** 4 / (((el * s) ** 4 + (er * s) ** 4) / EDGE_DOF)) if ua > 0 else math.inf
-    gap = combine([Component("edges", "A", ua, "normal", dof_a),
-                   Component("calibration", "B", ub_gap * s),
-                   Component("edge_break", "B", edge_break_mm / math.sqrt(3.0), "uniform")])
+        dof_a = (ua**4 / (((el * s) ** 4 + (er * s) ** 4) / EDGE_DOF)) if ua > 0 else math.inf
+    gap = combine(
+        [
+            Component("edges", "A", ua, "normal", dof_a),
+            Component("calibration", "B", ub_gap * s),
+            Component("edge_break", "B", edge_break_mm / math.sqrt(3.0), "uniform"),
+        ]
+    )
     return gap, flush
 
 

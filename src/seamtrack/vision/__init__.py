@@ -27,5 +27,16 @@ from seamtrack.vision.edge_break import EdgeBreak
 from seamtrack.vision.fusion import FusedReading, RawReading, fuse_readings
 from seamtrack.vision.measure import CASES, Crossing, Measurement, SeamLine, StripeLog, Timing, measure
 
-__all__ = ["measure", "Measurement", "SeamLine", "Crossing", "StripeLog", "Timing", "CASES", "EdgeBreak",
-           "RawReading", "FusedReading", "fuse_readings"]
+__all__ = [
+    "measure",
+    "Measurement",
+    "SeamLine",
+    "Crossing",
+    "StripeLog",
+    "Timing",
+    "CASES",
+    "EdgeBreak",
+    "RawReading",
+    "FusedReading",
+    "fuse_readings",
+]

@@ -8,13 +8,22 @@ code written against it keeps working. New code imports from those modules.
 
 from seamtrack.vision.ambient_detect import MIN_AMBIENT_ONLY_MM, dark_mask, find_dark_lines
 from seamtrack.vision.ambient_trace import (
-                                            STEP_PX,
-                                            AmbientLine,
-                                            ambient_level,
-                                            ambient_usable,
-                                            fan_direction,
-                                            trace_dark_line,
+    STEP_PX,
+    AmbientLine,
+    ambient_level,
+    ambient_usable,
+    fan_direction,
+    trace_dark_line,
 )
 
-__all__ = ["AmbientLine", "ambient_level", "ambient_usable", "trace_dark_line", "fan_direction", "find_dark_lines",
-           "dark_mask", "STEP_PX", "MIN_AMBIENT_ONLY_MM"]
+__all__ = [
+    "AmbientLine",
+    "ambient_level",
+    "ambient_usable",
+    "trace_dark_line",
+    "fan_direction",
+    "find_dark_lines",
+    "dark_mask",
+    "STEP_PX",
+    "MIN_AMBIENT_ONLY_MM",
+]

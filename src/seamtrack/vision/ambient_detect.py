@@ -55,8 +55,9 @@ _N_PROPOSALS = 48
 _PROPOSAL_POINTS = 400
 
 
-def dark_mask(image32: np.ndarray, stripe_rows: Sequence[float], known: Sequence[AmbientLine] = (),
-              mm_per_px: float = 0.147) -> np.ndarray:
+def dark_mask(
+    image32: np.ndarray, stripe_rows: Sequence[float], known: Sequence[AmbientLine] = (), mm_per_px: float = 0.147
+) -> np.ndarray:
     """Half-resolution mask (uint8, 0/1) of the pixels dark as a gap, with the
     stripes' rows, wide dark regions and the stretches of ``known`` lines
     (:class:`AmbientLine` with ``pixel_ends``) blanked out."""
@@ -74,19 +75,32 @@ def dark_mask(image32: np.ndarray, stripe_rows: Sequence[float], known: Sequence
     clear = int(math.ceil(STRIPE_CLEAR_PX / _SCALE)) + 1
     for row in stripe_rows:
         r = int(round(row / _SCALE))
-        dark[max(r - clear, 0):r + clear + 1, :] = 0
+        dark[max(r - clear, 0) : r + clear + 1, :] = 0
     for line in known:
         if line.pixel_ends is None:
             continue
-        a, b = (np.asarray(line.pixel_ends, float) / _SCALE)
+        a, b = np.asarray(line.pixel_ends, float) / _SCALE
         wpx = line.width_mm / mm_per_px / _SCALE if line.width_mm else 4.0
-        cv2.line(dark, (int(round(a[0])), int(round(a[1]))), (int(round(b[0])), int(round(b[1]))), 0,
-                 thickness=int(math.ceil(wpx + 6)))
+        cv2.line(
+            dark,
+            (int(round(a[0])), int(round(a[1]))),
+            (int(round(b[0])), int(round(b[1]))),
+            0,
+            thickness=int(math.ceil(wpx + 6)),
+        )
     return dark
 
 
-def find_dark_lines(image32: np.ndarray, head: SensorHead, *, level: float, stripe_rows: Sequence[float],
-                    z_mm: float, known: Sequence[AmbientLine] = (), max_lines: int = 3) -> list[AmbientLine]:
+def find_dark_lines(
+    image32: np.ndarray,
+    head: SensorHead,
+    *,
+    level: float,
+    stripe_rows: Sequence[float],
+    z_mm: float,
+    known: Sequence[AmbientLine] = (),
+    max_lines: int = 3,
+) -> list[AmbientLine]:
     """Dark gap lines in the ambient image that none of the ``known`` lines explains.
 
     A RANSAC search over the dark pixels (:func:`dark_mask`) proposes the
@@ -147,8 +161,18 @@ def find_dark_lines(image32: np.ndarray, head: SensorHead, *, level: float, stri
         seed = f.point * _SCALE + 0.5 * (_SCALE - 1)
         half_w = max(2.0, 0.5 * float(np.ptp(f.distance(pix))) * _SCALE)
         traced += 1
-        line = trace_dark_line(image32, head, seed, f.direction, z_mm=z_mm, stripe_rows=stripe_rows,
-                               half_width_px=min(half_w, 8.0), level=level, step_px=_ONLY_STEP_PX, passes=1)
+        line = trace_dark_line(
+            image32,
+            head,
+            seed,
+            f.direction,
+            z_mm=z_mm,
+            stripe_rows=stripe_rows,
+            half_width_px=min(half_w, 8.0),
+            level=level,
+            step_px=_ONLY_STEP_PX,
+            passes=1,
+        )
         if line is None or not _plausible_gap(line) or any(_same_line(line, other) for other in found):
             continue
         out.append(line)
@@ -158,8 +182,15 @@ def find_dark_lines(image32: np.ndarray, head: SensorHead, *, level: float, stri
     return out
 
 
-def _longest_stretch(xs: np.ndarray, ys: np.ndarray, alive: np.ndarray, prop: tuple[np.ndarray, np.ndarray],
-                     band_rows: int, width: int, min_len: float) -> tuple[np.ndarray, bool]:
+def _longest_stretch(
+    xs: np.ndarray,
+    ys: np.ndarray,
+    alive: np.ndarray,
+    prop: tuple[np.ndarray, np.ndarray],
+    band_rows: int,
+    width: int,
+    min_len: float,
+) -> tuple[np.ndarray, bool]:
     """Indices of the live pixels (``xs``, ``ys``; half resolution) within 3 px of the
     proposed line (point, unit direction) in its longest stretch without a hole longer
     than a stripe's blanked rows, and whether that stretch is long enough and full
@@ -176,9 +207,9 @@ def _longest_stretch(xs: np.ndarray, ys: np.ndarray, alive: np.ndarray, prop: tu
     lo = np.concatenate([[0], cut + 1])
     hi = np.concatenate([cut + 1, [len(a_sorted)]])
     k = int(np.argmax(a_sorted[hi - 1] - a_sorted[lo]))
-    idx = np.flatnonzero(inl)[order[lo[k]:hi[k]]]
+    idx = np.flatnonzero(inl)[order[lo[k] : hi[k]]]
     span = float(a_sorted[hi[k] - 1] - a_sorted[lo[k]])
-    n_pos = len(np.unique(np.rint(along[order[lo[k]:hi[k]]])))
+    n_pos = len(np.unique(np.rint(along[order[lo[k] : hi[k]]])))
     return idx, not (span < min_len or n_pos < 0.6 * min_len)
 
 
@@ -199,8 +230,9 @@ def _near_trace(xs: np.ndarray, ys: np.ndarray, line: AmbientLine, mm_per_px: fl
     return near
 
 
-def _propose_line(xs: np.ndarray, ys: np.ndarray, rng: np.random.Generator,
-                  min_len: float) -> tuple[np.ndarray, np.ndarray] | None:
+def _propose_line(
+    xs: np.ndarray, ys: np.ndarray, rng: np.random.Generator, min_len: float
+) -> tuple[np.ndarray, np.ndarray] | None:
     """The straight line through the most dark pixels (RANSAC over pixel pairs at
     least half a line's minimum length apart, scored on a subset of the pixels):
     (point, unit direction) refined by a fit to its inliers, or None."""
@@ -230,8 +262,12 @@ def _propose_line(xs: np.ndarray, ys: np.ndarray, rng: np.random.Generator,
 
 
 def _plausible_gap(line: AmbientLine) -> bool:
-    return (line.length_mm >= MIN_AMBIENT_ONLY_MM and line.contrast >= _ONLY_CONTRAST
-            and _ONLY_WIDTH_MM[0] <= line.width_mm <= _ONLY_WIDTH_MM[1] and line.rms_mm <= _ONLY_RMS_MM)
+    return (
+        line.length_mm >= MIN_AMBIENT_ONLY_MM
+        and line.contrast >= _ONLY_CONTRAST
+        and _ONLY_WIDTH_MM[0] <= line.width_mm <= _ONLY_WIDTH_MM[1]
+        and line.rms_mm <= _ONLY_RMS_MM
+    )
 
 
 def _same_line(a: AmbientLine, b: AmbientLine, angle_deg: float = 3.0, dist_mm: float = 1.0) -> bool:

@@ -34,8 +34,18 @@ from seamtrack.geometry import LineFit, fit_line
 from seamtrack.sensor.model import SensorHead
 from seamtrack.vision.numeric import median
 
-__all__ = ["AmbientLine", "ambient_level", "ambient_usable", "trace_dark_line", "fan_direction", "sample",
-           "clear_of_stripes", "STEP_PX", "STRIPE_CLEAR_PX", "MIN_LEVEL_DN"]
+__all__ = [
+    "AmbientLine",
+    "ambient_level",
+    "ambient_usable",
+    "trace_dark_line",
+    "fan_direction",
+    "sample",
+    "clear_of_stripes",
+    "STEP_PX",
+    "STRIPE_CLEAR_PX",
+    "MIN_LEVEL_DN",
+]
 
 STEP_PX = 2.0  # spacing of the profiles along the line
 STRIPE_CLEAR_PX = 6.0  # rows either side of a stripe's centre not used (its light reaches ~4 px)
@@ -101,8 +111,9 @@ class AmbientLine:
         ends: np.ndarray = self.point + np.array([along.min(), along.max()])[:, None] * self.direction
         return ends
 
-    def width_near(self, point_xy: np.ndarray | Sequence[float],
-                   half_length_mm: float) -> tuple[float, float, int] | None:
+    def width_near(
+        self, point_xy: np.ndarray | Sequence[float], half_length_mm: float
+    ) -> tuple[float, float, int] | None:
         """The dark run's width where the line passes ``point_xy``: (median of the
         stations within ``half_length_mm`` along the line, its standard error, the
         stations' count), mm; None with fewer than :data:`_MIN_STATIONS` there.
@@ -203,12 +214,26 @@ def clear_of_stripes(v: np.ndarray, stripe_rows: Sequence[float], extra_px: floa
 _Fan = tuple[np.ndarray | None, float]
 
 
-def fan_direction(image32: np.ndarray, seed: np.ndarray, stripe_rows: Sequence[float], *, half_width_px: float,
-                  fan_deg: float = 87.0, step_deg: float = 1.0, reach_px: float = 140.0) -> _Fan:
+def fan_direction(
+    image32: np.ndarray,
+    seed: np.ndarray,
+    stripe_rows: Sequence[float],
+    *,
+    half_width_px: float,
+    fan_deg: float = 87.0,
+    step_deg: float = 1.0,
+    reach_px: float = 140.0,
+) -> _Fan:
     """Image direction (unit (du, dv), dv <= 0) of the darkest line through ``seed``, and
     its darkness ratio (line / beside it; lower is darker), or (None, 1.0)."""
-    coarse = _fan(image32, seed, stripe_rows, np.radians(np.arange(-fan_deg, fan_deg + 1e-9, 3.0 * step_deg)),
-                  half_width_px, reach_px)
+    coarse = _fan(
+        image32,
+        seed,
+        stripe_rows,
+        np.radians(np.arange(-fan_deg, fan_deg + 1e-9, 3.0 * step_deg)),
+        half_width_px,
+        reach_px,
+    )
     if coarse[0] is None:
         return coarse
     phi0 = math.atan2(coarse[0][0], -coarse[0][1])
@@ -216,8 +241,14 @@ def fan_direction(image32: np.ndarray, seed: np.ndarray, stripe_rows: Sequence[f
     return _fan(image32, seed, stripe_rows, fine, half_width_px, reach_px)
 
 
-def _fan(image32: np.ndarray, seed: np.ndarray, stripe_rows: Sequence[float], phis: np.ndarray,
-         half_width_px: float, reach_px: float) -> _Fan:
+def _fan(
+    image32: np.ndarray,
+    seed: np.ndarray,
+    stripe_rows: Sequence[float],
+    phis: np.ndarray,
+    half_width_px: float,
+    reach_px: float,
+) -> _Fan:
     r = np.concatenate([-np.arange(8.0, reach_px, 2.0)[::-1], np.arange(8.0, reach_px, 2.0)])
     d = np.stack([np.sin(phis), -np.cos(phis)], axis=-1)  # (A, 2) directions, "up" at phi = 0
     nrm = np.stack([-d[:, 1], d[:, 0]], axis=-1)
@@ -269,7 +300,7 @@ def _run_around_seed(t: np.ndarray, good: np.ndarray, max_misses: int = 3) -> np
         return 0.0 if t0 <= 0 <= t1 else min(abs(t0), abs(t1))
 
     k = min(range(len(lo)), key=lambda i: dist(int(lo[i]), int(hi[i])))
-    return gi[lo[k]:hi[k]]
+    return gi[lo[k] : hi[k]]
 
 
 @dataclass(frozen=True)
@@ -289,9 +320,20 @@ class _Pass:
     widths_px: np.ndarray
 
 
-def trace_dark_line(image32: np.ndarray, head: SensorHead, seed: np.ndarray, direction_px: np.ndarray, *,
-                    z_mm: float, stripe_rows: Sequence[float], half_width_px: float, level: float,
-                    coarse_first: bool = False, step_px: float = STEP_PX, passes: int = 2) -> AmbientLine | None:
+def trace_dark_line(
+    image32: np.ndarray,
+    head: SensorHead,
+    seed: np.ndarray,
+    direction_px: np.ndarray,
+    *,
+    z_mm: float,
+    stripe_rows: Sequence[float],
+    half_width_px: float,
+    level: float,
+    coarse_first: bool = False,
+    step_px: float = STEP_PX,
+    passes: int = 2,
+) -> AmbientLine | None:
     """Follow the dark gap line through ``seed`` along ``direction_px`` (image), and fit it.
 
     Parameters
@@ -346,8 +388,14 @@ def trace_dark_line(image32: np.ndarray, head: SensorHead, seed: np.ndarray, dir
     return _line_on_skin(run, head.pixel_to_skin(run.pix, z_mm)[:, :2])
 
 
-def _stations(image32: np.ndarray, seed: np.ndarray, d: np.ndarray, step: float, half_width_px: float,
-              stripe_rows: Sequence[float]) -> _Pass | None:
+def _stations(
+    image32: np.ndarray,
+    seed: np.ndarray,
+    d: np.ndarray,
+    step: float,
+    half_width_px: float,
+    stripe_rows: Sequence[float],
+) -> _Pass | None:
     """Profiles across the line ``seed + t d`` every ``step`` px, in the frame and clear
     of the stripes; the gap's centre at each, and the run of stations around the seed
     that show it; None where too few do."""
@@ -452,14 +500,22 @@ def _line_on_skin(run: _Pass, pts: np.ndarray) -> AmbientLine | None:
     mm_per_px = median(np.linalg.norm(np.diff(pts, axis=0), axis=1)) / run.step if len(pts) > 1 else 0.0
     # the run's ends, on the fitted line; an end is a visible one (the line stops)
     # only where the stations beyond it are in sight and show no gap
-    ends = [line.point + ((pts[k] - line.point) @ direction) * direction if visible else None
-            for k, visible in ((0, ends_px[0]), (-1, ends_px[1]))]
+    ends = [
+        line.point + ((pts[k] - line.point) @ direction) * direction if visible else None
+        for k, visible in ((0, ends_px[0]), (-1, ends_px[1]))
+    ]
     if (pts[-1] - pts[0]) @ direction < 0:  # the run was traced backwards: rear end first
         ends = ends[::-1]
     return AmbientLine(
-        point=line.point, direction=direction, points=used, rms_mm=line.rms,
-        length_mm=float(np.ptp(along)), contrast=median(run.contrast[run.sel]),
-        width_mm=run.width_px * mm_per_px, pixel_ends=np.array([run.pix[0], run.pix[-1]]), ends=(ends[0], ends[1]),
+        point=line.point,
+        direction=direction,
+        points=used,
+        rms_mm=line.rms,
+        length_mm=float(np.ptp(along)),
+        contrast=median(run.contrast[run.sel]),
+        width_mm=run.width_px * mm_per_px,
+        pixel_ends=np.array([run.pix[0], run.pix[-1]]),
+        ends=(ends[0], ends[1]),
         station_widths_mm=run.widths_px[keep] * mm_per_px,
     )
 
@@ -478,8 +534,10 @@ def _visible_ends(t: np.ndarray, good: np.ndarray, sel: np.ndarray, step: float)
     shows the gap."""
     n = max(3, int(round(_END_PX / step)))
     out = []
-    for idx, ref in ((np.arange(sel[0] - 1, sel[0] - 1 - n, -1), sel[0]),
-                     (np.arange(sel[-1] + 1, sel[-1] + 1 + n), sel[-1])):
+    for idx, ref in (
+        (np.arange(sel[0] - 1, sel[0] - 1 - n, -1), sel[0]),
+        (np.arange(sel[-1] + 1, sel[-1] + 1 + n), sel[-1]),
+    ):
         if idx.min() < 0 or idx.max() >= len(t):
             out.append(False)
             continue

@@ -38,8 +38,9 @@ _FLANK_MISS_PX = 3.0
 BreakSignal = tuple[np.ndarray, np.ndarray, np.ndarray | None]
 
 
-def break_signal(image: np.ndarray, cols: np.ndarray, s0: int, s1: int, i0: int, i1: int,
-                 vl: float, vr: float) -> BreakSignal:
+def break_signal(
+    image: np.ndarray, cols: np.ndarray, s0: int, s1: int, i0: int, i1: int, vl: float, vr: float
+) -> BreakSignal:
     """The image summed across the stripe at band columns ``s0:s1`` around a hole
     (``i0``, ``i1``: its last lit columns), and the ambient light in that sum.
 
@@ -66,9 +67,9 @@ def break_signal(image: np.ndarray, cols: np.ndarray, s0: int, s1: int, i0: int,
     r0 = top - f1
     inside = r0 >= 0 and bottom + f1 < H
     if inside:
-        blk = image[r0:bottom + f1 + 1, c0:c0 + n].astype(np.float64)
+        blk = image[r0 : bottom + f1 + 1, c0 : c0 + n].astype(np.float64)
     else:  # rows past the image's edge repeat its last row; no ambient from them
-        blk = image[np.clip(np.arange(r0, bottom + f1 + 1), 0, H - 1), c0:c0 + n].astype(np.float64)
+        blk = image[np.clip(np.arange(r0, bottom + f1 + 1), 0, H - 1), c0 : c0 + n].astype(np.float64)
     j0, j1 = s0 - e0, s1 - e0
     jm = min(max(int(math.floor(0.5 * (i0 + i1))) - e0 + 1, j0), j1)  # first column of the right side
     S, C = _summed_rows(blk, rl - r0, rr - r0, j0, jm, j1)
@@ -87,11 +88,12 @@ def break_signal(image: np.ndarray, cols: np.ndarray, s0: int, s1: int, i0: int,
     x = np.arange(n, dtype=np.float64)
     base = x[j0:j1] - rl * slope
     if rr != rl:
-        base[jm - j0:] -= (rr - rl) * slope
+        base[jm - j0 :] -= (rr - rl) * slope
     h = SUM_HALF_ROWS
     ks = (np.arange(-h, h + 1, dtype=np.float64) * slope)[:, None]
-    amb = (np.interp(base + v_up * slope - ks, x, fl[0]).sum(axis=0)
-           + np.interp(base + v_lo * slope - ks, x, fl[1]).sum(axis=0))
+    amb = np.interp(base + v_up * slope - ks, x, fl[0]).sum(axis=0) + np.interp(base + v_lo * slope - ks, x, fl[1]).sum(
+        axis=0
+    )
     return S, C, 0.25 * amb  # each flank is two rows summed, and the two flanks are averaged
 
 
@@ -100,8 +102,8 @@ def _summed_rows(blk: np.ndarray, rl: int, rr: int, j0: int, jm: int, j1: int) -
     column ``jm`` and ``rr`` from it on (block rows), and the centre rows alone."""
     h = SUM_HALF_ROWS
     if rl == rr:
-        return blk[rl - h:rl + h + 1, j0:j1].sum(axis=0), blk[rl, j0:j1]
-    S = np.concatenate([blk[rl - h:rl + h + 1, j0:jm].sum(axis=0), blk[rr - h:rr + h + 1, jm:j1].sum(axis=0)])
+        return blk[rl - h : rl + h + 1, j0:j1].sum(axis=0), blk[rl, j0:j1]
+    S = np.concatenate([blk[rl - h : rl + h + 1, j0:jm].sum(axis=0), blk[rr - h : rr + h + 1, jm:j1].sum(axis=0)])
     C = np.concatenate([blk[rl, j0:jm], blk[rr, jm:j1]])
     return S, C
 
@@ -126,8 +128,7 @@ def _dark_runs(w: np.ndarray) -> tuple[list[tuple[float, float]], list[tuple[flo
     return found
 
 
-def _flank_slope(fl: np.ndarray, level: float, v_up: float, v_lo: float, centre: float,
-                 v_c: float) -> float | None:
+def _flank_slope(fl: np.ndarray, level: float, v_up: float, v_lo: float, centre: float, v_c: float) -> float | None:
     """The seam's slope in the image (du/dv, px per row) from where this gap's
     dark run lies in each flank, or None where no pair of runs agrees.
 
@@ -141,7 +142,11 @@ def _flank_slope(fl: np.ndarray, level: float, v_up: float, v_lo: float, centre:
         for md, cd in found[1]:
             slope = (cd - cu) / (v_lo - v_up)  # du/dv of the seam in the image, px per row
             miss = abs(cu + (v_c - v_up) * slope - centre)
-            if (0.5 * md <= mu <= 2.0 * md and abs(slope) <= _MAX_IMAGE_SLOPE and miss <= _FLANK_MISS_PX
-                    and (best is None or miss < best[0])):
+            if (
+                0.5 * md <= mu <= 2.0 * md
+                and abs(slope) <= _MAX_IMAGE_SLOPE
+                and miss <= _FLANK_MISS_PX
+                and (best is None or miss < best[0])
+            ):
                 best = (miss, slope)
     return None if best is None else best[1]

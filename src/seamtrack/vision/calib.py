@@ -141,7 +141,7 @@ def vision_geometry(head: SensorHead, z_min_mm: float = -2.5, z_max_mm: float = 
         y = np.array([-las.half_length_mm, las.half_length_mm])
         ends = head.project_base(head.stripe_on_plane(las, y, 0.0))[:, 0]
         lo, hi = math.floor(max(ends.min(), 0.0)), math.ceil(min(ends.max(), cam.width - 1))
-        cols = all_cols[lo:hi + 1]
+        cols = all_cols[lo : hi + 1]
         v0 = _stripe_rows(head, las, 0.0, cols)
         va = _stripe_rows(head, las, z_min_mm, cols)
         vb = _stripe_rows(head, las, z_max_mm, cols)

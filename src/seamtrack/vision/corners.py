@@ -85,15 +85,20 @@ def _corner_of(seams: list[SeamLine], i: int, j: int) -> Corner | None:
     t_out = far_out - c
     t_out /= np.linalg.norm(t_out)
     turn = math.atan2(t_in[0] * t_out[1] - t_in[1] * t_out[0], float(t_in @ t_out))
-    return Corner((float(c[0]), float(c[1])), inc, out, (float(t_in[0]), float(t_in[1])),
-                  (float(t_out[0]), float(t_out[1])), float(turn))
+    return Corner(
+        (float(c[0]), float(c[1])),
+        inc,
+        out,
+        (float(t_in[0]), float(t_in[1])),
+        (float(t_out[0]), float(t_out[1])),
+        float(turn),
+    )
 
 
 def _end_at(line: SeamLine, corner: _Point) -> SeamLine:
     """The line with its visible end nearest the corner moved to the corner."""
     ends = list(line.ends)
-    e_idx = min((n for n in (0, 1) if ends[n] is not None),
-                key=lambda n: math.dist(ends[n] or corner, corner))
+    e_idx = min((n for n in (0, 1) if ends[n] is not None), key=lambda n: math.dist(ends[n] or corner, corner))
     ends[e_idx] = corner
     return replace(line, ends=(ends[0], ends[1]))
 

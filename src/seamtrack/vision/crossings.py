@@ -182,10 +182,20 @@ class _Edges:
     u_std: tuple[float, float] = (math.nan, math.nan)
 
 
-def find_crossings(image: np.ndarray, profile: Profile, band: StripeBand, head: SensorHead, *,
-                   mm_per_px: float, min_gap_mm: float = 0.15, max_break_mm: float = MAX_BREAK_MM,
-                   min_side_mm: float = 1.5, edge_clear_mm: float = 1.0, fit_mm: float = FIT_MM,
-                   noise_mm: float = 0.01) -> list[StripeCrossing]:
+def find_crossings(
+    image: np.ndarray,
+    profile: Profile,
+    band: StripeBand,
+    head: SensorHead,
+    *,
+    mm_per_px: float,
+    min_gap_mm: float = 0.15,
+    max_break_mm: float = MAX_BREAK_MM,
+    min_side_mm: float = 1.5,
+    edge_clear_mm: float = 1.0,
+    fit_mm: float = FIT_MM,
+    noise_mm: float = 0.01,
+) -> list[StripeCrossing]:
     """Seam crossings along one stripe, left (+y) to right (-y).
 
     Parameters
@@ -204,8 +214,21 @@ def find_crossings(image: np.ndarray, profile: Profile, band: StripeBand, head: 
     lit = _panel_lit(profile)
     if np.count_nonzero(lit) < 4:
         return []
-    search = _Search(image, profile, band.columns, lit, _runs(lit), head, mm_per_px, min_gap_mm, max_break_mm,
-                     min_side_mm, edge_clear_mm, fit_mm, noise_mm)
+    search = _Search(
+        image,
+        profile,
+        band.columns,
+        lit,
+        _runs(lit),
+        head,
+        mm_per_px,
+        min_gap_mm,
+        max_break_mm,
+        min_side_mm,
+        edge_clear_mm,
+        fit_mm,
+        noise_mm,
+    )
     found = (_crossing_at(search, k) for k in range(len(search.lit_runs) - 1))
     return [c for c in found if c is not None]
 
@@ -232,11 +255,11 @@ def _crossing_at(s: _Search, k: int) -> StripeCrossing | None:
         return None
     peak, level = s.profile.stripe.peak, s.profile.level
     # a break where the stripe still shines (a rivet's rim through a flank) is no gap
-    if float(np.min(peak[i0 + 1:i1])) > 0.5 * level:
+    if float(np.min(peak[i0 + 1 : i1])) > 0.5 * level:
         return None
     left_lo, right_hi = _panel_span(s, k)
     min_side = int(math.ceil(s.min_side_mm * s.px_per_mm))
-    if np.count_nonzero(s.lit[left_lo:i0 + 1]) < min_side or np.count_nonzero(s.lit[i1:right_hi]) < min_side:
+    if np.count_nonzero(s.lit[left_lo : i0 + 1]) < min_side or np.count_nonzero(s.lit[i1:right_hi]) < min_side:
         return None
     edges = _break_edges(s, left_lo, i0, i1, right_hi)
     if edges is None:
@@ -272,18 +295,18 @@ def _break_edges(s: _Search, left_lo: int, i0: int, i1: int, right_hi: int) -> _
     """The break's edges on the image summed across the stripe, each side on its own
     panel's row, or None where the break is not dark as a gap or narrower than one."""
     lit, st, cols = s.lit, s.profile.stripe, s.cols
-    wl = np.flatnonzero(lit[max(left_lo, i0 - 10):i0 + 1]) + max(left_lo, i0 - 10)
-    wr = np.flatnonzero(lit[i1:min(right_hi, i1 + 11)]) + i1
+    wl = np.flatnonzero(lit[max(left_lo, i0 - 10) : i0 + 1]) + max(left_lo, i0 - 10)
+    wr = np.flatnonzero(lit[i1 : min(right_hi, i1 + 11)]) + i1
     s0 = max(i0 - 12, 0)
     s1 = min(i1 + 13, len(cols))
     R, centre, amb = break_signal(s.image, cols, s0, s1, i0, i1, median(st.v[wl]), median(st.v[wr]))
     a, b = i0 - s0, i1 - s0  # hole bounds within R
     level_l, level_r = _levels_beside(R, a, b)
-    m = a + int(np.argmin(R[a:b + 1]))
+    m = a + int(np.argmin(R[a : b + 1]))
     # the groove's own level, from the darkest pixels of the stripe's
     # centre rows: the minimum of the summed signal is not it where the
     # seam runs obliquely through the summed rows and the gap is narrow
-    floor = min(float(np.min(centre[a:b + 1])) * (2 * SUM_HALF_ROWS + 1), float(R[m]))
+    floor = min(float(np.min(centre[a : b + 1])) * (2 * SUM_HALF_ROWS + 1), float(R[m]))
     level = min(level_l, level_r)
     if not (level > 0 and floor < DARK_FRACTION * level):
         return None
@@ -292,13 +315,13 @@ def _break_edges(s: _Search, left_lo: int, i0: int, i1: int, right_hi: int) -> _
     # two) must be dark in the summed signal (a speckle dropout, an ink line,
     # dim the stripe but leave its light there; the break of a seam crossed
     # obliquely also holds lit columns whose flanks the dark line spoils)
-    if b - a >= 4 and np.count_nonzero(R[a + 1:b] < DARK_FRACTION * level) < min(max(2.0, 0.25 * (b - a - 1)), 3.0):
+    if b - a >= 4 and np.count_nonzero(R[a + 1 : b] < DARK_FRACTION * level) < min(max(2.0, 0.25 * (b - a - 1)), 3.0):
         return None
     # the edges, on the laser's own light where the ambient light under the
     # stripe can be told (else on the summed image as it is)
     if amb is not None:
         E = R - amb
-        m_e = a + int(np.argmin(E[a:b + 1]))
+        m_e = a + int(np.argmin(E[a : b + 1]))
         # the laser's own floor: nothing (the groove's light falls far off
         # the stripe's rows), unless some light is seen there
         e_floor = max(float(E[m_e]), 0.0)
@@ -313,8 +336,10 @@ def _break_edges(s: _Search, left_lo: int, i0: int, i1: int, right_hi: int) -> _
         return None
     noise_l, noise_r = _scatter_beside(E, a, b)
     sigma_px = math.hypot(noise_l / max(slope_l, 1e-9), noise_r / max(slope_r, 1e-9))
-    u_std = (_edge_std(E, a, int(math.floor(ul)), 0.5 * (e_l + e_floor), e_l, True),
-             _edge_std(E, b, int(math.ceil(ur)), 0.5 * (e_r + e_floor), e_r, False))
+    u_std = (
+        _edge_std(E, a, int(math.floor(ul)), 0.5 * (e_l + e_floor), e_l, True),
+        _edge_std(E, b, int(math.ceil(ur)), 0.5 * (e_r + e_floor), e_r, False),
+    )
     return _Edges(float(cols[s0] + ul), float(cols[s0] + ur), floor, level, sigma_px, u_std)
 
 
@@ -326,7 +351,7 @@ def _edge_std(E: np.ndarray, hole_end: int, j: int, t: float, level: float, left
     with the threshold's own scatter (half the median's, 1.25 sigma / 3), over the
     signal's slope where it crosses the threshold. ``j`` is the crossing's pixel
     on the panel's side (left: the last above the threshold; right: the first)."""
-    panel = E[max(hole_end - 10, 0):max(hole_end - 1, 1)] if left else E[hole_end + 2:hole_end + 12]
+    panel = E[max(hole_end - 10, 0) : max(hole_end - 1, 1)] if left else E[hole_end + 2 : hole_end + 12]
     if len(panel) < 3 or level <= 0:
         return math.nan
     sigma = 1.4826 * median(np.abs(panel - median(panel)))
@@ -348,19 +373,21 @@ def _edge_std(E: np.ndarray, hole_end: int, j: int, t: float, level: float, left
 
 def _levels_beside(signal: np.ndarray, a: int, b: int) -> tuple[float, float]:
     """The signal's level on the panels beside the hole ``a..b`` (medians of ~10 columns)."""
-    left = median(signal[max(a - 10, 0):max(a - 1, 1)])
-    right = median(signal[b + 2:b + 12]) if b + 2 < len(signal) else float(signal[-1])
+    left = median(signal[max(a - 10, 0) : max(a - 1, 1)])
+    right = median(signal[b + 2 : b + 12]) if b + 2 < len(signal) else float(signal[-1])
     return left, right
 
 
 def _scatter_beside(signal: np.ndarray, a: int, b: int) -> tuple[float, float]:
     """The signal's robust scatter (1.4826 MAD) on the panels beside the hole ``a..b``,
     over the columns :func:`_levels_beside` takes the levels from."""
+
     def mad(x: np.ndarray) -> float:
         if len(x) < 3:
             return math.inf
         return 1.4826 * median(np.abs(x - median(x)))
-    return mad(signal[max(a - 10, 0):max(a - 1, 1)]), mad(signal[b + 2:b + 12])
+
+    return mad(signal[max(a - 10, 0) : max(a - 1, 1)]), mad(signal[b + 2 : b + 12])
 
 
 def _half_way_columns(E: np.ndarray, m: int, t_l: float, t_r: float) -> tuple[float, float, float, float] | None:
@@ -378,8 +405,9 @@ def _half_way_columns(E: np.ndarray, m: int, t_l: float, t_r: float) -> tuple[fl
     return jl + (E[jl] - t_l) / slope_l, jr - (E[jr] - t_r) / slope_r, slope_l, slope_r
 
 
-def _panel_columns(s: _Search, e: _Edges, left_lo: int, i0: int, i1: int,
-                   right_hi: int) -> tuple[np.ndarray, np.ndarray] | None:
+def _panel_columns(
+    s: _Search, e: _Edges, left_lo: int, i0: int, i1: int, right_hi: int
+) -> tuple[np.ndarray, np.ndarray] | None:
     """Band columns of each panel's points for the fit, clear of the edges, or None
     where either panel has fewer than three."""
     cols, lit, px_per_mm = s.cols, s.lit, s.px_per_mm
@@ -432,16 +460,31 @@ def _crossing_of(s: _Search, e: _Edges, cl: np.ndarray, cr: np.ndarray) -> Strip
     contrast = 1.0 - e.floor / e.level
     nl, nr = int(np.count_nonzero(keep & ~right)), int(np.count_nonzero(keep & right))
     full = _FULL_SUPPORT_MM - s.edge_clear_mm
-    score = (min(1.0, nl / (0.8 * full * px_per_mm)) * min(1.0, nr / (0.8 * full * px_per_mm))
-             * min(1.0, contrast / 0.8) * math.exp(-max(rms - 2 * s.noise_mm, 0.0) / (5 * s.noise_mm)))
-    quality = CrossingQuality(float(contrast), nl, nr, rms, float(min(max(score, 0.0), 1.0)),
-                              flush_u_mm=step_std / math.sqrt(1.0 + c1 * c1),
-                              edge_u_mm=(e.u_std[0] * s.mm_per_px, e.u_std[1] * s.mm_per_px))
+    score = (
+        min(1.0, nl / (0.8 * full * px_per_mm))
+        * min(1.0, nr / (0.8 * full * px_per_mm))
+        * min(1.0, contrast / 0.8)
+        * math.exp(-max(rms - 2 * s.noise_mm, 0.0) / (5 * s.noise_mm))
+    )
+    quality = CrossingQuality(
+        float(contrast),
+        nl,
+        nr,
+        rms,
+        float(min(max(score, 0.0), 1.0)),
+        flush_u_mm=step_std / math.sqrt(1.0 + c1 * c1),
+        edge_u_mm=(e.u_std[0] * s.mm_per_px, e.u_std[1] * s.mm_per_px),
+    )
     # the crossing on the seam's centre line: the midpoint of the two edges
     return StripeCrossing(
-        stripe=s.profile.laser, edge_left=e_l, edge_right=e_r, point=0.5 * (e_l + e_r),
+        stripe=s.profile.laser,
+        edge_left=e_l,
+        edge_right=e_r,
+        point=0.5 * (e_l + e_r),
         pixel=np.array([0.5 * (e.u_l + e.u_r), 0.5 * (v_el + v_er)]),
-        flush_mm=float(flush), panel_slope=float(c1), quality=quality,
+        flush_mm=float(flush),
+        panel_slope=float(c1),
+        quality=quality,
         width_sigma_mm=float(e.width_sigma_px * s.mm_per_px),
         flush_sigma_mm=float(rms * math.sqrt(1.0 / max(nl, 1) + 1.0 / max(nr, 1))),
     )
@@ -522,8 +565,9 @@ def _step_std(t: np.ndarray, right: np.ndarray, keep: np.ndarray, rk: np.ndarray
     if c0 > 0:
         rl, rr = rk[~kr], rk[kr]
         for lag in range(1, _MAX_LAG + 1):
-            c = ((float(rl[lag:] @ rl[:-lag]) if len(rl) > lag else 0.0)
-                 + (float(rr[lag:] @ rr[:-lag]) if len(rr) > lag else 0.0))
+            c = (float(rl[lag:] @ rl[:-lag]) if len(rl) > lag else 0.0) + (
+                float(rr[lag:] @ rr[:-lag]) if len(rr) > lag else 0.0
+            )
             rho = c / c0
             if rho <= 0:
                 break

@@ -90,8 +90,9 @@ class EdgeBreak:
                 except ValueError:
                     tol = math.nan
                 if not (math.isfinite(tol) and tol >= 0):
-                    raise ValueError(f"edge break {spec!r}: the tolerance after {sep} must be a number of mm "
-                                     "(R0.1±0.05)")
+                    raise ValueError(
+                        f"edge break {spec!r}: the tolerance after {sep} must be a number of mm (R0.1±0.05)"
+                    )
                 break
         kind = {"r": "round", "c": "chamfer"}.get(text[:1].lower())
         try:

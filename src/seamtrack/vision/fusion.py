@@ -98,13 +98,21 @@ class FusedReading:
 
     def to_json(self) -> dict[str, Any]:
         r = _round4
-        return {"x_mm": r(self.x_mm), "y_mm": r(self.y_mm), "length_mm": r(self.length_mm),
-                "gap_mm": r(self.gap_mm), "flush_mm": r(self.flush_mm),
-                "gap_spread_mm": r(self.gap_spread_mm), "flush_spread_mm": r(self.flush_spread_mm),
-                "gap_u_mm": r(self.gap_u_mm), "flush_u_mm": r(self.flush_u_mm), "n": self.n,
-                "gap_U_mm": None if self.gap_U is None else r(self.gap_U.U_mm),
-                "flush_U_mm": None if self.flush_U is None else r(self.flush_U.U_mm),
-                "members": list(self.members)}
+        return {
+            "x_mm": r(self.x_mm),
+            "y_mm": r(self.y_mm),
+            "length_mm": r(self.length_mm),
+            "gap_mm": r(self.gap_mm),
+            "flush_mm": r(self.flush_mm),
+            "gap_spread_mm": r(self.gap_spread_mm),
+            "flush_spread_mm": r(self.flush_spread_mm),
+            "gap_u_mm": r(self.gap_u_mm),
+            "flush_u_mm": r(self.flush_u_mm),
+            "n": self.n,
+            "gap_U_mm": None if self.gap_U is None else r(self.gap_U.U_mm),
+            "flush_U_mm": None if self.flush_U is None else r(self.flush_U.U_mm),
+            "members": list(self.members),
+        }
 
 
 def _round4(v: float | None) -> float | None:
@@ -175,12 +183,21 @@ def fuse_readings(raw: list[RawReading], *, window_mm: float = WINDOW_MM) -> lis
         kept = [i for i, k in zip(idx, keep, strict=True) if k]
         gu = [raw[i].gap_u for i in kept if raw[i].gap_u is not None]
         fu = [raw[i].flush_u for i in kept if raw[i].flush_u is not None]
-        out.append(FusedReading(
-            x_mm=float(c[0]), y_mm=float(c[1]), length_mm=length,
-            gap_mm=float(g[keep].mean()), flush_mm=float(f[keep].mean()),
-            gap_spread_mm=gs, flush_spread_mm=fs,
-            gap_u_mm=gs / math.sqrt(n) if n > 1 else None, flush_u_mm=fs / math.sqrt(n) if n > 1 else None,
-            n=n, members=tuple(idx),
-            gap_U=fused_uncertainty(gu, gs, n) if len(gu) == n else None,
-            flush_U=fused_uncertainty(fu, fs, n) if len(fu) == n else None))
+        out.append(
+            FusedReading(
+                x_mm=float(c[0]),
+                y_mm=float(c[1]),
+                length_mm=length,
+                gap_mm=float(g[keep].mean()),
+                flush_mm=float(f[keep].mean()),
+                gap_spread_mm=gs,
+                flush_spread_mm=fs,
+                gap_u_mm=gs / math.sqrt(n) if n > 1 else None,
+                flush_u_mm=fs / math.sqrt(n) if n > 1 else None,
+                n=n,
+                members=tuple(idx),
+                gap_U=fused_uncertainty(gu, gs, n) if len(gu) == n else None,
+                flush_U=fused_uncertainty(fu, fs, n) if len(fu) == n else None,
+            )
+        )
     return out

@@ -138,8 +138,9 @@ def break_darkness(image: np.ndarray, head: SensorHead, crossing: Crossing) -> t
     else:
         mid = rows[0]
     floor = _finite_median(mid)
-    ends = head.project_base(head.stripe_on_plane(las, np.array([crossing.y_mm + half, crossing.y_mm - half]),
-                                                  crossing.z_mm))
+    ends = head.project_base(
+        head.stripe_on_plane(las, np.array([crossing.y_mm + half, crossing.y_mm - half]), crossing.z_mm)
+    )
     d = ends[1] - ends[0]
     n = float(np.hypot(*d))
     along = d / n if n > 1e-9 else np.array([1.0, 0.0])
@@ -152,8 +153,14 @@ def break_darkness(image: np.ndarray, head: SensorHead, crossing: Crossing) -> t
 
 def gate_crossing(crossing: Crossing, image: np.ndarray, head: SensorHead, gate: CrossingGate = CrossingGate()) -> str:
     """Why the gate refuses a crossing (an empty string: it passes). See the module docstring."""
-    figures = [crossing.x_mm, crossing.y_mm, crossing.z_mm, crossing.flush_mm, crossing.width_along_mm,
-               crossing.quality.fit_rms_mm]
+    figures = [
+        crossing.x_mm,
+        crossing.y_mm,
+        crossing.z_mm,
+        crossing.flush_mm,
+        crossing.width_along_mm,
+        crossing.quality.fit_rms_mm,
+    ]
     if crossing.gap_mm is not None:
         figures.append(crossing.gap_mm)
     if not all(math.isfinite(float(v)) for v in figures):
@@ -161,16 +168,20 @@ def gate_crossing(crossing: Crossing, image: np.ndarray, head: SensorHead, gate:
     z, f = crossing.z_mm, crossing.flush_mm
     lo, hi = min(z, z - 0.5 * f, z + 0.5 * f), max(z, z - 0.5 * f, z + 0.5 * f)
     if lo < gate.z_min_mm or hi > gate.z_max_mm:
-        return (f"outside the height window: panels at {z - 0.5 * f:.2f} and {z + 0.5 * f:.2f} mm "
-                f"(window {gate.z_min_mm:g} to {gate.z_max_mm:g} mm)")
+        return (
+            f"outside the height window: panels at {z - 0.5 * f:.2f} and {z + 0.5 * f:.2f} mm "
+            f"(window {gate.z_min_mm:g} to {gate.z_max_mm:g} mm)"
+        )
     rms_max = gate.max_fit_rms_px * _height_per_px(head, crossing.stripe, crossing.y_mm, z)
     if crossing.quality.fit_rms_mm > rms_max:
         return f"panels not surfaces: fit RMS {crossing.quality.fit_rms_mm:.3f} mm > {rms_max:.3f} mm"
     floor, paint = break_darkness(image, head, crossing)
     if math.isfinite(paint) and paint >= gate.min_ambient_dn and math.isfinite(floor):
         if floor > gate.max_floor_fraction * paint:
-            return (f"break not dark in the ambient light: {floor:.0f} DN against the paint's {paint:.0f} DN "
-                    f"(a gap is at most {gate.max_floor_fraction:.0%})")
+            return (
+                f"break not dark in the ambient light: {floor:.0f} DN against the paint's {paint:.0f} DN "
+                f"(a gap is at most {gate.max_floor_fraction:.0%})"
+            )
     return ""
 
 
@@ -200,10 +211,19 @@ def apply_gate(m: Measurement, image: np.ndarray, head: SensorHead, gate: Crossi
         crossed.sort(key=lambda kl: case_order_key(kl[1], case))
     kept = crossed + ambient_only
     index = {k: i for i, (k, _) in enumerate(kept)}
-    corners = tuple(replace(c, incoming=index[c.incoming], outgoing=index[c.outgoing]) for c in m.corners
-                    if c.incoming in index and c.outgoing in index)
+    corners = tuple(
+        replace(c, incoming=index[c.incoming], outgoing=index[c.outgoing])
+        for c in m.corners
+        if c.incoming in index and c.outgoing in index
+    )
     reason = m.reason
     if case == "none" and m.case != "none":
         reason = f"no crossing passed the gate ({len(refused)} refused: {refused[0][1]})"
-    return replace(m, case=case, seams=tuple(line for _, line in kept), corners=corners, reason=reason,
-                   refused=m.refused + tuple(refused))
+    return replace(
+        m,
+        case=case,
+        seams=tuple(line for _, line in kept),
+        corners=corners,
+        reason=reason,
+        refused=m.refused + tuple(refused),
+    )

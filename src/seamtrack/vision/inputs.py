@@ -32,8 +32,10 @@ def check_image(image: object, head: SensorHead) -> np.ndarray:
         raise TypeError(f"image must be a numpy array of shape (H, W), got {type(image).__name__}")
     if isinstance(image, np.ma.MaskedArray):
         if np.ma.getmaskarray(image).any():
-            raise ValueError("image is a masked array with masked pixels: the vision cannot leave pixels out; "
-                             "pass a plain array (image.filled(0) to blacken them)")
+            raise ValueError(
+                "image is a masked array with masked pixels: the vision cannot leave pixels out; "
+                "pass a plain array (image.filled(0) to blacken them)"
+            )
         image = np.ma.getdata(image)
     if type(image) is not np.ndarray:  # np.matrix and other subclasses: their plain array
         image = np.asarray(image).view(np.ndarray)
@@ -45,14 +47,15 @@ def check_image(image: object, head: SensorHead) -> np.ndarray:
         raise TypeError(f"image dtype must be uint8 or uint16 (camera pixels), got {image.dtype}")
     cam = head.camera
     if image.shape != (cam.height, cam.width):
-        raise ValueError(f"image shape {image.shape} does not match the sensor's camera "
-                         f"({cam.height}, {cam.width})")
+        raise ValueError(f"image shape {image.shape} does not match the sensor's camera ({cam.height}, {cam.width})")
     if image.dtype == np.uint16 and cam.max_value < 65535:
         top = int(image.max())
         if top > cam.max_value:
-            raise ValueError(f"image has pixel values up to {top}, above the head's {cam.bit_depth}-bit camera "
-                             f"(at most {cam.max_value}): the camera's bit depth is not the head file's, or the "
-                             "frame was scaled")
+            raise ValueError(
+                f"image has pixel values up to {top}, above the head's {cam.bit_depth}-bit camera "
+                f"(at most {cam.max_value}): the camera's bit depth is not the head file's, or the "
+                "frame was scaled"
+            )
     return image
 
 
@@ -62,14 +65,17 @@ def check_window(head: SensorHead, z_min_mm: float, z_max_mm: float, min_gap_mm:
         if isinstance(v, bool) or not isinstance(v, (int, float, np.floating, np.integer)) or not math.isfinite(v):
             raise ValueError(f"{name} must be a finite number, got {v!r}")
     if not z_min_mm <= 0.0 <= z_max_mm or not z_max_mm > z_min_mm:
-        raise ValueError(f"the height window z_min_mm..z_max_mm ({z_min_mm:g}..{z_max_mm:g}) must hold the "
-                         "nominal skin (z = 0) with z_min_mm < z_max_mm")
+        raise ValueError(
+            f"the height window z_min_mm..z_max_mm ({z_min_mm:g}..{z_max_mm:g}) must hold the "
+            "nominal skin (z = 0) with z_min_mm < z_max_mm"
+        )
     if not 0.0 < min_gap_mm < MAX_BREAK_MM:
         raise ValueError(f"min_gap_mm must be above 0 and below {MAX_BREAK_MM:g} mm, got {min_gap_mm!r}")
     problems = window_problems(head, float(z_min_mm), float(z_max_mm), None)
     if problems:
-        raise ValueError(f"the height window {z_min_mm:g}..{z_max_mm:g} mm cannot be searched with this head: "
-                         f"{problems[0]}")
+        raise ValueError(
+            f"the height window {z_min_mm:g}..{z_max_mm:g} mm cannot be searched with this head: {problems[0]}"
+        )
 
 
 def why_no_laser(image: np.ndarray, max_value: int) -> str:

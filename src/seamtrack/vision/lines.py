@@ -121,29 +121,47 @@ class _Tracer:
         # (the image rows) foreshortened by the line's angle to them
         d = np.asarray(direction_px, float)
         hw = 0.5 * c.width_along_mm / self.mm_per_px * abs(d[1]) / max(float(np.hypot(*d)), 1e-9)
-        return trace_dark_line(self.image32, self.head, c.pixel, direction_px, z_mm=c.z_mm,
-                               stripe_rows=self.stripe_rows, half_width_px=max(hw, 2.0), level=self.level,
-                               coarse_first=True)
+        return trace_dark_line(
+            self.image32,
+            self.head,
+            c.pixel,
+            direction_px,
+            z_mm=c.z_mm,
+            stripe_rows=self.stripe_rows,
+            half_width_px=max(hw, 2.0),
+            level=self.level,
+            coarse_first=True,
+        )
 
     def own_line(self, c: StripeCrossing) -> AmbientLine | None:
         """The crossing's own dark line, its direction from a fan search; None where
         no line through it is clearly darker than the skin beside it."""
-        d_px, ratio = fan_direction(self.image32, c.pixel, self.stripe_rows,
-                                    half_width_px=max(0.5 * c.width_along_mm / self.mm_per_px, 2.0))
+        d_px, ratio = fan_direction(
+            self.image32, c.pixel, self.stripe_rows, half_width_px=max(0.5 * c.width_along_mm / self.mm_per_px, 2.0)
+        )
         if d_px is not None and ratio < 0.8:
             return self.along(c, d_px)
         return None
 
 
-def seam_lines(image32: np.ndarray | None, head: SensorHead, profiles: Sequence[Profile],
-               crossings: dict[str, list[StripeCrossing]], level: float, mm_per_px: float,
-               edge_break: EdgeBreak = SHARP) -> list[LineCrossings]:
+def seam_lines(
+    image32: np.ndarray | None,
+    head: SensorHead,
+    profiles: Sequence[Profile],
+    crossings: dict[str, list[StripeCrossing]],
+    level: float,
+    mm_per_px: float,
+    edge_break: EdgeBreak = SHARP,
+) -> list[LineCrossings]:
     """Join crossings of the stripes into seam lines, with directions from the ambient
     image (``image32``, float32; None: the stripes alone). Returns each line with the
     crossings it was made of."""
     order = sorted(crossings, key=lambda n: head.laser(n).x_mm)
-    tracer = (_Tracer(image32, head, stripe_rows(profiles), level, mm_per_px)
-              if image32 is not None and level >= MIN_LEVEL_DN else None)
+    tracer = (
+        _Tracer(image32, head, stripe_rows(profiles), level, mm_per_px)
+        if image32 is not None and level >= MIN_LEVEL_DN
+        else None
+    )
     groups, deferred = _paired(crossings, order, tracer)
     used = {k for members, _ in groups for k in members}
     groups += _lone(crossings, order, used, tracer)
@@ -167,14 +185,16 @@ def _pair_score(c1: StripeCrossing, c2: StripeCrossing) -> float | None:
         return None
     sin_pair = abs(dx) / math.hypot(dx, dy)
     if sin_pair < math.sin(_SHALLOW_PAIR_THETA) and not all(
-            _PAIR_GAP_MM[0] <= c.width_along_mm * sin_pair <= _PAIR_GAP_MM[1] for c in (c1, c2)):
+        _PAIR_GAP_MM[0] <= c.width_along_mm * sin_pair <= _PAIR_GAP_MM[1] for c in (c1, c2)
+    ):
         return None
     wdiff = abs(c1.width_along_mm - c2.width_along_mm) / max(c1.width_along_mm, c2.width_along_mm)
     return abs(dy) + 5.0 * wdiff
 
 
-def _paired(crossings: dict[str, list[StripeCrossing]], order: list[str],
-            tracer: _Tracer | None) -> tuple[list[_Group], list[tuple[_Key, _Key]]]:
+def _paired(
+    crossings: dict[str, list[StripeCrossing]], order: list[str], tracer: _Tracer | None
+) -> tuple[list[_Group], list[tuple[_Key, _Key]]]:
     """Pairs of crossings on neighbouring stripes, nearest first, each confirmed by
     the dark line traced from one through the other where there is ambient light.
     Returns the pairs as groups, and the pairs no dark line confirmed (deferred)."""
@@ -204,8 +224,9 @@ def _paired(crossings: dict[str, list[StripeCrossing]], order: list[str],
     return groups, deferred
 
 
-def _lone(crossings: dict[str, list[StripeCrossing]], order: list[str], used: set[_Key],
-          tracer: _Tracer | None) -> list[_Group]:
+def _lone(
+    crossings: dict[str, list[StripeCrossing]], order: list[str], used: set[_Key], tracer: _Tracer | None
+) -> list[_Group]:
     """The crossings not yet in a line (``used``, updated): each its own dark line by a
     fan search, picking up the other stripes' crossings that lie on it."""
     all_c = [(n, i) for n in order for i in range(len(crossings[n]))]
@@ -247,12 +268,15 @@ def _offsets(point: np.ndarray, direction: np.ndarray, b_x: float) -> tuple[floa
     s = direction[0]
     if not abs(s) > 1e-6:
         return None, None
-    return (float(point[1] + (b_x - point[0]) * direction[1] / s),
-            float(point[1] + (0.0 - point[0]) * direction[1] / s))
+    return (
+        float(point[1] + (b_x - point[0]) * direction[1] / s),
+        float(point[1] + (0.0 - point[0]) * direction[1] / s),
+    )
 
 
-def _line_of(cs: list[StripeCrossing], line: AmbientLine | None, b_x: float, b_name: str,
-             edge_break: EdgeBreak = SHARP) -> SeamLine:
+def _line_of(
+    cs: list[StripeCrossing], line: AmbientLine | None, b_x: float, b_name: str, edge_break: EdgeBreak = SHARP
+) -> SeamLine:
     """One SeamLine from its crossings (in stripe order) and its traced dark line, if any."""
     pts = np.array([c.point[:2] for c in cs])
     direction = None
@@ -282,21 +306,47 @@ def _line_of(cs: list[StripeCrossing], line: AmbientLine | None, b_x: float, b_n
         if on_b:
             centre = on_b[0].point[:2]
     flushes, flush_u = _line_flushes(cs)
-    gaps = [_combined_gap(c, direction, line if theta_src == "ambient" else None, edge_break)
-            if direction is not None else (None, math.nan) for c in cs]
+    gaps = [
+        _combined_gap(c, direction, line if theta_src == "ambient" else None, edge_break)
+        if direction is not None
+        else (None, math.nan)
+        for c in cs
+    ]
     crossing_out = tuple(
-        Crossing(stripe=c.stripe, x_mm=c.x_mm, y_mm=c.y_mm, z_mm=c.z_mm,
-                 gap_mm=g, flush_mm=f, width_along_mm=c.width_along_mm,
-                 quality=replace(_shallow_quality(c.quality, direction), gap_u_mm=gu,
-                                 flush_u_mm=c.quality.flush_u_mm if math.isnan(flush_u) else flush_u),
-                 pixel=(float(c.pixel[0]), float(c.pixel[1])))
-        for c, f, (g, gu) in zip(cs, flushes, gaps, strict=True))
-    return SeamLine(theta, off_b, off_o, (float(centre[0]), float(centre[1])), crossing_out,
-                    theta_src, off_src, b_x, line, _ends(line) if theta_src == "ambient" else (None, None))
+        Crossing(
+            stripe=c.stripe,
+            x_mm=c.x_mm,
+            y_mm=c.y_mm,
+            z_mm=c.z_mm,
+            gap_mm=g,
+            flush_mm=f,
+            width_along_mm=c.width_along_mm,
+            quality=replace(
+                _shallow_quality(c.quality, direction),
+                gap_u_mm=gu,
+                flush_u_mm=c.quality.flush_u_mm if math.isnan(flush_u) else flush_u,
+            ),
+            pixel=(float(c.pixel[0]), float(c.pixel[1])),
+        )
+        for c, f, (g, gu) in zip(cs, flushes, gaps, strict=True)
+    )
+    return SeamLine(
+        theta,
+        off_b,
+        off_o,
+        (float(centre[0]), float(centre[1])),
+        crossing_out,
+        theta_src,
+        off_src,
+        b_x,
+        line,
+        _ends(line) if theta_src == "ambient" else (None, None),
+    )
 
 
-def _combined_gap(c: StripeCrossing, direction: np.ndarray, line: AmbientLine | None,
-                  edge_break: EdgeBreak) -> tuple[float, float]:
+def _combined_gap(
+    c: StripeCrossing, direction: np.ndarray, line: AmbientLine | None, edge_break: EdgeBreak
+) -> tuple[float, float]:
     """The gap at crossing ``c``: the stripe's reading (its edges, across the seam of
     ``direction``) and, where the seam's dark line was traced, the ambient image's
     (the line's width near the crossing, less the declared edge break's optical
@@ -384,9 +434,14 @@ def _ends(line: AmbientLine | None) -> tuple[_End, _End]:
     return rear, forward
 
 
-def ambient_only_lines(image32: np.ndarray, head: SensorHead, profiles: Sequence[Profile],
-                       made: list[LineCrossings], level: float,
-                       edge_break: EdgeBreak = SHARP) -> tuple[list[LineCrossings], list[SeamLine]]:
+def ambient_only_lines(
+    image32: np.ndarray,
+    head: SensorHead,
+    profiles: Sequence[Profile],
+    made: list[LineCrossings],
+    level: float,
+    edge_break: EdgeBreak = SHARP,
+) -> tuple[list[LineCrossings], list[SeamLine]]:
     """The dark lines of the ambient image not yet traced from a crossing.
 
     A line that passes through the crossings of a line whose direction came
@@ -401,10 +456,15 @@ def ambient_only_lines(image32: np.ndarray, head: SensorHead, profiles: Sequence
     b_name = max(head.laser_names, key=lambda n: head.laser(n).x_mm)
     made = list(made)
     out: list[tuple[AmbientLine, SeamLine]] = []
-    for line in find_dark_lines(image32, head, level=level, stripe_rows=stripe_rows(profiles), z_mm=z,
-                                known=known):
-        k = next((k for k, (sl, cs) in enumerate(made) if sl.theta_source != "ambient"
-                  and all(_on_line(line, c) for c in cs)), None)
+    for line in find_dark_lines(image32, head, level=level, stripe_rows=stripe_rows(profiles), z_mm=z, known=known):
+        k = next(
+            (
+                k
+                for k, (sl, cs) in enumerate(made)
+                if sl.theta_source != "ambient" and all(_on_line(line, c) for c in cs)
+            ),
+            None,
+        )
         if k is not None:
             cs = made[k][1]
             made[k] = (_line_of(cs, line, b_x, b_name, edge_break), cs)
@@ -428,8 +488,18 @@ def _ambient_only_line(line: AmbientLine, b_x: float) -> SeamLine:
     theta = math.atan2(d[0], d[1])
     p = line.point
     off_b, off_o = _offsets(p, d, b_x)
-    return SeamLine(theta, off_b, off_o, (float(p[0]), float(p[1])), (), "ambient",
-                    "ambient" if off_b is not None else "none", b_x, line, _ends(line))
+    return SeamLine(
+        theta,
+        off_b,
+        off_o,
+        (float(p[0]), float(p[1])),
+        (),
+        "ambient",
+        "ambient" if off_b is not None else "none",
+        b_x,
+        line,
+        _ends(line),
+    )
 
 
 def _runs_through_a_stripe(line: AmbientLine, head: SensorHead, z_mm: float) -> bool:

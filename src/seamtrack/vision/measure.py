@@ -82,9 +82,16 @@ __all__ = ["Crossing", "SeamLine", "Corner", "StripeLog", "Timing", "Measurement
 _FRAGMENT_WHY = "a lone break no darker than a speckle dropout or a mark leaves: no angle, gap or partner"
 
 
-def measure(image: np.ndarray, head: SensorHead, *, use_ambient: bool = True,
-            z_min_mm: float = -2.5, z_max_mm: float = 2.5, min_gap_mm: float = 0.15,
-            edge_break: EdgeBreak | str = SHARP) -> Measurement:
+def measure(
+    image: np.ndarray,
+    head: SensorHead,
+    *,
+    use_ambient: bool = True,
+    z_min_mm: float = -2.5,
+    z_max_mm: float = 2.5,
+    min_gap_mm: float = 0.15,
+    edge_break: EdgeBreak | str = SHARP,
+) -> Measurement:
     """Measure the seams one camera image shows.
 
     Parameters
@@ -136,15 +143,25 @@ def measure(image: np.ndarray, head: SensorHead, *, use_ambient: bool = True,
     profiles = [make_profile(head, sp, band) for sp, band in zip(stripes, geo.bands, strict=True)]
     logs = _stripe_logs(profiles)
     t2 = time.perf_counter()
-    crossings = {p.laser: find_crossings(image, p, band, head, mm_per_px=geo.mm_per_px, min_gap_mm=min_gap_mm)
-                 for p, band in zip(profiles, geo.bands, strict=True)}
+    crossings = {
+        p.laser: find_crossings(image, p, band, head, mm_per_px=geo.mm_per_px, min_gap_mm=min_gap_mm)
+        for p, band in zip(profiles, geo.bands, strict=True)
+    }
     t3 = time.perf_counter()
     if all(p.n_lit == 0 for p in profiles):
         seen = _Seen("none", reason=why_no_laser(image, max_value))
     else:
         seen = _read_seams(image, head, profiles, crossings, geo.mm_per_px, use_ambient, edge_break)
-    m = Measurement(seen.case, tuple(seen.seams), seen.reason, logs, Timing(), seen.level,
-                    tuple(seen.corners), refused=tuple(seen.refused))
+    m = Measurement(
+        seen.case,
+        tuple(seen.seams),
+        seen.reason,
+        logs,
+        Timing(),
+        seen.level,
+        tuple(seen.corners),
+        refused=tuple(seen.refused),
+    )
     # the last stage: only crossings a laser falling into a real gap can give are kept
     m = apply_gate(m, image, head, CrossingGate(float(z_min_mm), float(z_max_mm)))
     # each reading's u and U (docs/uncertainty.md)
@@ -158,13 +175,14 @@ def _stripes(image: np.ndarray, geo: VisionGeometry, max_value: int) -> list[Str
     # a laser peak must stand clear of the shot noise of a bright ambient pixel
     # (~sqrt of its electrons) and of quantisation: 4 % of full scale
     min_peak = 0.04 * max_value
-    return [extract_stripe(image, band, max_value=max_value, min_peak=min_peak, read_noise=1.0)
-            for band in geo.bands]
+    return [extract_stripe(image, band, max_value=max_value, min_peak=min_peak, read_noise=1.0) for band in geo.bands]
 
 
 def _stripe_logs(profiles: Sequence[Profile]) -> tuple[StripeLog, ...]:
-    return tuple(StripeLog(p.laser, np.column_stack([p.stripe.u[p.lit], p.stripe.v[p.lit]]),
-                           p.points[p.lit], p.level) for p in profiles)
+    return tuple(
+        StripeLog(p.laser, np.column_stack([p.stripe.u[p.lit], p.stripe.v[p.lit]]), p.points[p.lit], p.level)
+        for p in profiles
+    )
 
 
 @dataclass(frozen=True)
@@ -180,13 +198,20 @@ class _Seen:
     refused: Sequence[tuple[Crossing, str]] = ()
 
 
-def _read_seams(image: np.ndarray, head: SensorHead, profiles: list[Profile],
-                crossings: dict[str, list[StripeCrossing]], mm_per_px: float, use_ambient: bool,
-                edge_break: EdgeBreak) -> _Seen:
+def _read_seams(
+    image: np.ndarray,
+    head: SensorHead,
+    profiles: list[Profile],
+    crossings: dict[str, list[StripeCrossing]],
+    mm_per_px: float,
+    use_ambient: bool,
+    edge_break: EdgeBreak,
+) -> _Seen:
     """The seam lines, case and corners of a frame whose stripes were found."""
     image32, level = _ambient_image(image) if use_ambient else (None, 0.0)
-    made = (seam_lines(image32, head, profiles, crossings, level, mm_per_px, edge_break)
-            if any(crossings.values()) else [])
+    made = (
+        seam_lines(image32, head, profiles, crossings, level, mm_per_px, edge_break) if any(crossings.values()) else []
+    )
     # a break with no gap, no angle and no partner on another stripe is no
     # crossing (a speckle dropout, a mark): it never counts toward the case,
     # unless the break is as dark as only a groove makes it (the stripe's light
@@ -219,8 +244,9 @@ def _none_reason(profiles: Sequence[Profile], n_fragments: int, n_ambient_only: 
     lit_frac = sum(p.n_lit for p in profiles) / max(sum(len(p.lit) for p in profiles), 1)
     reason = f"laser stripes found ({lit_frac:.0%} of their length lit) but no stripe crosses a seam"
     if n_fragments:
-        reason += (f"; {n_fragments} break(s) in a stripe with no gap, angle or partner "
-                   "(too broken to read as a crossing)")
+        reason += (
+            f"; {n_fragments} break(s) in a stripe with no gap, angle or partner (too broken to read as a crossing)"
+        )
     if n_ambient_only:
         reason += f"; {n_ambient_only} seam line(s) seen in the ambient image only"
     return reason

@@ -10,5 +10,4 @@ working. New code imports from those modules (or ``EdgeBreak`` from
 from seamtrack.vision.crossings import DARK_FRACTION, CrossingQuality, StripeCrossing, find_crossings, gap_across
 from seamtrack.vision.edge_break import SHARP, EdgeBreak
 
-__all__ = ["CrossingQuality", "StripeCrossing", "EdgeBreak", "SHARP", "find_crossings", "gap_across",
-           "DARK_FRACTION"]
+__all__ = ["CrossingQuality", "StripeCrossing", "EdgeBreak", "SHARP", "find_crossings", "gap_across", "DARK_FRACTION"]

@@ -105,7 +105,7 @@ def _sigma_of(B: np.ndarray, *, min_peak: float, reach: int) -> float | None:
     """:func:`stripe_sigma` on the band's pixels ``B`` (rows, columns), float32."""
     n = B.shape[0]
     reach = min(reach, (n - 3) // 2)
-    S = B[reach - 1:n - reach - 1] + 2.0 * B[reach:n - reach] + B[reach + 1:n - reach + 1]
+    S = B[reach - 1 : n - reach - 1] + 2.0 * B[reach : n - reach] + B[reach + 1 : n - reach + 1]
     p = np.argmax(S, axis=0) + reach
     j = np.arange(B.shape[1])
     bg = np.minimum(B[p - reach, j], B[np.minimum(p + reach, n - 1), j])
@@ -117,7 +117,7 @@ def _sigma_of(B: np.ndarray, *, min_peak: float, reach: int) -> float | None:
     offs = np.arange(-(reach - 1), reach)
     R = B[np.clip(p[None, :] + offs[:, None], 0, n - 1), j[None, :]] - bg[None, :]  # (2 reach - 1, M)
     fwhm = np.zeros(len(j), np.float32)
-    for side in (R[reach - 1:], R[reach - 1::-1]):  # from the peak outwards, each way
+    for side in (R[reach - 1 :], R[reach - 1 :: -1]):  # from the peak outwards, each way
         below = side[1:] < half[None, :]
         d = np.argmax(below, axis=0) + 1  # first row below half maximum
         cur = side[d, j]
@@ -132,7 +132,7 @@ def _sigma_of(B: np.ndarray, *, min_peak: float, reach: int) -> float | None:
     # gap, a rivet or a speckle grain spoils, and continuous in the pixels
     # (a median jumps between columns, and the whole stripe's centres with it)
     q = np.sort(fwhm)
-    mid = q[len(q) // 4:len(q) - len(q) // 4]
+    mid = q[len(q) // 4 : len(q) - len(q) // 4]
     return float(mid.mean()) / (2.0 * math.sqrt(2.0 * math.log(2.0)))
 
 
@@ -143,9 +143,16 @@ def _truncated_rms(sigma: float, half: int) -> float:
     return float(np.sqrt((w * o * o).sum() / w.sum()))
 
 
-def extract_stripe(image: np.ndarray, band: StripeBand, *, max_value: int,
-                   min_peak: float, read_noise: float, albedo_correction: bool = True,
-                   sigma_px: float | None = None) -> StripePoints:
+def extract_stripe(
+    image: np.ndarray,
+    band: StripeBand,
+    *,
+    max_value: int,
+    min_peak: float,
+    read_noise: float,
+    albedo_correction: bool = True,
+    sigma_px: float | None = None,
+) -> StripePoints:
     """Sub-pixel centres of one stripe in its band of ``image``.
 
     Parameters
@@ -202,9 +209,14 @@ def extract_stripe(image: np.ndarray, band: StripeBand, *, max_value: int,
     # (a dark gap or a rivet's rim runs through one flank): reject the point
     flat_flanks = np.abs(fl - fr) <= _FLANK_TOLERANCE * np.maximum(fl, fr) + 8.0 * read_noise + 2.0
     valid = (
-        (peak > threshold) & (s1 > 0) & np.isfinite(c2) & flat_flanks
-        & (width > max(0.45 * rms0, 0.3)) & (width < 2.0 * rms0 + 0.6)
-        & (p >= half_w + 1) & (p <= n - half_w - 2)
+        (peak > threshold)
+        & (s1 > 0)
+        & np.isfinite(c2)
+        & flat_flanks
+        & (width > max(0.45 * rms0, 0.3))
+        & (width < 2.0 * rms0 + 0.6)
+        & (p >= half_w + 1)
+        & (p <= n - half_w - 2)
     )
     v = np.where(valid, band.row0 + p + c2, np.nan)
     return StripePoints(
@@ -227,13 +239,14 @@ def _peak_rows(B: np.ndarray, half_w: int, f1: int) -> np.ndarray:
     n = B.shape[0]
     lo = half_w + 1
     edge = max(f1, lo) if n - 2 * max(f1, lo) > 2 else max(lo, 1)
-    S = B[edge - 1:n - edge - 1] + 2.0 * B[edge:n - edge] + B[edge + 1:n - edge + 1]
+    S = B[edge - 1 : n - edge - 1] + 2.0 * B[edge : n - edge] + B[edge + 1 : n - edge + 1]
     peak: np.ndarray = np.argmax(S, axis=0) + edge  # peak row within the band
     return peak
 
 
-def _background(B: np.ndarray, p: np.ndarray, f0: int, f1: int,
-                albedo_correction: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def _background(
+    B: np.ndarray, p: np.ndarray, f0: int, f1: int, albedo_correction: bool
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """The background under each column's peak: linear between the flanks (rows
     ``f0``, ``f1`` either side of the peak ``p``). Returns the left and right flanks,
     the background at the peak and its slope (DN per row)."""
