@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from seamtrack.pages import num, page_environment
 from seamtrack.records.fused import judged_readings
 from seamtrack.records.tolerances import Tolerances, leg_verdicts, reading_verdict, run_verdict
 
@@ -29,17 +30,10 @@ __all__ = ["build_report", "judge", "worst_readings"]
 Row = dict[str, Any]
 
 
-def _num(v: Any, nd: int = 2) -> str:
-    """A number to ``nd`` decimals, or an en dash where there is none."""
-    if v is None or (isinstance(v, float) and not math.isfinite(v)):
-        return "–"
-    return f"{v:.{nd}f}"
-
-
 def _span(values: Sequence[Any], nd: int) -> str:
     """``min–max`` of the values that are there."""
     v = [x for x in values if x is not None]
-    return f"{_num(min(v, default=None), nd)}–{_num(max(v, default=None), nd)}"
+    return f"{num(min(v, default=None), nd)}–{num(max(v, default=None), nd)}"
 
 
 def judge(run: Row, readings: list[Row], tol: Tolerances) -> Row:
@@ -92,18 +86,7 @@ def leg_label(key: tuple[int | None, int | None]) -> str:
 
 @cache
 def _environment() -> Any:
-    import jinja2
-
-    env = jinja2.Environment(
-        loader=jinja2.PackageLoader("seamtrack.records", "templates"),
-        autoescape=True,
-        undefined=jinja2.StrictUndefined,
-        trim_blocks=True,
-        lstrip_blocks=True,
-    )
-    env.filters["num"] = _num
-    env.filters["fmt"] = _span
-    return env
+    return page_environment("seamtrack.records", filters={"fmt": _span})
 
 
 def _stats(summary: Row) -> Row | None:

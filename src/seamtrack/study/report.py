@@ -14,7 +14,6 @@ fetched.
 
 from __future__ import annotations
 
-import math
 import os
 from functools import cache
 from pathlib import Path
@@ -22,30 +21,15 @@ from typing import Any
 
 import numpy as np
 
+from seamtrack.pages import page_environment
 from seamtrack.study.charts import study_charts
 
 __all__ = ["build_study_report", "write_study_report", "xbar_r_svg"]
 
 
-def _num(v: Any, nd: int = 3) -> str:
-    if v is None or (isinstance(v, float) and not math.isfinite(v)):
-        return "–"
-    return f"{v:.{nd}f}"
-
-
 @cache
 def _environment() -> Any:
-    import jinja2
-
-    env = jinja2.Environment(
-        loader=jinja2.PackageLoader("seamtrack.study", "templates"),
-        autoescape=True,
-        undefined=jinja2.StrictUndefined,
-        trim_blocks=True,
-        lstrip_blocks=True,
-    )
-    env.filters["num"] = _num
-    return env
+    return page_environment("seamtrack.study", decimals=3)
 
 
 def xbar_r_svg(cap: dict, *, quantity: str, station: str, subgroups: list[str]) -> str:
