@@ -73,8 +73,12 @@ class RunSpec:
     that far to the seam's left, heading that far counter-clockwise of the
     seam's direction; both None: the world's own start pose).
     ``max_speed_mm_s`` replaces the robot's speed limit (the controller is
-    built for it), ``frame_rate_hz`` the camera's frame rate (and a
-    stop-and-go image's time); ``max_time_s`` / ``max_images`` end the run
+    built for it), ``max_accel_mm_s2`` / ``max_yaw_accel_deg_s2`` its
+    acceleration limits (held to the robot file's traction, robot.traction),
+    ``frame_rate_hz`` the camera's frame rate (and a
+    stop-and-go image's time), ``latency_ms`` the capture-to-command time;
+    ``frame_timing``, ``transfer_ms``, ``clock_skew_ms`` and ``blur_limit_px``
+    time and expose the simulated picture as a real camera's (sim.timing); ``max_time_s`` / ``max_images`` end the run
     early (``ended == "limit"``), and so does ``max_seam_mm`` (simulation
     only): once O has truly advanced that far along the seam — a partial lap
     of the same length for every controller, however fast it goes.
@@ -109,7 +113,18 @@ class RunSpec:
     start_offset_mm: float | None = None
     start_yaw_deg: float | None = None
     max_speed_mm_s: float | None = None
+    max_accel_mm_s2: float | None = None
+    max_yaw_accel_deg_s2: float | None = None
     frame_rate_hz: float | None = None
+    # simulation: the picture's timing (sim.timing: of its exposure's mid-time, transfer_ms old, the
+    # camera's clock clock_skew_ms behind the odometry's); off: a picture of the instant it is read
+    frame_timing: bool = False
+    transfer_ms: float = 2.0
+    clock_skew_ms: float = 0.0
+    latency_ms: float | None = None  # capture to command (vision, control, link); None: the mission's
+    # simulation: the camera's exposure held short enough that the skin moves at most this many pixels
+    # during it at the robot's top speed (sim.timing.blur_bounded_exposure_s); None: the camera's own range
+    blur_limit_px: float | None = None
     max_time_s: float | None = None
     max_images: int | None = None
     max_seam_mm: float | None = None
@@ -138,16 +153,32 @@ class RunSpec:
             raise RunSetupError(
                 "--camera sim and --base sim go together (the simulated camera sees the simulated robot)"
             )
-        for name in ("max_speed_mm_s", "frame_rate_hz", "max_time_s", "max_seam_mm"):
+        for name in (
+            "max_speed_mm_s",
+            "max_accel_mm_s2",
+            "max_yaw_accel_deg_s2",
+            "frame_rate_hz",
+            "max_time_s",
+            "max_seam_mm",
+            "blur_limit_px",
+        ):
             v = getattr(self, name)
             if v is not None and not (math.isfinite(v) and v > 0):
                 raise RunSetupError(f"{name}: must be a positive number, got {v!r}")
-        for name in ("start_offset_mm", "start_yaw_deg"):
+        for name in ("transfer_ms", "latency_ms"):
+            v = getattr(self, name)
+            if v is not None and not (math.isfinite(v) and v >= 0):
+                raise RunSetupError(f"{name}: must be a number >= 0, got {v!r}")
+        for name in ("start_offset_mm", "start_yaw_deg", "clock_skew_ms"):
             v = getattr(self, name)
             if v is not None and not math.isfinite(v):
                 raise RunSetupError(f"{name}: must be a finite number, got {v!r}")
         if self.true_sensor_path is not None and not self.simulated:
             raise RunSetupError("true_sensor_path: needs the simulation (on the robot the head is what it is)")
+        if self.clock_skew_ms and not self.frame_timing:
+            raise RunSetupError("clock_skew_ms: needs frame_timing (the skew is part of the picture's timing)")
+        if (self.frame_timing or self.blur_limit_px is not None) and not self.simulated:
+            raise RunSetupError("frame_timing, blur_limit_px: need the simulation (a real camera is timed as it is)")
         if self.max_seam_mm is not None and not self.simulated:
             raise RunSetupError("max_seam_mm: needs the simulation (it is judged on the true pose)")
         if self.max_images is not None and self.max_images < 1:
@@ -258,9 +289,26 @@ def _load(spec: RunSpec):
             load_tolerances(spec.tolerances_path)
     except ConfigError as exc:
         raise RunSetupError(str(exc)) from None
+    return head, _limited(robot, spec), world, true_head
+
+
+def _limited(robot, spec: RunSpec):
+    """The robot with the spec's speed and acceleration limits, held to its traction."""
+    from seamtrack.robot.config import traction_problem
+
+    changes: dict = {}
     if spec.max_speed_mm_s is not None:
-        robot = replace(robot, limits=replace(robot.limits, max_speed_mm_s=float(spec.max_speed_mm_s)))
-    return head, robot, world, true_head
+        changes["max_speed_mm_s"] = float(spec.max_speed_mm_s)
+    if spec.max_accel_mm_s2 is not None:
+        changes["max_accel_mm_s2"] = float(spec.max_accel_mm_s2)
+    if spec.max_yaw_accel_deg_s2 is not None:
+        changes["max_yaw_accel"] = math.radians(spec.max_yaw_accel_deg_s2)
+    if not changes:
+        return robot
+    limits = replace(robot.limits, **changes)
+    if robot.traction is not None and (why := traction_problem(limits, robot.traction)):
+        raise RunSetupError(f"max_accel_mm_s2: {why}")
+    return replace(robot, limits=limits)
 
 
 def _edge_break(spec: RunSpec, world):
@@ -284,6 +332,14 @@ def _start_pose(spec: RunSpec, world):
         return start_near_seam(world, spec.start_offset_mm or 0.0, math.radians(spec.start_yaw_deg or 0.0))
     except ValueError as exc:
         raise RunSetupError(f"world {world.name!r}: {exc}") from None
+
+
+def _frame_timing(spec: RunSpec):
+    if not spec.frame_timing:
+        return None
+    from seamtrack.sim.timing import FrameTiming
+
+    return FrameTiming(mid_exposure=True, transfer_s=spec.transfer_ms / 1000.0, skew_s=spec.clock_skew_ms / 1000.0)
 
 
 def seam_progress_limit(world, limit_mm: float) -> Callable:
@@ -311,6 +367,8 @@ def mission_params(spec: RunSpec):
     changes: dict = {}
     if spec.frame_rate_hz is not None:
         changes["frame_period_s"] = changes["image_time_s"] = 1.0 / spec.frame_rate_hz
+    if spec.latency_ms is not None:
+        changes["latency_s"] = spec.latency_ms / 1000.0
     if spec.max_time_s is not None:
         changes["max_time_s"] = float(spec.max_time_s)
     if spec.max_images is not None:
@@ -318,7 +376,7 @@ def mission_params(spec: RunSpec):
     try:
         return replace(params, **changes)
     except ValueError as exc:
-        raise RunSetupError(f"frame_rate_hz: {exc}") from None
+        raise RunSetupError(f"{'latency_ms' if spec.latency_ms is not None else 'frame_rate_hz'}: {exc}") from None
 
 
 def _open_hardware(spec: RunSpec, robot):
@@ -414,6 +472,8 @@ def run(
                 ambient=spec.ambient,
                 start=start,
                 true_head=true_head,
+                timing=_frame_timing(spec),
+                blur_limit_px=spec.blur_limit_px,
             )
             camera, base, observer = rig.camera, rig.base, rig.observer
             head = rig.head  # with the simulated calibration's stated uncertainty

@@ -162,3 +162,32 @@ def test_a_bad_part_names_the_part_and_the_key():
         parse_spec(PARTS.replace('noise = ["harsh"]', 'noise = ["loud"]'))
     with pytest.raises(SpecError, match=r"^spec: part.harsh.nosie: unknown key"):
         parse_spec(PARTS.replace('noise = ["harsh"]', 'nosie = ["harsh"]'))
+
+
+def test_the_speed_dimensions_reach_each_run_and_its_run_spec(tmp_path):
+    from seamtrack.campaign.execute import run_spec_of
+
+    spec = parse_spec(
+        SIMPLEST.replace('"continuous", "stepwise"', '"continuous"') + "speeds_mm_s = [300.0]\n"
+        "accels_mm_s2 = [1000.0]\nyaw_accels_deg_s2 = [270.0]\nframe_rates_hz = [60.0]\nlatencies_ms = [10.0]\n"
+        "frame_timing = [true]\nclock_skews_ms = [0.0, 5.0]\nblur_limits_px = [1.0]\n"
+    )
+    runs = spec.runs()
+    assert len(runs) == 4 and {r["clock_skew_ms"] for r in runs} == {0.0, 5.0}
+    rs = run_spec_of(next(r for r in runs if r["clock_skew_ms"] == 5.0), tmp_path)
+    assert (rs.max_accel_mm_s2, rs.max_yaw_accel_deg_s2, rs.latency_ms) == (1000.0, 270.0, 10.0)
+    assert rs.frame_timing and rs.clock_skew_ms == 5.0 and rs.blur_limit_px == 1.0
+
+
+def test_an_acceleration_beyond_the_wheels_traction_is_refused_naming_the_key():
+    # the reference robot's rollers (mu 0.5) slide at 2450 mm/s²; its margin of 2 allows half
+    with pytest.raises(SpecError, match=r"campaign\.accels_mm_s2: .*friction"):
+        parse_spec(SIMPLEST + "accels_mm_s2 = [1000.0, 2000.0]\n")
+
+
+def test_a_latency_longer_than_the_frame_period_is_refused_naming_the_key():
+    # 60 frames/s leave 16.7 ms a frame: a 20 ms capture-to-command loop cannot keep up
+    with pytest.raises(SpecError, match=r"campaign\.latencies_ms: 20 ms: need .*latency_s < frame_period_s"):
+        parse_spec(SIMPLEST + "frame_rates_hz = [60.0]\nlatencies_ms = [20.0]\n")
+    with pytest.raises(SpecError, match=r"campaign\.frame_rates_hz: 80 Hz"):  # the default 15 ms at 12.5 ms
+        parse_spec(SIMPLEST + "frame_rates_hz = [80.0]\n")

@@ -61,7 +61,13 @@ def run_spec_of(params: dict, base_dir: Path):
         start_offset_mm=params.get("start_offset_mm"),
         start_yaw_deg=params.get("start_yaw_deg"),
         max_speed_mm_s=params.get("max_speed_mm_s"),
+        max_accel_mm_s2=params.get("max_accel_mm_s2"),
+        max_yaw_accel_deg_s2=params.get("max_yaw_accel_deg_s2"),
         frame_rate_hz=params.get("frame_rate_hz"),
+        latency_ms=params.get("latency_ms"),
+        frame_timing=bool(params.get("frame_timing", False)),
+        clock_skew_ms=float(params.get("clock_skew_ms", 0.0)),
+        blur_limit_px=params.get("blur_limit_px"),
         max_time_s=params.get("max_time_s"),
         max_images=params.get("max_images"),
         max_seam_mm=params.get("max_seam_mm"),
@@ -71,10 +77,71 @@ def run_spec_of(params: dict, base_dir: Path):
     )
 
 
-def figures_of(result, world, b_mm: float) -> dict:
+AT_SPEED = 0.95  # a straight-run image "at speed": the robot truly moving at this share of its top speed or more
+
+
+def _at_speed(result, world, b_mm: float, speed_mm_s: float) -> dict:
+    """The straight-run figures (as the summary judges them: past the approach, O on a straight
+    piece) of the images taken at speed (the true speed since the last image at least AT_SPEED of
+    ``speed_mm_s``): the speed figures, judged where the speed is reached, not on the run-up."""
+    from seamtrack.evaluate import evaluate_pose, following, stats
+
+    recs = [r for r in result.records if r.truth is not None]
+    evals = [evaluate_pose(world, r.truth.pose, b_mm) for r in recs]
+    past = following(evals)
+    pos, ang, speeds = [], [], []
+    for i in range(1, len(recs)):
+        dt = recs[i].t_s - recs[i - 1].t_s
+        if dt <= 0:
+            continue
+        v = float(np.hypot(*(np.asarray(recs[i].truth.pose.xy) - np.asarray(recs[i - 1].truth.pose.xy)))) / dt
+        if past[i] and evals[i].straight:
+            speeds.append(v)
+            if v >= AT_SPEED * speed_mm_s:
+                pos.append(evals[i].position_error_mm)
+                ang.append(math.degrees(evals[i].angle_error))
+    return {
+        "images": len(pos),
+        "straight_images": len(speeds),
+        "position_error_mm": stats(pos),
+        "angle_error_deg": stats(ang),
+        "speed_mm_s_median": float(np.median(speeds)) if speeds else None,
+    }
+
+
+def swept_seam_mm(result, world, head) -> float | None:
+    """How much of the (first) seam the stripes passed over during the run (mm): an open seam's
+    whole length but for what lay behind the stripes at their rearmost (the measurable stretch,
+    against which coverage is judged); a closed seam's whole length."""
+    if world is None or not world.seams:
+        return None
+    seam = world.seams[0]
+    if seam.closed:
+        return float(seam.length)
+    stripes = np.concatenate(
+        [
+            np.column_stack([np.full(len(ys), las.x_mm), ys])
+            for las in head.lasers
+            for ys in [np.arange(-las.half_length_mm, las.half_length_mm + 0.25, 0.5)]
+        ]
+    )
+    lowest = math.inf
+    for r in result.records:
+        if r.truth is None:
+            continue
+        pts = r.truth.pose.apply(stripes).astype(np.float32)
+        f = world.seam_field(pts[:, 0].copy(), pts[:, 1].copy())
+        on = (f.seam == 0) & (np.abs(f.distance) <= 1.0)
+        if on.any():
+            lowest = min(lowest, float(f.s[on].min()))
+    return float(seam.length - lowest) if math.isfinite(lowest) else 0.0
+
+
+def figures_of(result, world, b_mm: float, *, speed_mm_s: float | None = None, head=None) -> dict:
     """What a campaign wants of a run beyond its summary: per-frame cost, searches at corners, and
     where the run left the robot (the last image's true errors: at the image centre, at O, heading),
-    and where it first had O on the seam (evaluate.acquired_at)."""
+    and where it first had O on the seam (evaluate.acquired_at); with ``speed_mm_s`` (the run's top
+    speed) the straight-run figures at that speed and, with the ``head``, the seam its stripes swept."""
     from seamtrack.evaluate import acquired_at, evaluate_pose
 
     frame_ms = [
@@ -96,7 +163,12 @@ def figures_of(result, world, b_mm: float) -> dict:
     on = final if final is not None and final.seam >= 0 else None  # the last image, when O was on a seam
     poses = [r.truth.pose for r in result.records if r.truth is not None]
     acquired = acquired_at(world, poses, b_mm) if world is not None and poses else None
-    return {
+    extra: dict = {}
+    if speed_mm_s is not None and world is not None:
+        extra["at_speed"] = _at_speed(result, world, b_mm, speed_mm_s)
+        if head is not None:
+            extra["swept_seam_mm"] = swept_seam_mm(result, world, head)
+    return extra | {
         "frame_ms_p50": float(np.percentile(frame_ms, 50)) if frame_ms else None,
         "frame_ms_p95": float(np.percentile(frame_ms, 95)) if frame_ms else None,
         "searches_at_corners": at_corners,
@@ -123,7 +195,13 @@ def execute(params: dict, base_dir: str | Path) -> dict:
         if outcome.result.ended == "interrupted":
             raise Interrupted(outcome.result.reason)
         line["summary"] = outcome.summary_json()
-        line["figures"] = figures_of(outcome.result, outcome.world, outcome.head.image_centre_x_mm)
+        line["figures"] = figures_of(
+            outcome.result,
+            outcome.world,
+            outcome.head.image_centre_x_mm,
+            speed_mm_s=params.get("max_speed_mm_s"),
+            head=outcome.head,
+        )
     except Interrupted:
         raise
     except Exception as exc:  # noqa: BLE001 - one broken run must not hide the others

@@ -70,7 +70,13 @@ DIMENSIONS: dict[str, tuple[str, str]] = {
     "start_offsets_mm": ("start_offset_mm", "float"),
     "start_yaws_deg": ("start_yaw_deg", "float"),
     "speeds_mm_s": ("max_speed_mm_s", "float"),
+    "accels_mm_s2": ("max_accel_mm_s2", "float"),
+    "yaw_accels_deg_s2": ("max_yaw_accel_deg_s2", "float"),
     "frame_rates_hz": ("frame_rate_hz", "float"),
+    "latencies_ms": ("latency_ms", "float"),
+    "frame_timing": ("frame_timing", "bool"),
+    "clock_skews_ms": ("clock_skew_ms", "float"),
+    "blur_limits_px": ("blur_limit_px", "float"),
     "edge_breaks": ("edge_break", "str"),
     "sensors": ("sensor", "str"),
     "ambient": ("ambient", "bool"),
@@ -162,7 +168,13 @@ class _Dims(BaseModel):
     start_offsets_mm: tuple | None = None
     start_yaws_deg: tuple | None = None
     speeds_mm_s: tuple | None = None
+    accels_mm_s2: tuple | None = None
+    yaw_accels_deg_s2: tuple | None = None
     frame_rates_hz: tuple | None = None
+    latencies_ms: tuple | None = None
+    frame_timing: tuple | None = None
+    clock_skews_ms: tuple | None = None
+    blur_limits_px: tuple | None = None
     edge_breaks: tuple | None = None
     sensors: tuple | None = None
     ambient: tuple | None = None
@@ -174,7 +186,13 @@ class _Dims(BaseModel):
     _offsets = field_validator("start_offsets_mm", mode="before")(_dim("float"))
     _yaws = field_validator("start_yaws_deg", mode="before")(_dim("float"))
     _speeds = field_validator("speeds_mm_s", mode="before")(_dim("float"))
+    _accels = field_validator("accels_mm_s2", mode="before")(_dim("float"))
+    _yaw_accels = field_validator("yaw_accels_deg_s2", mode="before")(_dim("float"))
     _rates = field_validator("frame_rates_hz", mode="before")(_dim("float"))
+    _latencies = field_validator("latencies_ms", mode="before")(_dim("float"))
+    _timing = field_validator("frame_timing", mode="before")(_dim("bool"))
+    _skews = field_validator("clock_skews_ms", mode="before")(_dim("float"))
+    _blurs = field_validator("blur_limits_px", mode="before")(_dim("float"))
     _edges = field_validator("edge_breaks", mode="before")(_dim("str"))
     _sensors = field_validator("sensors", mode="before")(_dim("str"))
     _ambient = field_validator("ambient", mode="before")(_dim("bool"))
@@ -411,19 +429,34 @@ def _check_values(spec: _Campaign, base_dir: Path) -> None:
                 load_sensor_config(base_dir / s)
             except ConfigError as exc:
                 raise SpecError(f"campaign.sensors: {exc}") from None
-    for key in ("speeds_mm_s", "frame_rates_hz"):
+    for key in ("speeds_mm_s", "accels_mm_s2", "yaw_accels_deg_s2", "frame_rates_hz", "blur_limits_px"):
         for v in getattr(spec, key) or ():
             if isinstance(v, Uniform):
                 if v.low <= 0:
                     raise SpecError(f"campaign.{key}: a draw must stay above 0, got low {v.low:g}")
             elif v <= 0:
                 raise SpecError(f"campaign.{key}: must be positive, got {v:g}")
-    for f in spec.frame_rates_hz or ():
+    for v in spec.latencies_ms or ():
+        if (v.low if isinstance(v, Uniform) else v) < 0:
+            raise SpecError(f"campaign.latencies_ms: must be >= 0, got {v!r}")
+    default_latency = MissionParams().latency_s * 1000.0
+    for f in spec.frame_rates_hz or (None,):
         hi = f.high if isinstance(f, Uniform) else f
-        try:
-            MissionParams(frame_period_s=1.0 / hi, image_time_s=1.0 / hi)
-        except ValueError as exc:
-            raise SpecError(f"campaign.frame_rates_hz: {hi:g} Hz: {exc}") from None
+        for lat in spec.latencies_ms or (None,):
+            lat_ms = lat.high if isinstance(lat, Uniform) else lat
+            if hi is None and lat_ms is None:
+                continue
+            period = 1.0 / hi if hi is not None else MissionParams().frame_period_s
+            try:
+                MissionParams(
+                    frame_period_s=period,
+                    image_time_s=period,
+                    latency_s=(default_latency if lat_ms is None else lat_ms) / 1000.0,
+                )
+            except ValueError as exc:
+                key, what = ("frame_rates_hz", f"{hi:g} Hz") if lat_ms is None else ("latencies_ms", f"{lat_ms:g} ms")
+                raise SpecError(f"campaign.{key}: {what}: {exc}") from None
+    _check_traction(spec)
     if isinstance(spec.max_time_s, dict):
         from seamtrack.assembly import CONTROLLERS as known
 
@@ -439,6 +472,31 @@ def _check_values(spec: _Campaign, base_dir: Path) -> None:
             vals = getattr(spec, key)
             if vals and any(isinstance(v, Uniform) for v in vals):
                 raise SpecError(f"campaign.{key}: a random draw needs campaign.draws (how many runs to draw)")
+
+
+def _check_traction(spec: _Campaign) -> None:
+    """Every acceleration the spec asks of the reference robot fits its wheels' traction."""
+    from dataclasses import replace
+
+    from seamtrack.robot.config import load_robot_config, traction_problem
+
+    if not (spec.accels_mm_s2 or spec.yaw_accels_deg_s2):
+        return
+    robot = load_robot_config()
+    if robot.traction is None:
+        return
+
+    def top(v) -> float:
+        return v.high if isinstance(v, Uniform) else float(v)
+
+    accels = [top(v) for v in spec.accels_mm_s2 or (robot.limits.max_accel_mm_s2,)]
+    yaws = [math.radians(top(v)) for v in spec.yaw_accels_deg_s2 or (math.degrees(robot.limits.max_yaw_accel),)]
+    for a in accels:
+        for w in yaws:
+            why = traction_problem(replace(robot.limits, max_accel_mm_s2=a, max_yaw_accel=w), robot.traction)
+            if why:
+                key = "accels_mm_s2" if spec.accels_mm_s2 else "yaw_accels_deg_s2"
+                raise SpecError(f"campaign.{key}: {why}")
 
 
 def parse_spec(text: str, *, label: str = "spec", base_dir: Path = Path(".")) -> CampaignSpec:

@@ -27,9 +27,19 @@ from seamtrack.robot.robot_schema import (
     LimitsTable,
     LinkTable,
     OdometryTable,
+    TractionTable,
 )
+from seamtrack.robot.traction import Traction, friction_share
 
-__all__ = ["RobotFile", "RobotConfig", "DriveParams", "load_robot_config", "default_robot_text", "ConfigError"]
+__all__ = [
+    "RobotFile",
+    "RobotConfig",
+    "DriveParams",
+    "load_robot_config",
+    "default_robot_text",
+    "traction_problem",
+    "ConfigError",
+]
 
 
 @dataclass(frozen=True)
@@ -55,6 +65,7 @@ class RobotConfig:
     footprint_mm: tuple[float, float]
     battery_full_v: float
     battery_cutoff_v: float
+    traction: Traction | None = None  # the wheels' grip that bounds the accelerations (None: not checked)
 
     @property
     def mm_per_count(self) -> float:
@@ -78,6 +89,7 @@ class RobotFile(Settings):
     geometry: GeometryTable = setting(doc="the body and its wheels")
     drive: DriveTable = setting(doc="encoders and motors")
     limits: LimitsTable = setting(doc="the motion limits")
+    traction: TractionTable = setting(TractionTable(), doc="the wheels' grip on the skin")
     odometry: OdometryTable = setting(OdometryTable(), doc="the odometry's error belief")
     link: LinkTable = setting(LinkTable(), doc="the serial link")
     battery: BatteryTable = setting(BatteryTable(), doc="the battery")
@@ -92,16 +104,32 @@ class RobotFile(Settings):
                 "limits.max_wheel_speed_rpm",
                 f"must not exceed drive.free_speed_rpm ({d.free_speed_rpm:g}), got {lim.max_wheel_speed_rpm:g}",
             )
+        traction = Traction.of_body(
+            friction_coefficient=self.traction.friction_coefficient,
+            safety_factor=self.traction.safety_factor,
+            wheelbase_mm=g.wheelbase_mm,
+            track_mm=g.track_mm,
+            footprint_mm=(g.footprint_length_mm, g.footprint_width_mm),
+        )
+        limits = MotionLimits(
+            max_speed_mm_s=lim.max_speed_mm_s,
+            max_accel_mm_s2=lim.max_accel_mm_s2,
+            max_yaw_rate=math.radians(lim.max_yaw_rate_deg_s),
+            max_yaw_accel=math.radians(lim.max_yaw_accel_deg_s2),
+            max_wheel_speed=_rpm(lim.max_wheel_speed_rpm),
+        )
+        if why := traction_problem(limits, traction):
+            turn = limits.max_yaw_accel / traction.yaw_accel_ceiling
+            raise problem(
+                "limits.max_yaw_accel_deg_s2"
+                if turn > limits.max_accel_mm_s2 / traction.accel_ceiling_mm_s2
+                else "limits.max_accel_mm_s2",
+                why,
+            )
         self._config = RobotConfig(
             name=self.name,
             geometry=MecanumGeometry(g.wheel_radius_mm, g.wheelbase_mm / 2.0, g.track_mm / 2.0),
-            limits=MotionLimits(
-                max_speed_mm_s=lim.max_speed_mm_s,
-                max_accel_mm_s2=lim.max_accel_mm_s2,
-                max_yaw_rate=math.radians(lim.max_yaw_rate_deg_s),
-                max_yaw_accel=math.radians(lim.max_yaw_accel_deg_s2),
-                max_wheel_speed=_rpm(lim.max_wheel_speed_rpm),
-            ),
+            limits=limits,
             drive=DriveParams(
                 encoder_counts_per_rev=d.encoder_counts_per_rev,
                 free_speed=_rpm(d.free_speed_rpm),
@@ -126,6 +154,7 @@ class RobotFile(Settings):
             footprint_mm=(g.footprint_length_mm, g.footprint_width_mm),
             battery_full_v=b.full_v,
             battery_cutoff_v=b.cutoff_v,
+            traction=traction,
         )
         return self
 
@@ -133,6 +162,23 @@ class RobotFile(Settings):
     def config(self) -> RobotConfig:
         """The runtime description the file makes."""
         return self._config
+
+
+def traction_problem(limits: MotionLimits, traction: Traction) -> str:
+    """Why these limits ask more of the wheels' grip than ``traction`` allows ("" when they do not):
+    accelerating at ``max_accel_mm_s2`` while turning up at ``max_yaw_accel`` must use at most
+    1 / safety_factor of the friction (robot.traction)."""
+    share = friction_share(traction, limits.max_accel_mm_s2, limits.max_yaw_accel)
+    allowed = 1.0 / traction.safety_factor
+    if share <= allowed * (1.0 + 1e-9):
+        return ""
+    return (
+        f"{limits.max_accel_mm_s2:g} mm/s² and {math.degrees(limits.max_yaw_accel):g} °/s² at once use "
+        f"{share:.0%} of the wheels' friction "
+        f"(μ = {traction.friction_coefficient:g}: sliding at "
+        f"{traction.accel_ceiling_mm_s2:.0f} mm/s² or {math.degrees(traction.yaw_accel_ceiling):.0f} °/s²); "
+        f"traction.safety_factor = {traction.safety_factor:g} allows {allowed:.0%}"
+    )
 
 
 def load_robot_config(path: str | Path | None = None) -> RobotConfig:

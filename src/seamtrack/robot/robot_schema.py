@@ -17,7 +17,15 @@ from pydantic import model_validator
 
 from seamtrack.configfile import Settings, problem, setting
 
-__all__ = ["GeometryTable", "DriveTable", "LimitsTable", "OdometryTable", "LinkTable", "BatteryTable"]
+__all__ = [
+    "GeometryTable",
+    "DriveTable",
+    "LimitsTable",
+    "TractionTable",
+    "OdometryTable",
+    "LinkTable",
+    "BatteryTable",
+]
 
 
 class GeometryTable(Settings):
@@ -61,6 +69,26 @@ class LimitsTable(Settings):
     max_yaw_accel_deg_s2: float = setting(180.0, doc="|dω/dt|", unit="°/s²", gt=0)
     max_wheel_speed_rpm: float = setting(
         120.0, doc="each wheel's |speed| (at most drive.free_speed_rpm)", unit="rpm", gt=0
+    )
+
+
+class TractionTable(Settings):
+    """`[traction]`: the wheels' grip on the skin, which bounds `[limits]`' accelerations
+    (robot/traction.py: with 45° rollers the worst wheel slides at a = μ g / 2, and a turn's
+    angular acceleration shares the same friction; the limits may use 1 / safety_factor of it)."""
+
+    friction_coefficient: float = setting(
+        0.5,
+        doc="μ of the rollers on the skin (polyurethane on clean paint 0.6–0.9; 0.5 for dust and sealant smears)",
+        gt=0,
+        le=2,
+    )
+    safety_factor: float = setting(
+        2.0,
+        doc="the limits' accelerations may use 1 / this of the friction (uneven wheel loads on a curved "
+        "skin, the roller-to-roller force ripple, micro-slip before sliding)",
+        ge=1,
+        le=10,
     )
 
 

@@ -19,7 +19,9 @@ class SimCamera(Camera):
     blur); ``clock()`` the time stamp. All three come from the simulated base.
     ``timing``: when the picture is of (sim.timing): the pose it shows is the
     true pose moved back along the motion by the picture's age (default: none,
-    a picture of the instant of capture).
+    a picture of the instant of capture). ``max_exposure_s`` caps the exposure the
+    camera may be set to (the blur a speed allows, sim.timing.blur_bounded_exposure_s;
+    None: 8x the head's); a head whose own exposure is longer starts at the cap.
     """
 
     def __init__(
@@ -30,6 +32,7 @@ class SimCamera(Camera):
         motion: Callable[[], Motion] | None = None,
         clock: Callable[[], float] | None = None,
         timing: FrameTiming | None = None,
+        max_exposure_s: float | None = None,
     ) -> None:
         self.renderer = renderer
         self._true_pose = true_pose
@@ -37,13 +40,22 @@ class SimCamera(Camera):
         self._clock = clock
         self.timing = timing
         self.frames = 0
+        base = renderer.true_head.camera.exposure_s
+        self._exposure_limits_s = (
+            0.1 * base if max_exposure_s is None else min(0.1 * base, max_exposure_s),
+            8.0 * base if max_exposure_s is None else max_exposure_s,
+        )
+        if max_exposure_s is not None and not max_exposure_s > 0:
+            raise ValueError(f"max_exposure_s must be positive, got {max_exposure_s!r}")
+        if base * renderer.exposure_gain > self._exposure_limits_s[1]:
+            renderer.exposure_gain = self._exposure_limits_s[1] / base
 
     def exposure_control(self) -> ExposureControl:
-        """The simulated camera's exposure (0.1x to 8x the head's, bounded by
-        motion blur) and the simulated laser's power (the renderer applies both)."""
+        """The simulated camera's exposure (0.1x to 8x the head's, or up to the blur's cap)
+        and the simulated laser's power (the renderer applies both)."""
         r = self.renderer
         base = r.true_head.camera.exposure_s
-        return ExposureControl(base * r.exposure_gain, (0.1 * base, 8.0 * base), r.laser_gain, (0.05, 1.0))
+        return ExposureControl(base * r.exposure_gain, self._exposure_limits_s, r.laser_gain, (0.05, 1.0))
 
     def set_exposure(self, exposure_s: float, laser_power: float | None = None) -> None:
         r = self.renderer

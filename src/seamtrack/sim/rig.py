@@ -20,7 +20,7 @@ from seamtrack.sim.noise import calibration_uncertainty, realize
 from seamtrack.sim.render import Motion, Renderer
 from seamtrack.sim.slip_base import PROFILES as SLIP_PROFILES
 from seamtrack.sim.slip_base import SlipBase, SlipPlant
-from seamtrack.sim.timing import FrameTiming
+from seamtrack.sim.timing import FrameTiming, blur_bounded_exposure_s, mm_per_px_along_track
 from seamtrack.sim.truth import Truth, truth_in_frame_of
 from seamtrack.sim.world import World
 
@@ -99,10 +99,13 @@ def build_sim_rig(
     start: Pose2 | None = None,
     true_head: SensorHead | None = None,
     timing: FrameTiming | None = None,
+    blur_limit_px: float | None = None,
 ) -> SimRig:
     """Everything a simulated mission needs, seeded. ``true_head`` is the head that renders
     (default: ``head`` off by the noise profile's calibration residuals); ``timing`` when each
-    picture is of against the odometry (sim.timing; default: the instant it is read)."""
+    picture is of against the odometry (sim.timing; default: the instant it is read);
+    ``blur_limit_px`` holds the exposure short enough that at the robot's top speed the skin moves
+    at most that many of the head's pixels during it (default: the camera's own range)."""
     start = start if start is not None else (world.start or Pose2())
     prof = realize(noise, seed)  # a family (randomized) draws this run's scene
     # the head the vision uses states what the simulated calibration leaves (the
@@ -139,7 +142,19 @@ def build_sim_rig(
         tw = geometry.forward(plant.wheel_speeds)
         return tw
 
-    camera = SimCamera(renderer, lambda: plant.true_pose, motion=motion, clock=base.now_s, timing=timing)
+    max_exposure_s = None
+    if blur_limit_px is not None:
+        max_exposure_s = blur_bounded_exposure_s(
+            robot.limits.max_speed_mm_s, mm_per_px_along_track(renderer.true_head), blur_limit_px
+        )
+    camera = SimCamera(
+        renderer,
+        lambda: plant.true_pose,
+        motion=motion,
+        clock=base.now_s,
+        timing=timing,
+        max_exposure_s=max_exposure_s,
+    )
 
     def observer() -> Truth:
         # in the frame the vision's head is given in (body, or the robot's driving direction)

@@ -15,6 +15,14 @@ So a picture is older than the odometry read with it by
 true pose back along the body's velocity by that much, and the simulated
 camera renders there. The default is no timing at all (a picture of the
 instant the odometry is read), the simulator's behaviour before the model.
+
+The exposure itself is bounded by the speed: during it the skin moves v E
+under the camera, and the renderer blurs the picture by that much.
+:func:`blur_bounded_exposure_s` is the longest exposure that keeps the blur
+within a given number of pixels at the robot's top speed (one pixel, the
+machine-vision rule, is 0.49 ms at 300 mm/s on the reference head's
+0.147 mm pixels): the camera a faster robot needs is exposed shorter, and the
+stripes' light (the laser at full power) is then all it has.
 """
 
 from __future__ import annotations
@@ -22,10 +30,13 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
 from seamtrack.geometry import Pose2
 from seamtrack.messages import Twist
+from seamtrack.sensor.model import SensorHead
 
-__all__ = ["FrameTiming"]
+__all__ = ["FrameTiming", "blur_bounded_exposure_s", "mm_per_px_along_track"]
 
 
 @dataclass(frozen=True)
@@ -69,3 +80,20 @@ class FrameTiming:
             dx = (velocity.vx * s - velocity.vy * (1.0 - c)) / w
             dy = (velocity.vx * (1.0 - c) + velocity.vy * s) / w
         return pose_now @ Pose2(dx, dy, dyaw)
+
+
+def blur_bounded_exposure_s(speed_mm_s: float, mm_per_px: float, blur_px: float) -> float:
+    """The longest exposure (s) over which the skin, moving at ``speed_mm_s`` under the camera,
+    moves at most ``blur_px`` pixels of ``mm_per_px`` on the skin."""
+    for name, v in (("speed_mm_s", speed_mm_s), ("mm_per_px", mm_per_px), ("blur_px", blur_px)):
+        if not (math.isfinite(v) and v > 0):
+            raise ValueError(f"{name} must be a positive number, got {v!r}")
+    return blur_px * mm_per_px / speed_mm_s
+
+
+def mm_per_px_along_track(head: SensorHead) -> float:
+    """The skin's millimetres per image pixel at the image centre, along the robot's x (the way the
+    skin moves under a robot driving ahead)."""
+    centre = np.array([head.image_centre_x_mm, 0.0, 0.0])
+    du, dv = head.project_base(centre + np.array([1.0, 0.0, 0.0])) - head.project_base(centre)
+    return 1.0 / math.hypot(float(du), float(dv))

@@ -1,0 +1,210 @@
+"""The speed envelope: the continuous tracker at 100…400 mm/s, its table as JSON.
+
+    PYTHONPATH=src nice -n 10 python benchmarks/bench_speed.py [--out campaigns/speed-bench]
+        [--spec examples/speed.toml --spec examples/speed-reference.toml] [--workers 1]
+
+Runs each spec as a campaign (``--resume``: what its manifest in ``OUT/NAME`` already holds is not run
+again; the campaign is one command, ``seamtrack campaign SPEC --out DIR``) and prints one row per
+world, speed and clock skew, over the spec's seeds:
+
+- ``frame_rate_hz``, ``accel_mm_s2`` / ``yaw_accel_deg_s2`` (the limits used), ``exposure_max_ms`` (the
+  blur-bounded exposure at the speed: sim.timing), ``latency_ms`` (the mission's capture-to-command
+  time: processing and the link) and ``picture_age_ms`` (how much older the picture is than the
+  odometry paired with it: half the longest exposure, the transfer and the skew);
+- ``position_error_max_mm`` / ``angle_error_max_deg``: the straight runs' worst true error at the image
+  centre and in heading over every seed, judged where the speed is reached (images at 95 % of it
+  or more, campaign.execute's ``at_speed``); ``at_speed_images`` how many images that is;
+- ``coverage``: the seam measured over what the stripes swept (the whole loop of a closed seam; an
+  open seam's stretch ahead of the stripes' start, plus the 5 mm a reading covers behind itself,
+  evaluate.coverage's window), the worst seed;
+- ``completed``: every seed finished (a closed loop gone round, an open seam's end seen);
+- ``frame_ms_p95``: vision + control per frame, p95, the worst seed — measured inside the campaign's
+  one worker on a shared, loaded machine (``load_avg_1min``): noisy, and not the Jetson's;
+- ``holds``: within 0.5 mm and 0.35° with 100 % coverage (every 0.5 mm step of the coverage grid
+  covered) and completed.
+
+A speed whose frame rate for a reading every 5 mm the mission cannot run (its frame period shorter
+than the capture-to-command latency) is a row too, ``refused`` with the mission's own reason.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import platform
+import time
+from collections import defaultdict
+from pathlib import Path
+
+READING_EVERY_MM = 5.0  # the frame rate a speed needs: a reading every 5 mm of travel
+COVERAGE_WINDOW_MM = 5.0  # evaluate.coverage: a reading covers this much either side
+COVERAGE_GRID_MM = 0.5  # evaluate.coverage's grid step: 100 % is every step covered
+BOUNDS = {"position_error_max_mm": 0.5, "angle_error_max_deg": 0.35}
+
+
+def _worst(values, pick=max):
+    vals = [v for v in values if v is not None]
+    return pick(vals) if vals else None
+
+
+def _coverage(line: dict) -> float | None:
+    cov = line["summary"].get("coverage") or {}
+    swept = line["figures"].get("swept_seam_mm")
+    if cov.get("measured_mm") is None or swept is None:
+        return None
+    reach = min(float(cov["seam_mm"]), swept + COVERAGE_WINDOW_MM)
+    return float(cov["measured_mm"]) / reach if reach > 0 else None
+
+
+def rows_of(lines: list[dict]) -> list[dict]:
+    """The table's rows from a speed campaign's manifest lines (one row per world, speed and skew)."""
+    from seamtrack.mission import MissionParams
+    from seamtrack.sensor.config import load_sensor_config
+    from seamtrack.sim.timing import blur_bounded_exposure_s, mm_per_px_along_track
+
+    head = load_sensor_config(None)
+    mm_px = mm_per_px_along_track(head)
+    groups: dict[tuple, list[dict]] = defaultdict(list)
+    for ln in lines:
+        p = ln["params"]
+        groups[(p["world"], p.get("max_speed_mm_s"), p.get("frame_rate_hz"), p.get("clock_skew_ms", 0.0))].append(ln)
+    rows = []
+    for (world, speed, rate, skew), group in sorted(groups.items(), key=lambda kv: tuple(map(str, kv[0]))):
+        p = group[0]["params"]
+        ok = [g for g in group if "error" not in g]
+        blur = p.get("blur_limit_px")
+        exposure = blur_bounded_exposure_s(speed, mm_px, blur) if blur else 8.0 * head.camera.exposure_s
+        latency_ms = p.get("latency_ms", MissionParams().latency_s * 1000.0)
+        age_ms = (0.5 * exposure * 1000.0 + 2.0 + skew) if p.get("frame_timing") else 0.0
+        pos = _worst(g["figures"]["at_speed"]["position_error_mm"]["max"] for g in ok)
+        ang = _worst(g["figures"]["at_speed"]["angle_error_deg"]["max"] for g in ok)
+        covs = [_coverage(g) for g in ok]
+        cov = _worst(covs, min)
+        seam_mm = max((g["summary"]["coverage"] or {}).get("seam_mm") or 0.0 for g in ok) if ok else 0.0
+        completed = bool(ok) and len(ok) == len(group) and all(g["summary"]["completed"] for g in ok)
+        full = cov is not None and seam_mm > 0 and cov >= 1.0 - COVERAGE_GRID_MM / seam_mm
+        holds = (
+            completed
+            and full
+            and pos is not None
+            and ang is not None
+            and pos <= BOUNDS["position_error_max_mm"]
+            and ang <= BOUNDS["angle_error_max_deg"]
+        )
+        rows.append(
+            {
+                "world": world,
+                "speed_mm_s": speed,
+                "frame_rate_hz": rate,
+                "reading_every_mm": round(speed / rate, 2),
+                "accel_mm_s2": p.get("max_accel_mm_s2"),
+                "yaw_accel_deg_s2": p.get("max_yaw_accel_deg_s2"),
+                "exposure_max_ms": round(exposure * 1000.0, 3),
+                "clock_skew_ms": skew,
+                "latency_ms": latency_ms,
+                "picture_age_ms": round(age_ms, 3),
+                "seeds": sorted(g["params"]["seed"] for g in group),
+                "position_error_max_mm": pos,
+                "angle_error_max_deg": ang,
+                "at_speed_images": sum(g["figures"]["at_speed"]["images"] for g in ok),
+                "straight_images": sum(g["figures"]["at_speed"]["straight_images"] for g in ok),
+                "straight_speed_median_mm_s": _worst([g["figures"]["at_speed"]["speed_mm_s_median"] for g in ok], min),
+                "coverage": cov,
+                "completed": completed,
+                "ended": sorted({g["summary"]["ended"] if "summary" in g else "error" for g in group}),
+                "frame_ms_p95": _worst(g["figures"]["frame_ms_p95"] for g in ok),
+                "frame_ms_p50": _worst(g["figures"]["frame_ms_p50"] for g in ok),
+                "errors": [g["error"] for g in group if "error" in g],
+                "holds": holds,
+            }
+        )
+    return rows
+
+
+def refused_rows(lines: list[dict]) -> list[dict]:
+    """The speeds whose frame rate for a reading every 5 mm the mission refuses, with its reason."""
+    from seamtrack.mission import MissionParams
+
+    out = []
+    for world, speed in sorted({(ln["params"]["world"], ln["params"]["max_speed_mm_s"]) for ln in lines}):
+        need = speed / READING_EVERY_MM
+        lat = MissionParams().latency_s
+        try:
+            MissionParams(frame_period_s=1.0 / need, image_time_s=1.0 / need)
+        except ValueError as exc:
+            out.append(
+                {
+                    "world": world,
+                    "speed_mm_s": speed,
+                    "frame_rate_hz": need,
+                    "refused": f"{1000.0 / need:.1f} ms frame period < {lat * 1000:.0f} ms capture-to-command "
+                    f"latency of the serial loop ({exc})",
+                }
+            )
+    return out
+
+
+def fastest(rows: list[dict]) -> dict:
+    """Per world and skew: the fastest speed that holds, every slower one holding too."""
+    out: dict = {}
+    for world in sorted({r["world"] for r in rows}):
+        for skew in sorted({r["clock_skew_ms"] for r in rows if r["world"] == world}):
+            best = None
+            mine = [r for r in rows if r["world"] == world and r["clock_skew_ms"] == skew]
+            for r in sorted(mine, key=lambda r: r["speed_mm_s"]):
+                if not r["holds"]:
+                    break
+                best = r["speed_mm_s"]
+            out[f"{world}, skew {skew:g} ms"] = best
+    return out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--spec", action="append", help="campaign specs (default: the two speed specs)")
+    ap.add_argument("--out", default="campaigns/speed-bench", help="campaign folders go under here (OUT/NAME)")
+    ap.add_argument("--workers", type=int, default=1)
+    args = ap.parse_args()
+
+    from seamtrack.campaign.engines import LocalPool
+    from seamtrack.campaign.manifest import read_manifest
+    from seamtrack.campaign.runner import run_campaign
+    from seamtrack.campaign.spec import load_spec, run_key
+
+    root = Path(__file__).resolve().parent.parent
+    specs = args.spec or [str(root / "examples/speed.toml"), str(root / "examples/speed-reference.toml")]
+    loads, lines, commands = [os.getloadavg()[0]], [], []
+    t0 = time.perf_counter()
+    for path in specs:
+        spec = load_spec(path)
+        out = Path(args.out) / spec.name
+        run_campaign(spec, out, lambda: LocalPool(args.workers), resume=True)
+        want = {run_key(p) for p in spec.runs()}
+        lines += [ln for ln in read_manifest(out / "manifest.jsonl") if ln["key"] in want]
+        commands.append(f"seamtrack campaign {path} --workers {args.workers} --out {out}")
+        loads.append(os.getloadavg()[0])
+    rows = rows_of(lines)
+    print(
+        json.dumps(
+            {
+                "benchmark": "speed",
+                "commands": commands,
+                "runs": len(lines),
+                "wall_s": round(time.perf_counter() - t0, 1),
+                "load_avg_1min": [round(x, 2) for x in loads],
+                "machine": f"{platform.machine()}, {os.cpu_count()} cores (shared; frame_ms figures are noisy)",
+                "bounds": {**BOUNDS, "coverage": 1.0, "judged": "straight runs where the speed is reached"},
+                "table": rows,
+                "refused": refused_rows(lines),
+                "fastest_holding_mm_s": fastest(rows),
+            },
+            indent=1,
+            default=lambda x: None if isinstance(x, float) and not math.isfinite(x) else x,
+        )
+    )
+
+
+if __name__ == "__main__":
+    main()
