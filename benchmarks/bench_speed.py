@@ -1,10 +1,11 @@
 """The speed envelope: the continuous tracker at 100…400 mm/s, its table as JSON.
 
     PYTHONPATH=src nice -n 10 python benchmarks/bench_speed.py [--out campaigns/speed-bench]
-        [--spec examples/speed.toml --spec examples/speed-reference.toml] [--workers 1]
+        [--spec examples/speed.toml ...] [--workers 1]
 
-Runs each spec as a campaign (``--resume``: what its manifest in ``OUT/NAME`` already holds is not run
-again; the campaign is one command, ``seamtrack campaign SPEC --out DIR``) and prints one row per
+Runs each spec (default: examples/speed.toml, speed-reference.toml and speed-limits.toml) as a
+campaign (``--resume``: what its manifest in ``OUT/NAME`` already holds is not run again; each is one
+command, ``seamtrack campaign SPEC --out DIR``) and prints one row per
 world, speed and clock skew, over the spec's seeds:
 
 - ``frame_rate_hz``, ``accel_mm_s2`` / ``yaw_accel_deg_s2`` (the limits used), ``exposure_max_ms`` (the
@@ -20,8 +21,9 @@ world, speed and clock skew, over the spec's seeds:
 - ``completed``: every seed finished (a closed loop gone round, an open seam's end seen);
 - ``frame_ms_p95``: vision + control per frame, p95, the worst seed — measured inside the campaign's
   one worker on a shared, loaded machine (``load_avg_1min``): noisy, and not the Jetson's;
-- ``holds``: within 0.5 mm and 0.35° with 100 % coverage (every 0.5 mm step of the coverage grid
-  covered) and completed.
+- ``holds``: within 0.5 mm and 0.35° with 100 % coverage and completed; 100 % is every 0.5 mm step of
+  evaluate.coverage's grid covered (``unmeasured_mm``: the measurable length left, at most the grid's
+  step at each end of an open stretch, which falls between grid points).
 
 A speed whose frame rate for a reading every 5 mm the mission cannot run (its frame period shorter
 than the capture-to-command latency) is a row too, ``refused`` with the mission's own reason.
@@ -49,13 +51,17 @@ def _worst(values, pick=max):
     return pick(vals) if vals else None
 
 
-def _coverage(line: dict) -> float | None:
+def _coverage(line: dict) -> tuple[float | None, float | None, bool]:
+    """(measured / measurable, the measurable mm left unmeasured, whether that is every grid step)."""
     cov = line["summary"].get("coverage") or {}
     swept = line["figures"].get("swept_seam_mm")
     if cov.get("measured_mm") is None or swept is None:
-        return None
-    reach = min(float(cov["seam_mm"]), swept + COVERAGE_WINDOW_MM)
-    return float(cov["measured_mm"]) / reach if reach > 0 else None
+        return None, None, False
+    seam = float(cov["seam_mm"])
+    reach = min(seam, swept + COVERAGE_WINDOW_MM)
+    missed = reach - float(cov["measured_mm"])
+    # the grid's 0.5 mm steps: an open stretch's two ends each fall between grid points
+    return float(cov["measured_mm"]) / reach, missed, missed <= (1 if reach >= seam else 2) * COVERAGE_GRID_MM
 
 
 def rows_of(lines: list[dict]) -> list[dict]:
@@ -67,12 +73,12 @@ def rows_of(lines: list[dict]) -> list[dict]:
     head = load_sensor_config(None)
     mm_px = mm_per_px_along_track(head)
     groups: dict[tuple, list[dict]] = defaultdict(list)
-    for ln in lines:
-        p = ln["params"]
-        groups[(p["world"], p.get("max_speed_mm_s"), p.get("frame_rate_hz"), p.get("clock_skew_ms", 0.0))].append(ln)
+    for ln in lines:  # one row for the seeds of each setting
+        groups[(ln.get("spec", ""), *sorted((k, str(v)) for k, v in ln["params"].items() if k != "seed"))].append(ln)
     rows = []
-    for (world, speed, rate, skew), group in sorted(groups.items(), key=lambda kv: tuple(map(str, kv[0]))):
+    for key, group in sorted(groups.items()):
         p = group[0]["params"]
+        world, speed, rate, skew = p["world"], p["max_speed_mm_s"], p["frame_rate_hz"], p.get("clock_skew_ms", 0.0)
         ok = [g for g in group if "error" not in g]
         blur = p.get("blur_limit_px")
         exposure = blur_bounded_exposure_s(speed, mm_px, blur) if blur else 8.0 * head.camera.exposure_s
@@ -81,10 +87,10 @@ def rows_of(lines: list[dict]) -> list[dict]:
         pos = _worst(g["figures"]["at_speed"]["position_error_mm"]["max"] for g in ok)
         ang = _worst(g["figures"]["at_speed"]["angle_error_deg"]["max"] for g in ok)
         covs = [_coverage(g) for g in ok]
-        cov = _worst(covs, min)
-        seam_mm = max((g["summary"]["coverage"] or {}).get("seam_mm") or 0.0 for g in ok) if ok else 0.0
+        cov = _worst([c[0] for c in covs], min)
+        missed = _worst([c[1] for c in covs])
         completed = bool(ok) and len(ok) == len(group) and all(g["summary"]["completed"] for g in ok)
-        full = cov is not None and seam_mm > 0 and cov >= 1.0 - COVERAGE_GRID_MM / seam_mm
+        full = bool(covs) and all(c[2] for c in covs)
         holds = (
             completed
             and full
@@ -95,6 +101,7 @@ def rows_of(lines: list[dict]) -> list[dict]:
         )
         rows.append(
             {
+                "spec": key[0],
                 "world": world,
                 "speed_mm_s": speed,
                 "frame_rate_hz": rate,
@@ -102,6 +109,8 @@ def rows_of(lines: list[dict]) -> list[dict]:
                 "accel_mm_s2": p.get("max_accel_mm_s2"),
                 "yaw_accel_deg_s2": p.get("max_yaw_accel_deg_s2"),
                 "exposure_max_ms": round(exposure * 1000.0, 3),
+                "frame_timing": bool(p.get("frame_timing")),
+                "blur_limit_px": blur,
                 "clock_skew_ms": skew,
                 "latency_ms": latency_ms,
                 "picture_age_ms": round(age_ms, 3),
@@ -112,6 +121,7 @@ def rows_of(lines: list[dict]) -> list[dict]:
                 "straight_images": sum(g["figures"]["at_speed"]["straight_images"] for g in ok),
                 "straight_speed_median_mm_s": _worst([g["figures"]["at_speed"]["speed_mm_s_median"] for g in ok], min),
                 "coverage": cov,
+                "unmeasured_mm": missed,
                 "completed": completed,
                 "ended": sorted({g["summary"]["ended"] if "summary" in g else "error" for g in group}),
                 "frame_ms_p95": _worst(g["figures"]["frame_ms_p95"] for g in ok),
@@ -146,9 +156,13 @@ def refused_rows(lines: list[dict]) -> list[dict]:
     return out
 
 
+ENVELOPE_SPECS = ("speed", "speed-reference")  # the speed ladders (speed-limits changes one factor at 400 mm/s)
+
+
 def fastest(rows: list[dict]) -> dict:
-    """Per world and skew: the fastest speed that holds, every slower one holding too."""
+    """Per world and skew of the speed ladders: the fastest speed that holds, every slower one holding too."""
     out: dict = {}
+    rows = [r for r in rows if r["spec"] in ENVELOPE_SPECS]
     for world in sorted({r["world"] for r in rows}):
         for skew in sorted({r["clock_skew_ms"] for r in rows if r["world"] == world}):
             best = None
@@ -174,7 +188,7 @@ def main() -> None:
     from seamtrack.campaign.spec import load_spec, run_key
 
     root = Path(__file__).resolve().parent.parent
-    specs = args.spec or [str(root / "examples/speed.toml"), str(root / "examples/speed-reference.toml")]
+    specs = args.spec or [str(root / f"examples/{name}.toml") for name in (*ENVELOPE_SPECS, "speed-limits")]
     loads, lines, commands = [os.getloadavg()[0]], [], []
     t0 = time.perf_counter()
     for path in specs:
@@ -182,7 +196,7 @@ def main() -> None:
         out = Path(args.out) / spec.name
         run_campaign(spec, out, lambda: LocalPool(args.workers), resume=True)
         want = {run_key(p) for p in spec.runs()}
-        lines += [ln for ln in read_manifest(out / "manifest.jsonl") if ln["key"] in want]
+        lines += [ln | {"spec": spec.name} for ln in read_manifest(out / "manifest.jsonl") if ln["key"] in want]
         commands.append(f"seamtrack campaign {path} --workers {args.workers} --out {out}")
         loads.append(os.getloadavg()[0])
     rows = rows_of(lines)
