@@ -133,6 +133,37 @@ def rows_of(lines: list[dict]) -> list[dict]:
     return rows
 
 
+def creep_lag(lines: list[dict]) -> list[dict]:
+    """What a proportional tracker lags behind the base's systematic creep, per seed and speed.
+
+    A Mecanum base told to drive straight creeps sideways by ``c_fwd`` of its travel and turns by
+    ``h_fwd`` a millimetre (its rollers' play and wear: sim.slip_base, drawn once per seed). A
+    lateral loop of gain k_lateral (1/s) holds a disturbance of c_fwd v (mm/s) at an error of
+    c_fwd v / k_lateral, and the heading loop a drift of h_fwd v (rad/s) at h_fwd v / k_heading:
+    both grow with the speed. The tracker's gains are control.continuous's, the slip the seed's.
+    """
+    from seamtrack.control.continuous import ContinuousParams
+    from seamtrack.robot.config import load_robot_config
+    from seamtrack.sim.slip_base import SlipPlant
+
+    p = ContinuousParams()
+    robot = load_robot_config()
+    out = []
+    for seed, speed in sorted({(ln["params"]["seed"], ln["params"]["max_speed_mm_s"]) for ln in lines}):
+        slip = SlipPlant(robot, profile="realistic", seed=seed).systematic
+        out.append(
+            {
+                "seed": seed,
+                "speed_mm_s": speed,
+                "creep_fwd": round(float(slip["c_fwd"]), 6),
+                "heading_drift_deg_per_m": round(math.degrees(float(slip["h_fwd"])) * 1000.0, 4),
+                "lateral_lag_at_o_mm": round(abs(float(slip["c_fwd"])) * speed / p.k_lateral, 4),
+                "heading_lag_deg": round(math.degrees(abs(float(slip["h_fwd"])) * speed / p.k_heading), 4),
+            }
+        )
+    return out
+
+
 def refused_rows(lines: list[dict]) -> list[dict]:
     """The speeds whose frame rate for a reading every 5 mm the mission refuses, with its reason."""
     from seamtrack.mission import MissionParams
@@ -180,6 +211,7 @@ def main() -> None:
     ap.add_argument("--spec", action="append", help="campaign specs (default: the two speed specs)")
     ap.add_argument("--out", default="campaigns/speed-bench", help="campaign folders go under here (OUT/NAME)")
     ap.add_argument("--workers", type=int, default=1)
+    ap.add_argument("--table-only", action="store_true", help="run nothing: the table of what the manifests hold")
     args = ap.parse_args()
 
     from seamtrack.campaign.engines import LocalPool
@@ -189,15 +221,18 @@ def main() -> None:
 
     root = Path(__file__).resolve().parent.parent
     specs = args.spec or [str(root / f"examples/{name}.toml") for name in (*ENVELOPE_SPECS, "speed-limits")]
-    loads, lines, commands = [os.getloadavg()[0]], [], []
+    loads, lines, commands, total = [os.getloadavg()[0]], [], [], 0
     t0 = time.perf_counter()
     for path in specs:
         spec = load_spec(path)
         out = Path(args.out) / spec.name
-        run_campaign(spec, out, lambda: LocalPool(args.workers), resume=True)
+        if not args.table_only:
+            run_campaign(spec, out, lambda: LocalPool(args.workers), resume=True)
         want = {run_key(p) for p in spec.runs()}
+        total += len(want)
         lines += [ln | {"spec": spec.name} for ln in read_manifest(out / "manifest.jsonl") if ln["key"] in want]
-        commands.append(f"seamtrack campaign {path} --workers {args.workers} --out {out}")
+        shown = os.path.relpath(path, root) if Path(path).resolve().is_relative_to(root) else path
+        commands.append(f"seamtrack campaign {shown} --workers {args.workers} --out {out}")
         loads.append(os.getloadavg()[0])
     rows = rows_of(lines)
     print(
@@ -206,12 +241,14 @@ def main() -> None:
                 "benchmark": "speed",
                 "commands": commands,
                 "runs": len(lines),
+                "runs_in_specs": total,
                 "wall_s": round(time.perf_counter() - t0, 1),
                 "load_avg_1min": [round(x, 2) for x in loads],
                 "machine": f"{platform.machine()}, {os.cpu_count()} cores (shared; frame_ms figures are noisy)",
                 "bounds": {**BOUNDS, "coverage": 1.0, "judged": "straight runs where the speed is reached"},
                 "table": rows,
                 "refused": refused_rows(lines),
+                "creep_lag": creep_lag([ln for ln in lines if ln["params"].get("noise") == "realistic"]),
                 "fastest_holding_mm_s": fastest(rows),
             },
             indent=1,

@@ -89,7 +89,7 @@ def _at_speed(result, world, b_mm: float, speed_mm_s: float) -> dict:
     recs = [r for r in result.records if r.truth is not None]
     evals = [evaluate_pose(world, r.truth.pose, b_mm) for r in recs]
     past = following(evals)
-    pos, ang, speeds = [], [], []
+    pos, ang, speeds, where = [], [], [], []
     for i in range(1, len(recs)):
         dt = recs[i].t_s - recs[i - 1].t_s
         if dt <= 0:
@@ -100,11 +100,16 @@ def _at_speed(result, world, b_mm: float, speed_mm_s: float) -> dict:
             if v >= AT_SPEED * speed_mm_s:
                 pos.append(evals[i].position_error_mm)
                 ang.append(math.degrees(evals[i].angle_error))
+                where.append(evals[i].s_mm)
     return {
         "images": len(pos),
         "straight_images": len(speeds),
         "position_error_mm": stats(pos),
         "angle_error_deg": stats(ang),
+        "position_error_p95_mm": float(np.percentile(pos, 95)) if pos else None,
+        # where along the seam (O's arc length) the worst position error and the first image at speed were
+        "position_error_max_at_mm": where[int(np.argmax(pos))] if pos else None,
+        "first_at_mm": where[0] if where else None,
         "speed_mm_s_median": float(np.median(speeds)) if speeds else None,
     }
 
