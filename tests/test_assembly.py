@@ -134,3 +134,10 @@ def test_the_continuous_trackers_clock_ticks_at_the_cameras_frame_rate(monkeypat
         )
     )
     assert made and made[0].p.frame_period_s == pytest.approx(1.0 / 60.0)
+
+
+def test_a_clock_skew_without_the_picture_timing_is_refused():
+    # the skew is an offset between the picture's clock and the odometry's: nothing without the timing model
+    with pytest.raises(RunSetupError, match="clock_skew_ms: needs frame_timing"):
+        RunSpec(world="straight", clock_skew_ms=5.0)
+    assert RunSpec(world="straight", frame_timing=True, clock_skew_ms=5.0).clock_skew_ms == 5.0

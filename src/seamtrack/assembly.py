@@ -75,11 +75,11 @@ class RunSpec:
     ``max_speed_mm_s`` replaces the robot's speed limit (the controller is
     built for it), ``max_accel_mm_s2`` / ``max_yaw_accel_deg_s2`` its
     acceleration limits (held to the robot file's traction, robot.traction),
-    ``frame_rate_hz`` the camera's frame rate (and a
-    stop-and-go image's time), ``latency_ms`` the capture-to-command time;
-    ``frame_timing``, ``transfer_ms``, ``clock_skew_ms`` and ``blur_limit_px``
-    time and expose the simulated picture as a real camera's (sim.timing); ``max_time_s`` / ``max_images`` end the run
-    early (``ended == "limit"``), and so does ``max_seam_mm`` (simulation
+    ``frame_rate_hz`` the camera's frame rate (and a stop-and-go image's
+    time), ``latency_ms`` the capture-to-command time; ``frame_timing``,
+    ``transfer_ms``, ``clock_skew_ms`` and ``blur_limit_px`` time and expose
+    the simulated picture as a real camera's (sim.timing); ``max_time_s`` /
+    ``max_images`` end the run early (``ended == "limit"``), and so does ``max_seam_mm`` (simulation
     only): once O has truly advanced that far along the seam — a partial lap
     of the same length for every controller, however fast it goes.
 

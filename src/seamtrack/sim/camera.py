@@ -40,13 +40,13 @@ class SimCamera(Camera):
         self._clock = clock
         self.timing = timing
         self.frames = 0
+        if max_exposure_s is not None and not max_exposure_s > 0:
+            raise ValueError(f"max_exposure_s must be positive, got {max_exposure_s!r}")
         base = renderer.true_head.camera.exposure_s
         self._exposure_limits_s = (
             0.1 * base if max_exposure_s is None else min(0.1 * base, max_exposure_s),
             8.0 * base if max_exposure_s is None else max_exposure_s,
         )
-        if max_exposure_s is not None and not max_exposure_s > 0:
-            raise ValueError(f"max_exposure_s must be positive, got {max_exposure_s!r}")
         if base * renderer.exposure_gain > self._exposure_limits_s[1]:
             renderer.exposure_gain = self._exposure_limits_s[1] / base
 
