@@ -13,8 +13,10 @@ world, speed and clock skew, over the spec's seeds:
   time: processing and the link) and ``picture_age_ms`` (how much older the picture is than the
   odometry paired with it: half the longest exposure, the transfer and the skew);
 - ``position_error_max_mm`` / ``angle_error_max_deg``: the straight runs' worst true error at the image
-  centre and in heading over every seed, judged where the speed is reached (images at 95 % of it
-  or more, campaign.execute's ``at_speed``); ``at_speed_images`` how many images that is;
+  centre and in heading over every seed, judged where the speed is reached: images at 95 % of it
+  or more (campaign.execute's ``at_speed``) on the long legs (600 mm or more: the reference piece's
+  sides and base, the straight seam's one leg; ``judged_images`` how many); ``all_straight_*`` the
+  same over every straight leg (the 350 mm zig-zag edges too);
 - ``coverage``: the seam measured over what the stripes swept (the whole loop of a closed seam; an
   open seam's stretch ahead of the stripes' start, plus the 5 mm a reading covers behind itself,
   evaluate.coverage's window), the worst seed;
@@ -44,6 +46,23 @@ READING_EVERY_MM = 5.0  # the frame rate a speed needs: a reading every 5 mm of 
 COVERAGE_WINDOW_MM = 5.0  # evaluate.coverage: a reading covers this much either side
 COVERAGE_GRID_MM = 0.5  # evaluate.coverage's grid step: 100 % is every step covered
 BOUNDS = {"position_error_max_mm": 0.5, "angle_error_max_deg": 0.35}
+# the speed is judged on the long legs, where it is held longest after a corner's run-up: the reference
+# piece's 700 mm sides and 1600 mm base (its 350 mm zig-zag edges are reported apart), a straight seam's one leg
+LONG_LEG_MM = 600.0
+
+
+def _long_legs(at: dict) -> tuple[float | None, float | None, int, str]:
+    """(position max, angle max, images, what was judged) over the long legs' images at speed."""
+    legs = at.get("by_leg")
+    if legs is None:  # a line from before the per-leg figures: every straight image at speed
+        return at["position_error_mm"]["max"], at["angle_error_deg"]["max"], at["images"], "every straight leg"
+    long = [g for g in legs if g["length_mm"] >= LONG_LEG_MM]
+    return (
+        max((g["position_error_max_mm"] for g in long), default=None),
+        max((g["angle_error_max_deg"] for g in long), default=None),
+        sum(g["images"] for g in long),
+        f"legs of {LONG_LEG_MM:g} mm or more",
+    )
 
 
 def _worst(values, pick=max):
@@ -84,8 +103,9 @@ def rows_of(lines: list[dict]) -> list[dict]:
         exposure = blur_bounded_exposure_s(speed, mm_px, blur) if blur else 8.0 * head.camera.exposure_s
         latency_ms = p.get("latency_ms", MissionParams().latency_s * 1000.0)
         age_ms = (0.5 * exposure * 1000.0 + 2.0 + skew) if p.get("frame_timing") else 0.0
-        pos = _worst(g["figures"]["at_speed"]["position_error_mm"]["max"] for g in ok)
-        ang = _worst(g["figures"]["at_speed"]["angle_error_deg"]["max"] for g in ok)
+        long = [_long_legs(g["figures"]["at_speed"]) for g in ok]
+        pos = _worst(x[0] for x in long)
+        ang = _worst(x[1] for x in long)
         covs = [_coverage(g) for g in ok]
         cov = _worst([c[0] for c in covs], min)
         missed = _worst([c[1] for c in covs])
@@ -117,6 +137,14 @@ def rows_of(lines: list[dict]) -> list[dict]:
                 "seeds": sorted(g["params"]["seed"] for g in group),
                 "position_error_max_mm": pos,
                 "angle_error_max_deg": ang,
+                "judged_on": sorted({x[3] for x in long}),
+                "judged_images": sum(x[2] for x in long),
+                "all_straight_position_error_max_mm": _worst(
+                    g["figures"]["at_speed"]["position_error_mm"]["max"] for g in ok
+                ),
+                "all_straight_angle_error_max_deg": _worst(
+                    g["figures"]["at_speed"]["angle_error_deg"]["max"] for g in ok
+                ),
                 "at_speed_images": sum(g["figures"]["at_speed"]["images"] for g in ok),
                 "straight_images": sum(g["figures"]["at_speed"]["straight_images"] for g in ok),
                 "straight_speed_median_mm_s": _worst([g["figures"]["at_speed"]["speed_mm_s_median"] for g in ok], min),

@@ -35,6 +35,10 @@ def test_only_the_images_at_speed_are_judged():
     assert max(xs) < world.seams[0].length - 100.0  # clear of the seam's end: every image from the 100th on
     assert fig["images"] == 200
     assert fig["position_error_mm"]["max"] == pytest.approx(0.2, abs=1e-3)
+    # the straight seam is one leg, of its whole length: every image judged is on it
+    (leg,) = fig["by_leg"]
+    assert leg["length_mm"] == pytest.approx(world.seams[0].length) and leg["images"] == 200
+    assert leg["position_error_max_mm"] == pytest.approx(0.2, abs=1e-3)
     # no image reaches a speed above the one driven
     assert _at_speed(_drive(xs, dt), world, head.image_centre_x_mm, v / AT_SPEED * 1.01)["images"] == 0
 

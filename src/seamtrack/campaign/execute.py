@@ -90,6 +90,7 @@ def _at_speed(result, world, b_mm: float, speed_mm_s: float) -> dict:
     evals = [evaluate_pose(world, r.truth.pose, b_mm) for r in recs]
     past = following(evals)
     pos, ang, speeds, where = [], [], [], []
+    legs: dict[tuple[int, int], list[tuple[float, float]]] = {}
     for i in range(1, len(recs)):
         dt = recs[i].t_s - recs[i - 1].t_s
         if dt <= 0:
@@ -101,6 +102,7 @@ def _at_speed(result, world, b_mm: float, speed_mm_s: float) -> dict:
                 pos.append(evals[i].position_error_mm)
                 ang.append(math.degrees(evals[i].angle_error))
                 where.append(evals[i].s_mm)
+                legs.setdefault((evals[i].seam, evals[i].leg), []).append((pos[-1], abs(ang[-1])))
     return {
         "images": len(pos),
         "straight_images": len(speeds),
@@ -111,6 +113,18 @@ def _at_speed(result, world, b_mm: float, speed_mm_s: float) -> dict:
         "position_error_max_at_mm": where[int(np.argmax(pos))] if pos else None,
         "first_at_mm": where[0] if where else None,
         "speed_mm_s_median": float(np.median(speeds)) if speeds else None,
+        # the same, leg by leg (each leg's length: long legs hold the speed longest after a corner's run-up)
+        "by_leg": [
+            {
+                "seam": k,
+                "leg": leg,
+                "length_mm": float(np.subtract(*world.seams[k].leg_range(leg)[::-1])),
+                "images": len(v),
+                "position_error_max_mm": max(e for e, _ in v),
+                "angle_error_max_deg": max(a for _, a in v),
+            }
+            for (k, leg), v in sorted(legs.items())
+        ],
     }
 
 
