@@ -49,6 +49,16 @@ def test_coverage_counts_the_seam_within_5_mm_of_a_reading():
     assert cov["fraction"] == pytest.approx(cov["measured_mm"] / 2000.0)
 
 
+def test_a_seam_read_everywhere_is_covered_once_and_no_more():
+    # a closed loop whose length is no multiple of the 0.5 mm grid, read every 2 mm: all of it
+    # is covered, and the last, shorter grid cell counts only as far as the seam goes
+    seam = SAW.seams[0]
+    assert seam.length % 0.5 > 0.01
+    cov = coverage(SAW, [float(s) for s in range(0, int(seam.length), 2)])
+    assert cov["measured_mm"] == pytest.approx(seam.length, abs=1e-9)
+    assert cov["fraction"] <= 1.0
+
+
 def test_a_corner_counts_as_passed_once_the_next_leg_is_followed():
     ok = ImageEval(0, 2, 800.0, 0.2, 0.2, 0.0, True)
     before = ImageEval(0, 1, 600.0, 0.2, 0.2, 0.0, True)

@@ -177,7 +177,8 @@ def coverage(world: World, s_values, seam: int = 0, window_mm: float = 5.0) -> d
     near = np.minimum(left, right)
     if sm.closed:  # readings near the start also cover the end, and back
         near = np.minimum(near, np.minimum(np.abs(grid + L - s[-1]), np.abs(s[0] + L - grid)))
-    covered = float((near <= window_mm).sum() * 0.5)
+    cells = np.diff(np.append(grid, L))  # 0.5 mm each, the last one what is left of the seam
+    covered = float(cells[near <= window_mm].sum())
     return {"seam_mm": L, "measured_mm": covered, "fraction": covered / L}
 
 
