@@ -283,3 +283,37 @@ def test_the_blind_search_sweeps_as_fast_as_braking_allows():
     sweeps = [math.radians(x) for x in (90.0, 180.0, 240.0, 300.0)]
     fastest = sum(s / w + w / (2 * a) for s in sweeps)
     assert len(decisions) * t <= fastest + len(sweeps) * 2 * t
+
+
+# --- stripes alone: the picture's direction rests on two crossings 5 mm apart -------------------
+
+
+def _heading_rms_deg_on_noisy_stripes(theta_u_stated: float) -> float:
+    """Follow the x-axis seam for 8 s, each crossing off by the edges' noise, and return the
+    heading's RMS over the last 6 s (settled)."""
+    rng = np.random.default_rng(7)
+    sigma_mm = 0.03  # a crossing's place along the stripe, stripes alone (the vision's figure)
+    c = ContinuousController(ContinuousParams(speed=120.0))
+    pose, headings = Pose2(), []
+    for k in range(200):
+        pts = [
+            (name, x, -(pose.y + x * math.sin(pose.yaw)) / math.cos(pose.yaw) + rng.normal(0.0, sigma_mm))
+            for name, x in (("a", 65.0), ("b", 70.0))
+        ]
+        d = c.decide(measurement(seam_line(pts, theta_u=theta_u_stated)), pose)
+        pose = _step(pose, drive_of(d), c.p.frame_period_s)
+        if k >= 50:
+            headings.append(pose.yaw)
+    return math.degrees(float(np.sqrt(np.mean(np.square(headings)))))
+
+
+def test_on_stripes_alone_it_steers_on_the_mapped_direction_not_each_pictures():
+    # Two crossings 5 mm apart, each 0.03 mm off: the picture's direction is sqrt(2) 0.03 / 5 rad
+    # = 0.49 deg off (1 sigma). Steered on alone at k_heading dt = 0.16 a picture, the heading
+    # low-passes it to 0.49 sqrt(0.16 / (2 - 0.16)) = 0.14 deg RMS. The map's straight stretch
+    # behind (about 35 crossings over 85 mm) knows the direction to about 0.01 deg, so weighed by
+    # their variances the heading should stay well inside half of that.
+    theta_u = math.sqrt(2.0) * 0.03 / 5.0
+    assert _heading_rms_deg_on_noisy_stripes(theta_u) < 0.07
+    # without the stated uncertainty the picture's direction is all it has: the low-pass figure
+    assert _heading_rms_deg_on_noisy_stripes(math.nan) > 0.09

@@ -532,13 +532,63 @@ class ContinuousController:
         if now is not None and (self.mode is Mode.ACQUIRE or self._straight_ahead(pose)):
             # the seam from O to the stripes is straight: steer on the line seen in this very
             # picture, with no odometry between seeing and steering
-            assert now.direction is not None  # seen_now is chosen among lines with a direction
-            y0, psi = self._errors(pose, now.points.mean(axis=0), now.direction)
+            y0, psi = self._errors(pose, now.points.mean(axis=0), self._picture_direction(pose, now))
             local = True
         else:
             # a bend between O and the stripes (or no line in this picture): steer on the map at O
             curvature = self._curvature(pose, direction)
         return _Steer(y0, psi, curvature, direction, local)
+
+    def _picture_direction(self, pose: Pose2, now: LineObs) -> Vec:
+        """The seam's direction to steer on from this picture's line.
+
+        The picture's own direction, with no odometry between seeing and
+        steering, where the vision traced the seam over the image. Where it
+        rests on two stripes' crossings a few mm apart (stripes alone), its
+        noise is the worst the sensor gives (a few tenths of a degree), and the
+        map's straight stretch from behind O to the stripes, tens of mm of
+        crossings, knows it better: then the two are weighed by the inverse of
+        their variances.
+        """
+        assert now.direction is not None  # seen_now is chosen among lines with a direction
+        if not now.direction_u > 0:
+            return now.direction
+        mapped = self._mapped_direction(pose)
+        if mapped is None:
+            return now.direction
+        d_map, u_map = mapped
+        if d_map @ now.direction < 0:
+            d_map = -d_map
+        w_now, w_map = now.direction_u**-2, u_map**-2
+        d: Vec = w_now * now.direction + w_map * d_map
+        return d / float(np.linalg.norm(d))
+
+    def _mapped_direction(self, pose: Pose2) -> tuple[Vec, float] | None:
+        """The current leg's direction from its steady points over the stretch
+        :meth:`_straight_ahead` judges (behind O to past the stripes), with the
+        straight-line fit's standard uncertainty of it (rad); None with too few
+        points or too short a span."""
+        p = self.p
+        leg = self.map.current
+        assert leg is not None
+        pts = np.asarray(leg.points[-400:])
+        if len(pts) < p.bend_min_points:
+            return None
+        d = leg.direction
+        normal = np.array([-d[1], d[0]])
+        rel = pts - pose.xy
+        s = rel @ d
+        sel = (s > p.bend_window_mm[0]) & (s < p.stripe_x_mm + p.bend_window_mm[1])
+        n = int(sel.sum())
+        if n < p.bend_min_points or np.ptp(s[sel]) < p.bend_min_span_mm:
+            return None
+        u, w = s[sel], rel[sel] @ normal
+        slope, icpt = np.polyfit(u, w, 1)
+        res = w - (slope * u + icpt)
+        sxx = float(np.sum((u - u.mean()) ** 2))
+        u_slope = math.sqrt(float(res @ res) / (n - 2) / sxx)
+        direction = d + slope * normal
+        return direction / float(np.linalg.norm(direction)), u_slope
 
     def _drive(self, st: _Steer, speed: float, note: str) -> Decision:
         """The velocity command: forward at ``speed`` (less as the heading error grows),

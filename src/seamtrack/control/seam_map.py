@@ -53,6 +53,9 @@ class LineObs:
     ambient: bool = False  # seen in the ambient image only (no stripe crosses it): points less sure
     #: where the ambient image showed the line stop ahead (odom), with no corner there: the seam's end, or None
     end: Vec | None = None
+    #: the standard uncertainty of ``direction`` (rad) where the vision gave one (a line through two
+    #: stripes' crossings a few mm apart), else NaN
+    direction_u: float = math.nan
 
 
 def line_weight(line: SeamLine) -> float:
@@ -96,7 +99,7 @@ def observations_of(m: Measurement, pose: Pose2, t_s: float) -> list[LineObs]:
         pts = pose.apply(np.array(pts_b, dtype=float))
         fwd = line.ends[1]
         end = pose.apply(np.array(fwd, dtype=float)) if fwd is not None and i not in cornered else None
-        out.append(LineObs(d, pts, t_s, line_weight(line), ambient, end))
+        out.append(LineObs(d, pts, t_s, line_weight(line), ambient, end, line.theta_u))
     return out
 
 

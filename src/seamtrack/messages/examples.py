@@ -52,13 +52,15 @@ def seam_line(
     b_mm: float = 70.0,
     quality: float = 1.0,
     gap_mm: float = 1.0,
+    theta_u: float = math.nan,
 ) -> SeamLine:
     """A seam line through crossings ``(stripe, x_mm, y_mm)`` (stripe order).
 
     ``theta`` given: the direction as the ambient image would give it
     (``theta_source="ambient"``); else the line through the first and last
     crossing (``"stripes"``), or no direction for a single crossing.
-    ``quality`` is every crossing's quality score, in [0, 1].
+    ``quality`` is every crossing's quality score, in [0, 1]; ``theta_u`` the
+    direction's standard uncertainty (rad) as the vision would state it.
     """
     if not points:
         raise ValueError("a seam line the stripes cross needs at least one crossing")
@@ -84,7 +86,17 @@ def seam_line(
     s, c = math.sin(theta), math.cos(theta)
     off_b = cy + (b_mm - cx) * c / s if abs(s) > 1e-6 else None
     off_o = cy - cx * c / s if abs(s) > 1e-6 else None
-    return SeamLine(theta, off_b, off_o, (cx, cy), crossings, source, "stripes" if off_b is not None else "none", b_mm)
+    return SeamLine(
+        theta,
+        off_b,
+        off_o,
+        (cx, cy),
+        crossings,
+        source,
+        "stripes" if off_b is not None else "none",
+        b_mm,
+        theta_u=theta_u,
+    )
 
 
 def straight_line(

@@ -152,6 +152,12 @@ class SeamLine:
         The traced dark line, when there was one.
     image_centre_x_mm : float
         x of the image centre (stripe b) the offset refers to.
+    theta_u : float
+        The standard uncertainty of ``theta`` (rad) where the vision knows it,
+        else NaN: for a line through two stripes' crossings (``theta_source``
+        ``"stripes"``), from each crossing's edge uncertainties over the
+        stripes' spacing; a few millimetres apart, that direction is the least
+        sure the sensor gives.
     ends : tuple
         (rear, forward) along ``direction``: the base-frame point (x, y) where
         the dark line is seen to stop inside the image (a corner, where
@@ -170,6 +176,7 @@ class SeamLine:
     image_centre_x_mm: float
     ambient: TracedLine | None = field(default=None, repr=False)
     ends: tuple[tuple[float, float] | None, tuple[float, float] | None] = (None, None)
+    theta_u: float = field(default=math.nan, compare=False)
 
     @property
     def end_point(self) -> tuple[float, float] | None:

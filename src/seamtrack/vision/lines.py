@@ -292,6 +292,9 @@ def _line_of(
         if direction[0] < 0:
             direction = -direction
         theta_src = "stripes"
+    theta_u = (
+        _stripes_theta_u(cs[0], cs[-1], direction) if theta_src == "stripes" and direction is not None else math.nan
+    )
     centre = pts.mean(axis=0)
     theta: float | None
     if direction is not None:
@@ -341,7 +344,25 @@ def _line_of(
         b_x,
         line,
         _ends(line) if theta_src == "ambient" else (None, None),
+        theta_u,
     )
+
+
+def _stripes_theta_u(first: StripeCrossing, last: StripeCrossing, direction: np.ndarray) -> float:
+    """The standard uncertainty (rad) of the direction through two stripes' crossings.
+
+    Each crossing lies at its gap's centre, the mean of its two edges, so its
+    place along the stripe is uncertain by half the edges' uncertainties in
+    quadrature; what of that lies across the line (the stripe runs along y, so
+    a share ``|direction[0]|``) tips the line by that over the two crossings'
+    distance. NaN where an edge's uncertainty is not known.
+    """
+    span = float(np.hypot(last.point[0] - first.point[0], last.point[1] - first.point[1]))
+    across = abs(float(direction[0]))
+    u = [0.5 * math.hypot(*c.quality.edge_u_mm) * across for c in (first, last)]
+    if span <= 0 or not all(math.isfinite(x) for x in u):
+        return math.nan
+    return math.hypot(*u) / span
 
 
 def _combined_gap(
