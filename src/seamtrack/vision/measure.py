@@ -116,7 +116,7 @@ def measure(
         How the panels' edges are broken, from the part's drawing (or its
         callout, ``"R0.1"``, see :meth:`EdgeBreak.parse`): a model of
         the part the gap is corrected by, to read wall to wall as a feeler
-        gauge does (see :class:`~seamtrack.vision.seam.EdgeBreak`). Default
+        gauge does (see :class:`~seamtrack.vision.edge_break.EdgeBreak`). Default
         sharp: no correction, the gap between the edges as the light shows them
         (a broken edge reads about 0.2 x its size wider on each side).
 
