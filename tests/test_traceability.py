@@ -45,8 +45,13 @@ def test_the_head_loader_refuses_a_bad_calibration_table_naming_it(tmp_path, cal
     p.write_text(_head(calibration=cal), encoding="utf-8")
     with pytest.raises(ConfigError, match="calibration"):
         load_sensor_config(p)
-    with pytest.raises(TraceError):
+    # the record reads the table by the same schema: the same field is named
+    with pytest.raises(ConfigError) as by_loader:
+        load_sensor_config(p)
+    with pytest.raises(TraceError) as by_record:
         trace_of(sensor_text=_head(calibration=cal), robot_text=None)
+    field = str(by_record.value).split(":")[0]
+    assert field.startswith("calibration") and field in str(by_loader.value)
 
 
 def test_a_run_records_its_trace_in_the_row_the_log_and_the_summary(tmp_path):

@@ -67,34 +67,23 @@ class Trace:
         return out
 
 
-def _date(value, key: str) -> _dt.date:
-    if isinstance(value, _dt.datetime):
-        return value.date()
-    if isinstance(value, _dt.date):
-        return value
-    if isinstance(value, str):
-        try:
-            return _dt.date.fromisoformat(value)
-        except ValueError:
-            pass
-    raise TraceError(f"calibration.{key}: expected a date (2026-12-01), got {value!r}")
-
-
 def calibration_dates(doc: dict) -> tuple[_dt.date | None, _dt.date | None]:
-    """(date, valid_until) of a head file's ``[calibration]`` table (parsed TOML); TraceError on a bad one."""
+    """(date, valid_until) of a head file's ``[calibration]`` table (parsed TOML), read by its
+    settings schema (``sensor.head_schema.CalibrationTable``); TraceError on a bad one."""
+    from pydantic import ValidationError
+
+    from seamtrack.configfile import one_line
+    from seamtrack.sensor.head_schema import CalibrationTable
+
     cal = doc.get("calibration")
     if cal is None:
         return None, None
-    if not isinstance(cal, dict):
-        raise TraceError("calibration: expected a table with date and valid_until")
-    unknown = sorted(set(cal) - {"date", "valid_until", "by"})
-    if unknown:
-        raise TraceError(f"calibration.{unknown[0]}: unknown key (date, valid_until, by)")
-    date = _date(cal["date"], "date") if "date" in cal else None
-    until = _date(cal["valid_until"], "valid_until") if "valid_until" in cal else None
-    if date is not None and until is not None and until < date:
-        raise TraceError(f"calibration.valid_until: {until} is before the calibration's date {date}")
-    return date, until
+    try:
+        table = CalibrationTable.model_validate(cal)
+    except ValidationError as exc:
+        what = one_line(exc)  # "field: problem", or the problem of the table as a whole
+        raise TraceError(f"calibration{'.' if what.split(' ')[0].endswith(':') else ': '}{what}") from None
+    return table.date, table.valid_until
 
 
 def _serial(doc: dict, what: str) -> str | None:
