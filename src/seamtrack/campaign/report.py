@@ -29,10 +29,16 @@ import numpy as np
 
 from seamtrack.campaign.manifest import read_manifest
 from seamtrack.campaign.spec import CampaignSpec, run_key
+from seamtrack.pages import page_environment
 
 __all__ = ["aggregate", "campaign_lines", "campaign_table", "judge", "write_report"]
 
 _ENDED_OK = ("finished",)
+
+
+def _pct(v: float | None) -> str:
+    """A fraction as a percentage to one decimal, or an en dash where there is none."""
+    return "–" if v is None else f"{100 * v:.1f} %"
 
 
 def judge(line: dict, spec: CampaignSpec, criteria=None) -> tuple[bool, str]:
@@ -423,7 +429,6 @@ def _png_data(path: Path) -> str:
 
 def write_report(spec: CampaignSpec, out_dir: Path) -> dict:
     """report.json, the envelope plots (PNG) and report.html in ``out_dir``; returns the table."""
-    import jinja2
 
     from seamtrack import __version__
 
@@ -462,13 +467,7 @@ def write_report(spec: CampaignSpec, out_dir: Path) -> dict:
     tmp = out_dir / ".report.json.tmp"
     tmp.write_text(json.dumps(table, indent=1) + "\n", encoding="utf-8")
     tmp.replace(out_dir / "report.json")
-    env = jinja2.Environment(
-        loader=jinja2.PackageLoader("seamtrack.campaign", "templates"),
-        autoescape=jinja2.select_autoescape(["html", "j2"]),
-        undefined=jinja2.StrictUndefined,
-    )
-    env.filters["num"] = lambda v, nd=2: "–" if v is None else f"{v:.{nd}f}"
-    env.filters["pct"] = lambda v: "–" if v is None else f"{100 * v:.1f} %"
+    env = page_environment("seamtrack.campaign", filters={"pct": _pct})
     html = env.get_template("report.html.j2").render(
         t=table,
         pictures=[(title, _png_data(p)) for title, p in pictures],
