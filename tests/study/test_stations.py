@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 
 from seamtrack.study.stations import locate_station, split_legs, station_point
 from seamtrack.vision.fusion import RawReading, fuse_readings
@@ -108,3 +109,26 @@ def test_a_zig_zag_whose_alternate_legs_run_the_same_way_is_split_at_every_corne
     for k in (1, 2, 3):
         found = station_point(legs, k, 0.0, pts[0])
         assert np.hypot(*(found[0] - corners[k - 1])) < 0.3
+
+
+def test_a_stations_type_a_u_is_its_budgets_not_the_few_readings_spread():
+    # Three or four readings of a stretch scatter by chance: their spread / sqrt(n) is an estimate
+    # with two or three degrees of freedom. The readings' budgets state each one's Type A (here 0.01
+    # mm), and the mean of n independent frames has 0.01 / sqrt(n): that is what the study's
+    # repeatability check is to be held against.
+    from seamtrack.uncertainty.budget import Component, combine
+
+    rng = np.random.default_rng(6)
+    xy, dirs, _, _ = _ell(rng)
+    u = combine([Component("edges", "A", 0.01, "normal", 8.0), Component("calibration", "B", 0.004)])
+    raw = [
+        RawReading(i, "a", float(p[0]), float(p[1]), 1.0 + 0.0001 * (i % 3), 0.1, float(d), u, u)
+        for i, (p, d) in enumerate(zip(xy, dirs, strict=True))
+    ]
+    fused = fuse_readings(raw)
+    legs = split_legs(xy, dirs)
+    point, k = station_point(legs, 1, 150.0, xy[0])
+    got = locate_station(point, legs[k].members, raw, fused, 5.0)
+    assert got.kind == "fused" and got.n >= 2
+    assert got.gap_u_mm == pytest.approx(0.01 / math.sqrt(got.n), rel=1e-6)
+    assert got.flush_u_mm == pytest.approx(0.01 / math.sqrt(got.n), rel=1e-6)

@@ -150,15 +150,15 @@ def station_readings(params: dict, result, world) -> tuple[list[dict], int]:
                 d = min(d, length - d) if seam.closed else d
                 if d <= params["window_mm"] and (best is None or d < best[0]):
                     best = (d, f)
-            from seamtrack.study.stations import StationReading
+            from seamtrack.study.stations import StationReading, type_a_u
 
             reading = (
                 StationReading(
                     "fused",
                     best[1].gap_mm,
                     best[1].flush_mm,
-                    best[1].gap_u_mm,
-                    best[1].flush_u_mm,
+                    type_a_u(best[1], "gap"),
+                    type_a_u(best[1], "flush"),
                     best[1].n,
                     None,
                     best[0],
@@ -337,7 +337,10 @@ def analyse(spec: StudySpec, lines: list[dict]) -> dict:
         d = study.to_dict()
         d["reference_mm"] = ref.tolist()
         d["readings_mm"] = x.tolist()
-        d["type_a_u_source"] = "the fused reading's standard uncertainty of the mean (spread / sqrt(n))"
+        d["type_a_u_source"] = (
+            "the fused reading's Type A standard uncertainty from its budget (docs/uncertainty.md): its "
+            "members' averaged down, or its stretch's observed spread / sqrt(n) where that shows more"
+        )
         d["stations_capability"] = [capability(x[i], None, lo, hi) for i in range(x.shape[0])]
         out[q] = d
     dev = true_s_read - truth_s[:, None, None]

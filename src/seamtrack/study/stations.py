@@ -156,6 +156,18 @@ def station_point(legs: list[Leg], corner: int, after_mm: float, start_xy) -> tu
     return origin + after_mm * leg.direction, corner
 
 
+def type_a_u(reading, quantity: str) -> float | None:
+    """The Type A standard uncertainty (mm) of a fused or raw reading's ``quantity`` (gap or flush):
+    its budget's Type A part (docs/uncertainty.md; a fused reading's averaged down over its members,
+    or its stretch's observed spread where that shows more), else a fused reading's spread / sqrt(n),
+    else None (a raw reading with no budget: its own noise is not known from itself)."""
+    u = getattr(reading, f"{quantity}_U", None) or getattr(reading, f"{quantity}_u", None)
+    if u is not None and hasattr(u, "part"):
+        return float(u.part("A"))
+    plain = getattr(reading, f"{quantity}_u_mm", None)
+    return None if plain is None else float(plain)
+
+
 def locate_station(point, members_allowed, raw, fused, window_mm: float) -> StationReading:
     """The reading a run gives a station at ``point``: the fused reading nearest it within
     ``window_mm`` whose raw readings are mostly in ``members_allowed`` (the station's leg; None: any),
@@ -175,8 +187,8 @@ def locate_station(point, members_allowed, raw, fused, window_mm: float) -> Stat
             "fused",
             f.gap_mm,
             f.flush_mm,
-            f.gap_u_mm,
-            f.flush_u_mm,
+            type_a_u(f, "gap"),
+            type_a_u(f, "flush"),
             f.n,
             (float(p[0]), float(p[1])),
             d,
@@ -188,8 +200,16 @@ def locate_station(point, members_allowed, raw, fused, window_mm: float) -> Stat
         dist = np.hypot(*(raw_xy[idx] - p).T)
         k = int(np.argmin(dist))
         if dist[k] <= window_mm:
-            r = raw[int(idx[k])]  # a single reading: its own noise is not known from itself (no u)
+            r = raw[int(idx[k])]  # a single reading: its Type A is its budget's (None without one)
             return StationReading(
-                "raw", r.gap_mm, r.flush_mm, None, None, 1, (float(p[0]), float(p[1])), float(dist[k]), (int(idx[k]),)
+                "raw",
+                r.gap_mm,
+                r.flush_mm,
+                type_a_u(r, "gap"),
+                type_a_u(r, "flush"),
+                1,
+                (float(p[0]), float(p[1])),
+                float(dist[k]),
+                (int(idx[k]),),
             )
     return StationReading("none", None, None, None, None, 0, (float(p[0]), float(p[1])), None, ())
