@@ -81,20 +81,25 @@ def _readings(result: RunResult, world):
 
 def raw_readings(result: RunResult) -> list:
     """Every single-frame crossing reading of a run, placed by the robot's odometry
-    (what fusion along the seam takes; no truth needed)."""
+    (what fusion along the seam takes; no truth needed). The flush is relative to the
+    seam's direction of travel (records.travel), as the records store it."""
+    from seamtrack.records.travel import travel_signs
     from seamtrack.vision.fusion import RawReading
 
     out = []
     for r in result.records:
         pose = r.odometry.pose
-        for line in r.measurement.seams:
+        signs = travel_signs(r.measurement)
+        for line, sign in zip(r.measurement.seams, signs, strict=True):
             d = None if line.theta is None else math.atan2(math.cos(line.theta), math.sin(line.theta)) + pose.yaw
             for c in line.crossings:
                 if c.gap_mm is None or c.flush_mm is None:
                     continue
                 p = pose.apply([c.x_mm, c.y_mm])
                 out.append(
-                    RawReading(r.index, c.stripe, float(p[0]), float(p[1]), c.gap_mm, c.flush_mm, d, c.gap_u, c.flush_u)
+                    RawReading(
+                        r.index, c.stripe, float(p[0]), float(p[1]), c.gap_mm, sign * c.flush_mm, d, c.gap_u, c.flush_u
+                    )
                 )
     return out
 
@@ -170,7 +175,8 @@ def uncertainty_section(raw: list, fused: list, truths: list | None) -> dict:
 
 
 def raw_truths(result: RunResult, world) -> list:
-    """Per raw reading (in :func:`raw_readings`' order): (arc length, true gap, true flush) or None."""
+    """Per raw reading (in :func:`raw_readings`' order): (arc length, true gap, true flush) or None;
+    the flush relative to the seam's direction of travel, as :func:`raw_readings` gives it."""
     out: list[tuple[float, float | None, float | None] | None] = []
     for r in result.records:
         truth = r.truth
@@ -185,7 +191,8 @@ def raw_truths(result: RunResult, world) -> list:
                 p = truth.pose.apply([c.x_mm, c.y_mm])
                 fld = world.seam_field(np.array([p[0]], np.float32), np.array([p[1]], np.float32))
                 ok = fld.seam[0] >= 0 and abs(fld.distance[0]) <= 5.0
-                out.append((float(fld.s[0]), t.gap_mm, t.flush_mm) if ok else None)
+                flush = t.travel_flush_mm if t.travel_flush_mm is not None else t.flush_mm
+                out.append((float(fld.s[0]), t.gap_mm, flush) if ok else None)
     return out
 
 

@@ -28,7 +28,9 @@ from seamtrack.vision import measure
 
 
 @pytest.fixture(scope="module")
-def corner_rows(short_run, tmp_path_factory):
+def corner_records(short_run):
+    """Step records of frames before the reference piece's acute corners, where the stripes
+    cross the next leg running back towards the robot (world, records)."""
     _, _, _, result = short_run
     world = load_world("paper-sawtooth")
     seam = world.seams[0]
@@ -37,23 +39,33 @@ def corner_rows(short_run, tmp_path_factory):
     # the corners that turn by more than 90 deg (acute): the next leg runs back past the stripes
     acute = [(s, p) for s, p, turn in seam.corners if abs(turn) > math.radians(100)]
     assert acute, "the reference piece has acute corners"
+    template = result.records[0]
+    records = []
+    for s_corner, _ in acute:
+        for before in (85.0, 95.0, 105.0):
+            s = s_corner - before
+            p, t = seam.point_at(s), seam.tangent_at(s)
+            pose = Pose2(float(p[0]), float(p[1]), math.atan2(t[1], t[0]))
+            m = measure(renderer.render(pose), head, edge_break="R0.1")
+            truth = truth_at(world, renderer.true_head, pose, b_mm=head.image_centre_x_mm)
+            odometry = dataclasses.replace(template.odometry, pose=pose)
+            records.append(
+                dataclasses.replace(template, index=len(records), measurement=m, truth=truth, odometry=odometry)
+            )
+    return world, records
+
+
+@pytest.fixture(scope="module")
+def corner_rows(corner_records, tmp_path_factory):
+    world, records = corner_records
     db = tmp_path_factory.mktemp("corner") / "c.db"
     with Store(db, create=True) as st:
         rid = st.begin_run(
             RunInfo(controller="stepwise", simulated=True, software_version="t", tolerances_json=Tolerances().to_json())
         )
         rec = Recorder(st, rid, locate=_locate_fn(world), leg_of=lambda s, k: int(world.seams[k].leg_index(s)))
-        template = result.records[0]
-        i = 0
-        for s_corner, _ in acute:
-            for before in (85.0, 95.0, 105.0):
-                s = s_corner - before
-                p, t = seam.point_at(s), seam.tangent_at(s)
-                pose = Pose2(float(p[0]), float(p[1]), math.atan2(t[1], t[0]))
-                m = measure(renderer.render(pose), head, edge_break="R0.1")
-                truth = truth_at(world, renderer.true_head, pose, b_mm=head.image_centre_x_mm)
-                rec(dataclasses.replace(template, index=i, measurement=m, truth=truth))
-                i += 1
+        for r in records:
+            rec(r)
         rows = st.readings(rid)
     return world, rows
 
@@ -84,3 +96,24 @@ def test_readings_at_a_corner_lie_on_their_own_leg(corner_rows):
         # its world point lies on the seam at its arc length (to the crossing's error)
         p = seam.point_at(r["s_mm"])
         assert math.dist(p, (r["world_x_mm"], r["world_y_mm"])) < 1.0
+
+
+def test_the_summarys_raw_readings_and_their_truth_have_the_seams_sign_too(corner_records):
+    # summary.json's raw and fused sections and fused.csv are made of summary.raw_readings: the
+    # same flush as the store's, relative to travel, and paired with truth of the same sign
+    from types import SimpleNamespace
+
+    from seamtrack.summary import raw_readings, raw_truths
+
+    world, records = corner_records
+    seam = world.seams[0]
+    result = SimpleNamespace(records=records)
+    raw, truths = raw_readings(result), raw_truths(result, world)
+    assert len(raw) == len(truths)
+    judged = [(r, t) for r, t in zip(raw, truths, strict=True) if t is not None and abs(seam.flush(t[0])) > 0.05]
+    assert len(judged) >= 6
+    for _, t in judged:
+        assert t[2] == pytest.approx(float(seam.flush(t[0])), abs=0.01)
+    clear = [(r, t) for r, t in judged if abs(t[2]) > (r.flush_u.U_mm if r.flush_u is not None else 0.0)]
+    assert clear
+    assert all(np.sign(r.flush_mm) == np.sign(t[2]) for r, t in clear)
