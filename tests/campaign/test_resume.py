@@ -10,6 +10,7 @@ import sys
 import time
 from pathlib import Path
 
+import pytest
 from click.testing import CliRunner
 
 from seamtrack.campaign.manifest import Manifest, read_manifest
@@ -99,15 +100,20 @@ def test_a_torn_last_line_is_ignored_and_cut_on_the_next_append(tmp_path):
     assert path.read_bytes().count(b"\n") == 2
 
 
-def test_ctrl_c_stops_the_campaign_with_its_finished_runs_kept(small_spec, tmp_path):
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM], ids=["ctrl-c", "sigterm"])
+def test_a_stop_request_stops_the_campaign_with_its_finished_runs_kept(small_spec, tmp_path, signum):
     out = tmp_path / "c"
     child = _campaign(str(small_spec), "--out", str(out), "--workers", "1")
     deadline = time.monotonic() + 240
     while not read_manifest(out / "manifest.jsonl") and time.monotonic() < deadline and child.poll() is None:
         time.sleep(0.05)
-    os.killpg(child.pid, signal.SIGINT)  # Ctrl-C reaches the whole foreground group
+    if signum == signal.SIGINT:
+        os.killpg(child.pid, signum)  # Ctrl-C reaches the whole foreground group
+    else:
+        os.kill(child.pid, signum)  # a service manager's stop, to the campaign's process
     _, err = child.communicate(timeout=120)
     lines = read_manifest(out / "manifest.jsonl")
-    assert child.returncode == 130, err[-2000:]  # five runs of a second or more were still to come
+    # 128 + the signal, the shell's convention (five runs of a second or more were still to come)
+    assert child.returncode == 128 + int(signum), err[-2000:]
     assert "--resume" in err and "Traceback" not in err
     assert lines and all("summary" in ln and ln["summary"]["ended"] != "interrupted" for ln in lines)

@@ -56,7 +56,10 @@ def _write_atomic(path: Path, text: str) -> None:
 
 
 class _Terminated(KeyboardInterrupt):
-    """SIGTERM, turned into the same orderly stop as Ctrl-C."""
+    """SIGTERM, turned into the same orderly stop as Ctrl-C (``signum``: the entry point exits
+    128 + it, 143, as the shell's convention for a process ended by SIGTERM has it)."""
+
+    signum = int(signal.SIGTERM)
 
 
 def run_campaign(

@@ -7,6 +7,7 @@ line ``Error: ...``, exit code 2), never a traceback.
 
 from __future__ import annotations
 
+import signal
 import sys
 
 import click
@@ -39,9 +40,11 @@ def run() -> None:
     """The console entry point: like ``main()``, but every usage error is one line."""
     try:
         code = main.main(standalone_mode=False)
-    except click.exceptions.Abort:
+    except click.exceptions.Abort as exc:
+        # click turns a KeyboardInterrupt into Abort: Ctrl-C exits 130; a stop that says which
+        # signal it was (a campaign's SIGTERM) 128 + that signal
         click.echo("Aborted.", err=True)
-        sys.exit(130)
+        sys.exit(128 + int(getattr(exc.__cause__, "signum", signal.SIGINT)))
     except click.UsageError as exc:
         click.echo(f"Error: {exc.format_message()}", err=True)
         sys.exit(2)
