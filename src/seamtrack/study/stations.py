@@ -23,6 +23,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from seamtrack.vision.fusion import FusedReading, RawReading
+
 __all__ = ["Leg", "StationReading", "split_legs", "locate_station"]
 
 #: A reading whose seam line runs more than this off the current leg's belongs to another leg.
@@ -156,16 +158,18 @@ def station_point(legs: list[Leg], corner: int, after_mm: float, start_xy) -> tu
     return origin + after_mm * leg.direction, corner
 
 
-def type_a_u(reading, quantity: str) -> float | None:
+def type_a_u(reading: FusedReading | RawReading, quantity: str) -> float | None:
     """The Type A standard uncertainty (mm) of a fused or raw reading's ``quantity`` (gap or flush):
     its budget's Type A part (docs/uncertainty.md; a fused reading's averaged down over its members,
     or its stretch's observed spread where that shows more), else a fused reading's spread / sqrt(n),
     else None (a raw reading with no budget: its own noise is not known from itself)."""
-    u = getattr(reading, f"{quantity}_U", None) or getattr(reading, f"{quantity}_u", None)
-    if u is not None and hasattr(u, "part"):
-        return float(u.part("A"))
-    plain = getattr(reading, f"{quantity}_u_mm", None)
-    return None if plain is None else float(plain)
+    gap = quantity == "gap"
+    if isinstance(reading, FusedReading):
+        budget = reading.gap_U if gap else reading.flush_U
+        plain = reading.gap_u_mm if gap else reading.flush_u_mm
+    else:
+        budget, plain = (reading.gap_u if gap else reading.flush_u), None
+    return float(budget.part("A")) if budget is not None else plain
 
 
 def locate_station(point, members_allowed, raw, fused, window_mm: float) -> StationReading:
