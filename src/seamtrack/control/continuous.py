@@ -46,6 +46,7 @@ the stripes' positions come from the sensor head (:meth:`ContinuousParams.from_h
 from __future__ import annotations
 
 import enum
+import functools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -74,6 +75,14 @@ class Mode(enum.Enum):
     SEARCH = "search"
 
 
+@functools.cache
+def reference_stripe_xs_mm() -> tuple[float, ...]:
+    """The reference head's stripes' distances ahead of O, from its file (declared there once)."""
+    from seamtrack.sensor.config import reference_head
+
+    return tuple(float(laser.x_mm) for laser in reference_head().lasers)
+
+
 @dataclass(frozen=True)
 class ContinuousParams:
     """Gains, limits and thresholds of the continuous tracker (mm, rad, s).
@@ -90,7 +99,8 @@ class ContinuousParams:
     yaw_accel: float = _deg(180.0)  # angular deceleration planned into the end of a turn (rad/s^2)
     max_speed_lateral: float = 80.0  # sideways speed bound while steering (mm/s)
     # --- the head: where the stripes are (from_head takes them from the head) ---
-    stripe_xs_mm: tuple[float, ...] = (65.0, 70.0)  # each stripe's distance ahead of O
+    # each stripe's distance ahead of O (default: the reference head file's)
+    stripe_xs_mm: tuple[float, ...] = field(default_factory=lambda: reference_stripe_xs_mm())
     # --- the camera: the controller's clock ticks once a picture ---
     frame_period_s: float = 0.04  # time between pictures, the mission's frame period
     # --- steering gains ---

@@ -39,8 +39,9 @@ re-implementer would choose):
 
 from __future__ import annotations
 
+import functools
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from seamtrack.geometry import Pose2, wrap_angle
 from seamtrack.messages import Decision, Measurement, Move, SeamLine
@@ -50,12 +51,21 @@ __all__ = ["StepwiseParams", "StepwiseController", "single_seam_adjustment", "do
 _HALF_PI = math.pi / 2
 
 
+@functools.cache
+def reference_image_centre_x_mm() -> float:
+    """The reference head's image centre (stripe b) ahead of O, from its file (declared there once)."""
+    from seamtrack.sensor.config import reference_head
+
+    return float(reference_head().image_centre_x_mm)
+
+
 @dataclass(frozen=True)
 class StepwiseParams:
     """Parameters of the reference method."""
 
     step_mm: float = 50.0  # the sampling distance
-    b_mm: float = 70.0  # image centre's distance ahead of the rotation centre
+    # the image centre's distance ahead of the rotation centre (default: the reference head file's)
+    b_mm: float = field(default_factory=lambda: reference_image_centre_x_mm())
     closed_seam: bool = True  # the job: go once round a closed seam (False: follow to its end)
     close_turn_tol: float = math.radians(25.0)
     max_images: int = 2000
