@@ -60,3 +60,27 @@ def test_readings_without_a_gap_are_not_fused_and_bad_window_is_refused():
     assert f.members == (1,) and f.gap_u_mm is None
     with pytest.raises(ValueError, match="window_mm"):
         fuse_readings(raw, window_mm=0.0)
+
+
+def test_a_flush_both_stripes_share_in_a_frame_counts_once_in_its_uncertainty():
+    # The vision gives both stripes' crossings of a line one flush (their fits combined), so
+    # the two readings of a frame are one measurement: the mean's Type A is u / sqrt(frames),
+    # and its error scatters so, whatever the number of stripes. The gap is each stripe's own.
+    from seamtrack.uncertainty.budget import Component, combine
+
+    rng = np.random.default_rng(4)
+    u_a = 0.01
+    u = combine([Component("fit", "A", u_a, "normal", 40.0)])
+    raw = []
+    for frame in range(3000):
+        x = frame * 5.0  # one frame every 5 mm: two frames to a 10 mm stretch
+        f = 0.1 + u_a * rng.standard_normal()
+        for stripe, dx in (("a", 0.0), ("b", 2.5)):
+            raw.append(RawReading(frame, stripe, x + dx, 0.0, 1.0 + 0.01 * rng.standard_normal(), f, 0.0, u, u))
+    fused = fuse_readings(raw, window_mm=10.0)
+    frames = np.array([len({raw[i].frame for i in f.members}) for f in fused])
+    stated = np.array([f.flush_U.part("A") for f in fused])
+    assert np.allclose(stated, u_a / np.sqrt(frames))  # not u_a / sqrt(2 frames)
+    z = np.array([(f.flush_mm - 0.1) / s for f, s in zip(fused, stated, strict=True)])
+    # ~1500 stretches: the z-scores' std is known to ~2 %
+    assert np.std(z) == pytest.approx(1.0, rel=0.08)

@@ -38,4 +38,3 @@ def test_a_direction_through_two_crossings_states_an_uncertainty_its_scatter_bea
     assert len(z) >= 20
     assert 0.6 < float(np.std(z)) < 1.6
     assert abs(float(np.mean(z))) < 3.0 / math.sqrt(len(z))  # no bias beyond chance
-

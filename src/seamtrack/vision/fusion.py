@@ -76,7 +76,8 @@ class FusedReading:
     standard uncertainty of the mean from it (spread / sqrt(n); None for one
     reading: a single reading's own noise is not known from itself).
     ``members`` indexes the raw readings the stretch holds; ``n`` counts those
-    kept.
+    kept. The flush's uncertainty counts once the readings of one frame that
+    share one flush (both stripes' fits of a line combined by the vision).
     """
 
     x_mm: float
@@ -182,7 +183,12 @@ def fuse_readings(raw: list[RawReading], *, window_mm: float = WINDOW_MM) -> lis
         c = xy[keep].mean(axis=0)
         kept = [i for i, k in zip(idx, keep, strict=True) if k]
         gu = [raw[i].gap_u for i in kept if raw[i].gap_u is not None]
-        fu = [raw[i].flush_u for i in kept if raw[i].flush_u is not None]
+        # the stripes' crossings of one line in one frame share one flush, their fits combined
+        # (vision.lines): one measurement, not one per stripe, in the flush's uncertainty
+        once = list({(raw[i].frame, raw[i].flush_mm): i for i in kept}.values())
+        nf = len(once)
+        fs_once = float(np.std([raw[i].flush_mm for i in once], ddof=1)) if nf > 1 else 0.0
+        fu = [raw[i].flush_u for i in once if raw[i].flush_u is not None]
         out.append(
             FusedReading(
                 x_mm=float(c[0]),
@@ -193,11 +199,11 @@ def fuse_readings(raw: list[RawReading], *, window_mm: float = WINDOW_MM) -> lis
                 gap_spread_mm=gs,
                 flush_spread_mm=fs,
                 gap_u_mm=gs / math.sqrt(n) if n > 1 else None,
-                flush_u_mm=fs / math.sqrt(n) if n > 1 else None,
+                flush_u_mm=fs_once / math.sqrt(nf) if nf > 1 else None,
                 n=n,
                 members=tuple(idx),
                 gap_U=fused_uncertainty(gu, gs, n) if len(gu) == n else None,
-                flush_U=fused_uncertainty(fu, fs, n) if len(fu) == n else None,
+                flush_U=fused_uncertainty(fu, fs_once, nf) if len(fu) == nf else None,
             )
         )
     return out
