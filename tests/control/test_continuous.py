@@ -288,32 +288,48 @@ def test_the_blind_search_sweeps_as_fast_as_braking_allows():
 # --- stripes alone: the picture's direction rests on two crossings 5 mm apart -------------------
 
 
-def _heading_rms_deg_on_noisy_stripes(theta_u_stated: float) -> float:
-    """Follow the x-axis seam for 8 s, each crossing off by the edges' noise, and return the
-    heading's RMS over the last 6 s (settled)."""
+def _heading_on_noisy_stripes_deg(theta_u_stated: float, creep_deg: float = 0.0) -> tuple[float, float]:
+    """Follow the x-axis seam for 8 s, each crossing off by the edges' noise, the robot truly
+    moving ``creep_deg`` left of where its odometry says (a Mecanum base's sideways creep, which
+    odometry does not see): the true heading's (mean, RMS) over the last 6 s, settled."""
     rng = np.random.default_rng(7)
     sigma_mm = 0.03  # a crossing's place along the stripe, stripes alone (the vision's figure)
     c = ContinuousController(ContinuousParams(speed=120.0))
-    pose, headings = Pose2(), []
+    true, odom, headings = Pose2(), Pose2(), []
+    creep = math.radians(creep_deg)
     for k in range(200):
         pts = [
-            (name, x, -(pose.y + x * math.sin(pose.yaw)) / math.cos(pose.yaw) + rng.normal(0.0, sigma_mm))
+            (name, x, -(true.y + x * math.sin(true.yaw)) / math.cos(true.yaw) + rng.normal(0.0, sigma_mm))
             for name, x in (("a", 65.0), ("b", 70.0))
         ]
-        d = c.decide(measurement(seam_line(pts, theta_u=theta_u_stated)), pose)
-        pose = _step(pose, drive_of(d), c.p.frame_period_s)
+        d = drive_of(c.decide(measurement(seam_line(pts, theta_u=theta_u_stated)), odom))
+        dt = c.p.frame_period_s
+        odom = _step(odom, d, dt)
+        crept = Drive(
+            d.vx * math.cos(creep) - d.vy * math.sin(creep), d.vx * math.sin(creep) + d.vy * math.cos(creep), d.omega
+        )
+        true = _step(true, crept, dt)
         if k >= 50:
-            headings.append(pose.yaw)
-    return math.degrees(float(np.sqrt(np.mean(np.square(headings)))))
+            headings.append(true.yaw)
+    h = np.degrees(np.asarray(headings))
+    return float(np.mean(h)), float(np.sqrt(np.mean(h**2)))
 
 
-def test_on_stripes_alone_it_steers_on_the_mapped_direction_not_each_pictures():
+def test_on_stripes_alone_it_steers_on_the_recent_directions_not_each_pictures():
     # Two crossings 5 mm apart, each 0.03 mm off: the picture's direction is sqrt(2) 0.03 / 5 rad
     # = 0.49 deg off (1 sigma). Steered on alone at k_heading dt = 0.16 a picture, the heading
-    # low-passes it to 0.49 sqrt(0.16 / (2 - 0.16)) = 0.14 deg RMS. The map's straight stretch
-    # behind (about 35 crossings over 85 mm) knows the direction to about 0.01 deg, so weighed by
-    # their variances the heading should stay well inside half of that.
+    # low-passes it to 0.49 sqrt(0.16 / (2 - 0.16)) = 0.14 deg RMS. The mean of the last ten
+    # pictures' directions is a third as noisy: the heading should stay well inside 0.09 deg.
     theta_u = math.sqrt(2.0) * 0.03 / 5.0
-    assert _heading_rms_deg_on_noisy_stripes(theta_u) < 0.07
+    assert _heading_on_noisy_stripes_deg(theta_u)[1] < 0.09
     # without the stated uncertainty the picture's direction is all it has: the low-pass figure
-    assert _heading_rms_deg_on_noisy_stripes(math.nan) > 0.09
+    assert _heading_on_noisy_stripes_deg(math.nan)[1] > 0.09
+
+
+def test_on_stripes_alone_the_robots_creep_does_not_bias_its_heading():
+    # The map's points carry the creep (odometry places them along the heading, the robot moves
+    # 0.5 deg off it), so a direction fitted to them is 0.5 deg off; the directions the pictures
+    # saw, turned by the odometry's heading alone, are not. The heading's mean stays within its
+    # noise's standard error (RMS 0.09 deg over ~150 correlated pictures: a few hundredths).
+    mean_deg, _ = _heading_on_noisy_stripes_deg(math.sqrt(2.0) * 0.03 / 5.0, creep_deg=0.5)
+    assert abs(mean_deg) < 0.05

@@ -109,6 +109,10 @@ class ContinuousParams:
     k_corner: float = 3.0  # 1/s: pull of the corner back under the stripes while turning (and O while searching)
     # --- the map ---
     window_mm: float = 35.0  # half-length of the map window fitted round O: a few stripe spacings, short of a bend
+    # stripes alone, the direction steered on straight ahead is the mean of this many pictures' (0.4 s at
+    # 25 Hz): a picture's, through two crossings 5 mm apart, is a few tenths of a degree off; ten of them
+    # a third of that, and a straight leg's direction does not change in 0.4 s
+    stripes_direction_pictures: int = 10
     steady_turn_rate: float = _deg(8.0)  # turning slower than this, odometry keeps up with the camera: its points map
     next_leg_fades_s: float = 1.0  # a next leg not seen again for this long is forgotten (a glimpse at one corner
     #                                 is no guide to the next one): 120 mm of travel at full speed
@@ -554,51 +558,24 @@ class ContinuousController:
 
         The picture's own direction, with no odometry between seeing and
         steering, where the vision traced the seam over the image. Where it
-        rests on two stripes' crossings a few mm apart (stripes alone), its
-        noise is the worst the sensor gives (a few tenths of a degree), and the
-        map's straight stretch from behind O to the stripes, tens of mm of
-        crossings, knows it better: then the two are weighed by the inverse of
-        their variances.
+        rests on two stripes' crossings a few mm apart (stripes alone) its
+        noise is the worst the sensor gives, a few tenths of a degree: then the
+        mean of the last :attr:`ContinuousParams.stripes_direction_pictures`
+        directions seen on this straight leg, weighed by their stated
+        uncertainties (:meth:`Leg.recent_weighted_direction`). Not the map's
+        points: they carry the robot's sideways creep, which odometry does not
+        see, and would bias the heading by the creep angle.
         """
         assert now.direction is not None  # seen_now is chosen among lines with a direction
         if not now.direction_u > 0:
             return now.direction
-        mapped = self._mapped_direction(pose)
-        if mapped is None:
-            return now.direction
-        d_map, u_map = mapped
-        if d_map @ now.direction < 0:
-            d_map = -d_map
-        w_now, w_map = now.direction_u**-2, u_map**-2
-        d: Vec = w_now * now.direction + w_map * d_map
-        return d / float(np.linalg.norm(d))
-
-    def _mapped_direction(self, pose: Pose2) -> tuple[Vec, float] | None:
-        """The current leg's direction from its steady points over the stretch
-        :meth:`_straight_ahead` judges (behind O to past the stripes), with the
-        straight-line fit's standard uncertainty of it (rad); None with too few
-        points or too short a span."""
-        p = self.p
         leg = self.map.current
         assert leg is not None
-        pts = np.asarray(leg.points[-400:])
-        if len(pts) < p.bend_min_points:
-            return None
-        d = leg.direction
-        normal = np.array([-d[1], d[0]])
-        rel = pts - pose.xy
-        s = rel @ d
-        sel = (s > p.bend_window_mm[0]) & (s < p.stripe_x_mm + p.bend_window_mm[1])
-        n = int(sel.sum())
-        if n < p.bend_min_points or np.ptp(s[sel]) < p.bend_min_span_mm:
-            return None
-        u, w = s[sel], rel[sel] @ normal
-        slope, icpt = np.polyfit(u, w, 1)
-        res = w - (slope * u + icpt)
-        sxx = float(np.sum((u - u.mean()) ** 2))
-        u_slope = math.sqrt(float(res @ res) / (n - 2) / sxx)
-        direction = d + slope * normal
-        return direction / float(np.linalg.norm(direction)), u_slope
+        mean = leg.recent_weighted_direction(self.p.stripes_direction_pictures)
+        if mean is None:
+            return now.direction
+        d = mean[0]
+        return d if d @ now.direction >= 0 else -d
 
     def _drive(self, st: _Steer, speed: float, note: str) -> Decision:
         """The velocity command: forward at ``speed`` (less as the heading error grows),

@@ -141,6 +141,8 @@ class Leg:
     points: list[tuple[float, float]] = field(default_factory=list)  # (x, y) odom, seen while driving steadily
     unsteady: list[tuple[float, float]] = field(default_factory=list)  # (x, y) odom, seen while turning fast
     directions: list[Vec] = field(default_factory=list)  # unit vectors seen, oriented to `direction`
+    # ... each one's stated uncertainty (rad; NaN: none stated, or seen while turning fast)
+    direction_us: list[float] = field(default_factory=list)
     start: Vec | None = None  # the corner it was entered at (None: the first leg)
     last_seen: float = -math.inf  # time (the observations' clock) it was last seen
     ends_seen: list[tuple[float, float]] = field(default_factory=list)  # where the ambient image showed it end (odom)
@@ -160,8 +162,11 @@ class Leg:
         if obs.direction is not None:
             d = obs.direction if obs.direction @ self.direction >= 0 else -obs.direction
             self.directions.append(d)
+            # seen while turning fast, odometry's heading lagged the camera's: no stated uncertainty
+            self.direction_us.append(obs.direction_u if steady else math.nan)
             if len(self.directions) > 200:
                 del self.directions[:-200]
+                del self.direction_us[:-200]
             recent = self.recent_direction(8)
             if steady and not obs.ambient and len(self.directions) >= 8 and recent is not None:
                 # the leg's direction follows what was seen lately: a gentle bend stays one leg
@@ -187,6 +192,23 @@ class Leg:
             return None
         d = fit.direction if fit.direction @ self.direction >= 0 else -fit.direction
         return fit.point, d, fit.rms, int(sel.sum())
+
+    def recent_weighted_direction(self, n: int) -> tuple[Vec, float] | None:
+        """The last ``n`` directions seen, weighed by the inverse of their stated variances,
+        and the standard uncertainty of that mean (rad); None unless all ``n`` state one.
+
+        Each direction was seen in its picture's body frame and turned into odom by the
+        odometry's heading alone: over a few tenths of a second that heading holds to far
+        better than a picture's direction does, and the robot's sideways creep, which bends
+        the points the map holds, does not enter at all."""
+        if len(self.directions) < n:
+            return None
+        us = np.asarray(self.direction_us[-n:], dtype=float)
+        if not np.all(us > 0):  # NaN compares False: a direction without a stated uncertainty
+            return None
+        w = us**-2
+        d: Vec = (w[:, None] * np.asarray(self.directions[-n:])).sum(axis=0)
+        return d / float(np.linalg.norm(d)), float(w.sum() ** -0.5)
 
     def recent_direction(self, n: int = 15) -> Vec | None:
         if not self.directions:
