@@ -333,3 +333,25 @@ def test_on_stripes_alone_the_robots_creep_does_not_bias_its_heading():
     # noise's standard error (RMS 0.09 deg over ~150 correlated pictures: a few hundredths).
     mean_deg, _ = _heading_on_noisy_stripes_deg(math.sqrt(2.0) * 0.03 / 5.0, creep_deg=0.5)
     assert abs(mean_deg) < 0.05
+
+
+def test_it_learns_the_bases_sideways_creep_and_holds_o_on_the_seam():
+    # A base that creeps 0.5 % of its travel sideways (realistic, 1 sigma), which odometry does not
+    # see: a proportional lateral loop alone holds O off the seam by creep x speed / k_lateral =
+    # 0.005 x 120 / 4 = 0.15 mm. Learned over distance (ContinuousParams.creep_distance_mm) and
+    # fed forward, the creep is gone after a few hundred mm: the last 3 s (360 mm) hold O within
+    # 0.03 mm on average (what is left of the slowest pole, e^(-0.4 t), after 5 s).
+    creep = math.atan(0.005)
+    c = ContinuousController(ContinuousParams(speed=120.0))
+    true, odom, lateral = Pose2(), Pose2(), []
+    for k in range(325):
+        d = drive_of(c.decide(measurement(_x_axis_seam(true)), odom))
+        dt = c.p.frame_period_s
+        odom = _step(odom, d, dt)
+        crept = Drive(
+            d.vx * math.cos(creep) - d.vy * math.sin(creep), d.vx * math.sin(creep) + d.vy * math.cos(creep), d.omega
+        )
+        true = _step(true, crept, dt)
+        if k >= 250:
+            lateral.append(true.y)
+    assert abs(float(np.mean(lateral))) < 0.03

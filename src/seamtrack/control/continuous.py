@@ -107,6 +107,14 @@ class ContinuousParams:
     k_lateral: float = 4.0  # 1/s: sideways speed per mm of lateral error (closes it in ~0.25 s)
     k_heading: float = 4.0  # 1/s: yaw rate per rad of heading error
     k_corner: float = 3.0  # 1/s: pull of the corner back under the stripes while turning (and O while searching)
+    # A Mecanum base told to drive straight creeps sideways by a fraction of its travel (its rollers' play
+    # and wear; realistic 0.5 %, 1 sigma), which odometry does not see: a proportional lateral loop holds
+    # it at creep x speed / k_lateral (0.15 mm at 120 mm/s, 0.5 mm at 400). The tracker learns it from
+    # its own lateral error per mm driven (integral action over distance, d creep = y0 ds / D^2) and feeds
+    # it forward. D = 100 mm: learned over a few hundred mm of a leg, damped (k_lateral D / 2v >= 0.5) up
+    # to 400 mm/s. (The yaw drift per mm is held at under 0.02 deg at 120 mm/s by the heading loop alone.)
+    creep_distance_mm: float = 100.0
+    creep_max: float = 0.03  # more creep than 3 % of the travel is a wheel fault, not the rollers' play
     # --- the map ---
     window_mm: float = 35.0  # half-length of the map window fitted round O: a few stripe spacings, short of a bend
     # stripes alone, the direction steered on straight ahead is the mean of this many pictures' (0.4 s at
@@ -229,13 +237,15 @@ class ContinuousParams:
 class _Steer:
     """Where the seam lies against O this picture: lateral error at O (mm, left +),
     heading error (rad), curvature fed forward (1/mm), the leg's direction of
-    travel (odom), and whether the line steered on is local (seen now or fitted round O)."""
+    travel (odom), whether the line steered on is local (seen now or fitted round O), and
+    whether it is this picture's own line (straight ahead, no odometry between)."""
 
     y0: float
     psi: float
     curvature: float
     direction: Vec
     local: bool
+    seen_now: bool = False
 
 
 @dataclass
@@ -266,6 +276,8 @@ class _State:
     frame_obs: list[LineObs] = field(default_factory=list)
     last_omega: float = 0.0
     pictures: int = 0  # the controller's clock: pictures seen
+    creep: float = 0.0  # the base's sideways creep learned, left per forward (fraction; ContinuousParams)
+    last_xy: Vec | None = None  # where the last picture was taken (odom)
 
 
 class ContinuousController:
@@ -298,6 +310,7 @@ class ContinuousController:
         d = self._decide(m, pose)
         drive = d.drive
         self._s.last_omega = drive.omega if drive is not None else 0.0
+        self._s.last_xy = pose.xy
         return d
 
     def _decide(self, m: Measurement, pose: Pose2) -> Decision:
@@ -377,6 +390,7 @@ class ContinuousController:
             self.mode = Mode.TURN
             return self._on_turn(pose)
         st = self._steering(pose)
+        self._learn_creep(pose, st)
         speed, note = p.speed, "follow"
         if s.corner is not None:
             c = s.corner[0]
@@ -542,16 +556,17 @@ class ContinuousController:
         point, direction, local = self._target_line(pose)
         y0, psi = self._errors(pose, point, direction)
         curvature = 0.0
+        seen = False
         now = self._s.seen_now if self._s.corner is None else None
         if now is not None and (self.mode is Mode.ACQUIRE or self._straight_ahead(pose)):
             # the seam from O to the stripes is straight: steer on the line seen in this very
             # picture, with no odometry between seeing and steering
             y0, psi = self._errors(pose, now.points.mean(axis=0), self._picture_direction(pose, now))
-            local = True
+            local = seen = True
         else:
             # a bend between O and the stripes (or no line in this picture): steer on the map at O
             curvature = self._curvature(pose, direction)
-        return _Steer(y0, psi, curvature, direction, local)
+        return _Steer(y0, psi, curvature, direction, local, seen)
 
     def _picture_direction(self, pose: Pose2, now: LineObs) -> Vec:
         """The seam's direction to steer on from this picture's line.
@@ -586,9 +601,21 @@ class ContinuousController:
         lining_up = self.mode is Mode.ACQUIRE
         vy_max = p.max_speed_lateral * (p.acquire_lateral_fraction if lining_up else 1.0)
         w_max = p.omega_max / p.acquire_turn_slowdown if lining_up else p.omega_max
-        vy = float(np.clip(p.k_lateral * st.y0, -vy_max, vy_max))
+        vy = float(np.clip(p.k_lateral * st.y0 + self._s.creep * vx, -vy_max, vy_max))
         omega = float(np.clip(p.k_heading * st.psi + vx * st.curvature, -w_max, w_max))
         return Decision((Drive(vx, vy, omega),), note=note, info={"lateral_mm": st.y0, "heading": st.psi})
+
+    def _learn_creep(self, pose: Pose2, st: _Steer) -> None:
+        """Learn the base's sideways creep from the lateral error, per mm driven forward since the
+        last picture: only on a straight leg steered on this picture's line while driving steadily
+        (turning, odometry lags the camera; on the map, its points carry the creep themselves)."""
+        p, s = self.p, self._s
+        if s.last_xy is None or not st.seen_now or abs(s.last_omega) >= p.steady_turn_rate:
+            return
+        ds = float((pose.xy - s.last_xy) @ pose.heading)
+        if ds <= 0.0:
+            return
+        s.creep = float(np.clip(s.creep + st.y0 * ds / p.creep_distance_mm**2, -p.creep_max, p.creep_max))
 
     def _leg_end(self, pose: Pose2, st: _Steer, speed: float) -> tuple[float, str] | Decision | None:
         """Whether the leg has ended ahead with no next leg known: then TO_END, and the
