@@ -283,3 +283,75 @@ def test_the_blind_search_sweeps_as_fast_as_braking_allows():
     sweeps = [math.radians(x) for x in (90.0, 180.0, 240.0, 300.0)]
     fastest = sum(s / w + w / (2 * a) for s in sweeps)
     assert len(decisions) * t <= fastest + len(sweeps) * 2 * t
+
+
+# --- stripes alone: the picture's direction rests on two crossings 5 mm apart -------------------
+
+
+def _heading_on_noisy_stripes_deg(theta_u_stated: float, creep_deg: float = 0.0) -> tuple[float, float]:
+    """Follow the x-axis seam for 8 s, each crossing off by the edges' noise, the robot truly
+    moving ``creep_deg`` left of where its odometry says (a Mecanum base's sideways creep, which
+    odometry does not see): the true heading's (mean, RMS) over the last 6 s, settled."""
+    rng = np.random.default_rng(7)
+    sigma_mm = 0.03  # a crossing's place along the stripe, stripes alone (the vision's figure)
+    c = ContinuousController(ContinuousParams(speed=120.0))
+    true, odom, headings = Pose2(), Pose2(), []
+    creep = math.radians(creep_deg)
+    for k in range(200):
+        pts = [
+            (name, x, -(true.y + x * math.sin(true.yaw)) / math.cos(true.yaw) + rng.normal(0.0, sigma_mm))
+            for name, x in (("a", 65.0), ("b", 70.0))
+        ]
+        d = drive_of(c.decide(measurement(seam_line(pts, theta_u=theta_u_stated)), odom))
+        dt = c.p.frame_period_s
+        odom = _step(odom, d, dt)
+        crept = Drive(
+            d.vx * math.cos(creep) - d.vy * math.sin(creep), d.vx * math.sin(creep) + d.vy * math.cos(creep), d.omega
+        )
+        true = _step(true, crept, dt)
+        if k >= 50:
+            headings.append(true.yaw)
+    h = np.degrees(np.asarray(headings))
+    return float(np.mean(h)), float(np.sqrt(np.mean(h**2)))
+
+
+def test_on_stripes_alone_it_steers_on_the_recent_directions_not_each_pictures():
+    # Two crossings 5 mm apart, each 0.03 mm off: the picture's direction is sqrt(2) 0.03 / 5 rad
+    # = 0.49 deg off (1 sigma). Steered on alone at k_heading dt = 0.16 a picture, the heading
+    # low-passes it to 0.49 sqrt(0.16 / (2 - 0.16)) = 0.14 deg RMS. The mean of the last ten
+    # pictures' directions is a third as noisy: the heading should stay well inside 0.09 deg.
+    theta_u = math.sqrt(2.0) * 0.03 / 5.0
+    assert _heading_on_noisy_stripes_deg(theta_u)[1] < 0.09
+    # without the stated uncertainty the picture's direction is all it has: the low-pass figure
+    assert _heading_on_noisy_stripes_deg(math.nan)[1] > 0.09
+
+
+def test_on_stripes_alone_the_robots_creep_does_not_bias_its_heading():
+    # The map's points carry the creep (odometry places them along the heading, the robot moves
+    # 0.5 deg off it), so a direction fitted to them is 0.5 deg off; the directions the pictures
+    # saw, turned by the odometry's heading alone, are not. The heading's mean stays within its
+    # noise's standard error (RMS 0.09 deg over ~150 correlated pictures: a few hundredths).
+    mean_deg, _ = _heading_on_noisy_stripes_deg(math.sqrt(2.0) * 0.03 / 5.0, creep_deg=0.5)
+    assert abs(mean_deg) < 0.05
+
+
+def test_it_learns_the_bases_sideways_creep_and_holds_o_on_the_seam():
+    # A base that creeps 0.5 % of its travel sideways (realistic, 1 sigma), which odometry does not
+    # see: a proportional lateral loop alone holds O off the seam by creep x speed / k_lateral =
+    # 0.005 x 120 / 4 = 0.15 mm. Learned over distance (ContinuousParams.creep_distance_mm) and
+    # fed forward, the creep is gone after a few hundred mm: the last 3 s (360 mm) hold O within
+    # 0.03 mm on average (what is left of the slowest pole, e^(-0.4 t), after 5 s).
+    creep = math.atan(0.005)
+    c = ContinuousController(ContinuousParams(speed=120.0))
+    true, odom, lateral = Pose2(), Pose2(), []
+    for k in range(325):
+        d = drive_of(c.decide(measurement(_x_axis_seam(true)), odom))
+        dt = c.p.frame_period_s
+        odom = _step(odom, d, dt)
+        crept = Drive(
+            d.vx * math.cos(creep) - d.vy * math.sin(creep), d.vx * math.sin(creep) + d.vy * math.cos(creep), d.omega
+        )
+        true = _step(true, crept, dt)
+        if k >= 250:
+            lateral.append(true.y)
+    assert abs(float(np.mean(lateral))) < 0.03

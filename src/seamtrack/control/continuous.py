@@ -46,6 +46,7 @@ the stripes' positions come from the sensor head (:meth:`ContinuousParams.from_h
 from __future__ import annotations
 
 import enum
+import functools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -74,6 +75,14 @@ class Mode(enum.Enum):
     SEARCH = "search"
 
 
+@functools.cache
+def reference_stripe_xs_mm() -> tuple[float, ...]:
+    """The reference head's stripes' distances ahead of O, from its file (declared there once)."""
+    from seamtrack.sensor.config import reference_head
+
+    return tuple(float(laser.x_mm) for laser in reference_head().lasers)
+
+
 @dataclass(frozen=True)
 class ContinuousParams:
     """Gains, limits and thresholds of the continuous tracker (mm, rad, s).
@@ -90,15 +99,28 @@ class ContinuousParams:
     yaw_accel: float = _deg(180.0)  # angular deceleration planned into the end of a turn (rad/s^2)
     max_speed_lateral: float = 80.0  # sideways speed bound while steering (mm/s)
     # --- the head: where the stripes are (from_head takes them from the head) ---
-    stripe_xs_mm: tuple[float, ...] = (65.0, 70.0)  # each stripe's distance ahead of O
+    # each stripe's distance ahead of O (default: the reference head file's)
+    stripe_xs_mm: tuple[float, ...] = field(default_factory=lambda: reference_stripe_xs_mm())
     # --- the camera: the controller's clock ticks once a picture ---
     frame_period_s: float = 0.04  # time between pictures, the mission's frame period
     # --- steering gains ---
     k_lateral: float = 4.0  # 1/s: sideways speed per mm of lateral error (closes it in ~0.25 s)
     k_heading: float = 4.0  # 1/s: yaw rate per rad of heading error
     k_corner: float = 3.0  # 1/s: pull of the corner back under the stripes while turning (and O while searching)
+    # A Mecanum base told to drive straight creeps sideways by a fraction of its travel (its rollers' play
+    # and wear; realistic 0.5 %, 1 sigma), which odometry does not see: a proportional lateral loop holds
+    # it at creep x speed / k_lateral (0.15 mm at 120 mm/s, 0.5 mm at 400). The tracker learns it from
+    # its own lateral error per mm driven (integral action over distance, d creep = y0 ds / D^2) and feeds
+    # it forward. D = 100 mm: learned over a few hundred mm of a leg, damped (k_lateral D / 2v >= 0.5) up
+    # to 400 mm/s. (The yaw drift per mm is held at under 0.02 deg at 120 mm/s by the heading loop alone.)
+    creep_distance_mm: float = 100.0
+    creep_max: float = 0.03  # more creep than 3 % of the travel is a wheel fault, not the rollers' play
     # --- the map ---
     window_mm: float = 35.0  # half-length of the map window fitted round O: a few stripe spacings, short of a bend
+    # stripes alone, the direction steered on straight ahead is the mean of this many pictures' (0.4 s at
+    # 25 Hz): a picture's, through two crossings 5 mm apart, is a few tenths of a degree off; ten of them
+    # a third of that, and a straight leg's direction does not change in 0.4 s
+    stripes_direction_pictures: int = 10
     steady_turn_rate: float = _deg(8.0)  # turning slower than this, odometry keeps up with the camera: its points map
     next_leg_fades_s: float = 1.0  # a next leg not seen again for this long is forgotten (a glimpse at one corner
     #                                 is no guide to the next one): 120 mm of travel at full speed
@@ -215,13 +237,15 @@ class ContinuousParams:
 class _Steer:
     """Where the seam lies against O this picture: lateral error at O (mm, left +),
     heading error (rad), curvature fed forward (1/mm), the leg's direction of
-    travel (odom), and whether the line steered on is local (seen now or fitted round O)."""
+    travel (odom), whether the line steered on is local (seen now or fitted round O), and
+    whether it is this picture's own line (straight ahead, no odometry between)."""
 
     y0: float
     psi: float
     curvature: float
     direction: Vec
     local: bool
+    seen_now: bool = False
 
 
 @dataclass
@@ -252,6 +276,8 @@ class _State:
     frame_obs: list[LineObs] = field(default_factory=list)
     last_omega: float = 0.0
     pictures: int = 0  # the controller's clock: pictures seen
+    creep: float = 0.0  # the base's sideways creep learned, left per forward (fraction; ContinuousParams)
+    last_xy: Vec | None = None  # where the last picture was taken (odom)
 
 
 class ContinuousController:
@@ -284,6 +310,7 @@ class ContinuousController:
         d = self._decide(m, pose)
         drive = d.drive
         self._s.last_omega = drive.omega if drive is not None else 0.0
+        self._s.last_xy = pose.xy
         return d
 
     def _decide(self, m: Measurement, pose: Pose2) -> Decision:
@@ -363,6 +390,7 @@ class ContinuousController:
             self.mode = Mode.TURN
             return self._on_turn(pose)
         st = self._steering(pose)
+        self._learn_creep(pose, st)
         speed, note = p.speed, "follow"
         if s.corner is not None:
             c = s.corner[0]
@@ -528,17 +556,41 @@ class ContinuousController:
         point, direction, local = self._target_line(pose)
         y0, psi = self._errors(pose, point, direction)
         curvature = 0.0
+        seen = False
         now = self._s.seen_now if self._s.corner is None else None
         if now is not None and (self.mode is Mode.ACQUIRE or self._straight_ahead(pose)):
             # the seam from O to the stripes is straight: steer on the line seen in this very
             # picture, with no odometry between seeing and steering
-            assert now.direction is not None  # seen_now is chosen among lines with a direction
-            y0, psi = self._errors(pose, now.points.mean(axis=0), now.direction)
-            local = True
+            y0, psi = self._errors(pose, now.points.mean(axis=0), self._picture_direction(pose, now))
+            local = seen = True
         else:
             # a bend between O and the stripes (or no line in this picture): steer on the map at O
             curvature = self._curvature(pose, direction)
-        return _Steer(y0, psi, curvature, direction, local)
+        return _Steer(y0, psi, curvature, direction, local, seen)
+
+    def _picture_direction(self, pose: Pose2, now: LineObs) -> Vec:
+        """The seam's direction to steer on from this picture's line.
+
+        The picture's own direction, with no odometry between seeing and
+        steering, where the vision traced the seam over the image. Where it
+        rests on two stripes' crossings a few mm apart (stripes alone) its
+        noise is the worst the sensor gives, a few tenths of a degree: then the
+        mean of the last :attr:`ContinuousParams.stripes_direction_pictures`
+        directions seen on this straight leg, weighed by their stated
+        uncertainties (:meth:`Leg.recent_weighted_direction`). Not the map's
+        points: they carry the robot's sideways creep, which odometry does not
+        see, and would bias the heading by the creep angle.
+        """
+        assert now.direction is not None  # seen_now is chosen among lines with a direction
+        if not now.direction_u > 0:
+            return now.direction
+        leg = self.map.current
+        assert leg is not None
+        mean = leg.recent_weighted_direction(self.p.stripes_direction_pictures)
+        if mean is None:
+            return now.direction
+        d = mean[0]
+        return d if d @ now.direction >= 0 else -d
 
     def _drive(self, st: _Steer, speed: float, note: str) -> Decision:
         """The velocity command: forward at ``speed`` (less as the heading error grows),
@@ -549,9 +601,21 @@ class ContinuousController:
         lining_up = self.mode is Mode.ACQUIRE
         vy_max = p.max_speed_lateral * (p.acquire_lateral_fraction if lining_up else 1.0)
         w_max = p.omega_max / p.acquire_turn_slowdown if lining_up else p.omega_max
-        vy = float(np.clip(p.k_lateral * st.y0, -vy_max, vy_max))
+        vy = float(np.clip(p.k_lateral * st.y0 + self._s.creep * vx, -vy_max, vy_max))
         omega = float(np.clip(p.k_heading * st.psi + vx * st.curvature, -w_max, w_max))
         return Decision((Drive(vx, vy, omega),), note=note, info={"lateral_mm": st.y0, "heading": st.psi})
+
+    def _learn_creep(self, pose: Pose2, st: _Steer) -> None:
+        """Learn the base's sideways creep from the lateral error, per mm driven forward since the
+        last picture: only on a straight leg steered on this picture's line while driving steadily
+        (turning, odometry lags the camera; on the map, its points carry the creep themselves)."""
+        p, s = self.p, self._s
+        if s.last_xy is None or not st.seen_now or abs(s.last_omega) >= p.steady_turn_rate:
+            return
+        ds = float((pose.xy - s.last_xy) @ pose.heading)
+        if ds <= 0.0:
+            return
+        s.creep = float(np.clip(s.creep + st.y0 * ds / p.creep_distance_mm**2, -p.creep_max, p.creep_max))
 
     def _leg_end(self, pose: Pose2, st: _Steer, speed: float) -> tuple[float, str] | Decision | None:
         """Whether the leg has ended ahead with no next leg known: then TO_END, and the
