@@ -11,20 +11,27 @@ sim/targets.py, the plate rendered by ray casting at 3x3 sub-pixels with the
 renderer's optics and noise, the mount moves made by the simulated slipping
 base), and the set is calibrated as ``seamtrack calibrate all`` does it. The
 result is judged against the TRUE head expressed in the frame whose x axis is
-the direction that base really drives (``true_head_drive_frame.toml``: what
-tracking works in and what the calibration defines the yaw against):
+the direction that robot drives in when told to go straight (its rollers'
+creep, ``SlipPlant.drive_direction``; ``true_head_drive_frame.toml``): what
+tracking works in, what a mission's truth turns by, and what the calibration
+defines the yaw against. The set's own drives scatter about that direction by
+their random slip; that scatter is an error of the calibration here, to be
+covered by its stated uncertainty:
 
 - ``mapping_mm``: the pixel -> skin mapping of each stripe over the whole
   image and the +-2.5 mm height window (seamtrack.calibration.compare), p95
-  and max; bounds 0.02 mm (p95) and 0.04 mm (max), per seed;
-- ``yaw_vs_drive_deg``: the mount's yaw against the real driving direction;
-  bound 0.05 deg; beside it ``yaw_vs_creep_deg``, against the robot's
-  systematic creep angle (the frame a mission's truth uses: the set's own drive
-  scatters about it by its random slip);
+  and max; bounds 0.02 mm (p95) and 0.04 mm (max), per seed. Beside it
+  ``mapping_yaw_removed_mm``: the same with the calibrated head turned about O
+  by its own yaw error (the sensor's geometry alone: the yaw has its own bound);
+- ``yaw_vs_drive_deg``: the mount's yaw against the robot's driving direction;
+  bound 0.05 deg; beside it the set's own drive direction (``set_drive_...``:
+  the body-frame path of its true poses, and the chord of the path, which a
+  heading that wanders while driving turns);
 - every parameter's error beside its reported standard deviation, and the
   fraction of (seed, parameter) pairs the 2-sigma interval covers (about
-  95 % is what a true uncertainty gives). Parameters the set does not fit
-  (k3, held at the drawing's value) are left out of the coverage.
+  95 % is what a true uncertainty gives), overall and per group (camera,
+  mount, lasers). Parameters the set does not fit (k3, held at the drawing's
+  value) are left out of the coverage.
 
 ``--vision-frames`` N > 0: on each seed, N single-seam frames of the built-in
 ``straight`` and ``curve`` worlds rendered with the TRUE head are measured with
@@ -47,6 +54,7 @@ import json
 import math
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -58,6 +66,7 @@ from seamtrack.robot.config import load_robot_config
 from seamtrack.sensor import reference_head
 from seamtrack.sensor.config import load_sensor_config
 from seamtrack.sim.calibration_set import simulate_set
+from seamtrack.sim.truth import head_in_drive_frame
 
 MAPPING_P95_MM, MAPPING_MAX_MM = 0.02, 0.04
 #: The README's straight-run bounds for the continuous tracker on the reference piece.
@@ -80,9 +89,18 @@ def _seeds(text: str) -> list[int]:
     return out
 
 
-def creep_deg(systematic: dict) -> float:
-    """The direction a simulated robot drives in when told to go straight (SlipPlant.drive_direction)."""
-    return math.degrees(math.atan2(systematic["c_fwd"], 1.0 + systematic["s_fwd"]))
+#: Parameter groups for the coverage table (head-file name prefixes).
+GROUPS = {"camera": ("camera.",), "mount": ("mount.",), "lasers": ("laser.",)}
+
+
+def coverage_by_group(per_param: dict) -> dict:
+    """Of the (seed, parameter) pairs of each group, how many the 2-sigma interval covers."""
+    out = {}
+    for g, prefixes in GROUPS.items():
+        rows = [v for k, v in per_param.items() if k.startswith(prefixes)]
+        hit, n = sum(r["covered_2sigma"] for r in rows), sum(r["n"] for r in rows)
+        out[g] = {"covered": hit, "n": n, "fraction": hit / n if n else None}
+    return out
 
 
 def calibrate_seed(seed: int, noise: str, work: Path) -> dict:
@@ -98,6 +116,9 @@ def calibrate_seed(seed: int, noise: str, work: Path) -> dict:
     truth = json.loads((folder / "truth.json").read_text())
     true_drive = load_sensor_config(folder / "true_head_drive_frame.toml")
     diff = compare_heads(cal.head, true_drive)
+    # the sensor's geometry alone: the calibrated head turned about O by its own yaw error
+    yaw_err = math.radians(head_parameters(cal.head)["mount.yaw_deg"] - head_parameters(true_drive)["mount.yaw_deg"])
+    geometry_only = compare_heads(replace(head_in_drive_frame(cal.head, yaw_err), base_frame="driving"), true_drive)
     tp = head_parameters(true_drive)
     params = {k: {"value": v, "error": v - tp[k], "std": cal.std.get(k)} for k, v in cal.params.items()}
     covered = [
@@ -111,17 +132,17 @@ def calibrate_seed(seed: int, noise: str, work: Path) -> dict:
         "result": {
             "seed": seed,
             "mapping_mm": diff.to_json()["mapping_mm"],
+            "mapping_yaw_removed_mm": geometry_only.to_json()["mapping_mm"],
             "by_laser_mm": diff.by_laser,
             "theta_max_deg": diff.theta_max_deg,
             "offset_max_mm": diff.offset_max_mm,
+            # against the robot's own driving direction (its rollers' creep; what a mission's
+            # truth turns by): the set's drives scatter about it by their random slip
             "yaw_vs_drive_deg": params["mount.yaw_deg"]["error"],
             "drive_direction_deg": truth["drive_direction_deg"],
-            # the robot's systematic creep angle (what a mission's truth turns by): the set's own
-            # drive scatters about it by its random slip, which no calibration can tell apart
-            "creep_direction_deg": creep_deg(truth["slip_systematic"]),
-            "yaw_vs_creep_deg": params["mount.yaw_deg"]["error"]
-            + truth["drive_direction_deg"]
-            - creep_deg(truth["slip_systematic"]),
+            "set_drive_direction_deg": truth["set_drive_direction_deg"],
+            "set_drive_chord_deg": truth["set_drive_chord_deg"],
+            "yaw_std_deg": params["mount.yaw_deg"]["std"],
             "nominal_mapping_mm": compare_heads(reference_head(), true_drive).to_json()["mapping_mm"],
             "params": params,
             "covered_2sigma": int(sum(covered)),
@@ -322,10 +343,8 @@ def main(argv=None) -> int:
             "mapping_p95_mm": {"worst": max(p95s), "median": float(np.median(p95s))},
             "mapping_max_mm": {"worst": max(maxes), "median": float(np.median(maxes))},
             "yaw_vs_drive_deg": {"worst": max(yaws), "median": float(np.median(yaws))},
-            "yaw_vs_creep_deg": {
-                "worst": max(abs(r["yaw_vs_creep_deg"]) for r in res),
-                "median": float(np.median([abs(r["yaw_vs_creep_deg"]) for r in res])),
-            },
+            "mapping_yaw_removed_p95_mm": {"worst": max(r["mapping_yaw_removed_mm"]["p95"] for r in res)},
+            "mapping_yaw_removed_max_mm": {"worst": max(r["mapping_yaw_removed_mm"]["max"] for r in res)},
             "seeds_within_mapping_bounds": int(
                 sum(p <= MAPPING_P95_MM and m <= MAPPING_MAX_MM for p, m in zip(p95s, maxes, strict=False))
             ),
@@ -333,6 +352,7 @@ def main(argv=None) -> int:
             "coverage_2sigma": covered / n_par if n_par else None,
             "pass": bool(max(p95s) <= MAPPING_P95_MM and max(maxes) <= MAPPING_MAX_MM and max(yaws) <= YAW_MAX_DEG),
         },
+        "coverage_by_group": coverage_by_group(per_param),
         "per_parameter": per_param,
         "per_seed": res,
     }

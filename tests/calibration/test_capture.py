@@ -68,7 +68,7 @@ def test_a_frame_without_the_board_is_taken_again_and_the_set_is_complete(tmp_pa
     blank = np.full((256, 1024), 100, np.uint8)
     cam, base, op = FakeCamera([blank]), FakeBase(), Operator()
     steps = [PlateStep("camera", False, "flat", 67.5)]
-    moves = MountMoves(turn_steps=1, drive_steps=1)
+    moves = MountMoves(turn_steps=1, turn_rounds=1, drive_steps=1, drive_passes=1)
     images = capture_set(cam, base, BOARD, tmp_path / "set", op, steps=steps, moves=moves)
     assert sum("not usable" in m for m in op.told) == 1 and "complete" in op.told[-1]
     kinds = [im.kind for im in images]
@@ -78,3 +78,39 @@ def test_a_frame_without_the_board_is_taken_again_and_the_set_is_complete(tmp_pa
     assert all(im.odometry is not None for im in s.images if im.kind in ("turn", "drive"))
     # backlash taken up first: a small turn there and back before the first turn image
     assert base.moves[0][2] == -base.moves[1][2] != 0
+
+
+def _driving_direction_scatter_deg(moves: MountMoves, seeds) -> float:
+    """RMS over simulated robots of the default drives' direction (from the TRUE poses, in the body
+    frame) against each robot's own driving direction: the random slip the plan leaves."""
+    import math
+
+    from seamtrack.robot.config import load_robot_config
+    from seamtrack.sim.calibration_set import drive_direction
+    from seamtrack.sim.slip_base import SlipBase
+
+    errs = []
+    for seed in seeds:
+        base = SlipBase(load_robot_config(None), profile="realistic", seed=seed)
+        poses = []
+        # the session's own order: the drives come after the turns (whose slip the controller
+        # carries into them)
+        for d in [moves.backlash_deg, -moves.backlash_deg, *moves.turns()]:
+            base.move(0.0, 0.0, math.radians(d))
+            assert base.wait_until_idle(30.0)
+        poses.append(base.true_pose)
+        for d in moves.drives():
+            base.move(d, 0.0, 0.0)
+            assert base.wait_until_idle(30.0)
+            poses.append(base.true_pose)
+        errs.append(math.degrees(drive_direction(poses) - base.plant.drive_direction))
+        base.close()
+    return float(np.sqrt(np.mean(np.square(errs))))
+
+
+def test_the_default_drives_average_the_random_slip_down():
+    """The yaw's error is a sideways bias of b * yaw at the image centre; kept to a thirtieth of
+    the tracker's 0.3 mm RMS bound (0.01 mm) at b = 70 mm, its scatter must stay under 0.008 deg.
+    One pass of 4 mm moves leaves about 0.012 deg RMS on the realistic base; the default plan
+    (8 mm moves, four passes) about 0.005. Fresh seeds, not those of the benchmark."""
+    assert _driving_direction_scatter_deg(MountMoves(), range(101, 109)) <= 0.008

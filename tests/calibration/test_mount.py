@@ -83,3 +83,32 @@ def test_no_drive_images_is_refused():
     views = [v for v in _moves(head) if v.kind == "turn"]
     with pytest.raises(CalibrationError, match="straight-drive"):
         fit_mount(views, thickness_mm=BOARD.thickness_mm)
+
+
+def _drives_with_a_wandering_heading(head, creep_deg: float, rng) -> list[MountView]:
+    """Turn views as in _moves, then drives there and back whose heading random-walks by ~0.05 deg
+    a move while the rollers keep driving at ``creep_deg`` from the body's (current) x axis."""
+    views = [v for v in _moves(head) if v.kind == "turn"]
+    T_plate = plate_pose(BOARD, Placement(67.5, 0.0, BOARD.thickness_mm))
+    pose, odo = Pose2(), 0.0
+    views.append(_view(head, pose, "drive", T_plate, Pose2(odo, 0, 0)))
+    creep = math.radians(creep_deg)
+    for d in ([8.0] * 3 + [-8.0] * 6 + [8.0] * 3) * 2:
+        dh = math.radians(0.05) * rng.standard_normal()
+        pose = pose @ Pose2(0.0, 0.0, dh / 2) @ Pose2(d * math.cos(creep), d * math.sin(creep), 0.0)
+        pose = pose @ Pose2(0.0, 0.0, dh / 2)
+        odo += d
+        views.append(_view(head, pose, "drive", T_plate, Pose2(odo, 0, 0)))
+    return views
+
+
+def test_the_driving_direction_is_measured_against_the_body_not_the_wandering_heading():
+    """A heading that random-walks while the robot drives turns the path's chord (by ~0.1 deg
+    here), not the direction the rollers drive in relative to the body, which tracking needs:
+    the plate's rotation in each view shows the heading, and the yaw comes out against the
+    rollers' direction to the fit's own precision (exact poses: far below 0.001 deg)."""
+    head = _head()
+    rng = np.random.default_rng(5)
+    views = _drives_with_a_wandering_heading(head, 0.3, rng)
+    fit = fit_mount(views, thickness_mm=BOARD.thickness_mm)
+    _check(fit, head_in_drive_frame(head, math.radians(0.3)), 1e-4, 1e-3)

@@ -144,26 +144,41 @@ def plan_steps(board: Board) -> list[PlateStep]:
 class MountMoves:
     """The base's moves over the plate lying flat: turn sweeps there and back both ways, then drives.
 
-    The turns reach +-36 deg (8 steps of 4.5 deg): the slipping centre's wander (a few
-    hundredths of a mm) biases the camera's x, y from O by about wander / angle turned, so
-    the widest sweep the plate allows (it stays found to about 40 deg) pins it down best.
-    The drives reach +-24 mm (6 steps of 4 mm; the plate's fields stay in view): the
-    direction's error is the board poses' lateral scatter over the drive's length, and the
-    yaw's error, times the stripes' 65-70 mm from O, is a sideways error of the mapping."""
+    Every move slips a little at random, and the slip stays: the turn centre wanders and
+    the drive's path strays sideways as random walks over the moves (seamtrack.calibration
+    .random_walk), so it is the amount of motion, not the number of images, that averages
+    them down; the plan is sized by that.
+
+    - Turns to +-36 deg in 4.5 deg steps, there and back both ways, ``turn_rounds`` times:
+      the centre's wander biases the camera's x, y from O by about wander / angle turned
+      (its variance goes as 1 / the total rotation), and the plate stays found to about
+      40 deg. On the simulated realistic base, one round (33 images, ~21 s of robot time)
+      leaves 0.009 mm RMS in the camera's x, two rounds (65 images, ~40 s) 0.0045 mm.
+    - Drives to +-24 mm (the plate's fields stay in view) in ``drive_step_mm`` steps, there
+      and back ``drive_passes`` times. The sideways slip comes with each move, so long
+      steps and several passes average it: the driving direction then scatters about the
+      robot's own by 0.006 deg RMS (0.014 deg worst of 20 robots) with 8 mm steps and four
+      passes (49 images, ~28 s), against 0.014 deg (0.03 deg worst) for 4 mm steps and one
+      pass; one longer drive would not do (the plate leaves the view, and the heading's own
+      random walk, measured and taken out in :mod:`.mount`, grows with the distance). The
+      yaw's error, times the stripes' 65-70 mm from O, is a sideways error of the mapping.
+    """
 
     turn_step_deg: float = 4.5
     turn_steps: int = 8
-    drive_step_mm: float = 4.0
-    drive_steps: int = 6
+    turn_rounds: int = 2
+    drive_step_mm: float = 8.0
+    drive_steps: int = 3
+    drive_passes: int = 4
     backlash_deg: float = 2.0
 
     def turns(self) -> list[float]:
         n, s = self.turn_steps, self.turn_step_deg
-        return [s] * n + [-s] * (2 * n) + [s] * n
+        return ([s] * n + [-s] * (2 * n) + [s] * n) * self.turn_rounds
 
     def drives(self) -> list[float]:
         n, s = self.drive_steps, self.drive_step_mm
-        return [s] * n + [-s] * (2 * n) + [s] * n
+        return ([s] * n + [-s] * (2 * n) + [s] * n) * self.drive_passes
 
 
 class Operator(Protocol):

@@ -31,6 +31,7 @@ import numpy as np
 from scipy import optimize
 
 from seamtrack.calibration.errors import CalibrationError
+from seamtrack.calibration.random_walk import RandomWalkFit, fit_random_walk, planar_walk_shapes, walk_shape
 from seamtrack.geometry import Pose2, Rigid3
 from seamtrack.sensor.head_file import mount_angles
 
@@ -42,6 +43,10 @@ MIN_DRIVE_VIEWS = 3
 MIN_TURN_SPAN_DEG = 4.0
 #: The drive must span at least this far (mm) for its direction.
 MIN_DRIVE_SPAN_MM = 5.0
+#: A turn view further off the robust fit than this many robust scales is a misread board pose.
+OUTLIER_SCALES = 5.0
+#: ... where the scale is at least this (mm): a board pose's own noise is a few um.
+WANDER_FLOOR_MM = 0.005
 
 
 @dataclass(frozen=True)
@@ -66,12 +71,17 @@ class MountFit:
     tilt_rms_deg: float
     turn_rms_mm: float
     turn_max_mm: float
-    turn_cov_xy: np.ndarray
+    turn_cov_xy: np.ndarray  # the camera's x, y from O: the turn fit's covariance (mm^2), walk and views
+    turn_walk_cov_xy: np.ndarray  # ... the part of it the centre's random walk makes
+    turn_walk_mm_per_sqrt_rad: tuple[float, float]  # the centre's walk along the body's x, y: 1 sigma after 1 rad
     turn_sweep_shifts_mm: np.ndarray  # the turn centre's step at each reversal (sweep 1.. against sweep 0)
     turn_creep_mm_per_rad: np.ndarray  # the turn centre's creep per radian turned (base frame x, y)
     creep_rms_mm: float
     creep_max_mm: float
     drive_heading_change_deg: float
+    drive_direction_var: float  # the driving direction's variance from the drive fit (rad^2)
+    drive_direction_walk_var: float  # ... the part of it the sideways slip's random walk makes
+    drive_walk_mm_per_sqrt_mm: float  # the sideways slip's walk: one sigma after driving 1 mm
     drive_legs_deg: tuple[float, ...]
     drive_scale: float
     turn_scale: float
@@ -171,19 +181,62 @@ def _fit_turns(turns: list[MountView], q: np.ndarray, R_base_cam: np.ndarray) ->
     scale = max(1.4826 * float(np.median(np.abs(A @ x0 - b))), 1e-3)
     fit = optimize.least_squares(lambda x: A @ x - b, x0, loss="soft_l1", f_scale=2.0 * scale)
     r = A @ fit.x - b
+    # The slip of each move adds to the centre's position and stays (a random walk over the
+    # rotation done): refit by GLS with that error model (random_walk), on the views the
+    # robust fit does not call outliers (a misread board pose).
+    keep = np.hypot(r[:n], r[n:]) <= OUTLIER_SCALES * max(scale, WANDER_FLOOR_MM)
+    rows = np.concatenate([keep, keep])
+    cols = np.flatnonzero(np.any(A[rows] != 0, axis=0))  # a sweep left without views drops its step
+    rw = fit_random_walk(A[rows][:, cols], b[rows], planar_walk_shapes(turned[keep], dphi[keep]))
+    x = np.zeros(A.shape[1])
+    x[cols] = rw.x
+    i_xy = [int(np.flatnonzero(cols == 2)[0]), int(np.flatnonzero(cols == 3)[0])]
+    r = A @ x - b
     wander = np.hypot(r[:n], r[n:])
-    sigma2 = float(np.sum(np.minimum(r**2, (3 * scale) ** 2)) / max(2 * n - A.shape[1], 1))
-    cov = np.linalg.pinv(A.T @ A) * sigma2
-    shifts = fit.x[6:].reshape(-1, 2)
+    shifts = x[6:].reshape(-1, 2)
     return {
-        "xy": fit.x[2:4],
+        "xy": x[2:4],
         "wander": wander,
-        "cov": cov[2:4, 2:4],
+        "cov": rw.cov[np.ix_(i_xy, i_xy)],
+        "cov_walk": rw.cov_walk[np.ix_(i_xy, i_xy)],
+        "walk_mm_per_sqrt_rad": tuple(math.sqrt(q) for q in rw.q),
         "dphi": dphi,
         "span_deg": span_deg,
         "sweep_shifts_mm": shifts,
-        "creep_mm_per_rad": fit.x[4:6],
+        "creep_mm_per_rad": x[4:6],
     }
+
+
+def _body_path(T: np.ndarray, dphi: np.ndarray) -> np.ndarray:
+    """O's path with each move's displacement taken in the body's frame at that move (n, 2).
+
+    ``T`` (n, 2) is O's position in the first view's base frame, ``dphi`` (n,) the plate's
+    in-plane rotation against the first view (the body's heading is -dphi). The heading's
+    own random walk turns the body while it drives (a fraction of a degree over a drive);
+    the rollers drive in a fixed direction relative to the body, so each move is turned
+    back by the heading half way through it (both ends are seen): the path is then what the
+    robot would have driven without that walk, and its direction the driving direction.
+    """
+    h = 0.5 * (dphi[1:] + dphi[:-1])
+    d = np.diff(T, axis=0)
+    c, s = np.cos(h), np.sin(h)
+    steps = np.column_stack([c * d[:, 0] - s * d[:, 1], s * d[:, 0] + c * d[:, 1]])
+    return np.vstack([np.zeros(2), np.cumsum(steps, axis=0)])
+
+
+def _drive_direction(path: np.ndarray) -> tuple[float, RandomWalkFit, np.ndarray]:
+    """The direction (rad, against the current base x) of the body-frame drive ``path`` (n, 2).
+
+    Each move's sideways slip is random and independent of the others', so the path strays
+    from its line as a random walk over the distance driven; the board poses add their own
+    noise to each view. The line ``y = a + tan(beta) x`` is fitted by GLS with those two
+    components (:func:`fit_random_walk`). Returns beta, the fit, and the along-track positions.
+    """
+    along = path[:, 0]
+    t = np.concatenate([[0.0], np.cumsum(np.abs(np.diff(along)))])
+    A = np.column_stack([np.ones(len(path)), along])
+    rw = fit_random_walk(A, path[:, 1], [walk_shape(t)])
+    return math.atan(float(rw.x[1])), rw, along
 
 
 def fit_mount(views: list[MountView], *, thickness_mm: float) -> MountFit:
@@ -223,7 +276,8 @@ def fit_mount(views: list[MountView], *, thickness_mm: float) -> MountFit:
     # The base turns a little while it drives (heading noise, drift): a plate point then also
     # swings about O. So: the turn's fit gives the camera's x, y from O; with it, each drive
     # view's displacement of O itself (in the first view's base frame) follows from the point's
-    # position and the plate's rotation; its direction corrects the yaw; three rounds converge.
+    # position and the plate's rotation; each move turned back by the heading seen (the body
+    # path, _body_path), its direction corrects the yaw; a few rounds converge.
     for _ in range(4):
         x_c = x_c - (x_c @ z_c) * z_c
         x_c /= np.linalg.norm(x_c)
@@ -234,16 +288,8 @@ def fit_mount(views: list[MountView], *, thickness_mm: float) -> MountFit:
         dphi = _in_plane(drives, R_base_cam)
         cs, sn = np.cos(-dphi), np.sin(-dphi)
         rot = np.column_stack([cs * Bk[:, 0] - sn * Bk[:, 1], sn * Bk[:, 0] + cs * Bk[:, 1]])
-        T = Bk[0] - rot  # O's displacement in the first drive view's base frame
-        T3 = np.column_stack([T, np.zeros(len(T))])
-        dd, t0, perp = _robust_line(T3)
-        along = (T3 - t0) @ dd
-        sgn = (
-            math.copysign(1.0, float(np.polyfit(odo, along, 1)[0]))
-            if has_odo
-            else (1.0 if along[-1] > along[0] else -1.0)
-        )
-        beta = math.atan2(dd[1] * sgn, dd[0] * sgn)  # the drive's direction in the current base frame
+        path = _body_path(Bk[0] - rot, dphi)  # Bk[0] - rot: O's displacement in the first view's frame
+        beta, drive_fit, along = _drive_direction(path)
         x_c = R_base_cam.T @ np.array([math.cos(beta), math.sin(beta), 0.0])
         if abs(beta) < 1e-9:
             break
@@ -252,6 +298,10 @@ def fit_mount(views: list[MountView], *, thickness_mm: float) -> MountFit:
     R_base_cam = np.column_stack([x_c, np.cross(z_c, x_c), z_c]).T
     turn = _fit_turns(turns, turn_q, R_base_cam)
     cam_xy = turn["xy"]
+    # the drive fit's slope variance is (nearly) the direction's, in rad^2 (beta ~ 0 by now)
+    drive_var = float(drive_fit.cov[1, 1])
+    drive_var_walk = float(drive_fit.cov_walk[1, 1])
+    perp = np.abs(drive_fit.resid)
     drive_scale = abs(float(np.polyfit(odo, along, 1)[0])) if has_odo else math.nan
     heading_change = float(np.degrees(np.ptp(dphi)))
     legs = []
@@ -260,11 +310,10 @@ def fit_mount(views: list[MountView], *, thickness_mm: float) -> MountFit:
     start = 0
     for i in range(1, len(steps) + 1):
         if i == len(steps) or sign[i] != sign[start]:
-            seg = T3[start : i + 1]
+            seg = path[start : i + 1]
             if len(seg) >= 3:
-                ld, _, _ = _robust_line(seg)
-                ld = ld if ld @ dd >= 0 else -ld
-                legs.append(math.degrees(math.atan2(float(ld[1] * dd[0] - ld[0] * dd[1]), float(ld @ dd))))
+                c_leg = np.polyfit(seg[:, 0], seg[:, 1], 1)[0]
+                legs.append(math.degrees(math.atan(float(c_leg)) - beta))
             start = i
     span_deg = turn["span_deg"]
     wander = turn["wander"]
@@ -285,11 +334,16 @@ def fit_mount(views: list[MountView], *, thickness_mm: float) -> MountFit:
         turn_rms_mm=float(np.sqrt(np.mean(wander**2))),
         turn_max_mm=float(wander.max()),
         turn_cov_xy=cov,
+        turn_walk_cov_xy=turn["cov_walk"],
+        turn_walk_mm_per_sqrt_rad=turn["walk_mm_per_sqrt_rad"],
         turn_sweep_shifts_mm=turn["sweep_shifts_mm"],
         turn_creep_mm_per_rad=turn["creep_mm_per_rad"],
         creep_rms_mm=float(np.sqrt(np.mean(perp**2))),
         creep_max_mm=float(perp.max()),
         drive_heading_change_deg=heading_change,
+        drive_direction_var=drive_var,
+        drive_direction_walk_var=drive_var_walk,
+        drive_walk_mm_per_sqrt_mm=math.sqrt(drive_fit.q[0]),
         drive_legs_deg=tuple(legs),
         drive_scale=drive_scale,
         turn_scale=turn_scale,

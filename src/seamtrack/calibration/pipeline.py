@@ -29,6 +29,7 @@ from seamtrack.calibration.lasers import (
     stripe_points_3d,
 )
 from seamtrack.calibration.mount import MountFit, MountView, fit_mount
+from seamtrack.geometry import Rigid3, rotation_xyz
 from seamtrack.sensor.head_file import laser_from_plane, mount_angles
 from seamtrack.sensor.model import SensorHead
 from seamtrack.sensor.uncertainty import HeadUncertainty
@@ -42,6 +43,7 @@ __all__ = [
     "solve_lasers",
     "solve_mount",
     "calibrate",
+    "walk_covariance",
     "head_parameters",
     "ASSIGNMENT_TOLERANCE_MM",
     "ASSIGNMENT_TOLERANCE_DEG",
@@ -250,10 +252,53 @@ def _leave_out(n: int, group: int, groups: int) -> list[int]:
     return [i for i in range(n) if i % groups != group]
 
 
+#: Finite-difference steps for carrying the mount's random-walk errors into the head's
+#: parameters (mm for the camera's x, y from O; rad for the driving direction): far below
+#: the errors themselves, far above rounding.
+_WALK_STEP_MM = 1e-3
+_WALK_STEP_RAD = 1e-5
+
+
+def walk_covariance(
+    m: SetMeasurements, cam: CameraCalibration, lasers: dict, mount: MountFit, keys: list[str]
+) -> np.ndarray:
+    """The head parameters' covariance (``keys`` order, head-file units) from the slip's random
+    walks, which every view of a move sequence shares and no leave-views-out replicate sees:
+    the turn centre's wander in the camera's x, y from O (``mount.turn_walk_cov_xy``) and the
+    drive's sideways slip in the driving direction (``mount.drive_direction_walk_var``), carried
+    through the assembled head by central differences. The two walks come from different moves
+    (turning, driving), so they are taken as independent."""
+
+    def params(dx: float, dy: float, dyaw: float) -> np.ndarray:
+        T = mount.T_base_cam
+        # an error in the driving direction turns the whole base frame about O (as
+        # sim.truth.head_in_drive_frame does): the camera's x, y from O are measured in it
+        Rz = rotation_xyz(0.0, 0.0, -dyaw)
+        moved = Rigid3(Rz @ T.R, Rz @ (T.t + np.array([dx, dy, 0.0])))
+        p = head_parameters(_assemble(m, cam, lasers, replace(mount, T_base_cam=moved), check=False))
+        return np.array([p[k] for k in keys])
+
+    h, a = _WALK_STEP_MM, _WALK_STEP_RAD
+    J = np.column_stack(
+        [
+            (params(h, 0, 0) - params(-h, 0, 0)) / (2 * h),
+            (params(0, h, 0) - params(0, -h, 0)) / (2 * h),
+            (params(0, 0, a) - params(0, 0, -a)) / (2 * a),
+        ]
+    )
+    S = np.zeros((3, 3))
+    S[:2, :2] = mount.turn_walk_cov_xy
+    S[2, 2] = mount.drive_direction_walk_var
+    return J @ S @ J.T
+
+
 def calibrate(m: SetMeasurements, *, groups: int = 10, progress=None) -> Calibration:
-    """The head, and (``groups`` >= 3) the standard deviation of every parameter by a
-    delete-a-group jackknife: the views of each kind are dealt round-robin into
-    ``groups`` groups, the whole chain is solved again without each group in turn, and
+    """The head, and (``groups`` >= 3) the standard deviation of every parameter: a
+    delete-a-group jackknife for the errors that differ from view to view, plus the
+    mount's random walks, which all views share.
+
+    The jackknife: the views of each kind are dealt round-robin into ``groups``
+    groups, the whole chain is solved again without each group in turn, and
 
         var = (G - 1) / G * sum_g (theta_g - mean theta)^2
 
@@ -262,6 +307,15 @@ def calibrate(m: SetMeasurements, *, groups: int = 10, progress=None) -> Calibra
     sets of twenty views; unlike the fit's own covariance, it sees the errors that
     differ from view to view (the board's pose, blur, speckle) and carries the
     intrinsics' errors into the lasers and the mount.
+
+    What it cannot see is an error every view shares. The robot's slip is one: each
+    move's slip stays, so the turn centre wanders and the drive's path strays as
+    random walks over the move sequence, and a replicate that leaves a tenth of the
+    views out keeps the walk in all the others. The mount's fits model the walks
+    (:mod:`.random_walk`: a variance component estimated from the residuals'
+    correlation along the sequence), and their share of the camera's x, y from O and
+    of the driving direction is added, carried into every parameter
+    (:func:`walk_covariance`).
     """
     head, cam, lasers, mount = solve(m)
     params = head_parameters(head)
@@ -288,7 +342,7 @@ def calibrate(m: SetMeasurements, *, groups: int = 10, progress=None) -> Calibra
             keys = list(params)
             X = np.array([[s[k] for k in keys] for s in samples])
             D = X - X.mean(axis=0)
-            cov = (n_done - 1) / n_done * (D.T @ D)
+            cov = (n_done - 1) / n_done * (D.T @ D) + walk_covariance(m, cam, lasers, mount, keys)
             std = {k: float(math.sqrt(max(cov[i, i], 0.0))) for i, k in enumerate(keys)}
     unc = HeadUncertainty(
         tuple(std.items()),

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import click
 
+from seamtrack.calibration.head_out import VALID_DAYS
 from seamtrack.cli.common import SEED, CliError
 from seamtrack.cli.render_cmd import check_writable, load_robot_or_fail, load_sensor_or_fail
 
@@ -215,7 +216,20 @@ def mount_command(folder, sensor_path, as_json) -> None:
 @click.option("--json", "as_json", is_flag=True, help="Print every parameter with its uncertainty as JSON.")
 @_SENSOR
 @_groups(10, "Jackknife groups for the uncertainties (0: none).")
-def all_command(folder, out_path, report_path, as_json, sensor_path, groups) -> None:
+@click.option(
+    "--valid-days",
+    type=click.IntRange(0, 3650),
+    default=VALID_DAYS,
+    show_default=True,
+    help="How long the calibration holds: the head file's [calibration] valid_until is this many days on.",
+)
+@click.option(
+    "--by",
+    default="seamtrack calibrate all",
+    show_default=True,
+    help="Who (or what procedure) calibrated: the head file's [calibration] by.",
+)
+def all_command(folder, out_path, report_path, as_json, sensor_path, groups, valid_days, by) -> None:
     """Camera, lasers and mount in order; writes the calibrated head file (and the report)."""
     from seamtrack.calibration.errors import CalibrationError
     from seamtrack.calibration.head_out import calibrated_head_toml
@@ -230,7 +244,7 @@ def all_command(folder, out_path, report_path, as_json, sensor_path, groups) -> 
         cal = calibrate(m, groups=groups)
     except CalibrationError as exc:
         raise _fail(exc) from None
-    text = calibrated_head_toml(cal, source=str(folder))
+    text = calibrated_head_toml(cal, source=str(folder), valid_days=valid_days, by=by)
     report = None
     if report_path is not None:
         from seamtrack.calibration.report import report_html

@@ -123,11 +123,21 @@ class SimPlateCamera:
         pass
 
 
-def drive_direction(poses: list[Pose2]) -> float:
-    """The direction (rad) the base really drove in, relative to its own x axis: the
-    principal direction of O's true displacements, in the base frame of the first pose."""
-    p0 = poses[0]
-    T = np.array([p0.inverse().apply(p.xy) for p in poses])
+def drive_direction(poses: list[Pose2], *, body_frame: bool = True) -> float:
+    """The direction (rad) the base really drove in, relative to its own x axis, from its TRUE
+    poses: the principal direction of O's path. ``body_frame``: each move's displacement taken
+    in the body's frame at that move (its heading half way), so that the heading's random walk
+    (which turns the body, not the rollers' direction) is left out; else O's displacements in
+    the first pose's frame (the chord of the path, heading wander included)."""
+    if body_frame:
+        steps = [
+            Pose2(0.0, 0.0, 0.5 * (p.yaw + q.yaw)).inverse().apply(q.xy - p.xy)
+            for p, q in zip(poses[:-1], poses[1:], strict=False)
+        ]
+        T = np.vstack([np.zeros(2), np.cumsum(steps, axis=0)])
+    else:
+        p0 = poses[0]
+        T = np.array([p0.inverse().apply(p.xy) for p in poses])
     _, _, vt = np.linalg.svd(T - T.mean(axis=0), full_matrices=False)
     v = vt[0] if vt[0][0] >= 0 else -vt[0]
     return float(math.atan2(v[1], v[0]))
@@ -162,7 +172,10 @@ def simulate_set(
     finally:
         base.close()
     drive_poses = [p for p, im in zip(kept, images, strict=False) if im.kind == "drive"]
-    angle = drive_direction(drive_poses)
+    # the frame tracking works in: the direction this robot drives in when told to go straight
+    # (its rollers' creep, SlipPlant.drive_direction, what a mission's truth turns by); the
+    # set's own drives scatter about it by their random slip, which the calibration must state
+    angle = base.plant.drive_direction
     (out / "set.toml").write_text(
         manifest_toml(
             images, comment=(f"Simulated calibration set: seed {seed}, noise {noise} (seamtrack calibrate simulate).")
@@ -197,6 +210,8 @@ def simulate_set(
         "noise": noise,
         "tolerances": asdict(tolerances),
         "drive_direction_deg": math.degrees(angle),
+        "set_drive_direction_deg": math.degrees(drive_direction(drive_poses)),
+        "set_drive_chord_deg": math.degrees(drive_direction(drive_poses, body_frame=False)),
         "slip_systematic": {k: float(v) for k, v in base.plant.systematic.items()},
         "images": [{"file": im.file, "pose": [p.x, p.y, p.yaw]} for im, p in zip(images, kept, strict=False)],
         "placements": operator.placements,

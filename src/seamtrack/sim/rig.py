@@ -16,12 +16,12 @@ from seamtrack.robot.base import Base
 from seamtrack.robot.config import RobotConfig
 from seamtrack.sensor.model import SensorHead
 from seamtrack.sim.camera import SimCamera
-from seamtrack.sim.noise import calibration_uncertainty, realize
+from seamtrack.sim.noise import calibration_uncertainty, perturb_head, realize
 from seamtrack.sim.render import Motion, Renderer
 from seamtrack.sim.slip_base import PROFILES as SLIP_PROFILES
 from seamtrack.sim.slip_base import SlipBase, SlipPlant
 from seamtrack.sim.timing import FrameTiming
-from seamtrack.sim.truth import Truth, truth_in_frame_of
+from seamtrack.sim.truth import Truth, head_in_body_frame, truth_in_frame_of
 from seamtrack.sim.world import World
 
 __all__ = ["SimRig", "build_sim_rig", "start_near_seam"]
@@ -113,7 +113,6 @@ def build_sim_rig(
     if not ambient:
         # a band-pass filter in front of the lens: the ambient light all but gone
         prof = replace(prof, ambient=prof.ambient * 0.02)
-    renderer = Renderer(world, head, prof, seed, true_head=true_head)
     slip = noise if noise in SLIP_PROFILES else "realistic"  # the image family rides on realistic wheels
     guard = _skin_guard(world)
     closers = []
@@ -133,6 +132,12 @@ def build_sim_rig(
     else:
         raise ValueError(f"link must be direct or serial, got {link!r}")
     closers.append(base.close)
+    if true_head is None and head.base_frame == "driving":
+        # a calibrated head's numbers are in the frame of the way this robot drives: the head
+        # as built (what renders, in the body frame) is that head, off by the profile's
+        # calibration residuals, turned back by the robot's own creep angle
+        true_head = head_in_body_frame(perturb_head(head, prof, seed), plant.drive_direction)
+    renderer = Renderer(world, head, prof, seed, true_head=true_head)
     geometry = robot.geometry
 
     def motion() -> Motion:

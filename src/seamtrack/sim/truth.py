@@ -26,6 +26,7 @@ __all__ = [
     "truth_at",
     "stripe_trace",
     "head_in_drive_frame",
+    "head_in_body_frame",
     "truth_in_frame_of",
 ]
 
@@ -103,6 +104,14 @@ def head_in_drive_frame(head: SensorHead, angle: float) -> SensorHead:
     T = Rigid3(rotation_xyz(0.0, 0.0, -angle), np.zeros(3)) @ head.T_base_cam
     lasers = tuple(replace(l, yaw=l.yaw - angle) for l in head.lasers)
     return replace(head, T_base_cam=T, lasers=lasers, base_frame="driving")
+
+
+def head_in_body_frame(head: SensorHead, angle: float) -> SensorHead:
+    """A head given in the driving frame (``angle`` rad CCW from the body's x axis) re-expressed
+    in the body frame: the inverse of :func:`head_in_drive_frame`."""
+    from dataclasses import replace
+
+    return replace(head_in_drive_frame(head, -angle), base_frame="body")
 
 
 def truth_in_frame_of(
