@@ -21,7 +21,13 @@ def _cal():
     camera = SimpleNamespace(rms_px=0.1, views=(1, 2, 3))
     lasers = {"a": SimpleNamespace(rms_mm=0.004, n_points=900, n_views=24)}
     return SimpleNamespace(
-        head=reference_head(), mount=mount, camera=camera, lasers=lasers, std={}, params={}, covariance=None,
+        head=reference_head(),
+        mount=mount,
+        camera=camera,
+        lasers=lasers,
+        std={},
+        params={},
+        covariance=None,
         n_replicates=0,
     )
 

@@ -79,7 +79,9 @@ def test_a_turn_centre_walking_more_along_the_body_than_across_is_covered_in_bot
         W = np.zeros((n, 2))
         for j in range(1, n):  # a step in the body's frame at view j, kept from then on
             u = rng.normal(0.0, 1.0, 2) * np.array([sx, sy]) * math.sqrt(t[j] - t[j - 1])
-            W[j:] += np.array([math.cos(-a[j]) * u[0] - math.sin(-a[j]) * u[1], math.sin(-a[j]) * u[0] + math.cos(-a[j]) * u[1]])
+            W[j:] += np.array(
+                [math.cos(-a[j]) * u[0] - math.sin(-a[j]) * u[1], math.sin(-a[j]) * u[0] + math.cos(-a[j]) * u[1]]
+            )
         # the plate point seen from the base: turned by the view's angle about the wandering centre
         B = np.array([12.0, -3.0]) - W
         P = np.column_stack([c * B[:, 0] - s * B[:, 1], s * B[:, 0] + c * B[:, 1]]) - np.array([70.0, 0.5])

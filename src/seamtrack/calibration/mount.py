@@ -11,15 +11,24 @@ Mecanum base can do:
 - **driving straight** forward and back: a plate point moves through the
   camera frame along the direction the base really drives — the base's x
   axis *as tracking uses it*, which includes the rollers' sideways creep (the
-  camera's yaw is measured against it). What is left of the creep (the path's
-  scatter about a straight line, the heading change) is reported;
+  camera's yaw is measured against it). The heading random-walks a little
+  while the base drives; that turns the body, not the rollers' direction
+  relative to it, so each move's displacement is turned back by the heading
+  the plate shows half way through it, and the direction is that of the
+  body-frame path. Each move also slips sideways at random and the slips add
+  up: the path's line is fitted with that random walk as its error model
+  (:mod:`.random_walk`), which gives the direction's scatter with it. What is
+  left of the creep (the path's scatter about a straight line) is reported;
 - **turning in place**: every plate point turns about the vertical through
   O, so a point's positions, in base-aligned camera coordinates, against the
   plate's in-plane rotation give the camera's x, y from O (a linear fit).
   Slip makes the turn's centre wander: it steps when the turn reverses (one
-  centre per sweep is fitted, the steps reported) and wanders a little from
-  move to move (the fit's loss is robust, soft L1; its residual is that
-  wander).
+  centre per sweep is fitted, the steps reported), creeps with the rotation
+  done, and wanders at random from move to move — a random walk along and
+  across the body, which every later view shares. The fit is a GLS with that
+  walk as its error model (after a robust soft-L1 pass that sets misread
+  poses aside), and it states the walk's share of the camera's x, y
+  uncertainty, which a jackknife over views cannot see.
 """
 
 from __future__ import annotations

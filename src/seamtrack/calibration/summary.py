@@ -56,6 +56,8 @@ def mount_summary(m: MountFit) -> dict:
         "turn_centre_wander_rms_mm": m.turn_rms_mm,
         "turn_centre_wander_max_mm": m.turn_max_mm,
         "turn_xy_std_mm": [math.sqrt(max(m.turn_cov_xy[i, i], 0.0)) for i in (0, 1)],
+        "turn_xy_std_from_walk_mm": [math.sqrt(max(m.turn_walk_cov_xy[i, i], 0.0)) for i in (0, 1)],
+        "turn_centre_walk_mm_per_sqrt_rad": list(m.turn_walk_mm_per_sqrt_rad),
         "turn_centre_steps_at_reversals_mm": [float(math.hypot(*v)) for v in m.turn_sweep_shifts_mm],
         "turn_centre_creep_mm_per_rad": [float(v) for v in m.turn_creep_mm_per_rad],
         "turn_span_deg": m.turn_span_deg,
@@ -66,6 +68,9 @@ def mount_summary(m: MountFit) -> dict:
         "creep_residual_max_mm": m.creep_max_mm,
         "drive_heading_change_deg": m.drive_heading_change_deg,
         "drive_legs_deg": list(m.drive_legs_deg),
+        "driving_direction_std_deg": math.degrees(math.sqrt(max(m.drive_direction_var, 0.0))),
+        "driving_direction_std_from_walk_deg": math.degrees(math.sqrt(max(m.drive_direction_walk_var, 0.0))),
+        "drive_sideways_walk_mm_per_sqrt_mm": m.drive_walk_mm_per_sqrt_mm,
     }
 
 

@@ -17,13 +17,17 @@ hand's accuracy (+-1 mm along, +-3 mm across, +-1 deg):
   plate on the skin or on a 1.5 mm spacer), rolled +-1.5 deg, pitched +-3
   to 4 deg, turned +-5 deg (24 views);
 - ``turn`` and ``drive`` (laser off): the plate flat on the skin, the
-  simulated slipping base turning in place in 4.5 deg steps to +-36 deg, then
-  driving straight in 4 mm steps to +-24 mm, each image with the base's
-  odometry.
+  simulated slipping base turning in place in 4.5 deg steps to +-36 deg and
+  back, both ways, twice, then driving straight in 8 mm steps to +-24 mm and
+  back, four times (:class:`~seamtrack.calibration.capture.MountMoves`), each
+  image with the base's odometry.
 
 ``truth.json`` keeps what only the simulator knows (the true poses, the
-direction the base really drives in, the placements); ``true_head.toml`` is
-the head that rendered the images.
+direction this robot drives in when told to go straight, the direction its
+drives in this set really went, the placements); ``true_head.toml`` is the
+head that rendered the images, ``true_head_drive_frame.toml`` the same head
+with its x axis along the robot's driving direction (what a calibration is
+compared with).
 """
 
 from __future__ import annotations
