@@ -290,33 +290,8 @@ def mission_section(runs: list[dict], seeds: list[int], noise: str, work: Path) 
     return {"bounds": b, "runs": out, "all_within": all(r["within_readme_bounds"] for r in out)}
 
 
-def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--seeds", default="1-10")
-    ap.add_argument("--noise", default="realistic", choices=("ideal", "realistic", "harsh"))
-    ap.add_argument("--work", default="benchmarks/.calibration-sets", help="Where the simulated sets are kept.")
-    ap.add_argument("--vision-frames", type=int, default=0)
-    ap.add_argument("--missions", default="", help="Seeds of missions with the calibrated head, e.g. 1-5.")
-    args = ap.parse_args(argv)
-    work = Path(args.work)
-    work.mkdir(parents=True, exist_ok=True)
-    runs = []
-    for seed in _seeds(args.seeds):
-        runs.append(calibrate_seed(seed, args.noise, work))
-        r = runs[-1]["result"]  # each seed's headline on stderr as it is done (a long run keeps what it did)
-        print(
-            json.dumps(
-                {
-                    "seed": seed,
-                    "mapping_mm": r["mapping_mm"],
-                    "yaw_vs_drive_deg": r["yaw_vs_drive_deg"],
-                    "covered_2sigma": [r["covered_2sigma"], r["n_params"]],
-                }
-            ),
-            file=sys.stderr,
-            flush=True,
-        )
-    res = [r["result"] for r in runs]
+def summarize(res: list[dict], noise: str) -> dict:
+    """The benchmark's JSON from the per-seed results (``calibrate_seed(...)["result"]``)."""
     p95s = [r["mapping_mm"]["p95"] for r in res]
     maxes = [r["mapping_mm"]["max"] for r in res]
     yaws = [abs(r["yaw_vs_drive_deg"]) for r in res]
@@ -336,7 +311,7 @@ def main(argv=None) -> int:
         }
     out = {
         "benchmark": "calibration",
-        "noise": args.noise,
+        "noise": noise,
         "seeds": [r["seed"] for r in res],
         "bounds": {"mapping_p95_mm": MAPPING_P95_MM, "mapping_max_mm": MAPPING_MAX_MM, "yaw_vs_drive_deg": YAW_MAX_DEG},
         "summary": {
@@ -356,6 +331,57 @@ def main(argv=None) -> int:
         "per_parameter": per_param,
         "per_seed": res,
     }
+    return out
+
+
+def merge(paths: list[str]) -> dict:
+    """One JSON from several runs' outputs over different seeds (run in pieces): their per-seed
+    results, summarized again; each run's vision and mission sections kept under its file name."""
+    docs = [json.loads(Path(p).read_text()) for p in paths]
+    res = sorted((r for d in docs for r in d["per_seed"]), key=lambda r: r["seed"])
+    seeds = [r["seed"] for r in res]
+    if len(set(seeds)) != len(seeds):
+        raise SystemExit(f"error: the runs share seeds ({seeds}): merge runs over different seeds")
+    out = summarize(res, docs[0]["noise"])
+    for p, d in zip(paths, docs, strict=True):
+        for key in ("vision", "missions"):
+            if key in d:
+                out.setdefault(key + "_by_run", {})[Path(p).name] = d[key]
+    return out
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seeds", default="1-10")
+    ap.add_argument("--noise", default="realistic", choices=("ideal", "realistic", "harsh"))
+    ap.add_argument("--work", default="benchmarks/.calibration-sets", help="Where the simulated sets are kept.")
+    ap.add_argument("--vision-frames", type=int, default=0)
+    ap.add_argument("--missions", default="", help="Seeds of missions with the calibrated head, e.g. 1-5.")
+    ap.add_argument("--merge", nargs="+", metavar="JSON", help="Merge outputs of runs over other seeds; no run.")
+    args = ap.parse_args(argv)
+    if args.merge:
+        print(json.dumps(merge(args.merge), indent=1, default=float))
+        return 0
+    work = Path(args.work)
+    work.mkdir(parents=True, exist_ok=True)
+    runs = []
+    for seed in _seeds(args.seeds):
+        runs.append(calibrate_seed(seed, args.noise, work))
+        r = runs[-1]["result"]  # each seed's headline on stderr as it is done (a long run keeps what it did)
+        print(
+            json.dumps(
+                {
+                    "seed": seed,
+                    "mapping_mm": r["mapping_mm"],
+                    "yaw_vs_drive_deg": r["yaw_vs_drive_deg"],
+                    "covered_2sigma": [r["covered_2sigma"], r["n_params"]],
+                }
+            ),
+            file=sys.stderr,
+            flush=True,
+        )
+    res = [r["result"] for r in runs]
+    out = summarize(res, args.noise)
     for key, want, section in (
         ("vision", args.vision_frames > 0, lambda: vision_section(runs, args.vision_frames, args.noise)),
         ("missions", bool(args.missions), lambda: mission_section(runs, _seeds(args.missions), args.noise, work)),
