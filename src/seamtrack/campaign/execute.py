@@ -33,11 +33,14 @@ class Interrupted(Exception):
 
 
 def init_worker() -> None:
-    """A campaign worker: OpenCV on one thread (the engine puts one worker on each core)."""
+    """A campaign worker: OpenCV and the BLAS on one thread (the engine puts one worker on each
+    core; a threaded BLAS on a busy machine ran a small fit hundreds of times slower)."""
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     import cv2
+    from threadpoolctl import threadpool_limits
 
     cv2.setNumThreads(1)
+    threadpool_limits(1)
 
 
 def run_spec_of(params: dict, base_dir: Path):
