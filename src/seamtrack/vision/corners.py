@@ -11,14 +11,14 @@ course), the outgoing one and the turn between them.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import replace
 
 import numpy as np
 
 from seamtrack.messages.measurement import Corner, SeamLine
 
-__all__ = ["find_corners"]
+__all__ = ["find_corners", "anchored"]
 
 # Two lines' visible ends this close (mm) are one corner: each run stops about
 # the profile's half length (~1.5 mm) plus the other leg's half width short of
@@ -116,3 +116,33 @@ def _far_end(line: SeamLine, corner: np.ndarray) -> np.ndarray | None:
         ends = [pts[0], pts[0]]
     far = max(ends, key=lambda e: float(np.linalg.norm(e - corner)))
     return far if np.linalg.norm(far - corner) > _MIN_LEG_MM else None
+
+
+def anchored(
+    seams: Sequence[SeamLine], corners: Sequence[Corner], is_mark: Callable[[SeamLine], bool] = lambda s: False
+) -> tuple[list[SeamLine], list[Corner]]:
+    """The lines a frame can vouch for as seams, and their corners (re-indexed).
+
+    A line the stripes cross is one: their breaks show its depth. A dark line
+    only the ambient image shows has no depth to show (a marker-ink line, a
+    scratch or a stain is as dark as a seam there), only its course: a seam
+    runs on through the view and turns at its corners. Such a line is kept
+    where it joins another at a corner (the next leg ahead meeting the current
+    one, the leg just left behind, or two legs that meet where the stripes
+    cross neither), or where it is seen to end at one end and runs out of view
+    at the other (a leg ending at a corner the other leg of which is out of
+    sight). One that stops at both ends in the open skin was refused before;
+    one that ends at neither, joining no line the frame vouches for, is a
+    dark line seen in passing: nothing tells it from a mark until the stripes
+    cross it. ``is_mark`` says where the stripes did cross a line's course and
+    showed no groove there: such a line, joining no other, is dropped too.
+    """
+    in_corner = {k for c in corners for k in (c.incoming, c.outgoing)}
+    keep = [
+        k
+        for k, s in enumerate(seams)
+        if s.crossings or k in in_corner or (sum(e is not None for e in s.ends) == 1 and not is_mark(s))
+    ]
+    index = {k: n for n, k in enumerate(keep)}
+    out = [replace(c, incoming=index[c.incoming], outgoing=index[c.outgoing]) for c in corners]
+    return [seams[k] for k in keep], out

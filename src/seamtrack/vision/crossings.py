@@ -41,6 +41,7 @@ from scipy.ndimage import median_filter
 
 from seamtrack.messages.measurement import CrossingQuality  # defined there (it travels on a Crossing)
 from seamtrack.sensor.model import SensorHead
+from seamtrack.vision.break_light import break_light, is_reflectance_dip
 from seamtrack.vision.break_signal import SUM_HALF_ROWS, break_signal
 from seamtrack.vision.calib import StripeBand
 from seamtrack.vision.edge_break import SHARP, EdgeBreak
@@ -446,6 +447,22 @@ def _crossing_of(s: _Search, e: _Edges, cl: np.ndarray, cr: np.ndarray) -> Strip
     near_r = cr[cols[cr] <= cols[cr].min() + (_ROW_FIT_MM - s.edge_clear_mm) * px_per_mm]
     v_el = _extrapolate(cols[near_l].astype(float), st.v[near_l], e.u_l)
     v_er = _extrapolate(cols[near_r].astype(float), st.v[near_r], e.u_r)
+    # a break whose core still holds the stripe at the panels' height is a mark on
+    # the paint (ink, a scuff), no groove: the light did not fall anywhere
+    near = np.concatenate([near_l, near_r])
+    light = break_light(
+        s.image,
+        s.head,
+        s.profile.laser,
+        (e.u_l, e.u_r),
+        (v_el, v_er),
+        cols[near].astype(float),
+        st.v[near],
+        st.background[near],
+        stripe_sigma_px=st.sigma_px,
+    )
+    if is_reflectance_dip(light):
+        return None
     edges = s.head.pixel_to_plane(np.array([[e.u_l, v_el], [e.u_r, v_er]]), s.profile.laser)
     e_l, e_r = edges[0], edges[1]
     yc = 0.5 * (e_l[1] + e_r[1])

@@ -48,7 +48,7 @@ from seamtrack.vision.edge_break import SHARP, EdgeBreak
 from seamtrack.vision.numeric import median
 from seamtrack.vision.profile import Profile
 
-__all__ = ["seam_lines", "ambient_only_lines", "is_fragment", "stripe_rows", "LineCrossings"]
+__all__ = ["seam_lines", "ambient_only_lines", "is_fragment", "stripe_rows", "LineCrossings", "unconfirmed"]
 
 # Crossings of two stripes are taken for one seam line only if the line
 # between them is no flatter than this against the stripes: just past a 100°
@@ -73,6 +73,20 @@ _LONE_CONTRAST = 0.9
 # groove), so a dark line that crosses an unbroken stripe is a mark on the
 # paint (marker ink, a scratch), not a seam.
 _THROUGH_MM = 1.5
+# An ambient-only line whose seen stretch stops this close (mm, along the
+# robot's x, across the stripe) to a stripe, its course meeting it, runs into
+# it: the ambient search skips the stripe's rows and the line's half width
+# there (~1.2 mm and up to ~1 mm more on the skin).
+_REACH_MM = 3.0
+# A crossing this close (mm) along the stripe to where the line meets it is the
+# line's own: a gap's centre scatters a few tenths of a mm, the line's
+# course over a few mm past its end by its angle's error.
+_MEETS_CROSSING_MM = 1.5
+# A line only the ambient image shows that stops this close (mm) to a seam the
+# stripes cross, where that seam runs on this far (mm) either way, meets it
+# mid-run: no corner (each run there would stop at the corner, see
+# seamtrack.vision.corners).
+_MEETS_MIDRUN_MM = 5.0
 # Below this angle to the stripes a crossing's flush is spread along the
 # stripe (the rounded edges and the darkened flanks cover ~1/sin(theta) times
 # their width): its quality score is scaled down by sin(theta) / sin(this).
@@ -507,5 +521,73 @@ def _runs_through_a_stripe(line: AmbientLine, head: SensorHead, z_mm: float) -> 
     for las in head.lasers:
         xs = las.x_mm - z_mm * math.tan(las.tilt)
         if x.min() < xs - _THROUGH_MM and x.max() > xs + _THROUGH_MM:
+            return True
+    return False
+
+
+def unconfirmed(line: SeamLine, head: SensorHead, profiles: Sequence[Profile], crossed: Sequence[SeamLine]) -> bool:
+    """Whether what the frame shows of a line only the ambient image shows speaks
+    against its being a seam: it runs up to a stripe that shows no groove there
+    (:func:`meets_a_stripe_unbroken`), or it stops at a crossed seam in the middle of
+    that seam's run (:func:`meets_a_seam_midrun`)."""
+    return meets_a_stripe_unbroken(line, head, profiles, crossed) or meets_a_seam_midrun(line, crossed)
+
+
+def meets_a_seam_midrun(line: SeamLine, crossed: Sequence[SeamLine]) -> bool:
+    """Whether a line only the ambient image shows stops at a seam the stripes cross
+    where that seam runs on past it both ways. Two legs of a seam meet at a corner,
+    where each of them stops; a dark line that comes up to a seam mid-run and stops
+    there (a mark drawn up to the seam, a scratch) is no leg of it. A real branch (a
+    T-joint) is read once the stripes cross it."""
+    ext = line.extent
+    if ext is None:
+        return False
+    for c in crossed:
+        d, ce = c.direction, c.extent
+        if d is None or ce is None:
+            continue
+        a, b = np.array(ce[0], float), np.array(ce[1], float)
+        n = np.array([-d[1], d[0]])
+        for e in np.array(ext, dtype=float):
+            t = float((e - a) @ d)
+            # the seam runs on past the meeting point where it is seen to, or where it
+            # runs out of view without an end seen
+            on_rear = t >= _MEETS_MIDRUN_MM or (c.ends[0] is None and t >= 0.0)
+            on_fwd = t <= float((b - a) @ d) - _MEETS_MIDRUN_MM or (c.ends[1] is None and t <= float((b - a) @ d))
+            if abs(float((e - a) @ n)) <= _MEETS_MIDRUN_MM and on_rear and on_fwd:
+                return True
+    return False
+
+
+def meets_a_stripe_unbroken(
+    line: SeamLine, head: SensorHead, profiles: Sequence[Profile], crossed: Sequence[SeamLine]
+) -> bool:
+    """Whether a line only the ambient image shows runs up to a lit stripe that shows no
+    crossing where the line meets it. A seam reaching a stripe breaks it (the sheet
+    falls into the groove); a dark line that stops at the stripe's rows and leaves it
+    unbroken, or dimmed without depth (a refused reflectance dip), is a mark on the
+    paint (marker ink, a scratch), seen in the ambient image alone.
+
+    ``crossed`` are the frame's lines the stripes cross; ``profiles`` the stripes'.
+    """
+    d = line.direction
+    ext = line.extent
+    if d is None or ext is None:
+        return False
+    z = median(np.concatenate([p.points[p.lit, 2][::8] for p in profiles if p.n_lit])) if profiles else 0.0
+    ends = np.array(ext, dtype=float)
+    for p in profiles:
+        if not p.n_lit or abs(float(d[0])) < 1e-6:
+            continue
+        las = head.laser(p.laser)
+        xs = las.x_mm - z * math.tan(las.tilt)
+        q = ends[0] + (xs - ends[0][0]) / float(d[0]) * d
+        if float(np.min(np.abs(ends[:, 0] - xs))) > _REACH_MM:
+            continue
+        dy = p.points[p.lit, 1] - q[1]
+        if not (np.any((dy > 0) & (dy <= _REACH_MM)) and np.any((dy < 0) & (dy >= -_REACH_MM))):
+            continue  # the stripe is not lit either side there (its end): it can tell nothing
+        own = [c for sl in crossed for c in sl.crossings if c.stripe == p.laser]
+        if not any(abs(c.y_mm - float(q[1])) <= _MEETS_CROSSING_MM + 0.5 * c.width_along_mm for c in own):
             return True
     return False

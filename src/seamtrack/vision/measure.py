@@ -66,12 +66,12 @@ from seamtrack.uncertainty import attach_uncertainty
 from seamtrack.vision.ambient_trace import MIN_LEVEL_DN, ambient_level, ambient_usable
 from seamtrack.vision.calib import VisionGeometry, vision_geometry
 from seamtrack.vision.case import case_of, in_case_order
-from seamtrack.vision.corners import find_corners
+from seamtrack.vision.corners import anchored, find_corners
 from seamtrack.vision.crossings import StripeCrossing, find_crossings
 from seamtrack.vision.edge_break import SHARP, EdgeBreak
 from seamtrack.vision.gate import CrossingGate, apply_gate
 from seamtrack.vision.inputs import check_image, check_window, why_no_laser
-from seamtrack.vision.lines import ambient_only_lines, is_fragment, seam_lines
+from seamtrack.vision.lines import ambient_only_lines, is_fragment, seam_lines, unconfirmed
 from seamtrack.vision.profile import Profile, make_profile
 from seamtrack.vision.stripes import StripePoints, extract_stripe
 
@@ -222,7 +222,10 @@ def _read_seams(
     ambient_only: list[SeamLine] = []
     if image32 is not None and level >= MIN_LEVEL_DN:
         made, ambient_only = ambient_only_lines(image32, head, profiles, made, level, edge_break)
-    seams, corners = find_corners(in_case_order([sl for sl, _ in made], case) + ambient_only)
+    crossed = in_case_order([sl for sl, _ in made], case)
+    seams, corners = anchored(
+        *find_corners(crossed + ambient_only), is_mark=lambda s: unconfirmed(s, head, profiles, crossed)
+    )
     reason = _none_reason(profiles, len(fragments), len(seams)) if case == "none" else ""
     # the fragments are kept, with why, as the gate's refusals are (logged, never judged)
     refused = [(c, _FRAGMENT_WHY) for sl in fragments for c in sl.crossings]
