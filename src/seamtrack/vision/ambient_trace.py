@@ -40,6 +40,7 @@ __all__ = [
     "ambient_usable",
     "trace_dark_line",
     "fan_direction",
+    "ray_darkness",
     "sample",
     "clear_of_stripes",
     "STEP_PX",
@@ -239,6 +240,41 @@ def fan_direction(
     phi0 = math.atan2(coarse[0][0], -coarse[0][1])
     fine = np.radians(np.arange(-3.0 * step_deg, 3.0 * step_deg + 1e-9, 0.5 * step_deg)) + phi0
     return _fan(image32, seed, stripe_rows, fine, half_width_px, reach_px)
+
+
+def ray_darkness(
+    image32: np.ndarray,
+    start: np.ndarray,
+    back: np.ndarray,
+    stripe_rows: Sequence[float],
+    *,
+    half_width_px: float,
+    exclude_deg: float = 25.0,
+    step_deg: float = 3.0,
+    reach_px: float = 60.0,
+) -> float:
+    """The darkest ray from ``start`` (image px) in any direction but within
+    ``exclude_deg`` of ``back`` (the line the point ends): its darkness ratio (ray /
+    beside it; lower is darker; inf where no ray can be read). Rays start clear of the
+    point by the line's half width and a few px (the line's own end blurs there)."""
+    b = np.arctan2(back[1], back[0])
+    phis = np.radians(np.arange(0.0, 360.0, step_deg))
+    rel = np.angle(np.exp(1j * (phis - b)))
+    phis = phis[np.abs(rel) > math.radians(exclude_deg)]
+    d = np.stack([np.cos(phis), np.sin(phis)], axis=-1)
+    nrm = np.stack([-d[:, 1], d[:, 0]], axis=-1)
+    r = np.arange(half_width_px + 4.0, half_width_px + 4.0 + reach_px, 2.0)
+    off = half_width_px + 4.0
+    u = start[0] + r[None, :] * d[:, :1]
+    v = start[1] + r[None, :] * d[:, 1:2]
+    ok = clear_of_stripes(v, stripe_rows)
+    on, side1, side2 = (sample(image32, u + s * nrm[:, :1], v + s * nrm[:, 1:2]) for s in (0.0, -off, off))
+    valid = ok & np.isfinite(on) & np.isfinite(side1) & np.isfinite(side2)
+    n = valid.sum(axis=1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        ratio = np.where(valid, on, 0.0).sum(axis=1) / np.where(valid, 0.5 * (side1 + side2), 0.0).sum(axis=1)
+    ratio = np.where(n >= 10, ratio, np.inf)
+    return float(np.min(ratio)) if len(ratio) else math.inf
 
 
 def _fan(

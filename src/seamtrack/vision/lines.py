@@ -42,7 +42,7 @@ import numpy as np
 from seamtrack.messages.measurement import Crossing, SeamLine
 from seamtrack.sensor.model import SensorHead
 from seamtrack.vision.ambient_detect import find_dark_lines
-from seamtrack.vision.ambient_trace import MIN_LEVEL_DN, AmbientLine, fan_direction, trace_dark_line
+from seamtrack.vision.ambient_trace import MIN_LEVEL_DN, AmbientLine, fan_direction, ray_darkness, trace_dark_line
 from seamtrack.vision.crossings import CrossingQuality, StripeCrossing, gap_across
 from seamtrack.vision.edge_break import SHARP, EdgeBreak
 from seamtrack.vision.numeric import median
@@ -87,6 +87,13 @@ _MEETS_CROSSING_MM = 1.5
 # mid-run: no corner (each run there would stop at the corner, see
 # seamtrack.vision.corners).
 _MEETS_MIDRUN_MM = 5.0
+# A dark line leaves a line's end where a ray from it is this dark against the
+# paint beside it (line / beside; the fan search's test for a crossing's own
+# line), and has at least this fraction of the line's own contrast (the next
+# leg is a groove as the line is; the contrast is measured with the same
+# noise, and a ray's mean over ~30 samples scatters a few per cent).
+_LEAVING_RATIO = 0.8
+_LEAVING_CONTRAST = 0.5
 # Below this angle to the stripes a crossing's flush is spread along the
 # stripe (the rounded edges and the darkened flanks cover ~1/sin(theta) times
 # their width): its quality score is scaled down by sin(theta) / sin(this).
@@ -525,12 +532,48 @@ def _runs_through_a_stripe(line: AmbientLine, head: SensorHead, z_mm: float) -> 
     return False
 
 
-def unconfirmed(line: SeamLine, head: SensorHead, profiles: Sequence[Profile], crossed: Sequence[SeamLine]) -> bool:
+def unconfirmed(
+    image32: np.ndarray, head: SensorHead, profiles: Sequence[Profile], crossed: Sequence[SeamLine], line: SeamLine
+) -> bool:
     """Whether what the frame shows of a line only the ambient image shows speaks
     against its being a seam: it runs up to a stripe that shows no groove there
-    (:func:`meets_a_stripe_unbroken`), or it stops at a crossed seam in the middle of
-    that seam's run (:func:`meets_a_seam_midrun`)."""
-    return meets_a_stripe_unbroken(line, head, profiles, crossed) or meets_a_seam_midrun(line, crossed)
+    (:func:`meets_a_stripe_unbroken`), it stops at a crossed seam in the middle of
+    that seam's run (:func:`meets_a_seam_midrun`), or it ends in view with no other
+    dark line leaving its end (:func:`ends_alone`)."""
+    return (
+        meets_a_stripe_unbroken(line, head, profiles, crossed)
+        or meets_a_seam_midrun(line, crossed)
+        or ends_alone(image32, head, profiles, line)
+    )
+
+
+def ends_alone(image32: np.ndarray, head: SensorHead, profiles: Sequence[Profile], line: SeamLine) -> bool:
+    """Whether a line seen to end in view has no other dark line leaving its end. A
+    seam's leg ends in view only at a corner, where the next leg leaves it, in view
+    too (though the ambient search may not have traced it: its run beside the
+    corner, or under the stripes' rows); a mark ends in the open paint. Rays from
+    the end are searched for a dark line in every direction but back along the line
+    itself (:func:`~seamtrack.vision.ambient_trace.ray_darkness`)."""
+    amb = line.ambient
+    if not isinstance(amb, AmbientLine) or line.direction is None:
+        return False
+    zs = np.concatenate([p.points[p.lit, 2][::8] for p in profiles if p.n_lit]) if profiles else np.zeros(0)
+    z = median(zs) if len(zs) else 0.0
+    rows = stripe_rows(profiles)
+    for k, e in enumerate(line.ends):
+        if e is None:
+            continue
+        far = np.array(line.extent[1 - k] if line.extent is not None else e, dtype=float)
+        px = head.project_base(np.array([[e[0], e[1], z], [far[0], far[1], z]]))
+        back = px[1] - px[0]
+        if not float(np.hypot(*back)) > 0:
+            continue
+        hw = max(0.5 * amb.width_mm / head_mm_per_px(head), 2.0)
+        # the next leg is a groove as the line is: about as dark against the paint
+        leaving = min(_LEAVING_RATIO, 1.0 - _LEAVING_CONTRAST * amb.contrast)
+        if ray_darkness(image32, px[0], back, rows, half_width_px=hw) >= leaving:
+            return True
+    return False
 
 
 def meets_a_seam_midrun(line: SeamLine, crossed: Sequence[SeamLine]) -> bool:
@@ -591,3 +634,8 @@ def meets_a_stripe_unbroken(
         if not any(abs(c.y_mm - float(q[1])) <= _MEETS_CROSSING_MM + 0.5 * c.width_along_mm for c in own):
             return True
     return False
+
+
+def head_mm_per_px(head: SensorHead) -> float:
+    """The pixel's footprint on the nominal skin (mm), at the image centre."""
+    return float(head.T_base_cam.t[2]) / head.camera.fx

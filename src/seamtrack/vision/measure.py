@@ -223,9 +223,10 @@ def _read_seams(
     if image32 is not None and level >= MIN_LEVEL_DN:
         made, ambient_only = ambient_only_lines(image32, head, profiles, made, level, edge_break)
     crossed = in_case_order([sl for sl, _ in made], case)
-    seams, corners = anchored(
-        *find_corners(crossed + ambient_only), is_mark=lambda s: unconfirmed(s, head, profiles, crossed)
-    )
+    seams, corners = find_corners(crossed + ambient_only)
+    if image32 is not None:
+        img = image32
+        seams, corners = anchored(seams, corners, is_mark=lambda s: unconfirmed(img, head, profiles, crossed, s))
     reason = _none_reason(profiles, len(fragments), len(seams)) if case == "none" else ""
     # the fragments are kept, with why, as the gate's refusals are (logged, never judged)
     refused = [(c, _FRAGMENT_WHY) for sl in fragments for c in sl.crossings]
