@@ -125,6 +125,27 @@ def test_a_dark_line_seen_in_passing_by_the_ambient_image_is_no_seam(head, p0, p
     assert m.case == "none" and m.seams == () and m.corners == ()
 
 
+@pytest.mark.parametrize(
+    "p0, p1, seed",
+    [((-20, 215), (150, 190), 1), ((-20, 225), (300, 200), 1), ((1044, 40), (800, 60), 2), ((-20, 30), (250, 50), 2)],
+)
+def test_a_dark_line_ending_in_the_open_paint_is_no_seam(head, p0, p1, seed):
+    # an ink line from the view's edge that ends inside it, near the stripes but not
+    # across them: a seam's leg ends in view only at a corner, where another leg
+    # leaves it; nothing leaves this end (the paint around it is plain), so it is a
+    # mark. The ambient image shows it with one end (checked first).
+    r = Renderer(_plain(), head, "realistic", seed=seed)
+    pose = Pose2(500.0 + 50.0 * seed, 120.0, 0.5 * seed)
+    img = _inked(r, pose, [Mark("ink", p0, p1, 0.8 / _mm_per_px(head), -0.75)])
+    img32 = img.astype(np.float32)
+    on_skin = [head.project_base(head.stripe_on_plane(las, np.zeros(1), 0.0)) for las in head.lasers]
+    rows = [float(px[0, 1]) for px in on_skin]
+    seen = find_dark_lines(img32, head, level=ambient_level(img32), stripe_rows=rows, z_mm=0.0)
+    assert any(sum(e is not None for e in ln.ends) == 1 for ln in seen)
+    m = measure(img, head)
+    assert m.case == "none" and m.seams == () and m.corners == ()
+
+
 def _plain():
     from seamtrack.sim.world_file import load_world
 
