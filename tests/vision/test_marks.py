@@ -115,11 +115,7 @@ def test_a_dark_line_seen_in_passing_by_the_ambient_image_is_no_seam(head, p0, p
     r = Renderer(_plain(), head, "realistic", seed=seed)
     pose = Pose2(500.0 + 50.0 * seed, 120.0, 0.5 * seed)
     img = _inked(r, pose, [Mark("ink", p0, p1, 0.8 / _mm_per_px(head), -0.75)])
-    img32 = img.astype(np.float32)
-    rows = [
-        float(np.median(head.project_base(head.stripe_on_plane(las, np.zeros(1), 0.0))[:, 1])) for las in head.lasers
-    ]
-    seen = find_dark_lines(img32, head, level=ambient_level(img32), stripe_rows=rows, z_mm=0.0)
+    seen = _dark_lines(img, head)
     assert any(ln.ends == (None, None) for ln in seen)
     m = measure(img, head)
     assert m.case == "none" and m.seams == () and m.corners == ()
@@ -137,13 +133,18 @@ def test_a_dark_line_ending_in_the_open_paint_is_no_seam(head, p0, p1, seed):
     r = Renderer(_plain(), head, "realistic", seed=seed)
     pose = Pose2(500.0 + 50.0 * seed, 120.0, 0.5 * seed)
     img = _inked(r, pose, [Mark("ink", p0, p1, 0.8 / _mm_per_px(head), -0.75)])
-    img32 = img.astype(np.float32)
-    on_skin = [head.project_base(head.stripe_on_plane(las, np.zeros(1), 0.0)) for las in head.lasers]
-    rows = [float(px[0, 1]) for px in on_skin]
-    seen = find_dark_lines(img32, head, level=ambient_level(img32), stripe_rows=rows, z_mm=0.0)
+    seen = _dark_lines(img, head)
     assert any(sum(e is not None for e in ln.ends) == 1 for ln in seen)
     m = measure(img, head)
     assert m.case == "none" and m.seams == () and m.corners == ()
+
+
+def _dark_lines(img, head):
+    """The dark lines the ambient search finds in a frame (the stripes' rows skipped)."""
+    img32 = img.astype(np.float32)
+    on_skin = [head.project_base(head.stripe_on_plane(las, np.zeros(1), 0.0)) for las in head.lasers]
+    rows = [float(px[0, 1]) for px in on_skin]
+    return find_dark_lines(img32, head, level=ambient_level(img32), stripe_rows=rows, z_mm=0.0)
 
 
 def _plain():
