@@ -262,8 +262,23 @@ def ray_darkness(
     rel = np.angle(np.exp(1j * (phis - b)))
     phis = phis[np.abs(rel) > math.radians(exclude_deg)]
     d = np.stack([np.cos(phis), np.sin(phis)], axis=-1)
-    nrm = np.stack([-d[:, 1], d[:, 0]], axis=-1)
     r = np.arange(half_width_px + 4.0, half_width_px + 4.0 + reach_px, 2.0)
+    ratio = _ray_ratios(image32, start, d, r, stripe_rows, half_width_px)
+    return float(np.min(ratio)) if len(ratio) else math.inf
+
+
+def _ray_ratios(
+    image32: np.ndarray,
+    start: np.ndarray,
+    d: np.ndarray,
+    r: np.ndarray,
+    stripe_rows: Sequence[float],
+    half_width_px: float,
+) -> np.ndarray:
+    """Darkness ratio (on the ray / beside it, at ``half_width_px`` + 4 px either side)
+    of each ray from ``start`` along the unit directions ``d`` (A, 2), sampled at
+    distances ``r`` (px) off the stripes' rows; inf where fewer than 10 samples read."""
+    nrm = np.stack([-d[:, 1], d[:, 0]], axis=-1)
     off = half_width_px + 4.0
     u = start[0] + r[None, :] * d[:, :1]
     v = start[1] + r[None, :] * d[:, 1:2]
@@ -272,9 +287,11 @@ def ray_darkness(
     valid = ok & np.isfinite(on) & np.isfinite(side1) & np.isfinite(side2)
     n = valid.sum(axis=1)
     with np.errstate(invalid="ignore", divide="ignore"):
-        ratio = np.where(valid, on, 0.0).sum(axis=1) / np.where(valid, 0.5 * (side1 + side2), 0.0).sum(axis=1)
-    ratio = np.where(n >= 10, ratio, np.inf)
-    return float(np.min(ratio)) if len(ratio) else math.inf
+        m_on = np.where(valid, on, 0.0).sum(axis=1) / n
+        m_side = np.where(valid, 0.5 * (side1 + side2), 0.0).sum(axis=1) / n
+        ratio = m_on / m_side
+    out: np.ndarray = np.where(n >= 10, ratio, np.inf)
+    return out
 
 
 def _fan(
@@ -287,19 +304,7 @@ def _fan(
 ) -> _Fan:
     r = np.concatenate([-np.arange(8.0, reach_px, 2.0)[::-1], np.arange(8.0, reach_px, 2.0)])
     d = np.stack([np.sin(phis), -np.cos(phis)], axis=-1)  # (A, 2) directions, "up" at phi = 0
-    nrm = np.stack([-d[:, 1], d[:, 0]], axis=-1)
-    off = half_width_px + 4.0
-    u = seed[0] + r[None, :] * d[:, :1]
-    v = seed[1] + r[None, :] * d[:, 1:2]
-    ok = clear_of_stripes(v, stripe_rows)
-    on, side1, side2 = (sample(image32, u + s * nrm[:, :1], v + s * nrm[:, 1:2]) for s in (0.0, -off, off))
-    valid = ok & np.isfinite(on) & np.isfinite(side1) & np.isfinite(side2)
-    n = valid.sum(axis=1)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        m_on = np.where(valid, on, 0.0).sum(axis=1) / n
-        m_side = np.where(valid, 0.5 * (side1 + side2), 0.0).sum(axis=1) / n
-        ratio = m_on / m_side
-    ratio = np.where(n >= 10, ratio, np.inf)
+    ratio = _ray_ratios(image32, seed, d, r, stripe_rows, half_width_px)
     k = int(np.argmin(ratio))
     if not np.isfinite(ratio[k]):
         return None, 1.0

@@ -28,6 +28,7 @@ at all.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -35,7 +36,15 @@ import numpy as np
 from seamtrack.sensor.model import SensorHead
 from seamtrack.vision.numeric import median
 
-__all__ = ["BreakLight", "break_light", "is_reflectance_dip", "DIP_FRACTION", "DIP_DEPTH_MM"]
+__all__ = [
+    "BreakLight",
+    "break_light",
+    "is_reflectance_dip",
+    "holds_the_stripe",
+    "DIP_FRACTION",
+    "DIP_DEPTH_MM",
+    "SURE_CORE",
+]
 
 # Light this fraction of the panels' (or more) at the panels' height in the
 # core is a mark's. A groove's core returns there only noise and the tails
@@ -49,6 +58,12 @@ DIP_FRACTION = 0.1
 # columns (the speckle moves a stripe centre by a few tenths of a pixel, and
 # a pixel of row is about 0.3 mm of height on the reference head).
 DIP_DEPTH_MM = 0.1
+# A break read over this many core columns (or more) is judged alone: the light's
+# centroid is then averaged over as many looks. Over fewer (a mark or a gap
+# under ~0.9 mm along the stripe) one column's centroid scatters by about
+# 0.1 mm of height under contrasty speckle, the depth the test must resolve,
+# and the crossings of one line are judged together (:func:`holds_the_stripe`).
+SURE_CORE = 3
 # The core starts this far (px) inside each half-level edge: the edges' blur
 # along the stripe is the optics' (a lens that resolves a 0.3 mm stripe at
 # ~0.13 mm/px: sigma under 1 px, pixel included), and 2 sigma past a blurred
@@ -94,6 +109,17 @@ def is_reflectance_dip(light: BreakLight) -> bool:
         and math.isfinite(light.depth_mm)
         and light.depth_mm < DIP_DEPTH_MM
     )
+
+
+def holds_the_stripe(lights: Sequence[BreakLight | None]) -> bool:
+    """Whether the breaks of one line (its crossings on the stripes) are a mark: each
+    holds light of :data:`DIP_FRACTION` or more in its core, and their depths, one
+    look per stripe, average less than :data:`DIP_DEPTH_MM`. A groove's crossing
+    with no light at the panels' height (or none read) makes the line a groove."""
+    if not lights or any(b is None or not (b.n_core > 0 and b.fraction >= DIP_FRACTION) for b in lights):
+        return False
+    depths = [b.depth_mm for b in lights if b is not None and math.isfinite(b.depth_mm)]
+    return len(depths) == len(lights) and sum(depths) / len(depths) < DIP_DEPTH_MM
 
 
 def break_light(

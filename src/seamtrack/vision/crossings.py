@@ -41,7 +41,7 @@ from scipy.ndimage import median_filter
 
 from seamtrack.messages.measurement import CrossingQuality  # defined there (it travels on a Crossing)
 from seamtrack.sensor.model import SensorHead
-from seamtrack.vision.break_light import break_light, is_reflectance_dip
+from seamtrack.vision.break_light import SURE_CORE, BreakLight, break_light, is_reflectance_dip
 from seamtrack.vision.break_signal import SUM_HALF_ROWS, break_signal
 from seamtrack.vision.calib import StripeBand
 from seamtrack.vision.edge_break import SHARP, EdgeBreak
@@ -113,6 +113,8 @@ class StripeCrossing:
     quality: CrossingQuality
     width_sigma_mm: float = math.inf
     flush_sigma_mm: float = math.inf
+    #: the light the break's core holds (:func:`~seamtrack.vision.break_light.break_light`)
+    light: BreakLight | None = None
 
     @property
     def y_mm(self) -> float:
@@ -461,8 +463,8 @@ def _crossing_of(s: _Search, e: _Edges, cl: np.ndarray, cr: np.ndarray) -> Strip
         st.background[near],
         stripe_sigma_px=st.sigma_px,
     )
-    if is_reflectance_dip(light):
-        return None
+    if is_reflectance_dip(light) and light.n_core >= SURE_CORE:
+        return None  # read over enough columns to tell alone; else the line's crossings together
     edges = s.head.pixel_to_plane(np.array([[e.u_l, v_el], [e.u_r, v_er]]), s.profile.laser)
     e_l, e_r = edges[0], edges[1]
     yc = 0.5 * (e_l[1] + e_r[1])
@@ -504,6 +506,7 @@ def _crossing_of(s: _Search, e: _Edges, cl: np.ndarray, cr: np.ndarray) -> Strip
         quality=quality,
         width_sigma_mm=float(e.width_sigma_px * s.mm_per_px),
         flush_sigma_mm=float(rms * math.sqrt(1.0 / max(nl, 1) + 1.0 / max(nr, 1))),
+        light=light,
     )
 
 

@@ -64,6 +64,7 @@ from seamtrack.messages.measurement import CASES, Case, Corner, Crossing, Measur
 from seamtrack.sensor.model import SensorHead
 from seamtrack.uncertainty import attach_uncertainty
 from seamtrack.vision.ambient_trace import MIN_LEVEL_DN, ambient_level, ambient_usable
+from seamtrack.vision.break_light import holds_the_stripe
 from seamtrack.vision.calib import VisionGeometry, vision_geometry
 from seamtrack.vision.case import case_of, in_case_order
 from seamtrack.vision.corners import anchored, find_corners
@@ -79,6 +80,7 @@ from seamtrack.vision.stripes import StripePoints, extract_stripe
 # re-exported here, where they were defined before.
 __all__ = ["Crossing", "SeamLine", "Corner", "StripeLog", "Timing", "Measurement", "measure", "CASES"]
 
+_MARK_WHY = "breaks that still hold the stripe at the panels' height: a mark on the paint, no groove"
 _FRAGMENT_WHY = "a lone break no darker than a speckle dropout or a mark leaves: no angle, gap or partner"
 
 
@@ -218,6 +220,10 @@ def _read_seams(
     # gone, not dimmed: a leg that one stripe alone crosses, near a corner)
     fragments = [sl for sl, cs in made if is_fragment(sl, cs)]
     made = [(sl, cs) for sl, cs in made if not is_fragment(sl, cs)]
+    # a line whose breaks all still hold the stripe at the panels' height is a mark on the
+    # paint (ink, a scuff): its light never fell into a groove
+    marks = [sl for sl, cs in made if holds_the_stripe([c.light for c in cs])]
+    made = [(sl, cs) for sl, cs in made if not holds_the_stripe([c.light for c in cs])]
     case = case_of([sl for sl, _ in made])
     ambient_only: list[SeamLine] = []
     if image32 is not None and level >= MIN_LEVEL_DN:
@@ -230,6 +236,7 @@ def _read_seams(
     reason = _none_reason(profiles, len(fragments), len(seams)) if case == "none" else ""
     # the fragments are kept, with why, as the gate's refusals are (logged, never judged)
     refused = [(c, _FRAGMENT_WHY) for sl in fragments for c in sl.crossings]
+    refused += [(c, _MARK_WHY) for sl in marks for c in sl.crossings]
     return _Seen(case, seams, reason, level, corners, refused)
 
 
