@@ -42,13 +42,13 @@ import numpy as np
 from seamtrack.messages.measurement import Crossing, SeamLine
 from seamtrack.sensor.model import SensorHead
 from seamtrack.vision.ambient_detect import find_dark_lines
-from seamtrack.vision.ambient_trace import MIN_LEVEL_DN, AmbientLine, fan_direction, trace_dark_line
+from seamtrack.vision.ambient_trace import MIN_LEVEL_DN, AmbientLine, fan_direction, ray_darkness, trace_dark_line
 from seamtrack.vision.crossings import CrossingQuality, StripeCrossing, gap_across
 from seamtrack.vision.edge_break import SHARP, EdgeBreak
 from seamtrack.vision.numeric import median
 from seamtrack.vision.profile import Profile
 
-__all__ = ["seam_lines", "ambient_only_lines", "is_fragment", "stripe_rows", "LineCrossings"]
+__all__ = ["seam_lines", "ambient_only_lines", "is_fragment", "stripe_rows", "LineCrossings", "unconfirmed"]
 
 # Crossings of two stripes are taken for one seam line only if the line
 # between them is no flatter than this against the stripes: just past a 100°
@@ -73,6 +73,27 @@ _LONE_CONTRAST = 0.9
 # groove), so a dark line that crosses an unbroken stripe is a mark on the
 # paint (marker ink, a scratch), not a seam.
 _THROUGH_MM = 1.5
+# An ambient-only line whose seen stretch stops this close (mm, along the
+# robot's x, across the stripe) to a stripe, its course meeting it, runs into
+# it: the ambient search skips the stripe's rows and the line's half width
+# there (~1.2 mm and up to ~1 mm more on the skin).
+_REACH_MM = 3.0
+# A crossing this close (mm) along the stripe to where the line meets it is the
+# line's own: a gap's centre scatters a few tenths of a mm, the line's
+# course over a few mm past its end by its angle's error.
+_MEETS_CROSSING_MM = 1.5
+# A line only the ambient image shows that stops this close (mm) to a seam the
+# stripes cross, where that seam runs on this far (mm) either way, meets it
+# mid-run: no corner (each run there would stop at the corner, see
+# seamtrack.vision.corners).
+_MEETS_MIDRUN_MM = 5.0
+# A dark line leaves a line's end where a ray from it is this dark against the
+# paint beside it (line / beside; the fan search's test for a crossing's own
+# line), and has at least this fraction of the line's own contrast (the next
+# leg is a groove as the line is; the contrast is measured with the same
+# noise, and a ray's mean over ~30 samples scatters a few per cent).
+_LEAVING_RATIO = 0.8
+_LEAVING_CONTRAST = 0.5
 # Below this angle to the stripes a crossing's flush is spread along the
 # stripe (the rounded edges and the darkened flanks cover ~1/sin(theta) times
 # their width): its quality score is scaled down by sin(theta) / sin(this).
@@ -530,3 +551,112 @@ def _runs_through_a_stripe(line: AmbientLine, head: SensorHead, z_mm: float) -> 
         if x.min() < xs - _THROUGH_MM and x.max() > xs + _THROUGH_MM:
             return True
     return False
+
+
+def unconfirmed(
+    image32: np.ndarray, head: SensorHead, profiles: Sequence[Profile], crossed: Sequence[SeamLine], line: SeamLine
+) -> bool:
+    """Whether what the frame shows of a line only the ambient image shows speaks
+    against its being a seam: it runs up to a stripe that shows no groove there
+    (:func:`meets_a_stripe_unbroken`), it stops at a crossed seam in the middle of
+    that seam's run (:func:`meets_a_seam_midrun`), or it ends in view with no other
+    dark line leaving its end (:func:`ends_alone`)."""
+    return (
+        meets_a_stripe_unbroken(line, head, profiles, crossed)
+        or meets_a_seam_midrun(line, crossed)
+        or ends_alone(image32, head, profiles, line)
+    )
+
+
+def ends_alone(image32: np.ndarray, head: SensorHead, profiles: Sequence[Profile], line: SeamLine) -> bool:
+    """Whether a line seen to end in view has no other dark line leaving its end. A
+    seam's leg ends in view only at a corner, where the next leg leaves it, in view
+    too (though the ambient search may not have traced it: its run beside the
+    corner, or under the stripes' rows); a mark ends in the open paint. Rays from
+    the end are searched for a dark line in every direction but back along the line
+    itself (:func:`~seamtrack.vision.ambient_trace.ray_darkness`)."""
+    amb = line.ambient
+    if not isinstance(amb, AmbientLine) or line.direction is None:
+        return False
+    zs = np.concatenate([p.points[p.lit, 2][::8] for p in profiles if p.n_lit]) if profiles else np.zeros(0)
+    z = median(zs) if len(zs) else 0.0
+    rows = stripe_rows(profiles)
+    for k, e in enumerate(line.ends):
+        if e is None:
+            continue
+        far = np.array(line.extent[1 - k] if line.extent is not None else e, dtype=float)
+        px = head.project_base(np.array([[e[0], e[1], z], [far[0], far[1], z]]))
+        back = px[1] - px[0]
+        if not float(np.hypot(*back)) > 0:
+            continue
+        hw = max(0.5 * amb.width_mm / head_mm_per_px(head), 2.0)
+        # the next leg is a groove as the line is: about as dark against the paint
+        leaving = min(_LEAVING_RATIO, 1.0 - _LEAVING_CONTRAST * amb.contrast)
+        if ray_darkness(image32, px[0], back, rows, half_width_px=hw) >= leaving:
+            return True
+    return False
+
+
+def meets_a_seam_midrun(line: SeamLine, crossed: Sequence[SeamLine]) -> bool:
+    """Whether a line only the ambient image shows stops at a seam the stripes cross
+    where that seam runs on past it both ways. Two legs of a seam meet at a corner,
+    where each of them stops; a dark line that comes up to a seam mid-run and stops
+    there (a mark drawn up to the seam, a scratch) is no leg of it. A real branch (a
+    T-joint) is read once the stripes cross it."""
+    ext = line.extent
+    if ext is None:
+        return False
+    for c in crossed:
+        d, ce = c.direction, c.extent
+        if d is None or ce is None:
+            continue
+        a, b = np.array(ce[0], float), np.array(ce[1], float)
+        n = np.array([-d[1], d[0]])
+        for e in np.array(ext, dtype=float):
+            t = float((e - a) @ d)
+            # the seam runs on past the meeting point where it is seen to, or where it
+            # runs out of view without an end seen
+            on_rear = t >= _MEETS_MIDRUN_MM or (c.ends[0] is None and t >= 0.0)
+            on_fwd = t <= float((b - a) @ d) - _MEETS_MIDRUN_MM or (c.ends[1] is None and t <= float((b - a) @ d))
+            if abs(float((e - a) @ n)) <= _MEETS_MIDRUN_MM and on_rear and on_fwd:
+                return True
+    return False
+
+
+def meets_a_stripe_unbroken(
+    line: SeamLine, head: SensorHead, profiles: Sequence[Profile], crossed: Sequence[SeamLine]
+) -> bool:
+    """Whether a line only the ambient image shows runs up to a lit stripe that shows no
+    crossing where the line meets it. A seam reaching a stripe breaks it (the sheet
+    falls into the groove); a dark line that stops at the stripe's rows and leaves it
+    unbroken, or dimmed without depth (a refused reflectance dip), is a mark on the
+    paint (marker ink, a scratch), seen in the ambient image alone.
+
+    ``crossed`` are the frame's lines the stripes cross; ``profiles`` the stripes'.
+    """
+    d = line.direction
+    ext = line.extent
+    if d is None or ext is None:
+        return False
+    z = median(np.concatenate([p.points[p.lit, 2][::8] for p in profiles if p.n_lit])) if profiles else 0.0
+    ends = np.array(ext, dtype=float)
+    for p in profiles:
+        if not p.n_lit or abs(float(d[0])) < 1e-6:
+            continue
+        las = head.laser(p.laser)
+        xs = las.x_mm - z * math.tan(las.tilt)
+        q = ends[0] + (xs - ends[0][0]) / float(d[0]) * d
+        if float(np.min(np.abs(ends[:, 0] - xs))) > _REACH_MM:
+            continue
+        dy = p.points[p.lit, 1] - q[1]
+        if not (np.any((dy > 0) & (dy <= _REACH_MM)) and np.any((dy < 0) & (dy >= -_REACH_MM))):
+            continue  # the stripe is not lit either side there (its end): it can tell nothing
+        own = [c for sl in crossed for c in sl.crossings if c.stripe == p.laser]
+        if not any(abs(c.y_mm - float(q[1])) <= _MEETS_CROSSING_MM + 0.5 * c.width_along_mm for c in own):
+            return True
+    return False
+
+
+def head_mm_per_px(head: SensorHead) -> float:
+    """The pixel's footprint on the nominal skin (mm), at the image centre."""
+    return float(head.T_base_cam.t[2]) / head.camera.fx

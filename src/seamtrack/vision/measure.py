@@ -64,14 +64,15 @@ from seamtrack.messages.measurement import CASES, Case, Corner, Crossing, Measur
 from seamtrack.sensor.model import SensorHead
 from seamtrack.uncertainty import attach_uncertainty
 from seamtrack.vision.ambient_trace import MIN_LEVEL_DN, ambient_level, ambient_usable
+from seamtrack.vision.break_light import holds_the_stripe
 from seamtrack.vision.calib import VisionGeometry, vision_geometry
 from seamtrack.vision.case import case_of, in_case_order
-from seamtrack.vision.corners import find_corners
+from seamtrack.vision.corners import anchored, find_corners
 from seamtrack.vision.crossings import StripeCrossing, find_crossings
 from seamtrack.vision.edge_break import SHARP, EdgeBreak
 from seamtrack.vision.gate import CrossingGate, apply_gate
 from seamtrack.vision.inputs import check_image, check_window, why_no_laser
-from seamtrack.vision.lines import ambient_only_lines, is_fragment, seam_lines
+from seamtrack.vision.lines import ambient_only_lines, is_fragment, seam_lines, unconfirmed
 from seamtrack.vision.profile import Profile, make_profile
 from seamtrack.vision.stripes import StripePoints, extract_stripe
 
@@ -79,6 +80,7 @@ from seamtrack.vision.stripes import StripePoints, extract_stripe
 # re-exported here, where they were defined before.
 __all__ = ["Crossing", "SeamLine", "Corner", "StripeLog", "Timing", "Measurement", "measure", "CASES"]
 
+_MARK_WHY = "breaks that still hold the stripe at the panels' height: a mark on the paint, no groove"
 _FRAGMENT_WHY = "a lone break no darker than a speckle dropout or a mark leaves: no angle, gap or partner"
 
 
@@ -218,14 +220,23 @@ def _read_seams(
     # gone, not dimmed: a leg that one stripe alone crosses, near a corner)
     fragments = [sl for sl, cs in made if is_fragment(sl, cs)]
     made = [(sl, cs) for sl, cs in made if not is_fragment(sl, cs)]
+    # a line whose breaks all still hold the stripe at the panels' height is a mark on the
+    # paint (ink, a scuff): its light never fell into a groove
+    marks = [sl for sl, cs in made if holds_the_stripe([c.light for c in cs])]
+    made = [(sl, cs) for sl, cs in made if not holds_the_stripe([c.light for c in cs])]
     case = case_of([sl for sl, _ in made])
     ambient_only: list[SeamLine] = []
     if image32 is not None and level >= MIN_LEVEL_DN:
         made, ambient_only = ambient_only_lines(image32, head, profiles, made, level, edge_break)
-    seams, corners = find_corners(in_case_order([sl for sl, _ in made], case) + ambient_only)
+    crossed = in_case_order([sl for sl, _ in made], case)
+    seams, corners = find_corners(crossed + ambient_only)
+    if image32 is not None:
+        img = image32
+        seams, corners = anchored(seams, corners, is_mark=lambda s: unconfirmed(img, head, profiles, crossed, s))
     reason = _none_reason(profiles, len(fragments), len(seams)) if case == "none" else ""
     # the fragments are kept, with why, as the gate's refusals are (logged, never judged)
     refused = [(c, _FRAGMENT_WHY) for sl in fragments for c in sl.crossings]
+    refused += [(c, _MARK_WHY) for sl in marks for c in sl.crossings]
     return _Seen(case, seams, reason, level, corners, refused)
 
 
