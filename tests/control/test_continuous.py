@@ -355,3 +355,14 @@ def test_it_learns_the_bases_sideways_creep_and_holds_o_on_the_seam():
         if k >= 250:
             lateral.append(true.y)
     assert abs(float(np.mean(lateral))) < 0.03
+
+
+def test_a_large_lateral_error_teaches_it_no_creep():
+    # 20 pictures 10 mm off the line (another line, or lining up after a corner) would, taken as
+    # creep, saturate the estimate (10 mm x 5 mm / (100 mm)^2 = 0.005 a picture); a creep makes
+    # errors of tenths of a mm, so none of this is learned
+    c = settled_controller()
+    for _ in range(20):
+        c.decide(measurement(line(10.0)), Pose2())
+        c._s.last_xy = Pose2().xy - np.array([5.0, 0.0])  # as if 5 mm were driven since the last picture
+    assert c._s.creep == 0.0

@@ -608,9 +608,14 @@ class ContinuousController:
     def _learn_creep(self, pose: Pose2, st: _Steer) -> None:
         """Learn the base's sideways creep from the lateral error, per mm driven forward since the
         last picture: only on a straight leg steered on this picture's line while driving steadily
-        (turning, odometry lags the camera; on the map, its points carry the creep themselves)."""
+        (turning, odometry lags the camera; on the map, its points carry the creep themselves), and
+        only from an error a creep can make (within ``approach_lateral_mm``)."""
         p, s = self.p, self._s
         if s.last_xy is None or not st.seen_now or abs(s.last_omega) >= p.steady_turn_rate:
+            return
+        if abs(st.y0) > p.approach_lateral_mm:
+            # a creep shows as a few tenths of a mm (3 %, the most believed, at full speed: under 1 mm);
+            # more is lining up after a corner, or another line: no creep to learn from it
             return
         ds = float((pose.xy - s.last_xy) @ pose.heading)
         if ds <= 0.0:
