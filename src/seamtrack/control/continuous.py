@@ -561,14 +561,14 @@ class ContinuousController:
         if now is not None and (self.mode is Mode.ACQUIRE or self._straight_ahead(pose)):
             # the seam from O to the stripes is straight: steer on the line seen in this very
             # picture, with no odometry between seeing and steering
-            y0, psi = self._errors(pose, now.points.mean(axis=0), self._picture_direction(pose, now))
+            y0, psi = self._errors(pose, now.points.mean(axis=0), self._picture_direction(now))
             local = seen = True
         else:
             # a bend between O and the stripes (or no line in this picture): steer on the map at O
             curvature = self._curvature(pose, direction)
         return _Steer(y0, psi, curvature, direction, local, seen)
 
-    def _picture_direction(self, pose: Pose2, now: LineObs) -> Vec:
+    def _picture_direction(self, now: LineObs) -> Vec:
         """The seam's direction to steer on from this picture's line.
 
         The picture's own direction, with no odometry between seeing and
@@ -586,10 +586,9 @@ class ContinuousController:
             return now.direction
         leg = self.map.current
         assert leg is not None
-        mean = leg.recent_weighted_direction(self.p.stripes_direction_pictures)
-        if mean is None:
+        d = leg.recent_weighted_direction(self.p.stripes_direction_pictures)
+        if d is None:
             return now.direction
-        d = mean[0]
         return d if d @ now.direction >= 0 else -d
 
     def _drive(self, st: _Steer, speed: float, note: str) -> Decision:

@@ -193,9 +193,9 @@ class Leg:
         d = fit.direction if fit.direction @ self.direction >= 0 else -fit.direction
         return fit.point, d, fit.rms, int(sel.sum())
 
-    def recent_weighted_direction(self, n: int) -> tuple[Vec, float] | None:
-        """The last ``n`` directions seen, weighed by the inverse of their stated variances,
-        and the standard uncertainty of that mean (rad); None unless all ``n`` state one.
+    def recent_weighted_direction(self, n: int) -> Vec | None:
+        """The mean of the last ``n`` directions seen, weighed by the inverse of their stated
+        variances; None unless all ``n`` state one.
 
         Each direction was seen in its picture's body frame and turned into odom by the
         odometry's heading alone: over a few tenths of a second that heading holds to far
@@ -208,7 +208,7 @@ class Leg:
             return None
         w = us**-2
         d: Vec = (w[:, None] * np.asarray(self.directions[-n:])).sum(axis=0)
-        return d / float(np.linalg.norm(d)), float(w.sum() ** -0.5)
+        return d / float(np.linalg.norm(d))
 
     def recent_direction(self, n: int = 15) -> Vec | None:
         if not self.directions:
