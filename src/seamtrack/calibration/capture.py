@@ -155,13 +155,24 @@ class MountMoves:
       40 deg. On the simulated realistic base, one round (33 images, ~21 s of robot time)
       leaves 0.009 mm RMS in the camera's x, two rounds (65 images, ~40 s) 0.0045 mm.
     - Drives to +-24 mm (the plate's fields stay in view) in ``drive_step_mm`` steps, there
-      and back ``drive_passes`` times. The sideways slip comes with each move, so long
-      steps and several passes average it: the driving direction then scatters about the
-      robot's own by 0.006 deg RMS (0.014 deg worst of 20 robots) with 8 mm steps and four
-      passes (49 images, ~28 s), against 0.014 deg (0.03 deg worst) for 4 mm steps and one
-      pass; one longer drive would not do (the plate leaves the view, and the heading's own
-      random walk, measured and taken out in :mod:`.mount`, grows with the distance). The
-      yaw's error, times the stripes' 65-70 mm from O, is a sideways error of the mapping.
+      and back ``drive_passes`` times. Driving straight, the base closes each move on its
+      wheel encoders; after the turns the four wheels' counts tick out of step, so the motor
+      controller answers each tick with a small sideways and turning correction, and sideways
+      motion slips (the rollers scrub). That sideways slip, independent from move to move, is
+      what scatters the driving direction; the views measure the path to a few um and the
+      heading's own random walk, taken out in :mod:`.mount`, leaves about 0.001 mm per 8 mm
+      move. The slip is largest in the first passes after the turns (about 0.008 mm per move,
+      against 0.001 mm once the controller has brought the wheels' counts back in step, some
+      30 moves later on the simulated realistic base), so passes help more than their square
+      root: the driving direction, fitted as :mod:`.mount` does from the TRUE path, scatters
+      about the robot's own by 0.006 deg RMS (0.013 deg worst of 16 robots) with four passes
+      of 8 mm moves (49 images, ~28 s of robot time), and by 0.0015 deg RMS (0.0034 deg worst)
+      with sixteen (193 images, ~110 s); one pass of 4 mm moves leaves more (0.011 deg RMS).
+      One longer drive would not do (the plate leaves the view, and the heading's own random
+      walk grows with the distance). The yaw's error turns the whole head about O: times
+      b = 67.5 mm it is an offset error at the image centre (0.006 deg: 0.007 mm, a sixth of
+      the vision's own offset p95 of 0.044 mm), and times the stripes' length a sideways
+      error of the mapping at their ends.
     """
 
     turn_step_deg: float = 4.5
@@ -169,7 +180,7 @@ class MountMoves:
     turn_rounds: int = 2
     drive_step_mm: float = 8.0
     drive_steps: int = 3
-    drive_passes: int = 4
+    drive_passes: int = 16
     backlash_deg: float = 2.0
 
     def turns(self) -> list[float]:

@@ -19,7 +19,7 @@ hand's accuracy (+-1 mm along, +-3 mm across, +-1 deg):
 - ``turn`` and ``drive`` (laser off): the plate flat on the skin, the
   simulated slipping base turning in place in 4.5 deg steps to +-36 deg and
   back, both ways, twice, then driving straight in 8 mm steps to +-24 mm and
-  back, four times (:class:`~seamtrack.calibration.capture.MountMoves`), each
+  back, sixteen times (:class:`~seamtrack.calibration.capture.MountMoves`), each
   image with the base's odometry.
 
 ``truth.json`` keeps what only the simulator knows (the true poses, the
