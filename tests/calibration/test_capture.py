@@ -81,36 +81,48 @@ def test_a_frame_without_the_board_is_taken_again_and_the_set_is_complete(tmp_pa
 
 
 def _driving_direction_scatter_deg(moves: MountMoves, seeds) -> float:
-    """RMS over simulated robots of the default drives' direction (from the TRUE poses, in the body
-    frame) against each robot's own driving direction: the random slip the plan leaves."""
+    """RMS over simulated robots of the drives' direction against each robot's own driving
+    direction, fitted as the calibration fits it (seamtrack.calibration.mount's random-walk GLS)
+    but on the TRUE poses (each move in the body frame of its half-way heading): the random
+    slip the plan leaves, without the views' own noise."""
     import math
 
+    from seamtrack.calibration.random_walk import fit_random_walk, walk_shape
     from seamtrack.robot.config import load_robot_config
-    from seamtrack.sim.calibration_set import drive_direction
     from seamtrack.sim.slip_base import SlipBase
 
     errs = []
     for seed in seeds:
         base = SlipBase(load_robot_config(None), profile="realistic", seed=seed)
-        poses = []
-        # the session's own order: the drives come after the turns (whose slip the controller
-        # carries into them)
+        # the session's own order: the drives come after the turns, which leave the wheels'
+        # encoder counts out of step (the moves' corrections then slip sideways)
         for d in [moves.backlash_deg, -moves.backlash_deg, *moves.turns()]:
             base.move(0.0, 0.0, math.radians(d))
             assert base.wait_until_idle(30.0)
-        poses.append(base.true_pose)
+        poses = [base.true_pose]
         for d in moves.drives():
             base.move(d, 0.0, 0.0)
             assert base.wait_until_idle(30.0)
             poses.append(base.true_pose)
-        errs.append(math.degrees(drive_direction(poses) - base.plant.drive_direction))
+        beta = base.plant.drive_direction
+        steps = [
+            Pose2(0.0, 0.0, 0.5 * (p.yaw + q.yaw) + beta).inverse().apply(q.xy - p.xy)
+            for p, q in zip(poses[:-1], poses[1:], strict=False)
+        ]
+        path = np.vstack([np.zeros(2), np.cumsum(steps, axis=0)])  # x along the robot's own direction
+        # the line y = a + tan(beta) x with the sideways slip's random walk over the distance driven
+        t = np.concatenate([[0.0], np.cumsum(np.abs(np.diff(path[:, 0])))])
+        fit = fit_random_walk(np.column_stack([np.ones(len(path)), path[:, 0]]), path[:, 1], [walk_shape(t)])
+        errs.append(math.degrees(math.atan(float(fit.x[1]))))
         base.close()
     return float(np.sqrt(np.mean(np.square(errs))))
 
 
 def test_the_default_drives_average_the_random_slip_down():
-    """The yaw's error is a sideways bias of b * yaw at the image centre; kept to a thirtieth of
-    the tracker's 0.3 mm RMS bound (0.01 mm) at b = 70 mm, its scatter must stay under 0.008 deg.
-    One pass of 4 mm moves leaves about 0.012 deg RMS on the realistic base; the default plan
-    (8 mm moves, four passes) about 0.005. Fresh seeds, not those of the benchmark."""
-    assert _driving_direction_scatter_deg(MountMoves(), range(101, 109)) <= 0.008
+    """The yaw's error turns the whole head about O: at the image centre (b = 67.5 mm) it is an
+    offset error of b * yaw, which must stay under a tenth of the vision's own offset p95 with
+    the true head (about 0.044 mm on the realistic profile): 0.0044 mm, 0.0037 deg. Held at
+    0.003 deg RMS over eight robots (their RMS scatters by a quarter). Four passes of 8 mm
+    moves leave about 0.006 deg RMS on the realistic base (the plan before), sixteen about
+    0.0015. Fresh seeds, not those of the benchmark."""
+    assert _driving_direction_scatter_deg(MountMoves(), range(101, 109)) <= 0.003

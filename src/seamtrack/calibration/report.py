@@ -10,8 +10,8 @@ image that was rejected with its reason.
 from __future__ import annotations
 
 import io
-import math
-from importlib import resources
+
+from seamtrack.pages import page_environment
 
 __all__ = ["report_html"]
 
@@ -68,20 +68,14 @@ def _charts(cal, m) -> dict:
 
 def report_html(cal, m, *, title: str) -> str:
     """The page's HTML text for a Calibration ``cal`` and its set's measurements ``m``."""
-    from jinja2 import Environment, select_autoescape
-
     from seamtrack.calibration.summary import full_summary
 
-    text = resources.files("seamtrack.calibration").joinpath("templates/report.html.j2").read_text(encoding="utf-8")
-    env = Environment(autoescape=select_autoescape(default=True))
-    env.filters["num"] = lambda v, nd=4: (
-        "–" if v is None or (isinstance(v, float) and not math.isfinite(v)) else f"{v:.{nd}f}"
-    )
     summary = full_summary(cal)
     rejected = dict(summary["camera"]["rejected"])
     rejected.update(summary["lasers"]["rejected"])
     rejected.update({n: d.reason for n, d in m.detections.items() if not d and n not in rejected})
-    return env.from_string(text).render(
+    # the project's page environment (autoescaped, strict about undefined names), four decimals
+    return page_environment("seamtrack.calibration", decimals=4).get_template("report.html.j2").render(
         title=title,
         s=summary,
         charts=_charts(cal, m),
