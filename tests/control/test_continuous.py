@@ -366,3 +366,34 @@ def test_a_large_lateral_error_teaches_it_no_creep():
         c.decide(measurement(line(10.0)), Pose2())
         c._s.last_xy = Pose2().xy - np.array([5.0, 0.0])  # as if 5 mm were driven since the last picture
     assert c._s.creep == 0.0
+
+
+def _once_round_at_a_corner(turned_rad: float) -> tuple[ContinuousController, object]:
+    """A closed seam followed up to a corner whose next leg turns right, the stripes' centre over it;
+    the robot has turned ``turned_rad`` since the start, marked 100 mm *ahead* of it on this leg (odometry
+    drifted along the loop by more than it was past the start when the leg ended)."""
+    c = ContinuousController(ContinuousParams(speed=150.0, closed_seam=True))
+    theta_next = math.radians(40.0)
+    psi = math.radians(90.0) - theta_next
+    nxt = seam_line([(s, x, -(110.0 - x) * math.tan(psi)) for s, x in (("a", 65.0), ("b", 70.0))])
+    for _ in range(3):
+        c.decide(measurement(nxt, line(0.0)), Pose2())
+    corner = c._s.corner
+    assert corner is not None
+    pose = Pose2(float(corner[0][0]) - c.p.pivot_x_mm, float(corner[0][1]), 0.0)
+    c._s.start_xy = np.array([pose.x + 100.0, 0.0])
+    c._s.start_heading = np.array([1.0, 0.0])
+    c._s.turned = turned_rad
+    return c, c.decide(measurement(), pose)
+
+
+def test_once_round_a_closed_seam_its_first_legs_end_finishes_the_run_however_odometry_drifted():
+    # turned once round and heading as at the start: this is the leg it began on, so its start lies
+    # behind, whatever odometry says; turning on would go round the next legs a second time
+    c, d = _once_round_at_a_corner(-2 * math.pi)
+    assert d.finished and c.mode is Mode.FOLLOW
+
+
+def test_before_once_round_a_corner_is_turned_at():
+    c, d = _once_round_at_a_corner(-math.pi)
+    assert not d.finished and c.mode is Mode.TURN

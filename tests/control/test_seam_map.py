@@ -140,3 +140,63 @@ def test_an_end_the_ambient_image_saw_is_kept_on_the_leg():
     m.add([LineObs(np.array([1.0, 0.0]), np.array([[10.0, 0.0], [15.0, 0.0]]), 0.1, end=np.array([30.0, 0.0]))])
     assert m.current.end_seen_near(np.array([25.0, 0.3]), 10.0)
     assert not m.current.end_seen_near(np.array([80.0, 0.0]), 10.0)
+
+
+def _along_to_corner() -> SeamMap:
+    """Along +x up to x = 0, no next leg yet."""
+    m = SeamMap()
+    m.start(LineObs(np.array([1.0, 0.0]), np.array([[-60.0, 0.0], [-55.0, 0.0]]), 0.0), np.array([1.0, 0.0]))
+    for x in np.arange(-50.0, 0.0, 5.0):
+        m.add([LineObs(np.array([1.0, 0.0]), np.array([[x, 0.0]]), 0.0)])
+    return m
+
+
+def _line_down_to(y_stop_mm: float) -> LineObs:
+    """A line running down (-y) at x = 0 that the stripes cross at y = 40 and 35 mm, and that the
+    ambient image shows stopping at y = ``y_stop_mm`` (its near end, towards the current leg at y = 0)."""
+    up = -DOWN
+    return LineObs(DOWN, np.array([[0.0, 40.0], [0.0, 35.0]]), 0.0, stops=((np.array([0.0, y_stop_mm]), -up),))
+
+
+def test_a_next_leg_seen_to_stop_short_of_the_current_one_makes_no_corner():
+    # a scratch or an ink line crossing the stripes 35-40 mm to the side, which the ambient image shows
+    # ending 30 mm before it would meet the seam: the two lines meet at (0, 0) on paper, not on the skin
+    m = _along_to_corner()
+    m.add([_line_down_to(30.0)])
+    m.add([_line_down_to(29.0)])
+    assert m.next is not None
+    assert m.corner() is None
+
+
+def test_a_next_leg_seen_to_reach_the_current_one_makes_its_corner():
+    # the same line traced down to 5 mm from the seam (a leg's trace stops about that short of its
+    # corner: the groove's rounding, the other leg's half width): the corner is where they meet
+    m = _along_to_corner()
+    m.add([_line_down_to(5.0)])
+    m.add([_line_down_to(4.0)])
+    c = m.corner()
+    assert c is not None and np.hypot(*c[0]) < 1.0
+
+
+def test_one_picture_that_saw_the_line_stop_short_is_outvoted_by_those_that_saw_it_reach():
+    m = _along_to_corner()
+    m.add([_line_down_to(30.0)])  # the trace broke off once (speckle)
+    m.add([_line_down_to(5.0)])
+    m.add([_line_down_to(4.0)])
+    assert m.corner() is not None
+
+
+def test_a_lines_visible_ends_are_placed_in_the_odom_frame_pointing_away_from_it():
+    import math
+    from dataclasses import replace
+
+    from seamtrack.control.seam_map import observations_of
+    from seamtrack.geometry import Pose2
+    from seamtrack.messages.examples import measurement, straight_line
+
+    # a line along the robot's heading (theta 90 deg), seen to stop 80 mm ahead of O (its forward end)
+    line = replace(straight_line(math.radians(90.0), 0.0), ends=(None, (80.0, 0.0)))
+    (obs,) = observations_of(measurement(line), Pose2(100.0, 0.0, math.pi / 2), t_s=0.0)
+    ((point, outward),) = obs.stops
+    assert point == pytest.approx([100.0, 80.0])  # the robot heads +y in odom
+    assert outward == pytest.approx([0.0, 1.0])  # on past the forward end: further ahead

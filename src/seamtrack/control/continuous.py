@@ -387,6 +387,8 @@ class ContinuousController:
         """Along the mapped seam at speed; up to a corner located ahead, and round it."""
         p, s = self.p, self._s
         if s.corner is not None and self._at(s.corner[0], pose):
+            if self._back_at_start(pose, at_corner=True):
+                return Decision((Drive(),), finished=True, note="back at the start after once round (its leg ends)")
             self.mode = Mode.TURN
             return self._on_turn(pose)
         st = self._steering(pose)
@@ -723,7 +725,14 @@ class ContinuousController:
             s.turned += float(wrap_angle(pose.yaw - s.last_yaw))
         s.last_yaw = pose.yaw
 
-    def _back_at_start(self, pose: Pose2) -> bool:
+    def _back_at_start(self, pose: Pose2, *, at_corner: bool = False) -> bool:
+        """Once round a closed seam and past where the run began.
+
+        Once the robot has turned once round and heads the way it did at the start, it is on
+        the leg it began on (a simple closed seam turns once round in all). It is done when
+        odometry puts it past the start by more than odometry drifts in a loop, or, at the
+        latest, at that leg's end (``at_corner``): the start lies on the leg, so behind, however
+        far odometry has drifted — past it, the robot would go round the next legs again."""
         p, s = self.p, self._s
         if not p.closed_seam or s.start_xy is None or self.mode is not Mode.FOLLOW:
             return False
@@ -735,4 +744,4 @@ class ContinuousController:
             return False
         ahead = float((s.start_xy - pose.xy) @ h)
         # past the start by more than odometry drifts in a loop, so the readings close it
-        return ahead <= -p.close_overrun_mm
+        return at_corner or ahead <= -p.close_overrun_mm

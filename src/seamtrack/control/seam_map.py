@@ -56,6 +56,9 @@ class LineObs:
     #: the standard uncertainty of ``direction`` (rad) where the vision gave one (a line through two
     #: stripes' crossings a few mm apart), else NaN
     direction_u: float = math.nan
+    #: where the ambient image showed the line stop inside the picture (odom), each with the unit
+    #: vector pointing on past that end, away from the stretch seen: (point, outward) pairs
+    stops: tuple[tuple[Vec, Vec], ...] = ()
 
 
 def line_weight(line: SeamLine) -> float:
@@ -99,8 +102,19 @@ def observations_of(m: Measurement, pose: Pose2, t_s: float) -> list[LineObs]:
         pts = pose.apply(np.array(pts_b, dtype=float))
         fwd = line.ends[1]
         end = pose.apply(np.array(fwd, dtype=float)) if fwd is not None and i not in cornered else None
-        out.append(LineObs(d, pts, t_s, line_weight(line), ambient, end, line.theta_u))
+        out.append(LineObs(d, pts, t_s, line_weight(line), ambient, end, line.theta_u, _stops(line, pose, d)))
     return out
+
+
+def _stops(line: SeamLine, pose: Pose2, d: Vec | None) -> tuple[tuple[Vec, Vec], ...]:
+    """The line's visible ends (odom), each with the direction on past it (away from the stretch seen)."""
+    if d is None:
+        return ()
+    return tuple(
+        (pose.apply(np.array(e, dtype=float)), sign * d)
+        for e, sign in zip(line.ends, (-1.0, 1.0), strict=True)
+        if e is not None
+    )
 
 
 def corners_of(m: Measurement, pose: Pose2) -> list[SeenCorner]:
@@ -146,6 +160,7 @@ class Leg:
     start: Vec | None = None  # the corner it was entered at (None: the first leg)
     last_seen: float = -math.inf  # time (the observations' clock) it was last seen
     ends_seen: list[tuple[float, float]] = field(default_factory=list)  # where the ambient image showed it end (odom)
+    stops: list[tuple[Vec, Vec]] = field(default_factory=list)  # visible ends, both ways ((point, outward), odom)
 
     def add(self, obs: LineObs, steady: bool = True) -> None:
         """Add a picture's line. Points seen while turning fast go apart: odometry
@@ -157,6 +172,9 @@ class Leg:
         if obs.end is not None:
             self.ends_seen.append((float(obs.end[0]), float(obs.end[1])))
             del self.ends_seen[:-20]
+        if obs.stops:
+            self.stops.extend(obs.stops)
+            del self.stops[:-20]
         if len(self.unsteady) > 400:
             del self.unsteady[:-400]
         if obs.direction is not None:
@@ -224,6 +242,19 @@ class Leg:
         last: Vec = pts[int(np.argmax(pts @ self.direction))]
         return last
 
+    def stops_short_of(self, point: Vec, by_mm: float) -> bool:
+        """Whether the ambient image showed this leg's line stop more than ``by_mm`` short of
+        ``point`` (a point on its line), in more of its pictures than it showed the line reach
+        that far: the line does not run to ``point``.
+
+        Each visible end counts once: one lying more than ``by_mm`` before ``point`` (``point``
+        beyond it, past the stretch seen) says the line stops short; one within ``by_mm`` of it,
+        that the line reaches it. Ends beyond ``point`` say nothing about it."""
+        if not self.stops:
+            return False
+        beyond = np.array([float((point - e) @ out) for e, out in self.stops])
+        return int(np.count_nonzero(beyond > by_mm)) > int(np.count_nonzero(np.abs(beyond) <= by_mm))
+
     def end_seen_near(self, point: Vec, within_mm: float) -> bool:
         """Whether the ambient image showed this leg end within ``within_mm`` (along the
         leg) of ``point``: the line ahead known to stop there."""
@@ -236,9 +267,22 @@ class Leg:
 class SeamMap:
     """The legs the robot has seen: the one it follows, and the next one ahead."""
 
-    def __init__(self, *, same_line_deg: float = 12.0, same_line_mm: float = 6.0, next_fades: float = 25.0) -> None:
+    def __init__(
+        self,
+        *,
+        same_line_deg: float = 12.0,
+        same_line_mm: float = 6.0,
+        next_fades: float = 25.0,
+        stops_short_mm: float = 15.0,
+    ) -> None:
         self.same_line = math.radians(same_line_deg)
         self.same_line_mm = same_line_mm
+        # a next leg the ambient image shows stopping further than this short of where it would
+        # meet the current leg does not meet it (a scratch, an ink line, another seam's stretch):
+        # a leg's traced line stops about 5 mm short of its corner (the groove's rounding, the
+        # other leg's half width), and its direction, a degree off, moves the meeting point by
+        # 1-2 mm at 60 mm; three times that margin
+        self.stops_short_mm = stops_short_mm
         # a next leg not seen again for this long (the observations' clock) is forgotten: a
         # line glimpsed while turning at one corner is no guide to the next one
         self.next_fades = next_fades
@@ -334,9 +378,10 @@ class SeamMap:
 
     def _intersection(self) -> Corner | None:
         """Where the current leg's line meets the next leg's, and the next leg's travel
-        (from the corner towards where it was seen); None without a next leg, or when the
+        (from the corner towards where it was seen); None without a next leg, when the
         two lines run within the same-line angle of each other (the same leg seen twice,
-        odometry having drifted between: such lines meet far off, or nowhere)."""
+        odometry having drifted between: such lines meet far off, or nowhere), or when the
+        ambient image showed the next leg's line stop short of the meeting point."""
         if self.current is None or self.next is None or not (self.next.points or self.next.unsteady):
             return None
         cur = self.current
@@ -361,6 +406,8 @@ class SeamMap:
         p2: Vec = nxt.mean(axis=0)
         t = np.linalg.solve(np.column_stack([d1, -d2]), p2 - p1)
         c: Vec = p1 + t[0] * d1
+        if self.next.stops_short_of(c, self.stops_short_mm):
+            return None  # the next leg's line was seen to stop before it reaches the current one
         travel: Vec = d2 if (p2 - c) @ d2 >= 0 else -d2
         return c, travel, self._turn_of(travel)
 
