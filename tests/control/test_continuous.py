@@ -194,24 +194,29 @@ def test_the_fallback_line_keeps_the_direction_seen_when_its_points_run_across_i
     assert abs(d.info["heading"]) < math.radians(5.0)
 
 
+def _up_to_a_corner(c: ContinuousController) -> Pose2:
+    """Shows ``c`` a corner 40 mm past the stripes whose next leg comes back at 50 deg (crossing
+    the stripes to the right) for three pictures; returns the pose that puts the stripes' centre
+    over the corner it located, along the leg."""
+    theta_next = math.radians(40.0)
+    psi = math.radians(90.0) - theta_next
+    nxt = seam_line([(s, x, -(110.0 - x) * math.tan(psi)) for s, x in (("a", 65.0), ("b", 70.0))])
+    for _ in range(3):
+        c.decide(measurement(nxt, line(0.0)), Pose2())
+    corner = c._s.corner
+    assert corner is not None
+    return Pose2(float(corner[0][0]) - c.p.pivot_x_mm, float(corner[0][1]), 0.0)
+
+
 def test_a_turn_in_place_takes_little_longer_than_braking_allows():
     # O turns about a corner by the odometry alone (no line in the pictures): at full rate, then braked
     # at the base's angular acceleration so as to stop on the heading. The fastest such turn, with
     # the rate changing at once, takes |turn| / w + w / (2 a); allow two frame periods for the command
     # held a picture, and the last half degree turned slowly
     c = settled_controller()
-    theta_next = math.radians(40.0)
-    psi = math.radians(90.0) - theta_next
-    from seamtrack.messages.examples import seam_line
-
-    nxt = seam_line([(s, x, -(110.0 - x) * math.tan(psi)) for s, x in (("a", 65.0), ("b", 70.0))])
-    for _ in range(3):
-        c.decide(measurement(nxt, line(0.0)), Pose2())
-    corner = c._s.corner
-    assert corner is not None
-    # O moved so that the stripes' centre is over the corner, along the leg
-    pose = Pose2(float(corner[0][0]) - c.p.pivot_x_mm, float(corner[0][1]), 0.0)
-    turn = abs(corner[2])
+    pose = _up_to_a_corner(c)
+    assert c._s.corner is not None
+    turn = abs(c._s.corner[2])
     pictures = 0
     while pictures < 400:
         d = c.decide(measurement(), pose)
@@ -373,14 +378,7 @@ def _once_round_at_a_corner(turned_rad: float) -> tuple[ContinuousController, ob
     the robot has turned ``turned_rad`` since the start, marked 100 mm *ahead* of it on this leg (odometry
     drifted along the loop by more than it was past the start when the leg ended)."""
     c = ContinuousController(ContinuousParams(speed=150.0, closed_seam=True))
-    theta_next = math.radians(40.0)
-    psi = math.radians(90.0) - theta_next
-    nxt = seam_line([(s, x, -(110.0 - x) * math.tan(psi)) for s, x in (("a", 65.0), ("b", 70.0))])
-    for _ in range(3):
-        c.decide(measurement(nxt, line(0.0)), Pose2())
-    corner = c._s.corner
-    assert corner is not None
-    pose = Pose2(float(corner[0][0]) - c.p.pivot_x_mm, float(corner[0][1]), 0.0)
+    pose = _up_to_a_corner(c)
     c._s.start_xy = np.array([pose.x + 100.0, 0.0])
     c._s.start_heading = np.array([1.0, 0.0])
     c._s.turned = turned_rad
