@@ -75,7 +75,8 @@ def report_html(cal, m, *, title: str) -> str:
     rejected.update(summary["lasers"]["rejected"])
     rejected.update({n: d.reason for n, d in m.detections.items() if not d and n not in rejected})
     # the project's page environment (autoescaped, strict about undefined names), four decimals
-    return page_environment("seamtrack.calibration", decimals=4).get_template("report.html.j2").render(
+    template = page_environment("seamtrack.calibration", decimals=4).get_template("report.html.j2")
+    return template.render(
         title=title,
         s=summary,
         charts=_charts(cal, m),
