@@ -200,3 +200,26 @@ def test_a_lines_visible_ends_are_placed_in_the_odom_frame_pointing_away_from_it
     ((point, outward),) = obs.stops
     assert point == pytest.approx([100.0, 80.0])  # the robot heads +y in odom
     assert outward == pytest.approx([0.0, 1.0])  # on past the forward end: further ahead
+
+
+def test_where_the_stripes_saw_the_current_leg_run_on_there_is_no_corner():
+    # a scratch meeting the seam at x = 0 (a T): the stripes crossed the seam on to x = 20 in two
+    # pictures; the scratch, seen as a next leg, and the vision's corners there make no corner
+    m = _along_to_corner()
+    m.add([LineObs(np.array([1.0, 0.0]), np.array([[15.0, 0.0], [20.0, 0.0]]), 1.0)])
+    m.add([LineObs(np.array([1.0, 0.0]), np.array([[17.0, 0.0], [22.0, 0.0]]), 1.1)])
+    m.add([_line_down_to(3.0)])
+    m.add([_line_down_to(4.0)])
+    m.observe_corners([(np.array([0.5, 0.0]), np.array([1.0, 0.0]), DOWN)] * 2)
+    assert m.next is not None
+    assert m.corner() is None
+
+
+def test_one_picture_of_the_leg_past_a_corner_does_not_undo_it():
+    # a single picture's crossings a little past the corner (the rounding at the vertex, a stray
+    # pairing) leave the corner standing
+    m = _along_to_corner()
+    m.add([LineObs(np.array([1.0, 0.0]), np.array([[15.0, 0.0], [20.0, 0.0]]), 1.0)])
+    m.add([_line_down_to(3.0)])
+    m.add([_line_down_to(4.0)])
+    assert m.corner() is not None

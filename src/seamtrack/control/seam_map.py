@@ -161,6 +161,8 @@ class Leg:
     last_seen: float = -math.inf  # time (the observations' clock) it was last seen
     ends_seen: list[tuple[float, float]] = field(default_factory=list)  # where the ambient image showed it end (odom)
     stops: list[tuple[Vec, Vec]] = field(default_factory=list)  # visible ends, both ways ((point, outward), odom)
+    # (x, y, picture time) of the stripes' crossings of lines seen running the leg's way, driving steadily
+    run_points: list[tuple[float, float, float]] = field(default_factory=list)
 
     def add(self, obs: LineObs, steady: bool = True) -> None:
         """Add a picture's line. Points seen while turning fast go apart: odometry
@@ -169,6 +171,9 @@ class Leg:
         target = self.points if (steady and not obs.ambient) else self.unsteady
         for p in obs.points:
             target.append((float(p[0]), float(p[1])))
+        if steady and not obs.ambient and obs.direction is not None:
+            self.run_points.extend((float(p[0]), float(p[1]), obs.t_s) for p in obs.points)
+            del self.run_points[:-400]
         if obs.end is not None:
             self.ends_seen.append((float(obs.end[0]), float(obs.end[1])))
             del self.ends_seen[:-20]
@@ -255,6 +260,16 @@ class Leg:
         beyond = np.array([float((point - e) @ out) for e, out in self.stops])
         return int(np.count_nonzero(beyond > by_mm)) > int(np.count_nonzero(np.abs(beyond) <= by_mm))
 
+    def runs_on_past(self, point: Vec, by_mm: float, pictures: int = 2) -> bool:
+        """Whether the stripes crossed this leg, as a line running its way, more than ``by_mm``
+        past ``point`` (along the leg) in at least ``pictures`` pictures: the leg does not end
+        at ``point``."""
+        if not self.run_points:
+            return False
+        pts = np.asarray(self.run_points)
+        past = (pts[:, :2] - point) @ self.direction > by_mm
+        return len(np.unique(pts[past, 2])) >= pictures
+
     def end_seen_near(self, point: Vec, within_mm: float) -> bool:
         """Whether the ambient image showed this leg end within ``within_mm`` (along the
         leg) of ``point``: the line ahead known to stop there."""
@@ -274,6 +289,7 @@ class SeamMap:
         same_line_mm: float = 6.0,
         next_fades: float = 25.0,
         stops_short_mm: float = 15.0,
+        runs_past_mm: float = 10.0,
     ) -> None:
         self.same_line = math.radians(same_line_deg)
         self.same_line_mm = same_line_mm
@@ -283,6 +299,10 @@ class SeamMap:
         # other leg's half width), and its direction, a degree off, moves the meeting point by
         # 1-2 mm at 60 mm; three times that margin
         self.stops_short_mm = stops_short_mm
+        # nor is a point the current leg was seen to run on past by more than this a corner of it
+        # (a scratch or a seam meeting it there, a T): at its corner the stripes' crossings of a leg
+        # stop, but for the two stripes 5 mm apart and the groove's rounding round the vertex
+        self.runs_past_mm = runs_past_mm
         # a next leg not seen again for this long (the observations' clock) is forgotten: a
         # line glimpsed while turning at one corner is no guide to the next one
         self.next_fades = next_fades
@@ -380,8 +400,9 @@ class SeamMap:
         """Where the current leg's line meets the next leg's, and the next leg's travel
         (from the corner towards where it was seen); None without a next leg, when the
         two lines run within the same-line angle of each other (the same leg seen twice,
-        odometry having drifted between: such lines meet far off, or nowhere), or when the
-        ambient image showed the next leg's line stop short of the meeting point."""
+        odometry having drifted between: such lines meet far off, or nowhere), when the
+        ambient image showed the next leg's line stop short of the meeting point, or when the
+        stripes saw the current leg run on past it."""
         if self.current is None or self.next is None or not (self.next.points or self.next.unsteady):
             return None
         cur = self.current
@@ -408,6 +429,8 @@ class SeamMap:
         c: Vec = p1 + t[0] * d1
         if self.next.stops_short_of(c, self.stops_short_mm):
             return None  # the next leg's line was seen to stop before it reaches the current one
+        if cur.runs_on_past(c, self.runs_past_mm):
+            return None  # ... or the current leg was seen to run on through the meeting point
         travel: Vec = d2 if (p2 - c) @ d2 >= 0 else -d2
         return c, travel, self._turn_of(travel)
 
@@ -425,7 +448,8 @@ class SeamMap:
         away by 1–2 mm, so entries further off than that are another pair of
         lines crossing elsewhere, and the intersection is used instead. With
         ``near``, only corners within ``reach_mm`` of it count (a search's own
-        reach round where it began).
+        reach round where it began). Neither is a corner where the stripes saw
+        the current leg run on past it.
         """
         if self.current is None:
             return None
@@ -437,10 +461,10 @@ class SeamMap:
             pts = np.array([p for p, _ in seen])
             centre = ix[0] if ix is not None else np.median(pts, axis=0)
             keep = np.linalg.norm(pts - centre, axis=1) <= agree_mm
-            if int(keep.sum()) >= 2:
+            point: Vec = np.median(pts[keep], axis=0) if int(keep.sum()) >= 2 else centre
+            if int(keep.sum()) >= 2 and not self.current.runs_on_past(point, self.runs_past_mm):
                 travel: Vec = np.array([t for (_, t), k in zip(seen, keep, strict=True) if k]).mean(axis=0)
                 travel = travel / float(np.linalg.norm(travel))
-                point: Vec = np.median(pts[keep], axis=0)
                 return point, travel, self._turn_of(travel)
         return ix
 
