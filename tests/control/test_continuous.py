@@ -395,3 +395,44 @@ def test_once_round_a_closed_seam_its_first_legs_end_finishes_the_run_however_od
 def test_before_once_round_a_corner_is_turned_at():
     c, d = _once_round_at_a_corner(-math.pi)
     assert not d.finished and c.mode is Mode.TURN
+
+
+def _turning_at_a_corner() -> tuple[ContinuousController, Pose2]:
+    """The tracker turning about a corner under its stripes' centre, 20 deg short of the next leg's
+    travel (turned about the corner: the stripes' centre still over it)."""
+    c = settled_controller()
+    pose = _up_to_a_corner(c)
+    c.decide(measurement(), pose)
+    assert c.mode is Mode.TURN
+    corner, travel = c._s.corner[0], c._s.corner[1]
+    yaw = math.atan2(travel[1], travel[0]) - math.copysign(math.radians(20.0), c._s.corner[2])
+    heading = np.array([math.cos(yaw), math.sin(yaw)])
+    o = corner - c.p.pivot_x_mm * heading
+    return c, Pose2(float(o[0]), float(o[1]), yaw)
+
+
+def _line_across_stripes(at_y_mm: float, psi_deg: float):
+    """A line the stripes cross near ``at_y_mm`` (body frame), heading ``psi_deg`` from the robot's."""
+    t = math.tan(math.radians(psi_deg))
+    return seam_line([(s, x, at_y_mm + (x - 67.5) * t) for s, x in (("a", 65.0), ("b", 70.0))])
+
+
+def _towards_travel_deg(c: ContinuousController) -> float:
+    """A heading 10 deg from the robot's, towards the planned travel (10 deg short of it)."""
+    return math.copysign(10.0, c._s.corner[2])
+
+
+def test_while_turning_a_line_far_to_the_side_of_the_corner_is_not_taken_for_the_next_leg():
+    # 60 mm to the side of the corner, 10 deg off the planned travel and the heading: under harsh
+    # speckle a stray pairing of crossings at the image's edge ended a turn on such a line
+    c, pose = _turning_at_a_corner()
+    planned = c._s.corner[1].copy()
+    c.decide(measurement(_line_across_stripes(-60.0, _towards_travel_deg(c))), pose)
+    assert c._s.corner[1] == pytest.approx(planned)
+
+
+def test_while_turning_a_line_through_the_corner_says_how_far_is_left_to_turn():
+    c, pose = _turning_at_a_corner()
+    planned = c._s.corner[1].copy()
+    c.decide(measurement(_line_across_stripes(0.0, _towards_travel_deg(c))), pose)
+    assert c._s.corner[1] != pytest.approx(planned)

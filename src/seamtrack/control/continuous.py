@@ -163,6 +163,9 @@ class ContinuousParams:
     # --- turning (TURN) ---
     next_leg_within: float = _deg(30.0)  # a line within this of the next leg's travel is the next leg
     next_leg_square: float = _deg(15.0)  # ... and once this square under the stripes, it says how far is left to turn
+    # ... if it runs within this of the corner turned about (the next leg starts there; a turn in place drifts
+    # odometry by millimetres): a line crossing the stripes tens of mm to the side is another line
+    next_leg_through_mm: float = 15.0
     turn_done: float = _deg(0.5)  # heading error on the next leg at which the turn is over
     turn_min_rate: float = 0.02  # rad/s: the slowest turn near its end, so that it never stalls short of it
     # --- the leg's end (TO_END) ---
@@ -435,6 +438,8 @@ class ContinuousController:
         seen = None
         for o in s.frame_obs:
             if o.direction is None or o.ambient or float(o.direction @ travel) <= math.cos(p.next_leg_within):
+                continue
+            if _distance_to_line(c, o.points.mean(axis=0), o.direction) > p.next_leg_through_mm:
                 continue
             psi = self._errors(pose, o.points.mean(axis=0), o.direction)[1]
             if abs(psi) < p.next_leg_square:
@@ -745,3 +750,10 @@ class ContinuousController:
         ahead = float((s.start_xy - pose.xy) @ h)
         # past the start by more than odometry drifts in a loop, so the readings close it
         return at_corner or ahead <= -p.close_overrun_mm
+
+
+def _distance_to_line(point: Vec, on_line: Vec, direction: Vec) -> float:
+    """Perpendicular distance (mm) of ``point`` from the line through ``on_line`` along ``direction``."""
+    d = direction / float(np.linalg.norm(direction))
+    r = point - on_line
+    return abs(float(r[0] * d[1] - r[1] * d[0]))
