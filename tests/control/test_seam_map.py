@@ -223,3 +223,23 @@ def test_one_picture_of_the_leg_past_a_corner_does_not_undo_it():
     m.add([_line_down_to(3.0)])
     m.add([_line_down_to(4.0)])
     assert m.corner() is not None
+
+
+def test_where_the_ambient_image_traced_the_current_leg_on_ahead_there_is_no_corner():
+    # a scratch crossing the seam at the stripes (an X): the stripes cannot see past themselves, but
+    # the ambient image traced the seam on 18 mm beyond the crossing point in two pictures
+    m = _along_to_corner()
+    for t in (1.0, 1.1):
+        m.add(
+            [
+                LineObs(
+                    np.array([1.0, 0.0]),
+                    np.array([[-2.5, 0.0], [2.5, 0.0]]),
+                    t,
+                    stretch=np.array([[-18.0, 0.0], [18.0, 0.0]]),
+                )
+            ]
+        )
+    m.add([_line_down_to(3.0)])
+    m.add([_line_down_to(4.0)])
+    assert m.corner() is None

@@ -59,6 +59,9 @@ class LineObs:
     #: where the ambient image showed the line stop inside the picture (odom), each with the unit
     #: vector pointing on past that end, away from the stretch seen: (point, outward) pairs
     stops: tuple[tuple[Vec, Vec], ...] = ()
+    #: the two ends of the stretch of the line seen (odom), shape (2, 2): the traced dark line's where the
+    #: ambient image showed one, else the crossings'; None for a single crossing
+    stretch: NDArray[np.float64] | None = None
 
 
 def line_weight(line: SeamLine) -> float:
@@ -102,7 +105,9 @@ def observations_of(m: Measurement, pose: Pose2, t_s: float) -> list[LineObs]:
         pts = pose.apply(np.array(pts_b, dtype=float))
         fwd = line.ends[1]
         end = pose.apply(np.array(fwd, dtype=float)) if fwd is not None and i not in cornered else None
-        out.append(LineObs(d, pts, t_s, line_weight(line), ambient, end, line.theta_u, _stops(line, pose, d)))
+        ext = line.extent
+        stretch = pose.apply(np.array(ext, dtype=float)) if ext else None
+        out.append(LineObs(d, pts, t_s, line_weight(line), ambient, end, line.theta_u, _stops(line, pose, d), stretch))
     return out
 
 
@@ -161,7 +166,8 @@ class Leg:
     last_seen: float = -math.inf  # time (the observations' clock) it was last seen
     ends_seen: list[tuple[float, float]] = field(default_factory=list)  # where the ambient image showed it end (odom)
     stops: list[tuple[Vec, Vec]] = field(default_factory=list)  # visible ends, both ways ((point, outward), odom)
-    # (x, y, picture time) of the stripes' crossings of lines seen running the leg's way, driving steadily
+    # (x, y, picture time) of the stripes' crossings of lines seen running the leg's way, driving steadily,
+    # and of the ends of the stretch of them the ambient image showed
     run_points: list[tuple[float, float, float]] = field(default_factory=list)
 
     def add(self, obs: LineObs, steady: bool = True) -> None:
@@ -172,7 +178,8 @@ class Leg:
         for p in obs.points:
             target.append((float(p[0]), float(p[1])))
         if steady and not obs.ambient and obs.direction is not None:
-            self.run_points.extend((float(p[0]), float(p[1]), obs.t_s) for p in obs.points)
+            seen = obs.points if obs.stretch is None else np.vstack([obs.points, obs.stretch])
+            self.run_points.extend((float(p[0]), float(p[1]), obs.t_s) for p in seen)
             del self.run_points[:-400]
         if obs.end is not None:
             self.ends_seen.append((float(obs.end[0]), float(obs.end[1])))
@@ -261,9 +268,10 @@ class Leg:
         return int(np.count_nonzero(beyond > by_mm)) > int(np.count_nonzero(np.abs(beyond) <= by_mm))
 
     def runs_on_past(self, point: Vec, by_mm: float, pictures: int = 2) -> bool:
-        """Whether the stripes crossed this leg, as a line running its way, more than ``by_mm``
-        past ``point`` (along the leg) in at least ``pictures`` pictures: the leg does not end
-        at ``point``."""
+        """Whether this leg, seen as a line running its way that the stripes cross, was seen
+        more than ``by_mm`` past ``point`` (along the leg) in at least ``pictures`` pictures —
+        where the stripes cross it, or where the ambient image traced it on ahead of them: the
+        leg does not end at ``point``."""
         if not self.run_points:
             return False
         pts = np.asarray(self.run_points)
@@ -300,8 +308,9 @@ class SeamMap:
         # 1-2 mm at 60 mm; three times that margin
         self.stops_short_mm = stops_short_mm
         # nor is a point the current leg was seen to run on past by more than this a corner of it
-        # (a scratch or a seam meeting it there, a T): at its corner the stripes' crossings of a leg
-        # stop, but for the two stripes 5 mm apart and the groove's rounding round the vertex
+        # (a scratch or a seam meeting or crossing it there): at its corner a leg's crossings and its
+        # traced dark line stop, but for the two stripes 5 mm apart and the groove's rounding round
+        # the vertex
         self.runs_past_mm = runs_past_mm
         # a next leg not seen again for this long (the observations' clock) is forgotten: a
         # line glimpsed while turning at one corner is no guide to the next one
