@@ -373,13 +373,13 @@ def test_a_large_lateral_error_teaches_it_no_creep():
     assert c._s.creep == 0.0
 
 
-def _once_round_at_a_corner(turned_rad: float) -> tuple[ContinuousController, object]:
+def _once_round_at_a_corner(turned_rad: float, start_ahead_mm: float = 40.0) -> tuple[ContinuousController, object]:
     """A closed seam followed up to a corner whose next leg turns right, the stripes' centre over it;
-    the robot has turned ``turned_rad`` since the start, marked 100 mm *ahead* of it on this leg (odometry
-    drifted along the loop by more than it was past the start when the leg ended)."""
+    the robot has turned ``turned_rad`` since the start, marked ``start_ahead_mm`` *ahead* of it on this
+    leg's line (odometry drifted along the loop by more than it was past the start when the leg ended)."""
     c = ContinuousController(ContinuousParams(speed=150.0, closed_seam=True))
     pose = _up_to_a_corner(c)
-    c._s.start_xy = np.array([pose.x + 100.0, 0.0])
+    c._s.start_xy = np.array([pose.x + start_ahead_mm, 0.0])
     c._s.start_heading = np.array([1.0, 0.0])
     c._s.turned = turned_rad
     return c, c.decide(measurement(), pose)
@@ -394,6 +394,13 @@ def test_once_round_a_closed_seam_its_first_legs_end_finishes_the_run_however_od
 
 def test_before_once_round_a_corner_is_turned_at():
     c, d = _once_round_at_a_corner(-math.pi)
+    assert not d.finished and c.mode is Mode.TURN
+
+
+def test_once_round_by_odometry_a_corner_far_short_of_the_start_is_turned_at():
+    # odometry's heading drifted 22 deg in a harsh loop: on the leg before the start's, heading 50 deg
+    # off the start's way, it read once round within the tolerance; the start lay 300 mm ahead
+    c, d = _once_round_at_a_corner(-2 * math.pi, start_ahead_mm=300.0)
     assert not d.finished and c.mode is Mode.TURN
 
 

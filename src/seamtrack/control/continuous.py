@@ -736,8 +736,11 @@ class ContinuousController:
         Once the robot has turned once round and heads the way it did at the start, it is on
         the leg it began on (a simple closed seam turns once round in all). It is done when
         odometry puts it past the start by more than odometry drifts in a loop, or, at the
-        latest, at that leg's end (``at_corner``): the start lies on the leg, so behind, however
-        far odometry has drifted — past it, the robot would go round the next legs again."""
+        latest, at that leg's end (``at_corner``) if odometry puts the start behind or no
+        further ahead than it drifts: the start lies on the leg, so behind — past the corner,
+        the robot would go round the next legs again. Both the turn and the heading are
+        odometry's, which drifts by tens of degrees in a harsh loop: a leg heading near the
+        start's way with the start far ahead is another leg."""
         p, s = self.p, self._s
         if not p.closed_seam or s.start_xy is None or self.mode is not Mode.FOLLOW:
             return False
@@ -749,7 +752,7 @@ class ContinuousController:
             return False
         ahead = float((s.start_xy - pose.xy) @ h)
         # past the start by more than odometry drifts in a loop, so the readings close it
-        return at_corner or ahead <= -p.close_overrun_mm
+        return ahead <= (p.close_overrun_mm if at_corner else -p.close_overrun_mm)
 
 
 def _distance_to_line(point: Vec, on_line: Vec, direction: Vec) -> float:
