@@ -163,6 +163,9 @@ class ContinuousParams:
     # --- turning (TURN) ---
     next_leg_within: float = _deg(30.0)  # a line within this of the next leg's travel is the next leg
     next_leg_square: float = _deg(15.0)  # ... and once this square under the stripes, it says how far is left to turn
+    # ... if it runs within this of the corner turned about (the next leg starts there; a turn in place drifts
+    # odometry by millimetres): a line crossing the stripes tens of mm to the side is another line
+    next_leg_through_mm: float = 15.0
     turn_done: float = _deg(0.5)  # heading error on the next leg at which the turn is over
     turn_min_rate: float = 0.02  # rad/s: the slowest turn near its end, so that it never stalls short of it
     # --- the leg's end (TO_END) ---
@@ -435,6 +438,8 @@ class ContinuousController:
         seen = None
         for o in s.frame_obs:
             if o.direction is None or o.ambient or float(o.direction @ travel) <= math.cos(p.next_leg_within):
+                continue
+            if _distance_to_line(c, o.points.mean(axis=0), o.direction) > p.next_leg_through_mm:
                 continue
             psi = self._errors(pose, o.points.mean(axis=0), o.direction)[1]
             if abs(psi) < p.next_leg_square:
@@ -731,8 +736,11 @@ class ContinuousController:
         Once the robot has turned once round and heads the way it did at the start, it is on
         the leg it began on (a simple closed seam turns once round in all). It is done when
         odometry puts it past the start by more than odometry drifts in a loop, or, at the
-        latest, at that leg's end (``at_corner``): the start lies on the leg, so behind, however
-        far odometry has drifted — past it, the robot would go round the next legs again."""
+        latest, at that leg's end (``at_corner``) if odometry puts the start behind or no
+        further ahead than it drifts: the start lies on the leg, so behind — past the corner,
+        the robot would go round the next legs again. Both the turn and the heading are
+        odometry's, which drifts by tens of degrees in a harsh loop: a leg heading near the
+        start's way with the start far ahead is another leg."""
         p, s = self.p, self._s
         if not p.closed_seam or s.start_xy is None or self.mode is not Mode.FOLLOW:
             return False
@@ -744,4 +752,11 @@ class ContinuousController:
             return False
         ahead = float((s.start_xy - pose.xy) @ h)
         # past the start by more than odometry drifts in a loop, so the readings close it
-        return at_corner or ahead <= -p.close_overrun_mm
+        return ahead <= (p.close_overrun_mm if at_corner else -p.close_overrun_mm)
+
+
+def _distance_to_line(point: Vec, on_line: Vec, direction: Vec) -> float:
+    """Perpendicular distance (mm) of ``point`` from the line through ``on_line`` along ``direction``."""
+    d = direction / float(np.linalg.norm(direction))
+    r = point - on_line
+    return abs(float(r[0] * d[1] - r[1] * d[0]))
