@@ -436,10 +436,13 @@ class ContinuousController:
         # once a stripe crosses the next leg nearly square, the picture says how far is left to
         # turn better than odometry does (its heading drifts with every turn in place)
         seen = None
+        # the next leg runs through the corner held under the stripes; turning about O (the corner's
+        # place far off, odometry adrift) there is no such point to hold a line to
+        about_o = s.pivot_body is not None and not np.any(s.pivot_body)
         for o in s.frame_obs:
             if o.direction is None or o.ambient or float(o.direction @ travel) <= math.cos(p.next_leg_within):
                 continue
-            if _distance_to_line(c, o.points.mean(axis=0), o.direction) > p.next_leg_through_mm:
+            if not about_o and _distance_to_line(c, o.points.mean(axis=0), o.direction) > p.next_leg_through_mm:
                 continue
             psi = self._errors(pose, o.points.mean(axis=0), o.direction)[1]
             if abs(psi) < p.next_leg_square:
