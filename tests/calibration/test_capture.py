@@ -121,8 +121,8 @@ def _driving_direction_scatter_deg(moves: MountMoves, seeds) -> float:
 def test_the_default_drives_average_the_random_slip_down():
     """The yaw's error turns the whole head about O: at the image centre (b = 67.5 mm) it is an
     offset error of b * yaw, which must stay under a tenth of the vision's own offset p95 with
-    the true head (about 0.044 mm on the realistic profile): 0.0044 mm, 0.0037 deg. Held at
-    0.003 deg RMS over eight robots (their RMS scatters by a quarter). Four passes of 8 mm
-    moves leave about 0.006 deg RMS on the realistic base (the plan before), sixteen about
-    0.0015. Fresh seeds, not those of the benchmark."""
-    assert _driving_direction_scatter_deg(MountMoves(), range(101, 109)) <= 0.003
+    the true head (about 0.044 mm on the realistic profile): 0.0044 mm, 0.0037 deg, for 95 % of
+    robots, so 0.0018 deg RMS. Four passes of 8 mm moves (the plan before) leave 0.003 deg RMS
+    on these robots (0.006 on seeds 1-16), sixteen 0.001 (0.0015). Fresh seeds, not those of the
+    benchmark."""
+    assert _driving_direction_scatter_deg(MountMoves(), range(101, 109)) <= 0.0018
