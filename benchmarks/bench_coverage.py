@@ -4,8 +4,15 @@ Usage::
 
     python benchmarks/bench_coverage.py [--seeds N] [--seam-mm L] [--worlds W,...]
         [--noises realistic,harsh] [--controllers continuous,stepwise] [--workers 1]
+        [--out FILE.json] [--resume]
 
-Prints one JSON object. Each run is a mission in simulation (``assembly.run``)
+Prints one JSON object (and writes it to ``--out``). Each run's result is
+appended to ``FILE.runs.jsonl`` beside it the moment the run finishes (one
+line, flushed to disk), so a run cut off at any moment loses only the runs in
+flight; ``--resume`` reads that file and runs only what is missing (a run is
+known by its world, noise, controller, seed and seam length; a torn last line
+is run again). Without ``--resume`` an existing, non-empty runs file is an
+error rather than overwritten. Each run is a mission in simulation (``assembly.run``)
 on a world with seams, a noise profile and a controller, for ``--seam-mm`` of
 seam (``max_seam_mm``: O truly advanced that far), one seed each. A seed
 draws everything of its run: the image noise, the wheels' slip and the
@@ -16,7 +23,10 @@ those residuals' distribution as its ``[uncertainty]`` table
 uncertainty, not calibrated from a simulated set: what is tested is the
 propagation of a stated calibration uncertainty to the readings; whether a
 calibration's stated uncertainty is itself true is the calibration's own
-benchmark, bench_calibration).
+benchmark, bench_calibration). The part is as built, not as drawn: each
+seam's edge break is drawn once per seed within the drawing's size tolerance
+(:func:`as_built_world`), while the vision is told the drawing's nominal break,
+so the budget's edge-break term meets the error it stands for.
 
 Per cell (world x noise x controller) and pooled, raw (single-frame) and fused
 readings, for gap and flush: the coverage (share of readings whose true error
@@ -35,34 +45,72 @@ import itertools
 import json
 import math
 import os
+import re
 import sys
+import tempfile
 import time
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from pathlib import Path
 
 import numpy as np
 
 WORLDS = ("paper-sawtooth", "straight", "curve", "curved-skin")
 
 
+def as_built_world(world: str, seed: int, folder: Path) -> tuple[Path, str, list[float]]:
+    """The part as made, not as drawn: a copy of the built-in ``world``'s file whose seams'
+    edge breaks are each drawn (once per seed) uniformly within the drawing's size
+    tolerance (``EdgeBreak.size_tolerance_mm``: half the size where none is given);
+    the drawing's break (what the vision is told) and the drawn sizes.
+
+    The budget's edge-break term is the gap's error from a break made anywhere within
+    its tolerance; a simulated part made exactly to its nominal size would never show
+    that error, and the coverage of +-U would then not test the term at all.
+    """
+    from importlib import resources
+
+    from seamtrack.assembly import declared_edge_break
+    from seamtrack.sim.world_file import load_world
+
+    declared = declared_edge_break(load_world(world))
+    text = resources.files("seamtrack").joinpath(f"data/worlds/{world}.toml").read_text(encoding="utf-8")
+    rng = np.random.default_rng([seed, 0xED6E])
+    drawn: list[float] = []
+
+    def draw(m: re.Match) -> str:
+        size = float(m.group(2))
+        tol = 0.5 * size if declared is None else declared.size_tolerance_mm
+        drawn.append(size + tol * float(rng.uniform(-1.0, 1.0)) if size > 0 else size)
+        return f"{m.group(1)}{drawn[-1]!r}"
+
+    path = folder / f"{world}-as-built-{seed}.toml"
+    path.write_text(re.sub(r"(?m)^(edge_mm\s*=\s*)([0-9.]+)", draw, text), encoding="utf-8")
+    return path, "sharp" if declared is None else str(declared), drawn
+
+
 def one_run(args: tuple[str, str, str, int, float]) -> dict:
-    """Per-reading (U, error) pairs of one run, raw and fused, for gap and flush."""
+    """Per-reading (U, error) pairs of one run, raw and fused, for gap and flush, on the
+    part as built (:func:`as_built_world`)."""
     world, noise, controller, seed, seam_mm = args
     from seamtrack.assembly import RunSpec, run
     from seamtrack.summary import raw_readings, raw_truths
     from seamtrack.vision import fuse_readings
 
-    spec = RunSpec(
-        world=world,
-        controller=controller,
-        noise=noise,
-        seed=seed,
-        max_seam_mm=seam_mm,
-        write_folder=False,
-        record=False,
-        write_log=False,
-    )
     t0 = time.perf_counter()
-    out = run(spec)
+    with tempfile.TemporaryDirectory() as tmp:
+        world_path, declared, drawn = as_built_world(world, seed, Path(tmp))
+        spec = RunSpec(
+            world=str(world_path),
+            controller=controller,
+            noise=noise,
+            seed=seed,
+            max_seam_mm=seam_mm,
+            edge_break=declared,
+            write_folder=False,
+            record=False,
+            write_log=False,
+        )
+        out = run(spec)
     raw = raw_readings(out.result)
     truths = raw_truths(out.result, out.world)
     fused = fuse_readings(raw)
@@ -71,6 +119,9 @@ def one_run(args: tuple[str, str, str, int, float]) -> dict:
         "noise": noise,
         "controller": controller,
         "seed": seed,
+        "seam_mm": seam_mm,
+        "edge_break_declared": declared,
+        "edge_mm_as_built": drawn,
         "ended": out.result.ended,
         "images": len(out.result.records),
         "wall_s": time.perf_counter() - t0,
@@ -91,6 +142,44 @@ def one_run(args: tuple[str, str, str, int, float]) -> dict:
             fp.append((U.U_mm, getattr(f, f"{q}_mm") - float(np.mean([t[col] for t in ts]))))
         res[f"{q}_fused"] = fp
     return res
+
+
+def run_key(world: str, noise: str, controller: str, seed: int, seam_mm: float) -> str:
+    """The identity of one run in the runs file."""
+    return f"{world}|{noise}|{controller}|{int(seed)}|{float(seam_mm):g}"
+
+
+def _key_of(res: dict) -> str:
+    return run_key(res["world"], res["noise"], res["controller"], res["seed"], res["seam_mm"])
+
+
+def read_runs(path: Path) -> dict[str, dict]:
+    """The finished runs of a runs file, by :func:`run_key`; lines that do not parse (a
+    write cut off mid-line) are skipped: those runs are run again."""
+    done: dict[str, dict] = {}
+    if not path.exists():
+        return done
+    for line in path.read_text("utf-8").splitlines():
+        try:
+            res = json.loads(line)
+            done[_key_of(res)] = res
+        except (ValueError, KeyError, TypeError):
+            continue
+    return done
+
+
+def _append(path: Path, res: dict) -> None:
+    """One finished run, on its own line, on disk before the next run begins (a torn
+    last line from a cut-off write is closed first, so this one parses)."""
+    torn = False
+    if path.exists() and path.stat().st_size > 0:
+        with path.open("rb") as f:
+            f.seek(-1, os.SEEK_END)
+            torn = f.read(1) != b"\n"
+    with path.open("a", encoding="utf-8") as f:
+        f.write(("\n" if torn else "") + json.dumps(res) + "\n")
+        f.flush()
+        os.fsync(f.fileno())
 
 
 def _cover(runs: list[dict], key: str) -> tuple[int, int]:
@@ -136,19 +225,34 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--noises", default="realistic,harsh")
     ap.add_argument("--controllers", default="continuous,stepwise")
     ap.add_argument("--workers", type=int, default=1)
+    ap.add_argument("--out", type=Path, default=Path("bench_coverage.json"), help="the table (JSON); runs beside it")
+    ap.add_argument("--resume", action="store_true", help="keep the runs file's finished runs, run the rest")
     a = ap.parse_args(argv)
     if a.seeds < 1 or not a.seam_mm > 0 or a.workers < 1:
         print("error: --seeds and --workers must be at least 1, --seam-mm positive", file=sys.stderr)
         return 2
+    runs_path = a.out.with_suffix(".runs.jsonl")
+    if not a.resume and runs_path.exists() and runs_path.stat().st_size > 0:
+        print(f"error: {runs_path} holds runs already: pass --resume, or another --out", file=sys.stderr)
+        return 2
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     cells = list(itertools.product(a.worlds.split(","), a.noises.split(","), a.controllers.split(",")))
     jobs = [(w, n, c, s, a.seam_mm) for w, n, c in cells for s in range(a.first_seed, a.first_seed + a.seeds)]
+    done = read_runs(runs_path) if a.resume else {}
+    todo = [j for j in jobs if run_key(*j) not in done]
     t0 = time.perf_counter()
     if a.workers == 1:
-        runs = [one_run(j) for j in jobs]
+        for j in todo:
+            res = one_run(j)
+            _append(runs_path, res)
+            done[_key_of(res)] = res
     else:
         with ProcessPoolExecutor(a.workers) as ex:
-            runs = list(ex.map(one_run, jobs))
+            for fut in as_completed([ex.submit(one_run, j) for j in todo]):
+                res = fut.result()
+                _append(runs_path, res)
+                done[_key_of(res)] = res
+    runs = [done[run_key(*j)] for j in jobs]
     rng = np.random.default_rng(20261215)
     by_cell = {cell: [r for r in runs if (r["world"], r["noise"], r["controller"]) == cell] for cell in cells}
     kinds = [f"{q}_{k}" for q in ("gap", "flush") for k in ("raw", "fused")]
@@ -168,7 +272,10 @@ def main(argv: list[str] | None = None) -> int:
     out = {
         "benchmark": "coverage",
         "seeds": a.seeds,
+        "first_seed": a.first_seed,
         "seam_mm": a.seam_mm,
+        "runs_file": str(runs_path),
+        "resumed_runs": len(jobs) - len(todo),
         "pooled": pooled,
         "cells": table,
         "checks": {
@@ -183,7 +290,9 @@ def main(argv: list[str] | None = None) -> int:
         "wall_s": time.perf_counter() - t0,
         "timing_note": "wall time on a shared machine: noisy",
     }
-    print(json.dumps(out, indent=1, default=lambda v: None if isinstance(v, float) and math.isnan(v) else v))
+    text = json.dumps(out, indent=1, default=lambda v: None if isinstance(v, float) and math.isnan(v) else v)
+    a.out.write_text(text + "\n", "utf-8")
+    print(text)
     return 0
 
 

@@ -117,8 +117,15 @@ class EdgeBreak:
         tolerance says where a part lies, not how often)."""
         if self.kind == "sharp" or self.size_mm <= 0:
             return 0.0
-        tol = 0.5 * self.size_mm if self.tolerance_mm is None else self.tolerance_mm
-        return 2.0 * self.optical_offset_mm / self.size_mm * tol
+        return 2.0 * self.optical_offset_mm / self.size_mm * self.size_tolerance_mm
+
+    @property
+    def size_tolerance_mm(self) -> float:
+        """Half-width (mm) of the break's size as made: the drawing's tolerance, or half the
+        size where it gives none (a break is drawn to its size within about that)."""
+        if self.kind == "sharp":
+            return 0.0
+        return 0.5 * self.size_mm if self.tolerance_mm is None else self.tolerance_mm
 
     @property
     def optical_offset_mm(self) -> float:
