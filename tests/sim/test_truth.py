@@ -53,6 +53,19 @@ def test_flush_is_right_panel_minus_left_whichever_way_the_robot_faces():
     assert math.isclose(fwd.flush_mm, float(seam.flush(fwd.s_mm)), abs_tol=1e-12)
 
 
+def test_the_stored_flush_is_relative_to_the_robots_travel_along_the_seam():
+    # the records store a flush right-of-travel minus left (records.travel: the line the
+    # robot faces is travelled forward); a robot driving the seam against its drawn
+    # direction reads the panels the other way round, and its truth must too
+    w = load_world("straight")
+    seam = w.seams[0]
+    fwd = truth_at(w, HEAD, pose_on_leg(seam, 700.0)).seams[0].crossings[0]
+    back = truth_at(w, HEAD, pose_on_leg(seam, 700.0 + 67.5, askew_deg=180.0)).seams[0].crossings[0]
+    assert math.isclose(fwd.travel_flush_mm, float(seam.flush(fwd.s_mm)), abs_tol=1e-12)
+    assert math.isclose(back.travel_flush_mm, -float(seam.flush(back.s_mm)), abs_tol=1e-12)
+    assert math.isclose(back.travel_flush_mm, back.flush_mm, abs_tol=1e-12)
+
+
 def test_an_acute_corner_ahead_is_a_double_seam_with_the_next_leg_first():
     seam = SAW.seams[0]
     s_corner = seam.corners[5][0]  # the 50° corner at the top right

@@ -31,9 +31,10 @@ class TruthCrossing:
     gap_mm: float
     flush_mm: float  # as the robot sees it: its right panel minus its left
     s_mm: float  # arc length along the seam
-    #: the seam's own flush there: right of its direction of travel minus left (what is
-    #: stored; it differs in sign from ``flush_mm`` where the leg runs backwards in the
-    #: base frame, as a corner's other leg can)
+    #: the seam's flush there relative to the robot's direction of travel along it: right of
+    #: travel minus left (what is stored; it differs in sign from ``flush_mm`` where the leg
+    #: runs backwards in the base frame, as a corner's other leg can, and from the seam's
+    #: own-direction flush where the robot travels the seam against it)
     travel_flush_mm: float | None = None
 
 

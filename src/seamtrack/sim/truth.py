@@ -140,6 +140,34 @@ def truth_in_frame_of(
     )
 
 
+def _leg_tangent(world: World, T_bw: Rigid3, k: int, leg: int, s: float) -> np.ndarray:
+    """Unit tangent (base frame, xy) of seam ``k``'s leg ``leg`` at arc length ``s``, in the
+    seam's own direction."""
+    seam = world.seams[k]
+    lo, hi = seam.leg_range(leg)
+    if seam.closed and s < lo:
+        s += seam.length  # the first leg wraps past the seam's start
+    ta = T_bw.apply(_lift(world, seam.point_at(max(s - 1.0, lo))))
+    tb = T_bw.apply(_lift(world, seam.point_at(min(s + 1.0, hi))))
+    d = (tb - ta)[:2]
+    out: np.ndarray = d / np.linalg.norm(d)
+    return out
+
+
+def _travel_signs(world: World, T_bw: Rigid3, found: dict[tuple[int, int], list], b: float) -> dict[int, int]:
+    """Per seam: +1 where the robot travels it in the seam's own direction, -1 against it.
+    The leg the robot travels is the one seen nearest its heading (base +x), as the
+    vision's map takes it; the seam's other legs in view (a corner's next leg, running
+    back) are travelled the same way round the seam."""
+    best: dict[int, tuple[float, int]] = {}
+    for (k, leg), hits in found.items():
+        _name, pb, s = min(hits, key=lambda h: abs(h[1][0] - b))
+        tx = float(_leg_tangent(world, T_bw, k, leg, s)[0])
+        if k not in best or abs(tx) > best[k][0]:
+            best[k] = (abs(tx), 1 if tx >= 0 else -1)
+    return {k: sign for k, (_a, sign) in best.items()}
+
+
 def truth_at(world: World, head: SensorHead, pose: Pose2, *, b_mm: float | None = None) -> Truth:
     """Ground truth for a robot pose, seen through the TRUE sensor head.
 
@@ -166,17 +194,12 @@ def truth_at(world: World, head: SensorHead, pose: Pose2, *, b_mm: float | None 
                     found.setdefault((k, leg), []).append((las.name, pb, s))
     seams_out = []
     legs_per_stripe: dict[str, set] = {}
+    travel = _travel_signs(world, T_bw, found, b)
     for (k, leg), hits in sorted(found.items()):
         seam = world.seams[k]
         # the leg's direction at the crossing nearest the image centre line x = b
         name, pb, s = min(hits, key=lambda h: abs(h[1][0] - b))
-        lo, hi = seam.leg_range(leg)
-        if seam.closed and s < lo:
-            s += seam.length  # the first leg wraps past the seam's start
-        s_a, s_b = max(s - 1.0, lo), min(s + 1.0, hi)
-        ta = T_bw.apply(_lift(world, seam.point_at(s_a)))
-        tb = T_bw.apply(_lift(world, seam.point_at(s_b)))
-        t_travel = (tb - ta)[:2] / np.linalg.norm((tb - ta)[:2])
+        t_travel = _leg_tangent(world, T_bw, k, leg, s)
         t_fwd = t_travel if t_travel[0] >= 0 else -t_travel
         phi = math.atan2(t_fwd[1], t_fwd[0])
         theta = math.pi / 2 - phi
@@ -190,7 +213,13 @@ def truth_at(world: World, head: SensorHead, pose: Pose2, *, b_mm: float | None 
             f = float(seam.flush(sc))
             crossings.append(
                 TruthCrossing(
-                    stripe, float(p[0]), float(p[1]), float(seam.gap(sc)), f if same_side else -f, float(sc), f
+                    stripe,
+                    float(p[0]),
+                    float(p[1]),
+                    float(seam.gap(sc)),
+                    f if same_side else -f,
+                    float(sc),
+                    travel[k] * f,
                 )
             )
             legs_per_stripe.setdefault(stripe, set()).add((k, leg))
