@@ -237,7 +237,8 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     cells = list(itertools.product(a.worlds.split(","), a.noises.split(","), a.controllers.split(",")))
-    jobs = [(w, n, c, s, a.seam_mm) for w, n, c in cells for s in range(a.first_seed, a.first_seed + a.seeds)]
+    # seed by seed over every cell: a run cut off has every cell, on fewer seeds
+    jobs = [(w, n, c, s, a.seam_mm) for s in range(a.first_seed, a.first_seed + a.seeds) for w, n, c in cells]
     done = read_runs(runs_path) if a.resume else {}
     todo = [j for j in jobs if run_key(*j) not in done]
     t0 = time.perf_counter()
