@@ -129,3 +129,20 @@ def test_repeatability_agrees_with_the_type_a_uncertainty_that_made_it():
     assert q.repeatability_check["agrees"]
     q = analyse_quantity("gap", _study(rng, sd_rep=0.01), tolerance_mm=1.0, type_a_u_mm=np.full(90, 0.003))
     assert not q.repeatability_check["agrees"]  # readings that claim a third of their real scatter
+
+
+def test_the_gauge_alone_check_takes_the_trials_scatter_of_the_errors_not_of_the_readings():
+    # readings that move with where the station was read (the part's own variation) but whose
+    # errors against the truth there scatter by sigma: the check sees sigma, not the readings' spread
+    import numpy as np
+
+    from seamtrack.study.runner import _gauge_alone
+
+    rng = np.random.default_rng(3)
+    sigma = 0.01
+    err = rng.normal(0.0, sigma, (10, 3, 3)) + rng.normal(0.0, 0.05, (10, 3, 1))  # an offset per cell does not count
+    check = _gauge_alone(err, np.full((10, 3, 3), sigma))
+    lo, hi = check["interval"]
+    assert lo <= check["ratio"] <= hi  # 60 dof: the interval holds it 95 % of the time; this seed is fixed
+    assert check["agrees"] is True
+    assert _gauge_alone(np.full((10, 3, 3), np.nan), np.full((10, 3, 3), sigma)) == {}

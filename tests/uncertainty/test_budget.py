@@ -47,6 +47,19 @@ def test_the_systematic_part_does_not_average_down_in_a_fused_reading():
     assert fused.u_mm == pytest.approx(math.sqrt(0.03**2 / 4 + 0.02**2), rel=1e-6)
 
 
+def test_the_dark_lines_part_of_a_gap_does_not_average_down_in_a_fused_reading():
+    # frames of one stretch read the same 12 mm of the ambient image's dark line: its error
+    # is common to them, the stripe's own edges' is not
+    from seamtrack.uncertainty.readings import DARK_LINE
+
+    line = combine([Component(DARK_LINE, "A", 0.004, "normal"), Component("calibration", "B", 0.001)])
+    fused = fused_uncertainty([line] * 4, 0.0, 4)
+    assert fused is not None and fused.part("A") == pytest.approx(0.004, rel=1e-6)
+    edges = combine([Component("edges", "A", 0.004, "normal", 8.0)])
+    fused = fused_uncertainty([edges] * 4, 0.0, 4)
+    assert fused is not None and fused.part("A") == pytest.approx(0.002, rel=1e-6)
+
+
 def test_a_fused_reading_takes_the_observed_spread_where_it_exceeds_the_model():
     one = combine([Component("fit", "A", 0.01, "normal", 1e6)])
     fused = fused_uncertainty([one] * 9, 0.1, 9)

@@ -31,8 +31,13 @@ def test_the_summary_reports_coverage_and_median_U_for_gap_and_flush(outcome):
             assert part["n"] > 0
             assert 0.0 <= part["coverage"] <= 1.0
             assert part["median_U_mm"] > 0
-        # a fused reading's U is below a single frame's (its noise averaged down)
-        assert u[q]["fused"]["median_U_mm"] < u[q]["median_U_mm"]
+    # a fused flush's U is below a single frame's (each frame's fit noise averaged down)
+    assert u["flush"]["fused"]["median_U_mm"] < u["flush"]["median_U_mm"]
+    # a gap read with the ambient image's dark line is mostly parts the stretch's frames
+    # share (the declared edge break's tolerance, the line's own Type A): fused, it stays
+    # about a frame's, never far above it (the medians are over different readings: a
+    # few per cent either way)
+    assert u["gap"]["fused"]["median_U_mm"] < 1.05 * u["gap"]["median_U_mm"]
 
 
 def test_without_truth_the_coverage_is_null():

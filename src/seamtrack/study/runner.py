@@ -296,6 +296,22 @@ def _spread(name: str, dev: np.ndarray) -> dict:
     }
 
 
+def _gauge_alone(err: np.ndarray, u: np.ndarray) -> dict:
+    """The repeatability check on the readings' errors against the truth where each was taken
+    (stations x operators x trials), in simulation: the trials' spread of a reading less the
+    part's own variation over how far from the station it was read (a station is found again
+    within a few mm, and the gap varies along the seam), which is no scatter of the gauge but
+    is in the study's EV. ``{}`` where the truth is missing."""
+    from seamtrack.study.analysis import repeatability_agreement
+
+    if not np.all(np.isfinite(err)):
+        return {}
+    within = err - err.mean(axis=2, keepdims=True)
+    dof = err.shape[0] * err.shape[1] * (err.shape[2] - 1)
+    ev = float(np.sqrt((within**2).sum() / dof)) if dof > 0 else math.nan
+    return repeatability_agreement(ev, dof, u[np.isfinite(u)])
+
+
 def analyse(spec: StudySpec, lines: list[dict]) -> dict:
     """The study's figures, per quantity: gage R&R, bias and linearity, the repeatability check,
     how well each station was found again, and each station's X̄–R and Cp/Cpk across runs."""
@@ -335,6 +351,7 @@ def analyse(spec: StudySpec, lines: list[dict]) -> dict:
         lo, hi = bands[q]
         study = analyse_quantity(q, x, tolerance_mm=hi - lo, truth=ref, type_a_u_mm=u[np.isfinite(u)])
         d = study.to_dict()
+        d["repeatability_check"]["gauge_alone"] = _gauge_alone(x - _arrays(spec, lines, f"reading_true_{q}_mm"), u)
         d["reference_mm"] = ref.tolist()
         d["readings_mm"] = x.tolist()
         d["type_a_u_source"] = (

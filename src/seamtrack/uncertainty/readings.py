@@ -16,7 +16,7 @@ Flush (right panel minus left, normal to the skin):
 
 - Type A, the panels' fit: the step's standard uncertainty from the fit
   (``CrossingQuality.flush_u_mm``: residuals, their correlation along the
-  stripe, the points' spread), with n_eff - 3 degrees of freedom (n_eff: the
+  stripe, the points' spread), with n_eff - 4 degrees of freedom (n_eff: the
   fit's points over the residuals' integrated autocorrelation).
 - Type B, calibration, as for the gap.
 """
@@ -36,6 +36,12 @@ __all__ = ["crossing_uncertainty", "attach_uncertainty", "fused_uncertainty", "E
 
 #: Degrees of freedom of one edge's Type A scatter: taken over 9 panel columns.
 EDGE_DOF = 8.0
+#: The Type A component of a gap read with the ambient image's dark line (its width over
+#: +-6 mm of seam about the crossing, weighted with the stripe's edges). Neighbouring
+#: frames of one stretch read nearly the same 12 mm of line, so its error (the line's
+#: own structure, the paint's texture at its edges) is in every one of them: in a fused
+#: reading it does not average down.
+DARK_LINE = "edges_and_dark_line"
 #: Readings a stretch needs for its observed spread to overrule the model's Type A
 #: (the fusion's own threshold for rejecting outliers by the spread: fewer say too little).
 MIN_OBSERVED = 6
@@ -57,7 +63,7 @@ def crossing_uncertainty(
     n = q.n_left + q.n_right
     naive = q.fit_rms_mm * math.sqrt(1.0 / max(q.n_left, 1) + 1.0 / max(q.n_right, 1))
     tau = (q.flush_u_mm / naive) ** 2 if naive > 0 and math.isfinite(q.flush_u_mm) else 1.0
-    dof_f = max(n / max(tau, 1.0) - 3.0, 1.0)
+    dof_f = max(n / max(tau, 1.0) - 4.0, 1.0)  # four parameters: level, slope, curvature, step
     flush = combine(
         [Component("fit", "A", _finite(q.flush_u_mm), "normal", dof_f), Component("calibration", "B", ub_flush)]
     )
@@ -67,14 +73,15 @@ def crossing_uncertainty(
     if math.isfinite(q.gap_u_mm):
         # the vision combined the stripe's gap with the ambient image's width: its own Type A
         # (many stations and columns behind it: taken as normal)
-        ua, dof_a = q.gap_u_mm, math.inf
+        ua, dof_a, name = q.gap_u_mm, math.inf, DARK_LINE
     else:
         el, er = (_finite(v) for v in q.edge_u_mm)
         ua = math.hypot(el, er) * s
         dof_a = (ua**4 / (((el * s) ** 4 + (er * s) ** 4) / EDGE_DOF)) if ua > 0 else math.inf
+        name = "edges"
     gap = combine(
         [
-            Component("edges", "A", ua, "normal", dof_a),
+            Component(name, "A", ua, "normal", dof_a),
             Component("calibration", "B", ub_gap * s),
             Component("edge_break", "B", edge_break_mm / math.sqrt(3.0), "uniform"),
         ]
@@ -109,7 +116,9 @@ def fused_uncertainty(members: list[ReadingUncertainty], spread_mm: float, n: in
 
     Type A averages down: the mean's is sqrt(sum u_A^2) / n (independent
     frames: the speckle, the pixels and the edges differ from frame to frame),
-    or the stretch's observed spread / sqrt(n) where that is larger and rests on
+    except the part read on the ambient image's dark line (:data:`DARK_LINE`),
+    which the stretch's frames share and which stays at the members' mean; or
+    the stretch's observed spread / sqrt(n) where that is larger and rests on
     :data:`MIN_OBSERVED` readings or more (the model missed something the readings
     show: the seam's own variation within the stretch, an outlier kept; the spread
     of fewer is too uncertain to overrule the model by: with n - 1 degrees of
@@ -120,8 +129,9 @@ def fused_uncertainty(members: list[ReadingUncertainty], spread_mm: float, n: in
     """
     if not members or n < 1:
         return None
-    ua2 = [m.part("A") ** 2 for m in members]
-    ua_model = math.sqrt(sum(ua2)) / len(members)
+    shared = [math.sqrt(sum(c.u_mm**2 for c in m.components if c.kind == "A" and c.name == DARK_LINE)) for m in members]
+    own2 = [m.part("A") ** 2 - sh**2 for m, sh in zip(members, shared, strict=True)]
+    ua_model = math.hypot(sum(shared) / len(members), math.sqrt(max(sum(own2), 0.0)) / len(members))
     ua_obs = spread_mm / math.sqrt(n) if n > 1 else 0.0
     dofs = [c.dof for m in members for c in m.components if c.kind == "A" and math.isfinite(c.dof)]
     if n >= MIN_OBSERVED and ua_obs > ua_model:

@@ -21,7 +21,8 @@ Each edge's uncertainty is the scatter of the summed signal on its panel
 (speckle, above all) over the signal's slope where it crosses the threshold
 (:attr:`StripeCrossing.width_sigma_mm`): what a noise of sigma does to a
 level crossing of that steepness.
-Both panels are then fitted together, ``z = c0 + c1 (y - y_c) + s [right]``,
+Both panels are then fitted together, ``z = c0 + c1 (y - y_c) + c2 (y - y_c)^2 + s [right]``
+(one smooth skin across the seam, its curvature in c2),
 on points from ``edge_clear_mm`` to ``fit_mm`` from each edge (clear of the
 rounded edges and of the points whose background the gap disturbs), with two
 rounds of 3-sigma rejection (rivet heads, speckle): ``s`` along the skin's
@@ -524,31 +525,27 @@ _StepFit = tuple[float, float, float, float, np.ndarray, float]
 
 
 def _robust_step_fit(y: np.ndarray, z: np.ndarray, right: np.ndarray, yc: float, min_sigma: float) -> _StepFit | None:
-    """Least-squares z = c0 + c1 (y - yc) + s * right with two rounds of 3-sigma rejection.
+    """Least-squares z = c0 + c1 (y - yc) + c2 (y - yc)^2 + s * right with two rounds of
+    3-sigma rejection.
 
-    Returns (c0, c1, s, rms, keep mask, standard uncertainty of s) or None if too few points. The fit is
-    two lines of one slope, solved from each side's sums (a 3-parameter
-    least-squares problem needs no general solver).
+    Returns (c0, c1, s, rms, keep mask, standard uncertainty of s) or None if too few points.
+    The skin either side of a seam is one smooth surface: the quadratic term takes
+    its curvature across the seam (a 2.5 m fuselage radius drops the panels 0.13 mm
+    26 mm out, which two straight lines of one slope leave in their residuals, far
+    above the stripe's noise, and which the step's uncertainty would then count as
+    correlated noise); on a flat skin it is nought within its scatter, and with the
+    support about symmetric about the seam it is nearly orthogonal to the step. c1
+    is the panels' slope at the seam.
     """
     t = y - yc
-    M = np.empty((5, len(t)))  # per point: 1, t, t^2, z, t z
-    M[0] = 1.0
-    M[1] = t
-    np.multiply(t, t, out=M[2])
-    M[3] = z
-    np.multiply(t, z, out=M[4])
+    X = np.column_stack([np.ones(len(t)), t, t * t, right.astype(float)])
     keep = np.ones(len(y), bool)
+    beta = np.zeros(4)
     for _ in range(3):
-        kl, kr = keep & ~right, keep & right
-        sl, sr = M @ kl, M @ kr  # sums over each side's kept points
-        if sl[0] < 3 or sr[0] < 3:
+        if np.count_nonzero(keep & ~right) < 3 or np.count_nonzero(keep & right) < 3:
             return None
-        sxx = (sl[2] - sl[1] * sl[1] / sl[0]) + (sr[2] - sr[1] * sr[1] / sr[0])
-        sxy = (sl[4] - sl[1] * sl[3] / sl[0]) + (sr[4] - sr[1] * sr[3] / sr[0])
-        c1 = sxy / sxx if sxx > 0 else 0.0
-        c0 = (sl[3] - c1 * sl[1]) / sl[0]
-        step = (sr[3] - c1 * sr[1]) / sr[0] - c0
-        res = np.abs(z - (c0 + c1 * t) - step * right)
+        beta = np.linalg.lstsq(X[keep], z[keep], rcond=None)[0]
+        res = np.abs(z - X @ beta)
         sigma = max(1.4826 * median(res[keep]), min_sigma)
         new = res <= 3.0 * sigma
         if not (new != keep).any():
@@ -556,9 +553,10 @@ def _robust_step_fit(y: np.ndarray, z: np.ndarray, right: np.ndarray, yc: float,
         keep = new
     if np.count_nonzero(keep & right) < 3 or np.count_nonzero(keep & ~right) < 3:
         return None
-    rk = z[keep] - (c0 + c1 * t[keep]) - step * right[keep]
+    rk = z[keep] - X[keep] @ beta
     rms = float(np.sqrt(rk @ rk / len(rk)))
-    return float(c0), float(c1), float(step), rms, keep, _step_std(t, right, keep, rk, rms)
+    c0, c1, _c2, step = (float(v) for v in beta)
+    return c0, c1, step, rms, keep, _step_std(X[keep], right[keep], rk, rms)
 
 
 # Residual autocorrelation is summed up to this lag (points) for the step's
@@ -568,18 +566,16 @@ def _robust_step_fit(y: np.ndarray, z: np.ndarray, right: np.ndarray, yc: float,
 _MAX_LAG = 20
 
 
-def _step_std(t: np.ndarray, right: np.ndarray, keep: np.ndarray, rk: np.ndarray, rms: float) -> float:
+def _step_std(Xk: np.ndarray, kr: np.ndarray, rk: np.ndarray, rms: float) -> float:
     """Standard uncertainty of the fitted step (Type A, from the fit itself): the
-    least-squares variance sigma^2 (1/n_l + 1/n_r + (mean t_r - mean t_l)^2 / S_tt)
-    times the residuals' integrated autocorrelation 1 + 2 sum rho_k (each side's
-    residuals in stripe order, summed while rho_k stays positive): correlated
-    residuals average down as fewer independent points."""
-    kr = right[keep]
-    tt = t[keep]
-    nl, nr = int(np.count_nonzero(~kr)), int(np.count_nonzero(kr))
-    tl, tr = tt[~kr], tt[kr]
-    stt = float(((tl - tl.mean()) ** 2).sum() + ((tr - tr.mean()) ** 2).sum())
-    var = 1.0 / nl + 1.0 / nr + ((tr.mean() - tl.mean()) ** 2 / stt if stt > 0 else 0.0)
+    least-squares variance sigma^2 [(X^T X)^-1]_ss over the kept points' design ``Xk``
+    (the step its last column) times the residuals' integrated autocorrelation
+    1 + 2 sum rho_k (each side's residuals in stripe order, summed while rho_k stays
+    positive): correlated residuals average down as fewer independent points."""
+    try:
+        var = float(np.linalg.inv(Xk.T @ Xk)[-1, -1])
+    except np.linalg.LinAlgError:
+        return math.inf
     c0 = float(rk @ rk)
     tau = 1.0
     if c0 > 0:
@@ -592,7 +588,7 @@ def _step_std(t: np.ndarray, right: np.ndarray, keep: np.ndarray, rk: np.ndarray
             if rho <= 0:
                 break
             tau += 2.0 * rho
-    return rms * math.sqrt(var * tau)
+    return rms * math.sqrt(max(var, 0.0) * tau)
 
 
 # Lit points this far (mm) below the median of the panels around them are the
