@@ -48,6 +48,7 @@ import os
 import re
 import sys
 import tempfile
+import zlib
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
@@ -59,7 +60,7 @@ WORLDS = ("paper-sawtooth", "straight", "curve", "curved-skin")
 
 def as_built_world(world: str, seed: int, folder: Path) -> tuple[Path, str, list[float]]:
     """The part as made, not as drawn: a copy of the built-in ``world``'s file whose seams'
-    edge breaks are each drawn (once per seed) uniformly within the drawing's size
+    edge breaks are each drawn (once per world and seed) uniformly within the drawing's size
     tolerance (``EdgeBreak.size_tolerance_mm``: half the size where none is given);
     the drawing's break (what the vision is told) and the drawn sizes.
 
@@ -74,7 +75,9 @@ def as_built_world(world: str, seed: int, folder: Path) -> tuple[Path, str, list
 
     declared = declared_edge_break(load_world(world))
     text = resources.files("seamtrack").joinpath(f"data/worlds/{world}.toml").read_text(encoding="utf-8")
-    rng = np.random.default_rng([seed, 0xED6E])
+    # each world a part of its own: the draw is the world's and the seed's (the noise profiles
+    # and controllers of one seed measure the same part)
+    rng = np.random.default_rng([seed, zlib.crc32(world.encode()), 0xED6E])
     drawn: list[float] = []
 
     def draw(m: re.Match) -> str:
