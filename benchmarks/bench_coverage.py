@@ -48,8 +48,8 @@ import os
 import re
 import sys
 import tempfile
-import zlib
 import time
+import zlib
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 
