@@ -4,15 +4,17 @@ Usage::
 
     python benchmarks/bench_coverage.py [--seeds N] [--seam-mm L] [--worlds W,...]
         [--noises realistic,harsh] [--controllers continuous,stepwise] [--workers 1]
-        [--out FILE.json] [--resume]
+        [--out FILE.json] [--resume | --no-run]
 
 Prints one JSON object (and writes it to ``--out``). Each run's result is
 appended to ``FILE.runs.jsonl`` beside it the moment the run finishes (one
 line, flushed to disk), so a run cut off at any moment loses only the runs in
 flight; ``--resume`` reads that file and runs only what is missing (a run is
 known by its world, noise, controller, seed and seam length; a torn last line
-is run again). Without ``--resume`` an existing, non-empty runs file is an
-error rather than overwritten. Each run is a mission in simulation (``assembly.run``)
+is run again); ``--no-run`` prints the table of the runs the file holds,
+running nothing (each cell on the seeds it has: ``seeds`` per cell,
+``runs_missing`` in all). Without either an existing, non-empty runs file is
+an error rather than overwritten. Each run is a mission in simulation (``assembly.run``)
 on a world with seams, a noise profile and a controller, for ``--seam-mm`` of
 seam (``max_seam_mm``: O truly advanced that far), one seed each. A seed
 draws everything of its run: the image noise, the wheels' slip and the
@@ -230,20 +232,25 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--workers", type=int, default=1)
     ap.add_argument("--out", type=Path, default=Path("bench_coverage.json"), help="the table (JSON); runs beside it")
     ap.add_argument("--resume", action="store_true", help="keep the runs file's finished runs, run the rest")
+    ap.add_argument(
+        "--no-run",
+        action="store_true",
+        help="run nothing: the table from the runs file's finished runs (a run cut off: the seeds it finished)",
+    )
     a = ap.parse_args(argv)
     if a.seeds < 1 or not a.seam_mm > 0 or a.workers < 1:
         print("error: --seeds and --workers must be at least 1, --seam-mm positive", file=sys.stderr)
         return 2
     runs_path = a.out.with_suffix(".runs.jsonl")
-    if not a.resume and runs_path.exists() and runs_path.stat().st_size > 0:
+    if not (a.resume or a.no_run) and runs_path.exists() and runs_path.stat().st_size > 0:
         print(f"error: {runs_path} holds runs already: pass --resume, or another --out", file=sys.stderr)
         return 2
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     cells = list(itertools.product(a.worlds.split(","), a.noises.split(","), a.controllers.split(",")))
     # seed by seed over every cell: a run cut off has every cell, on fewer seeds
     jobs = [(w, n, c, s, a.seam_mm) for s in range(a.first_seed, a.first_seed + a.seeds) for w, n, c in cells]
-    done = read_runs(runs_path) if a.resume else {}
-    todo = [j for j in jobs if run_key(*j) not in done]
+    done = read_runs(runs_path) if a.resume or a.no_run else {}
+    todo = [] if a.no_run else [j for j in jobs if run_key(*j) not in done]
     t0 = time.perf_counter()
     if a.workers == 1:
         for j in todo:
@@ -256,7 +263,7 @@ def main(argv: list[str] | None = None) -> int:
                 res = fut.result()
                 _append(runs_path, res)
                 done[_key_of(res)] = res
-    runs = [done[run_key(*j)] for j in jobs]
+    runs = [done[run_key(*j)] for j in jobs if run_key(*j) in done]
     rng = np.random.default_rng(20261215)
     by_cell = {cell: [r for r in runs if (r["world"], r["noise"], r["controller"]) == cell] for cell in cells}
     kinds = [f"{q}_{k}" for q in ("gap", "flush") for k in ("raw", "fused")]
@@ -267,6 +274,7 @@ def main(argv: list[str] | None = None) -> int:
                 "world": cell[0],
                 "noise": cell[1],
                 "controller": cell[2],
+                "seeds": len(rs),
                 "ended": sorted({r["ended"] for r in rs}),
                 **{k: figures([rs], k, rng) for k in kinds},
             }
@@ -279,7 +287,8 @@ def main(argv: list[str] | None = None) -> int:
         "first_seed": a.first_seed,
         "seam_mm": a.seam_mm,
         "runs_file": str(runs_path),
-        "resumed_runs": len(jobs) - len(todo),
+        "resumed_runs": len(runs) - len(todo),
+        "runs_missing": len(jobs) - len(runs),
         "pooled": pooled,
         "cells": table,
         "checks": {

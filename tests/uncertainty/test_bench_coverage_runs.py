@@ -64,6 +64,11 @@ def test_a_cut_off_run_keeps_what_finished_and_resume_runs_only_the_rest(bench, 
     bench._fail_at = None
     bench.calls.clear()
     capsys.readouterr()
+    # the table of what finished, running nothing
+    assert bench.main([*ARGS, "--out", str(out), "--no-run"]) == 0
+    partial = json.loads(capsys.readouterr().out)
+    assert not bench.calls and partial["runs_missing"] == 3
+    assert sum(c["seeds"] for c in partial["cells"]) == 3
     assert bench.main([*ARGS, "--out", str(out), "--resume"]) == 0
     assert len(bench.calls) == 3  # only the missing runs
     printed = json.loads(capsys.readouterr().out)
