@@ -436,10 +436,13 @@ class ContinuousController:
         # once a stripe crosses the next leg nearly square, the picture says how far is left to
         # turn better than odometry does (its heading drifts with every turn in place)
         seen = None
+        # the next leg runs through the corner held under the stripes; turning about O (the corner's
+        # place far off, odometry adrift) there is no such point to hold a line to
+        about_o = s.pivot_body is not None and not np.any(s.pivot_body)
         for o in s.frame_obs:
             if o.direction is None or o.ambient or float(o.direction @ travel) <= math.cos(p.next_leg_within):
                 continue
-            if _distance_to_line(c, o.points.mean(axis=0), o.direction) > p.next_leg_through_mm:
+            if not about_o and _distance_to_line(c, o.points.mean(axis=0), o.direction) > p.next_leg_through_mm:
                 continue
             psi = self._errors(pose, o.points.mean(axis=0), o.direction)[1]
             if abs(psi) < p.next_leg_square:
@@ -736,8 +739,11 @@ class ContinuousController:
         Once the robot has turned once round and heads the way it did at the start, it is on
         the leg it began on (a simple closed seam turns once round in all). It is done when
         odometry puts it past the start by more than odometry drifts in a loop, or, at the
-        latest, at that leg's end (``at_corner``): the start lies on the leg, so behind, however
-        far odometry has drifted — past it, the robot would go round the next legs again."""
+        latest, at that leg's end (``at_corner``) if odometry puts the start behind or no
+        further ahead than it drifts: the start lies on the leg, so behind — past the corner,
+        the robot would go round the next legs again. Both the turn and the heading are
+        odometry's, which drifts by tens of degrees in a harsh loop: a leg heading near the
+        start's way with the start far ahead is another leg."""
         p, s = self.p, self._s
         if not p.closed_seam or s.start_xy is None or self.mode is not Mode.FOLLOW:
             return False
@@ -749,7 +755,7 @@ class ContinuousController:
             return False
         ahead = float((s.start_xy - pose.xy) @ h)
         # past the start by more than odometry drifts in a loop, so the readings close it
-        return at_corner or ahead <= -p.close_overrun_mm
+        return ahead <= (p.close_overrun_mm if at_corner else -p.close_overrun_mm)
 
 
 def _distance_to_line(point: Vec, on_line: Vec, direction: Vec) -> float:
