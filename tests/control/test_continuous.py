@@ -373,15 +373,19 @@ def test_a_large_lateral_error_teaches_it_no_creep():
     assert c._s.creep == 0.0
 
 
-def _once_round_at_a_corner(turned_rad: float, start_ahead_mm: float = 40.0) -> tuple[ContinuousController, object]:
+def _once_round_at_a_corner(
+    turned_rad: float, start_ahead_mm: float = 40.0, corners_turned_rad: float | None = None
+) -> tuple[ContinuousController, object]:
     """A closed seam followed up to a corner whose next leg turns right, the stripes' centre over it;
-    the robot has turned ``turned_rad`` since the start, marked ``start_ahead_mm`` *ahead* of it on this
-    leg's line (odometry drifted along the loop by more than it was past the start when the leg ended)."""
+    the robot has turned ``turned_rad`` since the start by odometry (the corners' planned turns add up
+    to ``corners_turned_rad``, default the same), marked ``start_ahead_mm`` *ahead* of it on this leg's
+    line (odometry drifted along the loop by more than it was past the start when the leg ended)."""
     c = ContinuousController(ContinuousParams(speed=150.0, closed_seam=True))
     pose = _up_to_a_corner(c)
     c._s.start_xy = np.array([pose.x + start_ahead_mm, 0.0])
     c._s.start_heading = np.array([1.0, 0.0])
     c._s.turned = turned_rad
+    c._s.corners_turned = turned_rad if corners_turned_rad is None else corners_turned_rad
     return c, c.decide(measurement(), pose)
 
 
@@ -394,6 +398,13 @@ def test_once_round_a_closed_seam_its_first_legs_end_finishes_the_run_however_od
 
 def test_before_once_round_a_corner_is_turned_at():
     c, d = _once_round_at_a_corner(-math.pi)
+    assert not d.finished and c.mode is Mode.TURN
+
+
+def test_once_round_by_odometry_but_not_by_the_corners_turns_a_corner_is_turned_at():
+    # harsh seed 5: odometry's heading 22 deg adrift read -332 deg on the leg before the start's (once
+    # round within the 30 deg tolerance); the corners' planned turns added up to -310
+    c, d = _once_round_at_a_corner(math.radians(-332.0), corners_turned_rad=math.radians(-310.0))
     assert not d.finished and c.mode is Mode.TURN
 
 

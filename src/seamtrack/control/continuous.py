@@ -271,6 +271,9 @@ class _State:
     search: _Search | None = None
     last_yaw: float | None = None
     turned: float = 0.0  # unwrapped heading change since the start point (odometry)
+    # the corners' turns since the start point, each as the map planned it before the turn (between two
+    # legs' lines seen at about the same time: none of the drift a turn in place adds to odometry's heading)
+    corners_turned: float = 0.0
     start_xy: Vec | None = None
     start_heading: Vec | None = None
     unseen: int = 0  # pictures running in which the stripes saw nothing of the current leg
@@ -453,6 +456,7 @@ class ContinuousController:
         if abs(rem) < p.turn_done:
             # the line the stripes cross now is the next leg: the map restarts it from there
             self.map.advance(c, travel, seen=seen)
+            s.corners_turned += turn
             s.corner = None
             s.pivot_body = None
             s.seen_now = None  # what this picture showed was sorted against the old leg
@@ -726,6 +730,7 @@ class ContinuousController:
             s.start_xy = pose.xy.copy()
             s.start_heading = pose.heading.copy()
             s.turned = 0.0
+            s.corners_turned = 0.0
 
     def _track_heading(self, pose: Pose2) -> None:
         s = self._s
@@ -739,11 +744,12 @@ class ContinuousController:
         Once the robot has turned once round and heads the way it did at the start, it is on
         the leg it began on (a simple closed seam turns once round in all). It is done when
         odometry puts it past the start by more than odometry drifts in a loop, or, at the
-        latest, at that leg's end (``at_corner``) if odometry puts the start behind or no
-        further ahead than it drifts: the start lies on the leg, so behind — past the corner,
-        the robot would go round the next legs again. Both the turn and the heading are
-        odometry's, which drifts by tens of degrees in a harsh loop: a leg heading near the
-        start's way with the start far ahead is another leg."""
+        latest, at that leg's end (``at_corner``) if the corners' turns as the map planned them
+        also add up to once round, and odometry puts the start behind or no further ahead than
+        it drifts: the start lies on the leg, so behind — past the corner, the robot would go
+        round the next legs again. Odometry's heading drifts by tens of degrees in a harsh loop
+        (each turn in place slips), so on a leg heading near the start's way it can read once
+        round a leg early; the planned turns do not carry that drift."""
         p, s = self.p, self._s
         if not p.closed_seam or s.start_xy is None or self.mode is not Mode.FOLLOW:
             return False
@@ -754,8 +760,10 @@ class ContinuousController:
         if float(pose.heading @ h) < math.cos(p.close_turn_tol):
             return False
         ahead = float((s.start_xy - pose.xy) @ h)
+        if at_corner:
+            return abs(s.corners_turned) >= 2 * math.pi - p.close_turn_tol and ahead <= p.close_overrun_mm
         # past the start by more than odometry drifts in a loop, so the readings close it
-        return ahead <= (p.close_overrun_mm if at_corner else -p.close_overrun_mm)
+        return ahead <= -p.close_overrun_mm
 
 
 def _distance_to_line(point: Vec, on_line: Vec, direction: Vec) -> float:
