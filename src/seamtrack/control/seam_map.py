@@ -305,7 +305,7 @@ class SeamMap:
         # meet the current leg does not meet it (a scratch, an ink line, another seam's stretch):
         # a leg's traced line stops about 5 mm short of its corner (the groove's rounding, the
         # other leg's half width), and its direction, a degree off, moves the meeting point by
-        # 1-2 mm at 60 mm; three times that margin
+        # 1-2 mm at 60 mm; twice that margin
         self.stops_short_mm = stops_short_mm
         # nor is a point the current leg was seen to run on past by more than this a corner of it
         # (a scratch or a seam meeting or crossing it there): at its corner a leg's crossings and its
@@ -411,7 +411,7 @@ class SeamMap:
         two lines run within the same-line angle of each other (the same leg seen twice,
         odometry having drifted between: such lines meet far off, or nowhere), when the
         ambient image showed the next leg's line stop short of the meeting point, or when the
-        stripes saw the current leg run on past it."""
+        current leg was seen to run on past it (:meth:`Leg.runs_on_past`)."""
         if self.current is None or self.next is None or not (self.next.points or self.next.unsteady):
             return None
         cur = self.current
@@ -457,8 +457,8 @@ class SeamMap:
         away by 1–2 mm, so entries further off than that are another pair of
         lines crossing elsewhere, and the intersection is used instead. With
         ``near``, only corners within ``reach_mm`` of it count (a search's own
-        reach round where it began). Neither is a corner where the stripes saw
-        the current leg run on past it.
+        reach round where it began). Neither is a corner where the current leg
+        was seen to run on past it (:meth:`Leg.runs_on_past`).
         """
         if self.current is None:
             return None
@@ -470,11 +470,12 @@ class SeamMap:
             pts = np.array([p for p, _ in seen])
             centre = ix[0] if ix is not None else np.median(pts, axis=0)
             keep = np.linalg.norm(pts - centre, axis=1) <= agree_mm
-            point: Vec = np.median(pts[keep], axis=0) if int(keep.sum()) >= 2 else centre
-            if int(keep.sum()) >= 2 and not self.current.runs_on_past(point, self.runs_past_mm):
-                travel: Vec = np.array([t for (_, t), k in zip(seen, keep, strict=True) if k]).mean(axis=0)
-                travel = travel / float(np.linalg.norm(travel))
-                return point, travel, self._turn_of(travel)
+            if int(keep.sum()) >= 2:
+                point: Vec = np.median(pts[keep], axis=0)
+                if not self.current.runs_on_past(point, self.runs_past_mm):
+                    travel: Vec = np.array([t for (_, t), k in zip(seen, keep, strict=True) if k]).mean(axis=0)
+                    travel = travel / float(np.linalg.norm(travel))
+                    return point, travel, self._turn_of(travel)
         return ix
 
     def advance(self, corner_point: Vec, travel: Vec, seen: LineObs | None = None) -> None:
