@@ -41,6 +41,7 @@ __all__ = [
     "break_light",
     "is_reflectance_dip",
     "holds_the_stripe",
+    "lights_the_floor",
     "DIP_FRACTION",
     "DIP_DEPTH_MM",
     "SURE_CORE",
@@ -109,6 +110,14 @@ def is_reflectance_dip(light: BreakLight) -> bool:
         and math.isfinite(light.depth_mm)
         and light.depth_mm < DIP_DEPTH_MM
     )
+
+
+def lights_the_floor(light: BreakLight) -> bool:
+    """Whether the light a break's core holds lies below the panels, at least
+    :data:`DIP_DEPTH_MM` down: a groove's floor or walls lit by the sheet (a sealant
+    floor a few tenths of a mm down shines on the stripe's own rows), not the stripe
+    going on through a mark at the panels' height."""
+    return light.n_core > 0 and math.isfinite(light.depth_mm) and light.depth_mm >= DIP_DEPTH_MM
 
 
 def holds_the_stripe(lights: Sequence[BreakLight | None]) -> bool:

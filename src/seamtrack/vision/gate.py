@@ -68,6 +68,13 @@ from seamtrack.vision.numeric import median
 __all__ = ["CrossingGate", "gate_crossing", "apply_gate"]
 
 
+# Where the seam's direction is not known, the dark line beside the stripe is looked
+# for along straight paths up to this steep in the image (du/dv, px per row): a
+# line 6 deg off the stripes, the flattest the vision pairs (1 / tan 6 deg ~ 9.5).
+_BESIDE_MAX_SLOPE = 10.0
+_BESIDE_SLOPES = 81
+
+
 @dataclass(frozen=True)
 class CrossingGate:
     """Thresholds of the crossing gate (see the module's docstring for why each)."""
@@ -151,8 +158,59 @@ def break_darkness(image: np.ndarray, head: SensorHead, crossing: Crossing) -> t
     return floor, _finite_median(flank.ravel())
 
 
-def gate_crossing(crossing: Crossing, image: np.ndarray, head: SensorHead, gate: CrossingGate = CrossingGate()) -> str:
-    """Why the gate refuses a crossing (an empty string: it passes). See the module docstring."""
+def beside_darkness(image: np.ndarray, head: SensorHead, crossing: Crossing, theta: float | None) -> float:
+    """The seam's dark line in the ambient light beside the stripe (DN): the median
+    brightness along the line through the crossing, on the rows 6-9 px either side
+    of the stripe (where the paint is read, clear of the stripe's light), on the
+    darker side. The line runs along ``theta`` (the seam line's direction, base
+    frame); where that is not known, the darkest of the straight paths through the
+    break within :data:`_BESIDE_MAX_SLOPE` of across the stripe. NaN where the image
+    does not show it.
+
+    The laser lights only its sheet: a lit groove floor a depth ``d`` down shines
+    on rows shifted by the triangulation (about 3.5 rows per mm on the reference
+    head), so a sealed floor 0.2-0.8 mm down shines on the stripe's own rows and
+    one side of them, and a deep floor further off on the same side. The hangar's
+    light reaches the whole groove, which runs on beyond the stripe: on the side
+    the floor's laser light does not reach it is as dark as the groove is.
+    """
+    u0, v0 = float(crossing.pixel[0]), float(crossing.pixel[1])
+    dv = np.array([6.0, 7.0, 8.0, 9.0])
+    if theta is not None:
+        p = np.array([crossing.x_mm, crossing.y_mm, crossing.z_mm])
+        step = np.array([math.sin(theta), math.cos(theta), 0.0])
+        uv = head.project_base(np.array([p, p + step]))
+        d = uv[1] - uv[0]
+        if not abs(float(d[1])) > 1e-6:
+            return math.nan
+        slopes = np.array([float(d[0] / d[1])])
+    else:
+        slopes = np.linspace(-_BESIDE_MAX_SLOPE, _BESIDE_MAX_SLOPE, _BESIDE_SLOPES)
+    best = math.nan
+    for sign in (-1.0, 1.0):
+        rr = sign * dv
+        vals = _bilinear_rows(image, u0 + slopes[:, None] * rr[None, :], np.broadcast_to(v0 + rr, (len(slopes), 4)))
+        if not np.isfinite(vals).all():
+            continue
+        level = float(np.min(np.median(vals, axis=1)))
+        best = level if not best <= level else best
+    return best
+
+
+def gate_crossing(
+    crossing: Crossing,
+    image: np.ndarray,
+    head: SensorHead,
+    gate: CrossingGate = CrossingGate(),
+    *,
+    theta: float | None = None,
+    lit_floor: bool = False,
+) -> str:
+    """Why the gate refuses a crossing (an empty string: it passes). ``theta`` is the
+    direction of the seam line it belongs to, where known; ``lit_floor`` says that
+    the break's core holds light below the panels (a lit groove floor, as the
+    crossing stage read it: :func:`~seamtrack.vision.break_light.lights_the_floor`).
+    See the module docstring."""
     figures = [
         crossing.x_mm,
         crossing.y_mm,
@@ -177,7 +235,9 @@ def gate_crossing(crossing: Crossing, image: np.ndarray, head: SensorHead, gate:
         return f"panels not surfaces: fit RMS {crossing.quality.fit_rms_mm:.3f} mm > {rms_max:.3f} mm"
     floor, paint = break_darkness(image, head, crossing)
     if math.isfinite(paint) and paint >= gate.min_ambient_dn and math.isfinite(floor):
-        if floor > gate.max_floor_fraction * paint:
+        if floor > gate.max_floor_fraction * paint and not (
+            lit_floor and beside_darkness(image, head, crossing, theta) <= gate.max_floor_fraction * paint
+        ):
             return (
                 f"break not dark in the ambient light: {floor:.0f} DN against the paint's {paint:.0f} DN "
                 f"(a gap is at most {gate.max_floor_fraction:.0%})"
@@ -185,10 +245,18 @@ def gate_crossing(crossing: Crossing, image: np.ndarray, head: SensorHead, gate:
     return ""
 
 
-def apply_gate(m: Measurement, image: np.ndarray, head: SensorHead, gate: CrossingGate = CrossingGate()) -> Measurement:
+def apply_gate(
+    m: Measurement,
+    image: np.ndarray,
+    head: SensorHead,
+    gate: CrossingGate = CrossingGate(),
+    *,
+    lit_floor: frozenset[tuple[float, float]] = frozenset(),
+) -> Measurement:
     """The measurement with the crossings the gate refuses taken out (into ``refused``,
     with the reason), lines left without crossings dropped, the case, the lines' order
-    and the corners re-read from what is left."""
+    and the corners re-read from what is left. ``lit_floor`` holds the image pixels
+    (:attr:`Crossing.pixel`) of the crossings whose break holds a lit floor's light."""
     crossed: list[tuple[int, SeamLine]] = []
     ambient_only: list[tuple[int, SeamLine]] = []
     refused: list[tuple[Crossing, str]] = []
@@ -196,7 +264,10 @@ def apply_gate(m: Measurement, image: np.ndarray, head: SensorHead, gate: Crossi
         if not line.crossings:
             ambient_only.append((k, line))
             continue
-        verdicts = [(c, gate_crossing(c, image, head, gate)) for c in line.crossings]
+        verdicts = [
+            (c, gate_crossing(c, image, head, gate, theta=line.theta, lit_floor=c.pixel in lit_floor))
+            for c in line.crossings
+        ]
         bad = [(c, why) for c, why in verdicts if why]
         good = tuple(c for c, why in verdicts if not why)
         refused.extend(bad)

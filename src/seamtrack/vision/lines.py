@@ -42,13 +42,23 @@ import numpy as np
 from seamtrack.messages.measurement import Crossing, SeamLine
 from seamtrack.sensor.model import SensorHead
 from seamtrack.vision.ambient_detect import find_dark_lines
+from seamtrack.vision.break_light import lights_the_floor
 from seamtrack.vision.ambient_trace import MIN_LEVEL_DN, AmbientLine, fan_direction, ray_darkness, trace_dark_line
 from seamtrack.vision.crossings import CrossingQuality, StripeCrossing, gap_across
 from seamtrack.vision.edge_break import SHARP, EdgeBreak
 from seamtrack.vision.numeric import median
 from seamtrack.vision.profile import Profile
 
-__all__ = ["seam_lines", "ambient_only_lines", "is_fragment", "stripe_rows", "LineCrossings", "unconfirmed"]
+__all__ = [
+    "seam_lines",
+    "ambient_only_lines",
+    "is_fragment",
+    "stripe_rows",
+    "LineCrossings",
+    "unconfirmed",
+    "stops_at_both_ends",
+    "untraced",
+]
 
 # Crossings of two stripes are taken for one seam line only if the line
 # between them is no flatter than this against the stripes: just past a 100°
@@ -121,9 +131,27 @@ def stripe_rows(profiles: Sequence[Profile]) -> list[float]:
 
 
 def is_fragment(sl: SeamLine, cs: Sequence[StripeCrossing]) -> bool:
-    """A break with no gap, no angle and no partner on another stripe, no darker than
-    a speckle dropout or a mark leaves: no crossing (see :data:`_LONE_CONTRAST`)."""
-    return sl.theta is None and len(cs) == 1 and cs[0].quality.contrast < _LONE_CONTRAST
+    """Breaks that no dark line of their own in the ambient image confirms (a lone
+    break, or a pair the stripes alone join), none of which shows a groove: no
+    crossing. A groove takes the stripe's light off the panels' rows, wholly where
+    its floor is deep (:data:`_LONE_CONTRAST`), or to rows below them where a
+    sealant floor a few tenths of a mm down is lit (its light lies below the
+    panels' line: :func:`~seamtrack.vision.break_light.lights_the_floor`). A
+    speckle dropout or a mark dims the stripe and leaves it where it was. With a
+    few dropouts on each stripe of a frame under contrasty speckle, two of them
+    on neighbouring stripes always make some line the pairing accepts: the pair
+    itself is no evidence of a seam."""
+    if sl.theta_source == "ambient" or any(c.quality.contrast >= _LONE_CONTRAST for c in cs):
+        return False
+    return not (len(cs) >= 2 and all(c.light is not None and lights_the_floor(c.light) for c in cs))
+
+
+def untraced(
+    sl: SeamLine, cs: list[StripeCrossing], head: SensorHead, edge_break: EdgeBreak = SHARP
+) -> LineCrossings:
+    """The line made again from its crossings alone, without its traced dark line."""
+    b_name = max(head.laser_names, key=lambda n: head.laser(n).x_mm)
+    return _line_of(cs, None, head.image_centre_x_mm, b_name, edge_break), cs
 
 
 @dataclass(frozen=True)
@@ -507,7 +535,7 @@ def ambient_only_lines(
             ),
             None,
         )
-        if k is not None:
+        if k is not None and not stops_at_both_ends(_ambient_only_line(line, b_x)):
             cs = made[k][1]
             made[k] = (_line_of(cs, line, b_x, b_name, edge_break), cs)
             continue
@@ -575,26 +603,43 @@ def ends_alone(image32: np.ndarray, head: SensorHead, profiles: Sequence[Profile
     corner, or under the stripes' rows); a mark ends in the open paint. Rays from
     the end are searched for a dark line in every direction but back along the line
     itself (:func:`~seamtrack.vision.ambient_trace.ray_darkness`)."""
+    return any(_end_alone(image32, head, profiles, line, k) for k in (0, 1))
+
+
+def stops_at_both_ends(line: SeamLine) -> bool:
+    """Whether a line the stripes cross is a mark by its dark line's ends: the ambient
+    image shows it stop inside the image at both ends. A seam is the cut between two
+    panels, its legs hundreds of mm long: where the stripes cross one, it runs on
+    out of the frame at one end at least (the frame is ~37 mm along the robot),
+    and a visible end is a corner into the next leg. A marker line or a scratch
+    is a few tens of mm long and stops in the open paint at both ends. (Whether
+    another dark line leaves an end tells little here: a mark may end near the
+    seam or a scratch, and at a corner the next leg's dark line is often not
+    found from the end, beside the corner or under the stripes' rows.) Such a
+    line's dark line is a mark's, though a groove's crossings may lie on it (a
+    mark drawn across the seam): its crossings are judged on the stripes' own
+    evidence (:func:`untraced`, :func:`is_fragment`)."""
+    return line.theta_source == "ambient" and all(e is not None for e in line.ends)
+
+
+def _end_alone(image32: np.ndarray, head: SensorHead, profiles: Sequence[Profile], line: SeamLine, k: int) -> bool:
+    """Whether the line's end ``k`` (0 rear, 1 forward) is seen in view with no other
+    dark line leaving it (see :func:`ends_alone`)."""
     amb = line.ambient
-    if not isinstance(amb, AmbientLine) or line.direction is None:
+    e = line.ends[k]
+    if e is None or not isinstance(amb, AmbientLine) or line.direction is None:
         return False
     zs = np.concatenate([p.points[p.lit, 2][::8] for p in profiles if p.n_lit]) if profiles else np.zeros(0)
     z = median(zs) if len(zs) else 0.0
-    rows = stripe_rows(profiles)
-    for k, e in enumerate(line.ends):
-        if e is None:
-            continue
-        far = np.array(line.extent[1 - k] if line.extent is not None else e, dtype=float)
-        px = head.project_base(np.array([[e[0], e[1], z], [far[0], far[1], z]]))
-        back = px[1] - px[0]
-        if not float(np.hypot(*back)) > 0:
-            continue
-        hw = max(0.5 * amb.width_mm / head_mm_per_px(head), 2.0)
-        # the next leg is a groove as the line is: about as dark against the paint
-        leaving = min(_LEAVING_RATIO, 1.0 - _LEAVING_CONTRAST * amb.contrast)
-        if ray_darkness(image32, px[0], back, rows, half_width_px=hw) >= leaving:
-            return True
-    return False
+    far = np.array(line.extent[1 - k] if line.extent is not None else e, dtype=float)
+    px = head.project_base(np.array([[e[0], e[1], z], [far[0], far[1], z]]))
+    back = px[1] - px[0]
+    if not float(np.hypot(*back)) > 0:
+        return False
+    hw = max(0.5 * amb.width_mm / head_mm_per_px(head), 2.0)
+    # the next leg is a groove as the line is: about as dark against the paint
+    leaving = min(_LEAVING_RATIO, 1.0 - _LEAVING_CONTRAST * amb.contrast)
+    return bool(ray_darkness(image32, px[0], back, stripe_rows(profiles), half_width_px=hw) >= leaving)
 
 
 def meets_a_seam_midrun(line: SeamLine, crossed: Sequence[SeamLine]) -> bool:

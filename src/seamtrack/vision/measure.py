@@ -64,7 +64,7 @@ from seamtrack.messages.measurement import CASES, Case, Corner, Crossing, Measur
 from seamtrack.sensor.model import SensorHead
 from seamtrack.uncertainty import attach_uncertainty
 from seamtrack.vision.ambient_trace import MIN_LEVEL_DN, ambient_level, ambient_usable
-from seamtrack.vision.break_light import holds_the_stripe
+from seamtrack.vision.break_light import holds_the_stripe, lights_the_floor
 from seamtrack.vision.calib import VisionGeometry, vision_geometry
 from seamtrack.vision.case import case_of, in_case_order
 from seamtrack.vision.corners import anchored, find_corners
@@ -72,7 +72,14 @@ from seamtrack.vision.crossings import StripeCrossing, find_crossings
 from seamtrack.vision.edge_break import SHARP, EdgeBreak
 from seamtrack.vision.gate import CrossingGate, apply_gate
 from seamtrack.vision.inputs import check_image, check_window, why_no_laser
-from seamtrack.vision.lines import ambient_only_lines, is_fragment, seam_lines, unconfirmed
+from seamtrack.vision.lines import (
+    ambient_only_lines,
+    is_fragment,
+    seam_lines,
+    stops_at_both_ends,
+    unconfirmed,
+    untraced,
+)
 from seamtrack.vision.profile import Profile, make_profile
 from seamtrack.vision.stripes import StripePoints, extract_stripe
 
@@ -81,7 +88,10 @@ from seamtrack.vision.stripes import StripePoints, extract_stripe
 __all__ = ["Crossing", "SeamLine", "Corner", "StripeLog", "Timing", "Measurement", "measure", "CASES"]
 
 _MARK_WHY = "breaks that still hold the stripe at the panels' height: a mark on the paint, no groove"
-_FRAGMENT_WHY = "a lone break no darker than a speckle dropout or a mark leaves: no angle, gap or partner"
+_FRAGMENT_WHY = (
+    "breaks no darker than a speckle dropout or a mark leaves, their light not below the panels,"
+    " and no dark line of their own in the ambient image: no groove"
+)
 
 
 def measure(
@@ -165,7 +175,7 @@ def measure(
         refused=tuple(seen.refused),
     )
     # the last stage: only crossings a laser falling into a real gap can give are kept
-    m = apply_gate(m, image, head, CrossingGate(float(z_min_mm), float(z_max_mm)))
+    m = apply_gate(m, image, head, CrossingGate(float(z_min_mm), float(z_max_mm)), lit_floor=seen.lit_floor)
     # each reading's u and U (docs/uncertainty.md)
     m = attach_uncertainty(m, head, edge_break_mm=edge_break.gap_tolerance_mm)
     t4 = time.perf_counter()
@@ -198,6 +208,8 @@ class _Seen:
     level: float = 0.0
     corners: Sequence[Corner] = ()
     refused: Sequence[tuple[Crossing, str]] = ()
+    #: the image pixels of the crossings whose break holds light below the panels (a lit floor)
+    lit_floor: frozenset[tuple[float, float]] = frozenset()
 
 
 def _read_seams(
@@ -214,6 +226,9 @@ def _read_seams(
     made = (
         seam_lines(image32, head, profiles, crossings, level, mm_per_px, edge_break) if any(crossings.values()) else []
     )
+    # a dark line that stops in the open paint at both ends is a mark's, not the seam's:
+    # its crossings are read as the stripes alone show them
+    made = [untraced(sl, cs, head, edge_break) if stops_at_both_ends(sl) else (sl, cs) for sl, cs in made]
     # a break with no gap, no angle and no partner on another stripe is no
     # crossing (a speckle dropout, a mark): it never counts toward the case,
     # unless the break is as dark as only a groove makes it (the stripe's light
@@ -237,7 +252,10 @@ def _read_seams(
     # the fragments are kept, with why, as the gate's refusals are (logged, never judged)
     refused = [(c, _FRAGMENT_WHY) for sl in fragments for c in sl.crossings]
     refused += [(c, _MARK_WHY) for sl in marks for c in sl.crossings]
-    return _Seen(case, seams, reason, level, corners, refused)
+    lit = frozenset(
+        (float(c.pixel[0]), float(c.pixel[1])) for _, cs in made for c in cs if c.light and lights_the_floor(c.light)
+    )
+    return _Seen(case, seams, reason, level, corners, refused, lit)
 
 
 def _ambient_image(image: np.ndarray) -> tuple[np.ndarray | None, float]:
