@@ -42,8 +42,8 @@ import numpy as np
 from seamtrack.messages.measurement import Crossing, SeamLine
 from seamtrack.sensor.model import SensorHead
 from seamtrack.vision.ambient_detect import find_dark_lines
-from seamtrack.vision.break_light import lights_the_floor
 from seamtrack.vision.ambient_trace import MIN_LEVEL_DN, AmbientLine, fan_direction, ray_darkness, trace_dark_line
+from seamtrack.vision.break_light import lights_the_floor
 from seamtrack.vision.crossings import CrossingQuality, StripeCrossing, gap_across
 from seamtrack.vision.edge_break import SHARP, EdgeBreak
 from seamtrack.vision.numeric import median
@@ -146,9 +146,7 @@ def is_fragment(sl: SeamLine, cs: Sequence[StripeCrossing]) -> bool:
     return not (len(cs) >= 2 and all(c.light is not None and lights_the_floor(c.light) for c in cs))
 
 
-def untraced(
-    sl: SeamLine, cs: list[StripeCrossing], head: SensorHead, edge_break: EdgeBreak = SHARP
-) -> LineCrossings:
+def untraced(sl: SeamLine, cs: list[StripeCrossing], head: SensorHead, edge_break: EdgeBreak = SHARP) -> LineCrossings:
     """The line made again from its crossings alone, without its traced dark line."""
     b_name = max(head.laser_names, key=lambda n: head.laser(n).x_mm)
     return _line_of(cs, None, head.image_centre_x_mm, b_name, edge_break), cs
