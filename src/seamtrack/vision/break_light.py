@@ -44,6 +44,7 @@ __all__ = [
     "lights_the_floor",
     "DIP_FRACTION",
     "DIP_DEPTH_MM",
+    "FLOOR_DEPTH_MM",
     "SURE_CORE",
 ]
 
@@ -59,6 +60,15 @@ DIP_FRACTION = 0.1
 # columns (the speckle moves a stripe centre by a few tenths of a pixel, and
 # a pixel of row is about 0.3 mm of height on the reference head).
 DIP_DEPTH_MM = 0.1
+# Light this deep (mm) or more below the panels' line is a lit groove floor's, read as
+# a groove's evidence where the break's darkness alone cannot tell (a sealant floor
+# shines on the stripe's own rows): the shallowest sealant floor's depth, twice the
+# mark test's bound. A mark's light lies at the panels' height, but its centroid
+# scatters by about 0.1 mm under contrasty speckle over one or a few core columns
+# (and a skewed stripe profile biases it by some hundredths), so a mark reads at
+# most about this deep only rarely; floors shallower than ~0.25 mm are then told
+# by their darkness or their ambient line alone.
+FLOOR_DEPTH_MM = 0.2
 # A break read over this many core columns (or more) is judged alone: the light's
 # centroid is then averaged over as many looks. Over fewer (a mark or a gap
 # under ~0.9 mm along the stripe) one column's centroid scatters by about
@@ -114,10 +124,10 @@ def is_reflectance_dip(light: BreakLight) -> bool:
 
 def lights_the_floor(light: BreakLight) -> bool:
     """Whether the light a break's core holds lies below the panels, at least
-    :data:`DIP_DEPTH_MM` down: a groove's floor or walls lit by the sheet (a sealant
+    :data:`FLOOR_DEPTH_MM` down: a groove's floor or walls lit by the sheet (a sealant
     floor a few tenths of a mm down shines on the stripe's own rows), not the stripe
     going on through a mark at the panels' height."""
-    return light.n_core > 0 and math.isfinite(light.depth_mm) and light.depth_mm >= DIP_DEPTH_MM
+    return light.n_core > 0 and math.isfinite(light.depth_mm) and light.depth_mm >= FLOOR_DEPTH_MM
 
 
 def holds_the_stripe(lights: Sequence[BreakLight | None]) -> bool:
