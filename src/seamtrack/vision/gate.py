@@ -43,7 +43,17 @@ measurement). Its tests and thresholds (:class:`CrossingGate`):
    stripe's rows by the sheet's tilt: 4 px per mm of depth here) on top. A
    break where the paint shows as bright as beside it, or where another
    light still shines, is the end of a reflection or of the stripe, not a
-   gap. On a frame with no ambient light (a head that filters it out) the
+   gap. A sealant floor a few tenths of a mm down is the exception: its
+   laser light lands 1-3 rows off the panels' stripe row, on the very rows
+   the test reads, brighter than the paint. Where the crossing stage found
+   the break's light lying below the panels
+   (:func:`~seamtrack.vision.break_light.lights_the_floor`), the groove's
+   darkness is read beside the stripe instead (:func:`beside_darkness`:
+   along the seam line, on the rows the paint is read on, the darker side):
+   the hangar's light reaches the whole groove, the laser only its sheet.
+   A speckle dropout or a reflection's end shows the paint there as bright as
+   beside; a mark's light lies at the panels' height and gets no such
+   reading. On a frame with no ambient light (a head that filters it out) the
    test cannot be made and is skipped: such a head also filters out the
    hangar's reflections.
 

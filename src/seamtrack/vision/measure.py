@@ -229,10 +229,11 @@ def _read_seams(
     # a dark line that stops in the open paint at both ends is a mark's, not the seam's:
     # its crossings are read as the stripes alone show them
     made = [untraced(sl, cs, head, edge_break) if stops_at_both_ends(sl) else (sl, cs) for sl, cs in made]
-    # a break with no gap, no angle and no partner on another stripe is no
-    # crossing (a speckle dropout, a mark): it never counts toward the case,
-    # unless the break is as dark as only a groove makes it (the stripe's light
-    # gone, not dimmed: a leg that one stripe alone crosses, near a corner)
+    # breaks no dark line of their own confirms (a lone break, or a pair the stripes
+    # alone join) are no crossing unless one shows a groove: as dark as only a
+    # groove makes it (the stripe's light gone, not dimmed: a leg one stripe alone
+    # crosses, near a corner), or holding its light below the panels (a lit floor);
+    # a speckle dropout or a mark dims the stripe where it is
     fragments = [sl for sl, cs in made if is_fragment(sl, cs)]
     made = [(sl, cs) for sl, cs in made if not is_fragment(sl, cs)]
     # a line whose breaks all still hold the stripe at the panels' height is a mark on the
@@ -248,7 +249,8 @@ def _read_seams(
     if image32 is not None:
         img = image32
         seams, corners = anchored(seams, corners, is_mark=lambda s: unconfirmed(img, head, profiles, crossed, s))
-    reason = _none_reason(profiles, len(fragments), len(seams)) if case == "none" else ""
+    n_frag = sum(len(sl.crossings) for sl in fragments)
+    reason = _none_reason(profiles, n_frag, len(seams)) if case == "none" else ""
     # the fragments are kept, with why, as the gate's refusals are (logged, never judged)
     refused = [(c, _FRAGMENT_WHY) for sl in fragments for c in sl.crossings]
     refused += [(c, _MARK_WHY) for sl in marks for c in sl.crossings]
@@ -274,7 +276,8 @@ def _none_reason(profiles: Sequence[Profile], n_fragments: int, n_ambient_only: 
     reason = f"laser stripes found ({lit_frac:.0%} of their length lit) but no stripe crosses a seam"
     if n_fragments:
         reason += (
-            f"; {n_fragments} break(s) in a stripe with no gap, angle or partner (too broken to read as a crossing)"
+            f"; {n_fragments} break(s) in the stripes that show no groove (no darker than a speckle"
+            " dropout or a mark leaves, no dark line of their own: too broken to read as a crossing)"
         )
     if n_ambient_only:
         reason += f"; {n_ambient_only} seam line(s) seen in the ambient image only"
