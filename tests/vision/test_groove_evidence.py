@@ -27,7 +27,7 @@ from seamtrack.vision import measure
 from seamtrack.vision.break_light import BreakLight
 from seamtrack.vision.crossings import StripeCrossing
 from seamtrack.vision.gate import gate_crossing
-from seamtrack.vision.lines import is_fragment, stops_at_both_ends, untraced
+from seamtrack.vision.lines import is_fragment, shows_a_groove, stops_at_both_ends
 
 # 10-bit camera, the paint's albedo as the benchmark takes it: ambient DN = ambient x 0.55 x 1023
 _DN = 0.55 * 1023
@@ -146,14 +146,16 @@ def test_an_ink_line_that_stops_in_view_at_both_ends_is_no_seam(head, seed):
     assert m.case == "none" and not [s for s in m.seams if s.crossings]
 
 
-def test_a_line_seen_to_stop_at_both_ends_is_read_from_its_crossings():
+def test_a_line_is_seen_to_stop_at_both_ends_only_where_its_dark_line_shows_both():
     ends = ((60.0, 20.0), (70.0, 0.0))
     assert stops_at_both_ends(_line([], "ambient", ends))
     assert not stops_at_both_ends(_line([], "ambient", (None, ends[1])))
     assert not stops_at_both_ends(_line([], "stripes", ends))
 
 
-def test_untraced_makes_the_line_from_its_crossings_alone(head):
-    cs = [_stripe_crossing(n, las.x_mm, 0.98) for n, las in zip("ab", head.lasers, strict=True)]
-    sl, kept = untraced(_line(cs, "ambient", ((60.0, 20.0), (70.0, 0.0))), cs, head)
-    assert kept == cs and sl.theta_source == "stripes" and sl.ambient is None and sl.ends == (None, None)
+def test_breaks_emptied_of_the_stripes_light_show_a_groove_whatever_the_trace():
+    # clutter across a seam can cut its dark line short at both ends; breaks as dark as
+    # only a groove makes them keep the line
+    dark = [_stripe_crossing(n, x, 0.98) for n, x in zip("ab", (60.0, 65.0), strict=True)]
+    dim = [_stripe_crossing(n, x, 0.8) for n, x in zip("ab", (60.0, 65.0), strict=True)]
+    assert shows_a_groove(dark) and not shows_a_groove(dim)

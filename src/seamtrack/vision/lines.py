@@ -57,7 +57,7 @@ __all__ = [
     "LineCrossings",
     "unconfirmed",
     "stops_at_both_ends",
-    "untraced",
+    "shows_a_groove",
 ]
 
 # Crossings of two stripes are taken for one seam line only if the line
@@ -132,24 +132,24 @@ def stripe_rows(profiles: Sequence[Profile]) -> list[float]:
 
 def is_fragment(sl: SeamLine, cs: Sequence[StripeCrossing]) -> bool:
     """Breaks that no dark line of their own in the ambient image confirms (a lone
-    break, or a pair the stripes alone join), none of which shows a groove: no
-    crossing. A groove takes the stripe's light off the panels' rows, wholly where
-    its floor is deep (:data:`_LONE_CONTRAST`), or to rows below them where a
-    sealant floor a few tenths of a mm down is lit (its light lies below the
-    panels' line: :func:`~seamtrack.vision.break_light.lights_the_floor`). A
-    speckle dropout or a mark dims the stripe and leaves it where it was. With a
-    few dropouts on each stripe of a frame under contrasty speckle, two of them
-    on neighbouring stripes always make some line the pairing accepts: the pair
-    itself is no evidence of a seam."""
-    if sl.theta_source == "ambient" or any(c.quality.contrast >= _LONE_CONTRAST for c in cs):
-        return False
-    return not (len(cs) >= 2 and all(c.light is not None and lights_the_floor(c.light) for c in cs))
+    break, or a pair the stripes alone join) and that show no groove
+    (:func:`shows_a_groove`): no crossing. With a few dropouts on each stripe of a
+    frame under contrasty speckle, two of them on neighbouring stripes always make
+    some line the pairing accepts: the pair itself is no evidence of a seam."""
+    return sl.theta_source != "ambient" and not shows_a_groove(cs)
 
 
-def untraced(sl: SeamLine, cs: list[StripeCrossing], head: SensorHead, edge_break: EdgeBreak = SHARP) -> LineCrossings:
-    """The line made again from its crossings alone, without its traced dark line."""
-    b_name = max(head.laser_names, key=lambda n: head.laser(n).x_mm)
-    return _line_of(cs, None, head.image_centre_x_mm, b_name, edge_break), cs
+def shows_a_groove(cs: Sequence[StripeCrossing]) -> bool:
+    """Whether a line's breaks show a groove. A groove takes the stripe's light off
+    the panels' rows: wholly where its floor is deep (one break as dark as
+    :data:`_LONE_CONTRAST`), or onto rows below them where a sealant floor a few
+    tenths of a mm down is lit (the light of every break lying below the panels'
+    line, :func:`~seamtrack.vision.break_light.lights_the_floor`; one break's depth
+    alone scatters too much under speckle to tell). A speckle dropout or a mark dims
+    the stripe and leaves it where it was."""
+    if any(c.quality.contrast >= _LONE_CONTRAST for c in cs):
+        return True
+    return len(cs) >= 2 and all(c.light is not None and lights_the_floor(c.light) for c in cs)
 
 
 @dataclass(frozen=True)
@@ -605,18 +605,17 @@ def ends_alone(image32: np.ndarray, head: SensorHead, profiles: Sequence[Profile
 
 
 def stops_at_both_ends(line: SeamLine) -> bool:
-    """Whether a line the stripes cross is a mark by its dark line's ends: the ambient
-    image shows it stop inside the image at both ends. A seam is the cut between two
-    panels, its legs hundreds of mm long: where the stripes cross one, it runs on
-    out of the frame at one end at least (the frame is ~37 mm along the robot),
-    and a visible end is a corner into the next leg. A marker line or a scratch
-    is a few tens of mm long and stops in the open paint at both ends. (Whether
-    another dark line leaves an end tells little here: a mark may end near the
-    seam or a scratch, and at a corner the next leg's dark line is often not
-    found from the end, beside the corner or under the stripes' rows.) Such a
-    line's dark line is a mark's, though a groove's crossings may lie on it (a
-    mark drawn across the seam): its crossings are judged on the stripes' own
-    evidence (:func:`untraced`, :func:`is_fragment`)."""
+    """Whether the ambient image shows a line's dark line stop inside the image at
+    both ends. A seam is the cut between two panels, its legs hundreds of mm long:
+    where the stripes cross one, it runs on out of the frame at one end at least
+    (the frame is ~37 mm along the robot), and a visible end is a corner into the
+    next leg. A marker line or a scratch is a few tens of mm long and stops in the
+    open paint at both ends. (Whether another dark line leaves an end tells little
+    here: a mark may end near the seam or a scratch, and at a corner the next
+    leg's dark line is often not found from the end, beside the corner or under
+    the stripes' rows.) Clutter across a seam can cut its trace short too, so a
+    line whose breaks show a groove (:func:`shows_a_groove`) is kept whatever its
+    trace."""
     return line.theta_source == "ambient" and all(e is not None for e in line.ends)
 
 

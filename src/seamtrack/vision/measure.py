@@ -76,9 +76,9 @@ from seamtrack.vision.lines import (
     ambient_only_lines,
     is_fragment,
     seam_lines,
+    shows_a_groove,
     stops_at_both_ends,
     unconfirmed,
-    untraced,
 )
 from seamtrack.vision.profile import Profile, make_profile
 from seamtrack.vision.stripes import StripePoints, extract_stripe
@@ -88,6 +88,7 @@ from seamtrack.vision.stripes import StripePoints, extract_stripe
 __all__ = ["Crossing", "SeamLine", "Corner", "StripeLog", "Timing", "Measurement", "measure", "CASES"]
 
 _MARK_WHY = "breaks that still hold the stripe at the panels' height: a mark on the paint, no groove"
+_STOPS_WHY = "its dark line stops inside the image at both ends and its breaks show no groove: a mark on the paint"
 _FRAGMENT_WHY = (
     "breaks no darker than a speckle dropout or a mark leaves, their light not below the panels,"
     " and no dark line of their own in the ambient image: no groove"
@@ -226,9 +227,6 @@ def _read_seams(
     made = (
         seam_lines(image32, head, profiles, crossings, level, mm_per_px, edge_break) if any(crossings.values()) else []
     )
-    # a dark line that stops in the open paint at both ends is a mark's, not the seam's:
-    # its crossings are read as the stripes alone show them
-    made = [untraced(sl, cs, head, edge_break) if stops_at_both_ends(sl) else (sl, cs) for sl, cs in made]
     # breaks no dark line of their own confirms (a lone break, or a pair the stripes
     # alone join) are no crossing unless one shows a groove: as dark as only a
     # groove makes it (the stripe's light gone, not dimmed: a leg one stripe alone
@@ -240,6 +238,10 @@ def _read_seams(
     # paint (ink, a scuff): its light never fell into a groove
     marks = [sl for sl, cs in made if holds_the_stripe([c.light for c in cs])]
     made = [(sl, cs) for sl, cs in made if not holds_the_stripe([c.light for c in cs])]
+    # ... and so is a line whose dark line stops in the open paint at both ends, its
+    # breaks showing no groove (a seam runs on out of the frame or turns at a corner)
+    stopped = [sl for sl, cs in made if stops_at_both_ends(sl) and not shows_a_groove(cs)]
+    made = [(sl, cs) for sl, cs in made if not (stops_at_both_ends(sl) and not shows_a_groove(cs))]
     case = case_of([sl for sl, _ in made])
     ambient_only: list[SeamLine] = []
     if image32 is not None and level >= MIN_LEVEL_DN:
@@ -254,6 +256,7 @@ def _read_seams(
     # the fragments are kept, with why, as the gate's refusals are (logged, never judged)
     refused = [(c, _FRAGMENT_WHY) for sl in fragments for c in sl.crossings]
     refused += [(c, _MARK_WHY) for sl in marks for c in sl.crossings]
+    refused += [(c, _STOPS_WHY) for sl in stopped for c in sl.crossings]
     lit = frozenset(
         (float(c.pixel[0]), float(c.pixel[1])) for _, cs in made for c in cs if c.light and lights_the_floor(c.light)
     )
