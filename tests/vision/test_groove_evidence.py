@@ -159,3 +159,21 @@ def test_breaks_emptied_of_the_stripes_light_show_a_groove_whatever_the_trace():
     dark = [_stripe_crossing(n, x, 0.98) for n, x in zip("ab", (60.0, 65.0), strict=True)]
     dim = [_stripe_crossing(n, x, 0.8) for n, x in zip("ab", (60.0, 65.0), strict=True)]
     assert shows_a_groove(dark) and not shows_a_groove(dim)
+
+
+def _break(y_left: float, y_right: float) -> StripeCrossing:
+    q = CrossingQuality(0.99, 40, 40, 0.02, 0.8)
+    el, er = np.array([65.0, y_left, 0.0]), np.array([65.0, y_right, 0.0])
+    return StripeCrossing("a", el, er, 0.5 * (el + er), np.array([500.0, 128.0]), 0.1, 0.0, q, 0.05, 0.02)
+
+
+def test_one_break_read_from_both_halves_of_a_split_hole_is_one_crossing():
+    # a lit speck in a 0.8 mm gap splits the stripe's hole in two; both halves read the
+    # same edges (within the edges' scatter): one crossing, the wider reading kept.
+    # Two gaps are a panel apart: their breaks do not overlap and both are kept.
+    from seamtrack.vision.crossings import _one_per_break
+
+    same = [_break(10.40, 9.60), _break(10.38, 9.55)]
+    assert _one_per_break(same) == [same[1]]
+    apart = [_break(10.4, 9.6), _break(-5.0, -5.8)]
+    assert _one_per_break(apart) == apart

@@ -233,8 +233,25 @@ def find_crossings(
         fit_mm,
         noise_mm,
     )
-    found = (_crossing_at(search, k) for k in range(len(search.lit_runs) - 1))
-    return [c for c in found if c is not None]
+    found = [c for c in (_crossing_at(search, k) for k in range(len(search.lit_runs) - 1)) if c is not None]
+    return _one_per_break(found)
+
+
+def _one_per_break(found: list[StripeCrossing]) -> list[StripeCrossing]:
+    """The crossings with those whose edges overlap the one before taken out: a lit
+    speck inside a gap (its floor's or a wall's light) splits the hole in the stripe
+    in two, and the edges of both halves can be read on the same break, which is
+    one crossing (two gaps are a panel's width apart, their breaks disjoint). Of
+    two such readings the one with the wider break is kept: it holds both edges of
+    the gap, where the other may hold one of them and the speck."""
+    out: list[StripeCrossing] = []
+    for c in found:  # left (+y) to right (-y)
+        if out and c.edge_left[1] > out[-1].edge_right[1]:
+            if c.width_along_mm > out[-1].width_along_mm:
+                out[-1] = c
+            continue
+        out.append(c)
+    return out
 
 
 def _panel_lit(profile: Profile) -> np.ndarray:
