@@ -68,9 +68,9 @@ def test_width_near_takes_only_the_stations_near_the_point():
     assert w_lo == pytest.approx(1.0) and w_hi == pytest.approx(1.4)
 
 
-def test_width_near_standard_error_is_that_of_a_median_of_n_stations():
+def test_width_near_standard_error_is_that_of_its_reading_at_the_point():
     # over many lines of white station noise (sigma 0.02 mm), the standard error
-    # reported agrees with the spread of the median itself and falls as 1/sqrt(n)
+    # reported agrees with the spread of the reading itself and falls as 1/sqrt(n)
     rng = np.random.default_rng(3)
     meds, ses, ratio = [], [], []
     for _ in range(60):
@@ -80,9 +80,52 @@ def test_width_near_standard_error_is_that_of_a_median_of_n_stations():
         meds.append(med)
         ses.append(se_long)
         ratio.append(se_long / se_short / math.sqrt(n_short / n_long))
-    # 60 samples: the spread of the medians is known to ~10 %, the mean of the ratios to a few %
+    # 60 samples: the spread of the readings is known to ~10 %, the mean of the ratios to a
+    # few %; white noise's sample autocorrelation adds a few % to the se (its positive lags)
     assert np.mean(ses) == pytest.approx(np.std(meds), rel=0.25)
     assert np.mean(ratio) == pytest.approx(1.0, abs=0.1)
+
+
+def test_width_near_counts_correlated_stations_as_fewer():
+    # neighbouring stations share the blur and the paint's texture: AR(1) noise with
+    # rho 0.6 per station has a mean's variance (1 + rho) / (1 - rho) = 4 times white
+    # noise's; the standard error reported must follow the spread (a white-noise
+    # formula would be half of it)
+    rng = np.random.default_rng(11)
+    reads, ses = [], []
+    for _ in range(80):
+        e = np.empty(200)
+        e[0] = rng.standard_normal()
+        for i in range(1, 200):
+            e[i] = 0.6 * e[i - 1] + math.sqrt(1 - 0.36) * rng.standard_normal()
+        line = _line_along_x(1.0 + 0.02 * e)
+        w, se, _ = line.width_near([70.0, 0.0], 6.0)
+        reads.append(w)
+        ses.append(se)
+    # 80 lines: the spread known to ~8 %; tau from 40 stations' own residuals is biased
+    # low by their short record (a few tens of %): the bound says "not half"
+    assert np.mean(ses) == pytest.approx(np.std(reads), rel=0.3)
+
+
+def test_width_near_reads_a_varying_gap_at_the_point_not_at_its_stations_middle():
+    # the gap widens 0.005 mm per mm along the seam; the stations on one side of the
+    # point are missing (under a stripe's light): a median of the rest would read
+    # the gap ~3 mm away (0.015 mm off), the line fitted to them reads it at the point
+    xs = np.arange(40.0, 100.0, 0.3)
+    line = _line_along_x(1.0 + 0.005 * (xs - 70.0))
+    keep = (xs < 69.0) | (xs > 74.0)
+    one_sided = AmbientLine(
+        point=line.point,
+        direction=line.direction,
+        points=line.points[keep],
+        rms_mm=line.rms_mm,
+        length_mm=line.length_mm,
+        contrast=line.contrast,
+        width_mm=line.width_mm,
+        station_widths_mm=line.station_widths_mm[keep],
+    )
+    w, _, _ = one_sided.width_near([72.0, 0.0], 6.0)
+    assert w == pytest.approx(1.0 + 0.005 * 2.0, abs=1e-9)
 
 
 def test_combined_gap_lies_between_the_two_readings_weighted_by_their_uncertainties():
@@ -90,7 +133,7 @@ def test_combined_gap_lies_between_the_two_readings_weighted_by_their_uncertaint
     rng = np.random.default_rng(5)
     line = _line_along_x(1.1 + 0.01 * rng.standard_normal(200))
     c = _crossing(width=1.0, width_sigma=0.05)
-    g, _ = _combined_gap(c, d, line, SHARP)
+    g, _, _ = _combined_gap(c, d, line, SHARP)
     w, se, _ = line.width_near(c.point[:2], 6.0)
     expect = (w / se**2 + 1.0 / 0.05**2) / (1 / se**2 + 1 / 0.05**2)
     assert min(1.0, w) <= g <= max(1.0, w)
@@ -105,9 +148,10 @@ def test_combined_gap_keeps_the_ambient_reading_when_the_stripe_disagrees_beyond
 
 def test_combined_gap_without_a_dark_line_is_the_stripes_own():
     c = _crossing(width=0.9)
-    g, u = _combined_gap(c, np.array([1.0, 0.0]), None, SHARP)
+    g, u, phase = _combined_gap(c, np.array([1.0, 0.0]), None, SHARP)
     assert g == pytest.approx(0.9)
     assert math.isnan(u)  # the stripe's alone: the budget takes its Type A from the edges
+    assert math.isnan(phase)  # ... and no dark line's pixel phase
 
 
 def test_the_declared_edge_break_shifts_the_combined_gap_by_twice_its_offset():
@@ -145,7 +189,7 @@ def test_a_combined_reading_states_the_uncertainty_of_its_weighted_mean():
     rng = np.random.default_rng(5)
     line = _line_along_x(1.1 + 0.01 * rng.standard_normal(200))
     c = _crossing(width=1.0, width_sigma=0.05, edge_u=(0.03, 0.04))
-    _, ug = _combined_gap(c, np.array([1.0, 0.0]), line, SHARP)
+    _, ug, _ = _combined_gap(c, np.array([1.0, 0.0]), line, SHARP)
     _, se, _ = line.width_near(c.point[:2], 6.0)
     wa, ws = 1 / se**2, 1 / 0.05**2
     assert ug == pytest.approx(math.hypot(wa * se, ws * 0.05) / (wa + ws))

@@ -67,6 +67,9 @@ class CrossingQuality:
     with the ambient image's width), ``flush_u_mm`` is the combined flush's and
     ``gap_u_mm`` the combined gap's standard uncertainty across the seam; NaN
     ``gap_u_mm``: the gap is the stripe's alone, its Type A from ``edge_u_mm``.
+    ``gap_phase_u_mm`` is the part of the gap's uncertainty the pixels' phase
+    against the ambient image's edges leaves (a Type B term, shared by the
+    frames of one stretch; NaN: none or not known).
     """
 
     contrast: float
@@ -77,6 +80,7 @@ class CrossingQuality:
     flush_u_mm: float = math.nan
     edge_u_mm: tuple[float, float] = (math.nan, math.nan)
     gap_u_mm: float = math.nan
+    gap_phase_u_mm: float = math.nan
 
 
 @dataclass(frozen=True)

@@ -11,6 +11,9 @@ Gap (wall to wall, perpendicular to the seam):
   model's Jacobians (:mod:`.calibration`), normal.
 - Type B, edge break: the declared break's tolerance moves both optical edges
   together, uniform over +- ``edge_break_mm`` on the gap.
+- Type B, pixel phase (a gap read with the ambient image's dark line): the
+  half-level crossings' interpolation error for edges as sharp as the image
+  shows them (:data:`PIXEL_PHASE`), normal.
 
 Flush (right panel minus left, normal to the skin):
 
@@ -32,7 +35,7 @@ from seamtrack.sensor.model import SensorHead
 from seamtrack.uncertainty.budget import Component, ReadingUncertainty, combine
 from seamtrack.uncertainty.calibration import CalibrationSensitivity, calibration_sensitivity
 
-__all__ = ["crossing_uncertainty", "attach_uncertainty", "fused_uncertainty", "EDGE_DOF"]
+__all__ = ["crossing_uncertainty", "attach_uncertainty", "fused_uncertainty", "EDGE_DOF", "DARK_LINE", "PIXEL_PHASE"]
 
 #: Degrees of freedom of one edge's Type A scatter: taken over 9 panel columns.
 EDGE_DOF = 8.0
@@ -42,6 +45,12 @@ EDGE_DOF = 8.0
 #: own structure, the paint's texture at its edges) is in every one of them: in a fused
 #: reading it does not average down.
 DARK_LINE = "edges_and_dark_line"
+#: The Type B component of a gap read with the ambient image's dark line from the
+#: pixels' phase against its edges (:mod:`seamtrack.vision.edge_sampling`): the same
+#: for every station of the line and, the robot holding the seam under the camera,
+#: for the frames of a stretch; normal (its distribution over the phases is narrower-
+#: tailed than a normal of the same RMS: the normal's 95 % point covers it).
+PIXEL_PHASE = "dark_line_pixel_phase"
 #: Readings a stretch needs for its observed spread to overrule the model's Type A
 #: (the fusion's own threshold for rejecting outliers by the spread: fewer say too little).
 MIN_OBSERVED = 6
@@ -79,13 +88,14 @@ def crossing_uncertainty(
         ua = math.hypot(el, er) * s
         dof_a = (ua**4 / (((el * s) ** 4 + (er * s) ** 4) / EDGE_DOF)) if ua > 0 else math.inf
         name = "edges"
-    gap = combine(
-        [
-            Component(name, "A", ua, "normal", dof_a),
-            Component("calibration", "B", ub_gap * s),
-            Component("edge_break", "B", edge_break_mm / math.sqrt(3.0), "uniform"),
-        ]
-    )
+    comps = [
+        Component(name, "A", ua, "normal", dof_a),
+        Component("calibration", "B", ub_gap * s),
+        Component("edge_break", "B", edge_break_mm / math.sqrt(3.0), "uniform"),
+    ]
+    if math.isfinite(q.gap_phase_u_mm):
+        comps.append(Component(PIXEL_PHASE, "B", q.gap_phase_u_mm))
+    gap = combine(comps)
     return gap, flush
 
 

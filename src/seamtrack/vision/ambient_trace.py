@@ -32,7 +32,8 @@ import numpy as np
 
 from seamtrack.geometry import LineFit, fit_line
 from seamtrack.sensor.model import SensorHead
-from seamtrack.vision.numeric import median
+from seamtrack.vision.edge_sampling import crossing_phase_u_px
+from seamtrack.vision.numeric import integrated_autocorrelation, median
 
 __all__ = [
     "AmbientLine",
@@ -52,6 +53,10 @@ STEP_PX = 2.0  # spacing of the profiles along the line
 STRIPE_CLEAR_PX = 6.0  # rows either side of a stripe's centre not used (its light reaches ~4 px)
 _MIN_CONTRAST = 0.45  # groove darker than the skin beside it by at least this fraction
 _MIN_STATIONS = 8
+# The stations' widths' residual autocorrelation is summed up to this lag (stations,
+# STEP_PX apart): the blur and the paint's texture reach a few px; by 10 stations
+# (~3 mm) it is gone.
+_WIDTH_MAX_LAG = 10
 # No dark line is looked for in a frame whose ambient level is under this (DN):
 # the groove's contrast against the skin is then within a few counts of the noise.
 MIN_LEVEL_DN = 8.0
@@ -83,6 +88,10 @@ class AmbientLine:
     station_widths_mm : ndarray, shape (N,) or None
         The dark run's width across the line at each of ``points`` (mm), for
         the gap where the line meets a stripe (:meth:`width_near`).
+    width_phase_u_mm : float
+        The standard uncertainty of a station's width from the pixels' phase
+        against the edges (:mod:`.edge_sampling`): shared by the stations, so it
+        does not average down over them (NaN: not known).
     ends : tuple of (ndarray of shape (2,) or None)
         (rear, forward) along ``direction``: where the dark line visibly stops
         inside the image (a corner, the seam's end), base frame, mm; None
@@ -99,6 +108,7 @@ class AmbientLine:
     pixel_ends: np.ndarray | None = None
     ends: tuple[np.ndarray | None, np.ndarray | None] = (None, None)
     station_widths_mm: np.ndarray | None = None
+    width_phase_u_mm: float = math.nan
 
     @property
     def n_points(self) -> int:
@@ -115,25 +125,54 @@ class AmbientLine:
     def width_near(
         self, point_xy: np.ndarray | Sequence[float], half_length_mm: float
     ) -> tuple[float, float, int] | None:
-        """The dark run's width where the line passes ``point_xy``: (median of the
-        stations within ``half_length_mm`` along the line, its standard error, the
-        stations' count), mm; None with fewer than :data:`_MIN_STATIONS` there.
+        """The dark run's width where the line passes ``point_xy``: (width, its standard
+        error, the stations' count), mm; None with fewer than :data:`_MIN_STATIONS` within
+        ``half_length_mm`` along the line.
 
-        The stations see the ambient light only (no laser, so no speckle: the
-        hangar's light is incoherent); their scatter is the pixel noise and the
-        paint's texture, independent from station to station, so the standard
-        error of their median is 1.2533 sigma / sqrt(n).
+        The gap varies along a seam (by design, tenths of a mm over a hundred mm),
+        and the stations about a crossing are seldom centred on it: those under the
+        stripes' light are left out, so the window reaches further one way. A median
+        of the window would read the gap up to a few mm away. The width is read instead
+        at the point, from a straight line fitted to the stations' widths along the
+        seam (twice clipped at 3 robust sigmas: a station on a rivet's rim or a speck
+        of dirt is not the gap).
+
+        Its standard error is that of the fit's value at the point, from the
+        residuals' robust sigma, times the square root of their integrated
+        autocorrelation: the stations see the ambient light only (no speckle: the
+        hangar's light is incoherent), but neighbours a couple of pixels apart share
+        the optics' blur and the paint's texture, so they are worth fewer
+        independent ones. What the stations share (their pixels' phase against the
+        edge, the camera's scale) is not in it.
         """
         if self.station_widths_mm is None:
             return None
         along = (self.points - self.point) @ self.direction
         at = float((np.asarray(point_xy, float)[:2] - self.point) @ self.direction)
-        w = self.station_widths_mm[np.abs(along - at) <= half_length_mm]
-        if len(w) < _MIN_STATIONS:
+        sel = np.abs(along - at) <= half_length_mm
+        w = self.station_widths_mm[sel]
+        n = len(w)
+        if n < _MIN_STATIONS:
             return None
-        med = median(w)
-        sigma = 1.4826 * median(np.abs(w - med))
-        return med, 1.2533 * sigma / math.sqrt(len(w)), len(w)
+        t = along[sel] - at
+        order = np.argsort(t)
+        t, w = t[order], w[order]
+        X = np.column_stack([np.ones(n), t])
+        keep = np.ones(n, bool)
+        for _ in range(2):
+            beta, *_ = np.linalg.lstsq(X[keep], w[keep], rcond=None)
+            r = w - X @ beta
+            sigma = 1.4826 * median(np.abs(r[keep] - median(r[keep])))
+            new = np.abs(r) <= 3.0 * max(sigma, 1e-6)
+            if np.count_nonzero(new) < _MIN_STATIONS or np.array_equal(new, keep):
+                break
+            keep = new
+        beta, *_ = np.linalg.lstsq(X[keep], w[keep], rcond=None)
+        r = w[keep] - X[keep] @ beta
+        sigma = 1.4826 * median(np.abs(r - median(r)))
+        var0 = float(np.linalg.inv(X[keep].T @ X[keep])[0, 0])
+        tau = integrated_autocorrelation((r,), _WIDTH_MAX_LAG)
+        return float(beta[0]), sigma * math.sqrt(var0 * tau), int(np.count_nonzero(keep))
 
     def tangent_at(self, point_xy: np.ndarray | Sequence[float]) -> np.ndarray:
         """Forward unit direction of the seam at the point of the line nearest ``point_xy``.
@@ -349,7 +388,7 @@ class _Pass:
     """One pass of stations along a line: the stations' positions ``t`` (px from the
     seed), which show the gap (``good``), the run kept around the seed (``sel``), its
     gap centres in the image (``pix``), the darkness at each station, the run's
-    median width (px) and each kept station's width (px)."""
+    median width (px), each kept station's width (px) and its edges' sharpness."""
 
     t: np.ndarray
     good: np.ndarray
@@ -359,6 +398,7 @@ class _Pass:
     width_px: float
     step: float
     widths_px: np.ndarray
+    edge_steps: np.ndarray
 
 
 def trace_dark_line(
@@ -460,7 +500,7 @@ def _stations(
         return None
     s = np.arange(-K, K + 1, dtype=float)
     P = sample(image32, cu[:, None] + s[None, :] * nrm[0], cv_[:, None] + s[None, :] * nrm[1])  # (S, 2K+1)
-    centre, width, contrast, good = _gap_across_profiles(P, K)
+    centre, width, contrast, good, edge_step = _gap_across_profiles(P, K)
     if np.count_nonzero(good) < _MIN_STATIONS:
         return None
     wmed = median(width[good])
@@ -469,13 +509,15 @@ def _stations(
     if len(sel) < _MIN_STATIONS:
         return None
     pix = np.column_stack([cu[sel] + centre[sel] * nrm[0], cv_[sel] + centre[sel] * nrm[1]])
-    return _Pass(t, good, sel, pix, contrast, wmed, step, width[sel])
+    return _Pass(t, good, sel, pix, contrast, wmed, step, width[sel], edge_step[sel])
 
 
-def _gap_across_profiles(P: np.ndarray, K: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def _gap_across_profiles(P: np.ndarray, K: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """The dark run in each profile ``P`` (S, 2K+1) across the line: its centre (px
-    from the profile's middle), width (px), darkness (1 - floor / skin) and whether
-    the profile shows a gap at all (dark enough, both edges found)."""
+    from the profile's middle), width (px), darkness (1 - floor / skin), whether
+    the profile shows a gap at all (dark enough, both edges found) and its edges'
+    sharpness (the mean of both edges' steps between the two samples beside the
+    half-level crossing, over the edge's contrast: :mod:`.edge_sampling`)."""
     good = np.all(np.isfinite(P), axis=1)
     P = np.where(np.isfinite(P), P, 0.0)
     lvl_l = P[:, :3].mean(axis=1)
@@ -501,10 +543,13 @@ def _gap_across_profiles(P: np.ndarray, K: int) -> tuple[np.ndarray, np.ndarray,
     with np.errstate(invalid="ignore", divide="ignore"):
         el = jl + (P[rows, jl] - tl) / (P[rows, jl] - P[rows, jl + 1])
         er = jr - (P[rows, jr] - tr) / (P[rows, jr] - P[rows, jr - 1])
+        edge_step = 0.5 * (
+            (P[rows, jl] - P[rows, jl + 1]) / (lvl_l - floor) + (P[rows, jr] - P[rows, jr - 1]) / (lvl_r - floor)
+        )
     width = er - el
     centre = 0.5 * (el + er) - K
     good &= np.isfinite(centre) & (width > 0.8)
-    return centre, width, contrast, good
+    return centre, width, contrast, good, edge_step
 
 
 def _robust_line(pts: np.ndarray) -> tuple[LineFit, np.ndarray] | None:
@@ -558,7 +603,18 @@ def _line_on_skin(run: _Pass, pts: np.ndarray) -> AmbientLine | None:
         pixel_ends=np.array([run.pix[0], run.pix[-1]]),
         ends=(ends[0], ends[1]),
         station_widths_mm=run.widths_px[keep] * mm_per_px,
+        width_phase_u_mm=_width_phase_u_px(run.edge_steps[keep]) * mm_per_px,
     )
+
+
+def _width_phase_u_px(edge_steps: np.ndarray) -> float:
+    """The standard uncertainty (px) the pixels' phase leaves in a width between two
+    half-level crossings (:mod:`.edge_sampling`; the two edges' phases taken as
+    independent), for edges as sharp as the stations' median step shows."""
+    steps = edge_steps[np.isfinite(edge_steps)]
+    if len(steps) == 0:
+        return math.nan
+    return math.sqrt(2.0) * crossing_phase_u_px(median(steps))
 
 
 # An end of a traced line is taken for where the seam stops (a corner) only

@@ -46,7 +46,7 @@ from seamtrack.vision.break_light import SURE_CORE, BreakLight, break_light, is_
 from seamtrack.vision.break_signal import SUM_HALF_ROWS, break_signal
 from seamtrack.vision.calib import StripeBand
 from seamtrack.vision.edge_break import SHARP, EdgeBreak
-from seamtrack.vision.numeric import median
+from seamtrack.vision.numeric import integrated_autocorrelation, median
 from seamtrack.vision.profile import Profile
 
 __all__ = ["CrossingQuality", "StripeCrossing", "find_crossings", "gap_across", "DARK_FRACTION", "MAX_BREAK_MM"]
@@ -576,18 +576,7 @@ def _step_std(Xk: np.ndarray, kr: np.ndarray, rk: np.ndarray, rms: float) -> flo
         var = float(np.linalg.inv(Xk.T @ Xk)[-1, -1])
     except np.linalg.LinAlgError:
         return math.inf
-    c0 = float(rk @ rk)
-    tau = 1.0
-    if c0 > 0:
-        rl, rr = rk[~kr], rk[kr]
-        for lag in range(1, _MAX_LAG + 1):
-            c = (float(rl[lag:] @ rl[:-lag]) if len(rl) > lag else 0.0) + (
-                float(rr[lag:] @ rr[:-lag]) if len(rr) > lag else 0.0
-            )
-            rho = c / c0
-            if rho <= 0:
-                break
-            tau += 2.0 * rho
+    tau = integrated_autocorrelation((rk[~kr], rk[kr]), _MAX_LAG)
     return rms * math.sqrt(max(var, 0.0) * tau)
 
 

@@ -333,7 +333,7 @@ def _line_of(
     gaps = [
         _combined_gap(c, direction, line if theta_src == "ambient" else None, edge_break)
         if direction is not None
-        else (None, math.nan)
+        else (None, math.nan, math.nan)
         for c in cs
     ]
     crossing_out = tuple(
@@ -348,11 +348,12 @@ def _line_of(
             quality=replace(
                 _shallow_quality(c.quality, direction),
                 gap_u_mm=gu,
+                gap_phase_u_mm=gp,
                 flush_u_mm=c.quality.flush_u_mm if math.isnan(flush_u) else flush_u,
             ),
             pixel=(float(c.pixel[0]), float(c.pixel[1])),
         )
-        for c, f, (g, gu) in zip(cs, flushes, gaps, strict=True)
+        for c, f, (g, gu, gp) in zip(cs, flushes, gaps, strict=True)
     )
     return SeamLine(
         theta,
@@ -388,14 +389,15 @@ def _stripes_theta_u(first: StripeCrossing, last: StripeCrossing, direction: np.
 
 def _combined_gap(
     c: StripeCrossing, direction: np.ndarray, line: AmbientLine | None, edge_break: EdgeBreak
-) -> tuple[float, float]:
+) -> tuple[float, float, float]:
     """The gap at crossing ``c``: the stripe's reading (its edges, across the seam of
     ``direction``) and, where the seam's dark line was traced, the ambient image's
-    (the line's width near the crossing, less the declared edge break's optical
+    (the line's width at the crossing, less the declared edge break's optical
     offset on each side), weighted by the inverse of their variances.
 
-    The weights are the readings' statistical uncertainties: the ambient
-    reading's is its stations' standard error, the stripe's its edges'
+    The weights are the readings' uncertainties: the ambient reading's is its
+    stations' standard error and the pixels' phase against its edges (shared by
+    the stations: :attr:`AmbientLine.width_phase_u_mm`), the stripe's its edges'
     localisation across the seam. Both readings are corrected by the same
     declared edge break, so the declared model shifts the gap and nothing
     else. (A doubt the weights leave out: a broken edge returns cos(alpha) of
@@ -405,30 +407,34 @@ def _combined_gap(
     0.02 mm for a R0.1 round.) Where the two readings disagree beyond
     :data:`_GAP_AGREE_SIGMAS` the ambient one is kept alone.
 
-    Returns the gap and its Type A standard uncertainty across the seam where
-    the ambient image took part (NaN: the stripe's reading alone, whose Type A
-    the uncertainty budget takes from the edges). The combination's is that of
-    a weighted mean of two independent readings, each with the uncertainty the
-    budget gives it (the stripe's from ``CrossingQuality.edge_u_mm`` where
-    known), whatever the weights.
+    Returns the gap, its Type A standard uncertainty across the seam where the
+    ambient image took part (NaN: the stripe's reading alone, whose Type A the
+    uncertainty budget takes from the edges), and the part of its uncertainty
+    the ambient reading's pixel phase leaves (NaN where none, or unknown). The
+    combination's are those of a weighted mean of two independent readings,
+    each with the uncertainty the budget gives it (the stripe's from
+    ``CrossingQuality.edge_u_mm`` where known), whatever the weights.
     """
     g_s = gap_across(c, direction, edge_break)
     near = line.width_near(c.point[:2], _AMBIENT_GAP_HALF_MM) if line is not None else None
-    if near is None:
-        return g_s, math.nan
+    if near is None or line is None:
+        return g_s, math.nan, math.nan
     width, se, _n = near
     g_a = width - 2.0 * edge_break.optical_offset_mm
     s_a = max(se, 1e-4)
+    p_a = line.width_phase_u_mm if math.isfinite(line.width_phase_u_mm) else 0.0
+    t_a = math.hypot(s_a, p_a)
     # the stripe's width uncertainty along the stripe, projected across the seam
     sin_t = abs(float(direction[0])) / max(float(np.hypot(*direction)), 1e-12)
     s_s = c.width_sigma_mm * sin_t
-    if not math.isfinite(s_s) or abs(g_s - g_a) > _GAP_AGREE_SIGMAS * math.hypot(s_s, s_a):
-        return g_a, s_a
-    w_a, w_s = 1.0 / (s_a * s_a), 1.0 / max(s_s * s_s, 1e-12)
+    phase = p_a if p_a > 0 else math.nan
+    if not math.isfinite(s_s) or abs(g_s - g_a) > _GAP_AGREE_SIGMAS * math.hypot(s_s, t_a):
+        return g_a, s_a, phase
+    w_a, w_s = 1.0 / (t_a * t_a), 1.0 / max(s_s * s_s, 1e-12)
     u_edges = math.hypot(*c.quality.edge_u_mm) * sin_t
     u_s = u_edges if math.isfinite(u_edges) else s_s
     u = math.hypot(w_a * s_a, w_s * u_s) / (w_a + w_s)
-    return (w_a * g_a + w_s * g_s) / (w_a + w_s), u
+    return (w_a * g_a + w_s * g_s) / (w_a + w_s), u, w_a * phase / (w_a + w_s)
 
 
 def _line_flushes(cs: list[StripeCrossing]) -> tuple[list[float], float]:
