@@ -42,7 +42,8 @@ _OFFSETS = 8  # sampling offsets of the profile
 
 def _ramp(x: np.ndarray) -> np.ndarray:
     """x Phi(x) + phi(x): the integral of the normal CDF."""
-    return x * ndtr(x) + np.exp(-0.5 * x * x) / math.sqrt(2.0 * math.pi)
+    out: np.ndarray = x * ndtr(x) + np.exp(-0.5 * x * x) / math.sqrt(2.0 * math.pi)
+    return out
 
 
 @lru_cache(maxsize=1)
