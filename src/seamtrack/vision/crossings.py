@@ -46,6 +46,7 @@ from seamtrack.vision.break_light import SURE_CORE, BreakLight, break_light, is_
 from seamtrack.vision.break_signal import SUM_HALF_ROWS, break_signal
 from seamtrack.vision.calib import StripeBand
 from seamtrack.vision.edge_break import SHARP, EdgeBreak
+from seamtrack.vision.edge_sampling import crossing_phase_u_px
 from seamtrack.vision.numeric import integrated_autocorrelation, median
 from seamtrack.vision.profile import Profile
 
@@ -114,6 +115,9 @@ class StripeCrossing:
     quality: CrossingQuality
     width_sigma_mm: float = math.inf
     flush_sigma_mm: float = math.inf
+    #: the width's standard uncertainty along the stripe from the pixels' phase against
+    #: its edges (mm; shared by the frames of a stretch: a Type B term; NaN: not known)
+    width_phase_u_mm: float = math.nan
     #: the light the break's core holds (:func:`~seamtrack.vision.break_light.break_light`)
     light: BreakLight | None = None
 
@@ -184,6 +188,9 @@ class _Edges:
     width_sigma_px: float = math.inf
     #: each edge's standard uncertainty along the stripe (px; Type A, :func:`_edge_std`)
     u_std: tuple[float, float] = (math.nan, math.nan)
+    #: the width's standard uncertainty from the pixels' phase against both edges (px;
+    #: :mod:`.edge_sampling`, for edges as sharp as the signal shows them)
+    phase_u_px: float = math.nan
 
 
 def find_crossings(
@@ -344,7 +351,11 @@ def _break_edges(s: _Search, left_lo: int, i0: int, i1: int, right_hi: int) -> _
         _edge_std(E, a, int(math.floor(ul)), 0.5 * (e_l + e_floor), e_l, True),
         _edge_std(E, b, int(math.ceil(ur)), 0.5 * (e_r + e_floor), e_r, False),
     )
-    return _Edges(float(cols[s0] + ul), float(cols[s0] + ur), floor, level, sigma_px, u_std)
+    phase_px = math.hypot(
+        crossing_phase_u_px(slope_l / (e_l - e_floor) if e_l > e_floor else math.nan),
+        crossing_phase_u_px(slope_r / (e_r - e_floor) if e_r > e_floor else math.nan),
+    )
+    return _Edges(float(cols[s0] + ul), float(cols[s0] + ur), floor, level, sigma_px, u_std, phase_px)
 
 
 def _edge_std(E: np.ndarray, hole_end: int, j: int, t: float, level: float, left: bool) -> float:
@@ -506,6 +517,7 @@ def _crossing_of(s: _Search, e: _Edges, cl: np.ndarray, cr: np.ndarray) -> Strip
         panel_slope=float(c1),
         quality=quality,
         width_sigma_mm=float(e.width_sigma_px * s.mm_per_px),
+        width_phase_u_mm=float(e.phase_u_px * s.mm_per_px),
         flush_sigma_mm=float(rms * math.sqrt(1.0 / max(nl, 1) + 1.0 / max(nr, 1))),
         light=light,
     )

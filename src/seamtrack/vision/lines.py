@@ -398,7 +398,7 @@ def _combined_gap(
     The weights are the readings' uncertainties: the ambient reading's is its
     stations' standard error and the pixels' phase against its edges (shared by
     the stations: :attr:`AmbientLine.width_phase_u_mm`), the stripe's its edges'
-    localisation across the seam. Both readings are corrected by the same
+    localisation across the seam and the phase against them. Both readings are corrected by the same
     declared edge break, so the declared model shifts the gap and nothing
     else. (A doubt the weights leave out: a broken edge returns cos(alpha) of
     light from straight above, the laser's and the hangar's overhead lights',
@@ -410,7 +410,9 @@ def _combined_gap(
     Returns the gap, its Type A standard uncertainty across the seam where the
     ambient image took part (NaN: the stripe's reading alone, whose Type A the
     uncertainty budget takes from the edges), and the part of its uncertainty
-    the ambient reading's pixel phase leaves (NaN where none, or unknown). The
+    the pixels' phase against both readings' edges leaves (NaN where none, or
+    unknown; on the stripe's reading alone the budget leaves it out, a tenth of
+    its edges' own under speckle). The
     combination's are those of a weighted mean of two independent readings,
     each with the uncertainty the budget gives it (the stripe's from
     ``CrossingQuality.edge_u_mm`` where known), whatever the weights.
@@ -424,17 +426,20 @@ def _combined_gap(
     s_a = max(se, 1e-4)
     p_a = line.width_phase_u_mm if math.isfinite(line.width_phase_u_mm) else 0.0
     t_a = math.hypot(s_a, p_a)
-    # the stripe's width uncertainty along the stripe, projected across the seam
+    # the stripe's width uncertainty along the stripe, projected across the seam: its
+    # edges' localisation and the pixels' phase against them
     sin_t = abs(float(direction[0])) / max(float(np.hypot(*direction)), 1e-12)
     s_s = c.width_sigma_mm * sin_t
-    phase = p_a if p_a > 0 else math.nan
-    if not math.isfinite(s_s) or abs(g_s - g_a) > _GAP_AGREE_SIGMAS * math.hypot(s_s, t_a):
-        return g_a, s_a, phase
-    w_a, w_s = 1.0 / (t_a * t_a), 1.0 / max(s_s * s_s, 1e-12)
+    p_s = c.width_phase_u_mm * sin_t if math.isfinite(c.width_phase_u_mm) else 0.0
+    t_s = math.hypot(s_s, p_s)
+    if not math.isfinite(s_s) or abs(g_s - g_a) > _GAP_AGREE_SIGMAS * math.hypot(t_s, t_a):
+        return g_a, s_a, p_a if p_a > 0 else math.nan
+    w_a, w_s = 1.0 / (t_a * t_a), 1.0 / max(t_s * t_s, 1e-12)
     u_edges = math.hypot(*c.quality.edge_u_mm) * sin_t
     u_s = u_edges if math.isfinite(u_edges) else s_s
     u = math.hypot(w_a * s_a, w_s * u_s) / (w_a + w_s)
-    return (w_a * g_a + w_s * g_s) / (w_a + w_s), u, w_a * phase / (w_a + w_s)
+    phase = math.hypot(w_a * p_a, w_s * p_s) / (w_a + w_s)
+    return (w_a * g_a + w_s * g_s) / (w_a + w_s), u, phase if phase > 0 else math.nan
 
 
 def _line_flushes(cs: list[StripeCrossing]) -> tuple[list[float], float]:
