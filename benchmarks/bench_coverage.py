@@ -27,8 +27,9 @@ propagation of a stated calibration uncertainty to the readings; whether a
 calibration's stated uncertainty is itself true is the calibration's own
 benchmark, bench_calibration). The part is as built, not as drawn: each
 seam's edge break is drawn once per seed within the drawing's size tolerance
-(:func:`as_built_world`), while the vision is told the drawing's nominal break,
-so the budget's edge-break term meets the error it stands for.
+(:func:`as_built_world`; stratified across the seeds: :func:`stratified_uniform`),
+while the vision is told the drawing's nominal break, so the budget's edge-break
+term meets the error it stands for.
 
 Per cell (world x noise x controller) and pooled, raw (single-frame) and fused
 readings, for gap and flush: the coverage (share of readings whose true error
@@ -63,7 +64,8 @@ WORLDS = ("paper-sawtooth", "straight", "curve", "curved-skin")
 def as_built_world(world: str, seed: int, folder: Path) -> tuple[Path, str, list[float]]:
     """The part as made, not as drawn: a copy of the built-in ``world``'s file whose seams'
     edge breaks are each drawn (once per world and seed) uniformly within the drawing's size
-    tolerance (``EdgeBreak.size_tolerance_mm``: half the size where none is given);
+    tolerance (``EdgeBreak.size_tolerance_mm``: half the size where none is given),
+    stratified across the seeds (:func:`stratified_uniform`);
     the drawing's break (what the vision is told) and the drawn sizes.
 
     The budget's edge-break term is the gap's error from a break made anywhere within
@@ -79,18 +81,45 @@ def as_built_world(world: str, seed: int, folder: Path) -> tuple[Path, str, list
     text = resources.files("seamtrack").joinpath(f"data/worlds/{world}.toml").read_text(encoding="utf-8")
     # each world a part of its own: the draw is the world's and the seed's (the noise profiles
     # and controllers of one seed measure the same part)
-    rng = np.random.default_rng([seed, zlib.crc32(world.encode()), 0xED6E])
     drawn: list[float] = []
+    position = iter(stratified_uniform(world, seed, 8))
 
     def draw(m: re.Match) -> str:
         size = float(m.group(2))
         tol = 0.5 * size if declared is None else declared.size_tolerance_mm
-        drawn.append(size + tol * float(rng.uniform(-1.0, 1.0)) if size > 0 else size)
+        drawn.append(size + tol * (2.0 * next(position) - 1.0) if size > 0 else size)
         return f"{m.group(1)}{drawn[-1]!r}"
 
     path = folder / f"{world}-as-built-{seed}.toml"
     path.write_text(re.sub(r"(?m)^(edge_mm\s*=\s*)([0-9.]+)", draw, text), encoding="utf-8")
     return path, "sharp" if declared is None else str(declared), drawn
+
+
+#: Seeds are stratified in blocks of this many (seeds 1-10, 11-20, ...).
+STRATA = 10
+
+
+def stratified_uniform(world: str, seed: int, count: int) -> list[float]:
+    """``count`` uniform draws in [0, 1) for ``seed``, stratified across each block of
+    :data:`STRATA` consecutive seeds: within a block, each seed's k-th draw falls in its
+    own tenth of [0, 1) (which tenth: a shuffle of the block's seeds, per world and draw),
+    at a uniform place inside it.
+
+    Each draw is still uniform over [0, 1) (a random tenth, a random place in it), so the
+    coverage measured is the same in expectation; but ten seeds cover the tolerance
+    evenly instead of by luck. The edge break is the gap's largest term and all readings
+    of a run share it, so with independent draws a cell's coverage over ten seeds hung
+    on how many of them fell near the tolerance's ends (one run of this benchmark: 4 of
+    10 seeds within 15 % of an end on `straight`, none on `curve`; cells at 81 % and at
+    99-100 % with the same U model).
+    """
+    block, slot = divmod(seed - 1, STRATA)
+    inner = np.random.default_rng([seed, zlib.crc32(world.encode()), 0x57A7])
+    out = []
+    for k in range(count):
+        order = np.random.default_rng([block, zlib.crc32(world.encode()), k, 0x5EED]).permutation(STRATA)
+        out.append((float(order[slot]) + float(inner.uniform())) / STRATA)
+    return out
 
 
 def one_run(args: tuple[str, str, str, int, float]) -> dict:

@@ -89,3 +89,16 @@ def test_a_torn_last_line_is_run_again(bench, tmp_path, capsys):
     assert bench.main([*ARGS, "--out", str(out), "--resume"]) == 0
     assert len(bench.calls) == 1
     assert len(bench.read_runs(runs)) == 6  # the run again is on a line of its own
+
+
+def test_the_as_built_draws_cover_the_tolerance_evenly_across_a_block_of_seeds(bench):
+    # ten seeds: one draw in each tenth of [0, 1), every one of them inside [0, 1); the
+    # next block of ten seeds is stratified again, in another order
+    for world in ("straight", "curve"):
+        first = [bench.stratified_uniform(world, s, 2) for s in range(1, 11)]
+        for k in range(2):
+            tenths = sorted(int(d[k] * 10) for d in first)
+            assert tenths == list(range(10))
+        second = [bench.stratified_uniform(world, s, 1)[0] for s in range(11, 21)]
+        assert sorted(int(d * 10) for d in second) == list(range(10))
+        assert [int(d[0] * 10) for d in first] != [int(d * 10) for d in second]
