@@ -4,6 +4,7 @@ Usage::
 
     python benchmarks/bench_vision.py [--per-world N] [--seed S] [--repeat R] [--per-corner C]
     python benchmarks/bench_vision.py --corners-only [--per-corner C]
+    python benchmarks/bench_vision.py --speed-only [--speed-per-world N] [--repeat R] [--profile]
 
 Prints one JSON object. Accuracy is measured on frames rendered with the
 ``realistic`` profile (each frame its own seed: its own noise and its own
@@ -36,16 +37,26 @@ The stripe-centre figure is measured on the ``ideal`` profile against the
 sheet projected through the (then exact) sensor model on the true surface,
 away from gaps and rivet heads. A diagnostic repeats a quarter of the
 single-seam frames with no calibration residuals (true head = calibrated
-head), to show how much of the offset error the calibration leaves. Speed is the median wall time of `measure`
-on one core (OpenCV limited to one thread) over representative frames.
+head), to show how much of the offset error the calibration leaves.
+
+Speed (``speed_one_core``; alone with ``--speed-only [--speed-per-world N]
+[--profile]``): the time of one ``measure`` call per frame on one core (the
+process pinned to one CPU, OpenCV to one thread), each frame's least over
+``--repeat`` calls, as the thread's CPU time and as wall time, p50 / p95 / max
+over ``realistic`` and ``randomized`` frames of each kind (single seam, double
+case, seamless), with the load average: the machine is shared, and the CPU time
+holds far less of the others' load than the wall time.
 """
 
 from __future__ import annotations
 
 import argparse
+import cProfile
 import itertools
 import json
 import math
+import os
+import pstats
 import sys
 import time
 
@@ -549,11 +560,100 @@ def _targets(r: dict) -> dict:
     }
 
 
+SPEED_KINDS = ("single", "double", "seamless")
+
+
+def speed_frames(head, seed: int, per_world: int, noise: str) -> list[tuple[str, np.ndarray, EdgeBreak]]:
+    """(kind, image, declared edge break) of the speed frames on profile ``noise``:
+    ``per_world`` single-seam poses on each of the four worlds with seams, twice as
+    many double-case poses at the acute corners and ``per_world`` seamless ones, each
+    frame its own seed (on ``randomized`` its own draw of scene and head)."""
+    from seamtrack.sim.noise import realize
+
+    rng = np.random.default_rng(seed + 19)
+    jobs = []
+    for wname in ("straight", "curve", "curved-skin", "paper-sawtooth"):
+        jobs += [(wname, "single", p) for p in single_poses(load_world(wname), rng, per_world)]
+    jobs += [("paper-sawtooth", "double", p) for p in double_poses(load_world("paper-sawtooth"), head, rng, 2 * per_world)]
+    jobs += [("plain", "seamless", p) for p in plain_poses(rng, per_world)]
+    worlds = {name: load_world(name) for name in {j[0] for j in jobs}}
+    out = []
+    for k, (wname, kind, pose) in enumerate(jobs):
+        prof = realize(noise, seed * 1000 + k)
+        img = Renderer(worlds[wname], head, prof, seed=seed * 1000 + k).render(pose)
+        out.append((kind, img, declared_edge_break(worlds[wname])))
+    return out
+
+
+def time_frames(frames, head, repeat: int) -> dict[str, np.ndarray]:
+    """Each frame's ``measure`` time (ms), the least over ``repeat`` calls (what the
+    code costs, the machine's other load taken out as far as it can be): the
+    thread's CPU time (``cpu``) and wall time (``wall``)."""
+    cpu = np.full(len(frames), np.inf)
+    wall = np.full(len(frames), np.inf)
+    for _ in range(repeat):
+        for k, (_kind, img, edge) in enumerate(frames):
+            c0, t0 = time.thread_time(), time.perf_counter()
+            measure(img, head, edge_break=edge)
+            c1, t1 = time.thread_time(), time.perf_counter()
+            cpu[k] = min(cpu[k], (c1 - c0) * 1e3)
+            wall[k] = min(wall[k], (t1 - t0) * 1e3)
+    return {"cpu": cpu, "wall": wall}
+
+
+def _quantiles(v: np.ndarray) -> dict:
+    return {
+        "p50": round(float(np.percentile(v, 50)), 3),
+        "p95": round(float(np.percentile(v, 95)), 3),
+        "max": round(float(v.max()), 3),
+    }
+
+
+def speed_section(head, seed: int, per_world: int, repeat: int, *, profile: bool = False) -> dict:
+    """Vision time per frame on one core (the process pinned to one CPU, OpenCV to
+    one thread) on ``realistic`` and ``randomized`` frames, by kind: p50, p95 and
+    max over the frames of each frame's least time over ``repeat`` calls, CPU and
+    wall; the load average before and after (the machine is shared: the CPU time
+    holds far less of the others' load than the wall time). With ``profile``, the
+    functions that take the most CPU time over one more pass (cProfile)."""
+    os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})
+    cv2.setNumThreads(1)
+    out: dict = {"repeat": repeat, "cpu": sorted(os.sched_getaffinity(0)), "load_before": os.getloadavg()}
+    frames = {noise: speed_frames(head, seed, per_world, noise) for noise in ("realistic", "randomized")}
+    out["profiles"] = {}
+    for noise, fr in frames.items():
+        t = time_frames(fr, head, repeat)
+        kinds = np.array([f[0] for f in fr])
+        out["profiles"][noise] = {
+            kind: {"frames": int(np.count_nonzero(kinds == kind))}
+            | {f"{clock}_ms": _quantiles(t[clock][kinds == kind]) for clock in ("cpu", "wall")}
+            for kind in SPEED_KINDS
+            if np.any(kinds == kind)
+        }
+    out["load_after"] = os.getloadavg()
+    if profile:
+        every = [f for fr in frames.values() for f in fr]
+        prof = cProfile.Profile(time.thread_time)
+        prof.runcall(time_frames, every, head, 1)
+        rows = sorted(pstats.Stats(prof).stats.items(), key=lambda kv: -kv[1][3])[:45]  # type: ignore[attr-defined]
+        per = 1e3 / len(every)
+        out["profile_cpu_ms_per_frame"] = [
+            {
+                "function": f"{f[0].rsplit('/', 1)[-1]}:{f[1]}:{f[2]}",
+                "own": round(v[2] * per, 3),
+                "cumulative": round(v[3] * per, 3),
+                "calls_per_frame": round(v[1] / len(every), 1),
+            }
+            for f, v in rows
+        ]
+    return out
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--per-world", type=int, default=60, help="poses per world and kind (default 60)")
     ap.add_argument("--seed", type=int, default=2024)
-    ap.add_argument("--repeat", type=int, default=200, help="timed calls per speed frame")
+    ap.add_argument("--repeat", type=int, default=3, help="timed calls per speed frame (the least is kept)")
     ap.add_argument("--per-corner", type=int, default=16, help="poses per corner of paper-sawtooth (default 16)")
     ap.add_argument("--corners-only", action="store_true", help="only the corner section")
     ap.add_argument(
@@ -572,7 +672,20 @@ def main(argv=None) -> int:
         default="all",
         help="with --family-only: both parts, or one (to run them in two processes)",
     )
+    ap.add_argument(
+        "--speed-only",
+        action="store_true",
+        help="only the time per frame (realistic and randomized, single, double, seamless; CPU and wall)",
+    )
+    ap.add_argument("--speed-per-world", type=int, default=12, help="with --speed-only: poses per world and kind")
+    ap.add_argument("--profile", action="store_true", help="with --speed-only: where the CPU time goes (cProfile)")
     args = ap.parse_args(argv)
+    if args.speed_only:
+        head = reference_head()
+        speed = speed_section(head, args.seed, args.speed_per_world, args.repeat, profile=args.profile)
+        json.dump({"benchmark": "vision-speed", "head": head.name, "speed_one_core": speed}, sys.stdout, indent=1)
+        print()
+        return 0
     if args.family_only:
         cv2.setNumThreads(1)
         head = reference_head()
@@ -632,14 +745,12 @@ def main(argv=None) -> int:
     false_seams = 0
     extra_ambient_lines = 0
     missed_legs = 0
-    speed_frames = {}
     for k, (wname, kind, pose) in enumerate(jobs):
         world = worlds[wname]
         r = Renderer(world, head, "realistic", seed=args.seed * 1000 + k)
         img = r.render(pose)
         tr = truth_at(world, r.true_head, pose)
         m = measure(img, head, edge_break=edges[wname])
-        speed_frames.setdefault(kind, (img, edges[wname]))
         if m.case == tr.case:
             case_ok += 1
         else:
@@ -680,35 +791,7 @@ def main(argv=None) -> int:
                     gap_err.append(c.gap_mm - tc.gap_mm)
                     gap_by_world.setdefault(f"{wname}/{kind}", []).append(c.gap_mm - tc.gap_mm)
 
-    # corner frames: the parallel next leg ahead of a 90° corner, the current leg
-    # behind the stripes past a 100° one (each an ambient-only line to find and trace)
-    seam = saw.seams[0]
-    for kind, k, d in (("corner_90_ahead", 6, 10.0), ("corner_100_past", 1, -8.0)):
-        s_c, vertex, _ = seam.corners[k]
-        t_in = seam.tangent_at(s_c - 5.0)
-        pose = pose_from_seam_point(vertex - d * t_in, t_in, 1.0, 1.0)
-        speed_frames[kind] = (Renderer(saw, head, "realistic", seed=args.seed).render(pose), edges["paper-sawtooth"])
-
-    # speed, one core
-    timing = {}
-    for kind, (img, edge) in speed_frames.items():
-        measure(img, head, edge_break=edge)
-        totals, stages = [], []
-        for _ in range(args.repeat):
-            t0 = time.perf_counter()
-            mm = measure(img, head, edge_break=edge)
-            totals.append(time.perf_counter() - t0)
-            stages.append(mm.timing.to_json())
-        med = float(np.median(totals))
-        timing[kind] = {
-            "median_ms": round(med * 1000, 3),
-            "p95_ms": round(float(np.percentile(totals, 95)) * 1000, 3),
-            "frames_per_s": round(1.0 / med, 1),
-            "stages_median_ms": {
-                s: round(float(np.median([t[s] for t in stages])), 3)
-                for s in ("stripes", "profiles", "crossings", "lines")
-            },
-        }
+    timing = speed_section(head, args.seed, max(n // 6, 4), args.repeat)
 
     # diagnostic: the same kind of single-seam frames with no calibration residuals
     # (true head = calibrated head), to separate the vision's own offset error from
@@ -767,7 +850,9 @@ def main(argv=None) -> int:
             "flush_p95<=0.03mm": (p95(flush_err) or math.inf) <= 0.03,
             "false_seams==0": false_seams == 0 and extra_ambient_lines == 0 and corners["lines_matching_no_leg"] == 0,
             "ideal_centre_p95<=0.05px": ideal["p95_abs_px"] <= 0.05,
-            "speed>=200fps": all(t["frames_per_s"] >= 200 for t in timing.values()),
+            "vision_cpu_p95<=5ms": all(
+                k["cpu_ms"]["p95"] <= 5.0 for prof in timing["profiles"].values() for k in prof.values()
+            ),
         },
     }
     json.dump(out, sys.stdout, indent=1)
