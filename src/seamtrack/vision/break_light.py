@@ -152,7 +152,6 @@ def break_light(
     stripe_sigma_px : float
         The stripe's width across itself (Gaussian sigma, px).
     """
-    img = np.asarray(image, dtype=np.float64)
     ul, ur = edges_u
     vl, vr = edges_v
     sig = max(float(stripe_sigma_px), 0.7) if math.isfinite(stripe_sigma_px) else 1.0
@@ -163,8 +162,8 @@ def break_light(
     uc, vc = 0.5 * (ul + ur), 0.5 * (vl + vr)
     half = max(1, round(sig))  # rows summed for the light: the stripe's core
     reach = max(half + 2, math.ceil(3.0 * sig))  # rows the centroid looks over: deeper light too
-    line = _dark_line(img, uc, vc, sig, max(3.0, 0.5 * (ur - ul)))
-    panel = _panel_light(img, panel_u, panel_v, panel_background, half)
+    line = _dark_line(image, uc, vc, sig, max(3.0, 0.5 * (ur - ul)))
+    panel = _panel_light(image, panel_u, panel_v, panel_background, half)
     if line is None or not panel > 0:
         return BreakLight(math.nan, math.nan, 0)
     slope, ambient = line
@@ -172,7 +171,7 @@ def break_light(
     r = np.arange(-reach, reach + 1, dtype=np.float64)  # image rows r0 + r
     # the light along the line, one profile per core offset along the stripe: (offsets, rows)
     dv_rows = (r0 + r - vc)[None, :]
-    prof = _sample(img, uc + offsets[:, None] + slope * dv_rows, r0 + r[None, :] + 0.0 * offsets[:, None])
+    prof = _sample(image, uc + offsets[:, None] + slope * dv_rows, r0 + r[None, :] + 0.0 * offsets[:, None])
     if prof is None:
         return BreakLight(math.nan, math.nan, 0)
     prof = prof - ambient
@@ -202,14 +201,15 @@ def _centre(p: np.ndarray, r: np.ndarray, sig: float) -> float | None:
 
 def _sample(img: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.ndarray | None:
     """The image at sub-pixel columns ``u`` of integer-ish rows ``v`` (linear along the
-    row); None where any lies outside."""
+    row, in float64); None where any lies outside. Only the pixels read are converted
+    (a break reads a few hundred of the frame's)."""
     H, W = img.shape
     rows = np.round(v).astype(int)
     if rows.min() < 0 or rows.max() >= H or u.min() < 0 or u.max() > W - 2:
         return None
     u0 = np.floor(u).astype(int)
     t = u - u0
-    out: np.ndarray = (1.0 - t) * img[rows, u0] + t * img[rows, u0 + 1]
+    out: np.ndarray = (1.0 - t) * img[rows, u0].astype(np.float64) + t * img[rows, u0 + 1].astype(np.float64)
     return out
 
 
@@ -244,5 +244,7 @@ def _panel_light(img: np.ndarray, u: np.ndarray, v: np.ndarray, background: np.n
         return math.nan
     r0 = np.round(v[ok]).astype(int)
     uu = np.asarray(u[ok]).astype(int)
-    s = sum(img[r0 + k, uu] for k in range(-half, half + 1)) - (2 * half + 1) * np.asarray(background[ok], float)
+    s = sum(img[r0 + k, uu].astype(np.float64) for k in range(-half, half + 1)) - (2 * half + 1) * np.asarray(
+        background[ok], float
+    )
     return median(np.asarray(s, float))
