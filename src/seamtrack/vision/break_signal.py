@@ -13,10 +13,11 @@ taken out of the sum.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["SUM_HALF_ROWS", "MIN_AMBIENT_DN", "BreakSignal", "break_signal"]
+__all__ = ["SUM_HALF_ROWS", "MIN_AMBIENT_DN", "BreakSignal", "BreakBlock", "break_block", "break_signal"]
 
 SUM_HALF_ROWS = 2  # rows either side of the stripe centre summed for the edge signal
 # The ambient light under the stripe, for the edges: from the rows this far
@@ -38,6 +39,86 @@ _FLANK_MISS_PX = 3.0
 BreakSignal = tuple[np.ndarray, np.ndarray, np.ndarray | None]
 
 
+@dataclass(frozen=True)
+class BreakBlock:
+    """The image rows around one break (float64): both panels' stripe rows
+    ``+-SUM_HALF_ROWS`` and the flank rows clear of the stripe, over the summed
+    columns and :data:`_AMBIENT_REACH` beyond. Made by :func:`break_block`."""
+
+    blk: np.ndarray
+    r0: int  # image row of the block's first row
+    e0: int  # band column of the block's first column
+    rl: int  # the left panel's stripe row (image row, rounded)
+    rr: int  # the right panel's
+    j0: int  # block columns of the sum: j0:j1, the right panel's from jm on
+    jm: int
+    j1: int
+    inside: bool  # the flank rows lie inside the image
+    hole: float  # the hole's middle (block columns)
+    v_c: float  # the stripe's mean row (image)
+
+    def summed(self) -> tuple[np.ndarray, np.ndarray]:
+        """The sum across the stripe and its centre rows, each of shape (s1 - s0,)."""
+        return _summed_rows(self.blk, self.rl - self.r0, self.rr - self.r0, self.j0, self.jm, self.j1)
+
+    def ambient(self) -> np.ndarray | None:
+        """The ambient light in :meth:`summed`'s sum, shape (s1 - s0,); None where the
+        flanks do not show this gap clearly (or lie outside the image)."""
+        if not self.inside:
+            return None
+        blk, (f0, f1) = self.blk, _FLANK_ROWS
+        n = blk.shape[1]
+        fl = blk[[0, -1]] + blk[[f1 - f0, -1 - (f1 - f0)]]  # (up, lo), each two rows summed
+        level = float(np.add.reduce(fl[0])) / n  # the mean: the dark gap is a small part of it
+        if not level >= 2.0 * MIN_AMBIENT_DN:
+            return np.zeros(self.j1 - self.j0)  # no ambient light to speak of: the sum is the laser's
+        top, bottom = self.r0 + f1, self.r0 + blk.shape[0] - 1 - f1
+        v_up, v_lo = top - 0.5 * (f0 + f1), bottom + 0.5 * (f0 + f1)  # the flanks' mean rows
+        slope = _flank_slope(fl, level, v_up, v_lo, self.hole, self.v_c)
+        if slope is None:
+            return None
+        # each summed row's ambient: the two flanks shifted onto it along the seam
+        # (a flank at row f, read for row r, at u - (r - f) slope)
+        rl, rr, j0, jm, j1 = self.rl, self.rr, self.j0, self.jm, self.j1
+        x = np.arange(n, dtype=np.float64)
+        base = x[j0:j1] - rl * slope
+        if rr != rl:
+            base[jm - j0 :] -= (rr - rl) * slope
+        h = SUM_HALF_ROWS
+        ks = (np.arange(-h, h + 1, dtype=np.float64) * slope)[:, None]
+        amb = np.interp(base + v_up * slope - ks, x, fl[0]).sum(axis=0) + np.interp(
+            base + v_lo * slope - ks, x, fl[1]
+        ).sum(axis=0)
+        out: np.ndarray = 0.25 * amb  # each flank is two rows summed, and the two flanks are averaged
+        return out
+
+
+def break_block(
+    image: np.ndarray, cols: np.ndarray, s0: int, s1: int, i0: int, i1: int, vl: float, vr: float
+) -> BreakBlock:
+    """The rows around a hole (``i0``, ``i1``: its last lit columns) summed at band
+    columns ``s0:s1``, each side on its own panel's stripe row (``vl``, ``vr``); see
+    :func:`break_signal`. The band's columns are consecutive image columns. The
+    ambient is read from the block only when it is asked for (:meth:`BreakBlock.ambient`):
+    most breaks are told apart as no gap on the sum alone."""
+    H = image.shape[0]
+    rl, rr = int(round(vl)), int(round(vr))
+    f1 = _FLANK_ROWS[1]
+    top, bottom = min(rl, rr), max(rl, rr)
+    e0, e1 = max(s0 - _AMBIENT_REACH, 0), min(s1 + _AMBIENT_REACH, len(cols))
+    n = e1 - e0
+    c0 = int(cols[e0])
+    r0 = top - f1
+    inside = r0 >= 0 and bottom + f1 < H
+    if inside:
+        blk = image[r0 : bottom + f1 + 1, c0 : c0 + n].astype(np.float64)
+    else:  # rows past the image's edge repeat its last row; no ambient from them
+        blk = image[np.clip(np.arange(r0, bottom + f1 + 1), 0, H - 1), c0 : c0 + n].astype(np.float64)
+    j0, j1 = s0 - e0, s1 - e0
+    jm = min(max(int(math.floor(0.5 * (i0 + i1))) - e0 + 1, j0), j1)  # first column of the right side
+    return BreakBlock(blk, r0, e0, rl, rr, j0, jm, j1, inside, 0.5 * (i0 + i1) - e0, 0.5 * (vl + vr))
+
+
 def break_signal(
     image: np.ndarray, cols: np.ndarray, s0: int, s1: int, i0: int, i1: int, vl: float, vr: float
 ) -> BreakSignal:
@@ -57,44 +138,9 @@ def break_signal(
     is None where the flanks do not show this gap clearly (or lie outside the
     image): then the sum, laser and ambient together, is all there is.
     """
-    H = image.shape[0]
-    rl, rr = int(round(vl)), int(round(vr))
-    f0, f1 = _FLANK_ROWS
-    top, bottom = min(rl, rr), max(rl, rr)
-    e0, e1 = max(s0 - _AMBIENT_REACH, 0), min(s1 + _AMBIENT_REACH, len(cols))
-    n = e1 - e0
-    c0 = int(cols[e0])
-    r0 = top - f1
-    inside = r0 >= 0 and bottom + f1 < H
-    if inside:
-        blk = image[r0 : bottom + f1 + 1, c0 : c0 + n].astype(np.float64)
-    else:  # rows past the image's edge repeat its last row; no ambient from them
-        blk = image[np.clip(np.arange(r0, bottom + f1 + 1), 0, H - 1), c0 : c0 + n].astype(np.float64)
-    j0, j1 = s0 - e0, s1 - e0
-    jm = min(max(int(math.floor(0.5 * (i0 + i1))) - e0 + 1, j0), j1)  # first column of the right side
-    S, C = _summed_rows(blk, rl - r0, rr - r0, j0, jm, j1)
-    if not inside:
-        return S, C, None
-    fl = blk[[0, -1]] + blk[[f1 - f0, -1 - (f1 - f0)]]  # (up, lo), each two rows summed
-    level = float(np.add.reduce(fl[0])) / n  # the mean: the dark gap is a small part of it
-    if not level >= 2.0 * MIN_AMBIENT_DN:
-        return S, C, np.zeros(len(S))  # no ambient light to speak of: the sum is the laser's
-    v_up, v_lo = top - 0.5 * (f0 + f1), bottom + 0.5 * (f0 + f1)  # the flanks' mean rows
-    slope = _flank_slope(fl, level, v_up, v_lo, 0.5 * (i0 + i1) - e0, 0.5 * (vl + vr))
-    if slope is None:
-        return S, C, None
-    # each summed row's ambient: the two flanks shifted onto it along the seam
-    # (a flank at row f, read for row r, at u - (r - f) slope)
-    x = np.arange(n, dtype=np.float64)
-    base = x[j0:j1] - rl * slope
-    if rr != rl:
-        base[jm - j0 :] -= (rr - rl) * slope
-    h = SUM_HALF_ROWS
-    ks = (np.arange(-h, h + 1, dtype=np.float64) * slope)[:, None]
-    amb = np.interp(base + v_up * slope - ks, x, fl[0]).sum(axis=0) + np.interp(base + v_lo * slope - ks, x, fl[1]).sum(
-        axis=0
-    )
-    return S, C, 0.25 * amb  # each flank is two rows summed, and the two flanks are averaged
+    block = break_block(image, cols, s0, s1, i0, i1, vl, vr)
+    S, C = block.summed()
+    return S, C, block.ambient()
 
 
 def _summed_rows(blk: np.ndarray, rl: int, rr: int, j0: int, jm: int, j1: int) -> tuple[np.ndarray, np.ndarray]:

@@ -15,7 +15,8 @@ Each edge is the sub-pixel column where the laser's light, summed across the
 stripe on the panel's stripe row, crosses half way between the panel's level
 beside it and the gap's floor (a symmetric blur moves neither), put on the
 laser sheet at the panel's stripe row there. The ambient light under the
-stripe is taken out of the sum first (:func:`~seamtrack.vision.break_signal.break_signal`):
+stripe is taken out of the sum first (:func:`~seamtrack.vision.break_signal.break_signal`,
+read only for a break dark enough to be a gap):
 it is not the laser's, and its own edge need not lie where the laser's does.
 Each edge's uncertainty is the scatter of the summed signal on its panel
 (speckle, above all) over the signal's slope where it crosses the threshold
@@ -43,7 +44,7 @@ from scipy.ndimage import median_filter
 from seamtrack.messages.measurement import CrossingQuality  # defined there (it travels on a Crossing)
 from seamtrack.sensor.model import SensorHead
 from seamtrack.vision.break_light import SURE_CORE, BreakLight, break_light, is_reflectance_dip
-from seamtrack.vision.break_signal import SUM_HALF_ROWS, break_signal
+from seamtrack.vision.break_signal import SUM_HALF_ROWS, break_block
 from seamtrack.vision.calib import StripeBand
 from seamtrack.vision.edge_break import SHARP, EdgeBreak
 from seamtrack.vision.numeric import median
@@ -303,7 +304,8 @@ def _break_edges(s: _Search, left_lo: int, i0: int, i1: int, right_hi: int) -> _
     wr = np.flatnonzero(lit[i1 : min(right_hi, i1 + 11)]) + i1
     s0 = max(i0 - 12, 0)
     s1 = min(i1 + 13, len(cols))
-    R, centre, amb = break_signal(s.image, cols, s0, s1, i0, i1, median(st.v[wl]), median(st.v[wr]))
+    block = break_block(s.image, cols, s0, s1, i0, i1, median(st.v[wl]), median(st.v[wr]))
+    R, centre = block.summed()
     a, b = i0 - s0, i1 - s0  # hole bounds within R
     level_l, level_r = _levels_beside(R, a, b)
     m = a + int(np.argmin(R[a : b + 1]))
@@ -323,6 +325,7 @@ def _break_edges(s: _Search, left_lo: int, i0: int, i1: int, right_hi: int) -> _
         return None
     # the edges, on the laser's own light where the ambient light under the
     # stripe can be told (else on the summed image as it is)
+    amb = block.ambient()
     if amb is not None:
         E = R - amb
         m_e = a + int(np.argmin(E[a : b + 1]))
