@@ -45,7 +45,8 @@ process pinned to one CPU, OpenCV to one thread), each frame's least over
 ``--repeat`` calls, as the thread's CPU time and as wall time, p50 / p95 / max
 over ``realistic`` and ``randomized`` frames of each kind (single seam, double
 case, seamless), with the load average: the machine is shared, and the CPU time
-holds far less of the others' load than the wall time.
+holds far less of the others' load than the wall time. ``cpu_first_ms`` is the
+first pass's CPU time (the caches a run fills still cold).
 """
 
 from __future__ import annotations
@@ -588,17 +589,22 @@ def speed_frames(head, seed: int, per_world: int, noise: str) -> list[tuple[str,
 def time_frames(frames, head, repeat: int) -> dict[str, np.ndarray]:
     """Each frame's ``measure`` time (ms), the least over ``repeat`` calls (what the
     code costs, the machine's other load taken out as far as it can be): the
-    thread's CPU time (``cpu``) and wall time (``wall``)."""
+    thread's CPU time (``cpu``) and wall time (``wall``); and the CPU time of the
+    first pass over the frames (``cpu_first``: with the caches a run fills as it
+    goes still cold, as on the robot's first frames)."""
     cpu = np.full(len(frames), np.inf)
     wall = np.full(len(frames), np.inf)
-    for _ in range(repeat):
+    first = np.zeros(len(frames))
+    for r in range(repeat):
         for k, (_kind, img, edge) in enumerate(frames):
             c0, t0 = time.thread_time(), time.perf_counter()
             measure(img, head, edge_break=edge)
             c1, t1 = time.thread_time(), time.perf_counter()
             cpu[k] = min(cpu[k], (c1 - c0) * 1e3)
             wall[k] = min(wall[k], (t1 - t0) * 1e3)
-    return {"cpu": cpu, "wall": wall}
+            if r == 0:
+                first[k] = (c1 - c0) * 1e3
+    return {"cpu": cpu, "wall": wall, "cpu_first": first}
 
 
 def _quantiles(v: np.ndarray) -> dict:
@@ -626,7 +632,7 @@ def speed_section(head, seed: int, per_world: int, repeat: int, *, profile: bool
         kinds = np.array([f[0] for f in fr])
         out["profiles"][noise] = {
             kind: {"frames": int(np.count_nonzero(kinds == kind))}
-            | {f"{clock}_ms": _quantiles(t[clock][kinds == kind]) for clock in ("cpu", "wall")}
+            | {f"{clock}_ms": _quantiles(t[clock][kinds == kind]) for clock in ("cpu", "wall", "cpu_first")}
             for kind in SPEED_KINDS
             if np.any(kinds == kind)
         }
