@@ -575,7 +575,9 @@ def speed_frames(head, seed: int, per_world: int, noise: str) -> list[tuple[str,
     jobs = []
     for wname in ("straight", "curve", "curved-skin", "paper-sawtooth"):
         jobs += [(wname, "single", p) for p in single_poses(load_world(wname), rng, per_world)]
-    jobs += [("paper-sawtooth", "double", p) for p in double_poses(load_world("paper-sawtooth"), head, rng, 2 * per_world)]
+    jobs += [
+        ("paper-sawtooth", "double", p) for p in double_poses(load_world("paper-sawtooth"), head, rng, 2 * per_world)
+    ]
     jobs += [("plain", "seamless", p) for p in plain_poses(rng, per_world)]
     worlds = {name: load_world(name) for name in {j[0] for j in jobs}}
     out = []
