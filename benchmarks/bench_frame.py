@@ -111,6 +111,25 @@ def figures(t: dict[str, np.ndarray]) -> dict:
     }
 
 
+def cpu_profile(fn, *args, frames_run: int, top: int) -> list[dict]:
+    """The ``top`` functions by cumulative CPU time (cProfile on the thread's clock) of
+    ``fn(*args)``, a pass over ``frames_run`` frames: ms a frame, own and cumulative,
+    and calls a frame."""
+    prof = cProfile.Profile(time.thread_time)
+    prof.runcall(fn, *args)
+    rows = sorted(pstats.Stats(prof).stats.items(), key=lambda kv: -kv[1][3])[:top]  # type: ignore[attr-defined]
+    per = 1e3 / frames_run
+    return [
+        {
+            "function": f"{Path(f[0]).name}:{f[1]}:{f[2]}",
+            "own": round(v[2] * per, 3),
+            "cumulative": round(v[3] * per, 3),
+            "calls_per_frame": round(v[1] / frames_run, 1),
+        }
+        for f, v in rows
+    ]
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--world", default="paper-sawtooth")
@@ -140,22 +159,9 @@ def main(argv=None) -> int:
         "ms_first_repeat": figures(passes[0]),
     }
     if args.profile:
-        prof = cProfile.Profile(time.thread_time)
-        prof.enable()
-        replay(frames, head, edge, closed, robot.limits)
-        prof.disable()
-        st = pstats.Stats(prof)
-        rows = sorted(st.stats.items(), key=lambda kv: -kv[1][3])[:40]  # type: ignore[attr-defined]
-        per = 1e3 / len(frames)
-        out["profile_ms_per_frame"] = [
-            {
-                "function": f"{Path(f[0]).name}:{f[1]}:{f[2]}",
-                "own": round(v[2] * per, 3),
-                "cumulative": round(v[3] * per, 3),
-                "calls_per_frame": round(v[1] / len(frames), 1),
-            }
-            for f, v in rows
-        ]
+        out["profile_ms_per_frame"] = cpu_profile(
+            replay, frames, head, edge, closed, robot.limits, frames_run=len(frames), top=40
+        )
     print(json.dumps(out))
     return 0
 

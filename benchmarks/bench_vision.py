@@ -52,18 +52,17 @@ first pass's CPU time (the caches a run fills still cold).
 from __future__ import annotations
 
 import argparse
-import cProfile
 import itertools
 import json
 import math
 import os
-import pstats
 import sys
 import time
 
 import cv2
 import numpy as np
 
+from bench_frame import cpu_profile  # the benchmarks' one CPU profile table (run as scripts)
 from seamtrack import assembly
 from seamtrack.geometry import Pose2
 from seamtrack.sensor import reference_head
@@ -641,19 +640,7 @@ def speed_section(head, seed: int, per_world: int, repeat: int, *, profile: bool
     out["load_after"] = os.getloadavg()
     if profile:
         every = [f for fr in frames.values() for f in fr]
-        prof = cProfile.Profile(time.thread_time)
-        prof.runcall(time_frames, every, head, 1)
-        rows = sorted(pstats.Stats(prof).stats.items(), key=lambda kv: -kv[1][3])[:45]  # type: ignore[attr-defined]
-        per = 1e3 / len(every)
-        out["profile_cpu_ms_per_frame"] = [
-            {
-                "function": f"{f[0].rsplit('/', 1)[-1]}:{f[1]}:{f[2]}",
-                "own": round(v[2] * per, 3),
-                "cumulative": round(v[3] * per, 3),
-                "calls_per_frame": round(v[1] / len(every), 1),
-            }
-            for f, v in rows
-        ]
+        out["profile_cpu_ms_per_frame"] = cpu_profile(time_frames, every, head, 1, frames_run=len(every), top=45)
     return out
 
 
