@@ -355,8 +355,9 @@ def analyse(spec: StudySpec, lines: list[dict]) -> dict:
         d["reference_mm"] = ref.tolist()
         d["readings_mm"] = x.tolist()
         d["type_a_u_source"] = (
-            "the fused reading's Type A standard uncertainty from its budget (docs/uncertainty.md): its "
-            "members' averaged down, or its stretch's observed spread / sqrt(n) where that shows more"
+            "what changes from trial to trial in the fused reading's budget (docs/uncertainty.md): its "
+            "Type A part (its members' averaged down, or its stretch's observed spread / sqrt(n) where "
+            "that shows more) and the pixels' phase against the dark line's edges"
         )
         d["stations_capability"] = [capability(x[i], None, lo, hi) for i in range(x.shape[0])]
         out[q] = d

@@ -23,6 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from seamtrack.uncertainty.readings import PIXEL_PHASE
 from seamtrack.vision.fusion import FusedReading, RawReading
 
 __all__ = ["Leg", "StationReading", "split_legs", "locate_station"]
@@ -159,17 +160,25 @@ def station_point(legs: list[Leg], corner: int, after_mm: float, start_xy) -> tu
 
 
 def type_a_u(reading: FusedReading | RawReading, quantity: str) -> float | None:
-    """The Type A standard uncertainty (mm) of a fused or raw reading's ``quantity`` (gap or flush):
-    its budget's Type A part (docs/uncertainty.md; a fused reading's averaged down over its members,
-    or its stretch's observed spread where that shows more), else a fused reading's spread / sqrt(n),
-    else None (a raw reading with no budget: its own noise is not known from itself)."""
+    """The standard uncertainty (mm) of what changes from trial to trial in a fused or raw
+    reading's ``quantity`` (gap or flush): its budget's Type A part (docs/uncertainty.md; a
+    fused reading's averaged down over its members, or its stretch's observed spread where
+    that shows more) and the pixels' phase against the dark line's edges (evaluated from a
+    model, so Type B, but each trial puts the robot, hence the seam's edges, elsewhere
+    against the pixels); else a fused reading's spread / sqrt(n), else None (a raw reading
+    with no budget: its own noise is not known from itself). The calibration's part and the
+    edge break's stay the same from trial to trial: they are in the operators' and the
+    part's terms, not the repeatability."""
     gap = quantity == "gap"
     if isinstance(reading, FusedReading):
         budget = reading.gap_U if gap else reading.flush_U
         plain = reading.gap_u_mm if gap else reading.flush_u_mm
     else:
         budget, plain = (reading.gap_u if gap else reading.flush_u), None
-    return float(budget.part("A")) if budget is not None else plain
+    if budget is None:
+        return plain
+    phase = math.sqrt(sum(c.u_mm**2 for c in budget.components if c.name == PIXEL_PHASE))
+    return float(math.hypot(budget.part("A"), phase))
 
 
 def locate_station(point, members_allowed, raw, fused, window_mm: float) -> StationReading:

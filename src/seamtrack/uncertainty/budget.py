@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cache
 
 import numpy as np
 from scipy import special, stats
@@ -89,7 +89,7 @@ def _normal_uniform_coverage(c: float, sigma: float, a: float) -> float:
     return float((upper - lower) / (2 * a))
 
 
-@lru_cache(maxsize=None)  # at most 1001 shares: every one kept (a miss is a 60-step bisection)
+@cache  # at most 1001 shares: every one kept (a miss is a 60-step bisection)
 def _k_conv(share_q: int) -> float:
     """Coverage factor of a normal convolved with a uniform, by the uniform's share of
     the variance (in thousandths): 1.96 for the normal alone, 1.65 for the uniform alone."""
@@ -105,7 +105,7 @@ def _k_conv(share_q: int) -> float:
     return 0.5 * (lo + hi)
 
 
-@lru_cache(maxsize=None)  # integer dof: few distinct values a run
+@cache  # integer dof: few distinct values a run
 def _t_ratio(dof_q: int) -> float:
     """t_{0.975}(dof) / z_{0.975}: how much a normal part's factor grows for its finite dof."""
     if dof_q >= 10_000:

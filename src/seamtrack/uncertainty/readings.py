@@ -133,9 +133,10 @@ def fused_uncertainty(members: list[ReadingUncertainty], spread_mm: float, n: in
     show: the seam's own variation within the stretch, an outlier kept; the spread
     of fewer is too uncertain to overrule the model by: with n - 1 degrees of
     freedom its own coverage factor would be 4.3 for three readings, 12.7 for two).
-    The calibration's part and the edge break's are the same error in every
-    reading of the stretch: they do not average down
-    (their mean over the members is kept).
+    The Type B parts — the calibration's, the edge break's, the pixels' phase
+    against the dark line's edges — are the same error in every reading of the
+    stretch: they do not average down (each keeps its name, at its mean over
+    the members).
     """
     if not members or n < 1:
         return None
@@ -148,9 +149,13 @@ def fused_uncertainty(members: list[ReadingUncertainty], spread_mm: float, n: in
         ua, dof = ua_obs, float(n - 1)
     else:
         ua, dof = ua_model, (sum(dofs) if dofs else math.inf)
-    ub = sum(m.part("B", "normal") for m in members) / len(members)
-    uu = sum(m.part("B", "uniform") for m in members) / len(members)
-    comps = [Component("mean", "A", ua, "normal", max(dof, 1.0)), Component("calibration", "B", ub)]
-    if uu > 0:
-        comps.append(Component("edge_break", "B", uu, "uniform"))
+    comps = [Component("mean", "A", ua, "normal", max(dof, 1.0))]
+    # each Type B component by name, at the members' mean (a name a member lacks counts 0 there)
+    names = list(dict.fromkeys(c.name for m in members for c in m.components if c.kind == "B"))
+    for name in names:
+        parts = [next((c for c in m.components if c.kind == "B" and c.name == name), None) for m in members]
+        dist = next(c.distribution for c in parts if c is not None)
+        u = sum(c.u_mm for c in parts if c is not None) / len(members)
+        if u > 0:
+            comps.append(Component(name, "B", u, dist))
     return combine(comps)
