@@ -84,3 +84,28 @@ def test_a_flush_both_stripes_share_in_a_frame_counts_once_in_its_uncertainty():
     z = np.array([(f.flush_mm - 0.1) / s for f, s in zip(fused, stated, strict=True)])
     # ~1500 stretches: the z-scores' std is known to ~2 %
     assert np.std(z) == pytest.approx(1.0, rel=0.08)
+
+
+def test_frames_of_a_robot_standing_still_count_as_one_reading():
+    # A robot standing (or creeping) reads one line of skin in many frames: the speckle is
+    # frozen while the skin does not move under the sensor, so the frames' errors are one
+    # error. Their mean's Type A must stay that of one reading, and the stated U must cover
+    # the error as often as it says; moving on, the frames count one by one again.
+    from seamtrack.uncertainty.budget import Component, combine
+
+    rng = np.random.default_rng(8)
+    u_a = 0.01
+    u = combine([Component("fit", "A", u_a, "normal", 40.0)])
+    z_still, stated_moving = [], []
+    for run in range(400):
+        e_still = u_a * rng.standard_normal()  # one error, read in every frame
+        raw = [RawReading(k, "a", 100.0 * run + 0.05 * k, 0.0, 1.0, 0.1 + e_still, 0.0, u, u) for k in range(8)]
+        (f,) = fuse_readings(raw, window_mm=10.0)
+        z_still.append((f.flush_mm - 0.1) / f.flush_U.part("A"))
+        moving = [RawReading(k, "a", 2.5 * k, 0.0, 1.0, 0.1 + u_a * rng.standard_normal(), 0.0, u, u) for k in range(4)]
+        (g,) = fuse_readings(moving, window_mm=10.0)
+        stated_moving.append(g.flush_U.part("A"))
+    # 400 runs: the z-scores' std is known to ~4 %; counting 8 frames as 8 readings would
+    # make it sqrt(8) = 2.8
+    assert np.std(z_still) == pytest.approx(1.0, rel=0.12)
+    assert np.allclose(stated_moving, u_a / 2.0)  # four frames 2.5 mm apart: four readings

@@ -121,11 +121,18 @@ def attach_uncertainty(measurement: Measurement, head: SensorHead, *, edge_break
     return replace(measurement, seams=tuple(seams))
 
 
-def fused_uncertainty(members: list[ReadingUncertainty], spread_mm: float, n: int) -> ReadingUncertainty | None:
-    """The uncertainty of the mean of ``n`` raw readings of one stretch.
+def fused_uncertainty(
+    members: list[ReadingUncertainty], spread_mm: float, n: int, independent: int | None = None
+) -> ReadingUncertainty | None:
+    """The uncertainty of the mean of ``n`` raw readings of one stretch, ``independent`` of
+    them (default all) read on distinct skin.
 
     Type A averages down: the mean's is sqrt(sum u_A^2) / n (independent
-    frames: the speckle, the pixels and the edges differ from frame to frame),
+    frames: the speckle, the pixels and the edges differ from frame to frame)
+    times sqrt(n / independent) where fewer than all lie apart on the skin
+    (a robot standing still, or creeping, reads one line of skin in many
+    frames: the same speckle, frozen while the skin does not move, and the
+    same paint; their mean knows no more than one of them),
     except the part read on the ambient image's dark line (:data:`DARK_LINE`),
     which the stretch's frames share and which stays at the members' mean; or
     the stretch's observed spread / sqrt(n) where that is larger and rests on
@@ -140,15 +147,17 @@ def fused_uncertainty(members: list[ReadingUncertainty], spread_mm: float, n: in
     """
     if not members or n < 1:
         return None
+    k = n if independent is None else max(1, min(independent, n))
     shared = [math.sqrt(sum(c.u_mm**2 for c in m.components if c.kind == "A" and c.name == DARK_LINE)) for m in members]
     own2 = [m.part("A") ** 2 - sh**2 for m, sh in zip(members, shared, strict=True)]
-    ua_model = math.hypot(sum(shared) / len(members), math.sqrt(max(sum(own2), 0.0)) / len(members))
-    ua_obs = spread_mm / math.sqrt(n) if n > 1 else 0.0
+    own = math.sqrt(max(sum(own2), 0.0)) / len(members) * math.sqrt(n / k)
+    ua_model = math.hypot(sum(shared) / len(members), own)
+    ua_obs = spread_mm / math.sqrt(k) if k > 1 else 0.0
     dofs = [c.dof for m in members for c in m.components if c.kind == "A" and math.isfinite(c.dof)]
-    if n >= MIN_OBSERVED and ua_obs > ua_model:
-        ua, dof = ua_obs, float(n - 1)
+    if k >= MIN_OBSERVED and ua_obs > ua_model:
+        ua, dof = ua_obs, float(k - 1)
     else:
-        ua, dof = ua_model, (sum(dofs) if dofs else math.inf)
+        ua, dof = ua_model, (sum(dofs) * k / n if dofs else math.inf)
     comps = [Component("mean", "A", ua, "normal", max(dof, 1.0))]
     # each Type B component by name, at the members' mean (a name a member lacks counts 0 there)
     names = list(dict.fromkeys(c.name for m in members for c in m.components if c.kind == "B"))

@@ -40,6 +40,12 @@ _ANGLE_RAD = math.radians(20.0)
 # (at least _MIN_SIGMA_MM) a reading is left out of the mean (kept in the raw).
 _REJECT_SIGMAS = 3.0
 _MIN_SIGMA_MM = 0.01
+# Readings closer than this along the seam read the same skin (mm): the stripe's lit
+# width (its 1/e^2 width, 0.2-0.7 mm) and the paint's finest texture (~0.5 mm) — the
+# speckle, frozen while the skin does not move under the sensor, and the paint's marks
+# under the stripe are the same in each. A robot standing or creeping reads one line of
+# skin in many frames; their mean is worth one reading, not many.
+DISTINCT_MM = 1.0
 # ... and only in stretches of this many readings or more: the median absolute
 # deviation of fewer is too uncertain to reject by (it would trim good readings
 # and understate the spread)
@@ -120,6 +126,29 @@ def _round4(v: float | None) -> float | None:
     return None if v is None else round(float(v), 4)
 
 
+def _distinct(raw: list[RawReading], idx: list[int], direction: float | None) -> int:
+    """How many of the readings ``idx`` lie on distinct skin: along the seam (``direction``,
+    odometry frame; unknown: their own spread's main axis), counted greedily from the
+    first at least :data:`DISTINCT_MM` past the last counted, per stripe (each stripe
+    lights its own line of skin)."""
+    count = 0
+    for stripe in {raw[i].stripe for i in idx}:
+        xy = np.array([[raw[i].x_mm, raw[i].y_mm] for i in idx if raw[i].stripe == stripe], float)
+        if direction is not None:
+            along = xy @ np.array([math.cos(direction), math.sin(direction)])
+        elif len(xy) > 1:
+            c = xy - xy.mean(axis=0)
+            along = c @ np.linalg.svd(c, full_matrices=False)[2][0]
+        else:
+            along = np.zeros(len(xy))
+        last = -math.inf
+        for a in np.sort(along):
+            if a - last >= DISTINCT_MM:
+                count += 1
+                last = a
+    return max(count, 1)
+
+
 def _robust_keep(v: np.ndarray) -> np.ndarray:
     if len(v) < _MIN_FOR_REJECTION:
         return np.ones(len(v), bool)
@@ -187,6 +216,7 @@ def fuse_readings(raw: list[RawReading], *, window_mm: float = WINDOW_MM) -> lis
         # (vision.lines): one measurement, not one per stripe, in the flush's uncertainty
         once = list({(raw[i].frame, raw[i].flush_mm): i for i in kept}.values())
         nf = len(once)
+        direction = st["dir"]
         fs_once = float(np.std([raw[i].flush_mm for i in once], ddof=1)) if nf > 1 else 0.0
         fu = [raw[i].flush_u for i in once if raw[i].flush_u is not None]
         out.append(
@@ -202,8 +232,10 @@ def fuse_readings(raw: list[RawReading], *, window_mm: float = WINDOW_MM) -> lis
                 flush_u_mm=fs_once / math.sqrt(nf) if nf > 1 else None,
                 n=n,
                 members=tuple(idx),
-                gap_U=fused_uncertainty(gu, gs, n) if len(gu) == n else None,
-                flush_U=fused_uncertainty(fu, fs_once, nf) if len(fu) == nf else None,
+                gap_U=fused_uncertainty(gu, gs, n, _distinct(raw, kept, direction)) if len(gu) == n else None,
+                flush_U=(
+                    fused_uncertainty(fu, fs_once, nf, _distinct(raw, once, direction)) if len(fu) == nf else None
+                ),
             )
         )
     return out
