@@ -170,7 +170,7 @@ class AmbientLine:
         beta, *_ = np.linalg.lstsq(X[keep], w[keep], rcond=None)
         r = w[keep] - X[keep] @ beta
         sigma = 1.4826 * median(np.abs(r - median(r)))
-        var0 = float(np.linalg.inv(X[keep].T @ X[keep])[0, 0])
+        var0 = float(np.linalg.pinv(X[keep].T @ X[keep])[0, 0])  # pinv: never raises on a degenerate spread
         tau = integrated_autocorrelation((r,), _WIDTH_MAX_LAG)
         return float(beta[0]), sigma * math.sqrt(var0 * tau), int(np.count_nonzero(keep))
 
