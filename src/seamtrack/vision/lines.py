@@ -624,9 +624,9 @@ def stops_at_both_ends(line: SeamLine) -> bool:
     open paint at both ends. (Whether another dark line leaves an end tells little
     here: a mark may end near the seam or a scratch, and at a corner the next
     leg's dark line is often not found from the end, beside the corner or under
-    the stripes' rows.) Clutter across a seam can cut its trace short too, so a
-    line whose breaks show a groove (:func:`shows_a_groove`) is kept whatever its
-    trace."""
+    the stripes' rows.) Clutter across a seam can cut its trace short too, so the
+    caller keeps a line whose breaks show a groove (:func:`shows_a_groove`) whatever
+    its trace."""
     return line.theta_source == "ambient" and all(e is not None for e in line.ends)
 
 

@@ -55,7 +55,7 @@ position, positive left; flush is the robot's right panel minus its left one.
 from __future__ import annotations
 
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -232,16 +232,13 @@ def _read_seams(
     # groove makes it (the stripe's light gone, not dimmed: a leg one stripe alone
     # crosses, near a corner), or holding its light below the panels (a lit floor);
     # a speckle dropout or a mark dims the stripe where it is
-    fragments = [sl for sl, cs in made if is_fragment(sl, cs)]
-    made = [(sl, cs) for sl, cs in made if not is_fragment(sl, cs)]
+    fragments, made = _split(made, is_fragment)
     # a line whose breaks all still hold the stripe at the panels' height is a mark on the
     # paint (ink, a scuff): its light never fell into a groove
-    marks = [sl for sl, cs in made if holds_the_stripe([c.light for c in cs])]
-    made = [(sl, cs) for sl, cs in made if not holds_the_stripe([c.light for c in cs])]
+    marks, made = _split(made, lambda sl, cs: holds_the_stripe([c.light for c in cs]))
     # ... and so is a line whose dark line stops in the open paint at both ends, its
     # breaks showing no groove (a seam runs on out of the frame or turns at a corner)
-    stopped = [sl for sl, cs in made if stops_at_both_ends(sl) and not shows_a_groove(cs)]
-    made = [(sl, cs) for sl, cs in made if not (stops_at_both_ends(sl) and not shows_a_groove(cs))]
+    stopped, made = _split(made, lambda sl, cs: stops_at_both_ends(sl) and not shows_a_groove(cs))
     case = case_of([sl for sl, _ in made])
     ambient_only: list[SeamLine] = []
     if image32 is not None and level >= MIN_LEVEL_DN:
@@ -261,6 +258,20 @@ def _read_seams(
         (float(c.pixel[0]), float(c.pixel[1])) for _, cs in made for c in cs if c.light and lights_the_floor(c.light)
     )
     return _Seen(case, seams, reason, level, corners, refused, lit)
+
+
+def _split(
+    made: list[tuple[SeamLine, list[StripeCrossing]]], out: Callable[[SeamLine, list[StripeCrossing]], bool]
+) -> tuple[list[SeamLine], list[tuple[SeamLine, list[StripeCrossing]]]]:
+    """The lines ``out`` takes out of ``made`` (each tested once), and the rest with their crossings."""
+    taken: list[SeamLine] = []
+    kept: list[tuple[SeamLine, list[StripeCrossing]]] = []
+    for sl, cs in made:
+        if out(sl, cs):
+            taken.append(sl)
+        else:
+            kept.append((sl, cs))
+    return taken, kept
 
 
 def _ambient_image(image: np.ndarray) -> tuple[np.ndarray | None, float]:
