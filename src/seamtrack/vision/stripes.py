@@ -27,6 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from seamtrack.vision import stripe_kernels as kernels
 from seamtrack.vision.calib import StripeBand
 
 __all__ = ["StripePoints", "extract_stripe", "stripe_sigma"]
@@ -103,28 +104,11 @@ def stripe_sigma(image: np.ndarray, band: StripeBand, *, min_peak: float, reach:
 
 def _sigma_of(B: np.ndarray, *, min_peak: float, reach: int) -> float | None:
     """:func:`stripe_sigma` on the band's pixels ``B`` (rows, columns), float32."""
-    n = B.shape[0]
-    reach = min(reach, (n - 3) // 2)
-    S = B[reach - 1 : n - reach - 1] + 2.0 * B[reach : n - reach] + B[reach + 1 : n - reach + 1]
-    p = np.argmax(S, axis=0) + reach
-    j = np.arange(B.shape[1])
-    bg = np.minimum(B[p - reach, j], B[np.minimum(p + reach, n - 1), j])
-    top = B[p, j] - bg
+    reach = min(reach, (B.shape[0] - 3) // 2)
+    top, fwhm = kernels.half_max_widths(np.ascontiguousarray(B), reach)
     ok = top > min_peak
     if np.count_nonzero(ok) < 10:
         return None
-    half = 0.5 * top
-    offs = np.arange(-(reach - 1), reach)
-    R = B[np.clip(p[None, :] + offs[:, None], 0, n - 1), j[None, :]] - bg[None, :]  # (2 reach - 1, M)
-    fwhm = np.zeros(len(j), np.float32)
-    for side in (R[reach - 1 :], R[reach - 1 :: -1]):  # from the peak outwards, each way
-        below = side[1:] < half[None, :]
-        d = np.argmax(below, axis=0) + 1  # first row below half maximum
-        cur = side[d, j]
-        prev = side[d - 1, j]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            edge = d - 1 + (prev - half) / (prev - cur)
-        fwhm += np.where(below.any(axis=0), edge, np.nan)
     fwhm = fwhm[ok & np.isfinite(fwhm)]
     if len(fwhm) < 10:
         return None
@@ -179,7 +163,7 @@ def extract_stripe(
     """
     cols = band.columns
     n = band.rows
-    B = band.pixels(image).astype(np.float32)  # (n, M)
+    B = kernels.band_pixels(image, band.row0, cols, n)  # (n, M) float32
     sig = sigma_px if sigma_px is not None else _sigma_of(B[:, ::3], min_peak=min_peak, reach=9)
     sig = _SIGMA_NOMINAL if sig is None or not math.isfinite(sig) else min(max(sig, 0.5), 3.0)
     half_w = max(_HALF, int(math.ceil(3.0 * sig)))
@@ -188,21 +172,18 @@ def extract_stripe(
     j = np.arange(B.shape[1])
     p = _peak_rows(B, half_w, f1)
     fl, fr, bg_mid, bg_slope = _background(B, p, f0, f1, albedo_correction)
-    # window of +-(half_w + 1) rows around the integer peak
+    # window of +-(half_w + 1) rows around the integer peak, less the background
     offs = np.arange(-half_w - 1, half_w + 2)
-    rows = np.clip(p[None, :] + offs[:, None], 0, n - 1)
-    bg = bg_mid[None, :] + bg_slope[None, :] * offs[:, None].astype(np.float32)
-    W = B[rows, j[None, :]] - bg
-    if albedo_correction:
-        # laser light is proportional to the paint's albedo, as the ambient
-        # light is: dividing by the (linear) background removes the bias a
-        # paint-texture gradient across the stripe puts on its centre
-        W = W * (bg_mid[None, :] / np.maximum(bg, 0.25 * bg_mid[None, :] + 1.0))
+    # laser light is proportional to the paint's albedo, as the ambient light
+    # is: with ``albedo_correction`` the window is divided by the (linear)
+    # background, which removes the bias a paint-texture gradient across the
+    # stripe puts on its centre
+    W = kernels.window(B, p, half_w, bg_mid, bg_slope, albedo_correction)
     peak_val = B[p, j]
     peak = peak_val - bg_mid
-    o = offs[:, None].astype(np.float32)
+    o = offs.astype(np.float32)
     c2 = _centre(W, o, sig)
-    width, s1 = _window_width(W, o, c2, half_w)
+    width, s1 = kernels.rms_width(W, o, c2, half_w)
     rms0 = _truncated_rms(sig, half_w)
     threshold = max(min_peak, 8.0 * read_noise)
     # flanks that disagree mean the background under the peak is unknown
@@ -239,8 +220,7 @@ def _peak_rows(B: np.ndarray, half_w: int, f1: int) -> np.ndarray:
     n = B.shape[0]
     lo = half_w + 1
     edge = max(f1, lo) if n - 2 * max(f1, lo) > 2 else max(lo, 1)
-    S = B[edge - 1 : n - edge - 1] + 2.0 * B[edge : n - edge] + B[edge + 1 : n - edge + 1]
-    peak: np.ndarray = np.argmax(S, axis=0) + edge  # peak row within the band
+    peak: np.ndarray = kernels.peak_rows(B, edge)  # peak row within the band
     return peak
 
 
@@ -250,53 +230,21 @@ def _background(
     """The background under each column's peak: linear between the flanks (rows
     ``f0``, ``f1`` either side of the peak ``p``). Returns the left and right flanks,
     the background at the peak and its slope (DN per row)."""
-    n, M = B.shape
-    j = np.arange(M)
-    fl = 0.5 * (B[np.maximum(p - f0, 0), j] + B[np.maximum(p - f1, 0), j])
-    fr = 0.5 * (B[np.minimum(p + f0, n - 1), j] + B[np.minimum(p + f1, n - 1), j])
-    bg_slope = (fr - fl) / (2.0 * (f0 + 0.5))
-    if albedo_correction and M > 2:
-        # the slope, which the albedo correction scales the line by, from three
-        # columns (its noise would otherwise spread a wide line's centre)
-        bg_slope = np.convolve(np.pad(bg_slope, 1, mode="edge"), np.full(3, 1.0 / 3.0, np.float32), "valid")
+    # with the albedo correction the slope, which it scales the line by, is taken
+    # from three columns (its noise would otherwise spread a wide line's centre)
+    fl, fr, bg_slope = kernels.flanks(B, p, f0, f1, albedo_correction and B.shape[1] > 2)
     return fl, fr, 0.5 * (fl + fr), bg_slope
 
 
 def _centre(W: np.ndarray, o: np.ndarray, sig: float) -> np.ndarray:
     """Sub-pixel centre (rows from the integer peak) of each column of the window ``W``
-    (rows at offsets ``o``, shape (2 half_w + 3, 1)): Gaussian-weighted centroids of
+    (rows at offsets ``o``, shape (2 half_w + 3,)): Gaussian-weighted centroids of
     the stripe's width ``sig``, each step moved twice the centroid's offset."""
     # first centroid on the plain +-half_w window
-    inner = W[1:-1]
-    s0 = inner.sum(axis=0)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        c: np.ndarray = (inner * o[1:-1]).sum(axis=0) / s0
-    c = _clip_nan_to_zero(c, 0.9)
+    c = kernels.first_centroid(W, o)
     inv2s2 = np.float32(0.5 / (sig * sig))
     for _ in range(3):  # one step is exact for a Gaussian line; three for other shapes and noise
-        g = np.exp(-inv2s2 * (o - c) ** 2)
-        Wg = W * g
-        sw = Wg.sum(axis=0)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            mu = (Wg * o).sum(axis=0) / sw
-        c = _clip_nan_to_zero(c + 2.0 * (mu - c), 1.5)
+        # numpy's float32 exp (its SIMD rounding): the centres stay what they were
+        g = np.exp(kernels.gauss_arg(o, c, inv2s2))
+        c = kernels.centroid_step(W, g, o, c)
     return c
-
-
-def _clip_nan_to_zero(x: np.ndarray, bound: float) -> np.ndarray:
-    """``np.clip(np.nan_to_num(x), -bound, bound)``: NaN to 0, the rest (infinities too) clipped."""
-    out: np.ndarray = np.clip(x, -bound, bound)
-    out[np.isnan(out)] = 0.0
-    return out
-
-
-def _window_width(W: np.ndarray, o: np.ndarray, c: np.ndarray, half_w: int) -> tuple[np.ndarray, np.ndarray]:
-    """The window's RMS width around the centre ``c`` (the +-(half_w + 0.5) rows around
-    it, the end rows weighted by the part inside), and its sum, per column."""
-    wt = np.clip(np.minimum(o + 0.5 - (c - half_w - 0.5), (c + half_w + 0.5) - (o - 0.5)), 0.0, 1.0)
-    Ww = W * wt
-    s1 = Ww.sum(axis=0)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        var = (Ww * (o - c) ** 2).sum(axis=0) / s1
-    width: np.ndarray = np.sqrt(np.maximum(var, 0.0))
-    return width, s1
