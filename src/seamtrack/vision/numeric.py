@@ -6,6 +6,8 @@ import math
 
 import numpy as np
 
+from seamtrack.vision.jit import kernel
+
 __all__ = ["median", "integrated_autocorrelation"]
 
 
@@ -16,14 +18,36 @@ def median(x: np.ndarray) -> float:
     (panel levels, robust sigmas, stripe rows), where ``np.median``'s own
     overhead is most of its cost: one partial sort around the middle does it.
     The two middle values of an even count are summed in the array's dtype,
-    then halved.
+    then halved. Up to :data:`_SORTED_MAX` floats are sorted by a compiled kernel
+    (the same values: the k-th of the sorted array is the partition's k-th, NaN
+    last in both), a few times cheaper than the partition's call.
     """
     n = len(x)
     if n == 0:
         return math.nan
+    if n <= _SORTED_MAX and x.ndim == 1 and (x.dtype == np.float64 or x.dtype == np.float32):
+        return float(_sorted_median(np.ascontiguousarray(x)))
     k = n // 2
     part = np.partition(x, (k - 1, k) if n % 2 == 0 and n > 1 else k)
     return float(part[k]) if n % 2 else 0.5 * float(part[k - 1] + part[k])
+
+
+# The longest array the median sorts in its kernel: a sort of n values costs n log n
+# against the partition's n, and the partition's call overhead (a few microseconds)
+# is what the kernel saves on the tens of values most medians here take.
+_SORTED_MAX = 64
+
+
+@kernel
+def _sorted_median(x: np.ndarray) -> float:
+    """The median of a non-empty 1-D float array by a sort (the two middle values of an
+    even count summed in the array's dtype, then halved)."""
+    s = np.sort(x)
+    n = s.shape[0]
+    k = n // 2
+    if n % 2:
+        return np.float64(s[k])
+    return 0.5 * np.float64(s[k - 1] + s[k])
 
 
 def integrated_autocorrelation(series: list[np.ndarray] | tuple[np.ndarray, ...], max_lag: int) -> float:
