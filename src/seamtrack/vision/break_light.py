@@ -34,6 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from seamtrack.sensor.model import SensorHead
+from seamtrack.vision import break_light_kernels as kernels
 from seamtrack.vision.numeric import median
 
 __all__ = [
@@ -242,17 +243,8 @@ def _dark_line(img: np.ndarray, uc: float, vc: float, sig: float, max_slope: flo
     d0 = math.ceil(_OFF_STRIPE_SIGMAS * sig)
     drs = np.arange(d0, d0 + _OFF_ROWS, dtype=np.float64)
     slopes = np.linspace(-max_slope, max_slope, 2 * math.ceil(4 * max_slope) + 1)
-    best: tuple[float, float] | None = None
-    for sign in (-1.0, 1.0):
-        rr = sign * drs
-        vals = _sample(img, uc + slopes[:, None] * rr[None, :], vc + rr[None, :] + 0.0 * slopes[:, None])
-        if vals is None:
-            continue
-        means = vals.mean(axis=1)
-        k = int(np.argmin(means))
-        if best is None or means[k] < best[1]:
-            best = (float(slopes[k]), float(means[k]))
-    return best
+    found, slope, mean = kernels.darkest_path(img, float(uc), float(vc), slopes, drs)
+    return (float(slope), float(mean)) if found else None
 
 
 def _panel_light(img: np.ndarray, u: np.ndarray, v: np.ndarray, background: np.ndarray, half: int) -> float:
