@@ -32,6 +32,7 @@ import numpy as np
 
 from seamtrack.geometry import LineFit, fit_line
 from seamtrack.sensor.model import SensorHead
+from seamtrack.vision import ambient_trace_kernels as kernels
 from seamtrack.vision.edge_sampling import crossing_phase_u_px
 from seamtrack.vision.numeric import integrated_autocorrelation, median
 
@@ -518,38 +519,7 @@ def _gap_across_profiles(P: np.ndarray, K: int) -> tuple[np.ndarray, np.ndarray,
     the profile shows a gap at all (dark enough, both edges found) and its edges'
     sharpness (the mean of both edges' steps between the two samples beside the
     half-level crossing, over the edge's contrast: :mod:`.edge_sampling`)."""
-    good = np.all(np.isfinite(P), axis=1)
-    P = np.where(np.isfinite(P), P, 0.0)
-    lvl_l = P[:, :3].mean(axis=1)
-    lvl_r = P[:, -3:].mean(axis=1)
-    m = np.argmin(P[:, 3:-3], axis=1) + 3
-    floor = P[np.arange(len(m)), m]
-    lvl = np.minimum(lvl_l, lvl_r)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        contrast = 1.0 - floor / lvl
-    good &= (contrast > _MIN_CONTRAST) & (lvl > 4.0)
-    tl = 0.5 * (lvl_l + floor)
-    tr = 0.5 * (lvl_r + floor)
-    idx = np.arange(2 * K + 1)[None, :]
-    # left edge: last sample before the minimum still above the threshold
-    above_l = (P >= tl[:, None]) & (idx < m[:, None])
-    jl = np.where(above_l, idx, -1).max(axis=1)
-    above_r = (P >= tr[:, None]) & (idx > m[:, None])
-    jr = np.where(above_r, idx, 10**6).min(axis=1)
-    good &= (jl >= 0) & (jr < 2 * K + 1)
-    jl = np.clip(jl, 0, 2 * K - 1)
-    jr = np.clip(jr, 1, 2 * K)
-    rows = np.arange(len(m))
-    with np.errstate(invalid="ignore", divide="ignore"):
-        el = jl + (P[rows, jl] - tl) / (P[rows, jl] - P[rows, jl + 1])
-        er = jr - (P[rows, jr] - tr) / (P[rows, jr] - P[rows, jr - 1])
-        edge_step = 0.5 * (
-            (P[rows, jl] - P[rows, jl + 1]) / (lvl_l - floor) + (P[rows, jr] - P[rows, jr - 1]) / (lvl_r - floor)
-        )
-    width = er - el
-    centre = 0.5 * (el + er) - K
-    good &= np.isfinite(centre) & (width > 0.8)
-    return centre, width, contrast, good, edge_step
+    return kernels.gap_across_profiles(np.ascontiguousarray(P, dtype=np.float32), K, _MIN_CONTRAST)
 
 
 def _robust_line(pts: np.ndarray) -> tuple[LineFit, np.ndarray] | None:
