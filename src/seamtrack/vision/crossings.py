@@ -43,6 +43,7 @@ from scipy.ndimage import median_filter
 
 from seamtrack.messages.measurement import CrossingQuality  # defined there (it travels on a Crossing)
 from seamtrack.sensor.model import SensorHead
+from seamtrack.vision import crossing_kernels as kernels
 from seamtrack.vision.break_light import SURE_CORE, BreakLight, break_light, is_reflectance_dip
 from seamtrack.vision.break_signal import SUM_HALF_ROWS, break_block
 from seamtrack.vision.calib import StripeBand
@@ -241,8 +242,36 @@ def find_crossings(
         fit_mm,
         noise_mm,
     )
-    found = [c for c in (_crossing_at(search, k) for k in range(len(search.lit_runs) - 1)) if c is not None]
+    found = [c for c in (_crossing_at(search, k) for k in _dark_holes(search)) if c is not None]
     return _one_per_break(found)
+
+
+def _dark_holes(s: _Search) -> list[int]:
+    """The holes (indices ``k`` of :func:`_crossing_at`) that pass its tests up to its
+    edges' reading (:func:`_break_edges`' darkness on the summed signal), all screened
+    in one compiled pass (:func:`~seamtrack.vision.crossing_kernels.dark_holes`): most
+    holes of a stripe are dropouts, rivets' rims or speckle, and end there."""
+    if len(s.lit_runs) < 2:
+        return []
+    runs = np.array(s.lit_runs, dtype=np.int64)
+    st = s.profile.stripe
+    holes = kernels.dark_holes(
+        s.image,
+        s.cols,
+        s.lit,
+        st.peak,
+        st.v,
+        runs[:, 0].copy(),
+        runs[:, 1].copy(),
+        float(s.profile.level),
+        float(s.mm_per_px),
+        float(s.max_break_mm),
+        int(math.ceil(s.min_side_mm * s.px_per_mm)),
+        _BRIDGE_PX,
+        DARK_FRACTION,
+        SUM_HALF_ROWS,
+    )
+    return [int(k) for k in holes]
 
 
 def _one_per_break(found: list[StripeCrossing]) -> list[StripeCrossing]:
