@@ -72,8 +72,8 @@ import numpy as np
 
 from seamtrack.messages.measurement import Crossing, Measurement, SeamLine
 from seamtrack.sensor.model import SensorHead
+from seamtrack.vision import gate_kernels as kernels
 from seamtrack.vision.case import case_of, case_order_key
-from seamtrack.vision.numeric import median
 
 __all__ = ["CrossingGate", "gate_crossing", "apply_gate"]
 
@@ -124,12 +124,6 @@ def _bilinear_rows(image: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.ndarra
     return out
 
 
-def _finite_median(x: np.ndarray) -> float:
-    """``np.nanmedian`` of samples that are finite or NaN (NaN where none is finite)."""
-    finite = x[np.isfinite(x)]
-    return median(finite) if len(finite) else math.nan
-
-
 def break_darkness(image: np.ndarray, head: SensorHead, crossing: Crossing) -> tuple[float, float]:
     """(brightness of the break's middle on the stripe's rows, of the paint beside the
     stripe) in DN, for the ambient-light test; NaN where the image does not show them.
@@ -145,16 +139,6 @@ def break_darkness(image: np.ndarray, head: SensorHead, crossing: Crossing) -> t
     half = 0.5 * crossing.width_along_mm
     ys = crossing.y_mm + np.linspace(-0.5 * half, 0.5 * half, max(int(math.ceil(crossing.width_along_mm / 0.05)), 3))
     uv = head.project_base(head.stripe_on_plane(las, ys, crossing.z_mm))
-    dv = np.array([-1.0, 0.0, 1.0])[:, None]
-    rows = _bilinear_rows(image, np.broadcast_to(uv[:, 0], (3, len(uv))), uv[:, 1] + dv)
-    finite = np.isfinite(rows)
-    if finite.any():
-        # np.nanmean over the three rows: the finite values summed, over their count
-        with np.errstate(invalid="ignore", divide="ignore"):
-            mid = np.where(finite, rows, 0.0).sum(axis=0) / finite.sum(axis=0)
-    else:
-        mid = rows[0]
-    floor = _finite_median(mid)
     ends = head.project_base(
         head.stripe_on_plane(las, np.array([crossing.y_mm + half, crossing.y_mm - half]), crossing.z_mm)
     )
@@ -163,9 +147,10 @@ def break_darkness(image: np.ndarray, head: SensorHead, crossing: Crossing) -> t
     along = d / n if n > 1e-9 else np.array([1.0, 0.0])
     t = np.arange(-40.0, n + 40.0, 1.0)
     line = ends[0] + t[:, None] * along
-    offsets = np.array([s * dv for s in (-1, 1) for dv in (6, 7, 8, 9)], float)[:, None]
-    flank = _bilinear_rows(image, np.broadcast_to(line[:, 0], (8, len(line))), line[:, 1] + offsets)
-    return floor, _finite_median(flank.ravel())
+    floor, paint = kernels.break_darkness_levels(
+        image, np.ascontiguousarray(uv[:, 0]), np.ascontiguousarray(uv[:, 1]), line[:, 0].copy(), line[:, 1].copy()
+    )
+    return float(floor), float(paint)
 
 
 def beside_darkness(image: np.ndarray, head: SensorHead, crossing: Crossing, theta: float | None) -> float:
