@@ -189,15 +189,15 @@ def break_light(
     slope, ambient = line
     r0 = round(vc)
     r = np.arange(-reach, reach + 1, dtype=np.float64)  # image rows r0 + r
-    # the light along the line, one profile per core offset along the stripe: (offsets, rows)
-    dv_rows = (r0 + r - vc)[None, :]
-    prof = _sample(image, uc + offsets[:, None] + slope * dv_rows, r0 + r[None, :] + 0.0 * offsets[:, None])
-    if prof is None:
+    # the light along the line, one profile per core offset along the stripe, less the
+    # line's ambient: each one's sum over the stripe's core rows, and their mean profile
+    inside, core_sums, mean_profile = kernels.core_profiles(
+        image, float(uc), float(vc), float(slope), float(ambient), offsets, int(r0), r, int(half)
+    )
+    if not inside:
         return BreakLight(math.nan, math.nan, 0)
-    prof = prof - ambient
-    core = np.abs(r0 + r - vc) <= half + 0.5
-    fraction = median(prof[:, core].sum(axis=1)) / panel
-    c = _centre(prof.mean(axis=0), r0 + r - vc, sig)
+    fraction = median(core_sums) / panel
+    c = _centre(mean_profile, r0 + r - vc, sig)
     if c is None:
         return BreakLight(float(fraction), math.nan, len(offsets))
     dv = c
@@ -219,20 +219,6 @@ def _centre(p: np.ndarray, r: np.ndarray, sig: float) -> float | None:
     return c
 
 
-def _sample(img: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.ndarray | None:
-    """The image at sub-pixel columns ``u`` of integer-ish rows ``v`` (linear along the
-    row, in float64); None where any lies outside. Only the pixels read are converted
-    (a break reads a few hundred of the frame's)."""
-    H, W = img.shape
-    rows = np.round(v).astype(int)
-    if rows.min() < 0 or rows.max() >= H or u.min() < 0 or u.max() > W - 2:
-        return None
-    u0 = np.floor(u).astype(int)
-    t = u - u0
-    out: np.ndarray = (1.0 - t) * img[rows, u0].astype(np.float64) + t * img[rows, u0 + 1].astype(np.float64)
-    return out
-
-
 def _dark_line(img: np.ndarray, uc: float, vc: float, sig: float, max_slope: float) -> tuple[float, float] | None:
     """The dark line through the break at (uc, vc): its slope in the image (du/dv, px
     per row) and its own ambient level, read off the stripe (rows from
@@ -249,13 +235,7 @@ def _dark_line(img: np.ndarray, uc: float, vc: float, sig: float, max_slope: flo
 
 def _panel_light(img: np.ndarray, u: np.ndarray, v: np.ndarray, background: np.ndarray, half: int) -> float:
     """The panels' laser light summed over the rows the core's is (median over columns)."""
-    H = img.shape[0]
-    ok = np.isfinite(v) & (v - half >= 0) & (v + half < H)
-    if not ok.any():
-        return math.nan
-    r0 = np.round(v[ok]).astype(int)
-    uu = np.asarray(u[ok]).astype(int)
-    s = sum(img[r0 + k, uu].astype(np.float64) for k in range(-half, half + 1)) - (2 * half + 1) * np.asarray(
-        background[ok], float
+    s = kernels.panel_light_sums(
+        img, np.asarray(u, np.float64), np.asarray(v, np.float64), np.asarray(background, np.float64), int(half)
     )
-    return median(np.asarray(s, float))
+    return median(s) if len(s) else math.nan
