@@ -20,7 +20,7 @@ import numpy as np
 
 from seamtrack.vision.jit import kernel
 
-__all__ = ["dark_holes"]
+__all__ = ["dark_holes", "running_median"]
 
 
 @kernel
@@ -178,3 +178,35 @@ def dark_holes(
         out[n_out] = k
         n_out += 1
     return out[:n_out]
+
+
+@kernel
+def running_median(z: np.ndarray, size: int) -> np.ndarray:
+    """The median of each value's window of ``size`` (odd) values centred on it, the
+    ends repeated beyond the array (``scipy.ndimage.median_filter(z, size,
+    mode="nearest")``: each result one of the values, so the same ones), finite ``z``.
+    The window is kept sorted as it slides: one value out, one in."""
+    n = z.shape[0]
+    h = size // 2
+    win = np.empty(size, np.float64)
+    for k in range(size):
+        win[k] = z[min(max(k - h, 0), n - 1)]
+    win.sort()
+    out = np.empty(n, np.float64)
+    for i in range(n):
+        out[i] = win[h]
+        if i + 1 == n:
+            break
+        gone = z[min(max(i - h, 0), n - 1)]
+        new = z[min(i + 1 + h, n - 1)]
+        # take ``gone`` out (its first place), then put ``new`` in its sorted place
+        k = np.searchsorted(win, gone)
+        while k < size - 1:
+            win[k] = win[k + 1]
+            k += 1
+        k = size - 1
+        while k > 0 and win[k - 1] > new:
+            win[k] = win[k - 1]
+            k -= 1
+        win[k] = new
+    return out

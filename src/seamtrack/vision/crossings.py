@@ -39,7 +39,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.ndimage import median_filter
 
 from seamtrack.messages.measurement import CrossingQuality  # defined there (it travels on a Crossing)
 from seamtrack.sensor.model import SensorHead
@@ -656,7 +655,8 @@ def _below_panels(z: np.ndarray, lit: np.ndarray) -> np.ndarray:
     if len(idx) < _FLOOR_WINDOW:
         return out
     zl = z[idx]
-    ref = median_filter(zl, size=_FLOOR_WINDOW, mode="nearest")
+    # scipy.ndimage.median_filter(zl, _FLOOR_WINDOW, mode="nearest"), compiled
+    ref = kernels.running_median(np.ascontiguousarray(zl, dtype=np.float64), _FLOOR_WINDOW)
     out[idx] = zl < ref - _FLOOR_DROP_MM
     return out
 
