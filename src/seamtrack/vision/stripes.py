@@ -4,7 +4,7 @@ In each column of a stripe's band (see :mod:`seamtrack.vision.calib`) the
 stripe is a bright, roughly Gaussian peak on the ambient-lit skin. Per column:
 
 0. the stripe's width (sigma, px) is measured once over the whole stripe
-   (:func:`stripe_sigma`, the half-maximum width of its columns, mid-half mean);
+   (:func:`stripe_sigma`, the half-maximum width of its columns' mean profile);
 1. the peak row is the maximum of the band smoothed over three rows;
 2. the ambient background under the peak is interpolated linearly between
    the two flanks, beyond the stripe's own +-3 sigma (rows 5-6 px either
@@ -26,8 +26,10 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.ndimage import uniform_filter1d
 
 from seamtrack.vision.calib import StripeBand
+from seamtrack.vision.centre_fit import refine_centres
 
 __all__ = ["StripePoints", "extract_stripe", "stripe_sigma"]
 
@@ -87,18 +89,25 @@ class StripePoints:
 
 
 def stripe_sigma(image: np.ndarray, band: StripeBand, *, min_peak: float, reach: int = 9) -> float | None:
-    """The stripe's width in the image: the Gaussian sigma (px) equivalent to
-    its full width at half maximum, the mean of the middle half of the columns
-    with a clear peak.
+    """The stripe's width in the image: the Gaussian sigma (px) equivalent to the
+    full width at half maximum of its mean profile across the line.
 
-    Per column the background is the lower of the two rows ``reach`` px either
-    side of the peak (clear of a stripe up to sigma ~3 px) and the half-maximum
-    crossings are interpolated between pixels. None where too few columns show
-    a peak (no stripe).
+    The columns with a clear peak are laid on one another, each at its place on a
+    smooth curve through the columns' peaks, and averaged: speckle multiplies each
+    column's profile by its own random field, which narrows a column's half-maximum
+    width (it picks a grain) but averages out of the mean. Per column the
+    background is the lower of the two rows ``reach`` px either side of the peak
+    (clear of a stripe up to sigma ~3 px). None where too few columns show a peak
+    (no stripe).
     """
     # every third column: a few hundred columns pin the width down far better
     # than it is needed, at a third of the cost
     return _sigma_of(band.pixels(image)[:, ::3].astype(np.float32), min_peak=min_peak, reach=reach)
+
+
+# columns (of every third) averaged along the stripe for its width: 45 px of
+# stripe, several speckle grains, over which its place in the pixels hardly changes
+_WIDTH_COLUMNS = 15
 
 
 def _sigma_of(B: np.ndarray, *, min_peak: float, reach: int) -> float | None:
@@ -113,19 +122,38 @@ def _sigma_of(B: np.ndarray, *, min_peak: float, reach: int) -> float | None:
     ok = top > min_peak
     if np.count_nonzero(ok) < 10:
         return None
-    half = 0.5 * top
+    # each column's profile laid at its own centroid's row (within half a pixel of
+    # it: a spread of 1/12 px^2, 4 % on the narrowest line; not at its brightest
+    # row, which under speckle is a bright grain's) and averaged with its
+    # neighbours along the stripe, so that the speckle (each column's own random
+    # factor, which narrows a column's half-maximum width: it picks a grain)
+    # averages out of the profile the width is read on
+    jk = j[ok]
     offs = np.arange(-(reach - 1), reach)
-    R = B[np.clip(p[None, :] + offs[:, None], 0, n - 1), j[None, :]] - bg[None, :]  # (2 reach - 1, M)
-    fwhm = np.zeros(len(j), np.float32)
-    for side in (R[reach - 1 :], R[reach - 1 :: -1]):  # from the peak outwards, each way
-        below = side[1:] < half[None, :]
-        d = np.argmax(below, axis=0) + 1  # first row below half maximum
-        cur = side[d, j]
-        prev = side[d - 1, j]
+    R0 = B[np.clip(p[jk][None, :] + offs[:, None], 0, n - 1), jk[None, :]] - bg[jk][None, :]
+    R0 = np.maximum(R0, 0.0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        shift = np.nan_to_num((R0 * offs[:, None]).sum(axis=0) / R0.sum(axis=0))
+    at = p[jk] + np.rint(shift).astype(int)
+    R = B[np.clip(at[None, :] + offs[:, None], 0, n - 1), jk[None, :]] - bg[jk][None, :]  # (2 reach - 1, K)
+    R = uniform_filter1d(R, size=min(_WIDTH_COLUMNS, len(jk)), axis=1, mode="nearest")
+    k = np.arange(len(jk))
+    centre = np.argmax(R, axis=0)
+    top = R[centre, k]
+    half = 0.5 * top
+    fwhm = np.zeros(len(k), np.float32)
+    for sign in (1, -1):  # from the peak outwards, each way
+        idx = centre[None, :] + sign * np.arange(1, 2 * reach - 1)[:, None]
+        inside = (idx >= 0) & (idx < 2 * reach - 1)
+        vals = np.where(inside, R[np.clip(idx, 0, 2 * reach - 2), k[None, :]], -np.inf)
+        below = vals < half[None, :]
+        d = np.argmax(below, axis=0)  # first step below half maximum (0: the first)
+        cur = vals[d, k]
+        prev = np.where(d > 0, vals[np.maximum(d - 1, 0), k], top)
         with np.errstate(divide="ignore", invalid="ignore"):
-            edge = d - 1 + (prev - half) / (prev - cur)
-        fwhm += np.where(below.any(axis=0), edge, np.nan)
-    fwhm = fwhm[ok & np.isfinite(fwhm)]
+            edge = d + (prev - half) / (prev - cur)
+        fwhm += np.where(below.any(axis=0) & np.isfinite(cur), edge, np.nan)
+    fwhm = fwhm[np.isfinite(fwhm)]
     if len(fwhm) < 10:
         return None
     # the mean of the middle half: as robust as the median to the columns a
@@ -152,6 +180,7 @@ def extract_stripe(
     read_noise: float,
     albedo_correction: bool = True,
     sigma_px: float | None = None,
+    speckle_fit: bool = True,
 ) -> StripePoints:
     """Sub-pixel centres of one stripe in its band of ``image``.
 
@@ -168,6 +197,10 @@ def extract_stripe(
     sigma_px : float, optional
         The stripe's width (Gaussian sigma, px); measured from the image
         (:func:`stripe_sigma`) when not given.
+    speckle_fit : bool
+        Fit each column's centre under the stripe's own speckle
+        (:func:`~seamtrack.vision.centre_fit.refine_centres`); False: the
+        centroid alone (for comparison).
 
     The centre is the zero of the derivative of the column's correlation with
     a Gaussian of the stripe's own measured width: the maximum-likelihood
@@ -175,7 +208,9 @@ def extract_stripe(
     bound. It is found by Gaussian-weighted centroids, each step moved twice
     the centroid's offset (for a Gaussian line weighted by its own width the
     centroid moves half the way to the centre). The window (+-3 sigma) and
-    the background's flanks (beyond it) follow the measured width.
+    the background's flanks (beyond it) follow the measured width. Under
+    speckle the centroid is then refined by a fit weighted by each pixel's
+    noise, the speckle's included (:mod:`seamtrack.vision.centre_fit`).
     """
     cols = band.columns
     n = band.rows
@@ -218,6 +253,8 @@ def extract_stripe(
         & (p >= half_w + 1)
         & (p <= n - half_w - 2)
     )
+    if speckle_fit:
+        c2 = refine_centres(W, o, c2, valid, sig, B[rows, j[None, :]] < max_value)
     v = np.where(valid, band.row0 + p + c2, np.nan)
     return StripePoints(
         laser=band.name,

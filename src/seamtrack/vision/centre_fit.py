@@ -1,0 +1,212 @@
+"""The stripe's centre under speckle: each column's profile fitted with the noise the light has.
+
+A laser line on painted metal is seen through speckle: the coherent light's
+intensity is multiplied, pixel by pixel, by a random field of mean 1 and
+contrast C (its standard deviation over its mean), which the optics set
+(:mod:`seamtrack.sim.noise` derives it; 0.2-1 on real heads). A pixel's
+intensity then scatters by C times its own level, far above the read and shot
+noise wherever the line is bright. The Gaussian-weighted centroid
+(:func:`seamtrack.vision.stripes.extract_stripe`) is the maximum-likelihood
+centre for noise of one level in every pixel; under speckle it leans on the
+line's core, whose pixels carry the most noise, and its scatter grows with C.
+
+Here each column's centre and amplitude are fitted to the line's profile (a
+Gaussian of the stripe's measured width) by weighted least squares, each pixel
+weighted by the inverse of its variance
+
+    V = (C m)^2 + s_a^2        (m: the fitted profile at the pixel)
+
+— the maximum-likelihood fit for that noise, iterated because the weights
+follow the fit (iteratively reweighted Gauss-Newton). The flanks, where the
+profile is steep and the speckle's share small, then carry the centre. On
+1-D simulations of speckled Gaussian, top-hat and skewed lines (grain 0.8-4 px,
+C 0.45-1; width and contrast known) the centre's scatter falls 1.6-2.7 times;
+where no speckle is seen (C < 0.05) the centroid, the white-noise
+maximum-likelihood centre, stands.
+
+C and s_a are read from the stripe itself, never assumed:
+
+- C from the core pixels' relative residuals, differenced between columns a few
+  pixels apart (:data:`_LAG`, beyond a speckle grain), so that what the profile
+  model misses (a top-hat or skewed line), nearly the same in both, cancels and
+  what changes from column to column (the speckle) remains
+  (:func:`speckle_contrast`);
+- s_a from the window's outer rows, where the line has no light left.
+
+The fit needs the stripe's true width: under speckle a column's half-maximum
+width is too narrow (it picks a grain), so
+:func:`seamtrack.vision.stripes.stripe_sigma` reads the width on profiles
+averaged along the stripe.
+
+A line that is not Gaussian (skewed, a gloss lobe) has a centre that depends
+on the weights: the fit and the centroid disagree by a constant along the
+stripe. The calibration, and the head's laser planes, hold the centroid's
+convention; the fit is moved back to it by the two estimators' mean
+difference over the stripe's columns (a constant per stripe, so it changes
+no flush, no gap and no shape).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.ndimage import median_filter
+
+__all__ = ["refine_centres", "speckle_contrast"]
+
+# columns apart for the speckle's column-to-column difference (px): beyond a
+# grain (0.8-4 px on the sensor), close enough that the line's place in the pixels
+# (its phase), and with it the profile model's misfit, is the same
+_LAG = 4
+# the core whose relative residuals show the speckle: the profile above half its peak
+_CORE = 0.5
+# the largest relative difference of two columns' residuals taken for speckle (an
+# exponential intensity's difference exceeds it once in e^6 ~ 400)
+_D_MAX = 6.0
+# the largest contrast the fit trusts (fully developed speckle is 1; a misread above it)
+_C_MAX = 1.5
+_ITERATIONS = 3
+# columns of the running median of the stripe's power: a few speckle
+# grains, far fewer than a panel's columns
+_SMOOTH = 15
+# the fit's step and its distance from the centroid, at most (px): beyond, the
+# column is not one line (a glint, a second peak) and the centroid stands
+_STEP_MAX = 0.5
+_MOVE_MAX = 1.5
+
+
+def _profile(o: np.ndarray, c: np.ndarray, inv2s2: float) -> np.ndarray:
+    out: np.ndarray = np.exp(-inv2s2 * (o - c[None, :]) ** 2)
+    return out
+
+
+def _amplitude(W: np.ndarray, P: np.ndarray) -> np.ndarray:
+    """Least-squares amplitude of the profile ``P`` in each column of ``W``."""
+    pp = (P * P).sum(axis=0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        a: np.ndarray = np.where(pp > 0, (W * P).sum(axis=0) / pp, 0.0)
+    return a
+
+
+def speckle_contrast(
+    W: np.ndarray, o: np.ndarray, c: np.ndarray, ok: np.ndarray, sigma: float, usable: np.ndarray | None = None
+) -> float:
+    """The speckle's contrast C of a stripe, from its window ``W`` (rows at offsets
+    ``o`` from each column's integer peak, shape (R, 1)), the columns' centres ``c``
+    and the columns ``ok`` that hold the line (``usable``: the pixels not
+    saturated); 0 where too few columns tell it.
+
+    The relative residuals of the core pixels against the line's Gaussian profile
+    at each column's centre, scaled to the stripe's smooth power (a running median
+    of the columns' amplitudes: a column's own amplitude would take up its
+    speckle's mean), differenced between columns :data:`_LAG` apart: what the
+    profile model misses (a top-hat or skewed line) is nearly the same in both and
+    cancels, and the variance of a difference of two independent speckles is 2 C^2
+    (whatever their distribution: the mean square, not a median, which the
+    speckle's skewed intensity would bias; differences beyond :data:`_D_MAX` are
+    not speckle but a column the line left). Each column's own centre takes up a
+    little of its speckle, so C reads somewhat low; the fit depends little on it."""
+    M = W.shape[1]
+    idx = np.flatnonzero(ok)
+    if len(idx) <= _LAG + 30:
+        return 0.0
+    P = _profile(o, c, 0.5 / (sigma * sigma))
+    amp = _amplitude(W, P)
+    power = np.zeros(M)
+    power[idx] = median_filter(amp[idx], size=min(_SMOOTH, len(idx) | 1), mode="nearest")
+    m = P * power[None, :]
+    core = (P >= _CORE) & ok[None, :] & (m > 0)
+    if usable is not None:
+        core &= usable
+    with np.errstate(divide="ignore", invalid="ignore"):
+        rho = np.where(core, (W - m) / m, np.nan)[:, idx]
+    d = rho[:, _LAG:] - rho[:, :-_LAG]
+    d = d[np.isfinite(d) & (np.abs(d) <= _D_MAX)]
+    if len(d) < 30:
+        return 0.0
+    c2 = float(np.mean(d * d)) / 2.0
+    return float(min(np.sqrt(max(c2, 0.0)), _C_MAX))
+
+
+def refine_centres(
+    W: np.ndarray,
+    o: np.ndarray,
+    c0: np.ndarray,
+    ok: np.ndarray,
+    sigma: float,
+    usable: np.ndarray | None = None,
+) -> np.ndarray:
+    """Each column's centre (rows from its integer peak) fitted under the stripe's
+    own speckle (the module's docstring), in the convention of the centroid ``c0``.
+
+    Parameters
+    ----------
+    W : ndarray, shape (R, M)
+        The stripe's window, background taken off, rows at offsets ``o`` (R, 1).
+    c0 : ndarray, shape (M,)
+        The Gaussian-weighted centroids: the start and the convention.
+    ok : ndarray of bool, shape (M,)
+        Columns that hold the line (the speckle's contrast and the convention are
+        read on them).
+    sigma : float
+        The stripe's width (Gaussian sigma, px).
+    usable : ndarray of bool, shape (R, M), optional
+        The pixels the fit may use: a saturated pixel says only that the light
+        reached the camera's maximum, and takes no weight.
+
+    Where the speckle is too faint to tell (C < 0.05) or the fit leaves its column's
+    line, the centroid stands.
+    """
+    if np.count_nonzero(ok) < 2 * _LAG + 10:
+        return c0
+    contrast = speckle_contrast(W, o, c0, ok, sigma, usable)
+    if contrast < 0.05:
+        return c0
+    inv2s2 = 0.5 / (sigma * sigma)
+    # the additive noise: the window's outer rows, where the line is down to exp(-4.5) or less
+    outer = np.abs(o[:, 0]) >= 3.0 * sigma
+    tail = W[outer][:, ok] if outer.any() else W[:0]
+    s_a2 = float(np.median(tail * tail) / 0.455) if tail.size >= 30 else 1.0
+    s_a2 = max(s_a2, 1.0)  # at least the camera's quantisation and read noise (DN^2)
+    # the fit runs on the columns that hold the line only, in float32 (its steps are
+    # hundredths of a pixel; the image's own noise is far above the rounding)
+    idx = np.flatnonzero(ok)
+    Wk = W[:, idx].astype(np.float32)
+    ok_px = usable[:, idx] if usable is not None else None
+    ck = c0[idx].astype(np.float32)
+    ok_o = o.astype(np.float32)
+    a = _amplitude(Wk, _profile(ok_o, ck, inv2s2))
+    c2 = np.float32(contrast * contrast)
+    for _ in range(_ITERATIONS):
+        d = ok_o - ck[None, :]
+        P = np.exp(np.float32(-inv2s2) * d * d)
+        m = a[None, :] * P
+        w = 1.0 / (c2 * m * m + np.float32(s_a2))
+        if ok_px is not None:
+            w *= ok_px
+        r = Wk - m
+        jc = m * d * np.float32(2.0 * inv2s2)  # d m / d c
+        jw, pw = jc * w, P * w
+        a00 = (jc * jw).sum(axis=0)
+        a01 = (P * jw).sum(axis=0)
+        a11 = (P * pw).sum(axis=0)
+        b0 = (r * jw).sum(axis=0)
+        b1 = (r * pw).sum(axis=0)
+        det = a00 * a11 - a01 * a01
+        good = det > 0
+        safe = np.where(good, det, 1.0)
+        ck = ck + np.where(good, np.clip((a11 * b0 - a01 * b1) / safe, -_STEP_MAX, _STEP_MAX), 0.0)
+        a = a + np.where(good, (a00 * b1 - a01 * b0) / safe, 0.0)
+    c = c0.astype(np.float64).copy()
+    c[idx] = ck
+    amp = np.zeros(len(c0))
+    amp[idx] = a
+    moved = ok & np.isfinite(c) & (np.abs(c - c0) <= _MOVE_MAX) & (amp > 0)
+    both = moved
+    if np.count_nonzero(both) < 10:
+        return c0
+    # back to the centroid's convention: the estimators' mean difference on the
+    # stripe (the middle half of the columns: as robust as a median, and smooth)
+    d = np.sort(c[both] - c0[both])
+    shift = float(d[len(d) // 4 : len(d) - len(d) // 4].mean())
+    out: np.ndarray = np.where(moved, c - shift, c0).astype(c0.dtype)
+    return out
