@@ -86,7 +86,7 @@ def _row_sum(x: np.ndarray) -> float:
     while i < n:
         s += x[i]
         i += 1
-    return s
+    return float(s)
 
 
 @kernel

@@ -32,8 +32,8 @@ def _median(x: np.ndarray) -> float:
     s = np.sort(x)
     k = n // 2
     if n % 2:
-        return s[k]
-    return 0.5 * (s[k - 1] + s[k])
+        return float(s[k])
+    return float(0.5 * (s[k - 1] + s[k]))
 
 
 @kernel

@@ -47,8 +47,8 @@ def _finite_median(x: np.ndarray, n: int) -> float:
     s = np.sort(vals[:m])
     k = m // 2
     if m % 2:
-        return s[k]
-    return 0.5 * (s[k - 1] + s[k])
+        return float(s[k])
+    return float(0.5 * (s[k - 1] + s[k]))
 
 
 @kernel

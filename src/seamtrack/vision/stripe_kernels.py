@@ -23,7 +23,6 @@ __all__ = [
     "band_pixels",
     "peak_rows",
     "flanks",
-    "half_max_widths",
     "window",
     "first_centroid",
     "gauss_arg",
@@ -96,39 +95,6 @@ def flanks(B: np.ndarray, p: np.ndarray, f0: int, f1: int, smooth: bool) -> tupl
         right = slope[min(j + 1, M - 1)]
         out[j] = (left * third + slope[j] * third) + right * third
     return fl, fr, out
-
-
-@kernel
-def half_max_widths(B: np.ndarray, reach: int) -> tuple[np.ndarray, np.ndarray]:
-    """Per column of ``B`` (n, M): the peak's height over the background (the lower of
-    the rows ``reach`` either side of the 1-2-1 peak row) and its full width at half
-    maximum (px, NaN where either side never falls below half within ``reach - 1``
-    rows), the half-maximum crossings interpolated between rows."""
-    n, M = B.shape
-    p = peak_rows(B, reach)
-    top = np.empty(M, np.float32)
-    fwhm = np.empty(M, np.float32)
-    for j in range(M):
-        q = p[j]
-        bg = min(B[q - reach, j], B[min(q + reach, n - 1), j])
-        t = B[q, j] - bg
-        half = _F05 * t
-        top[j] = t
-        acc = _F0
-        for sign in (1, -1):  # from the peak outwards, each way
-            d = 1
-            found = False
-            for i in range(1, reach):
-                if B[min(max(q + sign * i, 0), n - 1), j] - bg < half:
-                    d = i
-                    found = True
-                    break
-            cur = B[min(max(q + sign * d, 0), n - 1), j] - bg
-            prev = B[min(max(q + sign * (d - 1), 0), n - 1), j] - bg
-            edge = np.float64(d - 1) + np.float64((prev - half) / (prev - cur)) if found else np.nan
-            acc = np.float32(np.float64(acc) + edge)
-        fwhm[j] = acc
-    return top, fwhm
 
 
 @kernel
