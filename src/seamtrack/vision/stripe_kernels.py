@@ -23,6 +23,7 @@ __all__ = [
     "band_pixels",
     "peak_rows",
     "flanks",
+    "averaged_half_widths",
     "window",
     "first_centroid",
     "gauss_arg",
@@ -200,3 +201,110 @@ def rms_width(W: np.ndarray, o: np.ndarray, c: np.ndarray, half_w: int) -> tuple
         s1[j] = s
         width[j] = np.sqrt(var if not var < _F0 else _F0)  # NaN stays NaN, as np.maximum keeps it
     return width, s1
+
+
+@kernel
+def _running_mean_nearest(x: np.ndarray, size: int) -> np.ndarray:
+    """``scipy.ndimage.uniform_filter1d(x, size, mode="nearest")`` of a float32 row, in
+    its arithmetic: the row in float64, the ends repeated, one running sum (the first
+    window summed from the first, then each step adding the new value less the old),
+    over ``size``, back to float32."""
+    K = x.shape[0]
+    s1 = size // 2
+    s2 = size - s1 - 1
+    ext = np.empty(K + s1 + s2, np.float64)
+    for i in range(K + s1 + s2):
+        ext[i] = np.float64(x[min(max(i - s1, 0), K - 1)])
+    out = np.empty(K, np.float32)
+    tmp = 0.0
+    for i in range(size):
+        tmp += ext[i]
+    out[0] = np.float32(tmp / size)
+    for i in range(1, K):
+        tmp += ext[i + size - 1] - ext[i - 1]
+        out[i] = np.float32(tmp / size)
+    return out
+
+
+@kernel
+def averaged_half_widths(B: np.ndarray, reach: int, min_peak: float, columns: int) -> tuple[int, np.ndarray]:
+    """The half-maximum widths (px) of the stripe's profile averaged along it, as
+    :func:`seamtrack.vision.stripes._sigma_of` reads them on the band's pixels ``B``
+    (rows, columns), float32: (the columns with a clear peak, each one's width, NaN
+    where unread). ``columns``: how many (at most) each average takes."""
+    n, M = B.shape
+    p = peak_rows(B, reach)
+    bg = np.empty(M, np.float32)
+    ok = np.empty(M, np.bool_)
+    floor = np.float32(min_peak)
+    K = 0
+    for j in range(M):
+        b = min(B[p[j] - reach, j], B[min(p[j] + reach, n - 1), j])
+        bg[j] = b
+        ok[j] = (B[p[j], j] - b) > floor
+        if ok[j]:
+            K += 1
+    if K < 10:
+        return K, np.empty(0, np.float32)
+    no = 2 * reach - 1
+    R = np.empty((no, K), np.float32)
+    k = 0
+    for j in range(M):
+        if not ok[j]:
+            continue
+        # the column laid at its own centroid's row (the centroid of its light, clipped at 0)
+        num = 0.0
+        den = _F0
+        for i in range(no):
+            o = i - (reach - 1)
+            x = B[min(max(p[j] + o, 0), n - 1), j] - bg[j]
+            x = max(x, _F0)
+            num += np.float64(x) * np.float64(o)
+        for i in range(no):
+            o = i - (reach - 1)
+            x = B[min(max(p[j] + o, 0), n - 1), j] - bg[j]
+            den += max(x, _F0)
+        shift = num / np.float64(den)
+        if np.isnan(shift):
+            shift = 0.0
+        at = p[j] + int(np.rint(shift))
+        for i in range(no):
+            o = i - (reach - 1)
+            R[i, k] = B[min(max(at + o, 0), n - 1), j] - bg[j]
+        k += 1
+    size = min(columns, K)
+    for i in range(no):
+        R[i, :] = _running_mean_nearest(R[i, :].copy(), size)
+    fwhm = np.empty(K, np.float32)
+    for k in range(K):
+        centre = 0
+        for i in range(1, no):
+            if R[i, k] > R[centre, k]:
+                centre = i
+        top = R[centre, k]
+        half = _F05 * top
+        acc = _F0
+        for sign in (1, -1):  # from the peak outwards, each way
+            d = 0
+            found = False
+            for step in range(1, no):
+                i = centre + sign * step
+                v = R[i, k] if 0 <= i < no else np.float32(-np.inf)
+                if v < half:
+                    d = step - 1
+                    found = True
+                    break
+            i = centre + sign * (d + 1)
+            cur = R[i, k] if 0 <= i < no else np.float32(-np.inf)
+            if d > 0:
+                i = centre + sign * d
+                prev = R[i, k] if 0 <= i < no else np.float32(-np.inf)
+            else:
+                prev = top
+            if found and np.isfinite(cur):
+                edge = np.float64(d) + np.float64((prev - half) / (prev - cur))
+            else:
+                edge = np.nan
+            acc = np.float32(np.float64(acc) + edge)
+        fwhm[k] = acc
+    return K, fwhm

@@ -26,7 +26,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.ndimage import uniform_filter1d
 
 from seamtrack.vision import stripe_kernels as kernels
 from seamtrack.vision.calib import StripeBand
@@ -112,48 +111,20 @@ _WIDTH_COLUMNS = 15
 
 
 def _sigma_of(B: np.ndarray, *, min_peak: float, reach: int) -> float | None:
-    """:func:`stripe_sigma` on the band's pixels ``B`` (rows, columns), float32."""
-    n = B.shape[0]
-    reach = min(reach, (n - 3) // 2)
-    S = B[reach - 1 : n - reach - 1] + 2.0 * B[reach : n - reach] + B[reach + 1 : n - reach + 1]
-    p = np.argmax(S, axis=0) + reach
-    j = np.arange(B.shape[1])
-    bg = np.minimum(B[p - reach, j], B[np.minimum(p + reach, n - 1), j])
-    top = B[p, j] - bg
-    ok = top > min_peak
-    if np.count_nonzero(ok) < 10:
+    """:func:`stripe_sigma` on the band's pixels ``B`` (rows, columns), float32.
+
+    Each column with a clear peak is laid at its own centroid's row (within half a
+    pixel of it: a spread of 1/12 px^2, 4 % on the narrowest line; not at its
+    brightest row, which under speckle is a bright grain's) and averaged with its
+    neighbours along the stripe (:data:`_WIDTH_COLUMNS`), so that the speckle (each
+    column's own random factor, which narrows a column's half-maximum width: it
+    picks a grain) averages out of the profile the width is read on; the widths are
+    read in a compiled kernel (:func:`~seamtrack.vision.stripe_kernels.averaged_half_widths`).
+    """
+    reach = min(reach, (B.shape[0] - 3) // 2)
+    n_ok, fwhm = kernels.averaged_half_widths(np.ascontiguousarray(B), reach, float(min_peak), _WIDTH_COLUMNS)
+    if n_ok < 10:
         return None
-    # each column's profile laid at its own centroid's row (within half a pixel of
-    # it: a spread of 1/12 px^2, 4 % on the narrowest line; not at its brightest
-    # row, which under speckle is a bright grain's) and averaged with its
-    # neighbours along the stripe, so that the speckle (each column's own random
-    # factor, which narrows a column's half-maximum width: it picks a grain)
-    # averages out of the profile the width is read on
-    jk = j[ok]
-    offs = np.arange(-(reach - 1), reach)
-    R0 = B[np.clip(p[jk][None, :] + offs[:, None], 0, n - 1), jk[None, :]] - bg[jk][None, :]
-    R0 = np.maximum(R0, 0.0)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        shift = np.nan_to_num((R0 * offs[:, None]).sum(axis=0) / R0.sum(axis=0))
-    at = p[jk] + np.rint(shift).astype(int)
-    R = B[np.clip(at[None, :] + offs[:, None], 0, n - 1), jk[None, :]] - bg[jk][None, :]  # (2 reach - 1, K)
-    R = uniform_filter1d(R, size=min(_WIDTH_COLUMNS, len(jk)), axis=1, mode="nearest")
-    k = np.arange(len(jk))
-    centre = np.argmax(R, axis=0)
-    top = R[centre, k]
-    half = 0.5 * top
-    fwhm = np.zeros(len(k), np.float32)
-    for sign in (1, -1):  # from the peak outwards, each way
-        idx = centre[None, :] + sign * np.arange(1, 2 * reach - 1)[:, None]
-        inside = (idx >= 0) & (idx < 2 * reach - 1)
-        vals = np.where(inside, R[np.clip(idx, 0, 2 * reach - 2), k[None, :]], -np.inf)
-        below = vals < half[None, :]
-        d = np.argmax(below, axis=0)  # first step below half maximum (0: the first)
-        cur = vals[d, k]
-        prev = np.where(d > 0, vals[np.maximum(d - 1, 0), k], top)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            edge = d + (prev - half) / (prev - cur)
-        fwhm += np.where(below.any(axis=0) & np.isfinite(cur), edge, np.nan)
     fwhm = fwhm[np.isfinite(fwhm)]
     if len(fwhm) < 10:
         return None
