@@ -266,7 +266,7 @@ def averaged_half_widths(B: np.ndarray, reach: int, min_peak: float, columns: in
             den += max(x, _F0)
         shift = num / np.float64(den)
         if np.isnan(shift):
-            shift = 0.0
+            shift = np.float64(0.0)
         at = p[j] + int(np.rint(shift))
         for i in range(no):
             o = i - (reach - 1)
@@ -304,7 +304,7 @@ def averaged_half_widths(B: np.ndarray, reach: int, min_peak: float, columns: in
             if found and np.isfinite(cur):
                 edge = np.float64(d) + np.float64((prev - half) / (prev - cur))
             else:
-                edge = np.nan
+                edge = np.float64(np.nan)
             acc = np.float32(np.float64(acc) + edge)
         fwhm[k] = acc
     return K, fwhm
