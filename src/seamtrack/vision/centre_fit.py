@@ -16,9 +16,14 @@ weighted by the inverse of its variance
 
     V = (C m)^2 + s_a^2        (m: the fitted profile at the pixel)
 
-— the maximum-likelihood fit for that noise, iterated because the weights
-follow the fit (iteratively reweighted Gauss-Newton). The flanks, where the
-profile is steep and the speckle's share small, then carry the centre. On
+— iteratively reweighted Gauss-Newton from the centroid, the weights
+following the fit. The flanks, where the profile is steep and the speckle's
+share small, then carry the centre. It takes :data:`_ITERATIONS` steps of at
+most :data:`_STEP_MAX` each, not the fit to convergence: the weights take each
+pixel's speckle as independent, and under a grain it is not, so the converged
+fit locks some columns onto a bright grain beside the centre. On the synthetic
+lines of the tests (C 0.45-1, σ 1-2.2 px) one step scatters 0.46 px, two or
+three 0.34-0.35, four and more 0.40-0.41 (the centroid: 0.71). On
 1-D simulations of speckled Gaussian, top-hat and skewed lines (grain 0.8-4 px,
 C 0.45-1; width and contrast known) the centre's scatter falls 1.6-2.7 times;
 where no speckle is seen (C < 0.05) the centroid, the white-noise
