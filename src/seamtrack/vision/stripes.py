@@ -92,10 +92,11 @@ def stripe_sigma(image: np.ndarray, band: StripeBand, *, min_peak: float, reach:
     """The stripe's width in the image: the Gaussian sigma (px) equivalent to the
     full width at half maximum of its mean profile across the line.
 
-    The columns with a clear peak are laid on one another, each at its place on a
-    smooth curve through the columns' peaks, and averaged: speckle multiplies each
-    column's profile by its own random field, which narrows a column's half-maximum
-    width (it picks a grain) but averages out of the mean. Per column the
+    Each column with a clear peak is laid at its centroid's row and averaged with
+    its neighbours along the stripe (:data:`_WIDTH_COLUMNS`), and the widths of
+    these averaged profiles are averaged (the middle half): speckle multiplies
+    each column's profile by its own random field, which narrows a column's
+    half-maximum width (it picks a grain) but averages out of the mean. Per column the
     background is the lower of the two rows ``reach`` px either side of the peak
     (clear of a stripe up to sigma ~3 px). None where too few columns show a peak
     (no stripe).
