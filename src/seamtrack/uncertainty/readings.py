@@ -22,6 +22,9 @@ Flush (right panel minus left, normal to the skin):
   stripe, the points' spread), with n_eff - 4 degrees of freedom (n_eff: the
   fit's points over the residuals' integrated autocorrelation).
 - Type B, calibration, as for the gap.
+- Type B, the panels' model (:data:`PANEL_MODEL`): the method's own error at a
+  place, which no residual shows and which repeats wherever the robot reads
+  that place, normal.
 """
 
 from __future__ import annotations
@@ -35,7 +38,16 @@ from seamtrack.sensor.model import SensorHead
 from seamtrack.uncertainty.budget import Component, ReadingUncertainty, combine
 from seamtrack.uncertainty.calibration import CalibrationSensitivity, calibration_sensitivity
 
-__all__ = ["crossing_uncertainty", "attach_uncertainty", "fused_uncertainty", "EDGE_DOF", "DARK_LINE", "PIXEL_PHASE"]
+__all__ = [
+    "crossing_uncertainty",
+    "attach_uncertainty",
+    "fused_uncertainty",
+    "EDGE_DOF",
+    "DARK_LINE",
+    "PIXEL_PHASE",
+    "PANEL_MODEL",
+    "PANEL_MODEL_U_MM",
+]
 
 #: Degrees of freedom of one edge's Type A scatter: taken over 9 panel columns.
 EDGE_DOF = 8.0
@@ -51,6 +63,19 @@ DARK_LINE = "edges_and_dark_line"
 #: for the frames of a stretch; normal (its distribution over the phases is narrower-
 #: tailed than a normal of the same RMS: the normal's 95 % point covers it).
 PIXEL_PHASE = "dark_line_pixel_phase"
+#: The Type B component of a flush from the panels' model: the flush's error on frames
+#: with no noise at all (no speckle, no read noise, the true head), where the fit's
+#: residuals say nothing: the panels' fit against the skin's true shape (rivet rims
+#: inside the 25 mm fit, the paint's texture under the stripe), the stripe centres'
+#: error with the line's place in the pixels. It depends on the place, not the frame:
+#: frames of one stretch share it, and it does not average down in a fused reading.
+PANEL_MODEL = "flush_panel_model"
+#: Its standard uncertainty (mm): the RMS flush error on 322 crossings of 160 `ideal`
+#: single-seam frames of the four built-in worlds with seams
+#: (``python benchmarks/bench_flush_model.py``: 0.0032 mm; `straight`, rivet rows 20 mm
+#: from the seam inside the fit, 0.0042; the reference piece 0.0033). Below the speckle's
+#: scatter under ``harsh`` (~0.02 mm), a third of it on ``realistic`` (~0.010 mm).
+PANEL_MODEL_U_MM = 0.0032
 #: Readings a stretch needs for its observed spread to overrule the model's Type A
 #: (the fusion's own threshold for rejecting outliers by the spread: fewer say too little).
 MIN_OBSERVED = 6
@@ -74,7 +99,11 @@ def crossing_uncertainty(
     tau = (q.flush_u_mm / naive) ** 2 if naive > 0 and math.isfinite(q.flush_u_mm) else 1.0
     dof_f = max(n / max(tau, 1.0) - 4.0, 1.0)  # four parameters: level, slope, curvature, step
     flush = combine(
-        [Component("fit", "A", _finite(q.flush_u_mm), "normal", dof_f), Component("calibration", "B", ub_flush)]
+        [
+            Component("fit", "A", _finite(q.flush_u_mm), "normal", dof_f),
+            Component("calibration", "B", ub_flush),
+            Component(PANEL_MODEL, "B", PANEL_MODEL_U_MM),
+        ]
     )
     if crossing.gap_mm is None or theta is None:
         return None, flush

@@ -1,0 +1,91 @@
+"""The flush's own error on noise-free frames: the uncertainty budget's panel-model term.
+
+Prints JSON. Single-seam poses on ``straight``, ``curve``, ``curved-skin`` and the
+legs of ``paper-sawtooth`` (as ``bench_vision.py`` draws them: the robot 2-40 deg
+askew, the seam within +-55 mm of the centre line), rendered with the ``ideal``
+profile (no noise, no speckle, no calibration error: the head the vision is
+given is the true one), each crossing's flush against the truth. What is left
+is the method's own error at that place: the panels' fit against the skin's
+true shape (rivet rims inside the 25 mm fit, the paint's texture under the
+stripe, the quadratic across the seam), the stripe centres' error with the
+line's place in the pixels. It repeats wherever the robot reads the same
+place, so in the budget it is a Type B term (``uncertainty.readings.PANEL_MODEL``).
+
+    python benchmarks/bench_flush_model.py [--per-world N] [--seed S]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+import cv2
+import numpy as np
+
+from bench_vision import declared_edge_break, match, single_poses  # the benchmarks' one pose draw
+from seamtrack.sensor import reference_head
+from seamtrack.sim.render import Renderer
+from seamtrack.sim.truth import truth_at
+from seamtrack.sim.world_file import load_world
+from seamtrack.vision import measure
+
+WORLDS = ("straight", "curve", "curved-skin", "paper-sawtooth")
+
+
+def flush_errors(per_world: int, seed: int) -> dict[str, list[float]]:
+    head = reference_head()
+    rng = np.random.default_rng(seed)
+    out: dict[str, list[float]] = {}
+    for name in WORLDS:
+        world = load_world(name)
+        errs = out.setdefault(name, [])
+        for i, pose in enumerate(single_poses(world, rng, per_world)):
+            r = Renderer(world, head, "ideal", seed=seed * 1000 + i)
+            m = measure(r.render(pose), head, edge_break=declared_edge_break(world))
+            for ts in truth_at(world, r.true_head, pose).seams:
+                ms = match(m, ts)
+                if ms is None:
+                    continue
+                for tc in ts.crossings:
+                    cs = [c for c in ms.crossings if c.stripe == tc.stripe]
+                    if cs:
+                        c = min(cs, key=lambda c: abs(c.y_mm - tc.y_mm))
+                        errs.append(c.flush_mm - tc.flush_mm)
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--per-world", type=int, default=40, help="poses per world (default 40)")
+    ap.add_argument("--seed", type=int, default=77)
+    args = ap.parse_args(argv)
+    cv2.setNumThreads(1)
+    by_world = flush_errors(args.per_world, args.seed)
+    every = np.concatenate([np.asarray(v) for v in by_world.values()])
+
+    def stats(e: np.ndarray) -> dict:
+        return {
+            "n": int(len(e)),
+            "mean_mm": round(float(np.mean(e)), 5),
+            "rms_mm": round(float(np.sqrt(np.mean(e * e))), 5),
+            "p95_abs_mm": round(float(np.percentile(np.abs(e), 95)), 5),
+        }
+
+    print(
+        json.dumps(
+            {
+                "benchmark": "flush-model",
+                "profile": "ideal",
+                "per_world": args.per_world,
+                "seed": args.seed,
+                "all": stats(every),
+                "by_world": {k: stats(np.asarray(v)) for k, v in by_world.items()},
+            },
+            indent=2,
+        )
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
