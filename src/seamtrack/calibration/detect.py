@@ -89,7 +89,7 @@ def detect_board(image: np.ndarray, board: Board) -> BoardDetection:
             else "markers found but no ChArUco corners between them"
         )
         return BoardDetection(empty.ids, empty.image_points, empty.object_points, n_own, n_foreign, reason)
-    cid = np.concatenate(got_ids)
+    cid = np.concatenate(got_ids).astype(np.intp)  # corner ids: integers
     px = np.vstack(got_px)
     reason = ""
     if n_foreign > n_own:

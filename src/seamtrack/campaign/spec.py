@@ -29,7 +29,7 @@ import math
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, ValidationError, field_validator
@@ -110,9 +110,10 @@ def _values(v: Any, kind: str) -> tuple:
             )
         if kind not in ("int", "float"):
             raise ValueError("a range needs a numeric dimension")
-        nums = [v.get("from"), v.get("to"), v.get("step", 1)]
-        if not all(isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in nums):
+        given = [v.get("from"), v.get("to"), v.get("step", 1)]
+        if not all(isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in given):
             raise ValueError("a range's from, to and step must be numbers")
+        nums = cast(list[float], given)  # numbers, checked above
         a, b, step = nums
         if kind == "int" and not all(float(x).is_integer() for x in nums):
             raise ValueError("a range of integers needs integer from, to and step")

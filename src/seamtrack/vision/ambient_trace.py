@@ -196,7 +196,8 @@ class AmbientLine:
         slope = coef[1] + 2.0 * coef[2] * tc
         out: np.ndarray = d + slope * n
         out = out / np.linalg.norm(out)
-        return out if out[0] >= 0 else -out
+        facing: np.ndarray = out if out[0] >= 0 else -out
+        return facing
 
 
 def _level_rows(image32: np.ndarray, rows: int) -> np.ndarray:

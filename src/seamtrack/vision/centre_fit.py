@@ -56,6 +56,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.ndimage import median_filter
 
+from seamtrack.vision.stripe_kernels import profile_amplitudes, speckle_fit_columns, speckle_lag_moments
+
 __all__ = ["refine_centres", "speckle_contrast"]
 
 # columns apart for the speckle's column-to-column difference (px): beyond a
@@ -79,19 +81,6 @@ _STEP_MAX = 0.5
 _MOVE_MAX = 1.5
 
 
-def _profile(o: np.ndarray, c: np.ndarray, inv2s2: float) -> np.ndarray:
-    out: np.ndarray = np.exp(-inv2s2 * (o - c[None, :]) ** 2)
-    return out
-
-
-def _amplitude(W: np.ndarray, P: np.ndarray) -> np.ndarray:
-    """Least-squares amplitude of the profile ``P`` in each column of ``W``."""
-    pp = (P * P).sum(axis=0)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        a: np.ndarray = np.where(pp > 0, (W * P).sum(axis=0) / pp, 0.0)
-    return a
-
-
 def speckle_contrast(
     W: np.ndarray, o: np.ndarray, c: np.ndarray, ok: np.ndarray, sigma: float, usable: np.ndarray | None = None
 ) -> float:
@@ -110,26 +99,29 @@ def speckle_contrast(
     speckle's skewed intensity would bias; differences beyond :data:`_D_MAX` are
     not speckle but a column the line left). Each column's own centre takes up a
     little of its speckle, so C reads somewhat low; the fit depends little on it."""
-    M = W.shape[1]
     idx = np.flatnonzero(ok)
     if len(idx) <= _LAG + 30:
         return 0.0
-    P = _profile(o, c, 0.5 / (sigma * sigma))
-    amp = _amplitude(W, P)
-    power = np.zeros(M)
-    power[idx] = median_filter(amp[idx], size=min(_SMOOTH, len(idx) | 1), mode="nearest")
-    m = P * power[None, :]
-    core = (P >= _CORE) & ok[None, :] & (m > 0)
-    if usable is not None:
-        core &= usable
-    with np.errstate(divide="ignore", invalid="ignore"):
-        rho = np.where(core, (W - m) / m, np.nan)[:, idx]
-    d = rho[:, _LAG:] - rho[:, :-_LAG]
-    d = d[np.isfinite(d) & (np.abs(d) <= _D_MAX)]
-    if len(d) < 30:
+    o0, inv2s2 = _unit_rows(o), 0.5 / (sigma * sigma)
+    Wc = np.ascontiguousarray(W, dtype=np.float32)
+    cc = np.ascontiguousarray(c, dtype=np.float64)
+    amp = profile_amplitudes(Wc, o0, cc, idx, inv2s2)
+    # the power along the stripe, smooth: a column's own amplitude holds its speckle
+    power = median_filter(amp, size=min(_SMOOTH, len(idx) | 1), mode="nearest")
+    ok_px = usable if usable is not None else np.ones(W.shape, bool)
+    ss, n = speckle_lag_moments(Wc, o0, cc, idx, np.ascontiguousarray(ok_px), inv2s2, power, _CORE, _LAG, _D_MAX)
+    if n < 30:
         return 0.0
-    c2 = float(np.mean(d * d)) / 2.0
+    c2 = ss / n / 2.0
     return float(min(np.sqrt(max(c2, 0.0)), _C_MAX))
+
+
+def _unit_rows(o: np.ndarray) -> float:
+    """The first offset of the window's rows, which the kernels take one pixel apart."""
+    rows = np.asarray(o, dtype=np.float64).ravel()
+    if len(rows) > 1 and not np.allclose(np.diff(rows), 1.0):
+        raise ValueError("the window's rows must be one pixel apart")
+    return float(rows[0])
 
 
 def refine_centres(
@@ -168,39 +160,25 @@ def refine_centres(
         return c0
     inv2s2 = 0.5 / (sigma * sigma)
     # the additive noise: the window's outer rows, where the line is down to exp(-4.5) or less
-    outer = np.abs(o[:, 0]) >= 3.0 * sigma
-    tail = W[outer][:, ok] if outer.any() else W[:0]
+    outer = np.flatnonzero(np.abs(o[:, 0]) >= 3.0 * sigma)
+    tail = W[outer[:, None], np.flatnonzero(ok)[None, :]] if len(outer) else W[:0]
     s_a2 = float(np.median(tail * tail) / 0.455) if tail.size >= 30 else 1.0
     s_a2 = max(s_a2, 1.0)  # at least the camera's quantisation and read noise (DN^2)
-    # the fit runs on the columns that hold the line only, in float32 (its steps are
-    # hundredths of a pixel; the image's own noise is far above the rounding)
+    # the fit runs on the columns that hold the line only, compiled
     idx = np.flatnonzero(ok)
-    Wk = W[:, idx].astype(np.float32)
-    ok_px = usable[:, idx] if usable is not None else None
-    ck = c0[idx].astype(np.float32)
-    ok_o = o.astype(np.float32)
-    a = _amplitude(Wk, _profile(ok_o, ck, inv2s2))
-    c2 = np.float32(contrast * contrast)
-    for _ in range(_ITERATIONS):
-        d = ok_o - ck[None, :]
-        P = np.exp(np.float32(-inv2s2) * d * d)
-        m = a[None, :] * P
-        w = 1.0 / (c2 * m * m + np.float32(s_a2))
-        if ok_px is not None:
-            w *= ok_px
-        r = Wk - m
-        jc = m * d * np.float32(2.0 * inv2s2)  # d m / d c
-        jw, pw = jc * w, P * w
-        a00 = (jc * jw).sum(axis=0)
-        a01 = (P * jw).sum(axis=0)
-        a11 = (P * pw).sum(axis=0)
-        b0 = (r * jw).sum(axis=0)
-        b1 = (r * pw).sum(axis=0)
-        det = a00 * a11 - a01 * a01
-        good = det > 0
-        safe = np.where(good, det, 1.0)
-        ck = ck + np.where(good, np.clip((a11 * b0 - a01 * b1) / safe, -_STEP_MAX, _STEP_MAX), 0.0)
-        a = a + np.where(good, (a00 * b1 - a01 * b0) / safe, 0.0)
+    ok_px = usable if usable is not None else np.ones(W.shape, bool)
+    ck, a = speckle_fit_columns(
+        np.ascontiguousarray(W, dtype=np.float32),
+        _unit_rows(o),
+        np.ascontiguousarray(c0, dtype=np.float64),
+        idx,
+        np.ascontiguousarray(ok_px),
+        inv2s2,
+        float(contrast * contrast),
+        s_a2,
+        _ITERATIONS,
+        _STEP_MAX,
+    )
     c = c0.astype(np.float64).copy()
     c[idx] = ck
     amp = np.zeros(len(c0))

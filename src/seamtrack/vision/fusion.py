@@ -154,7 +154,8 @@ def _robust_keep(v: np.ndarray) -> np.ndarray:
         return np.ones(len(v), bool)
     med = float(np.median(v))
     sigma = max(1.4826 * float(np.median(np.abs(v - med))), _MIN_SIGMA_MM)
-    return np.abs(v - med) <= _REJECT_SIGMAS * sigma
+    keep: np.ndarray = np.abs(v - med) <= _REJECT_SIGMAS * sigma
+    return keep
 
 
 def _angle_diff(a: float, b: float) -> float:

@@ -15,11 +15,16 @@ Compiled and cached as :mod:`seamtrack.vision.jit` says.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from seamtrack.vision.jit import kernel
 
 __all__ = [
+    "speckle_fit_columns",
+    "speckle_lag_moments",
+    "profile_amplitudes",
     "band_pixels",
     "peak_rows",
     "flanks",
@@ -308,3 +313,150 @@ def averaged_half_widths(B: np.ndarray, reach: int, min_peak: float, columns: in
             acc = np.float32(np.float64(acc) + edge)
         fwhm[k] = acc
     return K, fwhm
+
+
+@kernel
+def _gauss_rows(o0: float, c: float, inv2s2: float, e2: float, out: np.ndarray) -> None:
+    """exp(-inv2s2 (o0 + r - c)^2) for r = 0 .. len(out) - 1 (rows one pixel apart), by
+    the Gaussian's own recurrence: two exponentials a column, not one a row
+    (``e2`` = exp(-2 inv2s2))."""
+    d = o0 - c
+    p = math.exp(-inv2s2 * d * d)
+    q = math.exp(-inv2s2 * (2.0 * d + 1.0))
+    for r in range(out.shape[0]):
+        out[r] = p
+        p *= q
+        q *= e2
+
+
+@kernel
+def speckle_lag_moments(
+    W: np.ndarray,
+    o0: float,
+    c: np.ndarray,
+    idx: np.ndarray,
+    usable: np.ndarray,
+    inv2s2: float,
+    power: np.ndarray,
+    core: float,
+    lag: int,
+    d_max: float,
+) -> tuple[float, int]:
+    """The sum of squares and the count of the differences, between the columns
+    ``idx[k]`` and ``idx[k + lag]``, of the core pixels' (profile >= ``core``, usable)
+    relative residuals (W - m) / m against the Gaussian profile at each column's
+    centre ``c`` scaled to ``power``; differences beyond ``d_max`` left out (the
+    window's rows start at offset ``o0``, one pixel apart)."""
+    R = W.shape[0]
+    K = idx.shape[0]
+    rho = np.full((R, K), np.nan)
+    P = np.empty(R, np.float64)
+    e2 = math.exp(-2.0 * inv2s2)
+    for k in range(K):
+        j = idx[k]
+        _gauss_rows(o0, c[j], inv2s2, e2, P)
+        for r in range(R):
+            m = power[k] * P[r]
+            if P[r] >= core and m > 0.0 and usable[r, j]:
+                rho[r, k] = (W[r, j] - m) / m
+    ss = 0.0
+    n = 0
+    for k in range(K - lag):
+        for r in range(R):
+            d = rho[r, k + lag] - rho[r, k]
+            if abs(d) <= d_max:  # False for NaN
+                ss += d * d
+                n += 1
+    return ss, n
+
+
+@kernel
+def profile_amplitudes(W: np.ndarray, o0: float, c: np.ndarray, idx: np.ndarray, inv2s2: float) -> np.ndarray:
+    """The least-squares amplitude of the Gaussian profile at each column's centre ``c``,
+    for the columns ``idx`` (rows from offset ``o0``, one pixel apart)."""
+    R = W.shape[0]
+    K = idx.shape[0]
+    out = np.zeros(K)
+    P = np.empty(R, np.float64)
+    e2 = math.exp(-2.0 * inv2s2)
+    for k in range(K):
+        j = idx[k]
+        _gauss_rows(o0, c[j], inv2s2, e2, P)
+        sp = 0.0
+        pp = 0.0
+        for r in range(R):
+            sp += W[r, j] * P[r]
+            pp += P[r] * P[r]
+        if pp > 0.0:
+            out[k] = sp / pp
+    return out
+
+
+@kernel
+def speckle_fit_columns(
+    W: np.ndarray,
+    o0: float,
+    c0: np.ndarray,
+    idx: np.ndarray,
+    usable: np.ndarray,
+    inv2s2: float,
+    c2: float,
+    s_a2: float,
+    iterations: int,
+    step_max: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The speckle-weighted fit of :func:`seamtrack.vision.centre_fit.refine_centres`:
+    centres and amplitudes of the columns ``idx`` of the window ``W`` (rows from
+    offset ``o0``, one pixel apart), from the centres ``c0``, each column's
+    Gauss-Newton steps (at most ``iterations``, each at most ``step_max``) with the
+    weights 1 / (c2 m^2 + s_a2); ``usable`` masks the pixels the fit may use.
+    Float64 throughout (a new reading, no numpy expression to reproduce)."""
+    R = W.shape[0]
+    K = idx.shape[0]
+    c_out = np.empty(K, np.float64)
+    a_out = np.empty(K, np.float64)
+    P = np.empty(R, np.float64)
+    e2 = math.exp(-2.0 * inv2s2)
+    for k in range(K):
+        j = idx[k]
+        c = float(c0[j])
+        # the least-squares amplitude of the profile at the start, on the usable pixels
+        _gauss_rows(o0, c, inv2s2, e2, P)
+        sp = 0.0
+        pp = 0.0
+        for r in range(R):
+            if usable[r, j]:
+                sp += W[r, j] * P[r]
+                pp += P[r] * P[r]
+        a = sp / pp if pp > 0.0 else 0.0
+        for it in range(iterations):
+            if it > 0:
+                _gauss_rows(o0, c, inv2s2, e2, P)
+            a00 = 0.0
+            a01 = 0.0
+            a11 = 0.0
+            b0 = 0.0
+            b1 = 0.0
+            for r in range(R):
+                if not usable[r, j]:
+                    continue
+                d = o0 + r - c
+                m = a * P[r]
+                w = 1.0 / (c2 * m * m + s_a2)
+                res = W[r, j] - m
+                jc = m * d * (2.0 * inv2s2)
+                a00 += jc * jc * w
+                a01 += jc * P[r] * w
+                a11 += P[r] * P[r] * w
+                b0 += jc * res * w
+                b1 += P[r] * res * w
+            det = a00 * a11 - a01 * a01
+            if not det > 0.0:
+                break
+            dc = (a11 * b0 - a01 * b1) / det
+            da = (a00 * b1 - a01 * b0) / det
+            c += min(max(dc, -step_max), step_max)
+            a += da
+        c_out[k] = c
+        a_out[k] = a
+    return c_out, a_out
