@@ -454,3 +454,91 @@ def test_while_turning_a_line_through_the_corner_says_how_far_is_left_to_turn():
     planned = c._s.corner[1].copy()
     c.decide(measurement(_line_across_stripes(0.0, _towards_travel_deg(c))), pose)
     assert c._s.corner[1] != pytest.approx(planned)
+
+
+# --- a corner ahead is held only while its next leg stays in sight --------------------------------
+
+
+def _odom_line_seen(pose: Pose2, point, direction):
+    """The odom line through ``point`` along ``direction`` as the stripes see it from ``pose``
+    (where each stripe crosses it), or None where it runs along them."""
+    inv = pose.inverse()
+    p0, dl = inv.apply(np.asarray(point, float)), inv.rotate(np.asarray(direction, float))
+    if abs(dl[0]) < 1e-9:
+        return None
+    return seam_line([(name, x, p0[1] + (x - p0[0]) / dl[0] * dl[1]) for name, x in (("a", 65.0), ("b", 70.0))])
+
+
+def _run_up(c: ContinuousController, pose: Pose2, corner_x: float, turn_deg: float, seen_in) -> list:
+    """Follow the x axis towards a corner at (corner_x, 0) whose next leg leaves it turning by
+    ``turn_deg``; the stripes see that leg in the pictures ``seen_in(k)`` says (k = 0, 1, ...).
+    The decisions, up to the turn."""
+    travel = np.array([math.cos(math.radians(turn_deg)), math.sin(math.radians(turn_deg))])
+    decisions = []
+    for k in range(80):
+        lines = [_x_axis_seam(pose)]
+        nxt = _odom_line_seen(pose, (corner_x, 0.0), travel)
+        if seen_in(k) and nxt is not None:
+            lines.append(nxt)
+        d = c.decide(measurement(*lines), pose)
+        decisions.append(d)
+        if c.mode is Mode.TURN:
+            break
+        pose = _step(pose, drive_of(d), c.p.frame_period_s)
+    return decisions
+
+
+def test_a_corner_whose_next_leg_vanishes_from_under_the_stripes_is_dropped():
+    # a marker line the vision took for a line in two pictures, at 30 deg to the leg 45 mm to the right
+    # of it: produced, it meets the leg 80 mm past the stripes, a -150 deg turn. A leg of a seam would
+    # cross the stripes in every picture from there up to its corner; this one is gone: no turn onto it
+    c = ContinuousController(ContinuousParams(speed=150.0))
+    pose = _follow_x_axis(c, 30)
+    corner_x = pose.x + 67.5 + 80.0
+    decisions = _run_up(c, pose, corner_x, -150.0, seen_in=lambda k: k < 2)
+    assert "corner" in decisions[1].note  # taken at first
+    assert c.mode is not Mode.TURN
+    assert not any("corner" in d.note for d in decisions[2 + c.p.corner_unseen_pictures :])
+
+
+def test_without_the_next_leg_in_sight_rule_that_mark_is_turned_onto():
+    # the same pictures, the rule switched off: the corner is held and turned at (the test above's control)
+    c = ContinuousController(ContinuousParams(speed=150.0, corner_unseen_pictures=10**6))
+    pose = _follow_x_axis(c, 30)
+    _run_up(c, pose, pose.x + 67.5 + 80.0, -150.0, seen_in=lambda k: k < 2)
+    assert c.mode is Mode.TURN
+
+
+def test_an_acute_corner_whose_next_leg_the_vision_misses_now_and_then_is_turned_at():
+    # a 50 deg corner (turn -130 deg) seen 50 mm past the stripes; its next leg missed in every third
+    # picture and in one burst of corner_unseen_pictures - 1: the corner is held up to the turn
+    c = ContinuousController(ContinuousParams(speed=150.0))
+    pose = _follow_x_axis(c, 30)
+    n = c.p.corner_unseen_pictures
+    _run_up(c, pose, pose.x + 67.5 + 50.0, -130.0, seen_in=lambda k: k % 3 != 2 and not 5 <= k < 5 + n - 1)
+    assert c.mode is Mode.TURN
+
+
+def test_an_obtuse_corner_ahead_is_held_while_its_next_leg_is_not_yet_under_the_stripes():
+    # a 100 deg corner (turn -80 deg) ahead of the stripes: its next leg runs on ahead from the corner
+    # and reaches the stripes only once they pass it, so nothing is due while running up; seen in two
+    # pictures (the ambient image, at the edge of the view) and not again, the corner is still turned at
+    from seamtrack.messages import SeamLine
+
+    c = ContinuousController(ContinuousParams(speed=150.0))
+    pose = _follow_x_axis(c, 30)
+    corner_x = pose.x + 67.5 + 15.0
+    travel = np.array([math.cos(math.radians(-80.0)), math.sin(math.radians(-80.0))])
+    for k in range(80):
+        lines = [_x_axis_seam(pose)]
+        if k < 2:
+            cb = pose.inverse().apply(np.array([corner_x, 0.0]))
+            tb = pose.inverse().rotate(travel)
+            p = cb + 10.0 * tb  # a stretch of the next leg just past the corner, seen in the ambient image
+            theta = math.atan2(tb[0], tb[1])
+            lines.append(SeamLine(theta, None, None, (float(p[0]), float(p[1])), (), "ambient", "none", 70.0))
+        d = c.decide(measurement(*lines), pose)
+        if c.mode is Mode.TURN:
+            break
+        pose = _step(pose, drive_of(d), c.p.frame_period_s)
+    assert c.mode is Mode.TURN

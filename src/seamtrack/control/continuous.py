@@ -83,6 +83,14 @@ def reference_stripe_xs_mm() -> tuple[float, ...]:
     return tuple(float(laser.x_mm) for laser in reference_head().lasers)
 
 
+@functools.cache
+def reference_stripe_half_length_mm() -> float:
+    """How far the reference head's shortest stripe reaches to each side of the centre line (its file's)."""
+    from seamtrack.sensor.config import reference_head
+
+    return min(float(laser.half_length_mm) for laser in reference_head().lasers)
+
+
 @dataclass(frozen=True)
 class ContinuousParams:
     """Gains, limits and thresholds of the continuous tracker (mm, rad, s).
@@ -101,6 +109,8 @@ class ContinuousParams:
     # --- the head: where the stripes are (from_head takes them from the head) ---
     # each stripe's distance ahead of O (default: the reference head file's)
     stripe_xs_mm: tuple[float, ...] = field(default_factory=lambda: reference_stripe_xs_mm())
+    # how far the stripes reach to each side of the centre line (the shortest's; default: the reference head's)
+    stripe_half_length_mm: float = field(default_factory=lambda: reference_stripe_half_length_mm())
     # --- the camera: the controller's clock ticks once a picture ---
     frame_period_s: float = 0.04  # time between pictures, the mission's frame period
     # --- steering gains ---
@@ -160,6 +170,19 @@ class ContinuousParams:
     corner_behind_mm: float = 5.0  # a corner more than this behind O is no corner ahead
     corner_past_last_mm: float = 90.0  # a corner further than this past the leg's last point seen is a line far off
     corner_min_pictures: int = 2  # one odd line (a stripe lying along a gap, say) is no corner
+    # A corner ahead is held only while its next leg stays in sight where the stripes must cross it. A seam's
+    # leg is hundreds of mm long: once the next leg's crossing is due on the stripes (the leg, a ray from the
+    # corner, reaches their line within their reach, clear of the current leg's crossing) it is there in
+    # picture after picture up to the corner. A marker line or a scratch (5-40 mm) the vision took for a
+    # line in a picture or two is not, and its line produced meets the leg far ahead, where a turn onto it
+    # leaves the seam. The vision misses a crossed seam in single pictures or short bursts (its speckle
+    # renews every ~0.5 mm of travel): this many pictures running with the next leg due and unseen
+    # (0.2 s, 24 mm at full speed) and the corner is dropped, with the line it came from.
+    corner_unseen_pictures: int = 5
+    # ... due this far along a stripe from the current leg's crossing (two holes closer than a few mm merge
+    # into one, docs/vision-family-diagnosis.md) ...
+    next_leg_clear_mm: float = 10.0
+    next_leg_reach_margin_mm: float = 10.0  # ... and this far inside the stripes' ends (dimmed by roll-off)
     # --- turning (TURN) ---
     next_leg_within: float = _deg(30.0)  # a line within this of the next leg's travel is the next leg
     next_leg_square: float = _deg(15.0)  # ... and once this square under the stripes, it says how far is left to turn
@@ -193,6 +216,8 @@ class ContinuousParams:
             raise ValueError("the stripes must lie ahead of O (stripe_xs_mm all > 0)")
         if not self.frame_period_s > 0:
             raise ValueError("frame_period_s must be positive")
+        if not self.stripe_half_length_mm > 0:
+            raise ValueError("stripe_half_length_mm must be positive")
 
     @property
     def stripe_x_mm(self) -> float:
@@ -226,6 +251,7 @@ class ContinuousParams:
         turn rate and angular acceleration), at the camera's frame period."""
         return cls(
             stripe_xs_mm=tuple(float(l.x_mm) for l in head.lasers),
+            stripe_half_length_mm=min(float(l.half_length_mm) for l in head.lasers),
             speed=float(limits.max_speed_mm_s),
             accel=float(limits.max_accel_mm_s2),
             omega_max=float(limits.max_yaw_rate),
@@ -277,6 +303,8 @@ class _State:
     start_xy: Vec | None = None
     start_heading: Vec | None = None
     unseen: int = 0  # pictures running in which the stripes saw nothing of the current leg
+    # pictures running in which the corner run up to had its next leg due under the stripes and unseen
+    corner_unseen: int = 0
     seen_now: LineObs | None = None  # the line of this picture on the current leg, steered on
     pivot_body: Vec | None = None  # where the corner is held in the body frame while turning
     frame_obs: list[LineObs] = field(default_factory=list)
@@ -350,6 +378,7 @@ class ContinuousController:
             if corner is not None and self._plausible(corner, pose):
                 s.corner = corner
                 self.mode = Mode.FOLLOW
+            self._keep_next_leg_in_sight(pose)
         return self._handlers[self.mode](pose)
 
     # --- the modes ----------------------------------------------------
@@ -722,6 +751,52 @@ class ContinuousController:
         past_last = float((c - last) @ leg.direction) if last is not None else 0.0
         seen = max(len(self.map.corner_seen), len(self.map.next.directions) if self.map.next is not None else 0)
         return ahead > -p.corner_behind_mm and past_last < p.corner_past_last_mm and seen >= p.corner_min_pictures
+
+    def _keep_next_leg_in_sight(self, pose: Pose2) -> None:
+        """Drop the corner run up to when its next leg, due under the stripes, has gone unseen for
+        :attr:`ContinuousParams.corner_unseen_pictures` pictures running (see there): the line
+        it came from was no leg of the seam. The map forgets that line and the corners located
+        with it, so that the corner is not taken again from what was seen before."""
+        p, s = self.p, self._s
+        if s.corner is None:
+            s.corner_unseen = 0
+            return
+        nxt = self.map.next
+        if nxt is not None and nxt.last_seen >= self.t_s:
+            s.corner_unseen = 0  # seen in this picture
+            return
+        if not self._next_leg_due(pose, s.corner):
+            return
+        s.corner_unseen += 1
+        if s.corner_unseen >= p.corner_unseen_pictures:
+            s.corner = None
+            s.corner_unseen = 0
+            self.map.forget_next()
+
+    def _next_leg_due(self, pose: Pose2, corner: Corner) -> bool:
+        """Whether the stripes must cross the corner's next leg in this picture: the leg, a ray
+        from the corner along its travel, reaches the stripes' line (x = the stripes' centre,
+        body frame) within their reach less a margin, and clear of where the current leg
+        crosses them. A next leg that runs on ahead from a corner still ahead (an obtuse
+        corner) does not reach the stripes: nothing is due."""
+        p = self.p
+        c, travel, _ = corner
+        leg = self.map.current
+        assert leg is not None
+        inv = pose.inverse()
+        cb, tb, db = inv.apply(c), inv.rotate(travel), inv.rotate(leg.direction)
+        x = p.pivot_x_mm
+        if abs(float(tb[0])) < 1e-9 or abs(float(db[0])) < 1e-9:
+            return False  # a leg along the stripes' line: no crossing of it to expect
+        t = (x - float(cb[0])) / float(tb[0])
+        if t <= 0.0:
+            return False
+        y_next = float(cb[1]) + t * float(tb[1])
+        y_current = float(cb[1]) + (x - float(cb[0])) / float(db[0]) * float(db[1])
+        return (
+            abs(y_next) <= p.stripe_half_length_mm - p.next_leg_reach_margin_mm
+            and abs(y_next - y_current) >= p.next_leg_clear_mm
+        )
 
     def _mark_start(self, pose: Pose2, st: _Steer) -> None:
         """The first point where O follows the seam closely: "once round" is measured from it."""

@@ -327,6 +327,12 @@ class SeamMap:
         self.current = Leg(d / float(np.linalg.norm(d)))
         self.current.add(obs, steady)
 
+    def forget_next(self) -> None:
+        """Drop the next leg and the corners the vision located: the line taken for the next
+        leg did not stay in sight where a leg of the seam must (the tracker's judgement)."""
+        self.next = None
+        self.corner_seen = []
+
     def forget_seen_corners(self) -> None:
         """Drop the corners the vision located so far: a search starts afresh (what was seen
         before it, and not taken then, is no guide to what the search finds)."""
