@@ -4,7 +4,7 @@ In each column of a stripe's band (see :mod:`seamtrack.vision.calib`) the
 stripe is a bright, roughly Gaussian peak on the ambient-lit skin. Per column:
 
 0. the stripe's width (sigma, px) is measured once over the whole stripe
-   (:func:`stripe_sigma`, the half-maximum width of its columns, mid-half mean);
+   (:func:`stripe_sigma`, the half-maximum width of its columns' mean profile);
 1. the peak row is the maximum of the band smoothed over three rows;
 2. the ambient background under the peak is interpolated linearly between
    the two flanks, beyond the stripe's own +-3 sigma (rows 5-6 px either
@@ -27,7 +27,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from seamtrack.vision import stripe_kernels as kernels
 from seamtrack.vision.calib import StripeBand
+from seamtrack.vision.centre_fit import refine_centres
 
 __all__ = ["StripePoints", "extract_stripe", "stripe_sigma"]
 
@@ -87,45 +89,44 @@ class StripePoints:
 
 
 def stripe_sigma(image: np.ndarray, band: StripeBand, *, min_peak: float, reach: int = 9) -> float | None:
-    """The stripe's width in the image: the Gaussian sigma (px) equivalent to
-    its full width at half maximum, the mean of the middle half of the columns
-    with a clear peak.
+    """The stripe's width in the image: the Gaussian sigma (px) equivalent to the
+    full width at half maximum of its mean profile across the line.
 
-    Per column the background is the lower of the two rows ``reach`` px either
-    side of the peak (clear of a stripe up to sigma ~3 px) and the half-maximum
-    crossings are interpolated between pixels. None where too few columns show
-    a peak (no stripe).
+    Each column with a clear peak is laid at its centroid's row and averaged with
+    its neighbours along the stripe (:data:`_WIDTH_COLUMNS`), and the widths of
+    these averaged profiles are averaged (the middle half): speckle multiplies
+    each column's profile by its own random field, which narrows a column's
+    half-maximum width (it picks a grain) but averages out of the mean. Per column the
+    background is the lower of the two rows ``reach`` px either side of the peak
+    (clear of a stripe up to sigma ~3 px). None where too few columns show a peak
+    (no stripe).
     """
     # every third column: a few hundred columns pin the width down far better
     # than it is needed, at a third of the cost
     return _sigma_of(band.pixels(image)[:, ::3].astype(np.float32), min_peak=min_peak, reach=reach)
 
 
+# columns (of every third) averaged along the stripe for its width: 45 px of
+# stripe, several speckle grains, over which its place in the pixels hardly changes
+_WIDTH_COLUMNS = 15
+
+
 def _sigma_of(B: np.ndarray, *, min_peak: float, reach: int) -> float | None:
-    """:func:`stripe_sigma` on the band's pixels ``B`` (rows, columns), float32."""
-    n = B.shape[0]
-    reach = min(reach, (n - 3) // 2)
-    S = B[reach - 1 : n - reach - 1] + 2.0 * B[reach : n - reach] + B[reach + 1 : n - reach + 1]
-    p = np.argmax(S, axis=0) + reach
-    j = np.arange(B.shape[1])
-    bg = np.minimum(B[p - reach, j], B[np.minimum(p + reach, n - 1), j])
-    top = B[p, j] - bg
-    ok = top > min_peak
-    if np.count_nonzero(ok) < 10:
+    """:func:`stripe_sigma` on the band's pixels ``B`` (rows, columns), float32.
+
+    Each column with a clear peak is laid at its own centroid's row (within half a
+    pixel of it: a spread of 1/12 px^2, 4 % on the narrowest line; not at its
+    brightest row, which under speckle is a bright grain's) and averaged with its
+    neighbours along the stripe (:data:`_WIDTH_COLUMNS`), so that the speckle (each
+    column's own random factor, which narrows a column's half-maximum width: it
+    picks a grain) averages out of the profile the width is read on; the widths are
+    read in a compiled kernel (:func:`~seamtrack.vision.stripe_kernels.averaged_half_widths`).
+    """
+    reach = min(reach, (B.shape[0] - 3) // 2)
+    n_ok, fwhm = kernels.averaged_half_widths(np.ascontiguousarray(B), reach, float(min_peak), _WIDTH_COLUMNS)
+    if n_ok < 10:
         return None
-    half = 0.5 * top
-    offs = np.arange(-(reach - 1), reach)
-    R = B[np.clip(p[None, :] + offs[:, None], 0, n - 1), j[None, :]] - bg[None, :]  # (2 reach - 1, M)
-    fwhm = np.zeros(len(j), np.float32)
-    for side in (R[reach - 1 :], R[reach - 1 :: -1]):  # from the peak outwards, each way
-        below = side[1:] < half[None, :]
-        d = np.argmax(below, axis=0) + 1  # first row below half maximum
-        cur = side[d, j]
-        prev = side[d - 1, j]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            edge = d - 1 + (prev - half) / (prev - cur)
-        fwhm += np.where(below.any(axis=0), edge, np.nan)
-    fwhm = fwhm[ok & np.isfinite(fwhm)]
+    fwhm = fwhm[np.isfinite(fwhm)]
     if len(fwhm) < 10:
         return None
     # the mean of the middle half: as robust as the median to the columns a
@@ -152,6 +153,7 @@ def extract_stripe(
     read_noise: float,
     albedo_correction: bool = True,
     sigma_px: float | None = None,
+    speckle_fit: bool = True,
 ) -> StripePoints:
     """Sub-pixel centres of one stripe in its band of ``image``.
 
@@ -168,6 +170,10 @@ def extract_stripe(
     sigma_px : float, optional
         The stripe's width (Gaussian sigma, px); measured from the image
         (:func:`stripe_sigma`) when not given.
+    speckle_fit : bool
+        Fit each column's centre under the stripe's own speckle
+        (:func:`~seamtrack.vision.centre_fit.refine_centres`); False: the
+        centroid alone (for comparison).
 
     The centre is the zero of the derivative of the column's correlation with
     a Gaussian of the stripe's own measured width: the maximum-likelihood
@@ -175,11 +181,13 @@ def extract_stripe(
     bound. It is found by Gaussian-weighted centroids, each step moved twice
     the centroid's offset (for a Gaussian line weighted by its own width the
     centroid moves half the way to the centre). The window (+-3 sigma) and
-    the background's flanks (beyond it) follow the measured width.
+    the background's flanks (beyond it) follow the measured width. Under
+    speckle the centroid is then refined by a fit weighted by each pixel's
+    noise, the speckle's included (:mod:`seamtrack.vision.centre_fit`).
     """
     cols = band.columns
     n = band.rows
-    B = band.pixels(image).astype(np.float32)  # (n, M)
+    B = kernels.band_pixels(image, band.row0, cols, n)  # (n, M) float32
     sig = sigma_px if sigma_px is not None else _sigma_of(B[:, ::3], min_peak=min_peak, reach=9)
     sig = _SIGMA_NOMINAL if sig is None or not math.isfinite(sig) else min(max(sig, 0.5), 3.0)
     half_w = max(_HALF, int(math.ceil(3.0 * sig)))
@@ -188,21 +196,18 @@ def extract_stripe(
     j = np.arange(B.shape[1])
     p = _peak_rows(B, half_w, f1)
     fl, fr, bg_mid, bg_slope = _background(B, p, f0, f1, albedo_correction)
-    # window of +-(half_w + 1) rows around the integer peak
+    # window of +-(half_w + 1) rows around the integer peak, less the background
     offs = np.arange(-half_w - 1, half_w + 2)
-    rows = np.clip(p[None, :] + offs[:, None], 0, n - 1)
-    bg = bg_mid[None, :] + bg_slope[None, :] * offs[:, None].astype(np.float32)
-    W = B[rows, j[None, :]] - bg
-    if albedo_correction:
-        # laser light is proportional to the paint's albedo, as the ambient
-        # light is: dividing by the (linear) background removes the bias a
-        # paint-texture gradient across the stripe puts on its centre
-        W = W * (bg_mid[None, :] / np.maximum(bg, 0.25 * bg_mid[None, :] + 1.0))
+    # laser light is proportional to the paint's albedo, as the ambient light
+    # is: with ``albedo_correction`` the window is divided by the (linear)
+    # background, which removes the bias a paint-texture gradient across the
+    # stripe puts on its centre
+    W = kernels.window(B, p, half_w, bg_mid, bg_slope, albedo_correction)
     peak_val = B[p, j]
     peak = peak_val - bg_mid
-    o = offs[:, None].astype(np.float32)
+    o = offs.astype(np.float32)
     c2 = _centre(W, o, sig)
-    width, s1 = _window_width(W, o, c2, half_w)
+    width, s1 = kernels.rms_width(W, o, c2, half_w)
     rms0 = _truncated_rms(sig, half_w)
     threshold = max(min_peak, 8.0 * read_noise)
     # flanks that disagree mean the background under the peak is unknown
@@ -218,6 +223,9 @@ def extract_stripe(
         & (p >= half_w + 1)
         & (p <= n - half_w - 2)
     )
+    if speckle_fit:
+        rows = np.clip(p[None, :] + offs[:, None], 0, n - 1)  # the window's rows in the band
+        c2 = refine_centres(W, o[:, None], c2, valid, sig, B[rows, j[None, :]] < max_value)
     v = np.where(valid, band.row0 + p + c2, np.nan)
     return StripePoints(
         laser=band.name,
@@ -239,8 +247,7 @@ def _peak_rows(B: np.ndarray, half_w: int, f1: int) -> np.ndarray:
     n = B.shape[0]
     lo = half_w + 1
     edge = max(f1, lo) if n - 2 * max(f1, lo) > 2 else max(lo, 1)
-    S = B[edge - 1 : n - edge - 1] + 2.0 * B[edge : n - edge] + B[edge + 1 : n - edge + 1]
-    peak: np.ndarray = np.argmax(S, axis=0) + edge  # peak row within the band
+    peak: np.ndarray = kernels.peak_rows(B, edge)  # peak row within the band
     return peak
 
 
@@ -250,53 +257,21 @@ def _background(
     """The background under each column's peak: linear between the flanks (rows
     ``f0``, ``f1`` either side of the peak ``p``). Returns the left and right flanks,
     the background at the peak and its slope (DN per row)."""
-    n, M = B.shape
-    j = np.arange(M)
-    fl = 0.5 * (B[np.maximum(p - f0, 0), j] + B[np.maximum(p - f1, 0), j])
-    fr = 0.5 * (B[np.minimum(p + f0, n - 1), j] + B[np.minimum(p + f1, n - 1), j])
-    bg_slope = (fr - fl) / (2.0 * (f0 + 0.5))
-    if albedo_correction and M > 2:
-        # the slope, which the albedo correction scales the line by, from three
-        # columns (its noise would otherwise spread a wide line's centre)
-        bg_slope = np.convolve(np.pad(bg_slope, 1, mode="edge"), np.full(3, 1.0 / 3.0, np.float32), "valid")
+    # with the albedo correction the slope, which it scales the line by, is taken
+    # from three columns (its noise would otherwise spread a wide line's centre)
+    fl, fr, bg_slope = kernels.flanks(B, p, f0, f1, albedo_correction and B.shape[1] > 2)
     return fl, fr, 0.5 * (fl + fr), bg_slope
 
 
 def _centre(W: np.ndarray, o: np.ndarray, sig: float) -> np.ndarray:
     """Sub-pixel centre (rows from the integer peak) of each column of the window ``W``
-    (rows at offsets ``o``, shape (2 half_w + 3, 1)): Gaussian-weighted centroids of
+    (rows at offsets ``o``, shape (2 half_w + 3,)): Gaussian-weighted centroids of
     the stripe's width ``sig``, each step moved twice the centroid's offset."""
     # first centroid on the plain +-half_w window
-    inner = W[1:-1]
-    s0 = inner.sum(axis=0)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        c: np.ndarray = (inner * o[1:-1]).sum(axis=0) / s0
-    c = _clip_nan_to_zero(c, 0.9)
+    c = kernels.first_centroid(W, o)
     inv2s2 = np.float32(0.5 / (sig * sig))
     for _ in range(3):  # one step is exact for a Gaussian line; three for other shapes and noise
-        g = np.exp(-inv2s2 * (o - c) ** 2)
-        Wg = W * g
-        sw = Wg.sum(axis=0)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            mu = (Wg * o).sum(axis=0) / sw
-        c = _clip_nan_to_zero(c + 2.0 * (mu - c), 1.5)
+        # numpy's float32 exp (its SIMD rounding): the centres stay what they were
+        g = np.exp(kernels.gauss_arg(o, c, inv2s2))
+        c = kernels.centroid_step(W, g, o, c)
     return c
-
-
-def _clip_nan_to_zero(x: np.ndarray, bound: float) -> np.ndarray:
-    """``np.clip(np.nan_to_num(x), -bound, bound)``: NaN to 0, the rest (infinities too) clipped."""
-    out: np.ndarray = np.clip(x, -bound, bound)
-    out[np.isnan(out)] = 0.0
-    return out
-
-
-def _window_width(W: np.ndarray, o: np.ndarray, c: np.ndarray, half_w: int) -> tuple[np.ndarray, np.ndarray]:
-    """The window's RMS width around the centre ``c`` (the +-(half_w + 0.5) rows around
-    it, the end rows weighted by the part inside), and its sum, per column."""
-    wt = np.clip(np.minimum(o + 0.5 - (c - half_w - 0.5), (c + half_w + 0.5) - (o - 0.5)), 0.0, 1.0)
-    Ww = W * wt
-    s1 = Ww.sum(axis=0)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        var = (Ww * (o - c) ** 2).sum(axis=0) / s1
-    width: np.ndarray = np.sqrt(np.maximum(var, 0.0))
-    return width, s1
