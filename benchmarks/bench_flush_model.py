@@ -22,7 +22,12 @@ import json
 import cv2
 import numpy as np
 
-from bench_vision import declared_edge_break, match, single_poses  # the benchmarks' one pose draw
+from bench_vision import (  # the benchmarks' one pose draw
+    declared_edge_break,
+    match,
+    pose_from_seam_point,
+    single_poses,
+)
 from seamtrack.sensor import reference_head
 from seamtrack.sim.render import Renderer
 from seamtrack.sim.truth import truth_at
@@ -32,14 +37,32 @@ from seamtrack.vision import measure
 WORLDS = ("straight", "curve", "curved-skin", "paper-sawtooth")
 
 
-def flush_errors(per_world: int, seed: int) -> dict[str, list[float]]:
+def tracking_poses(world, rng, n):
+    """Poses as the trackers hold them: the seam centred within +-1 mm, the robot within +-1 deg of it."""
+    seam = world.seams[0]
+    corners = [c[0] for c in seam.corners]
+    out = []
+    while len(out) < n:
+        s = rng.uniform(0, seam.length)
+        if not seam.closed and (s < 100 or s > seam.length - 100):
+            continue
+        if any(min(abs(s - c), seam.length - abs(s - c)) < 120 for c in corners):
+            continue
+        out.append(pose_from_seam_point(seam.point_at(s), seam.tangent_at(s), rng.uniform(-1, 1), rng.uniform(-1, 1)))
+    return out
+
+
+POSES = {"askew": single_poses, "tracking": tracking_poses}
+
+
+def flush_errors(per_world: int, seed: int, poses: str = "askew") -> dict[str, list[float]]:
     head = reference_head()
     rng = np.random.default_rng(seed)
     out: dict[str, list[float]] = {}
     for name in WORLDS:
         world = load_world(name)
         errs = out.setdefault(name, [])
-        for i, pose in enumerate(single_poses(world, rng, per_world)):
+        for i, pose in enumerate(POSES[poses](world, rng, per_world)):
             r = Renderer(world, head, "ideal", seed=seed * 1000 + i)
             m = measure(r.render(pose), head, edge_break=declared_edge_break(world))
             for ts in truth_at(world, r.true_head, pose).seams:
@@ -58,9 +81,15 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--per-world", type=int, default=40, help="poses per world (default 40)")
     ap.add_argument("--seed", type=int, default=77)
+    ap.add_argument(
+        "--poses",
+        choices=sorted(POSES),
+        default="askew",
+        help="askew: as bench_vision draws them (2-40 deg, +-55 mm); tracking: as the trackers hold the robot",
+    )
     args = ap.parse_args(argv)
     cv2.setNumThreads(1)
-    by_world = flush_errors(args.per_world, args.seed)
+    by_world = flush_errors(args.per_world, args.seed, args.poses)
     every = np.concatenate([np.asarray(v) for v in by_world.values()])
 
     def stats(e: np.ndarray) -> dict:
@@ -76,6 +105,7 @@ def main(argv: list[str] | None = None) -> int:
             {
                 "benchmark": "flush-model",
                 "profile": "ideal",
+                "poses": args.poses,
                 "per_world": args.per_world,
                 "seed": args.seed,
                 "all": stats(every),

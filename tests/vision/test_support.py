@@ -168,13 +168,13 @@ def test_the_declared_edge_break_shifts_the_combined_gap_by_twice_its_offset():
 def test_a_line_crossed_by_both_stripes_gets_one_flush_weighted_by_inverse_variance():
     a = _crossing("a", flush=0.10, flush_sigma=0.01)
     b = _crossing("b", flush=0.04, flush_sigma=0.02)
-    f, _ = _line_flushes([a, b])
+    f, _, _ = _line_flushes([a, b])
     assert f[0] == f[1] == pytest.approx((0.10 / 0.01**2 + 0.04 / 0.02**2) / (1 / 0.01**2 + 1 / 0.02**2))
 
 
 def test_two_crossings_of_one_stripe_keep_their_own_flush():
     a, b = _crossing("b", flush=0.1), _crossing("b", y=10.0, flush=-0.1)
-    f, u = _line_flushes([a, b])
+    f, u, _ = _line_flushes([a, b])
     assert f == [0.1, -0.1] and math.isnan(u)
 
 
@@ -183,7 +183,7 @@ def test_a_combined_reading_states_the_uncertainty_of_its_weighted_mean():
     # w1, w2: the mean's is sqrt((w1 u1)^2 + (w2 u2)^2) / (w1 + w2), whatever the weights
     a = _crossing("a", flush=0.10, flush_sigma=0.01, flush_u=0.03)
     b = _crossing("b", flush=0.04, flush_sigma=0.02, flush_u=0.05)
-    _, u = _line_flushes([a, b])
+    _, u, _ = _line_flushes([a, b])
     w1, w2 = 1 / 0.01**2, 1 / 0.02**2
     assert u == pytest.approx(math.hypot(w1 * 0.03, w2 * 0.05) / (w1 + w2))
     rng = np.random.default_rng(5)

@@ -69,7 +69,11 @@ class CrossingQuality:
     ``gap_u_mm``: the gap is the stripe's alone, its Type A from ``edge_u_mm``.
     ``gap_phase_u_mm`` is the part of the gap's uncertainty the pixels' phase
     against the ambient image's edges leaves (a Type B term, shared by the
-    frames of one stretch; NaN: none or not known).
+    frames of one stretch; NaN: none or not known). ``flush_texture_u_mm`` is
+    the flush's standard uncertainty from the ambient light's texture under
+    the stripe, which moves its centres and which the fit's residuals do not
+    show (:mod:`seamtrack.vision.background_texture`; a Type A term read from
+    the rows beside the stripe; NaN: not known).
     """
 
     contrast: float
@@ -81,6 +85,7 @@ class CrossingQuality:
     edge_u_mm: tuple[float, float] = (math.nan, math.nan)
     gap_u_mm: float = math.nan
     gap_phase_u_mm: float = math.nan
+    flush_texture_u_mm: float = math.nan
 
 
 @dataclass(frozen=True)

@@ -21,6 +21,11 @@ Flush (right panel minus left, normal to the skin):
   (``CrossingQuality.flush_u_mm``: residuals, their correlation along the
   stripe, the points' spread), with n_eff - 4 degrees of freedom (n_eff: the
   fit's points over the residuals' integrated autocorrelation).
+- Type A, the ambient texture under the stripe (``CrossingQuality.flush_texture_u_mm``,
+  :data:`TEXTURE`): the paint's grain under ambient light curves the background
+  the centre extractor takes as straight under the stripe; read from the rows
+  beside the stripe (:mod:`seamtrack.vision.background_texture`), normal, its
+  autocovariance resting on hundreds of columns (taken as known).
 - Type B, calibration, as for the gap.
 - Type B, the panels' model (:data:`PANEL_MODEL`): the method's own error at a
   place, which no residual shows and which repeats wherever the robot reads
@@ -47,6 +52,7 @@ __all__ = [
     "PIXEL_PHASE",
     "PANEL_MODEL",
     "PANEL_MODEL_U_MM",
+    "TEXTURE",
 ]
 
 #: Degrees of freedom of one edge's Type A scatter: taken over 9 panel columns.
@@ -70,6 +76,8 @@ PIXEL_PHASE = "dark_line_pixel_phase"
 #: error with the line's place in the pixels. It depends on the place, not the frame:
 #: frames of one stretch share it, and it does not average down in a fused reading.
 PANEL_MODEL = "flush_panel_model"
+#: The Type A component of a flush from the ambient light's texture under the stripe.
+TEXTURE = "ambient_texture"
 #: Its standard uncertainty (mm): the RMS flush error on 322 crossings of 160 `ideal`
 #: single-seam frames of the four built-in worlds with seams
 #: (``python benchmarks/bench_flush_model.py``: 0.0032 mm; `straight`, rivet rows 20 mm
@@ -101,6 +109,7 @@ def crossing_uncertainty(
     flush = combine(
         [
             Component("fit", "A", _finite(q.flush_u_mm), "normal", dof_f),
+            Component(TEXTURE, "A", _finite(q.flush_texture_u_mm), "normal"),
             Component("calibration", "B", ub_flush),
             Component(PANEL_MODEL, "B", PANEL_MODEL_U_MM),
         ]

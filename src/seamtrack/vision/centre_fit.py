@@ -53,12 +53,14 @@ no flush, no gap and no shape).
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 from scipy.ndimage import median_filter
 
 from seamtrack.vision.stripe_kernels import profile_amplitudes, speckle_fit_columns, speckle_lag_moments
 
-__all__ = ["refine_centres", "speckle_contrast"]
+__all__ = ["refine_centres", "speckle_contrast", "noise_model", "NoiseModel"]
 
 # columns apart for the speckle's column-to-column difference (px): beyond a
 # grain (0.8-4 px on the sensor), close enough that the line's place in the pixels
@@ -124,6 +126,27 @@ def _unit_rows(o: np.ndarray) -> float:
     return float(rows[0])
 
 
+@dataclass(frozen=True)
+class NoiseModel:
+    """A stripe's noise as :func:`refine_centres` weighs its pixels: the speckle's
+    contrast and the additive (read, shot, quantisation) variance, DN^2."""
+
+    contrast: float
+    additive_var: float
+
+
+def noise_model(
+    W: np.ndarray, o: np.ndarray, c0: np.ndarray, ok: np.ndarray, sigma: float, usable: np.ndarray | None = None
+) -> NoiseModel:
+    """The stripe's :class:`NoiseModel`, read from its window (as :func:`refine_centres`)."""
+    contrast = speckle_contrast(W, o, c0, ok, sigma, usable)
+    # the additive noise: the window's outer rows, where the line is down to exp(-4.5) or less
+    outer = np.flatnonzero(np.abs(o[:, 0]) >= 3.0 * sigma)
+    tail = W[outer[:, None], np.flatnonzero(ok)[None, :]] if len(outer) else W[:0]
+    s_a2 = float(np.median(tail * tail) / 0.455) if tail.size >= 30 else 1.0
+    return NoiseModel(contrast, max(s_a2, 1.0))  # at least the camera's quantisation and read noise (DN^2)
+
+
 def refine_centres(
     W: np.ndarray,
     o: np.ndarray,
@@ -131,6 +154,7 @@ def refine_centres(
     ok: np.ndarray,
     sigma: float,
     usable: np.ndarray | None = None,
+    model: NoiseModel | None = None,
 ) -> np.ndarray:
     """Each column's centre (rows from its integer peak) fitted under the stripe's
     own speckle (the module's docstring), in the convention of the centroid ``c0``.
@@ -150,20 +174,21 @@ def refine_centres(
         The pixels the fit may use: a saturated pixel says only that the light
         reached the camera's maximum, and takes no weight.
 
+    model : NoiseModel, optional
+        The pixels' noise to weigh them by; read from ``W`` (:func:`noise_model`)
+        when not given (a window with a background added,
+        :mod:`seamtrack.vision.background_texture`, is weighed as the stripe's own).
+
     Where the speckle is too faint to tell (C < 0.05) or the fit leaves its column's
     line, the centroid stands.
     """
     if np.count_nonzero(ok) < 2 * _LAG + 10:
         return c0
-    contrast = speckle_contrast(W, o, c0, ok, sigma, usable)
+    m = model if model is not None else noise_model(W, o, c0, ok, sigma, usable)
+    contrast, s_a2 = m.contrast, m.additive_var
     if contrast < 0.05:
         return c0
     inv2s2 = 0.5 / (sigma * sigma)
-    # the additive noise: the window's outer rows, where the line is down to exp(-4.5) or less
-    outer = np.flatnonzero(np.abs(o[:, 0]) >= 3.0 * sigma)
-    tail = W[outer[:, None], np.flatnonzero(ok)[None, :]] if len(outer) else W[:0]
-    s_a2 = float(np.median(tail * tail) / 0.455) if tail.size >= 30 else 1.0
-    s_a2 = max(s_a2, 1.0)  # at least the camera's quantisation and read noise (DN^2)
     # the fit runs on the columns that hold the line only, compiled
     idx = np.flatnonzero(ok)
     ok_px = usable if usable is not None else np.ones(W.shape, bool)

@@ -43,6 +43,7 @@ import numpy as np
 from seamtrack.messages.measurement import CrossingQuality  # defined there (it travels on a Crossing)
 from seamtrack.sensor.model import SensorHead
 from seamtrack.vision import crossing_kernels as kernels
+from seamtrack.vision.background_texture import step_variance
 from seamtrack.vision.break_light import SURE_CORE, BreakLight, break_light, is_reflectance_dip
 from seamtrack.vision.break_signal import SUM_HALF_ROWS, break_block
 from seamtrack.vision.calib import StripeBand
@@ -536,6 +537,7 @@ def _crossing_of(s: _Search, e: _Edges, cl: np.ndarray, cr: np.ndarray) -> Strip
         return None
     _c0, c1, step, rms, keep, step_std = fit
     flush = step / math.sqrt(1.0 + c1 * c1)
+    texture_u = _texture_u(s.profile, sel[keep], pts[sel[keep], 1] - yc, right[keep]) / math.sqrt(1.0 + c1 * c1)
     contrast = 1.0 - e.floor / e.level
     nl, nr = int(np.count_nonzero(keep & ~right)), int(np.count_nonzero(keep & right))
     full = _FULL_SUPPORT_MM - s.edge_clear_mm
@@ -553,6 +555,7 @@ def _crossing_of(s: _Search, e: _Edges, cl: np.ndarray, cr: np.ndarray) -> Strip
         float(min(max(score, 0.0), 1.0)),
         flush_u_mm=step_std / math.sqrt(1.0 + c1 * c1),
         edge_u_mm=(e.u_std[0] * s.mm_per_px, e.u_std[1] * s.mm_per_px),
+        flush_texture_u_mm=texture_u,
     )
     # the crossing on the seam's centre line: the midpoint of the two edges
     return StripeCrossing(
@@ -582,6 +585,22 @@ def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
 
 
 _StepFit = tuple[float, float, float, float, np.ndarray, float]
+
+
+def _texture_u(profile: Profile, index: np.ndarray, t: np.ndarray, right: np.ndarray) -> float:
+    """The fitted step's standard uncertainty (mm) from the ambient texture under the
+    stripe (:mod:`seamtrack.vision.background_texture`): the fit's linear weights of the
+    step on its kept points (band columns ``index``, ``t`` from the seam, ``right``
+    panel) over the centres' error's autocovariance; NaN where not known."""
+    acov = profile.stripe.bg_acov_px2
+    if profile.dz_dv is None or len(acov) == 0:
+        return math.nan
+    X = np.column_stack([np.ones(len(t)), t, t * t, right.astype(float)])
+    try:
+        weights = np.linalg.solve(X.T @ X, X.T)[-1]
+    except np.linalg.LinAlgError:
+        return math.nan
+    return math.sqrt(step_variance(weights, index, profile.dz_dv[index], acov))
 
 
 def _robust_step_fit(y: np.ndarray, z: np.ndarray, right: np.ndarray, yc: float, min_sigma: float) -> _StepFit | None:

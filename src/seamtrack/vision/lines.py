@@ -355,7 +355,7 @@ def _line_of(
         off_src = "stripe" if on_b else "none"
         if on_b:
             centre = on_b[0].point[:2]
-    flushes, flush_u = _line_flushes(cs)
+    flushes, flush_u, flush_tu = _line_flushes(cs)
     gaps = [
         _combined_gap(c, direction, line if theta_src == "ambient" else None, edge_break)
         if direction is not None
@@ -376,6 +376,7 @@ def _line_of(
                 gap_u_mm=gu,
                 gap_phase_u_mm=gp,
                 flush_u_mm=c.quality.flush_u_mm if math.isnan(flush_u) else flush_u,
+                flush_texture_u_mm=c.quality.flush_texture_u_mm if math.isnan(flush_u) else flush_tu,
             ),
             pixel=(float(c.pixel[0]), float(c.pixel[1])),
         )
@@ -468,24 +469,28 @@ def _combined_gap(
     return (w_a * g_a + w_s * g_s) / (w_a + w_s), u, phase if phase > 0 else math.nan
 
 
-def _line_flushes(cs: list[StripeCrossing]) -> tuple[list[float], float]:
+def _line_flushes(cs: list[StripeCrossing]) -> tuple[list[float], float, float]:
     """Each crossing's flush: a line crossed once by each of two or more stripes
     gets one flush for all, its stripes' fits weighted by the inverse of their
     variances (:attr:`StripeCrossing.flush_sigma_mm`); otherwise each its own.
 
     With the combined flush's standard uncertainty (that of a weighted mean of
     independent fits, each with its ``CrossingQuality.flush_u_mm``; NaN where
-    none was combined or a fit's is unknown)."""
+    none was combined or a fit's is unknown), and likewise its part from the
+    ambient texture under the stripes (``CrossingQuality.flush_texture_u_mm``: the
+    stripes read skin 5 mm apart, their textures independent)."""
     own = [c.flush_mm for c in cs]
     if len(cs) < 2 or len({c.stripe for c in cs}) != len(cs):
-        return own, math.nan
+        return own, math.nan, math.nan
     w = np.array([1.0 / max(c.flush_sigma_mm, 1e-6) ** 2 for c in cs])
     if not np.all(np.isfinite(w)):
-        return own, math.nan
+        return own, math.nan, math.nan
     f = float(w @ np.array(own) / w.sum())
     u_each = np.array([c.quality.flush_u_mm for c in cs])
     u = float(np.sqrt(np.sum((w * u_each) ** 2)) / w.sum())
-    return [f] * len(cs), u
+    t_each = np.array([c.quality.flush_texture_u_mm for c in cs])
+    t = float(np.sqrt(np.sum((w * t_each) ** 2)) / w.sum()) if np.all(np.isfinite(t_each)) else math.nan
+    return [f] * len(cs), u, t
 
 
 def _shallow_quality(q: CrossingQuality, direction: np.ndarray | None) -> CrossingQuality:

@@ -23,13 +23,14 @@ wide) are rejected.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from seamtrack.vision import stripe_kernels as kernels
+from seamtrack.vision.background_texture import background_autocovariance
 from seamtrack.vision.calib import StripeBand
-from seamtrack.vision.centre_fit import refine_centres
+from seamtrack.vision.centre_fit import noise_model, refine_centres
 
 __all__ = ["StripePoints", "extract_stripe", "stripe_sigma"]
 
@@ -66,6 +67,10 @@ class StripePoints:
     valid : ndarray of bool
     sigma_px : float
         The stripe's measured width (Gaussian sigma, px) the window followed.
+    bg_acov_px2 : ndarray
+        Autocovariance along the stripe (lags 0.., px^2) of the centres' error from
+        the ambient background's texture under the window
+        (:mod:`seamtrack.vision.background_texture`); empty where not known.
     """
 
     laser: str
@@ -78,6 +83,7 @@ class StripePoints:
     saturated: np.ndarray
     valid: np.ndarray
     sigma_px: float = math.nan
+    bg_acov_px2: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     @property
     def n_valid(self) -> int:
@@ -223,10 +229,18 @@ def extract_stripe(
         & (p >= half_w + 1)
         & (p <= n - half_w - 2)
     )
-    if speckle_fit:
-        rows = np.clip(p[None, :] + offs[:, None], 0, n - 1)  # the window's rows in the band
-        c2 = refine_centres(W, o[:, None], c2, valid, sig, B[rows, j[None, :]] < max_value)
+    usable = B[np.clip(p[None, :] + offs[:, None], 0, n - 1), j[None, :]] < max_value  # the window's pixels
+
+    model = noise_model(W, o[:, None], c2, valid, sig, usable) if speckle_fit else None
+
+    def centre_of(window: np.ndarray, start: np.ndarray | None = None) -> np.ndarray:
+        """The centres of ``window`` as the stripe's own are found (weighed by its noise)."""
+        c = _centre(window, o, sig) if start is None else start
+        return refine_centres(window, o[:, None], c, valid, sig, usable, model) if model is not None else c
+
+    c2 = centre_of(W, c2)
     v = np.where(valid, band.row0 + p + c2, np.nan)
+    acov = background_autocovariance(image, band.row0, cols, p, c2, W, valid, half_w, f0, f1, centre_of)
     return StripePoints(
         laser=band.name,
         u=cols.astype(float),
@@ -238,6 +252,7 @@ def extract_stripe(
         saturated=peak_val >= max_value,
         valid=valid,
         sigma_px=float(sig),
+        bg_acov_px2=acov,
     )
 
 
