@@ -113,6 +113,10 @@ _FULL_QUALITY_THETA = math.radians(30.0)
 # of mm (a 10 mm stretch is one reading, docs/readings.md), so 6 mm either side
 # is one gap, and it holds ~40 stations.
 _AMBIENT_GAP_HALF_MM = 6.0
+# At most this far (mm) where a shallow crossing hides the line near the stripe
+# (:func:`_combined_gap`): the gap's trend along the seam is fitted as a line,
+# read at the crossing with the fit's standard error at that point.
+_AMBIENT_GAP_MAX_HALF_MM = 30.0
 # The two readings of one gap disagreeing by more than this many combined
 # standard uncertainties: the stripe's edges were misled (a bright speckle on a
 # lit groove floor read as a panel, a dark one beside the edge read as the
@@ -445,7 +449,13 @@ def _combined_gap(
     ``CrossingQuality.edge_u_mm`` where known), whatever the weights.
     """
     g_s = gap_across(c, direction, edge_break)
+    sin_t = abs(float(direction[0])) / max(float(np.hypot(*direction)), 1e-12)
     near = line.width_near(c.point[:2], _AMBIENT_GAP_HALF_MM) if line is not None else None
+    if near is None and line is not None and sin_t < math.sin(_FULL_QUALITY_THETA):
+        # a seam crossing the stripe at a shallow angle runs under its light for
+        # ~1/sin(theta) times the light's reach across the stripe: the window
+        # reaches as much further along the line for its stations
+        near = line.width_near(c.point[:2], min(_AMBIENT_GAP_HALF_MM / max(sin_t, 1e-3), _AMBIENT_GAP_MAX_HALF_MM))
     if near is None or line is None:
         return g_s, math.nan, math.nan
     width, se, _n = near
@@ -455,11 +465,15 @@ def _combined_gap(
     t_a = math.hypot(s_a, p_a)
     # the stripe's width uncertainty along the stripe, projected across the seam: its
     # edges' localisation and the pixels' phase against them
-    sin_t = abs(float(direction[0])) / max(float(np.hypot(*direction)), 1e-12)
     s_s = c.width_sigma_mm * sin_t
     p_s = c.width_phase_u_mm * sin_t if math.isfinite(c.width_phase_u_mm) else 0.0
     t_s = math.hypot(s_s, p_s)
-    if not math.isfinite(s_s) or abs(g_s - g_a) > _GAP_AGREE_SIGMAS * math.hypot(t_s, t_a):
+    # a shallow crossing's stripe reading is not weighed: its edges are smeared over
+    # 1/sin(theta) of the groove's width, and the edges' rows (their heights on the
+    # sheet, which move them across the stripe) enter the gap by cos(theta), a part
+    # its uncertainty (along the stripe, times sin(theta)) does not state
+    shallow = sin_t < math.sin(_FULL_QUALITY_THETA)
+    if shallow or not math.isfinite(s_s) or abs(g_s - g_a) > _GAP_AGREE_SIGMAS * math.hypot(t_s, t_a):
         return g_a, s_a, p_a if p_a > 0 else math.nan
     w_a, w_s = 1.0 / (t_a * t_a), 1.0 / max(t_s * t_s, 1e-12)
     u_edges = math.hypot(*c.quality.edge_u_mm) * sin_t
