@@ -25,7 +25,6 @@ import numpy as np
 from bench_vision import (  # the benchmarks' one pose draw
     declared_edge_break,
     match,
-    pose_from_seam_point,
     single_poses,
 )
 from seamtrack.sensor import reference_head
@@ -39,17 +38,7 @@ WORLDS = ("straight", "curve", "curved-skin", "paper-sawtooth")
 
 def tracking_poses(world, rng, n):
     """Poses as the trackers hold them: the seam centred within +-1 mm, the robot within +-1 deg of it."""
-    seam = world.seams[0]
-    corners = [c[0] for c in seam.corners]
-    out = []
-    while len(out) < n:
-        s = rng.uniform(0, seam.length)
-        if not seam.closed and (s < 100 or s > seam.length - 100):
-            continue
-        if any(min(abs(s - c), seam.length - abs(s - c)) < 120 for c in corners):
-            continue
-        out.append(pose_from_seam_point(seam.point_at(s), seam.tangent_at(s), rng.uniform(-1, 1), rng.uniform(-1, 1)))
-    return out
+    return single_poses(world, rng, n, askew_deg=(0.0, 1.0), offset_mm=1.0)
 
 
 POSES = {"askew": single_poses, "tracking": tracking_poses}

@@ -49,7 +49,7 @@ def place_errors(
 ) -> dict:
     head = reference_head()
     rng = np.random.default_rng(seed)
-    frame_var, place_mean, fit_u, tex_u, z = [], [], [], [], []
+    frame_var, place_mean2, fit_u, tex_u, z = [], [], [], [], []
     for w_i, name in enumerate(WORLDS):
         world = load_world(name)
         if not texture:
@@ -87,12 +87,13 @@ def place_errors(
                 fu = np.array([b for _, b, _ in v])
                 tu = np.array([t for _, _, t in v])
                 frame_var.append(float(np.var(e, ddof=1)))
-                place_mean.append(float(e.mean()))
+                # the mean's own share of the frame-to-frame noise, on this place's count
+                place_mean2.append(float(e.mean()) ** 2 - float(np.var(e, ddof=1)) / len(e))
                 fit_u.extend(fu)
                 tex_u.extend(tu)
                 z.extend(e / np.sqrt(fu**2 + tu**2 + PANEL_MODEL_U_MM**2))
     fv = float(np.mean(frame_var))
-    pm2 = float(np.mean(np.square(place_mean))) - fv / draws
+    pm2 = float(np.mean(place_mean2))
     zz = np.array(z)
     return {
         "places": len(frame_var),

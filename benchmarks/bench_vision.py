@@ -94,7 +94,9 @@ def pose_from_seam_point(p, heading, askew_deg, offset_mm, x_mm=B_MM) -> Pose2:
     return Pose2(float(o[0]), float(o[1]), yaw)
 
 
-def single_poses(world, rng, n):
+def single_poses(world, rng, n, askew_deg=(2.0, 40.0), offset_mm=55.0):
+    """``n`` single-seam poses clear of the seam's ends and corners: the robot turned
+    ``askew_deg`` (a range, either way) from the seam, the seam within ``offset_mm``."""
     seam = world.seams[0]
     corners = [c[0] for c in seam.corners]
     out = []
@@ -104,8 +106,9 @@ def single_poses(world, rng, n):
             continue
         if any(min(abs(s - c), seam.length - abs(s - c)) < 120 for c in corners):
             continue
-        askew = rng.uniform(2, 40) * rng.choice([-1, 1])
-        out.append(pose_from_seam_point(seam.point_at(s), seam.tangent_at(s), askew, rng.uniform(-55, 55)))
+        askew = rng.uniform(*askew_deg) * rng.choice([-1, 1])
+        lateral = rng.uniform(-offset_mm, offset_mm)
+        out.append(pose_from_seam_point(seam.point_at(s), seam.tangent_at(s), askew, lateral))
     return out
 
 

@@ -47,7 +47,7 @@ def _frames(head, band, *, texture, speckle, seed):
 def test_the_told_spread_of_the_centres_error_is_the_one_the_texture_makes(head, speckle):
     band = vision_geometry(head).band("b")
     ratios = []
-    for seed in range(3):
+    for seed in range(6):
         textured, flat = _frames(head, band, texture=0.06, speckle=speckle, seed=seed)
         a = extract_stripe(textured, band, max_value=1023, min_peak=40.0, read_noise=1.0)
         b = extract_stripe(flat, band, max_value=1023, min_peak=40.0, read_noise=1.0)
@@ -56,30 +56,50 @@ def test_the_told_spread_of_the_centres_error_is_the_one_the_texture_makes(head,
         d = d - d.mean()
         assert len(a.bg_acov_px2) >= 3
         ratios.append(math.sqrt(a.bg_acov_px2[0]) / float(np.sqrt(np.mean(d * d))))
-    # One pseudo-row of ~700 columns against the stripe's own ~700: a texture correlated
-    # over ~5 columns gives ~140 independent values each, each spread's estimate within
-    # ~6 % (1 sigma), their ratio within ~9 %; three frames pooled: within ~5 %. The
-    # 0.85-1.18 band is 3 sigma of that; it catches a plain centroid's pull taken for the
-    # speckle fit's (a quarter of it) and the fit weighed by a noise the added
-    # background inflates (0.8 of it).
+    # One pseudo-row of ~700 columns against the stripe's own ~700: the texture's 3 px
+    # blur correlates the moves over ~2 sqrt(pi) 3 ~ 11 columns, ~65 independent values
+    # a row, each spread's estimate within ~9 % (1 sigma), their ratio within ~12 %; six
+    # frames pooled: within ~5 %. The 0.85-1.18 band is 3 sigma of that; it catches a
+    # plain centroid's pull taken for the speckle fit's (a quarter of it) and the fit
+    # weighed by a noise the added background inflates (0.8 of it).
     assert 0.85 < float(np.exp(np.mean(np.log(ratios)))) < 1.18, ratios
 
 
-def test_on_flat_ambient_light_only_the_pixels_noise_is_left_and_it_is_taken_off(head):
+def test_the_pixels_white_noise_is_taken_off_what_the_texture_tells(head):
+    # the same textured frame with and without 6 DN of white noise (the shot noise of a
+    # 350 DN level): the noise moves each centre by ~0.013 px, independently from column
+    # to column; taken off, the told spread stays the texture's (0.022-0.028 px here).
+    # Left in, it would add ~0.013 px in quadrature: +15 % or more. Bound 10 %.
     band = vision_geometry(head).band("b")
-    cam = head.camera
-    rng = np.random.default_rng(4)
-    v = np.arange(cam.height, dtype=float)[:, None]
-    img = np.full((cam.height, cam.width), 350.0)
-    img[:, band.columns] += 500.0 * np.exp(-0.5 * ((v - band.v_nominal[None, :]) / SIGMA_PX) ** 2)
-    img += rng.normal(0.0, 6.0, img.shape)  # shot noise of a 350 DN level, white
-    sp = extract_stripe(
-        np.clip(np.rint(img), 0, 1023).astype(np.uint16), band, max_value=1023, min_peak=40.0, read_noise=1.0
-    )
-    # the noise's own pull on a centre: ~6 DN over a 500 DN line, ~0.02 px; white, so the
-    # estimate keeps none of it (nothing correlated to tell: empty or far below it)
-    told = math.sqrt(sp.bg_acov_px2[0]) if len(sp.bg_acov_px2) else 0.0
-    assert told < 0.01
+    rng = np.random.default_rng(8)
+    for seed in range(3):
+        textured, _flat = _frames(head, band, texture=0.06, speckle=False, seed=seed)
+        noisy = np.clip(np.rint(textured + rng.normal(0.0, 6.0, textured.shape)), 0, 1023).astype(np.uint16)
+        clean = extract_stripe(textured, band, max_value=1023, min_peak=40.0, read_noise=1.0).bg_acov_px2
+        told = extract_stripe(noisy, band, max_value=1023, min_peak=40.0, read_noise=1.0).bg_acov_px2
+        assert len(clean) >= 3 and len(told) >= 3
+        assert math.sqrt(told[0]) == pytest.approx(math.sqrt(clean[0]), rel=0.10)
+
+
+def test_the_texture_term_weighs_the_points_as_the_step_fit_does():
+    # the step's linear weights (crossings._texture_u) reproduce the fitted step
+    from seamtrack.vision.crossings import _robust_step_fit
+
+    rng = np.random.default_rng(2)
+    y = np.concatenate([np.linspace(-26, -1, 120), np.linspace(1, 26, 120)])
+    right = y > 0
+    z = 0.002 * y + 1e-4 * y * y + 0.07 * right + 0.01 * rng.standard_normal(len(y))
+    fit = _robust_step_fit(y, z, right, 0.0, 0.005)
+    assert fit is not None
+    _c0, _c1, step, _rms, keep, _u = fit
+    t = y[keep]
+    X = np.column_stack([np.ones(len(t)), t, t * t, right[keep].astype(float)])
+    weights = np.linalg.solve(X.T @ X, X.T)[-1]
+    assert float(weights @ z[keep]) == pytest.approx(step, abs=1e-12)
+    # white centre errors of 1 px^2 on heights moving 0.3 mm a px: the step's variance
+    # is the weights' sum of squares times 0.09
+    var = step_variance(weights, np.flatnonzero(keep), np.full(int(keep.sum()), 0.3), np.array([1.0]))
+    assert var == pytest.approx(0.09 * float(weights @ weights))
 
 
 def test_step_variance_is_the_linear_estimates_variance_under_the_autocovariance():

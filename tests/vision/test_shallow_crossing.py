@@ -3,24 +3,13 @@ its gap from the dark line, not from the stripe's smeared edges."""
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import pytest
+from tests.vision.conftest import pose_on_seam
 
 from seamtrack import assembly
-from seamtrack.geometry import Pose2
 from seamtrack.sim.world_file import load_world
 from seamtrack.vision import measure
-
-
-def _pose(seam, s_mm: float, askew_deg: float, offset_mm: float, x_mm: float = 70.0) -> Pose2:
-    """The robot's line x = x_mm meeting the seam at s_mm, offset_mm to its left, turned askew_deg."""
-    p, t = seam.point_at(s_mm), seam.tangent_at(s_mm)
-    yaw = math.atan2(t[1], t[0]) + math.radians(askew_deg)
-    h = np.array([math.cos(yaw), math.sin(yaw)])
-    o = p - x_mm * h - offset_mm * np.array([-h[1], h[0]])
-    return Pose2(float(o[0]), float(o[1]), yaw)
 
 
 @pytest.mark.parametrize("noise", ["realistic", "harsh"])
@@ -30,7 +19,7 @@ def test_a_seam_ten_degrees_off_the_stripes_reads_its_gap_unbiased(head, render_
     errors = []
     for i, s in enumerate(np.linspace(250.0, 650.0, 6)):
         # the robot turned 80 deg from the seam: the seam meets the stripes at 10 deg
-        pose = _pose(world.seams[0], float(s), 80.0 if i % 2 else -80.0, -8.0 + 3.0 * i)
+        pose = pose_on_seam("straight", float(s), 80.0 if i % 2 else -80.0, -8.0 + 3.0 * i)
         img, truth, _r = render_frame("straight", pose, noise, 40 + i)
         m = measure(img, head, edge_break=edge)
         for ts in truth.seams:

@@ -25,8 +25,9 @@ def _crossing(
     x=70.0,
     flush_u=math.nan,
     edge_u=(math.nan, math.nan),
+    texture_u=math.nan,
 ):
-    q = CrossingQuality(1.0, 100, 100, 0.05, 1.0, flush_u_mm=flush_u, edge_u_mm=edge_u)
+    q = CrossingQuality(1.0, 100, 100, 0.05, 1.0, flush_u_mm=flush_u, edge_u_mm=edge_u, flush_texture_u_mm=texture_u)
     el, er = np.array([x, y + 0.5 * width, 0.0]), np.array([x, y - 0.5 * width, 0.0])
     return StripeCrossing(
         stripe,
@@ -176,6 +177,18 @@ def test_two_crossings_of_one_stripe_keep_their_own_flush():
     a, b = _crossing("b", flush=0.1), _crossing("b", y=10.0, flush=-0.1)
     f, u, _ = _line_flushes([a, b])
     assert f == [0.1, -0.1] and math.isnan(u)
+
+
+def test_a_combined_flush_keeps_its_texture_term_where_one_stripe_does_not_know_it():
+    # the texture's part combines like the fit's; a stripe with no clean row beside
+    # it takes the other's (the same paint under the same light), never nought
+    a = _crossing("a", flush=0.10, flush_sigma=0.01, flush_u=0.03, texture_u=0.02)
+    b = _crossing("b", flush=0.04, flush_sigma=0.02, flush_u=0.05, texture_u=math.nan)
+    _, _, t = _line_flushes([a, b])
+    w1, w2 = 1 / 0.01**2, 1 / 0.02**2
+    assert t == pytest.approx(math.hypot(w1 * 0.02, w2 * 0.02) / (w1 + w2))
+    _, _, none = _line_flushes([_crossing("a", flush_sigma=0.01), _crossing("b", flush_sigma=0.02)])
+    assert math.isnan(none)
 
 
 def test_a_combined_reading_states_the_uncertainty_of_its_weighted_mean():

@@ -36,18 +36,22 @@ from collections.abc import Callable
 
 import numpy as np
 
+from seamtrack.vision import stripe_kernels as kernels
+
 __all__ = ["background_autocovariance", "step_variance", "MAX_LAG"]
 
 #: Lags (columns) of the autocovariance: the paint's orange peel (~2 mm, 14 px at
 #: the reference head's 0.147 mm a pixel) is correlated over about this far; beyond
 #: it the sum stops where the autocovariance first falls to nought.
 MAX_LAG = 60
-# Rows kept between the stripe's flanks and the first row of the pseudo-window's
-# flanks: the stripe's light is down to exp(-8) at 4 sigma.
+# The pseudo-window's centre lies 2 f1 + _CLEAR rows from the stripe's: its nearest
+# flank row f1 + _CLEAR rows out, one row beyond the stripe's own outer flank
+# (f1 >= 3 sigma + 2 rows out, where the stripe's light is gone).
 _CLEAR = 2
 # A pseudo-window column holding light that is not ambient (the other stripe, a
-# glint) or an edge (a seam's dark line, a rivet's rim) moves far more than
-# the texture: columns beyond this many robust sigmas of the row are left out.
+# glint) or an edge (a seam's dark line, a rivet's rim) moves the centre far more
+# than the texture does: columns whose move lies beyond this many robust sigmas
+# of the row's moves are left out.
 _OUTLIER = 4.0
 # A pseudo-window column whose background departs from its line by this fraction of
 # the stripe's peak holds light other than the paint's texture (a few per cent of
@@ -66,7 +70,8 @@ def background_autocovariance(
     half_w: int,
     f0: int,
     f1: int,
-    centre_of: Callable[[np.ndarray], np.ndarray],
+    albedo_correction: bool,
+    centre_of: Callable[[np.ndarray, np.ndarray], np.ndarray],
 ) -> np.ndarray:
     """The autocovariance (px^2, lags 0..) along the stripe of the centres' error from
     the ambient background's curvature under the window, white noise taken off;
@@ -74,62 +79,58 @@ def background_autocovariance(
 
     ``row0``/``columns``: the band's first rows and columns; ``p`` each column's
     integer peak (rows from ``row0``), ``c`` its centre (rows from ``p``) as
-    ``centre_of(W)`` gives it, ``W`` the stripe's background-free window (rows
-    ``-half_w - 1 .. half_w + 1``), ``valid`` the columns that hold the line;
-    ``f0``/``f1`` the flank rows the extractor used.
+    ``centre_of(W, valid)`` gives it (the second argument: the columns to fit), ``W``
+    the stripe's background-free window (rows ``-half_w - 1 .. half_w + 1``),
+    ``valid`` the columns that hold the line; ``f0``/``f1`` the flank rows and
+    ``albedo_correction`` the background's model the extractor used
+    (:func:`seamtrack.vision.stripe_kernels.flanks`, ``window``): the pseudo-window's
+    background is taken off exactly as the stripe's is.
     """
     H = image.shape[0]
-    o = np.arange(-half_w - 1, half_w + 2, dtype=np.float64)[:, None]
+    M = len(columns)
     shift = f1 + _CLEAR + f1  # the pseudo-window's centre: its flanks clear of the stripe's
     peak = W.max(axis=0)
     need = 0.5 * int(np.count_nonzero(valid))  # half the stripe's columns, at least
-    fields = []
+    at = np.full(M, f1, dtype=np.int64)  # the pseudo-window's centre row in its block
     for d in (-shift, shift):  # one side is enough (hundreds of columns); the other where it is not
         r = row0 + p + d
         ok = valid & (r - f1 >= 0) & (r + f1 <= H - 1)
         if np.count_nonzero(ok) < need:
             continue
         rr = np.clip(r, f1, H - 1 - f1)
-        px = image[rr[None, :] + np.arange(-f1, f1 + 1)[:, None], columns[None, :]].astype(np.float64)
-        fl = 0.5 * (px[f1 - f0] + px[0])
-        fr = 0.5 * (px[f1 + f0] + px[2 * f1])
-        line = 0.5 * (fl + fr) + (fr - fl) / (2.0 * (f0 + 0.5)) * o
-        b = px[f1 - half_w - 1 : f1 + half_w + 2] - line
+        block = np.ascontiguousarray(image[rr[None, :] + np.arange(-f1, f1 + 1)[:, None], columns[None, :]], np.float32)
+        fl, fr, slope = kernels.flanks(block, at, f0, f1, albedo_correction and M > 2)
+        b = kernels.window(block, at, half_w, np.float32(0.5) * (fl + fr), slope, albedo_correction)
         # light that is no ambient texture (another stripe, a glint) is no sample of it
         ok &= np.abs(b).max(axis=0) < _NOT_AMBIENT * peak
         if np.count_nonzero(ok) < need:
             continue
-        b = np.where(ok[None, :], b, 0.0)
-        dc = np.where(ok, centre_of((W + b).astype(W.dtype)) - c, np.nan).astype(np.float64)
+        b = np.where(ok[None, :], b, np.float32(0.0))
+        dc = np.where(ok, centre_of((W + b).astype(W.dtype), ok) - c, np.nan).astype(np.float64)
         fin = np.isfinite(dc)
-        if np.count_nonzero(fin) > 30:
-            med = float(np.median(dc[fin]))
-            mad = 1.4826 * float(np.median(np.abs(dc[fin] - med)))
-            dc[fin & (np.abs(dc - med) > _OUTLIER * max(mad, 1e-6))] = np.nan
-            dc = dc - np.nanmean(dc)
-            fields.append(dc)
-            break
-    return _autocovariance(fields, min(MAX_LAG, len(columns) - 1))
+        if np.count_nonzero(fin) <= 30:
+            continue
+        med = float(np.median(dc[fin]))
+        mad = 1.4826 * float(np.median(np.abs(dc[fin] - med)))
+        dc[fin & (np.abs(dc - med) > _OUTLIER * max(mad, 1e-6))] = np.nan
+        return _autocovariance(dc - np.nanmean(dc), min(MAX_LAG, M - 1))
+    return np.zeros(0)
 
 
-def _autocovariance(fields: list[np.ndarray], max_lag: int) -> np.ndarray:
-    """Pooled autocovariance of the NaN-gapped ``fields``, lags 0..max_lag, cut where it
-    first falls to nought, its lag-0 value without the white part (extrapolated
+def _autocovariance(field: np.ndarray, max_lag: int) -> np.ndarray:
+    """Autocovariance of the NaN-gapped, zero-mean ``field``, lags 0..max_lag, cut where
+    it first falls to nought, its lag-0 value without the white part (extrapolated
     from lags 1 and 2)."""
-    n0 = sum(int(np.count_nonzero(np.isfinite(f))) for f in fields)
-    if n0 < 60 or max_lag < 3:
+    if int(np.count_nonzero(np.isfinite(field))) < 60 or max_lag < 3:
         return np.zeros(0)
     gam = []
     for lag in range(max_lag + 1):
-        s, n = 0.0, 0
-        for f in fields:
-            a, b = (f, f) if lag == 0 else (f[lag:], f[:-lag])
-            m = np.isfinite(a) & np.isfinite(b)
-            s += float(a[m] @ b[m])
-            n += int(np.count_nonzero(m))
+        a, b = (field, field) if lag == 0 else (field[lag:], field[:-lag])
+        m = np.isfinite(a) & np.isfinite(b)
+        n = int(np.count_nonzero(m))
         if n < 30:
             break
-        v = s / n
+        v = float(a[m] @ b[m]) / n
         if lag > 0 and v <= 0:
             break
         gam.append(v)

@@ -450,8 +450,9 @@ def _combined_gap(
     """
     g_s = gap_across(c, direction, edge_break)
     sin_t = abs(float(direction[0])) / max(float(np.hypot(*direction)), 1e-12)
+    shallow = sin_t < math.sin(_FULL_QUALITY_THETA)
     near = line.width_near(c.point[:2], _AMBIENT_GAP_HALF_MM) if line is not None else None
-    if near is None and line is not None and sin_t < math.sin(_FULL_QUALITY_THETA):
+    if near is None and line is not None and shallow:
         # a seam crossing the stripe at a shallow angle runs under its light for
         # ~1/sin(theta) times the light's reach across the stripe: the window
         # reaches as much further along the line for its stations
@@ -472,7 +473,6 @@ def _combined_gap(
     # 1/sin(theta) of the groove's width, and the edges' rows (their heights on the
     # sheet, which move them across the stripe) enter the gap by cos(theta), a part
     # its uncertainty (along the stripe, times sin(theta)) does not state
-    shallow = sin_t < math.sin(_FULL_QUALITY_THETA)
     if shallow or not math.isfinite(s_s) or abs(g_s - g_a) > _GAP_AGREE_SIGMAS * math.hypot(t_s, t_a):
         return g_a, s_a, p_a if p_a > 0 else math.nan
     w_a, w_s = 1.0 / (t_a * t_a), 1.0 / max(t_s * t_s, 1e-12)
@@ -502,8 +502,12 @@ def _line_flushes(cs: list[StripeCrossing]) -> tuple[list[float], float, float]:
     f = float(w @ np.array(own) / w.sum())
     u_each = np.array([c.quality.flush_u_mm for c in cs])
     u = float(np.sqrt(np.sum((w * u_each) ** 2)) / w.sum())
+    # a stripe whose texture term is not known (no clean row beside it) takes the
+    # others': the same paint under the same light
     t_each = np.array([c.quality.flush_texture_u_mm for c in cs])
-    t = float(np.sqrt(np.sum((w * t_each) ** 2)) / w.sum()) if np.all(np.isfinite(t_each)) else math.nan
+    known = np.isfinite(t_each)
+    t_each = np.where(known, t_each, float(t_each[known].mean()) if known.any() else math.nan)
+    t = float(np.sqrt(np.sum((w * t_each) ** 2)) / w.sum()) if known.any() else math.nan
     return [f] * len(cs), u, t
 
 

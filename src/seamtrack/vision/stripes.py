@@ -233,14 +233,17 @@ def extract_stripe(
 
     model = noise_model(W, o[:, None], c2, valid, sig, usable) if speckle_fit else None
 
-    def centre_of(window: np.ndarray, start: np.ndarray | None = None) -> np.ndarray:
-        """The centres of ``window`` as the stripe's own are found (weighed by its noise)."""
+    def centre_of(window: np.ndarray, fit: np.ndarray, start: np.ndarray | None = None) -> np.ndarray:
+        """The centres of ``window`` as the stripe's own are found (weighed by its noise),
+        the speckle fit on the columns ``fit``."""
         c = _centre(window, o, sig) if start is None else start
-        return refine_centres(window, o[:, None], c, valid, sig, usable, model) if model is not None else c
+        return refine_centres(window, o[:, None], c, fit, sig, usable, model) if model is not None else c
 
-    c2 = centre_of(W, c2)
+    c2 = centre_of(W, valid, c2)
     v = np.where(valid, band.row0 + p + c2, np.nan)
-    acov = background_autocovariance(image, band.row0, cols, p, c2, W, valid, half_w, f0, f1, centre_of)
+    acov = background_autocovariance(
+        image, band.row0, cols, p, c2, W, valid, half_w, f0, f1, albedo_correction, centre_of
+    )
     return StripePoints(
         laser=band.name,
         u=cols.astype(float),
