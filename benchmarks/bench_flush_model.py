@@ -22,9 +22,9 @@ import json
 import cv2
 import numpy as np
 
-from bench_vision import (  # the benchmarks' one pose draw
+from bench_vision import (  # the benchmarks' one pose draw and truth matching
+    crossing_pairs,
     declared_edge_break,
-    match,
     single_poses,
 )
 from seamtrack.sensor import reference_head
@@ -54,15 +54,8 @@ def flush_errors(per_world: int, seed: int, poses: str = "askew") -> dict[str, l
         for i, pose in enumerate(POSES[poses](world, rng, per_world)):
             r = Renderer(world, head, "ideal", seed=seed * 1000 + i)
             m = measure(r.render(pose), head, edge_break=declared_edge_break(world))
-            for ts in truth_at(world, r.true_head, pose).seams:
-                ms = match(m, ts)
-                if ms is None:
-                    continue
-                for tc in ts.crossings:
-                    cs = [c for c in ms.crossings if c.stripe == tc.stripe]
-                    if cs:
-                        c = min(cs, key=lambda c: abs(c.y_mm - tc.y_mm))
-                        errs.append(c.flush_mm - tc.flush_mm)
+            for tc, c in crossing_pairs(m, truth_at(world, r.true_head, pose)):
+                errs.append(c.flush_mm - tc.flush_mm)
     return out
 
 

@@ -30,7 +30,7 @@ import cv2
 import numpy as np
 
 from bench_flush_model import POSES, WORLDS
-from bench_vision import declared_edge_break, match
+from bench_vision import crossing_pairs, declared_edge_break
 from seamtrack.sensor import reference_head
 from seamtrack.sim.noise import NoiseProfile, realize
 from seamtrack.sim.render import Renderer
@@ -68,18 +68,11 @@ def place_errors(
             for d in range(draws):
                 r = Renderer(world, head, prof, seed=seed * 7919 + 37 * d)
                 m = measure(r.render(pose), head, edge_break=declared_edge_break(world))
-                for ts in truth_at(world, r.true_head, pose).seams:
-                    ms = match(m, ts)
-                    if ms is None:
-                        continue
-                    for tc in ts.crossings:
-                        cs = [c for c in ms.crossings if c.stripe == tc.stripe]
-                        if cs:
-                            c = min(cs, key=lambda c: abs(c.y_mm - tc.y_mm))
-                            q = c.quality
-                            per.setdefault(tc.stripe, []).append(
-                                (c.flush_mm - tc.flush_mm, _finite(q.flush_u_mm), _finite(q.flush_texture_u_mm))
-                            )
+                for tc, c in crossing_pairs(m, truth_at(world, r.true_head, pose)):
+                    q = c.quality
+                    per.setdefault(tc.stripe, []).append(
+                        (c.flush_mm - tc.flush_mm, _finite(q.flush_u_mm), _finite(q.flush_texture_u_mm))
+                    )
             for v in per.values():
                 if len(v) < max(draws - 1, 2):
                     continue

@@ -158,6 +158,20 @@ def match(measured, truth_seam):
     return best
 
 
+def crossing_pairs(measured, truth):
+    """(true crossing, measured crossing) for each true crossing of ``truth``'s seams
+    whose seam :func:`match` finds and whose stripe it crosses: the measured
+    crossing of that stripe nearest the true one along the stripe."""
+    for ts in truth.seams:
+        ms = match(measured, ts)
+        if ms is None:
+            continue
+        for tc in ts.crossings:
+            cs = [c for c in ms.crossings if c.stripe == tc.stripe]
+            if cs:
+                yield tc, min(cs, key=lambda c: abs(c.y_mm - tc.y_mm))
+
+
 def p95(a):
     a = np.abs(np.asarray(a, float))
     return None if len(a) == 0 else round(float(np.percentile(a, 95)), 4)
