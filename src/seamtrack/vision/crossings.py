@@ -592,15 +592,18 @@ def _texture_u(profile: Profile, index: np.ndarray, t: np.ndarray, right: np.nda
     stripe (:mod:`seamtrack.vision.background_texture`): the fit's linear weights of the
     step on its kept points (band columns ``index``, ``t`` from the seam, ``right``
     panel) over the centres' error's autocovariance; NaN where not known."""
-    acov = profile.stripe.bg_acov_px2
-    if profile.dz_dv is None or len(acov) == 0:
+    acov = profile.stripe.bg_acov_px2  # worked out here, for a stripe with a crossing
+    if len(acov) == 0 or profile.dz_dv is None:
         return math.nan
     X = np.column_stack([np.ones(len(t)), t, t * t, right.astype(float)])
     try:
         weights = np.linalg.solve(X.T @ X, X.T)[-1]
     except np.linalg.LinAlgError:
         return math.nan
-    return math.sqrt(step_variance(weights, index, profile.dz_dv[index], acov))
+    dz_dv = profile.dz_dv
+    if dz_dv is None:
+        return math.nan
+    return math.sqrt(step_variance(weights, index, dz_dv[index], acov))
 
 
 def _robust_step_fit(y: np.ndarray, z: np.ndarray, right: np.ndarray, yc: float, min_sigma: float) -> _StepFit | None:

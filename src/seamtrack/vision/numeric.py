@@ -3,12 +3,33 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
+from typing import Generic, TypeVar
 
 import numpy as np
 
 from seamtrack.vision.jit import kernel
 
-__all__ = ["median", "integrated_autocorrelation"]
+__all__ = ["median", "integrated_autocorrelation", "Deferred"]
+
+T = TypeVar("T")
+
+
+class Deferred(Generic[T]):
+    """A value worked out the first time it is asked for, then kept: per-frame work
+    that only some frames need (what only a crossing uses, in a frame with none)."""
+
+    __slots__ = ("_make", "_value")
+
+    def __init__(self, make: Callable[[], T]) -> None:
+        self._make: Callable[[], T] | None = make
+        self._value: T | None = None
+
+    def get(self) -> T:
+        if self._make is not None:
+            self._value = self._make()
+            self._make = None  # what it closed over (the frame) is let go
+        return self._value  # type: ignore[return-value]
 
 
 def median(x: np.ndarray) -> float:

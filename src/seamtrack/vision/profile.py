@@ -8,13 +8,13 @@ points (x forward, y left, z up; mm) along the stripe.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from seamtrack.sensor.model import SensorHead
 from seamtrack.vision.calib import StripeBand
-from seamtrack.vision.numeric import median
+from seamtrack.vision.numeric import Deferred, median
 from seamtrack.vision.stripes import StripePoints
 
 __all__ = ["Profile", "make_profile"]
@@ -42,9 +42,8 @@ class Profile:
         Valid centres whose peak reaches :data:`LIT_FRACTION` of the median.
     level : float
         Median peak height of the stripe (DN), 0 if nothing was found.
-    dz_dv : ndarray, shape (M,), optional
-        How far each lit point's height moves (mm) with its centre's row (per px):
-        what a centre's error does to the profile; None where not worked out.
+    slope : Deferred, optional
+        Works out :attr:`dz_dv` when first asked.
     """
 
     laser: str
@@ -52,7 +51,14 @@ class Profile:
     points: np.ndarray
     lit: np.ndarray
     level: float
-    dz_dv: np.ndarray | None = None
+    slope: Deferred[np.ndarray] | None = field(default=None, compare=False, repr=False)
+
+    @property
+    def dz_dv(self) -> np.ndarray | None:
+        """How far each lit point's height moves (mm) with its centre's row (per px):
+        what a centre's error does to the profile, shape (M,), NaN where not lit;
+        None where not worked out."""
+        return self.slope.get() if self.slope is not None else None
 
     @property
     def n_lit(self) -> int:
@@ -69,18 +75,20 @@ def make_profile(head: SensorHead, stripe: StripePoints, band: StripeBand | None
     level = median(stripe.peak[valid]) if valid.any() else 0.0
     lit = valid & (stripe.peak >= LIT_FRACTION * level)
     pts = np.full((len(stripe.u), 3), np.nan)
-    dz_dv = None
     if lit.any():
         if band is not None:
             pts[lit] = band.pixel_to_plane(head, np.flatnonzero(lit), stripe.v[lit])
         else:
             pts[lit] = head.pixel_to_plane(np.column_stack([stripe.u[lit], stripe.v[lit]]), stripe.laser)
-        if len(stripe.bg_acov_px2):
-            # a row further down: the sheet's triangulation, per px of centre
-            if band is not None:
-                up = band.pixel_to_plane(head, np.flatnonzero(lit), stripe.v[lit] + 1.0)
-            else:
-                up = head.pixel_to_plane(np.column_stack([stripe.u[lit], stripe.v[lit] + 1.0]), stripe.laser)
-            dz_dv = np.full(len(stripe.u), np.nan)
-            dz_dv[lit] = up[:, 2] - pts[lit, 2]
-    return Profile(stripe.laser, stripe, pts, lit, level, dz_dv)
+
+    def slope() -> np.ndarray:
+        # a row further down: the sheet's triangulation, per px of centre
+        if band is not None:
+            up = band.pixel_to_plane(head, np.flatnonzero(lit), stripe.v[lit] + 1.0)
+        else:
+            up = head.pixel_to_plane(np.column_stack([stripe.u[lit], stripe.v[lit] + 1.0]), stripe.laser)
+        out = np.full(len(stripe.u), np.nan)
+        out[lit] = up[:, 2] - pts[lit, 2]
+        return out
+
+    return Profile(stripe.laser, stripe, pts, lit, level, Deferred(slope) if lit.any() else None)

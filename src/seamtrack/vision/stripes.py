@@ -31,6 +31,7 @@ from seamtrack.vision import stripe_kernels as kernels
 from seamtrack.vision.background_texture import background_autocovariance
 from seamtrack.vision.calib import StripeBand
 from seamtrack.vision.centre_fit import noise_model, refine_centres
+from seamtrack.vision.numeric import Deferred
 
 __all__ = ["StripePoints", "extract_stripe", "stripe_sigma"]
 
@@ -67,10 +68,9 @@ class StripePoints:
     valid : ndarray of bool
     sigma_px : float
         The stripe's measured width (Gaussian sigma, px) the window followed.
-    bg_acov_px2 : ndarray
-        Autocovariance along the stripe (lags 0.., px^2) of the centres' error from
-        the ambient background's texture under the window
-        (:mod:`seamtrack.vision.background_texture`); empty where not known.
+    texture : Deferred, optional
+        Works out :attr:`bg_acov_px2` when first asked (a second centre fit: only a
+        crossing's flush needs it).
     """
 
     laser: str
@@ -83,7 +83,14 @@ class StripePoints:
     saturated: np.ndarray
     valid: np.ndarray
     sigma_px: float = math.nan
-    bg_acov_px2: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    texture: Deferred[np.ndarray] | None = field(default=None, compare=False, repr=False)
+
+    @property
+    def bg_acov_px2(self) -> np.ndarray:
+        """Autocovariance along the stripe (lags 0.., px^2) of the centres' error from
+        the ambient background's texture under the window
+        (:mod:`seamtrack.vision.background_texture`); empty where not known."""
+        return self.texture.get() if self.texture is not None else np.zeros(0)
 
     @property
     def n_valid(self) -> int:
@@ -241,8 +248,10 @@ def extract_stripe(
 
     c2 = centre_of(W, valid, c2)
     v = np.where(valid, band.row0 + p + c2, np.nan)
-    acov = background_autocovariance(
-        image, band.row0, cols, p, c2, W, valid, half_w, f0, f1, albedo_correction, centre_of
+    texture = Deferred(
+        lambda: background_autocovariance(
+            image, band.row0, cols, p, c2, W, valid, half_w, f0, f1, albedo_correction, centre_of
+        )
     )
     return StripePoints(
         laser=band.name,
@@ -255,7 +264,7 @@ def extract_stripe(
         saturated=peak_val >= max_value,
         valid=valid,
         sigma_px=float(sig),
-        bg_acov_px2=acov,
+        texture=texture,
     )
 
 
