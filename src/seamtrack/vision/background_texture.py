@@ -37,6 +37,7 @@ from collections.abc import Callable
 import numpy as np
 
 from seamtrack.vision import stripe_kernels as kernels
+from seamtrack.vision.numeric import median
 
 __all__ = ["background_autocovariance", "step_variance", "MAX_LAG"]
 
@@ -110,8 +111,8 @@ def background_autocovariance(
         fin = np.isfinite(dc)
         if np.count_nonzero(fin) <= 30:
             continue
-        med = float(np.median(dc[fin]))
-        mad = 1.4826 * float(np.median(np.abs(dc[fin] - med)))
+        med = median(dc[fin])
+        mad = 1.4826 * median(np.abs(dc[fin] - med))
         dc[fin & (np.abs(dc - med) > _OUTLIER * max(mad, 1e-6))] = np.nan
         return _autocovariance(dc - np.nanmean(dc), min(MAX_LAG, M - 1))
     return np.zeros(0)

@@ -593,15 +593,13 @@ def _texture_u(profile: Profile, index: np.ndarray, t: np.ndarray, right: np.nda
     step on its kept points (band columns ``index``, ``t`` from the seam, ``right``
     panel) over the centres' error's autocovariance; NaN where not known."""
     acov = profile.stripe.bg_acov_px2  # worked out here, for a stripe with a crossing
-    if len(acov) == 0 or profile.dz_dv is None:
+    dz_dv = profile.dz_dv if len(acov) else None
+    if dz_dv is None:
         return math.nan
     X = np.column_stack([np.ones(len(t)), t, t * t, right.astype(float)])
     try:
         weights = np.linalg.solve(X.T @ X, X.T)[-1]
     except np.linalg.LinAlgError:
-        return math.nan
-    dz_dv = profile.dz_dv
-    if dz_dv is None:
         return math.nan
     return math.sqrt(step_variance(weights, index, dz_dv[index], acov))
 
