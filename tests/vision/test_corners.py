@@ -17,6 +17,7 @@ import pytest
 
 from seamtrack.geometry import Pose2
 from seamtrack.vision import measure
+from seamtrack.vision.lines import SHALLOW_NO_GAP
 
 B_MM = 70.0
 
@@ -97,13 +98,20 @@ def test_past_a_100_degree_corner_the_next_legs_crossings_are_found(head, render
     assert len(s.crossings) == len(t.crossings)
     # the dark line is followed over tens of mm, gap centres good to a few hundredths of a mm: 1° is generous
     assert s.theta_source == "ambient" and abs(s.theta_deg - t.theta_deg) < 1.0
+    # a shallow crossing's gap is the dark line's; where its stations do not reach the
+    # crossing (near the corner's vertex) the gap is withheld, saying why, never read
+    # from the stripe's smeared edges (bench_shallow_gap: -0.33 mm at 10 degrees)
+    assert any(c.gap_mm is not None for c in s.crossings)
     for c in s.crossings:
         tc = next(tc for tc in t.crossings if tc.stripe == c.stripe)
         # the break is gap / sin(theta) ~ 6x longer than the gap: its edges' errors
         # (~0.02 mm at a normal crossing) grow with it, but the gap across the seam
         # is that length times sin(theta) again; the flush, though, is spread along
         # the rounded edges over millimetres of stripe: 0.25 mm and 0.15 mm
-        assert c.gap_mm == pytest.approx(tc.gap_mm, abs=0.25)
+        if c.gap_mm is None:
+            assert c.gap_source == SHALLOW_NO_GAP
+        else:
+            assert c.gap_mm == pytest.approx(tc.gap_mm, abs=0.25)
         assert c.flush_mm == pytest.approx(tc.flush_mm, abs=0.15)
         assert c.quality.score < 1.0  # the shallow crossing says it is less trustworthy
 

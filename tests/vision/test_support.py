@@ -12,7 +12,7 @@ import pytest
 from seamtrack.vision.ambient_trace import AmbientLine, ambient_level, ambient_usable
 from seamtrack.vision.crossings import CrossingQuality, StripeCrossing
 from seamtrack.vision.edge_break import SHARP, EdgeBreak
-from seamtrack.vision.lines import _combined_gap, _line_flushes
+from seamtrack.vision.lines import SHALLOW_NO_GAP, _combined_gap, _line_flushes
 
 
 def _crossing(
@@ -134,7 +134,8 @@ def test_combined_gap_lies_between_the_two_readings_weighted_by_their_uncertaint
     rng = np.random.default_rng(5)
     line = _line_along_x(1.1 + 0.01 * rng.standard_normal(200))
     c = _crossing(width=1.0, width_sigma=0.05)
-    g, _, _ = _combined_gap(c, d, line, SHARP)
+    g, _, _, src = _combined_gap(c, d, line, SHARP)
+    assert src == "stripe+ambient"
     w, se, _ = line.width_near(c.point[:2], 6.0)
     expect = (w / se**2 + 1.0 / 0.05**2) / (1 / se**2 + 1 / 0.05**2)
     assert min(1.0, w) <= g <= max(1.0, w)
@@ -144,15 +145,52 @@ def test_combined_gap_lies_between_the_two_readings_weighted_by_their_uncertaint
 def test_combined_gap_keeps_the_ambient_reading_when_the_stripe_disagrees_beyond_its_uncertainty():
     line = _line_along_x(1.2)
     c = _crossing(width=0.3, width_sigma=0.02)  # stripe's edges misled by a speckle on a lit floor
-    assert _combined_gap(c, np.array([1.0, 0.0]), line, SHARP)[0] == pytest.approx(1.2)
+    g, _, _, src = _combined_gap(c, np.array([1.0, 0.0]), line, SHARP)
+    assert g == pytest.approx(1.2) and src == "ambient"
 
 
 def test_combined_gap_without_a_dark_line_is_the_stripes_own():
     c = _crossing(width=0.9)
-    g, u, phase = _combined_gap(c, np.array([1.0, 0.0]), None, SHARP)
-    assert g == pytest.approx(0.9)
+    g, u, phase, src = _combined_gap(c, np.array([1.0, 0.0]), None, SHARP)
+    assert g == pytest.approx(0.9) and src == "stripe"
     assert math.isnan(u)  # the stripe's alone: the budget takes its Type A from the edges
     assert math.isnan(phase)  # ... and no dark line's pixel phase
+
+
+def test_a_crossing_whose_dark_line_stations_nearby_were_rejected_reads_the_lines_trend():
+    # a mark touching the groove at the crossing: its stations within 6 mm rejected, and
+    # the stripe's edges run on into the mark (the break reads 2.2 mm for a 1.34 mm gap);
+    # the line's stations 6-15 mm away still read the gap, and the stripe's is far off it
+    xs = np.arange(40.0, 100.0, 0.3)
+    full = _line_along_x(1.34)
+    keep = np.abs(xs - 70.0) > 6.5
+    line = AmbientLine(
+        point=full.point,
+        direction=full.direction,
+        points=full.points[keep],
+        rms_mm=full.rms_mm,
+        length_mm=full.length_mm,
+        contrast=full.contrast,
+        width_mm=full.width_mm,
+        station_widths_mm=full.station_widths_mm[keep],
+    )
+    c = _crossing(width=2.2, width_sigma=0.02)
+    assert line.width_near(c.point[:2], 6.0) is None
+    g, u, _, src = _combined_gap(c, np.array([1.0, 0.0]), line, SHARP)
+    assert g == pytest.approx(1.34, abs=1e-6) and src == "ambient" and math.isfinite(u)
+
+
+def test_a_shallow_crossing_with_no_dark_line_near_it_withholds_its_gap():
+    # below 30 degrees the stripe's edges are smeared along the groove and read the gap
+    # small by more than their uncertainty says (bench_shallow_gap): with no dark line's
+    # stations to read it from instead, no figure is made up
+    c = _crossing(width=0.9 / math.sin(math.radians(10.0)))
+    d = np.array([math.sin(math.radians(10.0)), math.cos(math.radians(10.0))])
+    g, u, phase, src = _combined_gap(c, d, None, SHARP)
+    assert g is None and src == SHALLOW_NO_GAP
+    assert math.isnan(u) and math.isnan(phase)
+    steep = np.array([math.sin(math.radians(31.0)), math.cos(math.radians(31.0))])
+    assert _combined_gap(c, steep, None, SHARP)[0] is not None  # at 31 degrees the stripe's own is kept
 
 
 def test_the_declared_edge_break_shifts_the_combined_gap_by_twice_its_offset():
@@ -202,7 +240,7 @@ def test_a_combined_reading_states_the_uncertainty_of_its_weighted_mean():
     rng = np.random.default_rng(5)
     line = _line_along_x(1.1 + 0.01 * rng.standard_normal(200))
     c = _crossing(width=1.0, width_sigma=0.05, edge_u=(0.03, 0.04))
-    _, ug, _ = _combined_gap(c, np.array([1.0, 0.0]), line, SHARP)
+    _, ug, _, _ = _combined_gap(c, np.array([1.0, 0.0]), line, SHARP)
     _, se, _ = line.width_near(c.point[:2], 6.0)
     wa, ws = 1 / se**2, 1 / 0.05**2
     assert ug == pytest.approx(math.hypot(wa * se, ws * 0.05) / (wa + ws))

@@ -96,7 +96,8 @@ class Crossing:
     wall for the edge break given to :func:`seamtrack.vision.measure` (None where the seam's
     direction is unknown; ``width_along_mm``, between the edges as the light
     shows them, is then all there is); ``flush_mm`` is the robot's right panel minus its left panel, normal
-    to the skin. ``gap_source``/``flush_source`` name the evidence.
+    to the skin. ``gap_source``/``flush_source`` name the evidence (docs/readings.md:
+    ``stripe``, ``ambient``, ``stripe+ambient``, or why the gap is None).
     """
 
     stripe: str
@@ -121,6 +122,7 @@ class Crossing:
             "x_mm": _r(self.x_mm),
             "y_mm": _r(self.y_mm),
             "gap_mm": _r(self.gap_mm),
+            "gap_source": self.gap_source,
             "flush_mm": _r(self.flush_mm),
             "quality": round(self.quality.score, 3),
         }
@@ -253,7 +255,7 @@ class SeamLine:
             "evidence": {
                 "theta": self.theta_source,
                 "offset": self.offset_source,
-                "gap": "stripe",
+                "gap": [c.gap_source for c in self.crossings],
                 "flush": "stripe",
                 "ambient_length_mm": _r(self.ambient.length_mm, 1) if self.ambient else None,
             },

@@ -117,11 +117,22 @@ _AMBIENT_GAP_HALF_MM = 6.0
 # (:func:`_combined_gap`): the gap's trend along the seam is fitted as a line,
 # read at the crossing with the fit's standard error at that point.
 _AMBIENT_GAP_MAX_HALF_MM = 30.0
+# ... and this far (mm) where the stations near a crossing across the stripes were
+# rejected (a mark touching the groove): the trend fitted along 30 mm of seam, where
+# gap and flush change over tens of mm (docs/readings.md), read at the crossing.
+_AMBIENT_GAP_WIDE_HALF_MM = 15.0
 # The two readings of one gap disagreeing by more than this many combined
 # standard uncertainties: the stripe's edges were misled (a bright speckle on a
 # lit groove floor read as a panel, a dark one beside the edge read as the
 # gap), and the ambient reading, a median over tens of stations, is kept alone.
 _GAP_AGREE_SIGMAS = 3.0
+
+#: ``Crossing.gap_source`` of a crossing whose gap is withheld: the seam crosses the
+#: stripe at a shallow angle and no dark line's stations reach it (:func:`_combined_gap`).
+SHALLOW_NO_GAP = "none: a shallow crossing with no dark line near it"
+#: ... and of one on a line whose direction is not known (one stripe crosses it and the
+#: ambient image does not show it): the gap across the seam needs the direction.
+NO_DIRECTION_NO_GAP = "none: the seam's direction is not known"
 
 #: A seam line and the stripe crossings it was made of.
 LineCrossings = tuple[SeamLine, list[StripeCrossing]]
@@ -363,7 +374,7 @@ def _line_of(
     gaps = [
         _combined_gap(c, direction, line if theta_src == "ambient" else None, edge_break)
         if direction is not None
-        else (None, math.nan, math.nan)
+        else (None, math.nan, math.nan, NO_DIRECTION_NO_GAP)
         for c in cs
     ]
     crossing_out = tuple(
@@ -383,8 +394,9 @@ def _line_of(
                 flush_texture_u_mm=c.quality.flush_texture_u_mm if math.isnan(flush_u) else flush_tu,
             ),
             pixel=(float(c.pixel[0]), float(c.pixel[1])),
+            gap_source=src,
         )
-        for c, f, (g, gu, gp) in zip(cs, flushes, gaps, strict=True)
+        for c, f, (g, gu, gp, src) in zip(cs, flushes, gaps, strict=True)
     )
     return SeamLine(
         theta,
@@ -420,7 +432,7 @@ def _stripes_theta_u(first: StripeCrossing, last: StripeCrossing, direction: np.
 
 def _combined_gap(
     c: StripeCrossing, direction: np.ndarray, line: AmbientLine | None, edge_break: EdgeBreak
-) -> tuple[float, float, float]:
+) -> tuple[float | None, float, float, str]:
     """The gap at crossing ``c``: the stripe's reading (its edges, across the seam of
     ``direction``) and, where the seam's dark line was traced, the ambient image's
     (the line's width at the crossing, less the declared edge break's optical
@@ -438,12 +450,20 @@ def _combined_gap(
     0.02 mm for a R0.1 round.) Where the two readings disagree beyond
     :data:`_GAP_AGREE_SIGMAS` the ambient one is kept alone.
 
-    Returns the gap, its Type A standard uncertainty across the seam where the
-    ambient image took part (NaN: the stripe's reading alone, whose Type A the
-    uncertainty budget takes from the edges), and the part of its uncertainty
+    Below :data:`_FULL_QUALITY_THETA` the stripe's reading is biased (its edges
+    smeared along the groove: -0.33 mm at 10° under ``harsh``, -0.17 at 20°,
+    ``benchmarks/bench_shallow_gap.py``) by more than its uncertainty says; where
+    no dark line's stations reach such a crossing (no ambient light, or the trace
+    stops short of it) the gap is withheld (None, source
+    :data:`SHALLOW_NO_GAP`) rather than reported with that bias unstated.
+
+    Returns the gap (None: withheld), its Type A standard uncertainty across the
+    seam where the ambient image took part (NaN: the stripe's reading alone, whose
+    Type A the uncertainty budget takes from the edges), the part of its uncertainty
     the pixels' phase against both readings' edges leaves (NaN where none, or
     unknown; on the stripe's reading alone the budget leaves it out, a tenth of
-    its edges' own under speckle). The
+    its edges' own under speckle), and its source (``Crossing.gap_source``:
+    ``"stripe"``, ``"ambient"``, ``"stripe+ambient"`` or why none). The
     combination's are those of a weighted mean of two independent readings,
     each with the uncertainty the budget gives it (the stripe's from
     ``CrossingQuality.edge_u_mm`` where known), whatever the weights.
@@ -452,13 +472,16 @@ def _combined_gap(
     sin_t = abs(float(direction[0])) / max(float(np.hypot(*direction)), 1e-12)
     shallow = sin_t < math.sin(_FULL_QUALITY_THETA)
     near = line.width_near(c.point[:2], _AMBIENT_GAP_HALF_MM) if line is not None else None
-    if near is None and line is not None and shallow:
+    if near is None and line is not None:
         # a seam crossing the stripe at a shallow angle runs under its light for
         # ~1/sin(theta) times the light's reach across the stripe: the window
-        # reaches as much further along the line for its stations
-        near = line.width_near(c.point[:2], min(_AMBIENT_GAP_HALF_MM / max(sin_t, 1e-3), _AMBIENT_GAP_MAX_HALF_MM))
+        # reaches as much further along the line for its stations; so it does where
+        # the stations near the crossing were rejected (a mark or a scratch that
+        # touches the groove there, which may mislead the stripe's edges too)
+        half = _AMBIENT_GAP_HALF_MM / max(sin_t, 1e-3) if shallow else _AMBIENT_GAP_WIDE_HALF_MM
+        near = line.width_near(c.point[:2], min(half, _AMBIENT_GAP_MAX_HALF_MM))
     if near is None or line is None:
-        return g_s, math.nan, math.nan
+        return (None, math.nan, math.nan, SHALLOW_NO_GAP) if shallow else (g_s, math.nan, math.nan, "stripe")
     width, se, _n = near
     g_a = width - 2.0 * edge_break.optical_offset_mm
     s_a = max(se, 1e-4)
@@ -474,13 +497,13 @@ def _combined_gap(
     # sheet, which move them across the stripe) enter the gap by cos(theta), a part
     # its uncertainty (along the stripe, times sin(theta)) does not state
     if shallow or not math.isfinite(s_s) or abs(g_s - g_a) > _GAP_AGREE_SIGMAS * math.hypot(t_s, t_a):
-        return g_a, s_a, p_a if p_a > 0 else math.nan
+        return g_a, s_a, p_a if p_a > 0 else math.nan, "ambient"
     w_a, w_s = 1.0 / (t_a * t_a), 1.0 / max(t_s * t_s, 1e-12)
     u_edges = math.hypot(*c.quality.edge_u_mm) * sin_t
     u_s = u_edges if math.isfinite(u_edges) else s_s
     u = math.hypot(w_a * s_a, w_s * u_s) / (w_a + w_s)
     phase = math.hypot(w_a * p_a, w_s * p_s) / (w_a + w_s)
-    return (w_a * g_a + w_s * g_s) / (w_a + w_s), u, phase if phase > 0 else math.nan
+    return (w_a * g_a + w_s * g_s) / (w_a + w_s), u, phase if phase > 0 else math.nan, "stripe+ambient"
 
 
 def _line_flushes(cs: list[StripeCrossing]) -> tuple[list[float], float, float]:
