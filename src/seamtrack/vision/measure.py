@@ -78,9 +78,11 @@ from seamtrack.vision.lines import (
     seam_lines,
     shows_a_groove,
     stops_at_both_ends,
+    stripe_rows,
     unconfirmed,
 )
 from seamtrack.vision.profile import Profile, make_profile
+from seamtrack.vision.seam_turns import without_gaps_at_turns
 from seamtrack.vision.stripes import StripePoints, extract_stripe
 
 # The result types live in seamtrack.messages (every layer reads them); they are
@@ -248,6 +250,8 @@ def _read_seams(
     if image32 is not None:
         img = image32
         seams, corners = anchored(seams, corners, is_mark=lambda s: unconfirmed(img, head, profiles, crossed, s))
+    # a crossing where the seam turns or stops holds no one gap in its break
+    seams = without_gaps_at_turns(image32, head, stripe_rows(profiles), seams)
     n_frag = sum(len(sl.crossings) for sl in fragments)
     reason = _none_reason(profiles, n_frag, len(seams)) if case == "none" else ""
     # the fragments are kept, with why, as the gate's refusals are (logged, never judged)

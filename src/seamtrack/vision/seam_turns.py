@@ -1,0 +1,168 @@
+"""Crossings where the seam turns or stops at the stripe: their break holds no one gap.
+
+A stripe reads a gap as the width of its break: the groove of one straight leg
+across it, from wall to wall. Where a corner's vertex (or the seam's end) lies
+on the stripe's rows, the break holds the incoming leg's groove, the outgoing
+leg's and the wedge of paint between them near the vertex, and its width is
+none of the seam's gaps: on the reference piece under ``harsh`` such crossings
+read 0.1-0.4 mm off, a few per cent of a run's gap readings, with the U of a
+clean crossing. The flush stays: the panels either side of the break are still
+the seam's two panels (the stripe is fitted beyond the break).
+
+Two things tell such a crossing, each without the truth:
+
+- another seam line of the frame reaches the crossing's break
+  (:func:`meets_another_line`): the two legs of a corner both seen, their
+  lines meeting at the stripe;
+- the seam's own dark line does not run on beyond the stripe's rows on one
+  side, in the ambient image (:func:`stops_at_the_stripe`): the next leg is not
+  traced (it leaves the vertex under the stripe, or beside it), but the
+  incoming leg is seen to go no further. Only for a line whose dark line was
+  traced (its contrast known): a line the ambient image does not show cannot be
+  seen to stop either.
+
+The gap of such a crossing is withheld (``gap_mm`` None, ``gap_source``
+:data:`AT_A_TURN`); its flush and the line's angle and offsets are kept.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import replace
+
+import numpy as np
+
+from seamtrack.messages.measurement import Crossing, SeamLine
+from seamtrack.sensor.model import SensorHead
+from seamtrack.vision.ambient_trace import STRIPE_CLEAR_PX, AmbientLine, clear_of_stripes, sample
+from seamtrack.vision.numeric import median
+
+__all__ = ["AT_A_TURN", "without_gaps_at_turns", "meets_another_line", "stops_at_the_stripe"]
+
+#: ``Crossing.gap_source`` of a crossing whose gap is withheld: the seam turns or
+#: stops within the stripe's break.
+AT_A_TURN = "none: the seam turns or stops at the stripe"
+
+# Another line reaching this close (mm) to a crossing's break, beyond the break's
+# half length along the stripe, lies in it: the stripe's light and flanks reach
+# ~1 mm beside its row, and a line's course over a few mm past its seen end
+# scatters a few tenths by its angle's error (lines._MEETS_CROSSING_MM).
+_IN_BREAK_MM = 1.5
+# An other line is taken on this far (mm) past the ends of its seen stretch: the
+# ambient search skips the stripes' rows and the line's half width there (~1.2 mm
+# and up to ~1 mm more on the skin: lines._REACH_MM).
+_PAST_END_MM = 3.0
+# The dark line is looked for this many rows beyond the stripe's cleared rows
+# (:data:`~seamtrack.vision.ambient_trace.STRIPE_CLEAR_PX`): ~1.5 mm on the
+# reference head. A vertex further from the stripe's row than the cleared rows and
+# this leaves the break one leg's groove (the other leg is then over ~2 mm away
+# from the stripe's light).
+_LOOK_ROWS = 10.0
+# ... at most this far along the line (px): a line at a shallow angle to the stripe
+# reaches those rows only far along it, where what it does tells nothing of the
+# crossing.
+_LOOK_MAX_PX = 60.0
+# Fewest samples a side for a verdict; fewer (the image's edge, the other stripe's
+# rows) and the side is not judged.
+_MIN_SAMPLES = 6
+# The dark line is seen to stop where the median sample along its course is
+# within this share of the line's contrast of the paint beside it (along / beside
+# >= 1 - share * contrast): a stretch of plain paint, not a groove however lit.
+_PAINT_SHARE = 0.25
+# A sample brighter than the paint beside it by this ratio is laser light on the
+# groove's floor (the sheet falls into the groove and its light lands rows away
+# from the stripe's, along the groove): the groove runs on there.
+_FLOOR_LIGHT_RATIO = 1.2
+# Only a dark line at least this contrasty (1 - floor / paint) can be seen to stop:
+# under dim or flat ambient light a sample's ratio scatters by tens of per cent.
+_MIN_CONTRAST = 0.3
+
+
+def without_gaps_at_turns(
+    image32: np.ndarray | None, head: SensorHead, stripe_rows: Sequence[float], seams: Sequence[SeamLine]
+) -> list[SeamLine]:
+    """The frame's lines, each crossing at a turn (:func:`meets_another_line`, or
+    :func:`stops_at_the_stripe` where ``image32``, the ambient image, is given) with
+    its gap withheld. ``stripe_rows``: the lit stripes' image rows."""
+    out = []
+    for k, line in enumerate(seams):
+        others = [s for j, s in enumerate(seams) if j != k]
+        cs = tuple(
+            replace(c, gap_mm=None, gap_source=AT_A_TURN)
+            if c.gap_mm is not None
+            and (
+                meets_another_line(c, others)
+                or (image32 is not None and stops_at_the_stripe(image32, head, stripe_rows, line, c))
+            )
+            else c
+            for c in line.crossings
+        )
+        out.append(line if cs == line.crossings else replace(line, crossings=cs))
+    return out
+
+
+def meets_another_line(c: Crossing, others: Sequence[SeamLine]) -> bool:
+    """Whether one of ``others`` (the frame's other lines) comes within the break of
+    crossing ``c``: within half its length along the stripe and :data:`_IN_BREAK_MM`
+    of its centre, over the stretch of that line seen and :data:`_PAST_END_MM` on."""
+    p = np.array([c.x_mm, c.y_mm])
+    reach = 0.5 * c.width_along_mm + _IN_BREAK_MM
+    for s in others:
+        d, ext = s.direction, s.extent
+        if d is None:
+            continue
+        a = np.array(ext[0] if ext is not None else s.point, float)
+        b = np.array(ext[1] if ext is not None else s.point, float)
+        t0, t1 = sorted((0.0, float((b - a) @ d)))
+        t = min(max(float((p - a) @ d), t0 - _PAST_END_MM), t1 + _PAST_END_MM)
+        if float(np.hypot(*(p - (a + t * d)))) <= reach:
+            return True
+    return False
+
+
+def stops_at_the_stripe(
+    image32: np.ndarray, head: SensorHead, stripe_rows: Sequence[float], line: SeamLine, c: Crossing
+) -> bool:
+    """Whether the dark line of ``line`` (traced in the ambient image ``image32``)
+    is seen not to run on beyond the stripe's rows on either side of crossing ``c``:
+    along its course, over the :data:`_LOOK_ROWS` rows past the stripe's cleared
+    ones, the median sample is as bright as the paint beside it, within
+    :data:`_PAINT_SHARE` of the line's own contrast (samples lit above the paint are
+    laser light on the groove's floor, and count as groove). A side that cannot be
+    read (the image's edge, a line along the stripe), or a line too faint to tell
+    paint from groove (:data:`_MIN_CONTRAST`), tells nothing."""
+    amb, d = line.ambient, line.direction
+    if not isinstance(amb, AmbientLine) or d is None:
+        return False
+    ends = head.project_base(np.array([[c.x_mm, c.y_mm, c.z_mm], [c.x_mm + d[0], c.y_mm + d[1], c.z_mm]]))
+    step = ends[1] - ends[0]
+    norm = float(np.hypot(*step))
+    if not norm > 0:
+        return False
+    du = step / norm
+    dv = abs(float(du[1]))
+    if dv < 1e-3:
+        return False
+    mm_per_px = 1.0 / norm
+    half_px = max(0.5 * amb.width_mm / mm_per_px, 2.0)
+    side_px = half_px + 4.0
+    if not amb.contrast >= _MIN_CONTRAST:
+        return False
+    paint = 1.0 - _PAINT_SHARE * amb.contrast
+    start = np.asarray(c.pixel, float)
+    r = np.arange(STRIPE_CLEAR_PX / dv, min((STRIPE_CLEAR_PX + _LOOK_ROWS) / dv, _LOOK_MAX_PX), 1.0)
+    nrm = np.array([-du[1], du[0]])
+    for sign in (1.0, -1.0):
+        u = start[0] + sign * r * du[0]
+        v = start[1] + sign * r * du[1]
+        ok = clear_of_stripes(v, stripe_rows)
+        on, s1, s2 = (sample(image32, u + o * nrm[0], v + o * nrm[1]) for o in (0.0, -side_px, side_px))
+        beside = 0.5 * (s1 + s2)
+        ok &= np.isfinite(on) & np.isfinite(beside) & (beside > 0)
+        if int(ok.sum()) < _MIN_SAMPLES:
+            continue
+        q = on[ok] / beside[ok]
+        q[q > _FLOOR_LIGHT_RATIO] = 0.0
+        if median(q) >= paint:
+            return True
+    return False
