@@ -5,6 +5,7 @@ it holds."""
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -12,7 +13,7 @@ import pytest
 from seamtrack.vision.ambient_trace import AmbientLine, ambient_level, ambient_usable
 from seamtrack.vision.crossings import CrossingQuality, StripeCrossing
 from seamtrack.vision.edge_break import SHARP, EdgeBreak
-from seamtrack.vision.lines import SHALLOW_NO_GAP, _combined_gap, _line_flushes
+from seamtrack.vision.lines import SHALLOW_NO_GAP, _combined_gap, _line_flushes, seam_lines
 
 
 def _crossing(
@@ -178,6 +179,28 @@ def test_a_crossing_whose_dark_line_stations_nearby_were_rejected_reads_the_line
     assert line.width_near(c.point[:2], 6.0) is None
     g, u, _, src = _combined_gap(c, np.array([1.0, 0.0]), line, SHARP)
     assert g == pytest.approx(1.34, abs=1e-6) and src == "ambient" and math.isfinite(u)
+
+
+def test_on_the_stripes_alone_two_grooves_breaks_pair_before_a_speckle_dropouts(head):
+    # a seam at ~52 degrees crosses a at y 4.4 and b at y 8.3, both breaks as dark as a
+    # groove makes them; two speckle dropouts (contrast 0.85, 0.82) lie at a -0.2 and
+    # b 4.4. Nearest first along the stripes, a 4.4 would pair with the dropout on b
+    # (0.0 mm apart) and the seam become two wrong lines; the grooves pair first
+    def with_contrast(c, contrast):
+        return replace(c, quality=replace(c.quality, contrast=contrast))
+
+    real = [
+        with_contrast(_crossing("a", y=4.4, width=1.8, x=65.0), 1.0),
+        with_contrast(_crossing("b", y=8.3, width=1.6), 1.0),
+    ]
+    drop = [
+        with_contrast(_crossing("a", y=-0.2, width=0.5, x=65.0), 0.85),
+        with_contrast(_crossing("b", y=4.4, width=0.9), 0.82),
+    ]
+    crossings = {"a": [real[0], drop[0]], "b": [drop[1], real[1]]}
+    lines = seam_lines(None, head, [], crossings, 0.0, 0.147)
+    pairs = [sorted(round(c.y_mm, 1) for c in cs) for _, cs in lines if len(cs) == 2]
+    assert [4.4, 8.3] in pairs
 
 
 def test_a_shallow_crossing_with_no_dark_line_near_it_withholds_its_gap():

@@ -154,6 +154,12 @@ def is_fragment(sl: SeamLine, cs: Sequence[StripeCrossing]) -> bool:
     return sl.theta_source != "ambient" and not shows_a_groove(cs)
 
 
+def _groove_like(c: StripeCrossing) -> bool:
+    """Whether one break alone shows a groove: as dark as :data:`_LONE_CONTRAST`, or
+    its light lying below the panels (:func:`shows_a_groove`)."""
+    return c.quality.contrast >= _LONE_CONTRAST or (c.light is not None and lights_the_floor(c.light))
+
+
 def shows_a_groove(cs: Sequence[StripeCrossing]) -> bool:
     """Whether a line's breaks show a groove. A groove takes the stripe's light off
     the panels' rows: wholly where its floor is deep (one break as dark as
@@ -266,12 +272,17 @@ def _paired(
             for j, c2 in enumerate(crossings[s2]):
                 score = _pair_score(c1, c2)
                 if score is not None:
-                    cands.append((score, (s1, i), (s2, j)))
-    cands.sort(key=lambda t: t[0])
+                    # where no dark line confirms a pair (the stripes alone, or the
+                    # ambient light too faint to trace one), two grooves' breaks are
+                    # paired before any pair with a speckle dropout's in it, which lies
+                    # nearer along the stripes as often as not
+                    rank = 0 if _groove_like(c1) and _groove_like(c2) else 1
+                    cands.append((rank, score, (s1, i), (s2, j)))
+    cands.sort(key=lambda t: (t[0] if tracer is None else 0, t[1]))
     used: set[_Key] = set()
     groups: list[_Group] = []
     deferred = []
-    for _, k1, k2 in cands:
+    for rank, _, k1, k2 in cands:
         if k1 in used or k2 in used:
             continue
         c1, c2 = crossings[k1[0]][k1[1]], crossings[k2[0]][k2[1]]
@@ -279,11 +290,12 @@ def _paired(
         if tracer is not None:
             line = tracer.along(c1, c2.pixel - c1.pixel)
             if line is None or not (_on_line(line, c1) and _on_line(line, c2)):
-                deferred.append((k1, k2))
+                deferred.append((rank, k1, k2))
                 continue  # not confirmed: left to the per-crossing search
         used.update((k1, k2))
         groups.append(([k1, k2], line))
-    return groups, deferred
+    deferred.sort(key=lambda t: t[0])  # stable: nearest first within each rank
+    return groups, [(k1, k2) for _, k1, k2 in deferred]
 
 
 def _lone(
