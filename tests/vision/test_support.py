@@ -181,11 +181,12 @@ def test_a_crossing_whose_dark_line_stations_nearby_were_rejected_reads_the_line
     assert g == pytest.approx(1.34, abs=1e-6) and src == "ambient" and math.isfinite(u)
 
 
-def test_on_the_stripes_alone_two_grooves_breaks_pair_before_a_speckle_dropouts(head):
+def test_on_the_stripes_alone_a_dropout_level_with_a_grooves_break_does_not_take_it(head):
     # a seam at ~52 degrees crosses a at y 4.4 and b at y 8.3, both breaks as dark as a
     # groove makes them; two speckle dropouts (contrast 0.85, 0.82) lie at a -0.2 and
     # b 4.4. Nearest first along the stripes, a 4.4 would pair with the dropout on b
-    # (0.0 mm apart) and the seam become two wrong lines; the grooves pair first
+    # (0.0 mm apart) and the seam become two wrong lines; a break as dark as a groove
+    # makes it is the likelier partner by a couple of mm of offset
     def with_contrast(c, contrast):
         return replace(c, quality=replace(c.quality, contrast=contrast))
 
@@ -201,6 +202,22 @@ def test_on_the_stripes_alone_two_grooves_breaks_pair_before_a_speckle_dropouts(
     lines = seam_lines(None, head, [], crossings, 0.0, 0.147)
     pairs = [sorted(round(c.y_mm, 1) for c in cs) for _, cs in lines if len(cs) == 2]
     assert [4.4, 8.3] in pairs
+
+
+def test_on_the_stripes_alone_a_corners_two_legs_stay_apart(head):
+    # leg 1 across the stripes at y ~ 0, leg 2 at ~60 degrees at y 10 / 7.1 (an acute
+    # corner ahead), one break of each dimmed (contrast 0.8); a pairing that put the two
+    # darkest breaks together first made a 35 degree line of a 1 and b 2
+    def with_contrast(c, contrast):
+        return replace(c, quality=replace(c.quality, contrast=contrast))
+
+    a1 = with_contrast(_crossing("a", y=0.0, width=1.2, x=65.0), 1.0)
+    b1 = with_contrast(_crossing("b", y=0.3, width=1.2), 0.8)
+    a2 = with_contrast(_crossing("a", y=10.0, width=1.4, x=65.0), 0.8)
+    b2 = with_contrast(_crossing("b", y=7.1, width=1.4), 1.0)
+    lines = seam_lines(None, head, [], {"a": [a1, a2], "b": [b1, b2]}, 0.0, 0.147)
+    pairs = sorted(sorted(round(c.y_mm, 1) for c in cs) for _, cs in lines)
+    assert pairs == [[0.0, 0.3], [7.1, 10.0]]
 
 
 def test_a_shallow_crossing_with_no_dark_line_near_it_withholds_its_gap():

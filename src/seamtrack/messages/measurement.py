@@ -93,10 +93,12 @@ class Crossing:
     """Where one stripe crosses one seam line (base frame, mm).
 
     ``gap_mm`` is perpendicular to the seam, in the skin plane, from wall to
-    wall for the edge break given to :func:`seamtrack.vision.measure` (None where the seam's
-    direction is unknown; ``width_along_mm``, between the edges as the light
-    shows them, is then all there is); ``flush_mm`` is the robot's right panel minus its left panel, normal
-    to the skin. ``gap_source``/``flush_source`` name the evidence (docs/readings.md:
+    wall for the edge break given to :func:`seamtrack.vision.measure` (None where the vision
+    withholds it, ``gap_source`` saying why: the seam's direction unknown, a shallow
+    crossing with no dark line near it, the seam turning at the stripe;
+    ``width_along_mm``, between the edges as the light shows them, is then all there
+    is); ``flush_mm`` is the robot's right panel minus its left panel, normal to the
+    skin. ``gap_source``/``flush_source`` name the evidence (docs/readings.md:
     ``stripe``, ``ambient``, ``stripe+ambient``, or why the gap is None).
     """
 

@@ -131,7 +131,7 @@ CREATE TABLE readings (
     seam            INTEGER,          -- index of the world's seam (simulation); NULL from odometry
     leg             INTEGER,          -- leg of that seam (world) or counted from the start (odom)
     leg_source      TEXT NOT NULL,    -- world (true leg) | odom (heading changes of the seam seen)
-    gap_mm          REAL,             -- NULL where the seam's direction was unknown
+    gap_mm          REAL,             -- NULL where the vision withheld it (docs/readings.md: why)
     flush_mm        REAL,
     width_along_mm  REAL,
     quality         REAL,

@@ -78,6 +78,12 @@ _MIN_AMBIENT_LENGTH_MM = 8.0
 # (1 - floor / panels): the groove takes the stripe's light wholly (its floor's
 # light lands rows away), a speckle dropout or an ink mark leaves a tenth or more.
 _LONE_CONTRAST = 0.9
+# Where nothing confirms a pair, a break dimmer than a groove makes it (a speckle
+# dropout as often as a groove) costs the pair this much more (mm of the pair score's
+# offset along the stripes): a dropout level with a groove's break on the other stripe
+# does not take it from the groove's own partner a few mm along (randomized frames 158
+# and 346 of bench_vision), while two legs' breaks still pair by their places.
+_DIM_BREAK_MM = 2.0
 # An ambient-only line seen this far (mm) on both sides of a stripe runs
 # through it: a gap there would break the stripe (the sheet falls into the
 # groove), so a dark line that crosses an unbroken stripe is a mark on the
@@ -117,9 +123,10 @@ _AMBIENT_GAP_HALF_MM = 6.0
 # (:func:`_combined_gap`): the gap's trend along the seam is fitted as a line,
 # read at the crossing with the fit's standard error at that point.
 _AMBIENT_GAP_MAX_HALF_MM = 30.0
-# ... and this far (mm) where the stations near a crossing across the stripes were
-# rejected (a mark touching the groove): the trend fitted along 30 mm of seam, where
-# gap and flush change over tens of mm (docs/readings.md), read at the crossing.
+# ... and at least this far (mm) wherever no station lies within 6 mm (the stripe's
+# light hiding them at a slant, or a mark touching the groove): the trend fitted
+# along 30 mm of seam, where gap and flush change over tens of mm
+# (docs/readings.md), read at the crossing.
 _AMBIENT_GAP_WIDE_HALF_MM = 15.0
 # The two readings of one gap disagreeing by more than this many combined
 # standard uncertainties: the stripe's edges were misled (a bright speckle on a
@@ -138,6 +145,7 @@ NO_DIRECTION_NO_GAP = "none: the seam's direction is not known"
 LineCrossings = tuple[SeamLine, list[StripeCrossing]]
 _Key = tuple[str, int]  # (stripe, index of the crossing on it)
 _Group = tuple[list[_Key], AmbientLine | None]
+_Candidate = tuple[float, _Key, _Key]  # (pair score, key on one stripe, key on its neighbour)
 
 
 def stripe_rows(profiles: Sequence[Profile]) -> list[float]:
@@ -155,9 +163,8 @@ def is_fragment(sl: SeamLine, cs: Sequence[StripeCrossing]) -> bool:
 
 
 def _groove_like(c: StripeCrossing) -> bool:
-    """Whether one break alone shows a groove: as dark as :data:`_LONE_CONTRAST`, or
-    its light lying below the panels (:func:`shows_a_groove`)."""
-    return c.quality.contrast >= _LONE_CONTRAST or (c.light is not None and lights_the_floor(c.light))
+    """Whether one break alone is as dark as only a groove makes it (:data:`_LONE_CONTRAST`)."""
+    return c.quality.contrast >= _LONE_CONTRAST
 
 
 def shows_a_groove(cs: Sequence[StripeCrossing]) -> bool:
@@ -262,40 +269,59 @@ def _pair_score(c1: StripeCrossing, c2: StripeCrossing) -> float | None:
 
 def _paired(
     crossings: dict[str, list[StripeCrossing]], order: list[str], tracer: _Tracer | None
-) -> tuple[list[_Group], list[tuple[_Key, _Key]]]:
+) -> tuple[list[_Group], list[_Candidate]]:
     """Pairs of crossings on neighbouring stripes, nearest first, each confirmed by
-    the dark line traced from one through the other where there is ambient light.
-    Returns the pairs as groups, and the pairs no dark line confirmed (deferred)."""
-    cands = []
+    the dark line traced from one through the other where there is ambient light;
+    where there is none, cheapest first by the pair's cost (:func:`_cheapest_first`).
+    Returns the pairs as groups, and the candidate pairs no dark line confirmed
+    (deferred)."""
+    cands: list[tuple[float, _Candidate]] = []  # (the pair's score, the candidate unconfirmed)
     for s1, s2 in itertools.pairwise(order):
         for i, c1 in enumerate(crossings[s1]):
             for j, c2 in enumerate(crossings[s2]):
                 score = _pair_score(c1, c2)
                 if score is not None:
-                    # where no dark line confirms a pair (the stripes alone, or the
-                    # ambient light too faint to trace one), two grooves' breaks are
-                    # paired before any pair with a speckle dropout's in it, which lies
-                    # nearer along the stripes as often as not
-                    rank = 0 if _groove_like(c1) and _groove_like(c2) else 1
-                    cands.append((rank, score, (s1, i), (s2, j)))
-    cands.sort(key=lambda t: (t[0] if tracer is None else 0, t[1]))
+                    dim = _DIM_BREAK_MM * sum(not _groove_like(c) for c in (c1, c2))
+                    cands.append((score, (score + dim, (s1, i), (s2, j))))
+    if tracer is None:
+        return [([k1, k2], None) for k1, k2 in _cheapest_first([u for _, u in cands])], []
+    cands.sort(key=lambda t: t[0])
     used: set[_Key] = set()
     groups: list[_Group] = []
     deferred = []
-    for rank, _, k1, k2 in cands:
+    for _, cand in cands:
+        _, k1, k2 = cand
         if k1 in used or k2 in used:
             continue
         c1, c2 = crossings[k1[0]][k1[1]], crossings[k2[0]][k2[1]]
-        line = None
-        if tracer is not None:
-            line = tracer.along(c1, c2.pixel - c1.pixel)
-            if line is None or not (_on_line(line, c1) and _on_line(line, c2)):
-                deferred.append((rank, k1, k2))
-                continue  # not confirmed: left to the per-crossing search
+        line = tracer.along(c1, c2.pixel - c1.pixel)
+        if line is None or not (_on_line(line, c1) and _on_line(line, c2)):
+            deferred.append(cand)
+            continue  # not confirmed: left to the per-crossing search
         used.update((k1, k2))
         groups.append(([k1, k2], line))
-    deferred.sort(key=lambda t: t[0])  # stable: nearest first within each rank
-    return groups, [(k1, k2) for _, k1, k2 in deferred]
+    return groups, deferred
+
+
+def _cheapest_first(cands: Sequence[_Candidate]) -> list[tuple[_Key, _Key]]:
+    """The candidate pairs (cost, key on one stripe, key on its neighbour: the pair's
+    score and :data:`_DIM_BREAK_MM` for each break dimmer than a groove makes it)
+    taken cheapest first, each crossing in one pair.
+
+    Where no dark line confirms a pair, the stripes' breaks alone say which go
+    together. By the pair score alone a speckle dropout lying level with a groove's
+    break on the other stripe takes it, and the seam becomes two wrong lines
+    (single read as double); a break as dark as a groove makes it is the likelier
+    partner by a couple of mm of offset. (Pairing for the least total cost instead
+    takes as many pairs as it can, a dropout's with a groove's among them:
+    bench_vision's stripes-alone flush p95 0.044 -> 0.062 mm.)"""
+    out: list[tuple[_Key, _Key]] = []
+    used: set[_Key] = set()
+    for _, k1, k2 in sorted(cands, key=lambda t: t[0]):
+        if k1 not in used and k2 not in used:
+            out.append((k1, k2))
+            used.update((k1, k2))
+    return out
 
 
 def _lone(
@@ -322,17 +348,15 @@ def _lone(
     return groups
 
 
-def _pair_untraced(groups: list[_Group], deferred: list[tuple[_Key, _Key]]) -> list[_Group]:
+def _pair_untraced(groups: list[_Group], deferred: list[_Candidate]) -> list[_Group]:
     """Crossings no dark line was traced from (the ambient light too faint or too
-    uneven there) paired up as the stripes alone would pair them."""
+    uneven there) paired up as the stripes alone would pair them (:func:`_cheapest_first`)."""
     groups = list(groups)
     alone = {g[0][0]: i for i, g in enumerate(groups) if g[1] is None and len(g[0]) == 1}
     drop = set()
-    for k1, k2 in deferred:
-        if k1 in alone and k2 in alone and alone[k1] not in drop and alone[k2] not in drop:
-            groups[alone[k1]] = ([k1, k2], None)
-            drop.add(alone[k2])
-            del alone[k1], alone[k2]
+    for k1, k2 in _cheapest_first([d for d in deferred if d[1] in alone and d[2] in alone]):
+        groups[alone[k1]] = ([k1, k2], None)
+        drop.add(alone[k2])
     return [g for i, g in enumerate(groups) if i not in drop]
 
 
@@ -462,6 +486,10 @@ def _combined_gap(
     0.02 mm for a R0.1 round.) Where the two readings disagree beyond
     :data:`_GAP_AGREE_SIGMAS` the ambient one is kept alone.
 
+    Where no dark-line station lies within :data:`_AMBIENT_GAP_HALF_MM` of the
+    crossing, the window reaches :data:`_AMBIENT_GAP_WIDE_HALF_MM` or 6 mm / sin θ,
+    whichever is longer (at most :data:`_AMBIENT_GAP_MAX_HALF_MM`).
+
     Below :data:`_FULL_QUALITY_THETA` the stripe's reading is biased (its edges
     smeared along the groove: -0.33 mm at 10° under ``harsh``, -0.17 at 20°,
     ``benchmarks/bench_shallow_gap.py``) by more than its uncertainty says; where
@@ -485,12 +513,12 @@ def _combined_gap(
     shallow = sin_t < math.sin(_FULL_QUALITY_THETA)
     near = line.width_near(c.point[:2], _AMBIENT_GAP_HALF_MM) if line is not None else None
     if near is None and line is not None:
-        # a seam crossing the stripe at a shallow angle runs under its light for
-        # ~1/sin(theta) times the light's reach across the stripe: the window
-        # reaches as much further along the line for its stations; so it does where
-        # the stations near the crossing were rejected (a mark or a scratch that
-        # touches the groove there, which may mislead the stripe's edges too)
-        half = _AMBIENT_GAP_HALF_MM / max(sin_t, 1e-3) if shallow else _AMBIENT_GAP_WIDE_HALF_MM
+        # no stations within 6 mm: a seam crossing the stripe at a slant runs under
+        # its light for ~1/sin(theta) times the light's reach across the stripe
+        # (below ~35 degrees that hides the 6 mm), or a mark or a scratch touching the
+        # groove there had its stations rejected (and may mislead the stripe's edges
+        # too): the window reaches further along the line for its stations
+        half = max(_AMBIENT_GAP_HALF_MM / max(sin_t, 1e-3), _AMBIENT_GAP_WIDE_HALF_MM)
         near = line.width_near(c.point[:2], min(half, _AMBIENT_GAP_MAX_HALF_MM))
     if near is None or line is None:
         return (None, math.nan, math.nan, SHALLOW_NO_GAP) if shallow else (g_s, math.nan, math.nan, "stripe")

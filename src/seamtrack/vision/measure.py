@@ -56,7 +56,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -179,6 +179,9 @@ def measure(
     )
     # the last stage: only crossings a laser falling into a real gap can give are kept
     m = apply_gate(m, image, head, CrossingGate(float(z_min_mm), float(z_max_mm)), lit_floor=seen.lit_floor)
+    # a crossing where the seam turns or stops holds no one gap in its break (after the
+    # gate: a line it refused is no other leg)
+    m = replace(m, seams=tuple(without_gaps_at_turns(seen.image32, head, seen.stripe_rows, m.seams)))
     # each reading's u and U (docs/uncertainty.md)
     m = attach_uncertainty(m, head, edge_break_mm=edge_break.gap_tolerance_mm)
     t4 = time.perf_counter()
@@ -213,6 +216,10 @@ class _Seen:
     refused: Sequence[tuple[Crossing, str]] = ()
     #: the image pixels of the crossings whose break holds light below the panels (a lit floor)
     lit_floor: frozenset[tuple[float, float]] = frozenset()
+    #: the ambient image (float32; None: no ambient light, or not used) and the lit
+    #: stripes' image rows, for the turns (:mod:`seamtrack.vision.seam_turns`)
+    image32: np.ndarray | None = field(default=None, compare=False, repr=False)
+    stripe_rows: Sequence[float] = ()
 
 
 def _read_seams(
@@ -250,8 +257,6 @@ def _read_seams(
     if image32 is not None:
         img = image32
         seams, corners = anchored(seams, corners, is_mark=lambda s: unconfirmed(img, head, profiles, crossed, s))
-    # a crossing where the seam turns or stops holds no one gap in its break
-    seams = without_gaps_at_turns(image32, head, stripe_rows(profiles), seams)
     n_frag = sum(len(sl.crossings) for sl in fragments)
     reason = _none_reason(profiles, n_frag, len(seams)) if case == "none" else ""
     # the fragments are kept, with why, as the gate's refusals are (logged, never judged)
@@ -261,7 +266,7 @@ def _read_seams(
     lit = frozenset(
         (float(c.pixel[0]), float(c.pixel[1])) for _, cs in made for c in cs if c.light and lights_the_floor(c.light)
     )
-    return _Seen(case, seams, reason, level, corners, refused, lit)
+    return _Seen(case, seams, reason, level, corners, refused, lit, image32, stripe_rows(profiles))
 
 
 def _split(

@@ -22,11 +22,18 @@ Two things tell such a crossing, each without the truth:
   seen to stop either.
 
 The gap of such a crossing is withheld (``gap_mm`` None, ``gap_source``
-:data:`AT_A_TURN`); its flush and the line's angle and offsets are kept.
+:data:`AT_A_TURN`); its flush and the line's angle and offsets are kept. The
+dark line's width, where it read the gap alone (a shallow crossing, or a break
+that disagreed with it), is withheld too: the vertex's wedge widens the dark run
+at the stations beside it. The rule runs
+after the gate, so that a line it refuses is no other leg. On the stripes alone a
+corner whose second leg no stripe pair shows is not caught: neither sign is
+there to see.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import replace
 
@@ -43,10 +50,10 @@ __all__ = ["AT_A_TURN", "without_gaps_at_turns", "meets_another_line", "stops_at
 #: stops within the stripe's break.
 AT_A_TURN = "none: the seam turns or stops at the stripe"
 
-# Another line reaching this close (mm) to a crossing's break, beyond the break's
-# half length along the stripe, lies in it: the stripe's light and flanks reach
-# ~1 mm beside its row, and a line's course over a few mm past its seen end
-# scatters a few tenths by its angle's error (lines._MEETS_CROSSING_MM).
+# Another line reaching this close (mm) to a crossing's break (the stretch of stripe
+# between its edges) lies in it: the stripe's light and flanks reach ~1 mm beside
+# its row, and a line's course over a few mm past its seen end scatters a few
+# tenths by its angle's error (lines._MEETS_CROSSING_MM).
 _IN_BREAK_MM = 1.5
 # An other line is taken on this far (mm) past the ends of its seen stretch: the
 # ambient search skips the stripes' rows and the line's half width there (~1.2 mm
@@ -81,17 +88,18 @@ _MIN_CONTRAST = 0.3
 def without_gaps_at_turns(
     image32: np.ndarray | None, head: SensorHead, stripe_rows: Sequence[float], seams: Sequence[SeamLine]
 ) -> list[SeamLine]:
-    """The frame's lines, each crossing at a turn (:func:`meets_another_line`, or
-    :func:`stops_at_the_stripe` where ``image32``, the ambient image, is given) with
-    its gap withheld. ``stripe_rows``: the lit stripes' image rows."""
+    """The frame's lines (after the gate: a line it refused is no other leg), each
+    crossing at a turn (:func:`meets_another_line`, or :func:`stops_at_the_stripe`
+    where ``image32``, the ambient image, is given) with its gap withheld, whichever
+    evidence read it. ``stripe_rows``: the lit stripes' image rows."""
     out = []
     for k, line in enumerate(seams):
         others = [s for j, s in enumerate(seams) if j != k]
         cs = tuple(
-            replace(c, gap_mm=None, gap_source=AT_A_TURN)
+            _withheld(c)
             if c.gap_mm is not None
             and (
-                meets_another_line(c, others)
+                meets_another_line(c, line, others)
                 or (image32 is not None and stops_at_the_stripe(image32, head, stripe_rows, line, c))
             )
             else c
@@ -101,23 +109,59 @@ def without_gaps_at_turns(
     return out
 
 
-def meets_another_line(c: Crossing, others: Sequence[SeamLine]) -> bool:
-    """Whether one of ``others`` (the frame's other lines) comes within the break of
-    crossing ``c``: within half its length along the stripe and :data:`_IN_BREAK_MM`
-    of its centre, over the stretch of that line seen and :data:`_PAST_END_MM` on."""
-    p = np.array([c.x_mm, c.y_mm])
-    reach = 0.5 * c.width_along_mm + _IN_BREAK_MM
+# Another line within this angle (deg) of a line's direction is the same seam seen
+# twice (a false break's line tracing the seam's own dark line): no turn. A corner
+# of a few degrees does not widen a break (the legs part by 0.1 mm over 1 mm).
+_SAME_SEAM_DEG = 5.0
+
+
+def _withheld(c: Crossing) -> Crossing:
+    """The crossing with its gap withheld: no gap, no gap uncertainty."""
+    q = replace(c.quality, gap_u_mm=math.nan, gap_phase_u_mm=math.nan)
+    return replace(c, gap_mm=None, gap_source=AT_A_TURN, quality=q)
+
+
+def meets_another_line(c: Crossing, line: SeamLine, others: Sequence[SeamLine]) -> bool:
+    """Whether one of ``others`` (the frame's other lines) comes within
+    :data:`_IN_BREAK_MM` of the break of crossing ``c`` on ``line`` (the stretch of
+    stripe between its edges), over the stretch of that line seen and
+    :data:`_PAST_END_MM` on. A line within :data:`_SAME_SEAM_DEG` of ``line``'s
+    direction is the same seam, not another leg."""
+    half = 0.5 * c.width_along_mm
+    b0, b1 = np.array([c.x_mm, c.y_mm - half]), np.array([c.x_mm, c.y_mm + half])
+    own = line.direction
     for s in others:
         d, ext = s.direction, s.extent
         if d is None:
             continue
+        if own is not None and abs(float(own @ d)) >= math.cos(math.radians(_SAME_SEAM_DEG)):
+            continue
         a = np.array(ext[0] if ext is not None else s.point, float)
         b = np.array(ext[1] if ext is not None else s.point, float)
-        t0, t1 = sorted((0.0, float((b - a) @ d)))
-        t = min(max(float((p - a) @ d), t0 - _PAST_END_MM), t1 + _PAST_END_MM)
-        if float(np.hypot(*(p - (a + t * d)))) <= reach:
+        if float((b - a) @ d) < 0:
+            a, b = b, a
+        if _segment_distance(b0, b1, a - _PAST_END_MM * d, b + _PAST_END_MM * d) <= _IN_BREAK_MM:
             return True
     return False
+
+
+def _segment_distance(p0: np.ndarray, p1: np.ndarray, q0: np.ndarray, q1: np.ndarray) -> float:
+    """The least distance between the segments p0-p1 and q0-q1 (2-D)."""
+
+    def cross(o: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
+        return float((a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0]))
+
+    d1, d2 = cross(q0, q1, p0), cross(q0, q1, p1)
+    d3, d4 = cross(p0, p1, q0), cross(p0, p1, q1)
+    if d1 * d2 < 0 and d3 * d4 < 0:
+        return 0.0
+
+    def to_segment(x: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
+        ab = b - a
+        t = float(np.clip((x - a) @ ab / max(float(ab @ ab), 1e-12), 0.0, 1.0))
+        return float(np.hypot(*(x - (a + t * ab))))
+
+    return min(to_segment(p0, q0, q1), to_segment(p1, q0, q1), to_segment(q0, p0, p1), to_segment(q1, p0, p1))
 
 
 def stops_at_the_stripe(
