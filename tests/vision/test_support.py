@@ -62,6 +62,11 @@ def _line_along_x(widths, y=0.0):
     )
 
 
+def _with_stations(line: AmbientLine, keep: np.ndarray) -> AmbientLine:
+    """The line with only its stations where ``keep`` (the others rejected or hidden)."""
+    return replace(line, points=line.points[keep], station_widths_mm=line.station_widths_mm[keep])
+
+
 def test_width_near_takes_only_the_stations_near_the_point():
     xs = np.arange(40.0, 100.0, 0.3)
     line = _line_along_x(np.where(xs < 70.0, 1.0, 1.4))
@@ -115,17 +120,7 @@ def test_width_near_reads_a_varying_gap_at_the_point_not_at_its_stations_middle(
     # the gap ~3 mm away (0.015 mm off), the line fitted to them reads it at the point
     xs = np.arange(40.0, 100.0, 0.3)
     line = _line_along_x(1.0 + 0.005 * (xs - 70.0))
-    keep = (xs < 69.0) | (xs > 74.0)
-    one_sided = AmbientLine(
-        point=line.point,
-        direction=line.direction,
-        points=line.points[keep],
-        rms_mm=line.rms_mm,
-        length_mm=line.length_mm,
-        contrast=line.contrast,
-        width_mm=line.width_mm,
-        station_widths_mm=line.station_widths_mm[keep],
-    )
+    one_sided = _with_stations(line, (xs < 69.0) | (xs > 74.0))
     w, _, _ = one_sided.width_near([72.0, 0.0], 6.0)
     assert w == pytest.approx(1.0 + 0.005 * 2.0, abs=1e-9)
 
@@ -163,18 +158,7 @@ def test_a_crossing_whose_dark_line_stations_nearby_were_rejected_reads_the_line
     # the stripe's edges run on into the mark (the break reads 2.2 mm for a 1.34 mm gap);
     # the line's stations 6-15 mm away still read the gap, and the stripe's is far off it
     xs = np.arange(40.0, 100.0, 0.3)
-    full = _line_along_x(1.34)
-    keep = np.abs(xs - 70.0) > 6.5
-    line = AmbientLine(
-        point=full.point,
-        direction=full.direction,
-        points=full.points[keep],
-        rms_mm=full.rms_mm,
-        length_mm=full.length_mm,
-        contrast=full.contrast,
-        width_mm=full.width_mm,
-        station_widths_mm=full.station_widths_mm[keep],
-    )
+    line = _with_stations(_line_along_x(1.34), np.abs(xs - 70.0) > 6.5)
     c = _crossing(width=2.2, width_sigma=0.02)
     assert line.width_near(c.point[:2], 6.0) is None
     g, u, _, src = _combined_gap(c, np.array([1.0, 0.0]), line, SHARP)

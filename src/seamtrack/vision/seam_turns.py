@@ -55,6 +55,10 @@ AT_A_TURN = "none: the seam turns or stops at the stripe"
 # its row, and a line's course over a few mm past its seen end scatters a few
 # tenths by its angle's error (lines._MEETS_CROSSING_MM).
 _IN_BREAK_MM = 1.5
+# Another line within this angle (deg) of a line's direction is the same seam seen
+# twice (a false break's line tracing the seam's own dark line): no turn. A corner
+# of a few degrees does not widen a break (the legs part by 0.1 mm over 1 mm).
+_SAME_SEAM_DEG = 5.0
 # An other line is taken on this far (mm) past the ends of its seen stretch: the
 # ambient search skips the stripes' rows and the line's half width there (~1.2 mm
 # and up to ~1 mm more on the skin: lines._REACH_MM).
@@ -107,12 +111,6 @@ def without_gaps_at_turns(
         )
         out.append(line if cs == line.crossings else replace(line, crossings=cs))
     return out
-
-
-# Another line within this angle (deg) of a line's direction is the same seam seen
-# twice (a false break's line tracing the seam's own dark line): no turn. A corner
-# of a few degrees does not widen a break (the legs part by 0.1 mm over 1 mm).
-_SAME_SEAM_DEG = 5.0
 
 
 def _withheld(c: Crossing) -> Crossing:
