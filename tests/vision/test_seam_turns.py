@@ -13,7 +13,7 @@ from seamtrack.messages.measurement import Crossing, SeamLine
 from seamtrack.vision import measure
 from seamtrack.vision.crossings import CrossingQuality
 from seamtrack.vision.lines import SHALLOW_NO_GAP
-from seamtrack.vision.seam_turns import AT_A_TURN, meets_another_line
+from seamtrack.vision.seam_turns import AT_A_TURN, DISAGREE, meets_another_line, without_gaps_at_turns
 
 
 def _crossing(y: float, width: float = 1.0) -> Crossing:
@@ -167,3 +167,26 @@ def test_the_dark_line_is_seen_to_stop_at_the_stripe_only_where_paint_follows(he
 
     img, rows, line, c = _ambient_scene(head, far_side=far_side, contrast=contrast)
     assert stops_at_the_stripe(img, head, rows, line, c) is stops
+
+
+def _stripes_line(gap_a: float, gap_b: float, edge_u: float) -> SeamLine:
+    q = CrossingQuality(contrast=1.0, n_left=50, n_right=50, fit_rms_mm=0.01, score=1.0, edge_u_mm=(edge_u, edge_u))
+    a = Crossing("a", 65.0, 0.0, 0.0, gap_a, 0.0, gap_a, q, (500.0, 144.0))
+    b = Crossing("b", 70.0, 0.0, 0.0, gap_b, 0.0, gap_b, q, (500.0, 110.0))
+    return SeamLine(math.radians(90.0), 0.0, 0.0, (67.5, 0.0), (a, b), "stripes", "stripes", 70.0)
+
+
+def test_a_stripes_only_lines_gaps_that_disagree_beyond_their_edges_are_both_withheld(head):
+    # edges good to 0.03 mm each: two readings of one gap differ by sqrt(2 * 2) * 0.03 =
+    # 0.06 mm (1 sigma) at most a few times in a thousand by more than 3 sigma plus the
+    # seam's own change over 5 mm (0.025): 0.08 mm apart agree, 0.5 mm apart do not
+    # (a vertex in one break, or a dropout's break paired with a groove's)
+    agree = _stripes_line(1.00, 1.08, 0.03)
+    assert without_gaps_at_turns(None, head, [], [agree])[0] == agree
+    (out,) = without_gaps_at_turns(None, head, [], [_stripes_line(1.00, 1.50, 0.03)])
+    assert all(c.gap_mm is None and c.gap_source == DISAGREE for c in out.crossings)
+    assert all(math.isfinite(c.flush_mm) for c in out.crossings)
+    # a line whose direction the ambient image gave is not judged so: its gaps rest on
+    # the dark line too (vision.lines._combined_gap's own disagreement rule)
+    traced = replace(_stripes_line(1.00, 1.50, 0.03), theta_source="ambient")
+    assert without_gaps_at_turns(None, head, [], [traced])[0] == traced

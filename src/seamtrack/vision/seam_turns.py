@@ -9,7 +9,7 @@ read 0.1-0.4 mm off, a few per cent of a run's gap readings, with the U of a
 clean crossing. The flush stays: the panels either side of the break are still
 the seam's two panels (the stripe is fitted beyond the break).
 
-Two things tell such a crossing, each without the truth:
+Three things tell such a crossing, each without the truth:
 
 - another seam line of the frame reaches the crossing's break
   (:func:`meets_another_line`): the two legs of a corner both seen, their
@@ -19,16 +19,18 @@ Two things tell such a crossing, each without the truth:
   traced (it leaves the vertex under the stripe, or beside it), but the
   incoming leg is seen to go no further. Only for a line whose dark line was
   traced (its contrast known): a line the ambient image does not show cannot be
-  seen to stop either.
+  seen to stop either;
+- on a line the stripes alone made, its two gaps disagree beyond their edges'
+  uncertainties (:func:`breaks_disagree`): one break holds more than one groove,
+  or a dropout's break was paired with a groove's. Both gaps are withheld
+  (:data:`DISAGREE`): the line's direction rests on both.
 
 The gap of such a crossing is withheld (``gap_mm`` None, ``gap_source``
 :data:`AT_A_TURN`); its flush and the line's angle and offsets are kept. The
 dark line's width, where it read the gap alone (a shallow crossing, or a break
 that disagreed with it), is withheld too: the vertex's wedge widens the dark run
 at the stations beside it. The rule runs
-after the gate, so that a line it refuses is no other leg. On the stripes alone a
-corner whose second leg no stripe pair shows is not caught: neither sign is
-there to see.
+after the gate, so that a line it refuses is no other leg.
 """
 
 from __future__ import annotations
@@ -44,11 +46,21 @@ from seamtrack.sensor.model import SensorHead
 from seamtrack.vision.ambient_trace import STRIPE_CLEAR_PX, AmbientLine, clear_of_stripes, sample
 from seamtrack.vision.numeric import median
 
-__all__ = ["AT_A_TURN", "without_gaps_at_turns", "meets_another_line", "stops_at_the_stripe"]
+__all__ = [
+    "AT_A_TURN",
+    "DISAGREE",
+    "without_gaps_at_turns",
+    "meets_another_line",
+    "stops_at_the_stripe",
+    "breaks_disagree",
+]
 
 #: ``Crossing.gap_source`` of a crossing whose gap is withheld: the seam turns or
 #: stops within the stripe's break.
 AT_A_TURN = "none: the seam turns or stops at the stripe"
+#: ... and of the two crossings of a line the stripes alone made whose gaps disagree
+#: (:func:`breaks_disagree`).
+DISAGREE = "none: the two stripes' gaps disagree (a turn, or a mispaired break)"
 
 # Another line reaching this close (mm) to a crossing's break (the stretch of stripe
 # between its edges) lies in it: the stripe's light and flanks reach ~1 mm beside
@@ -73,6 +85,11 @@ _LOOK_ROWS = 10.0
 # reaches those rows only far along it, where what it does tells nothing of the
 # crossing.
 _LOOK_MAX_PX = 60.0
+# Two gaps of one line the stripes alone made disagree beyond this many combined
+# standard uncertainties of their edges, plus the seam's own change over the
+# stripes' 5 mm (by design a few thousandths of a mm per mm: `straight` 0.005).
+_AGREE_SIGMAS = 3.0
+_GAP_CHANGE_MM = 0.025
 # Fewest samples a side for a verdict; fewer (the image's edge, the other stripe's
 # rows) and the side is not judged.
 _MIN_SAMPLES = 6
@@ -109,14 +126,37 @@ def without_gaps_at_turns(
             else c
             for c in line.crossings
         )
+        if breaks_disagree(line):
+            cs = tuple(_withheld(c, DISAGREE) if c.gap_mm is not None else c for c in cs)
         out.append(line if cs == line.crossings else replace(line, crossings=cs))
     return out
 
 
-def _withheld(c: Crossing) -> Crossing:
-    """The crossing with its gap withheld: no gap, no gap uncertainty."""
+def breaks_disagree(line: SeamLine) -> bool:
+    """Whether a line the stripes alone made (its direction through its two
+    crossings, no dark line traced) holds two gaps further apart than their edges'
+    uncertainties and the seam's own change over the stripes' spacing allow
+    (:data:`_AGREE_SIGMAS`, :data:`_GAP_CHANGE_MM`): one break holds more than one
+    groove (a corner's vertex in it, on the stripes alone, where neither sign of
+    :func:`meets_another_line` or :func:`stops_at_the_stripe` is there to see), or a
+    dropout's break was paired with a groove's. The direction rests on both
+    crossings, so both gaps are withheld."""
+    cs = [c for c in line.crossings if c.gap_mm is not None]
+    if line.theta_source != "stripes" or len(cs) != 2 or line.theta is None:
+        return False
+    s = abs(math.sin(line.theta))
+    u = [math.hypot(*c.quality.edge_u_mm) * s for c in cs]
+    if not all(math.isfinite(x) for x in u):
+        return False
+    g1, g2 = (float(c.gap_mm) for c in cs if c.gap_mm is not None)
+    return abs(g1 - g2) > _AGREE_SIGMAS * math.hypot(*u) + _GAP_CHANGE_MM
+
+
+def _withheld(c: Crossing, why: str = AT_A_TURN) -> Crossing:
+    """The crossing with its gap withheld (``why``: its ``gap_source``): no gap, no
+    gap uncertainty."""
     q = replace(c.quality, gap_u_mm=math.nan, gap_phase_u_mm=math.nan)
-    return replace(c, gap_mm=None, gap_source=AT_A_TURN, quality=q)
+    return replace(c, gap_mm=None, gap_source=why, quality=q)
 
 
 def meets_another_line(c: Crossing, line: SeamLine, others: Sequence[SeamLine]) -> bool:
