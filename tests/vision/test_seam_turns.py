@@ -190,3 +190,14 @@ def test_a_stripes_only_lines_gaps_that_disagree_beyond_their_edges_are_both_wit
     # the dark line too (vision.lines._combined_gap's own disagreement rule)
     traced = replace(_stripes_line(1.00, 1.50, 0.03), theta_source="ambient")
     assert without_gaps_at_turns(None, head, [], [traced])[0] == traced
+
+
+def test_a_line_almost_along_the_stripe_is_not_judged_and_does_not_fail(head):
+    # at 5 degrees to the stripe the line clears the stripe's rows only ~70 px along it,
+    # beyond the look's reach: nothing to sample (an empty sample once made cv2.remap
+    # raise, ending a randomized run with a fault)
+    from seamtrack.vision.seam_turns import stops_at_the_stripe
+
+    img, rows, line, c = _ambient_scene(head, far_side="paint")
+    shallow = replace(line, theta=math.radians(5.0))
+    assert stops_at_the_stripe(img, head, rows, shallow, c) is False

@@ -239,6 +239,8 @@ def ambient_usable(image32: np.ndarray, level: float, rows: int = 8) -> bool:
 def sample(image32: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.ndarray:
     """Bilinear samples of the image at (u, v) (same shape); NaN outside the frame."""
     shape = u.shape
+    if u.size == 0:
+        return np.empty(shape, np.float32)  # cv2.remap refuses an empty map
     mu = np.ascontiguousarray(u.reshape(1, -1), dtype=np.float32)
     mv = np.ascontiguousarray(v.reshape(1, -1), dtype=np.float32)
     out = cv2.remap(image32, mu, mv, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT, borderValue=np.nan)

@@ -233,6 +233,8 @@ def stops_at_the_stripe(
     paint = 1.0 - _PAINT_SHARE * amb.contrast
     start = np.asarray(c.pixel, float)
     r = np.arange(STRIPE_CLEAR_PX / dv, min((STRIPE_CLEAR_PX + _LOOK_ROWS) / dv, _LOOK_MAX_PX), 1.0)
+    if len(r) < _MIN_SAMPLES:
+        return False  # a line this near the stripe's direction clears its rows only far along it
     nrm = np.array([-du[1], du[0]])
     for sign in (1.0, -1.0):
         u = start[0] + sign * r * du[0]
