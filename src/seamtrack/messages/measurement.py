@@ -95,7 +95,8 @@ class Crossing:
     ``gap_mm`` is perpendicular to the seam, in the skin plane, from wall to
     wall for the edge break given to :func:`seamtrack.vision.measure` (None where the vision
     withholds it, ``gap_source`` saying why: the seam's direction unknown, a shallow
-    crossing with no dark line near it, the seam turning at the stripe;
+    crossing with no dark line near it, the seam turning at the stripe, a stripes-only
+    line's two gaps disagreeing;
     ``width_along_mm``, between the edges as the light shows them, is then all there
     is); ``flush_mm`` is the robot's right panel minus its left panel, normal to the
     skin. ``gap_source``/``flush_source`` name the evidence (docs/readings.md:

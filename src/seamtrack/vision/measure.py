@@ -19,7 +19,9 @@ Stages (each timed in :attr:`Measurement.timing`):
    falling into a real gap can give on this head (outside the height
    window, panels that are no surfaces, a break the ambient light shows
    bright) is refused, into :attr:`Measurement.refused`; only what passes
-   counts toward the case and is a reading.
+   counts toward the case and is a reading. Then the gaps no one groove gives
+   are withheld (:mod:`seamtrack.vision.seam_turns`: a corner's vertex in the
+   break, a stripes-only line's two gaps disagreeing), their flush kept.
 
 The case follows DESIGN.md section 3 and is decided by the STRIPES alone:
 ``double`` where some stripe crosses two or more seam lines, ``single`` where
