@@ -236,12 +236,15 @@ def stops_at_the_stripe(
     if len(r) < _MIN_SAMPLES:
         return False  # a line this near the stripe's direction clears its rows only far along it
     nrm = np.array([-du[1], du[0]])
-    for sign in (1.0, -1.0):
-        u = start[0] + sign * r * du[0]
-        v = start[1] + sign * r * du[1]
-        ok = clear_of_stripes(v, stripe_rows)
-        on, s1, s2 = (sample(image32, u + o * nrm[0], v + o * nrm[1]) for o in (0.0, -side_px, side_px))
-        beside = 0.5 * (s1 + s2)
+    # both sides (forward, back) x (on the course, beside it either way) x r, in one sampling
+    sides = np.array([1.0, -1.0])[:, None, None]
+    offs = np.array([0.0, -side_px, side_px])[None, :, None]
+    u = start[0] + sides * r * du[0] + offs * nrm[0]
+    v = start[1] + sides * r * du[1] + offs * nrm[1]
+    vals = sample(image32, u, v)
+    for k in range(2):
+        on, beside = vals[k, 0], 0.5 * (vals[k, 1] + vals[k, 2])
+        ok = clear_of_stripes(start[1] + sides[k, 0, 0] * r * du[1], stripe_rows)
         ok &= np.isfinite(on) & np.isfinite(beside) & (beside > 0)
         if int(ok.sum()) < _MIN_SAMPLES:
             continue
