@@ -11,6 +11,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 __all__ = [
     "Pose2",
@@ -173,7 +174,7 @@ def fit_line(points, weights=None) -> LineFit:
     return LineFit(centre, direction, rms, n)
 
 
-def point_segment_distance(points, a, b):
+def point_segment_distance(points: ArrayLike, a: ArrayLike, b: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
     """Distance of points (..., 2) to the segment a-b, and the parameter t in [0, 1]
     of the nearest point along it."""
     p = np.asarray(points, dtype=float)

@@ -41,6 +41,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from seamtrack.geometry import point_segment_distance
 from seamtrack.messages.measurement import Crossing, SeamLine
 from seamtrack.sensor.model import SensorHead
 from seamtrack.vision.ambient_trace import STRIPE_CLEAR_PX, AmbientLine, clear_of_stripes, sample
@@ -194,12 +195,9 @@ def _segment_distance(p0: np.ndarray, p1: np.ndarray, q0: np.ndarray, q1: np.nda
     if d1 * d2 < 0 and d3 * d4 < 0:
         return 0.0
 
-    def to_segment(x: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
-        ab = b - a
-        t = float(np.clip((x - a) @ ab / max(float(ab @ ab), 1e-12), 0.0, 1.0))
-        return float(np.hypot(*(x - (a + t * ab))))
-
-    return min(to_segment(p0, q0, q1), to_segment(p1, q0, q1), to_segment(q0, p0, p1), to_segment(q1, p0, p1))
+    d_p, _ = point_segment_distance(np.stack([p0, p1]), q0, q1)
+    d_q, _ = point_segment_distance(np.stack([q0, q1]), p0, p1)
+    return float(min(d_p.min(), d_q.min()))
 
 
 def stops_at_the_stripe(
