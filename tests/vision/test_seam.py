@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from seamtrack.geometry import Pose2
-from seamtrack.vision.break_signal import break_signal
+from seamtrack.vision.break_signal import break_block, break_signal
 from seamtrack.vision.calib import vision_geometry
 from seamtrack.vision.crossings import CrossingQuality, StripeCrossing, find_crossings, gap_across
 from seamtrack.vision.profile import make_profile
@@ -141,6 +141,43 @@ def test_edges_are_found_on_the_laser_light_alone(slope, ambient_shift_px):
     # a few hundredths of a pixel on the edge (the whole image summed instead
     # errs by 0.1-0.5 px here: the ambient's edge smeared over 5 rows, or moved)
     assert got == pytest.approx(want, abs=0.05)
+
+
+@pytest.mark.parametrize("deep", [-1, 1])
+def test_the_lasers_light_in_the_groove_is_no_ambient_light(deep):
+    # the sheet's light on the groove's floor, 2 mm down, lies ~8 rows off the stripe
+    # on one side (the head's triangulation), its tail in that flank's rows, inside the
+    # gap only; taken for ambient light it would be taken out of the sum there and
+    # move both edges outward. Over the hole the flank on the other side is used.
+    img, las = _oblique_gap_scene(0.0)
+    from scipy import ndimage
+
+    floor = np.zeros(img.shape)
+    rows = np.arange(img.shape[0])[:, None]
+    floor[:, 96:104] = 150.0 * np.exp(-0.5 * ((rows - (30 + deep * 8)) / 1.5) ** 2)  # the gap: u 96-104
+    floor = ndimage.gaussian_filter(floor, 0.7)  # the optics' blur, as the scene's
+    img = np.clip(img + np.rint(floor), 0, 1023).astype(np.uint16)
+    row = las[30]
+    lit = row > 0.25 * row.max()
+    i0 = int(np.flatnonzero(lit[:100])[-1])
+    i1 = 100 + int(np.flatnonzero(lit[100:])[0])
+    s0, s1 = i0 - 12, i1 + 13
+    cols = np.arange(img.shape[1])
+    want = _half_crossings(las[28:33, s0:s1].sum(axis=0), i0 - s0, i1 - s0)
+
+    def edges(side):
+        block = break_block(img, cols, s0, s1, i0, i1, 30.0, 30.0, side)
+        S, _ = block.summed()
+        amb = block.ambient()
+        assert amb is not None
+        return _half_crossings(S - amb, i0 - s0, i1 - s0)
+
+    got = edges(deep)
+    assert got == pytest.approx(want, abs=0.05)
+    # both flanks averaged, the floor's light lowers the edges' feet: the break reads
+    # wider (~0.2 px here; the test sees the fault it guards against)
+    both = edges(0)
+    assert both[1] - both[0] > want[1] - want[0] + 0.1
 
 
 def test_the_gap_does_not_move_with_the_ambient_light(head, seam_pose):

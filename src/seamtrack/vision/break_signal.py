@@ -17,7 +17,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["SUM_HALF_ROWS", "MIN_AMBIENT_DN", "BreakSignal", "BreakBlock", "break_block", "break_signal"]
+__all__ = [
+    "SUM_HALF_ROWS",
+    "MIN_AMBIENT_DN",
+    "BreakSignal",
+    "BreakBlock",
+    "break_block",
+    "break_signal",
+]
 
 SUM_HALF_ROWS = 2  # rows either side of the stripe centre summed for the edge signal
 # The ambient light under the stripe, for the edges: from the rows this far
@@ -56,6 +63,12 @@ class BreakBlock:
     inside: bool  # the flank rows lie inside the image
     hole: float  # the hole's middle (block columns)
     v_c: float  # the stripe's mean row (image)
+    #: the hole's last lit columns, in the sum's columns (0 at s0): where light from
+    #: the groove can lie in one flank
+    hole_ends: tuple[int, int] = (0, -1)
+    #: the side light from below the skin lies on: +1 the lower flank (larger rows), -1
+    #: the upper, 0 not known (the sign of ``StripeBand.depth_rows_per_mm``)
+    deep_side: int = 0
 
     def summed(self) -> tuple[np.ndarray, np.ndarray]:
         """The sum across the stripe and its centre rows, each of shape (s1 - s0,)."""
@@ -86,15 +99,32 @@ class BreakBlock:
             base[jm - j0 :] -= (rr - rl) * slope
         h = SUM_HALF_ROWS
         ks = (np.arange(-h, h + 1, dtype=np.float64) * slope)[:, None]
-        amb = np.interp(base + v_up * slope - ks, x, fl[0]).sum(axis=0) + np.interp(
-            base + v_lo * slope - ks, x, fl[1]
-        ).sum(axis=0)
-        out: np.ndarray = 0.25 * amb  # each flank is two rows summed, and the two flanks are averaged
+        # each flank is two rows summed: each flank's estimate is half its sum
+        up = 0.5 * np.interp(base + v_up * slope - ks, x, fl[0]).sum(axis=0)
+        lo = 0.5 * np.interp(base + v_lo * slope - ks, x, fl[1]).sum(axis=0)
+        out: np.ndarray = 0.5 * (up + lo)  # the two flanks averaged
+        # over the hole the flank on the skin's side alone: the laser's light on the
+        # groove's floor and walls lies off the stripe's row by the triangulation of
+        # their depth (a 2 mm deep floor ~8 rows on the reference head, its tail in the
+        # flank's rows), on the deep side only, and is no ambient light; the mean
+        # would take it out of the sum there, lowering the edges' feet and moving both
+        # edges outward (+0.005 mm on the gap at a floor reflectance of 30 %)
+        h0, h1 = max(self.hole_ends[0], 0), min(self.hole_ends[1] + 1, len(out))
+        if h1 > h0 and self.deep_side != 0:
+            out[h0:h1] = (up if self.deep_side > 0 else lo)[h0:h1]
         return out
 
 
 def break_block(
-    image: np.ndarray, cols: np.ndarray, s0: int, s1: int, i0: int, i1: int, vl: float, vr: float
+    image: np.ndarray,
+    cols: np.ndarray,
+    s0: int,
+    s1: int,
+    i0: int,
+    i1: int,
+    vl: float,
+    vr: float,
+    deep: int = 0,
 ) -> BreakBlock:
     """The rows around a hole (``i0``, ``i1``: its last lit columns) summed at band
     columns ``s0:s1``, each side on its own panel's stripe row (``vl``, ``vr``); see
@@ -116,7 +146,9 @@ def break_block(
         blk = image[np.clip(np.arange(r0, bottom + f1 + 1), 0, H - 1), c0 : c0 + n].astype(np.float64)
     j0, j1 = s0 - e0, s1 - e0
     jm = min(max(int(math.floor(0.5 * (i0 + i1))) - e0 + 1, j0), j1)  # first column of the right side
-    return BreakBlock(blk, r0, e0, rl, rr, j0, jm, j1, inside, 0.5 * (i0 + i1) - e0, 0.5 * (vl + vr))
+    return BreakBlock(
+        blk, r0, e0, rl, rr, j0, jm, j1, inside, 0.5 * (i0 + i1) - e0, 0.5 * (vl + vr), (i0 - s0, i1 - s0), deep
+    )
 
 
 def break_signal(

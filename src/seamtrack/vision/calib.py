@@ -54,6 +54,9 @@ class StripeBand:
     rows: int
     v_nominal: np.ndarray
     xn: np.ndarray
+    #: how far (rows, signed) the sheet's light moves in the image per mm a surface lies
+    #: below the skin (the groove's floor and walls): 0 where not known
+    depth_rows_per_mm: float = 0.0
 
     def pixel_to_plane(self, head: SensorHead, j: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Base-frame points (N, 3) on this band's sheet for sub-pixel rows ``v`` in band
@@ -143,14 +146,15 @@ def vision_geometry(head: SensorHead, z_min_mm: float = -2.5, z_max_mm: float = 
         lo, hi = math.floor(max(ends.min(), 0.0)), math.ceil(min(ends.max(), cam.width - 1))
         cols = all_cols[lo : hi + 1]
         v0 = _stripe_rows(head, las, 0.0, cols)
+        v_down = float(np.median(_stripe_rows(head, las, -1.0, cols) - v0))
         va = _stripe_rows(head, las, z_min_mm, cols)
         vb = _stripe_rows(head, las, z_max_mm, cols)
-        raw.append((las, cols, v0, np.minimum(va, vb), np.maximum(va, vb)))
+        raw.append((las, cols, v0, np.minimum(va, vb), np.maximum(va, vb), v_down))
     # cut overlapping bands at the middle between neighbouring nominal stripes
     order = np.argsort([np.median(r[2]) for r in raw])
     bounds = {}
     for i, k in enumerate(order):
-        las, cols, v0, vlo, vhi = raw[k]
+        las, cols, v0, vlo, vhi, _ = raw[k]
         lo = vlo - _FLANK_PX
         hi = vhi + _FLANK_PX
         if i > 0:
@@ -163,7 +167,7 @@ def vision_geometry(head: SensorHead, z_min_mm: float = -2.5, z_max_mm: float = 
             hi = np.minimum(hi, mid)
         bounds[k] = (lo, hi)
     bands = []
-    for k, (las, cols, v0, _, _) in enumerate(raw):
+    for k, (las, cols, v0, _, _, v_down) in enumerate(raw):
         lo, hi = bounds[k]
         rows = int(math.ceil(float(np.max(hi - lo)))) + 1
         row0 = np.clip(np.floor(lo).astype(int), 0, max(cam.height - rows, 0))
@@ -172,5 +176,5 @@ def vision_geometry(head: SensorHead, z_min_mm: float = -2.5, z_max_mm: float = 
         vv = row0[None, :] + np.arange(rows)[:, None].astype(float)
         xn = cam.undistort(np.stack([uu, vv], axis=-1))
         xn.setflags(write=False)
-        bands.append(StripeBand(las, cols, row0, rows, v0, xn))
+        bands.append(StripeBand(las, cols, row0, rows, v0, xn, v_down))
     return VisionGeometry(head, tuple(bands), float(z_min_mm), float(z_max_mm))

@@ -172,6 +172,9 @@ class _Search:
     edge_clear_mm: float
     fit_mm: float
     noise_mm: float
+    #: the side of the stripe light from below the skin lies on (+1: larger rows, -1:
+    #: smaller, 0: not known; the sign of StripeBand.depth_rows_per_mm)
+    deep: int = 0
 
     @property
     def px_per_mm(self) -> float:
@@ -241,6 +244,7 @@ def find_crossings(
         edge_clear_mm,
         fit_mm,
         noise_mm,
+        int(np.sign(band.depth_rows_per_mm)),
     )
     found = [c for c in (_crossing_at(search, k) for k in _dark_holes(search)) if c is not None]
     return _one_per_break(found)
@@ -357,7 +361,7 @@ def _break_edges(s: _Search, left_lo: int, i0: int, i1: int, right_hi: int) -> _
     wr = np.flatnonzero(lit[i1 : min(right_hi, i1 + 11)]) + i1
     s0 = max(i0 - 12, 0)
     s1 = min(i1 + 13, len(cols))
-    block = break_block(s.image, cols, s0, s1, i0, i1, median(st.v[wl]), median(st.v[wr]))
+    block = break_block(s.image, cols, s0, s1, i0, i1, median(st.v[wl]), median(st.v[wr]), s.deep)
     R, centre = block.summed()
     a, b = i0 - s0, i1 - s0  # hole bounds within R
     level_l, level_r = _levels_beside(R, a, b)
