@@ -70,6 +70,19 @@ def test_gap_across_takes_both_edges_offsets_off():
     assert gap_across(c, d, EdgeBreak("chamfer", 0.1)) == pytest.approx(1.2 - 0.2 * (1 - math.sqrt(0.5)), abs=1e-12)
 
 
+def test_a_lit_floor_counts_the_breaks_missing_light_on_the_step_to_it():
+    # the edge lies half way from the panel's level to the floor's: with the floor at
+    # 20 % of the panel the step is 0.8 of the panel's light and the same missing light
+    # moves the edge 1 / 0.8 as far
+    e = EdgeBreak("round", 0.1)
+    assert e.optical_offset_on_step_mm(1.0) == e.optical_offset_mm
+    assert e.optical_offset_on_step_mm(math.nan) == e.optical_offset_mm
+    assert e.optical_offset_on_step_mm(0.8) == pytest.approx(e.optical_offset_mm / 0.8, rel=1e-12)
+    # no dark line is traced below a contrast of 0.45: the offset stays bounded
+    assert e.optical_offset_on_step_mm(0.1) == pytest.approx(e.optical_offset_mm / 0.45, rel=1e-12)
+    assert EdgeBreak().optical_offset_on_step_mm(0.5) == 0.0
+
+
 @pytest.mark.parametrize(
     "kwargs",
     [
@@ -105,8 +118,11 @@ def test_thedeclared_edge_break_reads_the_gap_wall_to_wall(head, render_frame, s
             for cr, cd in zip(sr.crossings, sd.crossings, strict=True):
                 if cr.gap_mm is None:
                     continue
-                # the model changes the gap and nothing else
-                assert cd.gap_mm == pytest.approx(cr.gap_mm - 2 * edge.optical_offset_mm, abs=1e-12)
+                # the model changes the gap and nothing else: by twice the offset, the dark
+                # line's part by twice the offset over its contrast (ideal frames: a black
+                # floor, the contrast above 0.95 where only the blur lifts the floor)
+                shift = cr.gap_mm - cd.gap_mm
+                assert 2 * edge.optical_offset_mm - 1e-12 <= shift <= 2 * edge.optical_offset_mm / 0.95
                 assert (cd.y_mm, cd.flush_mm, cd.width_along_mm) == (cr.y_mm, cr.flush_mm, cr.width_along_mm)
                 t = truth.crossing_near(cr.stripe, cr.y_mm)
                 errors_raw.append(cr.gap_mm - t.gap_mm)

@@ -219,13 +219,24 @@ def test_a_shallow_crossing_with_no_dark_line_near_it_withholds_its_gap():
 
 def test_the_declared_edge_break_shifts_the_combined_gap_by_twice_its_offset():
     rng = np.random.default_rng(7)
-    line = _line_along_x(1.1 + 0.01 * rng.standard_normal(200))
+    black = replace(_line_along_x(1.1 + 0.01 * rng.standard_normal(200)), contrast=1.0)
     c = _crossing(width=1.05)
     edge = EdgeBreak("round", 0.1)
     d = np.array([1.0, 0.0])
-    assert _combined_gap(c, d, line, edge)[0] == pytest.approx(
-        _combined_gap(c, d, line, SHARP)[0] - 2 * edge.optical_offset_mm, abs=1e-12
-    )
+
+    def shift(line):
+        return _combined_gap(c, d, line, SHARP)[0] - _combined_gap(c, d, line, edge)[0]
+
+    # a black floor: both readings move by twice the offset, and so their mean
+    assert shift(black) == pytest.approx(2 * edge.optical_offset_mm, abs=1e-12)
+    # a floor the hangar's light reaches (the dark line's contrast 0.8): the line's
+    # edges lie half way to the floor's level, its reading moves by 2 offset / 0.8;
+    # the stripe's (the laser's light does not reach the floor beside the wall) by
+    # 2 offset: their weighted mean in between
+    lit = replace(black, contrast=0.8)
+    assert 2 * edge.optical_offset_mm < shift(lit) < 2 * edge.optical_offset_mm / 0.8
+    far = replace(lit, station_widths_mm=lit.station_widths_mm + 0.5)  # the readings disagree: the line's alone
+    assert shift(far) == pytest.approx(2 * edge.optical_offset_mm / 0.8, abs=1e-12)
 
 
 def test_a_line_crossed_by_both_stripes_gets_one_flush_weighted_by_inverse_variance():
@@ -292,3 +303,4 @@ def test_ambient_light_of_40_dn_and_more_is_used(level_dn):
 def test_a_frame_of_read_noise_alone_has_no_ambient_light():
     img = _ambient_frame(0.0, np.random.default_rng(1), read_e=8.0)
     assert not ambient_usable(img, ambient_level(img))
+

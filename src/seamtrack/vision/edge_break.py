@@ -127,6 +127,18 @@ class EdgeBreak:
             return 0.0
         return 0.5 * self.size_mm if self.tolerance_mm is None else self.tolerance_mm
 
+    def optical_offset_on_step_mm(self, contrast: float) -> float:
+        """How far outside the wall the edge is seen (mm) where the gap's floor is not black
+        but returns ``1 - contrast`` of the panel's light, as the hangar's light does on
+        a groove's floor it reaches: the edge is found half way between the panel's
+        level and the floor's, so the light the break does not return counts against
+        that step, ``optical_offset_mm / contrast`` (first order, as the offset
+        itself). ``contrast`` of 1 (a black floor), or not finite: the offset itself."""
+        if not math.isfinite(contrast) or contrast >= 1.0:
+            return self.optical_offset_mm
+        # an edge of contrast below the traced dark line's least (0.45) is not read
+        return self.optical_offset_mm / max(contrast, 0.45)
+
     @property
     def optical_offset_mm(self) -> float:
         """How far outside the wall the edge is seen (mm): the light the break does not return."""

@@ -523,7 +523,9 @@ def _combined_gap(
     if near is None or line is None:
         return (None, math.nan, math.nan, SHALLOW_NO_GAP) if shallow else (g_s, math.nan, math.nan, "stripe")
     width, se, _n = near
-    g_a = width - 2.0 * edge_break.optical_offset_mm
+    # the dark line's edges lie half way between the skin's level and its floor's, which
+    # the hangar's light reaches: the break's missing light is counted on that step
+    g_a = width - 2.0 * edge_break.optical_offset_on_step_mm(line.contrast)
     s_a = max(se, 1e-4)
     p_a = line.width_phase_u_mm if math.isfinite(line.width_phase_u_mm) else 0.0
     t_a = math.hypot(s_a, p_a)
