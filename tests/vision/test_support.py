@@ -304,3 +304,27 @@ def test_a_frame_of_read_noise_alone_has_no_ambient_light():
     img = _ambient_frame(0.0, np.random.default_rng(1), read_e=8.0)
     assert not ambient_usable(img, ambient_level(img))
 
+
+@pytest.mark.parametrize(
+    "world,s,off,askew", [("curve", 300, 52, 0), ("curve", 300, -50, -25), ("paper-sawtooth", 500, 52, 0)]
+)
+def test_the_dark_lines_width_is_read_on_the_skins_scale_across_it(head, render_frame, seam_pose, world, s, off, askew):
+    # 50 mm off the image's centre the camera's scale across the line (along the
+    # image's rows there) is 1.7 % larger than along it (perspective and the lens's
+    # distortion): taken from the stations' spacing along the line, a 1.2 mm gap read
+    # 0.014-0.023 mm narrow on these ideal frames. Read across, what is left is the
+    # pixels' phase against the edges (at most ~0.0085 mm, vision.edge_sampling) and
+    # the declared chamfer's first-order residual (~0.003 mm at this blur)
+    from seamtrack.sim.world_file import load_world
+    from seamtrack.vision import measure
+
+    declared = EdgeBreak.parse({"curve": "C0.1", "paper-sawtooth": "R0.1"}[world])
+    assert load_world(world).seams[0].edge.size_mm == declared.size_mm
+    img, truth, _ = render_frame(world, seam_pose(world, s, askew, off), "ideal", 3)
+    errors = []
+    for sl in measure(img, head).seams:
+        for c in sl.crossings:
+            w = sl.ambient.width_near(np.array([c.x_mm, c.y_mm]), 6.0)
+            errors.append(w[0] - 2 * declared.optical_offset_mm - truth.crossing_near(c.stripe, c.y_mm).gap_mm)
+    assert len(errors) == 2
+    assert max(abs(e) for e in errors) < 0.012

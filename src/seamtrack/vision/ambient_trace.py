@@ -392,7 +392,8 @@ class _Pass:
     """One pass of stations along a line: the stations' positions ``t`` (px from the
     seed), which show the gap (``good``), the run kept around the seed (``sel``), its
     gap centres in the image (``pix``), the darkness at each station, the run's
-    median width (px), each kept station's width (px) and its edges' sharpness."""
+    median width (px), each kept station's width (px) and its edges' sharpness, and
+    the image direction the profiles ran across the line (unit)."""
 
     t: np.ndarray
     good: np.ndarray
@@ -403,6 +404,7 @@ class _Pass:
     step: float
     widths_px: np.ndarray
     edge_steps: np.ndarray
+    normal: np.ndarray
 
 
 def trace_dark_line(
@@ -470,7 +472,13 @@ def trace_dark_line(
         half_width_px = 0.5 * run.width_px
     if run is None:
         return None
-    return _line_on_skin(run, head.pixel_to_skin(run.pix, z_mm)[:, :2])
+    # a pixel across the line at each station, on the skin: the camera's scale is not
+    # the same along the line and across it, nor over the image (perspective and the
+    # lens's distortion: 1.7 % between the two directions 60 mm off the reference
+    # head's centre, 2.5 % between its centre and its edge), and the width is across
+    half = 0.5 * run.normal[None, :]
+    across = head.pixel_to_skin(run.pix + half, z_mm)[:, :2] - head.pixel_to_skin(run.pix - half, z_mm)[:, :2]
+    return _line_on_skin(run, head.pixel_to_skin(run.pix, z_mm)[:, :2], across)
 
 
 def _stations(
@@ -513,7 +521,7 @@ def _stations(
     if len(sel) < _MIN_STATIONS:
         return None
     pix = np.column_stack([cu[sel] + centre[sel] * nrm[0], cv_[sel] + centre[sel] * nrm[1]])
-    return _Pass(t, good, sel, pix, contrast, wmed, step, width[sel], edge_step[sel])
+    return _Pass(t, good, sel, pix, contrast, wmed, step, width[sel], edge_step[sel], nrm)
 
 
 def _gap_across_profiles(P: np.ndarray, K: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -546,8 +554,11 @@ def _robust_line(pts: np.ndarray) -> tuple[LineFit, np.ndarray] | None:
     return line, keep
 
 
-def _line_on_skin(run: _Pass, pts: np.ndarray) -> AmbientLine | None:
-    """The traced line from the final pass's gap centres on the skin ``pts`` (N, 2)."""
+def _line_on_skin(run: _Pass, pts: np.ndarray, across: np.ndarray | None = None) -> AmbientLine | None:
+    """The traced line from the final pass's gap centres on the skin ``pts`` (N, 2); a
+    station's width is its width in pixels times what one pixel along the profile
+    (``across``, (N, 2): its skin vector at each station) spans across the line on the
+    skin (without ``across``: the stations' spacing along the line, per pixel)."""
     fitted = _robust_line(pts)
     if fitted is None:
         return None
@@ -557,6 +568,10 @@ def _line_on_skin(run: _Pass, pts: np.ndarray) -> AmbientLine | None:
     used = pts[keep]
     along = (used - line.point) @ direction
     mm_per_px = median(np.linalg.norm(np.diff(pts, axis=0), axis=1)) / run.step if len(pts) > 1 else 0.0
+    if across is not None:
+        scale = np.abs(across @ np.array([-direction[1], direction[0]]))
+    else:
+        scale = np.full(len(pts), mm_per_px)
     # the run's ends, on the fitted line; an end is a visible one (the line stops)
     # only where the stations beyond it are in sight and show no gap
     ends = [
@@ -572,10 +587,10 @@ def _line_on_skin(run: _Pass, pts: np.ndarray) -> AmbientLine | None:
         rms_mm=line.rms,
         length_mm=float(np.ptp(along)),
         contrast=median(run.contrast[run.sel]),
-        width_mm=run.width_px * mm_per_px,
+        width_mm=run.width_px * median(scale),
         pixel_ends=np.array([run.pix[0], run.pix[-1]]),
         ends=(ends[0], ends[1]),
-        station_widths_mm=run.widths_px[keep] * mm_per_px,
+        station_widths_mm=run.widths_px[keep] * scale[keep],
         width_phase_u_mm=_width_phase_u_px(run.edge_steps[keep]) * mm_per_px,
     )
 
