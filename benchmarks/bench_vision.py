@@ -439,6 +439,11 @@ def accuracy(head, jobs, noise_of, seed: int) -> dict:
     edges = {name: declared_edge_break(w) for name, w in worlds.items()}
     case_ok, confusion = 0, {}
     theta, off = [], []
+    # theta by light as well: on the stripes alone it rests on two break centres 5 mm
+    # apart (the same edges whose scatter gives the gap's), with ambient light on the
+    # seam's dark line traced over the image
+    theta_by_light: dict[str, list[float]] = {"ambient": [], "stripes_alone": []}
+    theta_stripes_u: list[tuple[float, float]] = []  # (|error|, stated u) of theta from the stripes
     gap = {"ambient": [], "stripes_alone": []}
     flush = {"ambient": [], "stripes_alone": []}
     false_seams, unreadable, reasons, missed = 0, 0, {}, 0
@@ -473,6 +478,9 @@ def accuracy(head, jobs, noise_of, seed: int) -> dict:
             both = len({c.stripe for c in ts.crossings}) == len(head.lasers) and tr.case == "single"
             if both and ms.theta is not None and len(tr.seams) == 1:
                 theta.append(math.degrees(ms.theta - ts.theta))
+                theta_by_light[light].append(theta[-1])
+                if ms.theta_source == "stripes" and math.isfinite(ms.theta_u):
+                    theta_stripes_u.append((abs(theta[-1]), math.degrees(ms.theta_u)))
                 off.append(ms.offset_at(b_true) - ts.offset_mm)
             for tc in ts.crossings:
                 cs = [c for c in ms.crossings if c.stripe == tc.stripe]
@@ -492,6 +500,16 @@ def accuracy(head, jobs, noise_of, seed: int) -> dict:
         "unread_reasons": reasons,
         "legs_not_matched": missed,
         "theta_deg": stats(theta),
+        "theta_deg_by_light": {k: stats(v) for k, v in theta_by_light.items()},
+        # where theta comes from the two stripes' break centres: what their edges'
+        # scatter says it is (the line's theta_u) against what it is
+        "theta_from_stripes": {
+            "n": len(theta_stripes_u),
+            "median_u_deg": round(float(np.median([u for _, u in theta_stripes_u])), 4) if theta_stripes_u else None,
+            "within_2u": (
+                round(float(np.mean([e <= 2.0 * u for e, u in theta_stripes_u])), 4) if theta_stripes_u else None
+            ),
+        },
         "offset_mm": stats(off),
         "gap_mm": {k: stats(v) for k, v in gap.items()},
         "flush_mm": {k: stats(v) for k, v in flush.items()},
