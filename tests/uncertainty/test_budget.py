@@ -67,3 +67,25 @@ def test_a_fused_reading_takes_the_observed_spread_where_it_exceeds_the_model():
     # a spread of too few readings does not overrule the model
     few = fused_uncertainty([one] * 2, 0.1, 2)
     assert few is not None and few.part("A") == pytest.approx(0.01 / 2**0.5)
+
+
+def test_every_gap_carries_the_edge_models_term_and_its_fused_reading_keeps_it():
+    # the method's own error at a place (bench_gap_model): the same in every frame of a
+    # stretch, so four frames' mean keeps all of it while their edges' Type A halves
+    from types import SimpleNamespace
+
+    from seamtrack.messages.measurement import CrossingQuality
+    from seamtrack.sensor import reference_head
+    from seamtrack.uncertainty.calibration import calibration_sensitivity
+    from seamtrack.uncertainty.readings import GAP_MODEL, GAP_MODEL_U_MM, crossing_uncertainty
+
+    q = CrossingQuality(1.0, 100, 100, 0.01, 1.0, flush_u_mm=0.005, edge_u_mm=(0.01, 0.01))
+    c = SimpleNamespace(quality=q, gap_mm=1.0, flush_mm=0.1, width_along_mm=1.0, stripe="a", y_mm=0.0)
+    gap, _ = crossing_uncertainty(c, math.pi / 2, calibration_sensitivity(reference_head()))
+    assert gap is not None
+    model = [x for x in gap.components if x.name == GAP_MODEL]
+    assert len(model) == 1 and model[0].kind == "B" and model[0].u_mm == GAP_MODEL_U_MM
+    fused = fused_uncertainty([gap] * 4, 0.0, 4)
+    assert fused is not None
+    assert next(x.u_mm for x in fused.components if x.name == GAP_MODEL) == pytest.approx(GAP_MODEL_U_MM)
+    assert fused.part("A") == pytest.approx(0.5 * gap.part("A"), rel=1e-6)

@@ -14,6 +14,8 @@ Gap (wall to wall, perpendicular to the seam):
 - Type B, pixel phase (a gap read with the ambient image's dark line): the
   half-level crossings' interpolation error for edges as sharp as the image
   shows them (:data:`PIXEL_PHASE`), normal.
+- Type B, the edges' model (:data:`GAP_MODEL`): the gap's error at a place on
+  frames with no noise beyond what the components above state there, normal.
 
 Flush (right panel minus left, normal to the skin):
 
@@ -52,6 +54,8 @@ __all__ = [
     "PIXEL_PHASE",
     "PANEL_MODEL",
     "PANEL_MODEL_U_MM",
+    "GAP_MODEL",
+    "GAP_MODEL_U_MM",
     "TEXTURE",
 ]
 
@@ -76,6 +80,20 @@ PIXEL_PHASE = "dark_line_pixel_phase"
 #: error with the line's place in the pixels. It depends on the place, not the frame:
 #: frames of one stretch share it, and it does not average down in a fused reading.
 PANEL_MODEL = "flush_panel_model"
+#: The Type B component of a gap from the edges' model: the gap's error on frames with
+#: no noise (no speckle, no read noise, the true head, the edge break as declared) beyond
+#: the Type A and pixel phase the budget states for them: the half-level edges against
+#: the walls under the optics' blur, with the groove floor's and walls' light in the
+#: break; the declared break's first-order correction; the edges' sub-pixel place where
+#: the phase model does not reach it. It depends on the place and the light, not the
+#: frame: frames of one stretch share it, and it does not average down in a fused reading.
+GAP_MODEL = "gap_edge_model"
+#: Its standard uncertainty (mm): the error's RMS beyond the stated parts, per condition,
+#: over floor reflectance 0-0.3 x blur 0.6 and 0.9 px x ambient 0.45 and 0.8, on 1280
+#: crossings of tracking poses on the four worlds with seams
+#: (``python benchmarks/bench_gap_model.py --per-world 10``,
+#: docs/benchmarks/gap-model-2026-12-25.json: 0.0057 mm; the error's RMS itself 0.0072).
+GAP_MODEL_U_MM = 0.0057
 #: The Type A component of a flush from the ambient light's texture under the stripe.
 TEXTURE = "ambient_texture"
 #: Its standard uncertainty (mm): the RMS flush error on 322 crossings of 160 `ideal`
@@ -130,6 +148,7 @@ def crossing_uncertainty(
         Component(name, "A", ua, "normal", dof_a),
         Component("calibration", "B", ub_gap * s),
         Component("edge_break", "B", edge_break_mm / math.sqrt(3.0), "uniform"),
+        Component(GAP_MODEL, "B", GAP_MODEL_U_MM),
     ]
     if math.isfinite(q.gap_phase_u_mm):
         comps.append(Component(PIXEL_PHASE, "B", q.gap_phase_u_mm))
