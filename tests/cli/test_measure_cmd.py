@@ -59,9 +59,13 @@ def test_edge_break_narrows_each_gap_by_twice_the_model_offset(frames):
     runs = [CliRunner().invoke(main, ["measure", "--json", *opt, str(seam)]) for opt in ([], ["--edge-break", "R0.1"])]
     assert all(r.exit_code == 0 for r in runs), [r.output for r in runs]
     sharp, rounded = ([c["gap_mm"] for c in json.loads(r.output)["seams"][0]["crossings"]] for r in runs)
-    # the same picture and edges: only the declared finish's correction differs (gaps printed to 1e-4 mm)
-    want = 2 * EdgeBreak("round", 0.1).optical_offset_mm
-    assert [a - b for a, b in zip(sharp, rounded, strict=True)] == pytest.approx([want] * len(sharp), abs=2e-4)
+    # the same picture and edges: only the declared finish's correction differs (gaps printed to
+    # 1e-4 mm): twice the offset on the stripe's reading, twice the offset over the dark line's
+    # contrast on the ambient image's (its floor lit by the hangar: the contrast above 0.9 here),
+    # the combined gap in between
+    off = 2 * EdgeBreak("round", 0.1).optical_offset_mm
+    for a, b in zip(sharp, rounded, strict=True):
+        assert off - 2e-4 <= a - b <= off / 0.9 + 2e-4
 
 
 @pytest.mark.parametrize("spec", ["X0.1", "R", "R-0.1", "C0", "round"])

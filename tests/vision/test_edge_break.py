@@ -78,9 +78,9 @@ def test_a_lit_floor_counts_the_breaks_missing_light_on_the_step_to_it():
     assert e.optical_offset_on_step_mm(1.0) == e.optical_offset_mm
     assert e.optical_offset_on_step_mm(math.nan) == e.optical_offset_mm
     assert e.optical_offset_on_step_mm(0.8) == pytest.approx(e.optical_offset_mm / 0.8, rel=1e-12)
-    # no dark line is traced below a contrast of 0.45: the offset stays bounded
-    assert e.optical_offset_on_step_mm(0.1) == pytest.approx(e.optical_offset_mm / 0.45, rel=1e-12)
     assert EdgeBreak().optical_offset_on_step_mm(0.5) == 0.0
+    with pytest.raises(ValueError):
+        e.optical_offset_on_step_mm(0.0)  # no step: no edge to read
 
 
 @pytest.mark.parametrize(

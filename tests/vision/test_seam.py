@@ -180,6 +180,56 @@ def test_the_lasers_light_in_the_groove_is_no_ambient_light(deep):
     assert both[1] - both[0] > want[1] - want[0] + 0.1
 
 
+def test_the_stripes_gap_does_not_move_with_the_light_on_the_grooves_floor(head, seam_pose, monkeypatch):
+    # noise-free frames of the same poses with a black groove floor and one returning
+    # 30 % of the paint's light: the laser's light on the floor, ~8 rows above the
+    # stripe on the reference head (its triangulation: StripeBand.depth_rows_per_mm),
+    # is not in the ambient the stripe's edges are read without. The stripe's own
+    # reading (no ambient image), its mean over 10 crossings: the floor moves it by
+    # +0.009 mm with both flanks taken for the ambient; now by -0.002 (the two
+    # floors' crossings differ by the speckle-free edges' scatter, ~0.01 mm a
+    # crossing, ~0.003 on the mean of ten)
+    from dataclasses import replace
+
+    from seamtrack.sim.noise import realize
+    from seamtrack.sim.render import Renderer
+    from seamtrack.sim.truth import truth_at
+    from seamtrack.sim.world_file import load_world
+    from seamtrack.vision import crossings as crossings_module
+    from seamtrack.vision import measure
+
+    world = load_world("paper-sawtooth")
+    poses = [
+        seam_pose("paper-sawtooth", s, a, o)
+        for s, a, o in [(150, 0.5, 0.3), (250, -0.8, -0.6), (450, 0.3, 0.8), (550, -0.4, 0.1), (620, 0.9, -0.2)]
+    ]
+
+    def mean_error(floor):
+        errs = []
+        for i, pose in enumerate(poses):
+            prof = replace(realize("ideal", None), floor_reflectance=floor)
+            r = Renderer(world, head, prof, seed=i)
+            m = measure(r.render(pose), head, use_ambient=False)
+            truth = truth_at(world, r.true_head, pose)
+            for sl in m.seams:
+                for c in sl.crossings:
+                    if c.gap_mm is not None:
+                        errs.append(c.gap_mm - truth.crossing_near(c.stripe, c.y_mm).gap_mm)
+        assert len(errs) >= 8
+        return float(np.mean(errs))
+
+    assert abs(mean_error(0.3) - mean_error(0.0)) < 0.004
+    # both flanks averaged (the head's deep side unknown): the floor's light shows
+    original = crossings_module._Search.__init__
+
+    def unknown_side(self, *args, **kwargs):
+        original(self, *args, **kwargs)
+        object.__setattr__(self, "deep", 0)
+
+    monkeypatch.setattr(crossings_module._Search, "__init__", unknown_side)
+    assert mean_error(0.3) - mean_error(0.0) > 0.006
+
+
 def test_the_gap_does_not_move_with_the_ambient_light(head, seam_pose):
     # the same poses with and without the hangar's light (ideal otherwise): the
     # renderer draws the ambient image's gap on the nominal skin, not on the

@@ -325,6 +325,7 @@ def test_the_dark_lines_width_is_read_on_the_skins_scale_across_it(head, render_
     for sl in measure(img, head).seams:
         for c in sl.crossings:
             w = sl.ambient.width_near(np.array([c.x_mm, c.y_mm]), 6.0)
-            errors.append(w[0] - 2 * declared.optical_offset_mm - truth.crossing_near(c.stripe, c.y_mm).gap_mm)
+            offset = declared.optical_offset_on_step_mm(sl.ambient.contrast)
+            errors.append(w[0] - 2 * offset - truth.crossing_near(c.stripe, c.y_mm).gap_mm)
     assert len(errors) == 2
     assert max(abs(e) for e in errors) < 0.012

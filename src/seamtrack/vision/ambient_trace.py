@@ -554,11 +554,11 @@ def _robust_line(pts: np.ndarray) -> tuple[LineFit, np.ndarray] | None:
     return line, keep
 
 
-def _line_on_skin(run: _Pass, pts: np.ndarray, across: np.ndarray | None = None) -> AmbientLine | None:
+def _line_on_skin(run: _Pass, pts: np.ndarray, across: np.ndarray) -> AmbientLine | None:
     """The traced line from the final pass's gap centres on the skin ``pts`` (N, 2); a
     station's width is its width in pixels times what one pixel along the profile
     (``across``, (N, 2): its skin vector at each station) spans across the line on the
-    skin (without ``across``: the stations' spacing along the line, per pixel)."""
+    skin."""
     fitted = _robust_line(pts)
     if fitted is None:
         return None
@@ -567,11 +567,7 @@ def _line_on_skin(run: _Pass, pts: np.ndarray, across: np.ndarray | None = None)
     direction = line.direction if line.direction[0] >= 0 else -line.direction
     used = pts[keep]
     along = (used - line.point) @ direction
-    mm_per_px = median(np.linalg.norm(np.diff(pts, axis=0), axis=1)) / run.step if len(pts) > 1 else 0.0
-    if across is not None:
-        scale = np.abs(across @ np.array([-direction[1], direction[0]]))
-    else:
-        scale = np.full(len(pts), mm_per_px)
+    scale = np.abs(across @ np.array([-direction[1], direction[0]]))
     # the run's ends, on the fitted line; an end is a visible one (the line stops)
     # only where the stations beyond it are in sight and show no gap
     ends = [
@@ -591,7 +587,7 @@ def _line_on_skin(run: _Pass, pts: np.ndarray, across: np.ndarray | None = None)
         pixel_ends=np.array([run.pix[0], run.pix[-1]]),
         ends=(ends[0], ends[1]),
         station_widths_mm=run.widths_px[keep] * scale[keep],
-        width_phase_u_mm=_width_phase_u_px(run.edge_steps[keep]) * mm_per_px,
+        width_phase_u_mm=_width_phase_u_px(run.edge_steps[keep]) * median(scale[keep]),
     )
 
 

@@ -244,7 +244,7 @@ def find_crossings(
         edge_clear_mm,
         fit_mm,
         noise_mm,
-        int(np.sign(band.depth_rows_per_mm)),
+        int(np.sign(band.depth_rows_per_mm)) if math.isfinite(band.depth_rows_per_mm) else 0,
     )
     found = [c for c in (_crossing_at(search, k) for k in _dark_holes(search)) if c is not None]
     return _one_per_break(found)

@@ -133,11 +133,13 @@ class EdgeBreak:
         a groove's floor it reaches: the edge is found half way between the panel's
         level and the floor's, so the light the break does not return counts against
         that step, ``optical_offset_mm / contrast`` (first order, as the offset
-        itself). ``contrast`` of 1 (a black floor), or not finite: the offset itself."""
+        itself). ``contrast`` of 1 (a black floor), or not finite: the offset itself;
+        ValueError for a contrast of 0 or less (no edge to read)."""
         if not math.isfinite(contrast) or contrast >= 1.0:
             return self.optical_offset_mm
-        # an edge of contrast below the traced dark line's least (0.45) is not read
-        return self.optical_offset_mm / max(contrast, 0.45)
+        if contrast <= 0.0:
+            raise ValueError(f"an edge's contrast must be above 0, got {contrast}")
+        return self.optical_offset_mm / contrast
 
     @property
     def optical_offset_mm(self) -> float:
