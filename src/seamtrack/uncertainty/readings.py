@@ -197,8 +197,8 @@ def fused_uncertainty(
     show: the seam's own variation within the stretch, an outlier kept; the spread
     of fewer is too uncertain to overrule the model by: with n - 1 degrees of
     freedom its own coverage factor would be 4.3 for three readings, 12.7 for two).
-    The Type B parts — the calibration's, the edge break's, the pixels' phase
-    against the dark line's edges — are the same error in every reading of the
+    The Type B parts — the calibration's, the edge break's, the edges' model,
+    the pixels' phase against the dark line's edges — are the same error in every reading of the
     stretch: they do not average down (each keeps its name, at its mean over
     the members).
     """
