@@ -59,28 +59,39 @@ def flush_errors(per_world: int, seed: int, poses: str = "askew") -> dict[str, l
     return out
 
 
-def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--per-world", type=int, default=40, help="poses per world (default 40)")
-    ap.add_argument("--seed", type=int, default=77)
+def error_stats(e) -> dict:
+    """n, mean, RMS and p95 |e| (mm) of errors ``e``."""
+    e = np.asarray(e, float)
+    if len(e) == 0:
+        return {"n": 0}
+    return {
+        "n": int(len(e)),
+        "mean_mm": round(float(np.mean(e)), 5),
+        "rms_mm": round(float(np.sqrt(np.mean(e * e))), 5),
+        "p95_abs_mm": round(float(np.percentile(np.abs(e), 95)), 5),
+    }
+
+
+def model_arguments(doc: str, per_world: int, seed: int, poses: str) -> argparse.ArgumentParser:
+    """The model benchmarks' command line: poses per world, seed, which poses."""
+    ap = argparse.ArgumentParser(description=doc.splitlines()[0])
+    ap.add_argument("--per-world", type=int, default=per_world, help=f"poses per world (default {per_world})")
+    ap.add_argument("--seed", type=int, default=seed)
     ap.add_argument(
         "--poses",
         choices=sorted(POSES),
-        default="askew",
+        default=poses,
         help="askew: as bench_vision draws them (2-40 deg, +-55 mm); tracking: as the trackers hold the robot",
     )
-    args = ap.parse_args(argv)
+    return ap
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = model_arguments(__doc__, 40, 77, "askew").parse_args(argv)
     cv2.setNumThreads(1)
     by_world = flush_errors(args.per_world, args.seed, args.poses)
     every = np.concatenate([np.asarray(v) for v in by_world.values()])
-
-    def stats(e: np.ndarray) -> dict:
-        return {
-            "n": int(len(e)),
-            "mean_mm": round(float(np.mean(e)), 5),
-            "rms_mm": round(float(np.sqrt(np.mean(e * e))), 5),
-            "p95_abs_mm": round(float(np.percentile(np.abs(e), 95)), 5),
-        }
+    stats = error_stats
 
     print(
         json.dumps(

@@ -26,7 +26,6 @@ conditions, each weighed alike.
 
 from __future__ import annotations
 
-import argparse
 import itertools
 import json
 import math
@@ -35,7 +34,7 @@ from dataclasses import replace
 import cv2
 import numpy as np
 
-from bench_flush_model import POSES, WORLDS
+from bench_flush_model import POSES, WORLDS, error_stats, model_arguments
 from bench_vision import crossing_pairs, declared_edge_break
 from seamtrack.sensor import reference_head
 from seamtrack.sim.noise import realize
@@ -95,29 +94,9 @@ def gap_errors(per_world: int, seed: int, poses: str) -> list[dict]:
     return rows
 
 
-def stats(e) -> dict:
-    e = np.asarray(e, float)
-    if len(e) == 0:
-        return {"n": 0}
-    return {
-        "n": int(len(e)),
-        "mean_mm": round(float(np.mean(e)), 5),
-        "rms_mm": round(float(np.sqrt(np.mean(e * e))), 5),
-        "p95_abs_mm": round(float(np.percentile(np.abs(e), 95)), 5),
-    }
-
-
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--per-world", type=int, default=10, help="poses per world and condition (default 10)")
-    ap.add_argument("--seed", type=int, default=78)
-    ap.add_argument(
-        "--poses",
-        choices=sorted(POSES),
-        default="tracking",
-        help="tracking: as the trackers hold the robot (default); askew: as bench_vision draws them",
-    )
-    args = ap.parse_args(argv)
+    # --per-world: poses per world, each rendered under every condition
+    args = model_arguments(__doc__, 10, 78, "tracking").parse_args(argv)
     cv2.setNumThreads(1)
     rows = gap_errors(args.per_world, args.seed, args.poses)
 
@@ -125,7 +104,7 @@ def main(argv: list[str] | None = None) -> int:
         out: dict = {}
         for r in rows:
             out.setdefault(str(r[key]), []).append(r["error_mm"])
-        return {k: stats(v) for k, v in sorted(out.items())}
+        return {k: error_stats(v) for k, v in sorted(out.items())}
 
     # every condition weighs alike, however many crossings it read
     per_condition = {}
@@ -156,7 +135,7 @@ def main(argv: list[str] | None = None) -> int:
                 else None,
                 "unstated_rms_mm": round(math.sqrt(float(np.mean(unstated))), 5) if unstated else None,
                 "condition_bias_rms_mm": round(math.sqrt(float(np.mean(bias))), 5) if bias else None,
-                "all": stats([r["error_mm"] for r in rows]),
+                "all": error_stats([r["error_mm"] for r in rows]),
                 "by_world": group("world"),
                 "by_source": group("source"),
                 "by_floor_reflectance": group("floor"),
