@@ -93,6 +93,8 @@ GAP_MODEL = "gap_edge_model"
 #: crossings of tracking poses on the four worlds with seams
 #: (``python benchmarks/bench_gap_model.py --per-world 10``,
 #: docs/benchmarks/gap-model-2026-12-25.json: 0.0057 mm; the error's RMS itself 0.0072).
+#: Measured on readings with ambient light; a gap read on the stripe alone carries it
+#: too, beside its edges' speckle-driven Type A (~0.05 mm), which it barely moves.
 GAP_MODEL_U_MM = 0.0057
 #: The Type A component of a flush from the ambient light's texture under the stripe.
 TEXTURE = "ambient_texture"

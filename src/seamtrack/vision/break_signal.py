@@ -17,14 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = [
-    "SUM_HALF_ROWS",
-    "MIN_AMBIENT_DN",
-    "BreakSignal",
-    "BreakBlock",
-    "break_block",
-    "break_signal",
-]
+__all__ = ["SUM_HALF_ROWS", "MIN_AMBIENT_DN", "BreakSignal", "BreakBlock", "break_block", "break_signal"]
 
 SUM_HALF_ROWS = 2  # rows either side of the stripe centre summed for the edge signal
 # The ambient light under the stripe, for the edges: from the rows this far

@@ -472,7 +472,9 @@ def _combined_gap(
     """The gap at crossing ``c``: the stripe's reading (its edges, across the seam of
     ``direction``) and, where the seam's dark line was traced, the ambient image's
     (the line's width at the crossing, less the declared edge break's optical
-    offset on each side), weighted by the inverse of their variances.
+    offset on each side over the line's contrast: its edges lie half way to a
+    floor the hangar's light reaches, :meth:`EdgeBreak.optical_offset_on_step_mm`),
+    weighted by the inverse of their variances.
 
     The weights are the readings' uncertainties: the ambient reading's is its
     stations' standard error and the pixels' phase against its edges (shared by
