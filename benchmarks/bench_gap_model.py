@@ -106,18 +106,18 @@ def main(argv: list[str] | None = None) -> int:
             out.setdefault(str(r[key]), []).append(r["error_mm"])
         return {k: error_stats(v) for k, v in sorted(out.items())}
 
-    # every condition weighs alike, however many crossings it read
-    per_condition = {}
+    # every condition weighs alike, however many crossings it read: per condition its
+    # errors' mean square, the stated variance's mean and the errors' mean
+    by_condition: dict[int, list[tuple[float, float]]] = {}
     for r in rows:
-        per_condition.setdefault(r["condition"], []).append(r["error_mm"])
-    ms = [float(np.mean(np.square(v))) for v in per_condition.values()]
-    stated = {}
-    for r in rows:
-        stated.setdefault(r["condition"], []).append(r["stated_u_mm"] ** 2)
+        by_condition.setdefault(r["condition"], []).append((r["error_mm"], r["stated_u_mm"] ** 2))
+    per = [np.asarray(v) for v in by_condition.values()]
+    ms = [float(np.mean(a[:, 0] ** 2)) for a in per]
+    stated = [float(np.mean(a[:, 1])) for a in per]
     # the part of the error the budget does not state already: mean square less the
     # stated variance, per condition, then alike over the conditions
-    unstated = [max(m - float(np.mean(stated[c])), 0.0) for m, c in zip(ms, per_condition, strict=True)]
-    bias = [float(np.mean(v)) ** 2 for v in per_condition.values()]
+    unstated = [max(m - v, 0.0) for m, v in zip(ms, stated, strict=True)]
+    bias = [float(np.mean(a[:, 0])) ** 2 for a in per]
     print(
         json.dumps(
             {
@@ -130,9 +130,7 @@ def main(argv: list[str] | None = None) -> int:
                 "per_world": args.per_world,
                 "seed": args.seed,
                 "rms_over_conditions_mm": round(math.sqrt(float(np.mean(ms))), 5) if ms else None,
-                "stated_rms_mm": round(math.sqrt(float(np.mean([np.mean(v) for v in stated.values()]))), 5)
-                if stated
-                else None,
+                "stated_rms_mm": round(math.sqrt(float(np.mean(stated))), 5) if stated else None,
                 "unstated_rms_mm": round(math.sqrt(float(np.mean(unstated))), 5) if unstated else None,
                 "condition_bias_rms_mm": round(math.sqrt(float(np.mean(bias))), 5) if bias else None,
                 "all": error_stats([r["error_mm"] for r in rows]),
