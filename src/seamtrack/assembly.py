@@ -205,13 +205,15 @@ class RunOutcome:
         return {**self.summary, **self.recording.describe()}
 
 
-def make_controller(name: str, head, closed: bool, limits, *, frame_period_s: float = 0.04):
+def make_controller(name: str, head, closed: bool, limits, *, frame_period_s: float = 0.04, odometry=None):
     """The controller ``name`` for this sensor head and these motion limits.
 
     The stepwise method's image centre is the head's (stripe ``b``); the
     continuous tracker looks at the rear stripe, turns about the stripes'
     centre and plans within the base's speed, acceleration and turn limits,
-    its clock ticking once a picture at the camera's ``frame_period_s``.
+    its clock ticking once a picture at the camera's ``frame_period_s``, and
+    believes the robot file's ``odometry`` (an OdometryNoise; None: its defaults) on
+    how far a turn in place drifts.
     """
     if name == "stepwise":
         from seamtrack.control.stepwise import StepwiseController, StepwiseParams
@@ -222,7 +224,7 @@ def make_controller(name: str, head, closed: bool, limits, *, frame_period_s: fl
     from seamtrack.control.continuous import ContinuousController, ContinuousParams
 
     return ContinuousController(
-        ContinuousParams.from_head(head, limits, closed_seam=closed, frame_period_s=frame_period_s)
+        ContinuousParams.from_head(head, limits, closed_seam=closed, frame_period_s=frame_period_s, odometry=odometry)
     )
 
 
@@ -481,7 +483,9 @@ def run(
             camera, base = _open_hardware(spec, robot)
             observer = None
             closers = [base.close, camera.close]
-        ctl = make_controller(spec.controller, head, closed, robot.limits, frame_period_s=params.frame_period_s)
+        ctl = make_controller(
+            spec.controller, head, closed, robot.limits, frame_period_s=params.frame_period_s, odometry=robot.odometry
+        )
         mcap_path = None
         if spec.write_log:
             mcap_path = spec.mcap_path if spec.mcap_path is not None else _folder(out_dir) / "run.mcap"

@@ -1,6 +1,7 @@
 """The continuous tracker on measurements made by hand (real Measurement and SeamLine objects,
 as the vision makes them; no images, no simulator)."""
 
+import dataclasses
 import math
 
 import numpy as np
@@ -453,6 +454,25 @@ def test_while_turning_a_line_through_the_corner_says_how_far_is_left_to_turn():
     c, pose = _turning_at_a_corner()
     planned = c._s.corner[1].copy()
     c.decide(measurement(_line_across_stripes(0.0, _towards_travel_deg(c))), pose)
+    assert c._s.corner[1] != pytest.approx(planned)
+
+
+def test_while_turning_a_line_through_the_corner_far_from_where_odometry_says_the_leg_lies_is_a_misread():
+    # randomized seed 1, a -130 deg corner: 31 deg short of the next leg, a stripe's crossing placed in
+    # the middle of a hole that ran along the last leg to the corner, paired with the next leg's on the
+    # other stripe, said 7.5 deg were left; taken, the turn ended 23 deg short and the seam was lost.
+    # Odometry drifts by the robot file's 2.5 % (at 90 deg, growing like the square root): a few degrees
+    c, pose = _turning_at_a_corner()
+    planned = c._s.corner[1].copy()
+    gate = math.degrees(c.p.turn_drift(c._s.corner[2]))
+    assert 5.0 < gate < 20.0 - 1.0  # the drift it allows for: more than odometry's, less than this misread's
+    c.decide(measurement(_line_across_stripes(0.0, math.copysign(1.0, c._s.corner[2]))), pose)
+    assert c._s.corner[1] == pytest.approx(planned)
+    # a robot that states a turn's drift of 10 % believes it
+    c, pose = _turning_at_a_corner()
+    planned = c._s.corner[1].copy()
+    c.p = dataclasses.replace(c.p, rotation_frac=0.10)
+    c.decide(measurement(_line_across_stripes(0.0, math.copysign(1.0, c._s.corner[2]))), pose)
     assert c._s.corner[1] != pytest.approx(planned)
 
 

@@ -58,6 +58,7 @@ from seamtrack.control.seam_map import Corner, LineObs, SeamMap, Vec, corners_of
 from seamtrack.geometry import Pose2, fit_line, wrap_angle
 from seamtrack.messages import Decision, Drive, Measurement
 from seamtrack.robot.mecanum import MotionLimits
+from seamtrack.robot.odometry import OdometryNoise
 from seamtrack.sensor.model import SensorHead
 
 __all__ = ["ContinuousController", "ContinuousParams", "Mode"]
@@ -189,6 +190,21 @@ class ContinuousParams:
     # ... if it runs within this of the corner turned about (the next leg starts there; a turn in place drifts
     # odometry by millimetres): a line crossing the stripes tens of mm to the side is another line
     next_leg_through_mm: float = 15.0
+    # ... and if it agrees with odometry on how far is left to turn. A turn in place drifts odometry by
+    # the fraction the robot file states of what it turned (OdometryNoise: rotation_frac at
+    # correlation_rad, growing like the square root of the turn; from_head takes them from the robot):
+    # 2.7 deg one sigma on a 130 deg turn. A picture that says the turn is 23 deg shorter than that is
+    # a misread (a stripe's crossing placed in the middle of a hole that runs along the last leg to the
+    # corner, paired with the next leg's on the other stripe), and taken, it ends the turn short of the
+    # leg. Held within this many sigmas (of the drift and the picture's own error, below, together):
+    # wider than any drift the robot believes in, and a picture refused costs nothing (the turn goes on
+    # by odometry; the next picture, or the leg once followed, says the rest)
+    turn_seen_sigmas: float = 4.0
+    # a picture's heading error on the next leg, one sigma: a line of 20-60 mm, its points ~0.1 mm apart
+    # in scatter, is well under a degree off; the stripes alone, 5 mm apart, about a degree
+    turn_seen_error: float = _deg(2.0)
+    rotation_frac: float = OdometryNoise.rotation_frac
+    rotation_correlation: float = OdometryNoise.correlation_rad
     turn_done: float = _deg(0.5)  # heading error on the next leg at which the turn is over
     turn_min_rate: float = 0.02  # rad/s: the slowest turn near its end, so that it never stalls short of it
     # --- the leg's end (TO_END) ---
@@ -244,11 +260,15 @@ class ContinuousParams:
         *,
         closed_seam: bool = True,
         frame_period_s: float = 0.04,
+        odometry: OdometryNoise | None = None,
         **overrides: Any,
     ) -> ContinuousParams:
         """The tracker for a sensor head (its stripes' x) on a base with these motion
         limits (:class:`seamtrack.robot.mecanum.MotionLimits`: speed, acceleration,
-        turn rate and angular acceleration), at the camera's frame period."""
+        turn rate and angular acceleration), at the camera's frame period, with the
+        robot file's belief in its odometry (how far a turn in place drifts it; None: the
+        robot file's defaults)."""
+        odo = odometry if odometry is not None else OdometryNoise()
         return cls(
             stripe_xs_mm=tuple(float(l.x_mm) for l in head.lasers),
             stripe_half_length_mm=min(float(l.half_length_mm) for l in head.lasers),
@@ -258,8 +278,17 @@ class ContinuousParams:
             yaw_accel=float(limits.max_yaw_accel),
             closed_seam=closed_seam,
             frame_period_s=frame_period_s,
+            rotation_frac=odo.rotation_frac,
+            rotation_correlation=odo.correlation_rad,
             **overrides,
         )
+
+    def turn_drift(self, turn: float) -> float:
+        """How far (rad) the heading may be from odometry's after a turn in place of
+        ``turn`` (rad) and a picture of the next leg: :attr:`turn_seen_sigmas` one-sigma
+        errors of the odometry's drift and the picture together."""
+        drift = self.rotation_frac * math.sqrt(self.rotation_correlation * abs(turn))
+        return self.turn_seen_sigmas * math.hypot(drift, self.turn_seen_error)
 
 
 @dataclass(frozen=True)
@@ -477,7 +506,7 @@ class ContinuousController:
             if not about_o and _distance_to_line(c, o.points.mean(axis=0), o.direction) > p.next_leg_through_mm:
                 continue
             psi = self._errors(pose, o.points.mean(axis=0), o.direction)[1]
-            if abs(psi) < p.next_leg_square:
+            if abs(psi) < p.next_leg_square and abs(psi - rem) <= p.turn_drift(turn):
                 seen, rem = o, psi
                 travel = o.direction / np.linalg.norm(o.direction)  # within next_leg_within of it: the same way
                 s.corner = (c, travel, turn)
