@@ -265,3 +265,25 @@ def test_the_gap_does_not_move_with_the_ambient_light(head, seam_pose):
         diffs += [gaps[0][k] - gaps[1][k] for k in gaps[0].keys() & gaps[1].keys()]
     assert len(diffs) >= 10
     assert np.mean(np.abs(diffs)) < 0.015
+
+
+def test_a_sealed_floor_is_below_both_panels_a_flush_step_below_one():
+    # heights along a stripe (mm, one lit point a column, ~0.147 mm): a sealed groove's
+    # floor 0.35 mm down across 8 columns (1.2 mm) is no panel; a 0.35 mm flush step,
+    # one panel lower, is both panels; two lone points that low (speckle) are panels
+    from seamtrack.vision.crossings import _below_panels
+
+    n = 200
+    rng = np.random.default_rng(3)
+    base = 0.02 * rng.standard_normal(n)
+    lit = np.ones(n, bool)
+    sealed = base.copy()
+    sealed[96:104] -= 0.35
+    assert np.array_equal(np.flatnonzero(_below_panels(sealed, lit)), np.arange(96, 104))
+    step = base.copy()
+    step[100:] -= 0.35
+    assert not _below_panels(step, lit).any()
+    lone = base.copy()
+    lone[[60, 140]] -= 0.35
+    lone[[100, 101]] -= 0.35
+    assert not _below_panels(lone, lit).any()

@@ -669,19 +669,53 @@ def _step_std(Xk: np.ndarray, kr: np.ndarray, rk: np.ndarray, rms: float) -> flo
 # flush step's half (a few tenths of a mm) and the stripe's noise (hundredths).
 _FLOOR_DROP_MM = 0.5
 _FLOOR_WINDOW = 41  # lit points in the running median (~6 mm of stripe)
+# A sealed groove's floor (sealant 0.2-0.8 mm down, lit by the laser where it returns
+# 20-30 % of the paint's light) keeps the stripe lit across the gap, 1-3 rows off, and
+# lies within a flush step's reach of the running median: it is told by lying below
+# BOTH panels' levels beside it (a flush step lies below one side only), by more than
+# the points' scatter under fully developed speckle (~0.07 mm: 3.5 sigma) and less
+# than the shallow floors worth telling (0.3 mm).
+_DIP_MM = 0.25
+_DIP_SIDE = 25  # lit points in each side's median (~3.5 mm of stripe) ...
+_DIP_CLEAR = 10  # ... from this many lit points beyond the point (~1.5 mm: a gap's half width)
+# A floor spans the gap's columns (0.5 mm and more: 3 columns on the reference head);
+# a lone point that low is the speckle's scatter under contrasty speckle, not a floor.
+_DIP_POINTS = 3
 
 
 def _below_panels(z: np.ndarray, lit: np.ndarray) -> np.ndarray:
     """Lit columns whose height lies :data:`_FLOOR_DROP_MM` below the running
-    median of the lit heights around them (the groove's floor seen through the gap)."""
+    median of the lit heights around them (the groove's floor seen through the gap),
+    or :data:`_DIP_MM` below the medians of the lit heights either side of them (a
+    sealed groove's floor)."""
     idx = np.flatnonzero(lit)
     out = np.zeros(len(z), bool)
     if len(idx) < _FLOOR_WINDOW:
         return out
-    zl = z[idx]
+    zl = np.ascontiguousarray(z[idx], dtype=np.float64)
     # scipy.ndimage.median_filter(zl, _FLOOR_WINDOW, mode="nearest"), compiled
-    ref = kernels.running_median(np.ascontiguousarray(zl, dtype=np.float64), _FLOOR_WINDOW)
-    out[idx] = zl < ref - _FLOOR_DROP_MM
+    ref = kernels.running_median(zl, _FLOOR_WINDOW)
+    below = zl < ref - _FLOOR_DROP_MM
+    # each side's median: a running median of _DIP_SIDE points centred _DIP_CLEAR +
+    # _DIP_SIDE // 2 + 1 points away; where either side runs off the stripe, no dip
+    side = kernels.running_median(zl, _DIP_SIDE)
+    k = _DIP_CLEAR + _DIP_SIDE // 2 + 1
+    n = len(zl)
+    if n > 2 * k:
+        i = np.arange(k, n - k)
+        dip = np.zeros(n, bool)
+        dip[i] = zl[i] < np.minimum(side[i - k], side[i + k]) - _DIP_MM
+        below |= _runs_of_at_least(dip, _DIP_POINTS)
+    out[idx] = below
+    return out
+
+
+def _runs_of_at_least(mask: np.ndarray, length: int) -> np.ndarray:
+    """``mask`` with its runs of True shorter than ``length`` cleared."""
+    out = np.zeros(len(mask), bool)
+    for a, b in _runs(mask):
+        if b - a >= length:
+            out[a:b] = True
     return out
 
 
