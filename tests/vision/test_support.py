@@ -329,3 +329,24 @@ def test_the_dark_lines_width_is_read_on_the_skins_scale_across_it(head, render_
             errors.append(w[0] - 2 * offset - truth.crossing_near(c.stripe, c.y_mm).gap_mm)
     assert len(errors) == 2
     assert max(abs(e) for e in errors) < 0.012
+
+
+def test_the_fan_search_takes_the_dark_line_not_the_stripe_beside_a_flat_ray():
+    # a crossing's fan search on ambient-lit paint (100 DN) with a laser stripe along
+    # row 110 (800 DN, +-2 rows) and the seam's dark line (30 DN, 3 px wide) through the
+    # crossing at 60 deg from the rows. A ray that runs nearly along the stripe keeps its
+    # own samples clear of the stripe's rows but has one side on them: read so, it looked
+    # darker (paint against half laser) than the groove against the paint
+    from seamtrack.vision.ambient_trace import fan_direction
+
+    img = np.full((256, 1024), 100.0, np.float32)
+    img[108:113, :] = 800.0
+    seed = np.array([520.0, 110.0])
+    vv, uu = np.mgrid[0:256, 0:1024].astype(np.float32)
+    a = math.radians(60.0)
+    d = np.array([math.cos(a), -math.sin(a)])  # image (du, dv), up the image
+    dist = np.abs((uu - seed[0]) * d[1] - (vv - seed[1]) * d[0])
+    img[(dist <= 1.5) & ((vv < 108) | (vv > 112))] = 30.0
+    found, ratio = fan_direction(img, seed, [110.0], half_width_px=2.0)
+    assert found is not None and ratio < 0.5
+    assert abs(abs(float(found @ d)) - 1.0) < 1e-2  # within ~8 deg of the line

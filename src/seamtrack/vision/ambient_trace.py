@@ -320,12 +320,19 @@ def _ray_ratios(
 ) -> np.ndarray:
     """Darkness ratio (on the ray / beside it, at ``half_width_px`` + 4 px either side)
     of each ray from ``start`` along the unit directions ``d`` (A, 2), sampled at
-    distances ``r`` (px) off the stripes' rows; inf where fewer than 10 samples read."""
+    distances ``r`` (px) where the ray and both its sides lie off the stripes' rows;
+    inf where fewer than 10 samples read.
+
+    Beside a ray that runs at a slant to the stripes, the samples either side lie rows
+    above and below it: the ray's own sample clear of a stripe is not enough, or its
+    side samples fall on the laser's light and a ray along the stripe reads as dark as
+    a groove (a fan search through a crossing next to a corner's vertex took the
+    stripe's direction for the seam's, and the crossing lost its line)."""
     nrm = np.stack([-d[:, 1], d[:, 0]], axis=-1)
     off = half_width_px + 4.0
     u = start[0] + r[None, :] * d[:, :1]
     v = start[1] + r[None, :] * d[:, 1:2]
-    ok = clear_of_stripes(v, stripe_rows)
+    ok = clear_of_stripes(v, stripe_rows, off * np.abs(nrm[:, 1:2]))
     on, side1, side2 = (sample(image32, u + s * nrm[:, :1], v + s * nrm[:, 1:2]) for s in (0.0, -off, off))
     valid = ok & np.isfinite(on) & np.isfinite(side1) & np.isfinite(side2)
     n = valid.sum(axis=1)
