@@ -177,3 +177,30 @@ def test_one_break_read_from_both_halves_of_a_split_hole_is_one_crossing():
     assert _one_per_break(same) == [same[1]]
     apart = [_break(10.4, 9.6), _break(-5.0, -5.8)]
     assert _one_per_break(apart) == apart
+
+
+def _mark_from(head, x_mm: float, y_mm: float, angle_deg: float, length_mm: float):
+    """Image end points of a straight mark from (x_mm, y_mm) on the skin, forward
+    (+x) at ``angle_deg`` from the stripes' direction, ``length_mm`` long."""
+    a = math.radians(angle_deg)
+    d = np.array([math.sin(a), -math.cos(a)])
+    p = np.array([x_mm, y_mm])
+    px = head.project_base(np.column_stack([np.array([p, p + length_mm * d]), np.zeros(2)]))
+    return (float(px[0, 0]), float(px[0, 1])), (float(px[1, 0]), float(px[1, 1]))
+
+
+@pytest.mark.parametrize("seed", range(1, 7))
+def test_an_ink_line_that_stops_at_a_stripe_it_leaves_unbroken_is_no_seam(head, seed):
+    # a marker line (0.5 mm wide, keeping an eighth of the light: the stripe's break it
+    # makes is dimmed, not emptied) drawn from just behind the forward stripe's
+    # neighbour, across the forward stripe, out of view ahead: its dark line runs up to
+    # the rear stripe, under its rows, and leaves it lit and unbroken. A seam reaching a
+    # stripe breaks it (or stops at a corner, where the other leg is): no line
+    prof = replace(PROFILES["realistic"], ambient=200.0 / _DN, speckle=0.5)
+    r = Renderer(load_world("plain"), head, prof, seed=seed)
+    pose = Pose2(300.0 + 40.0 * seed, 150.0, 0.2 * seed)
+    rear = min(las.x_mm for las in head.lasers)
+    p0, p1 = _mark_from(head, rear + 1.5, -20.0 + 7.0 * seed, 55.0 + 4.0 * seed, 30.0)
+    img = clutter_frame(r, pose, [Mark("ink", p0, p1, 0.5 / _mm_per_px(head), -0.88)])
+    m = measure(img, head)
+    assert m.case == "none" and not [s for s in m.seams if s.crossings]

@@ -42,7 +42,14 @@ import numpy as np
 from seamtrack.messages.measurement import Crossing, SeamLine
 from seamtrack.sensor.model import SensorHead
 from seamtrack.vision.ambient_detect import find_dark_lines
-from seamtrack.vision.ambient_trace import MIN_LEVEL_DN, AmbientLine, fan_direction, ray_darkness, trace_dark_line
+from seamtrack.vision.ambient_trace import (
+    MIN_LEVEL_DN,
+    STRIPE_CLEAR_PX,
+    AmbientLine,
+    fan_direction,
+    ray_darkness,
+    trace_dark_line,
+)
 from seamtrack.vision.break_light import lights_the_floor
 from seamtrack.vision.crossings import CrossingQuality, StripeCrossing, gap_across
 from seamtrack.vision.edge_break import SHARP, EdgeBreak
@@ -58,6 +65,8 @@ __all__ = [
     "unconfirmed",
     "stops_at_both_ends",
     "shows_a_groove",
+    "ends_at_a_line",
+    "stops_at_an_unbroken_stripe",
 ]
 
 # Crossings of two stripes are taken for one seam line only if the line
@@ -103,6 +112,12 @@ _MEETS_CROSSING_MM = 1.5
 # mid-run: no corner (each run there would stop at the corner, see
 # seamtrack.vision.corners).
 _MEETS_MIDRUN_MM = 5.0
+# Two legs' traces stop short of the corner they meet at where it lies under or just
+# past a stripe: the ambient search skips the stripe's rows and its clear band (~1 mm
+# either side) and an end needs ~2 mm of stations beyond it, so a leg meeting the
+# stripes at 30 deg stops up to ~7 mm short along itself, ~5 mm off the other leg at
+# 50 deg between them: an end this close to another line is a corner's.
+_CORNER_HIDDEN_MM = 10.0
 # A dark line leaves a line's end where a ray from it is this dark against the
 # paint beside it (line / beside; the fan search's test for a crossing's own
 # line), and has at least this fraction of the line's own contrast (the next
@@ -766,6 +781,26 @@ def meets_a_seam_midrun(line: SeamLine, crossed: Sequence[SeamLine]) -> bool:
     return False
 
 
+def ends_at_a_line(line: SeamLine, others: Sequence[SeamLine]) -> bool:
+    """Whether an end of a line's seen stretch lies within :data:`_CORNER_HIDDEN_MM` of
+    another line's seen stretch (two legs meeting at a corner: each stops at the other)."""
+    ext = line.extent
+    if ext is None:
+        return False
+    for c in others:
+        d, ce = c.direction, c.extent
+        if c is line or d is None or ce is None:
+            continue
+        a, b = np.array(ce[0], float), np.array(ce[1], float)
+        n = np.array([-d[1], d[0]])
+        span = float((b - a) @ d)
+        for e in np.array(ext, dtype=float):
+            t = float((e - a) @ d)
+            if abs(float((e - a) @ n)) <= _CORNER_HIDDEN_MM and -_CORNER_HIDDEN_MM <= t <= span + _CORNER_HIDDEN_MM:
+                return True
+    return False
+
+
 def meets_a_stripe_unbroken(
     line: SeamLine, head: SensorHead, profiles: Sequence[Profile], crossed: Sequence[SeamLine]
 ) -> bool:
@@ -777,27 +812,69 @@ def meets_a_stripe_unbroken(
 
     ``crossed`` are the frame's lines the stripes cross; ``profiles`` the stripes'.
     """
+    return bool(_unbroken_meetings(line, head, profiles, crossed))
+
+
+def stops_at_an_unbroken_stripe(
+    image32: np.ndarray, head: SensorHead, profiles: Sequence[Profile], line: SeamLine, crossed: Sequence[SeamLine]
+) -> bool:
+    """Whether a line's dark line runs up to a lit stripe, leaves it unbroken
+    (:func:`meets_a_stripe_unbroken`), and neither runs on past it nor meets another
+    line there. The ambient image is traced clear of the stripes' rows, so a line seen
+    to stop at a stripe may run on under it, or turn there at a corner: where no dark
+    line leaves the far side of the stripe's rows (:func:`ray_darkness`, straight on
+    included, :data:`_LEAVING_RATIO`), it stopped at the stripe. A seam whose crossing
+    of that stripe the stripe's light did not show (a dim break, a corner just past
+    the stripe) runs on or turns; a mark drawn up to the stripe does neither."""
+    rows = stripe_rows(profiles)
+    mm_px = head_mm_per_px(head)
+    hw = max(0.5 * line.ambient.width_mm / mm_px, 2.0) if line.ambient is not None else 2.0
+    for q, away, z in _unbroken_meetings(line, head, profiles, crossed):
+        uv = head.project_base(np.array([[q[0], q[1], z], [q[0] + away[0], q[1] + away[1], z]]))
+        d = uv[1] - uv[0]
+        n = float(np.hypot(*d))
+        if n < 1e-9:
+            continue
+        d = d / n
+        # from the far edge of the stripe's clear band (the rays start a half width and
+        # a few px on from there)
+        start = uv[0] + (STRIPE_CLEAR_PX + hw) * d
+        if ray_darkness(image32, start, -d, rows, half_width_px=hw) >= _LEAVING_RATIO:
+            return True
+    return False
+
+
+def _unbroken_meetings(
+    line: SeamLine, head: SensorHead, profiles: Sequence[Profile], crossed: Sequence[SeamLine]
+) -> list[tuple[np.ndarray, np.ndarray, float]]:
+    """Where a line's seen stretch runs up to a lit stripe (within :data:`_REACH_MM`)
+    that shows no crossing there: (the meeting point on the skin (x, y), the unit
+    direction on from it away from the stretch, the skin's height)."""
     d = line.direction
     ext = line.extent
     if d is None or ext is None:
-        return False
+        return []
     z = median(np.concatenate([p.points[p.lit, 2][::8] for p in profiles if p.n_lit])) if profiles else 0.0
     ends = np.array(ext, dtype=float)
+    out = []
     for p in profiles:
         if not p.n_lit or abs(float(d[0])) < 1e-6:
             continue
         las = head.laser(p.laser)
         xs = las.x_mm - z * math.tan(las.tilt)
         q = ends[0] + (xs - ends[0][0]) / float(d[0]) * d
-        if float(np.min(np.abs(ends[:, 0] - xs))) > _REACH_MM:
+        near = int(np.argmin(np.abs(ends[:, 0] - xs)))
+        if float(abs(ends[near, 0] - xs)) > _REACH_MM:
             continue
         dy = p.points[p.lit, 1] - q[1]
         if not (np.any((dy > 0) & (dy <= _REACH_MM)) and np.any((dy < 0) & (dy >= -_REACH_MM))):
             continue  # the stripe is not lit either side there (its end): it can tell nothing
         own = [c for sl in crossed for c in sl.crossings if c.stripe == p.laser]
         if not any(abs(c.y_mm - float(q[1])) <= _MEETS_CROSSING_MM + 0.5 * c.width_along_mm for c in own):
-            return True
-    return False
+            away = ends[near] - ends[1 - near]
+            norm = float(np.hypot(*away))
+            out.append((q, away / norm if norm > 1e-9 else np.asarray(d, float), float(z)))
+    return out
 
 
 def head_mm_per_px(head: SensorHead) -> float:

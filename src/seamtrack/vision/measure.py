@@ -76,9 +76,11 @@ from seamtrack.vision.gate import CrossingGate, apply_gate
 from seamtrack.vision.inputs import check_image, check_window, why_no_laser
 from seamtrack.vision.lines import (
     ambient_only_lines,
+    ends_at_a_line,
     is_fragment,
     seam_lines,
     shows_a_groove,
+    stops_at_an_unbroken_stripe,
     stops_at_both_ends,
     stripe_rows,
     unconfirmed,
@@ -93,6 +95,7 @@ __all__ = ["Crossing", "SeamLine", "Corner", "StripeLog", "Timing", "Measurement
 
 _MARK_WHY = "breaks that still hold the stripe at the panels' height: a mark on the paint, no groove"
 _STOPS_WHY = "its dark line stops inside the image at both ends and its breaks show no groove: a mark on the paint"
+_UNBROKEN_WHY = "its dark line stops at a stripe it leaves unbroken: a mark on the paint, no groove"
 _FRAGMENT_WHY = (
     "breaks no darker than a speckle dropout or a mark leaves, their light not below the panels,"
     " and no dark line of their own in the ambient image: no groove"
@@ -250,6 +253,22 @@ def _read_seams(
     # ... and so is a line whose dark line stops in the open paint at both ends, its
     # breaks showing no groove (a seam runs on out of the frame or turns at a corner)
     stopped, made = _split(made, lambda sl, cs: stops_at_both_ends(sl) and not shows_a_groove(cs))
+    # ... and so is a line whose dark line runs up to a lit stripe it does not cross and
+    # stops there, that stripe unbroken where it meets it, no other line there and its
+    # breaks showing no groove: a seam reaching a stripe breaks it, or stops at a corner
+    lines = [sl for sl, _ in made]
+    broken = lines + fragments + marks + stopped
+    unbroken: list[SeamLine] = []
+    if image32 is not None:
+        img32 = image32
+        unbroken, made = _split(
+            made,
+            lambda sl, cs: (
+                not shows_a_groove(cs)
+                and not ends_at_a_line(sl, lines)
+                and stops_at_an_unbroken_stripe(img32, head, profiles, sl, broken)
+            ),
+        )
     case = case_of([sl for sl, _ in made])
     ambient_only: list[SeamLine] = []
     if image32 is not None and level >= MIN_LEVEL_DN:
@@ -265,6 +284,7 @@ def _read_seams(
     refused = [(c, _FRAGMENT_WHY) for sl in fragments for c in sl.crossings]
     refused += [(c, _MARK_WHY) for sl in marks for c in sl.crossings]
     refused += [(c, _STOPS_WHY) for sl in stopped for c in sl.crossings]
+    refused += [(c, _UNBROKEN_WHY) for sl in unbroken for c in sl.crossings]
     lit = frozenset(
         (float(c.pixel[0]), float(c.pixel[1])) for _, cs in made for c in cs if c.light and lights_the_floor(c.light)
     )
