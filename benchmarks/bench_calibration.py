@@ -238,7 +238,7 @@ def mission_section(runs: list[dict], seeds: list[int], noise: str, work: Path) 
         spec = RunSpec(world=world.name, controller="continuous", noise=noise, seed=seed)
         measure_fn = functools.partial(measure, edge_break=declared_edge_break(world))
         with build_sim_rig(world, head, robot, noise=noise, seed=seed, link="direct", true_head=true_body) as rig:
-            ctl = make_controller("continuous", head, True, robot.limits)
+            ctl = make_controller("continuous", head, True, robot.limits, odometry=robot.odometry)
             result = run_mission(
                 rig.camera,
                 rig.base,

@@ -57,7 +57,7 @@ def record_run(world_name: str, noise: str, seed: int, n: int, cache: Path) -> l
     head, robot, world = reference_head(), load_robot_config(None), load_world(world_name)
     rig = build_sim_rig(world, head, robot, noise=noise, seed=seed)
     closed = bool(world.seams and world.seams[0].closed)
-    ctl = assembly.make_controller("continuous", head, closed, robot.limits)
+    ctl = assembly.make_controller("continuous", head, closed, robot.limits, odometry=robot.odometry)
     frames: list[tuple[np.ndarray, Pose2]] = []
     edge = assembly.declared_edge_break(world)
     try:

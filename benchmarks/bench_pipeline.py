@@ -149,7 +149,7 @@ def main(argv=None) -> int:
     head, robot, world = reference_head(), load_robot_config(None), load_world(args.world)
     closed = bool(world.seams and world.seams[0].closed)
     edge = str(assembly.declared_edge_break(world) or "sharp")
-    ctl = assembly.make_controller("continuous", head, closed, robot.limits)
+    ctl = assembly.make_controller("continuous", head, closed, robot.limits, odometry=robot.odometry)
 
     ctx = mp.get_context("spawn")
     slots = 2 * args.workers + 2

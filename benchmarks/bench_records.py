@@ -85,7 +85,7 @@ def one_run(mode: str, controller: str, max_images: int, tmp: Path) -> dict:
         result = run_mission(
             rig.camera,
             rig.base,
-            make_controller(controller, head, closed, robot.limits),
+            make_controller(controller, head, closed, robot.limits, odometry=robot.odometry),
             head,
             params=MissionParams(max_images=max_images),
             observer=rig.observer,

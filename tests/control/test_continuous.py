@@ -11,6 +11,7 @@ from seamtrack.control.continuous import ContinuousController, ContinuousParams,
 from seamtrack.geometry import Pose2
 from seamtrack.messages import Drive
 from seamtrack.messages.examples import measurement, seam_line, straight_line
+from seamtrack.robot.odometry import OdometryNoise
 
 
 def line(y_at_o: float, psi_deg: float = 0.0, quality: float = 1.0):
@@ -457,6 +458,19 @@ def test_while_turning_a_line_through_the_corner_says_how_far_is_left_to_turn():
     assert c._s.corner[1] != pytest.approx(planned)
 
 
+def test_while_turning_pictures_are_held_to_the_turns_plan_not_to_the_picture_before():
+    # a picture 10 deg short of the plan is taken (within the drift allowed); one that says
+    # 10 deg short of that picture's leg, 20 deg short of the plan, is not: misreads do not
+    # walk the turn away a step at a time
+    c, pose = _turning_at_a_corner()
+    sign = math.copysign(1.0, c._s.corner[2])
+    assert 10.0 < math.degrees(c.p.turn_drift(c._s.corner[2])) < 20.0
+    c.decide(measurement(_line_across_stripes(0.0, sign * 10.0)), pose)
+    first = c._s.corner[1].copy()
+    c.decide(measurement(_line_across_stripes(0.0, sign * 0.5)), pose)
+    assert c._s.corner[1] == pytest.approx(first)
+
+
 def test_while_turning_a_line_through_the_corner_far_from_where_odometry_says_the_leg_lies_is_a_misread():
     # randomized seed 1, a -130 deg corner: 31 deg short of the next leg, a stripe's crossing placed in
     # the middle of a hole that ran along the last leg to the corner, paired with the next leg's on the
@@ -471,7 +485,7 @@ def test_while_turning_a_line_through_the_corner_far_from_where_odometry_says_th
     # a robot that states a turn's drift of 10 % believes it
     c, pose = _turning_at_a_corner()
     planned = c._s.corner[1].copy()
-    c.p = dataclasses.replace(c.p, rotation_frac=0.10)
+    c.p = dataclasses.replace(c.p, odometry=OdometryNoise(rotation_frac=0.10))
     c.decide(measurement(_line_across_stripes(0.0, math.copysign(1.0, c._s.corner[2]))), pose)
     assert c._s.corner[1] != pytest.approx(planned)
 

@@ -190,21 +190,24 @@ class ContinuousParams:
     # ... if it runs within this of the corner turned about (the next leg starts there; a turn in place drifts
     # odometry by millimetres): a line crossing the stripes tens of mm to the side is another line
     next_leg_through_mm: float = 15.0
-    # ... and if it agrees with odometry on how far is left to turn. A turn in place drifts odometry by
-    # the fraction the robot file states of what it turned (OdometryNoise: rotation_frac at
-    # correlation_rad, growing like the square root of the turn; from_head takes them from the robot):
-    # 2.7 deg one sigma on a 130 deg turn. A picture that says the turn is 23 deg shorter than that is
-    # a misread (a stripe's crossing placed in the middle of a hole that runs along the last leg to the
-    # corner, paired with the next leg's on the other stripe), and taken, it ends the turn short of the
-    # leg. Held within this many sigmas (of the drift and the picture's own error, below, together):
-    # wider than any drift the robot believes in, and a picture refused costs nothing (the turn goes on
-    # by odometry; the next picture, or the leg once followed, says the rest)
+    # ... and if it agrees with odometry on where the leg lies, as the map planned it before the turn.
+    # A turn in place drifts odometry by the fraction the robot file states of what it turned
+    # (`odometry`: rotation_frac at correlation_rad, growing like the square root of the turn): 2.7 deg
+    # one sigma on a 130 deg turn (the whole turn's, for every picture of it: a bound, not a track of
+    # what is turned so far). A picture that says the turn is 23 deg shorter than that is a misread (a
+    # stripe's crossing placed in the middle of a hole that runs along the last leg to the corner,
+    # paired with the next leg's on the other stripe), and taken, it ends the turn short of the leg.
+    # Held within this many sigmas (of the drift and the pictures' error, below, together): wider than
+    # any drift the robot believes in, and a picture refused costs nothing (the turn goes on by
+    # odometry; the next picture, or the leg once followed, says the rest). Each picture is held to
+    # the plan, not to the picture taken before it: misreads do not walk the turn away a step at a time
     turn_seen_sigmas: float = 4.0
-    # a picture's heading error on the next leg, one sigma: a line of 20-60 mm, its points ~0.1 mm apart
-    # in scatter, is well under a degree off; the stripes alone, 5 mm apart, about a degree
+    # the heading error of a picture of the next leg and of the plan's direction for it (itself from
+    # pictures of it), one sigma together: a dark line of 20-60 mm, its points ~0.1 mm apart in
+    # scatter, is well under a degree off; the stripes alone, 5 mm apart, about a degree
     turn_seen_error: float = _deg(2.0)
-    rotation_frac: float = OdometryNoise.rotation_frac
-    rotation_correlation: float = OdometryNoise.correlation_rad
+    # the robot file's belief in its odometry (from_head takes the robot's)
+    odometry: OdometryNoise = field(default_factory=OdometryNoise)
     turn_done: float = _deg(0.5)  # heading error on the next leg at which the turn is over
     turn_min_rate: float = 0.02  # rad/s: the slowest turn near its end, so that it never stalls short of it
     # --- the leg's end (TO_END) ---
@@ -268,7 +271,6 @@ class ContinuousParams:
         turn rate and angular acceleration), at the camera's frame period, with the
         robot file's belief in its odometry (how far a turn in place drifts it; None: the
         robot file's defaults)."""
-        odo = odometry if odometry is not None else OdometryNoise()
         return cls(
             stripe_xs_mm=tuple(float(l.x_mm) for l in head.lasers),
             stripe_half_length_mm=min(float(l.half_length_mm) for l in head.lasers),
@@ -278,8 +280,7 @@ class ContinuousParams:
             yaw_accel=float(limits.max_yaw_accel),
             closed_seam=closed_seam,
             frame_period_s=frame_period_s,
-            rotation_frac=odo.rotation_frac,
-            rotation_correlation=odo.correlation_rad,
+            odometry=odometry if odometry is not None else OdometryNoise(),
             **overrides,
         )
 
@@ -287,7 +288,7 @@ class ContinuousParams:
         """How far (rad) the heading may be from odometry's after a turn in place of
         ``turn`` (rad) and a picture of the next leg: :attr:`turn_seen_sigmas` one-sigma
         errors of the odometry's drift and the picture together."""
-        drift = self.rotation_frac * math.sqrt(self.rotation_correlation * abs(turn))
+        drift = self.odometry.rotation_frac * math.sqrt(self.odometry.correlation_rad * abs(turn))
         return self.turn_seen_sigmas * math.hypot(drift, self.turn_seen_error)
 
 
@@ -336,6 +337,8 @@ class _State:
     corner_unseen: int = 0
     seen_now: LineObs | None = None  # the line of this picture on the current leg, steered on
     pivot_body: Vec | None = None  # where the corner is held in the body frame while turning
+    # the next leg's travel (odom) as the map planned it when the turn began, at that corner
+    turn_plan: tuple[Vec, Vec] | None = None
     frame_obs: list[LineObs] = field(default_factory=list)
     last_omega: float = 0.0
     pictures: int = 0  # the controller's clock: pictures seen
@@ -492,8 +495,13 @@ class ContinuousController:
         p, s = self.p, self._s
         assert s.corner is not None
         c, travel, turn = s.corner
+        if s.turn_plan is None or not np.array_equal(s.turn_plan[0], c):
+            s.turn_plan = (np.array(c, float), np.array(travel, float))  # the turn begins: its plan
+        planned = s.turn_plan[1]
         target = math.atan2(travel[1], travel[0])
         rem = float(wrap_angle(target - pose.yaw))
+        # how far is left to turn by odometry alone, onto the leg as planned
+        rem_planned = float(wrap_angle(math.atan2(planned[1], planned[0]) - pose.yaw))
         # once a stripe crosses the next leg nearly square, the picture says how far is left to
         # turn better than odometry does (its heading drifts with every turn in place)
         seen = None
@@ -506,7 +514,7 @@ class ContinuousController:
             if not about_o and _distance_to_line(c, o.points.mean(axis=0), o.direction) > p.next_leg_through_mm:
                 continue
             psi = self._errors(pose, o.points.mean(axis=0), o.direction)[1]
-            if abs(psi) < p.next_leg_square and abs(psi - rem) <= p.turn_drift(turn):
+            if abs(psi) < p.next_leg_square and abs(psi - rem_planned) <= p.turn_drift(turn):
                 seen, rem = o, psi
                 travel = o.direction / np.linalg.norm(o.direction)  # within next_leg_within of it: the same way
                 s.corner = (c, travel, turn)
@@ -517,6 +525,7 @@ class ContinuousController:
             s.corners_turned += turn
             s.corner = None
             s.pivot_body = None
+            s.turn_plan = None
             s.seen_now = None  # what this picture showed was sorted against the old leg
             self.mode = Mode.FOLLOW
             return self._on_follow(pose)

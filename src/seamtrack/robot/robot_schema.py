@@ -96,8 +96,8 @@ class OdometryTable(Settings):
     """`[odometry]`: what the robot believes about its dead reckoning (one sigma), for the odometry
     covariance: an error as a fraction of the move at `correlation_mm` (translations) or
     `correlation_deg` (rotations), growing like the square root of the distance. The continuous
-    tracker holds a picture of a corner's next leg to `rotation_frac` too: one further than 4 sigma
-    of a turn's drift from where odometry puts the leg is a misread."""
+    tracker holds a picture of a corner's next leg to `rotation_frac` and `correlation_deg` too: one
+    further than 4 sigma of a turn's drift from where odometry puts the leg is a misread."""
 
     forward_frac: float = setting(0.01, doc="error of a forward move, as a fraction of it", ge=0, le=1)
     sideways_frac: float = setting(0.04, doc="error of a sideways move, as a fraction of it", ge=0, le=1)
