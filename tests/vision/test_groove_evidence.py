@@ -189,18 +189,24 @@ def _mark_from(head, x_mm: float, y_mm: float, angle_deg: float, length_mm: floa
     return (float(px[0, 0]), float(px[0, 1])), (float(px[1, 0]), float(px[1, 1]))
 
 
-@pytest.mark.parametrize("seed", range(1, 7))
-def test_an_ink_line_that_stops_at_a_stripe_it_leaves_unbroken_is_no_seam(head, seed):
-    # a marker line (0.5 mm wide, keeping an eighth of the light: the stripe's break it
-    # makes is dimmed, not emptied) drawn from just behind the forward stripe's
-    # neighbour, across the forward stripe, out of view ahead: its dark line runs up to
-    # the rear stripe, under its rows, and leaves it lit and unbroken. A seam reaching a
-    # stripe breaks it (or stops at a corner, where the other leg is): no line
+@pytest.mark.parametrize("angle_deg", [70.0, 75.0, 80.0, 85.0, 90.0])
+def test_an_ink_line_that_stops_at_a_stripe_it_leaves_unbroken_is_no_seam(head, angle_deg):
+    # a marker line (0.5 mm wide, keeping 15 % of the light: the stripe's break it makes
+    # is dimmed, not emptied) drawn from 1.5 mm ahead of the rear stripe, across the
+    # forward one and out of view ahead, 70-90 deg to the stripes (more obliquely, the
+    # light its break keeps reads at the panel's height: "a mark", the older rule). Its
+    # dark line runs up to the rear stripe and leaves it lit and unbroken, and no dark
+    # line leaves there. A seam reaching a stripe breaks it, runs on under it or turns
+    # at a corner: no line, refused as a mark that stops at a stripe
+    from seamtrack.vision.measure import _UNBROKEN_WHY
+
+    k = int(angle_deg // 5) - 10
     prof = replace(PROFILES["realistic"], ambient=200.0 / _DN, speckle=0.5)
-    r = Renderer(load_world("plain"), head, prof, seed=seed)
-    pose = Pose2(300.0 + 40.0 * seed, 150.0, 0.2 * seed)
+    r = Renderer(load_world("plain"), head, prof, seed=k)
+    pose = Pose2(300.0 + 40.0 * k, 150.0, 0.2 * k)
     rear = min(las.x_mm for las in head.lasers)
-    p0, p1 = _mark_from(head, rear + 1.5, -20.0 + 7.0 * seed, 55.0 + 4.0 * seed, 30.0)
-    img = clutter_frame(r, pose, [Mark("ink", p0, p1, 0.5 / _mm_per_px(head), -0.88)])
+    p0, p1 = _mark_from(head, rear + 1.5, -24.0 + 6.0 * k, angle_deg, 30.0)
+    img = clutter_frame(r, pose, [Mark("ink", p0, p1, 0.5 / _mm_per_px(head), -0.85)])
     m = measure(img, head)
     assert m.case == "none" and not [s for s in m.seams if s.crossings]
+    assert [why for _, why in m.refused] == [_UNBROKEN_WHY]

@@ -697,7 +697,10 @@ def _below_panels(z: np.ndarray, lit: np.ndarray) -> np.ndarray:
     ref = kernels.running_median(zl, _FLOOR_WINDOW)
     below = zl < ref - _FLOOR_DROP_MM
     # each side's median: a running median of _DIP_SIDE points centred _DIP_CLEAR +
-    # _DIP_SIDE // 2 + 1 points away; where either side runs off the stripe, no dip
+    # _DIP_SIDE // 2 + 1 points away (of the lit points, in order: a dropout between does
+    # not count); no dip within that many points of the lit run's ends, and up to
+    # _DIP_SIDE // 2 points further in a side's median is of the fewer points the running
+    # median has near its own end
     side = kernels.running_median(zl, _DIP_SIDE)
     k = _DIP_CLEAR + _DIP_SIDE // 2 + 1
     n = len(zl)

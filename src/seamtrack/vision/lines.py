@@ -742,17 +742,8 @@ def _end_alone(image32: np.ndarray, head: SensorHead, profiles: Sequence[Profile
     e = line.ends[k]
     if e is None or not isinstance(amb, AmbientLine) or line.direction is None:
         return False
-    zs = np.concatenate([p.points[p.lit, 2][::8] for p in profiles if p.n_lit]) if profiles else np.zeros(0)
-    z = median(zs) if len(zs) else 0.0
     far = np.array(line.extent[1 - k] if line.extent is not None else e, dtype=float)
-    px = head.project_base(np.array([[e[0], e[1], z], [far[0], far[1], z]]))
-    back = px[1] - px[0]
-    if not float(np.hypot(*back)) > 0:
-        return False
-    hw = max(0.5 * amb.width_mm / head_mm_per_px(head), 2.0)
-    # the next leg is a groove as the line is: about as dark against the paint
-    leaving = min(_LEAVING_RATIO, 1.0 - _LEAVING_CONTRAST * amb.contrast)
-    return bool(ray_darkness(image32, px[0], back, stripe_rows(profiles), half_width_px=hw) >= leaving)
+    return not _leaves(image32, head, profiles, amb, np.asarray(e, float), far, _skin_z(profiles))
 
 
 def meets_a_seam_midrun(line: SeamLine, crossed: Sequence[SeamLine]) -> bool:
@@ -781,23 +772,16 @@ def meets_a_seam_midrun(line: SeamLine, crossed: Sequence[SeamLine]) -> bool:
     return False
 
 
-def ends_at_a_line(line: SeamLine, others: Sequence[SeamLine]) -> bool:
-    """Whether an end of a line's seen stretch lies within :data:`_CORNER_HIDDEN_MM` of
-    another line's seen stretch (two legs meeting at a corner: each stops at the other)."""
-    ext = line.extent
-    if ext is None:
-        return False
+def ends_at_a_line(end: np.ndarray, line: SeamLine, others: Sequence[SeamLine]) -> bool:
+    """Whether a line's seen ``end`` (skin x, y) lies within :data:`_CORNER_HIDDEN_MM` of
+    an end of another line's seen stretch: two legs meeting at a corner each stop near
+    it (a line that stops beside another one mid-run, or runs along it, is no leg)."""
     for c in others:
-        d, ce = c.direction, c.extent
-        if c is line or d is None or ce is None:
+        ce = c.extent
+        if c is line or ce is None:
             continue
-        a, b = np.array(ce[0], float), np.array(ce[1], float)
-        n = np.array([-d[1], d[0]])
-        span = float((b - a) @ d)
-        for e in np.array(ext, dtype=float):
-            t = float((e - a) @ d)
-            if abs(float((e - a) @ n)) <= _CORNER_HIDDEN_MM and -_CORNER_HIDDEN_MM <= t <= span + _CORNER_HIDDEN_MM:
-                return True
+        if min(float(np.hypot(*(np.asarray(e, float) - end))) for e in ce) <= _CORNER_HIDDEN_MM:
+            return True
     return False
 
 
@@ -816,45 +800,82 @@ def meets_a_stripe_unbroken(
 
 
 def stops_at_an_unbroken_stripe(
-    image32: np.ndarray, head: SensorHead, profiles: Sequence[Profile], line: SeamLine, crossed: Sequence[SeamLine]
+    image32: np.ndarray,
+    head: SensorHead,
+    profiles: Sequence[Profile],
+    line: SeamLine,
+    crossed: Sequence[SeamLine],
+    lines: Sequence[SeamLine],
 ) -> bool:
     """Whether a line's dark line runs up to a lit stripe, leaves it unbroken
-    (:func:`meets_a_stripe_unbroken`), and neither runs on past it nor meets another
-    line there. The ambient image is traced clear of the stripes' rows, so a line seen
-    to stop at a stripe may run on under it, or turn there at a corner: where no dark
-    line leaves the far side of the stripe's rows (:func:`ray_darkness`, straight on
-    included, :data:`_LEAVING_RATIO`), it stopped at the stripe. A seam whose crossing
-    of that stripe the stripe's light did not show (a dim break, a corner just past
-    the stripe) runs on or turns; a mark drawn up to the stripe does neither."""
-    rows = stripe_rows(profiles)
-    mm_px = head_mm_per_px(head)
-    hw = max(0.5 * line.ambient.width_mm / mm_px, 2.0) if line.ambient is not None else 2.0
-    for q, away, z in _unbroken_meetings(line, head, profiles, crossed):
-        uv = head.project_base(np.array([[q[0], q[1], z], [q[0] + away[0], q[1] + away[1], z]]))
-        d = uv[1] - uv[0]
-        n = float(np.hypot(*d))
-        if n < 1e-9:
+    (:func:`meets_a_stripe_unbroken`, ``crossed`` the frame's lines and breaks) and
+    neither turns nor runs on there: no dark line leaves its seen end or the far side
+    of the stripe's rows (:func:`_leaves`; the ambient image is traced clear of the
+    stripes' rows, so a line seen to stop at a stripe may run on under it), and no other
+    of the frame's ``lines`` ends near it (:func:`ends_at_a_line`: a corner's other leg,
+    whose own trace stopped short of the stripe too). A seam whose crossing of that
+    stripe the stripe's light did not show (a dim break, a corner just past the stripe)
+    runs on or turns; a mark drawn up to the stripe does neither."""
+    amb = line.ambient
+    if not isinstance(amb, AmbientLine):
+        return False
+    for q, away, z, end in _unbroken_meetings(line, head, profiles, crossed):
+        if ends_at_a_line(end, line, lines):
             continue
-        d = d / n
-        # from the far edge of the stripe's clear band (the rays start a half width and
-        # a few px on from there)
-        start = uv[0] + (STRIPE_CLEAR_PX + hw) * d
-        if ray_darkness(image32, start, -d, rows, half_width_px=hw) >= _LEAVING_RATIO:
-            return True
+        if _leaves(image32, head, profiles, amb, end, end - away, z):
+            continue
+        if _leaves(image32, head, profiles, amb, q, q - away, z, clear_rows=STRIPE_CLEAR_PX):
+            continue
+        return True
     return False
+
+
+def _leaves(
+    image32: np.ndarray,
+    head: SensorHead,
+    profiles: Sequence[Profile],
+    amb: AmbientLine,
+    point: np.ndarray,
+    back: np.ndarray,
+    z: float,
+    *,
+    clear_rows: float = 0.0,
+) -> bool:
+    """Whether a dark line as dark as ``amb`` nearly leaves ``point`` (skin x, y, at
+    height ``z``) in some direction but back towards ``back`` (skin x, y): the rays of
+    :func:`ray_darkness`, started ``clear_rows`` image rows and the line's half width on
+    (past a stripe's rows: the rays' samples on them are not read). The next leg of a
+    corner is a groove as the line is: about as dark against the paint."""
+    px = head.project_base(np.array([[point[0], point[1], z], [back[0], back[1], z]]))
+    to_back = px[1] - px[0]
+    n = float(np.hypot(*to_back))
+    if not n > 0:
+        return True  # no direction to read along: nothing told
+    hw = max(0.5 * amb.width_mm / head_mm_per_px(head), 2.0)
+    u = to_back / n
+    start = px[0] - u * (clear_rows + hw) / max(abs(float(u[1])), 0.5) if clear_rows > 0 else px[0]
+    leaving = min(_LEAVING_RATIO, 1.0 - _LEAVING_CONTRAST * amb.contrast)
+    return bool(ray_darkness(image32, start, to_back, stripe_rows(profiles), half_width_px=hw) < leaving)
+
+
+def _skin_z(profiles: Sequence[Profile]) -> float:
+    """The skin's height under the stripes (mm): the median of their lit points' (0 where none is lit)."""
+    zs = [p.points[p.lit, 2][::8] for p in profiles if p.n_lit]
+    return median(np.concatenate(zs)) if zs else 0.0
 
 
 def _unbroken_meetings(
     line: SeamLine, head: SensorHead, profiles: Sequence[Profile], crossed: Sequence[SeamLine]
-) -> list[tuple[np.ndarray, np.ndarray, float]]:
+) -> list[tuple[np.ndarray, np.ndarray, float, np.ndarray]]:
     """Where a line's seen stretch runs up to a lit stripe (within :data:`_REACH_MM`)
     that shows no crossing there: (the meeting point on the skin (x, y), the unit
-    direction on from it away from the stretch, the skin's height)."""
+    direction on from it away from the stretch, the skin's height, the stretch's end
+    there)."""
     d = line.direction
     ext = line.extent
     if d is None or ext is None:
         return []
-    z = median(np.concatenate([p.points[p.lit, 2][::8] for p in profiles if p.n_lit])) if profiles else 0.0
+    z = _skin_z(profiles)
     ends = np.array(ext, dtype=float)
     out = []
     for p in profiles:
@@ -873,7 +894,7 @@ def _unbroken_meetings(
         if not any(abs(c.y_mm - float(q[1])) <= _MEETS_CROSSING_MM + 0.5 * c.width_along_mm for c in own):
             away = ends[near] - ends[1 - near]
             norm = float(np.hypot(*away))
-            out.append((q, away / norm if norm > 1e-9 else np.asarray(d, float), float(z)))
+            out.append((q, away / norm if norm > 1e-9 else np.asarray(d, float), float(z), ends[near]))
     return out
 
 

@@ -76,7 +76,6 @@ from seamtrack.vision.gate import CrossingGate, apply_gate
 from seamtrack.vision.inputs import check_image, check_window, why_no_laser
 from seamtrack.vision.lines import (
     ambient_only_lines,
-    ends_at_a_line,
     is_fragment,
     seam_lines,
     shows_a_groove,
@@ -264,9 +263,7 @@ def _read_seams(
         unbroken, made = _split(
             made,
             lambda sl, cs: (
-                not shows_a_groove(cs)
-                and not ends_at_a_line(sl, lines)
-                and stops_at_an_unbroken_stripe(img32, head, profiles, sl, broken)
+                not shows_a_groove(cs) and stops_at_an_unbroken_stripe(img32, head, profiles, sl, broken, lines)
             ),
         )
     case = case_of([sl for sl, _ in made])
