@@ -243,3 +243,30 @@ def test_where_the_ambient_image_traced_the_current_leg_on_ahead_there_is_no_cor
     m.add([_line_down_to(3.0)])
     m.add([_line_down_to(4.0)])
     assert m.corner() is None
+
+
+def _crossing_line(t: float, reach_back_mm: float) -> LineObs:
+    """A line running down (-y) at x = 0, crossed by the stripes at y = 40 and 35 mm, that the
+    ambient image shows from y = 60 down to y = -``reach_back_mm`` (past the current leg at y = 0)."""
+    return LineObs(
+        DOWN, np.array([[0.0, 40.0], [0.0, 35.0]]), t, stretch=np.array([[0.0, 60.0], [0.0, -reach_back_mm]])
+    )
+
+
+def test_a_line_seen_to_run_on_through_the_current_leg_is_no_next_leg():
+    # a marker line crossing the seam under the stripes (an X): the ambient image shows it 20 mm
+    # on past the seam in two pictures. A corner's next leg starts at the vertex (an L): its
+    # trace stops about 5 mm short of it, so the same line shown reaching 4 mm past is a corner
+    m = _along_to_corner()
+    for t in (1.0, 1.1):
+        m.add([_crossing_line(t, 20.0)])
+    assert m.next is not None
+    assert m.corner() is None
+    m = _along_to_corner()
+    for t in (1.0, 1.1):
+        m.add([_crossing_line(t, 4.0)])
+    c = m.corner()
+    assert c is not None and np.hypot(*c[0]) < 1.0
+    # one picture that showed it run on does not undo the corner (a stray trace)
+    m.add([_crossing_line(1.2, 20.0)])
+    assert m.corner() is not None

@@ -169,6 +169,9 @@ class Leg:
     # (x, y, picture time) of the stripes' crossings of lines seen running the leg's way, driving steadily,
     # and of the ends of the stretch of them the ambient image showed
     run_points: list[tuple[float, float, float]] = field(default_factory=list)
+    # (x, y, picture time) of every line of it seen driving steadily, the ambient image's alone
+    # included: its crossings and the ends of the stretch seen
+    seen_points: list[tuple[float, float, float]] = field(default_factory=list)
 
     def add(self, obs: LineObs, steady: bool = True) -> None:
         """Add a picture's line. Points seen while turning fast go apart: odometry
@@ -177,10 +180,13 @@ class Leg:
         target = self.points if (steady and not obs.ambient) else self.unsteady
         for p in obs.points:
             target.append((float(p[0]), float(p[1])))
-        if steady and not obs.ambient and obs.direction is not None:
+        if steady and obs.direction is not None:
             seen = obs.points if obs.stretch is None else np.vstack([obs.points, obs.stretch])
-            self.run_points.extend((float(p[0]), float(p[1]), obs.t_s) for p in seen)
-            del self.run_points[:-400]
+            self.seen_points.extend((float(p[0]), float(p[1]), obs.t_s) for p in seen)
+            del self.seen_points[:-400]
+            if not obs.ambient:
+                self.run_points.extend((float(p[0]), float(p[1]), obs.t_s) for p in seen)
+                del self.run_points[:-400]
         if obs.end is not None:
             self.ends_seen.append((float(obs.end[0]), float(obs.end[1])))
             del self.ends_seen[:-20]
@@ -278,6 +284,17 @@ class Leg:
         past = (pts[:, :2] - point) @ self.direction > by_mm
         return len(np.unique(pts[past, 2])) >= pictures
 
+    def seen_behind(self, point: Vec, travel: Vec, by_mm: float, pictures: int = 2) -> bool:
+        """Whether this leg's line was seen more than ``by_mm`` behind ``point`` against
+        ``travel`` (its crossings or the stretch the ambient image showed) in at least
+        ``pictures`` pictures: a line running on through ``point`` both ways, not a leg
+        that starts there."""
+        if not self.seen_points:
+            return False
+        pts = np.asarray(self.seen_points)
+        behind = (pts[:, :2] - point) @ travel < -by_mm
+        return len(np.unique(pts[behind, 2])) >= pictures
+
     def end_seen_near(self, point: Vec, within_mm: float) -> bool:
         """Whether the ambient image showed this leg end within ``within_mm`` (along the
         leg) of ``point``: the line ahead known to stop there."""
@@ -310,7 +327,9 @@ class SeamMap:
         # nor is a point the current leg was seen to run on past by more than this a corner of it
         # (a scratch or a seam meeting or crossing it there): at its corner a leg's crossings and its
         # traced dark line stop, but for the two stripes 5 mm apart and the groove's rounding round
-        # the vertex
+        # the vertex; nor one the next leg's line was seen to run on through by as much (a marker
+        # line crossing the seam under the stripes: an X, where a corner is an L, its next leg
+        # starting at the vertex)
         self.runs_past_mm = runs_past_mm
         # a next leg not seen again for this long (the observations' clock) is forgotten: a
         # line glimpsed while turning at one corner is no guide to the next one
@@ -447,6 +466,8 @@ class SeamMap:
         if cur.runs_on_past(c, self.runs_past_mm):
             return None  # ... or the current leg was seen to run on through the meeting point
         travel: Vec = d2 if (p2 - c) @ d2 >= 0 else -d2
+        if self.next.seen_behind(c, travel, self.runs_past_mm):
+            return None  # ... or the next leg's line was seen to run on through it: it crosses the seam
         return c, travel, self._turn_of(travel)
 
     def corner(self, *, near: Vec | None = None, reach_mm: float = math.inf, agree_mm: float = 15.0) -> Corner | None:
@@ -481,7 +502,8 @@ class SeamMap:
                 if not self.current.runs_on_past(point, self.runs_past_mm):
                     travel: Vec = np.array([t for (_, t), k in zip(seen, keep, strict=True) if k]).mean(axis=0)
                     travel = travel / float(np.linalg.norm(travel))
-                    return point, travel, self._turn_of(travel)
+                    if self.next is None or not self.next.seen_behind(point, travel, self.runs_past_mm):
+                        return point, travel, self._turn_of(travel)
         return ix
 
     def advance(self, corner_point: Vec, travel: Vec, seen: LineObs | None = None) -> None:
