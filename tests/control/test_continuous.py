@@ -417,33 +417,6 @@ def test_once_round_by_odometry_a_corner_far_short_of_the_start_is_turned_at():
     assert not d.finished and c.mode is Mode.TURN
 
 
-def test_after_a_search_once_round_needs_the_corners_turns_too():
-    # randomized seed 5, the stripes alone: after 2 of 9 corners and 380 pictures searching, the
-    # heading's unwrapped turn (the searches' sweeps and the lines they ended on) read once round,
-    # 60 mm past the start: the run "finished" with 18 % of the seam measured. Without a search
-    # odometry's turn is the seam's (a bend has no corner to count); after one, the corners'
-    # planned turns must add up to once round as well
-    c = settled_controller()
-    c.p = dataclasses.replace(c.p, closed_seam=True)
-    pose = Pose2(0.0, 0.0, 0.0)
-    c._s.start_xy = np.array([-100.0, 0.0])  # 100 mm behind, along the start's heading
-    c._s.start_heading = np.array([1.0, 0.0])
-    c._s.turned = -2 * math.pi
-    c._s.corners_turned = math.radians(-130.0)
-    assert c.mode is Mode.FOLLOW and c._back_at_start(pose)
-    c._s.searched = True
-    assert not c._back_at_start(pose)
-    c._s.corners_turned = -2 * math.pi
-    assert c._back_at_start(pose)
-    # a search before the start point is the search for the seam at the start: it counts for nothing
-    fresh = ContinuousController(ContinuousParams(closed_seam=True))
-    fresh.decide(measurement(), Pose2())
-    assert fresh.mode is Mode.SEARCH and not fresh._s.searched
-    c._s.searched = False
-    c._start_search(pose, note="lost")
-    assert c._s.searched
-
-
 def _turning_at_a_corner() -> tuple[ContinuousController, Pose2]:
     """The tracker turning about a corner under its stripes' centre, 20 deg short of the next leg's
     travel (turned about the corner: the stripes' centre still over it)."""

@@ -339,7 +339,6 @@ class _State:
     pivot_body: Vec | None = None  # where the corner is held in the body frame while turning
     # the next leg's travel (odom) as the map planned it when the turn began, at that corner
     turn_plan: tuple[Vec, Vec] | None = None
-    searched: bool = False  # a search since the start point: the seam was lost and sought
     frame_obs: list[LineObs] = field(default_factory=list)
     last_omega: float = 0.0
     pictures: int = 0  # the controller's clock: pictures seen
@@ -563,8 +562,6 @@ class ContinuousController:
         )
         # corners located before the search and not taken then are no guide to what it finds
         self.map.forget_seen_corners()
-        if self._s.start_xy is not None:
-            self._s.searched = True  # the seam was lost after the start (see _back_at_start)
         self.mode = Mode.SEARCH
         return self._on_search(pose, note)
 
@@ -865,11 +862,7 @@ class ContinuousController:
         it drifts: the start lies on the leg, so behind — past the corner, the robot would go
         round the next legs again. Odometry's heading drifts by tens of degrees in a harsh loop
         (each turn in place slips), so on a leg heading near the start's way it can read once
-        round a leg early; the planned turns do not carry that drift. Once the seam was lost
-        and searched for, odometry's turn holds the searches' sweeps and whatever line they
-        ended on too (randomized seed 5 on the stripes alone: "once round" after 2 of 9 corners
-        and 380 pictures searching): from then on the planned turns must add up to once round
-        as well."""
+        round a leg early; the planned turns do not carry that drift."""
         p, s = self.p, self._s
         if not p.closed_seam or s.start_xy is None or self.mode is not Mode.FOLLOW:
             return False
@@ -882,8 +875,6 @@ class ContinuousController:
         ahead = float((s.start_xy - pose.xy) @ h)
         if at_corner:
             return abs(s.corners_turned) >= 2 * math.pi - p.close_turn_tol and ahead <= p.close_overrun_mm
-        if s.searched and abs(s.corners_turned) < 2 * math.pi - p.close_turn_tol:
-            return False
         # past the start by more than odometry drifts in a loop, so the readings close it
         return ahead <= -p.close_overrun_mm
 
