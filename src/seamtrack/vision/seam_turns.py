@@ -242,8 +242,7 @@ def stops_at_the_stripe(
     vals = sample(image32, u, v)
     for k in range(2):
         on, beside = vals[k, 0], 0.5 * (vals[k, 1] + vals[k, 2])
-        # the course's samples and both sides' (side_px off it, |nrm_v| of that in rows) off the stripes
-        ok = clear_of_stripes(start[1] + sides[k, 0, 0] * r * du[1], stripe_rows, side_px * abs(float(nrm[1])))
+        ok = clear_of_stripes(start[1] + sides[k, 0, 0] * r * du[1], stripe_rows)
         ok &= np.isfinite(on) & np.isfinite(beside) & (beside > 0)
         if int(ok.sum()) < _MIN_SAMPLES:
             continue
