@@ -465,8 +465,10 @@ def test_while_turning_pictures_are_held_to_the_turns_plan_not_to_the_picture_be
     c, pose = _turning_at_a_corner()
     sign = math.copysign(1.0, c._s.corner[2])
     assert 10.0 < math.degrees(c.p.turn_drift(c._s.corner[2])) < 20.0
+    planned = c._s.corner[1].copy()
     c.decide(measurement(_line_across_stripes(0.0, sign * 10.0)), pose)
     first = c._s.corner[1].copy()
+    assert not np.allclose(first, planned)  # the first picture was taken
     c.decide(measurement(_line_across_stripes(0.0, sign * 0.5)), pose)
     assert c._s.corner[1] == pytest.approx(first)
 

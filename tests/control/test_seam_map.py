@@ -270,3 +270,15 @@ def test_a_line_seen_to_run_on_through_the_current_leg_is_no_next_leg():
     # one picture that showed it run on does not undo the corner (a stray trace)
     m.add([_crossing_line(1.2, 20.0)])
     assert m.corner() is not None
+
+
+def test_a_line_elsewhere_taken_for_the_next_leg_does_not_undo_a_corner_the_vision_saw():
+    # a marker line parallel to the seam 20 mm to its right, seen well behind the corner
+    # point, is the map's next leg; a corner the vision located at (0, 0), turning left,
+    # is judged by lines through it, not by that one
+    m = _along_to_corner()
+    for t in (1.0, 1.1):
+        m.add([LineObs(np.array([1.0, 0.0]), np.array([[-20.0, -20.0], [-15.0, -20.0]]), t)])
+    m.observe_corners([(np.array([0.0, 0.0]), np.array([1.0, 0.0]), np.array([0.0, 1.0]))] * 3)
+    c = m.corner()
+    assert c is not None and np.hypot(*c[0]) < 1.0

@@ -210,3 +210,36 @@ def test_an_ink_line_that_stops_at_a_stripe_it_leaves_unbroken_is_no_seam(head, 
     m = measure(img, head)
     assert m.case == "none" and not [s for s in m.seams if s.crossings]
     assert [why for _, why in m.refused] == [_UNBROKEN_WHY]
+
+
+def _traced(p0, p1) -> SeamLine:
+    """A line the ambient image traced from ``p0`` to ``p1`` (skin x, y, mm)."""
+    from seamtrack.vision.ambient_trace import AmbientLine
+
+    a, b = np.asarray(p0, float), np.asarray(p1, float)
+    d = (b - a) / np.hypot(*(b - a))
+    amb = AmbientLine(
+        point=0.5 * (a + b),
+        direction=d,
+        points=np.array([a, b]),
+        rms_mm=0.01,
+        length_mm=float(np.hypot(*(b - a))),
+        contrast=0.8,
+        width_mm=1.0,
+    )
+    theta = math.atan2(float(d[0]), float(d[1]))
+    return SeamLine(theta, 0.0, 0.0, tuple(0.5 * (a + b)), (), "ambient", "ambient", 70.0, amb)
+
+
+def test_a_lines_end_near_another_lines_end_is_a_corner_not_near_its_middle():
+    # two legs of a corner each stop near the vertex (their traces a few mm short of it,
+    # a stripe's rows hiding it); a mark beside a seam stops next to its middle
+    from seamtrack.vision.lines import ends_at_a_line
+
+    leg = _traced((50.0, -30.0), (67.5, -2.0))
+    other = _traced((72.0, 2.0), (95.0, 40.0))  # the other leg, its end 6 mm from this one's
+    seam = _traced((40.0, -8.0), (100.0, -8.0))  # a seam running past 6 mm to the side
+    end = np.array([67.5, -2.0])
+    assert ends_at_a_line(end, leg, [leg, other])
+    assert not ends_at_a_line(end, leg, [leg, seam])
+    assert not ends_at_a_line(end, leg, [leg])  # the line itself is no other line

@@ -284,15 +284,19 @@ class Leg:
         past = (pts[:, :2] - point) @ self.direction > by_mm
         return len(np.unique(pts[past, 2])) >= pictures
 
-    def seen_behind(self, point: Vec, travel: Vec, by_mm: float, pictures: int = 2) -> bool:
+    def seen_behind(self, point: Vec, travel: Vec, by_mm: float, within_mm: float, pictures: int = 2) -> bool:
         """Whether this leg's line was seen more than ``by_mm`` behind ``point`` against
-        ``travel`` (its crossings or the stretch the ambient image showed) in at least
-        ``pictures`` pictures: a line running on through ``point`` both ways, not a leg
-        that starts there."""
+        ``travel``, within ``within_mm`` of the line through ``point`` along it (its
+        crossings or the stretch the ambient image showed), in at least ``pictures``
+        pictures: a line running on through ``point`` both ways, not a leg that starts
+        there. (A line elsewhere, taken for the next leg, says nothing of a corner at
+        ``point``.)"""
         if not self.seen_points:
             return False
         pts = np.asarray(self.seen_points)
-        behind = (pts[:, :2] - point) @ travel < -by_mm
+        rel = pts[:, :2] - point
+        off = np.abs(rel @ np.array([-travel[1], travel[0]]))
+        behind = (rel @ travel < -by_mm) & (off <= within_mm)
         return len(np.unique(pts[behind, 2])) >= pictures
 
     def end_seen_near(self, point: Vec, within_mm: float) -> bool:
@@ -466,7 +470,7 @@ class SeamMap:
         if cur.runs_on_past(c, self.runs_past_mm):
             return None  # ... or the current leg was seen to run on through the meeting point
         travel: Vec = d2 if (p2 - c) @ d2 >= 0 else -d2
-        if self.next.seen_behind(c, travel, self.runs_past_mm):
+        if self.next.seen_behind(c, travel, self.runs_past_mm, self.same_line_mm):
             return None  # ... or the next leg's line was seen to run on through it: it crosses the seam
         return c, travel, self._turn_of(travel)
 
@@ -502,7 +506,9 @@ class SeamMap:
                 if not self.current.runs_on_past(point, self.runs_past_mm):
                     travel: Vec = np.array([t for (_, t), k in zip(seen, keep, strict=True) if k]).mean(axis=0)
                     travel = travel / float(np.linalg.norm(travel))
-                    if self.next is None or not self.next.seen_behind(point, travel, self.runs_past_mm):
+                    if self.next is None or not self.next.seen_behind(
+                        point, travel, self.runs_past_mm, self.same_line_mm
+                    ):
                         return point, travel, self._turn_of(travel)
         return ix
 

@@ -841,11 +841,12 @@ def _leaves(
     *,
     clear_rows: float = 0.0,
 ) -> bool:
-    """Whether a dark line as dark as ``amb`` nearly leaves ``point`` (skin x, y, at
+    """Whether a dark line about as dark as ``amb`` leaves ``point`` (skin x, y, at
     height ``z``) in some direction but back towards ``back`` (skin x, y): the rays of
     :func:`ray_darkness`, started ``clear_rows`` image rows and the line's half width on
-    (past a stripe's rows: the rays' samples on them are not read). The next leg of a
-    corner is a groove as the line is: about as dark against the paint."""
+    along the line's course away from ``back`` (at most twice that along it, for a course
+    within 30 deg of the rows; the rays' samples on a stripe's rows are not read anyway).
+    The next leg of a corner is a groove as the line is: about as dark against the paint."""
     px = head.project_base(np.array([[point[0], point[1], z], [back[0], back[1], z]]))
     to_back = px[1] - px[0]
     n = float(np.hypot(*to_back))
