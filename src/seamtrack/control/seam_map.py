@@ -278,11 +278,7 @@ class Leg:
         more than ``by_mm`` past ``point`` (along the leg) in at least ``pictures`` pictures —
         where the stripes cross it, or where the ambient image traced it on ahead of them: the
         leg does not end at ``point``."""
-        if not self.run_points:
-            return False
-        pts = np.asarray(self.run_points)
-        past = (pts[:, :2] - point) @ self.direction > by_mm
-        return len(np.unique(pts[past, 2])) >= pictures
+        return _pictures_beyond(self.run_points, point, self.direction, by_mm) >= pictures
 
     def seen_behind(self, point: Vec, travel: Vec, by_mm: float, within_mm: float, pictures: int = 2) -> bool:
         """Whether this leg's line was seen more than ``by_mm`` behind ``point`` against
@@ -291,13 +287,7 @@ class Leg:
         pictures: a line running on through ``point`` both ways, not a leg that starts
         there. (A line elsewhere, taken for the next leg, says nothing of a corner at
         ``point``.)"""
-        if not self.seen_points:
-            return False
-        pts = np.asarray(self.seen_points)
-        rel = pts[:, :2] - point
-        off = np.abs(rel @ np.array([-travel[1], travel[0]]))
-        behind = (rel @ travel < -by_mm) & (off <= within_mm)
-        return len(np.unique(pts[behind, 2])) >= pictures
+        return _pictures_beyond(self.seen_points, point, -travel, by_mm, within_mm) >= pictures
 
     def end_seen_near(self, point: Vec, within_mm: float) -> bool:
         """Whether the ambient image showed this leg end within ``within_mm`` (along the
@@ -306,6 +296,21 @@ class Leg:
             return False
         along = (np.asarray(self.ends_seen) - point) @ self.direction
         return bool(np.any(np.abs(along) <= within_mm))
+
+
+def _pictures_beyond(
+    seen: list[tuple[float, float, float]], point: Vec, direction: Vec, by_mm: float, within_mm: float = math.inf
+) -> int:
+    """How many pictures (by their times) saw one of ``seen``'s (x, y, time) points more than
+    ``by_mm`` beyond ``point`` along ``direction`` (unit), within ``within_mm`` of the line
+    through ``point`` along it."""
+    if not seen:
+        return 0
+    pts = np.asarray(seen)
+    rel = pts[:, :2] - point
+    off = np.abs(rel @ np.array([-direction[1], direction[0]]))
+    beyond = (rel @ direction > by_mm) & (off <= within_mm)
+    return len(np.unique(pts[beyond, 2]))
 
 
 class SeamMap:
