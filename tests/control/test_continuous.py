@@ -578,3 +578,57 @@ def test_an_obtuse_corner_ahead_is_held_while_its_next_leg_is_not_yet_under_the_
             break
         pose = _step(pose, drive_of(d), c.p.frame_period_s)
     assert c.mode is Mode.TURN
+
+
+def test_a_next_leg_seen_as_two_lines_in_one_picture_is_one_sighting_not_a_corner():
+    # under full speckle on the stripes alone two pairings of one frame's breaks made two lines a few
+    # mm apart, both taken for one next leg (randomized seed 5: a -149 deg turn at a -80 deg corner).
+    # One picture is one sighting, whatever it holds: no corner until a second picture sees the leg
+    def run(second_picture: bool) -> list:
+        c = ContinuousController(ContinuousParams(speed=150.0))
+        pose = _follow_x_axis(c, 30)
+        corner = np.array([pose.x + 67.5 + 30.0, 0.0])
+        travel = np.array([math.cos(math.radians(-130.0)), math.sin(math.radians(-130.0))])
+        side = np.array([-travel[1], travel[0]])
+        notes = []
+        for k in range(3):
+            lines = [_x_axis_seam(pose)]
+            if k == 0 or (k == 1 and second_picture):
+                lines += [_odom_line_seen(pose, corner + off * side, travel) for off in (0.0, 3.0)]
+            d = c.decide(measurement(*lines), pose)
+            notes.append(d.note)
+            pose = _step(pose, drive_of(d), c.p.frame_period_s)
+        return notes
+
+    assert not any("corner" in n for n in run(second_picture=False))
+    assert "corner" in run(second_picture=True)[1]
+
+
+def _back_along_the_x_axis(offset_mm: float) -> list:
+    """Follow the x axis 180 mm, then (a turn that overshot) a leg that runs back the other way
+    ``offset_mm`` to the side of it: the decisions on that leg."""
+    c = ContinuousController(ContinuousParams(speed=150.0))
+    pose = _follow_x_axis(c, 30)
+    corner = np.array([pose.x + 67.5, 0.0])
+    c.map.advance(corner, np.array([-1.0, 0.0]))  # as a turn that ended on odometry would leave it
+    pose = Pose2(corner[0] - 67.5 + 60.0, offset_mm, math.pi)
+    c.mode = Mode.FOLLOW
+    decisions = []
+    for _ in range(40):
+        seen = _odom_line_seen(pose, (0.0, offset_mm), (-1.0, 0.0))
+        d = c.decide(measurement(seen), pose)
+        decisions.append(d)
+        if d.lost or d.finished:
+            break
+        pose = _step(pose, drive_of(d), c.p.frame_period_s)
+    return decisions
+
+
+def test_a_leg_followed_back_along_one_already_followed_loses_the_run():
+    # a closed seam never runs back over itself: once the leg followed lies on the line of one
+    # already followed, the other way, past where the sharpest corner's legs part, the run is lost
+    # (not, later, "once round": randomized seed 5 read once round after 2 of 9 corners)
+    decisions = _back_along_the_x_axis(offset_mm=6.0)
+    assert decisions[-1].lost and "already followed" in decisions[-1].note
+    # a leg the other way 60 mm to the side is another leg of the seam (a U): followed on
+    assert not any(d.lost for d in _back_along_the_x_axis(offset_mm=60.0))

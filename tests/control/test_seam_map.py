@@ -1,9 +1,11 @@
 """The seam map on constructed observations (odom frame, mm)."""
 
+import math
+
 import numpy as np
 import pytest
 
-from seamtrack.control.seam_map import LineObs, SeamMap
+from seamtrack.control.seam_map import Leg, LineObs, SeamMap
 
 DOWN = np.array([0.0, -1.0])
 
@@ -282,3 +284,59 @@ def test_a_line_elsewhere_taken_for_the_next_leg_does_not_undo_a_corner_the_visi
     m.observe_corners([(np.array([0.0, 0.0]), np.array([1.0, 0.0]), np.array([0.0, 1.0]))] * 3)
     c = m.corner()
     assert c is not None and np.hypot(*c[0]) < 1.0
+
+
+# --- a line running back along a leg already followed ---------------------------------------------
+
+
+def _line_at(t_s: float, x_mm: float, y_mm: float, direction) -> LineObs:
+    """A line along ``direction`` crossed by the stripes at (x, y) and 5 mm on, seen at ``t_s``."""
+    d = np.asarray(direction, float)
+    return LineObs(d, np.array([[x_mm, y_mm], [x_mm, y_mm] + 5.0 * d]), t_s)
+
+
+def _one_leg_done() -> SeamMap:
+    """Along +x from x = 0 to 300 mm, then round a corner there onto a leg running up (+y)."""
+    m = SeamMap()
+    east = np.array([1.0, 0.0])
+    m.start(_line_at(0.0, 0.0, 0.0, east), east)
+    for k, x in enumerate(np.arange(6.0, 300.0, 6.0)):
+        m.add([_line_at(0.04 * (k + 1), float(x), 0.0, east)])
+    m.advance(np.array([300.0, 0.0]), np.array([0.0, 1.0]))
+    return m
+
+
+@pytest.mark.parametrize(
+    ("y_mm", "direction", "x_mm", "retraced"),
+    [
+        # the leg done, seen again the other way (odometry 8 mm and 4 deg adrift since): a retrace
+        (8.0, (-math.cos(math.radians(4.0)), math.sin(math.radians(4.0))), 150.0, True),
+        (-20.0, (-1.0, 0.0), 150.0, True),
+        # a line the other way 40 mm to its side (a U-shaped seam's far leg, odometry's drift apart)
+        (40.0, (-1.0, 0.0), 150.0, False),
+        # the leg's own way (the run back on its first leg, once round)
+        (5.0, (1.0, 0.0), 150.0, False),
+        # the other way, but where the leg done was never seen (its line produced)
+        (0.0, (-1.0, 0.0), 420.0, False),
+        # 25 deg off its reversed: a leg leaving at a corner sharper than any believed (160 deg)
+        (0.0, (-math.cos(math.radians(25.0)), math.sin(math.radians(25.0))), 150.0, False),
+    ],
+)
+def test_a_line_running_back_along_a_leg_already_followed_is_told(y_mm, direction, x_mm, retraced):
+    m = _one_leg_done()
+    d = np.asarray(direction, float)
+    line = Leg(d)
+    for k in range(2):
+        line.add(_line_at(20.0 + 0.04 * k, x_mm + 6.0 * k * d[0], y_mm + 6.0 * k * d[1], d))
+    assert m.retraced(line, math.radians(20.0), 30.0) is retraced
+
+
+def test_a_leg_counts_the_pictures_that_saw_it_not_its_lines():
+    # two lines of one picture on the same leg (the vision split one line, or paired two breaks of
+    # one frame) are one sighting; a second picture is a second
+    m = _one_leg_done()
+    up = (0.0, 1.0)
+    m.add([_line_at(30.0, -100.0, 50.0, up), _line_at(30.0, -100.0, 58.0, up)])
+    assert m.next is not None and len(m.next.directions) == 2 and m.next.pictures == 1
+    m.add([_line_at(30.04, -100.0, 64.0, up)])
+    assert m.next.pictures == 2

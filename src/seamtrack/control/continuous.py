@@ -171,6 +171,18 @@ class ContinuousParams:
     corner_behind_mm: float = 5.0  # a corner more than this behind O is no corner ahead
     corner_past_last_mm: float = 90.0  # a corner further than this past the leg's last point seen is a line far off
     corner_min_pictures: int = 2  # one odd line (a stripe lying along a gap, say) is no corner
+    # A seam never runs back over itself: a next leg that runs back along a leg already followed (its
+    # travel within 180 deg less the sharpest corner believed, corner_turns, of that leg's reversed) is
+    # that leg found again, by a search or a turn that overshot sweeping the stripes back onto the
+    # line it came by (`randomized` seed 5: a -149 deg turn at a -80 deg corner, then a search that took
+    # the leg before it the other way round; odometry and the planned turns then both read once round
+    # after 2 of 9 corners, 18 % of the seam measured). Its line lies within odometry's drift of the old
+    # one: 4 sigma of a whole search's 300 deg in place (robot file: rotation_frac 2.5 % at 90 deg, 16 deg)
+    # over the ~100 mm from where the robot turned to the stripes, 28 mm. A leg followed that does so
+    # more than retrace_mm / sin(180 deg - corner_turns[1]) past its corner (88 mm: nearer it, the
+    # sharpest corner's legs lie that close) ends the run: lost. (A U-shaped seam whose legs lie closer
+    # than this would be taken for one.)
+    retrace_mm: float = 30.0
     # A corner ahead is held only while its next leg stays in sight where the stripes must cross it. A seam's
     # leg is hundreds of mm long: once the next leg's crossing is due on the stripes (the leg, a ray from the
     # corner, reaches their line within their reach, clear of the current leg's crossing) it is there in
@@ -283,6 +295,18 @@ class ContinuousParams:
             odometry=odometry if odometry is not None else OdometryNoise(),
             **overrides,
         )
+
+    @property
+    def retrace_within(self) -> float:
+        """How near (rad) to a followed leg's reversed a line runs back along it: closer than the
+        sharpest corner believed (:attr:`corner_turns`) turns."""
+        return math.pi - self.corner_turns[1]
+
+    @property
+    def retrace_past_start_mm(self) -> float:
+        """How far past its corner a leg followed is tested for running back along another (mm):
+        nearer, the sharpest corner's two legs lie within :attr:`retrace_mm` of each other."""
+        return self.retrace_mm / math.sin(self.retrace_within)
 
     def turn_drift(self, turn: float) -> float:
         """How far (rad) the heading may be from odometry's after a turn in place of
@@ -400,6 +424,10 @@ class ContinuousController:
         s.unseen = 0 if any(not o.ambient for o in assigned["on_current"]) else s.unseen + 1
         seen = [o for o in assigned["on_current"] if o.direction is not None and not o.ambient]
         s.seen_now = max(seen, key=lambda o: o.weight) if seen else None
+        if self.mode in (Mode.FOLLOW, Mode.TO_END) and self.map.retraced(
+            self.map.current, p.retrace_within, p.retrace_mm, past_start_mm=p.retrace_past_start_mm
+        ):
+            return Decision((Drive(),), lost=True, note="running back along a leg already followed: lost")
         if self._back_at_start(pose):
             return Decision((Drive(),), finished=True, note="back at the start after once round")
         if self.mode in (Mode.ACQUIRE, Mode.FOLLOW, Mode.TO_END):
@@ -787,7 +815,10 @@ class ContinuousController:
         last = leg.last_point()
         ahead = float((c - pose.xy) @ leg.direction)
         past_last = float((c - last) @ leg.direction) if last is not None else 0.0
-        seen = max(len(self.map.corner_seen), len(self.map.next.directions) if self.map.next is not None else 0)
+        nxt = self.map.next
+        if nxt is not None and self.map.retraced(nxt, p.retrace_within, p.retrace_mm):
+            return False  # the leg the robot came by, seen again the other way: no corner of the seam
+        seen = max(len(self.map.corner_seen), nxt.pictures if nxt is not None else 0)
         return ahead > -p.corner_behind_mm and past_last < p.corner_past_last_mm and seen >= p.corner_min_pictures
 
     def _keep_next_leg_in_sight(self, pose: Pose2) -> None:
@@ -807,9 +838,14 @@ class ContinuousController:
             return
         s.corner_unseen += 1
         if s.corner_unseen >= p.corner_unseen_pictures:
-            s.corner = None
-            s.corner_unseen = 0
-            self.map.forget_next()
+            self._drop_corner()
+
+    def _drop_corner(self) -> None:
+        """Forget the corner run up to, the line taken for its next leg and the corners located
+        with it: so that it is not taken again from what was seen before."""
+        self._s.corner = None
+        self._s.corner_unseen = 0
+        self.map.forget_next()
 
     def _next_leg_due(self, pose: Pose2, corner: Corner) -> bool:
         """Whether the stripes must cross the corner's next leg in this picture: the leg, a ray

@@ -28,6 +28,11 @@ __all__ = ["LineObs", "Leg", "SeamMap", "Assigned", "Corner", "observations_of",
 
 Vec = NDArray[np.float64]  # a point or a direction in the odom frame (mm), shape (2,)
 
+#: How far (mm) either way along a leg already followed its line is fitted where another line
+#: lies, to tell whether that line runs back along it: the stretch the next leg's points span
+#: (its crossings under the stripes, 5 mm apart, and a few pictures' travel)
+_RETRACE_WINDOW_MM = 40.0
+
 #: A corner located on the map (odom frame): its point, the next leg's direction of travel, the turn (rad).
 Corner = tuple[Vec, Vec, float]
 
@@ -172,11 +177,22 @@ class Leg:
     # (x, y, picture time) of every line of it seen driving steadily, the ambient image's alone
     # included: its crossings and the ends of the stretch seen
     seen_points: list[tuple[float, float, float]] = field(default_factory=list)
+    #: the times (the observations' clock) of the pictures it was seen in, each once
+    seen_at: list[float] = field(default_factory=list)
+
+    @property
+    def pictures(self) -> int:
+        """How many pictures saw it (two lines of one picture on it count once: the
+        vision split one line, or paired two breaks of one frame; no second sighting)."""
+        return len(self.seen_at)
 
     def add(self, obs: LineObs, steady: bool = True) -> None:
         """Add a picture's line. Points seen while turning fast go apart: odometry
         lags the camera then, and they would bend the map."""
         self.last_seen = max(self.last_seen, obs.t_s)
+        if obs.t_s not in self.seen_at:
+            self.seen_at.append(obs.t_s)
+            del self.seen_at[:-200]
         target = self.points if (steady and not obs.ambient) else self.unsteady
         for p in obs.points:
             target.append((float(p[0]), float(p[1])))
@@ -289,6 +305,27 @@ class Leg:
         ``point``.)"""
         return _pictures_beyond(self.seen_points, point, -travel, by_mm, within_mm) >= pictures
 
+    def runs_back_along(
+        self, other: Leg, within: float, within_mm: float, *, past_start_mm: float = 0.0, min_points: int = 2
+    ) -> bool:
+        """Whether this leg runs back along ``other``, a leg already followed: its direction
+        of travel within ``within`` (rad) of the other's reversed, and its points (those more
+        than ``past_start_mm`` past the corner it began at, at least ``min_points``) within
+        ``within_mm`` of the other's line where the other was seen. A simple closed seam never
+        runs back over itself; a line that does is the leg the robot came by, found again by a
+        turn or a search that overshot."""
+        mine = np.asarray(self.points + self.unsteady, dtype=float).reshape(-1, 2)
+        if self.start is not None and past_start_mm > 0.0:
+            mine = mine[(mine - self.start) @ self.direction > past_start_mm]
+        if len(mine) < min_points or float(self.direction @ other.direction) > -math.cos(within):
+            return False
+        # the other's line where this one lies (None where it was not seen there: no overlap)
+        fit = other.local_fit(mine.mean(axis=0), _RETRACE_WINDOW_MM)
+        if fit is None:
+            return False
+        p0, d, _, _ = fit
+        return bool(np.all(np.abs((mine - p0) @ np.array([-d[1], d[0]])) <= within_mm))
+
     def end_seen_near(self, point: Vec, within_mm: float) -> bool:
         """Whether the ambient image showed this leg end within ``within_mm`` (along the
         leg) of ``point``: the line ahead known to stop there."""
@@ -365,6 +402,11 @@ class SeamMap:
         """Drop the corners the vision located so far: a search starts afresh (what was seen
         before it, and not taken then, is no guide to what the search finds)."""
         self.corner_seen = []
+
+    def retraced(self, leg: Leg, within: float, within_mm: float, *, past_start_mm: float = 0.0) -> bool:
+        """Whether ``leg`` runs back along one of the legs already followed
+        (:meth:`Leg.runs_back_along`)."""
+        return any(leg.runs_back_along(done, within, within_mm, past_start_mm=past_start_mm) for done in self.done_legs)
 
     def _on_leg(self, leg: Leg, obs: LineObs) -> bool:
         ang = _angle_between_lines(obs.direction, leg.direction) if obs.direction is not None else None
