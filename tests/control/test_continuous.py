@@ -539,10 +539,24 @@ def test_a_corner_whose_next_leg_vanishes_from_under_the_stripes_is_dropped():
 
 def test_without_the_next_leg_in_sight_rule_that_mark_is_turned_onto():
     # the same pictures, the rule switched off: the corner is held and turned at (the test above's control)
-    c = ContinuousController(ContinuousParams(speed=150.0, corner_unseen_pictures=10**6))
+    c = ContinuousController(ContinuousParams(speed=150.0, corner_unseen_pictures=10**6, corner_unseen_at_turn=10**6))
     pose = _follow_x_axis(c, 30)
     _run_up(c, pose, pose.x + 67.5 + 80.0, -150.0, seen_in=lambda k: k < 2)
     assert c.mode is Mode.TURN
+
+
+@pytest.mark.parametrize("rule", [True, False])
+def test_a_mark_seen_just_short_of_where_it_would_meet_the_leg_is_not_turned_onto_unseen(rule):
+    # harsh seed 2: a marker line 47 mm to the side of the leg, seen in two pictures, its line produced
+    # meeting the leg 25 mm past the stripes (a -119 deg turn); run up to in four pictures, too few for
+    # the corner_unseen_pictures rule, and unseen in them all. At the corner it is not turned onto;
+    # without the rule at the turn (the control), it is
+    off = {} if rule else {"corner_unseen_at_turn": 10**6}
+    c = ContinuousController(ContinuousParams(speed=150.0, **off))
+    pose = _follow_x_axis(c, 30)
+    decisions = _run_up(c, pose, pose.x + 67.5 + 25.0, -119.0, seen_in=lambda k: k < 2)
+    assert "corner" in decisions[1].note
+    assert (c.mode is Mode.TURN) is not rule
 
 
 def test_an_acute_corner_whose_next_leg_the_vision_misses_now_and_then_is_turned_at():

@@ -192,6 +192,14 @@ class ContinuousParams:
     # renews every ~0.5 mm of travel): this many pictures running with the next leg due and unseen
     # (0.2 s, 24 mm at full speed) and the corner is dropped, with the line it came from.
     corner_unseen_pictures: int = 5
+    # ... and at the corner, where the turn is committed to, this many will do: near the corner the next
+    # leg's crossing comes within next_leg_clear_mm of the current leg's and is no longer due, so a line
+    # first seen 20-30 mm short of the corner is run up to in 4-5 pictures, too few to reach the count
+    # above (`harsh` seed 2: a marker line 47 mm to the side seen in two pictures, due and unseen in the
+    # next three, turned onto at -119 deg and the seam lost). Three pictures running (18 mm at full
+    # speed) with a leg due and unseen is no short burst of misses; a true corner passed up costs a
+    # search at the leg's end, a mark turned onto the seam
+    corner_unseen_at_turn: int = 3
     # ... due this far along a stripe from the current leg's crossing (two holes closer than a few mm merge
     # into one, docs/vision-family-diagnosis.md) ...
     next_leg_clear_mm: float = 10.0
@@ -481,6 +489,8 @@ class ContinuousController:
     def _on_follow(self, pose: Pose2) -> Decision:
         """Along the mapped seam at speed; up to a corner located ahead, and round it."""
         p, s = self.p, self._s
+        if s.corner is not None and self._at(s.corner[0], pose) and s.corner_unseen >= p.corner_unseen_at_turn:
+            self._drop_corner()  # its next leg, due, went unseen up to the turn: no leg of the seam
         if s.corner is not None and self._at(s.corner[0], pose):
             if self._back_at_start(pose, at_corner=True):
                 return Decision((Drive(),), finished=True, note="back at the start after once round (its leg ends)")
