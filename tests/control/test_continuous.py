@@ -646,3 +646,37 @@ def test_a_leg_followed_back_along_one_already_followed_loses_the_run():
     assert decisions[-1].lost and "already followed" in decisions[-1].note
     # a leg the other way 60 mm to the side is another leg of the seam (a U): followed on
     assert not any(d.lost for d in _back_along_the_x_axis(offset_mm=60.0))
+
+
+def _turn_with_the_leg_running_on(runs_on: bool) -> list:
+    """Up to a corner 3 mm past the stripes' centre (its next leg, -46 deg, seen in two pictures),
+    then six pictures of the turn in which the stripes cross the current leg where it would run on
+    past the corner (an X: a marker line across the seam) or see nothing of it (an L)."""
+    c = ContinuousController(ContinuousParams(speed=150.0))
+    pose = _follow_x_axis(c, 30)
+    corner = (pose.x + 67.5 + 3.0, 0.0)
+    travel = (math.cos(math.radians(-46.0)), math.sin(math.radians(-46.0)))
+    decisions = []
+    for k in range(40):
+        seen = [_x_axis_seam(pose)] if c.mode is not Mode.TURN or runs_on else []
+        nxt = _odom_line_seen(pose, corner, travel)
+        if k < 3 and nxt is not None:
+            seen.append(nxt)
+        decisions.append(c.decide(measurement(*seen), pose))
+        if c.mode is Mode.TURN and len([d for d in decisions if "turning" in d.note]) >= 6:
+            break
+        pose = _step(pose, drive_of(decisions[-1]), c.p.frame_period_s)
+    return decisions
+
+
+def test_a_turn_at_a_corner_the_current_leg_runs_on_past_is_given_up():
+    # randomized seed 4: a marker line crossing the seam under the stripes, taken for a next leg
+    # in the one picture that made the corner; all through the turn the stripe past the corner
+    # still crossed the seam. A corner's leg ends there: three such pictures and the turn is given up
+    decisions = _turn_with_the_leg_running_on(runs_on=True)
+    notes = [d.note for d in decisions]
+    first_turn = next(i for i, n in enumerate(notes) if "turning" in n)
+    assert any("given up" in n for n in notes[first_turn : first_turn + 4])
+    # at a true corner (an L) the stripes see nothing of the leg past it: the turn goes on
+    assert not any("given up" in d.note for d in _turn_with_the_leg_running_on(runs_on=False))
+    assert "turning" in _turn_with_the_leg_running_on(runs_on=False)[-1].note

@@ -45,6 +45,7 @@ the stripes' positions come from the sensor head (:meth:`ContinuousParams.from_h
 
 from __future__ import annotations
 
+import dataclasses
 import enum
 import functools
 import math
@@ -228,6 +229,18 @@ class ContinuousParams:
     turn_seen_error: float = _deg(2.0)
     # the robot file's belief in its odometry (from_head takes the robot's)
     odometry: OdometryNoise = field(default_factory=OdometryNoise)
+    # A corner's current leg ends at it: turning about the corner under the stripes' centre, the stripe past
+    # it (half the stripes' spacing, 2.5 mm, at the turn's start, further as it turns) crosses nothing of
+    # that leg. Where it still crosses the leg's line, this far past the corner (its groove's rounded end
+    # reaches half a gap, ~0.5 mm, past the vertex), within this of it (odometry's drift in the turn), in
+    # this many pictures running, the leg runs on and the corner was none: the turn is given up, the line
+    # it came from forgotten (`randomized` seed 4: a marker line crossing the seam under the stripes, an
+    # X seen as an L in the one picture that made the corner; the seam crossed both stripes all through
+    # the turn, and the run was lost). A true corner placed 2.5 mm or more short of its vertex gives its
+    # turn up too, and is found again ahead
+    turn_runs_on_mm: float = 1.5
+    turn_runs_on_within_mm: float = 2.0
+    turn_runs_on_pictures: int = 3
     turn_done: float = _deg(0.5)  # heading error on the next leg at which the turn is over
     turn_min_rate: float = 0.02  # rad/s: the slowest turn near its end, so that it never stalls short of it
     # --- the leg's end (TO_END) ---
@@ -367,6 +380,7 @@ class _State:
     unseen: int = 0  # pictures running in which the stripes saw nothing of the current leg
     # pictures running in which the corner run up to had its next leg due under the stripes and unseen
     corner_unseen: int = 0
+    runs_on: int = 0  # pictures running, turning, in which the current leg was seen to run on past the corner
     seen_now: LineObs | None = None  # the line of this picture on the current leg, steered on
     pivot_body: Vec | None = None  # where the corner is held in the body frame while turning
     # the next leg's travel (odom) as the map planned it when the turn began, at that corner
@@ -535,7 +549,11 @@ class ContinuousController:
         c, travel, turn = s.corner
         if s.turn_plan is None or not np.array_equal(s.turn_plan[0], c):
             s.turn_plan = (np.array(c, float), np.array(travel, float))  # the turn begins: its plan
+            s.runs_on = 0
         planned = s.turn_plan[1]
+        s.runs_on = s.runs_on + 1 if self._leg_runs_on_past(c, turn) else 0
+        if s.runs_on >= p.turn_runs_on_pictures:
+            return self._give_up_turn(pose)
         target = math.atan2(travel[1], travel[0])
         rem = float(wrap_angle(target - pose.yaw))
         # how far is left to turn by odometry alone, onto the leg as planned
@@ -582,6 +600,35 @@ class ContinuousController:
         return Decision(
             (Drive(float(vx), float(vy), omega),), note=f"turning at the corner, {math.degrees(rem):+.1f} deg to go"
         )
+
+    def _leg_runs_on_past(self, c: Vec, turn: float) -> bool:
+        """Whether this picture's stripes cross the current leg's line past the corner ``c``
+        (:attr:`ContinuousParams.turn_runs_on_mm`): a line running the leg's way (within half
+        the turn, and the map's same-line angle) with a crossing that far past ``c`` along it
+        and near its line."""
+        p = self.p
+        leg = self.map.current
+        assert leg is not None
+        t1 = leg.direction
+        n = np.array([-t1[1], t1[0]])
+        within = min(self.map.same_line, 0.5 * abs(turn))
+        for o in self._s.frame_obs:
+            if o.direction is None or o.ambient or abs(float(o.direction @ t1)) < math.cos(within):
+                continue
+            rel = o.points - c
+            if np.any((rel @ t1 > p.turn_runs_on_mm) & (np.abs(rel @ n) <= p.turn_runs_on_within_mm)):
+                return True
+        return False
+
+    def _give_up_turn(self, pose: Pose2) -> Decision:
+        """The current leg runs on past the corner being turned at: no corner. Back to following
+        it, the line taken for the next leg forgotten."""
+        s = self._s
+        s.corner, s.pivot_body, s.turn_plan, s.runs_on = None, None, None, 0
+        self._drop_corner()
+        self.mode = Mode.FOLLOW
+        d = self._on_follow(pose)
+        return dataclasses.replace(d, note=f"turn given up, the leg runs on past the corner; {d.note}")
 
     def _stopping_rate(self, rem: float) -> float:
         """The fastest turn rate (rad/s) that still stops within ``rem`` (rad): held for one
