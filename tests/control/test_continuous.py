@@ -398,6 +398,18 @@ def test_once_round_a_closed_seam_its_first_legs_end_finishes_the_run_however_od
     assert d.finished and c.mode is Mode.FOLLOW
 
 
+def test_once_round_the_run_finishes_at_its_first_legs_end_though_the_next_leg_went_unseen():
+    # the next leg due and unseen in the last pictures would drop the corner (corner_unseen_at_turn);
+    # once round, the first leg's end is the run's, whatever is seen past it
+    c = ContinuousController(ContinuousParams(speed=150.0, closed_seam=True))
+    pose = _up_to_a_corner(c)
+    c._s.start_xy = np.array([pose.x + 40.0, 0.0])
+    c._s.start_heading = np.array([1.0, 0.0])
+    c._s.turned = c._s.corners_turned = -2 * math.pi
+    c._s.corner_unseen = c.p.corner_unseen_at_turn
+    assert c.decide(measurement(), pose).finished
+
+
 def test_before_once_round_a_corner_is_turned_at():
     c, d = _once_round_at_a_corner(-math.pi)
     assert not d.finished and c.mode is Mode.TURN
@@ -618,19 +630,26 @@ def test_a_next_leg_seen_as_two_lines_in_one_picture_is_one_sighting_not_a_corne
     assert "corner" in run(second_picture=True)[1]
 
 
-def _back_along_the_x_axis(offset_mm: float) -> list:
-    """Follow the x axis 180 mm, then (a turn that overshot) a leg that runs back the other way
-    ``offset_mm`` to the side of it: the decisions on that leg."""
+def _back_along_the_x_axis(offset_mm: float, angle_deg: float = 180.0, via_a_leg_between: bool = True) -> list:
+    """Follow the x axis 180 mm, then (a turn that overshot at its end, and a search that took a line)
+    a leg that runs back at ``angle_deg`` to it, through the point ``offset_mm`` to the side of
+    the axis below its end: the decisions on that leg. ``via_a_leg_between``: a short leg between
+    the two (randomized seed 5's), else straight from the axis's end (a sharp corner)."""
     c = ContinuousController(ContinuousParams(speed=150.0))
     pose = _follow_x_axis(c, 30)
-    corner = np.array([pose.x + 67.5, 0.0])
-    c.map.advance(corner, np.array([-1.0, 0.0]))  # as a turn that ended on odometry would leave it
-    pose = Pose2(corner[0] - 67.5 + 60.0, offset_mm, math.pi)
+    end = np.array([pose.x + 67.5, 0.0])
+    a = math.radians(angle_deg)
+    travel = np.array([math.cos(a), math.sin(a)])
+    through = end + np.array([-60.0, offset_mm])
+    if via_a_leg_between:  # as a turn that ended on odometry would leave it
+        c.map.advance(end, np.array([0.0, -1.0]))
+        c.map.current.points += [(float(end[0]), -y) for y in (5.0, 10.0, 15.0)]
+    c.map.advance(through - 60.0 * travel if not via_a_leg_between else end, travel)
+    pose = Pose2(*(through - 67.5 * travel), a)
     c.mode = Mode.FOLLOW
     decisions = []
     for _ in range(40):
-        seen = _odom_line_seen(pose, (0.0, offset_mm), (-1.0, 0.0))
-        d = c.decide(measurement(seen), pose)
+        d = c.decide(measurement(_odom_line_seen(pose, through, travel)), pose)
         decisions.append(d)
         if d.lost or d.finished:
             break
@@ -640,30 +659,38 @@ def _back_along_the_x_axis(offset_mm: float) -> list:
 
 def test_a_leg_followed_back_along_one_already_followed_loses_the_run():
     # a closed seam never runs back over itself: once the leg followed lies on the line of one
-    # already followed, the other way, past where the sharpest corner's legs part, the run is lost
-    # (not, later, "once round": randomized seed 5 read once round after 2 of 9 corners)
+    # already followed, the other way, the run is lost (not, later, "once round": randomized seed 5
+    # read once round after 2 of 9 corners)
     decisions = _back_along_the_x_axis(offset_mm=6.0)
     assert decisions[-1].lost and "already followed" in decisions[-1].note
     # a leg the other way 60 mm to the side is another leg of the seam (a U): followed on
     assert not any(d.lost for d in _back_along_the_x_axis(offset_mm=60.0))
 
 
+def test_a_sharp_corners_next_leg_beside_the_leg_just_left_is_followed_on():
+    # a 158 deg corner read at 164 deg (4 deg of odometry's drift in the turn): its leg runs back
+    # beside the leg just left, within the retrace angle and 30 mm of it for a hundred mm; that
+    # leg is its neighbour at a corner, not a leg found again
+    decisions = _back_along_the_x_axis(offset_mm=-5.0, angle_deg=180.0 - 16.0, via_a_leg_between=False)
+    assert len(decisions) == 40 and not any(d.lost for d in decisions)
+
+
 def _turn_with_the_leg_running_on(runs_on: bool) -> list:
-    """Up to a corner 3 mm past the stripes' centre (its next leg, -46 deg, seen in two pictures),
-    then six pictures of the turn in which the stripes cross the current leg where it would run on
-    past the corner (an X: a marker line across the seam) or see nothing of it (an L)."""
+    """Up to a corner 3 mm past the stripes' centre (its next leg, -46 deg, seen in three
+    pictures), then six pictures of the turn in which the stripes cross the current leg where it
+    would run on past the corner (an X: a marker line across the seam) or see nothing of it (an L)."""
     c = ContinuousController(ContinuousParams(speed=150.0))
     pose = _follow_x_axis(c, 30)
     corner = (pose.x + 67.5 + 3.0, 0.0)
     travel = (math.cos(math.radians(-46.0)), math.sin(math.radians(-46.0)))
     decisions = []
-    for k in range(40):
+    for k in range(60):
         seen = [_x_axis_seam(pose)] if c.mode is not Mode.TURN or runs_on else []
         nxt = _odom_line_seen(pose, corner, travel)
         if k < 3 and nxt is not None:
             seen.append(nxt)
         decisions.append(c.decide(measurement(*seen), pose))
-        if c.mode is Mode.TURN and len([d for d in decisions if "turning" in d.note]) >= 6:
+        if len([d for d in decisions if "turning" in d.note]) >= 6:
             break
         pose = _step(pose, drive_of(decisions[-1]), c.p.frame_period_s)
     return decisions
@@ -680,3 +707,53 @@ def test_a_turn_at_a_corner_the_current_leg_runs_on_past_is_given_up():
     # at a true corner (an L) the stripes see nothing of the leg past it: the turn goes on
     assert not any("given up" in d.note for d in _turn_with_the_leg_running_on(runs_on=False))
     assert "turning" in _turn_with_the_leg_running_on(runs_on=False)[-1].note
+
+
+@pytest.mark.parametrize("turn_deg", [-12.0, -20.0, 20.0, 30.0])
+def test_a_line_paired_across_a_shallow_corners_vertex_is_no_sign_of_the_leg_running_on(turn_deg):
+    # the stripes straddling the vertex, the stripes alone pair stripe a's crossing of the leg behind
+    # it with stripe b's of the next leg past it: a line at about half the turn, its crossing on b
+    # near the leg's line past the corner. Only a line within a quarter of the turn (and the same-line
+    # angle) is the leg itself, run on
+    from seamtrack.control.seam_map import LineObs
+
+    c = ContinuousController(ContinuousParams(speed=150.0))
+    _follow_x_axis(c, 30)
+    corner = np.array([300.0, 0.0])
+    t = math.radians(turn_deg)
+    # stripe a 3 mm behind the vertex, stripe b 2 mm along the next leg past it (5 mm apart along x)
+    a_pt, b_pt = corner + (-3.0, 0.0), corner + 2.0 * np.array([math.cos(t), math.sin(t)])
+    across = (b_pt - a_pt) / np.linalg.norm(b_pt - a_pt)
+    c._s.frame_obs = [LineObs(across, np.array([a_pt, b_pt]), 10.0)]
+    assert not c._leg_runs_on_past(corner, t)
+    c._s.frame_obs = [LineObs(np.array([1.0, 0.0]), np.array([a_pt, corner + (2.5, 0.0)]), 10.0)]
+    assert c._leg_runs_on_past(corner, t)
+
+
+def test_a_search_that_finds_a_leg_already_followed_the_other_way_takes_no_corner():
+    # randomized seed 5: from a wrong heading a search swept the stripes back onto the leg two legs
+    # back and took it the other way round. A corner onto a next leg that runs back along a leg
+    # already followed is refused; the same corner with that leg not among those followed is taken
+    from seamtrack.control.seam_map import Leg, LineObs
+
+    def plausible(followed_before: bool) -> bool:
+        c = ContinuousController(ContinuousParams(speed=150.0))
+        _follow_x_axis(c, 30)  # the x axis from 0 to ~250 mm
+        west, down = np.array([-1.0, 0.0]), np.array([0.0, -1.0])
+        back_up = np.array([-0.6, 0.8])
+        if not followed_before:
+            c.map.current = Leg(down)  # (the axis not among the legs followed)
+        # a wrong turn down from (250, 0) to (250, -40), then up and back, to (235, -20)
+        c.map.advance(np.array([250.0, 0.0]), down)
+        c.map.current.points += [(250.0, -y) for y in range(0, 42, 6)]
+        c.map.advance(np.array([250.0, -40.0]), back_up)
+        c.map.current.points += [(250.0 - 0.6 * t, -40.0 + 0.8 * t) for t in range(0, 26, 5)]
+        # the search sees the axis the other way round in two pictures, 70-110 mm short of its end
+        for k, x in enumerate((150.0, 140.0)):
+            c.map.add([LineObs(west, np.array([[x, 0.0], [x - 5.0, 0.0]]), 50.0 + k)])
+        corner = c.map.corner()  # where the leg up meets the axis produced: (220, 0), turning +53 deg
+        assert corner is not None and math.dist(corner[0], (220.0, 0.0)) < 1.0
+        return c._plausible(corner, Pose2(235.0, -20.0, math.atan2(0.8, -0.6)))
+
+    assert plausible(followed_before=False)
+    assert not plausible(followed_before=True)

@@ -91,7 +91,7 @@ def test_far_off_vision_corners_give_way_to_the_legs_intersection():
     # the vision located "corners" 200+ mm away (two other lines crossing far off, seen along this leg);
     # the legs' own lines meet at (0, 0): that is the corner, not the far-off median
     m = map_at_a_corner(next_leg_x_mm=0.0)
-    m.observe_corners([(np.array([300.0, 200.0]), np.array([1.0, 0.0]), DOWN)] * 3)
+    m.observe_corners([(np.array([300.0, 200.0]), np.array([1.0, 0.0]), DOWN)] * 3, t_s=1.0)
     c = m.corner()
     assert c is not None
     assert np.hypot(*c[0]) < 5.0  # at the intersection, within the fitted lines' noise
@@ -102,7 +102,7 @@ def test_vision_corners_that_agree_with_the_legs_intersection_are_used():
     # two pictures placed the corner 2 mm from the intersection: the vision's (the ambient image sees it
     # most precisely) is taken
     m = map_at_a_corner(next_leg_x_mm=0.0)
-    m.observe_corners([(np.array([2.0, 0.5]), np.array([1.0, 0.0]), DOWN)] * 2)
+    m.observe_corners([(np.array([2.0, 0.5]), np.array([1.0, 0.0]), DOWN)] * 2, t_s=1.0)
     c = m.corner()
     assert c is not None and c[0] == pytest.approx([2.0, 0.5])
 
@@ -132,7 +132,7 @@ def test_a_vision_corner_whose_next_leg_runs_along_this_one_is_ignored():
     m = map_at_a_corner(next_leg_x_mm=0.0)
     m.next = None
     along = np.array([np.cos(np.radians(3.0)), np.sin(np.radians(3.0))])
-    m.observe_corners([(np.array([5.0, 0.0]), np.array([1.0, 0.0]), along)] * 3)
+    m.observe_corners([(np.array([5.0, 0.0]), np.array([1.0, 0.0]), along)] * 3, t_s=1.0)
     assert m.corner() is None
 
 
@@ -212,7 +212,7 @@ def test_where_the_stripes_saw_the_current_leg_run_on_there_is_no_corner():
     m.add([LineObs(np.array([1.0, 0.0]), np.array([[17.0, 0.0], [22.0, 0.0]]), 1.1)])
     m.add([_line_down_to(3.0)])
     m.add([_line_down_to(4.0)])
-    m.observe_corners([(np.array([0.5, 0.0]), np.array([1.0, 0.0]), DOWN)] * 2)
+    m.observe_corners([(np.array([0.5, 0.0]), np.array([1.0, 0.0]), DOWN)] * 2, t_s=1.0)
     assert m.next is not None
     assert m.corner() is None
 
@@ -281,7 +281,7 @@ def test_a_line_elsewhere_taken_for_the_next_leg_does_not_undo_a_corner_the_visi
     m = _along_to_corner()
     for t in (1.0, 1.1):
         m.add([LineObs(np.array([1.0, 0.0]), np.array([[-20.0, -20.0], [-15.0, -20.0]]), t)])
-    m.observe_corners([(np.array([0.0, 0.0]), np.array([1.0, 0.0]), np.array([0.0, 1.0]))] * 3)
+    m.observe_corners([(np.array([0.0, 0.0]), np.array([1.0, 0.0]), np.array([0.0, 1.0]))] * 3, t_s=1.0)
     c = m.corner()
     assert c is not None and np.hypot(*c[0]) < 1.0
 

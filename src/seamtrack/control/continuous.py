@@ -179,10 +179,11 @@ class ContinuousParams:
     # the leg before it the other way round; odometry and the planned turns then both read once round
     # after 2 of 9 corners, 18 % of the seam measured). Its line lies within odometry's drift of the old
     # one: 4 sigma of a whole search's 300 deg in place (robot file: rotation_frac 2.5 % at 90 deg, 16 deg)
-    # over the ~100 mm from where the robot turned to the stripes, 28 mm. A leg followed that does so
-    # more than retrace_mm / sin(180 deg - corner_turns[1]) past its corner (88 mm: nearer it, the
-    # sharpest corner's legs lie that close) ends the run: lost. (A U-shaped seam whose legs lie closer
-    # than this would be taken for one.)
+    # over the ~100 mm from where the robot turned to the stripes, 28 mm. A leg followed that does so ends
+    # the run, lost; the leg just left aside (at a sharp corner the two legs run side by side, parting
+    # slowly, and odometry's drift in the turn can put them within the angle: a retrace onto it would be
+    # a turn of about 180 deg, which no corner is). A U-shaped seam whose legs lie closer than this would
+    # be taken for one.
     retrace_mm: float = 30.0
     # A corner ahead is held only while its next leg stays in sight where the stripes must cross it. A seam's
     # leg is hundreds of mm long: once the next leg's crossing is due on the stripes (the leg, a ray from the
@@ -197,9 +198,10 @@ class ContinuousParams:
     # leg's crossing comes within next_leg_clear_mm of the current leg's and is no longer due, so a line
     # first seen 20-30 mm short of the corner is run up to in 4-5 pictures, too few to reach the count
     # above (`harsh` seed 2: a marker line 47 mm to the side seen in two pictures, due and unseen in the
-    # next three, turned onto at -119 deg and the seam lost). Three pictures running (18 mm at full
-    # speed) with a leg due and unseen is no short burst of misses; a true corner passed up costs a
-    # search at the leg's end, a mark turned onto the seam
+    # next three, turned onto at -119 deg and the seam lost). Three pictures with the leg due and unseen
+    # since it was last seen (14 mm at the default 120 mm/s, less braking; pictures where it is not due
+    # do not count either way) are no short burst of misses; a true corner passed up costs a search at
+    # the leg's end, a mark turned onto the seam
     corner_unseen_at_turn: int = 3
     # ... due this far along a stripe from the current leg's crossing (two holes closer than a few mm merge
     # into one, docs/vision-family-diagnosis.md) ...
@@ -323,12 +325,6 @@ class ContinuousParams:
         sharpest corner believed (:attr:`corner_turns`) turns."""
         return math.pi - self.corner_turns[1]
 
-    @property
-    def retrace_past_start_mm(self) -> float:
-        """How far past its corner a leg followed is tested for running back along another (mm):
-        nearer, the sharpest corner's two legs lie within :attr:`retrace_mm` of each other."""
-        return self.retrace_mm / math.sin(self.retrace_within)
-
     def turn_drift(self, turn: float) -> float:
         """How far (rad) the heading may be from odometry's after a turn in place of
         ``turn`` (rad) and a picture of the next leg: :attr:`turn_seen_sigmas` one-sigma
@@ -442,12 +438,12 @@ class ContinuousController:
         )
         assigned = self.map.add(obs, steady=steady, now=self.t_s)
         if self.mode is not Mode.TURN:
-            self.map.observe_corners(corners_of(m, pose))
+            self.map.observe_corners(corners_of(m, pose), t_s=self.t_s)
         s.unseen = 0 if any(not o.ambient for o in assigned["on_current"]) else s.unseen + 1
         seen = [o for o in assigned["on_current"] if o.direction is not None and not o.ambient]
         s.seen_now = max(seen, key=lambda o: o.weight) if seen else None
         if self.mode in (Mode.FOLLOW, Mode.TO_END) and self.map.retraced(
-            self.map.current, p.retrace_within, p.retrace_mm, past_start_mm=p.retrace_past_start_mm
+            self.map.current, p.retrace_within, p.retrace_mm, but_the_last=True
         ):
             return Decision((Drive(),), lost=True, note="running back along a leg already followed: lost")
         if self._back_at_start(pose):
@@ -503,11 +499,12 @@ class ContinuousController:
     def _on_follow(self, pose: Pose2) -> Decision:
         """Along the mapped seam at speed; up to a corner located ahead, and round it."""
         p, s = self.p, self._s
-        if s.corner is not None and self._at(s.corner[0], pose) and s.corner_unseen >= p.corner_unseen_at_turn:
-            self._drop_corner()  # its next leg, due, went unseen up to the turn: no leg of the seam
         if s.corner is not None and self._at(s.corner[0], pose):
             if self._back_at_start(pose, at_corner=True):
                 return Decision((Drive(),), finished=True, note="back at the start after once round (its leg ends)")
+        if s.corner is not None and self._at(s.corner[0], pose) and s.corner_unseen >= p.corner_unseen_at_turn:
+            self._drop_corner()  # its next leg, due, went unseen up to the turn: no leg of the seam
+        if s.corner is not None and self._at(s.corner[0], pose):
             self.mode = Mode.TURN
             return self._on_turn(pose)
         st = self._steering(pose)
@@ -603,15 +600,16 @@ class ContinuousController:
 
     def _leg_runs_on_past(self, c: Vec, turn: float) -> bool:
         """Whether this picture's stripes cross the current leg's line past the corner ``c``
-        (:attr:`ContinuousParams.turn_runs_on_mm`): a line running the leg's way (within half
-        the turn, and the map's same-line angle) with a crossing that far past ``c`` along it
-        and near its line."""
+        (:attr:`ContinuousParams.turn_runs_on_mm`): a line along the leg (either way; within the
+        map's same-line angle and a quarter of the turn: a line paired from one crossing on the
+        leg and one on the next leg, the stripes straddling the vertex, runs at about half the
+        turn) with a crossing more than that past ``c`` along it and near its line."""
         p = self.p
         leg = self.map.current
         assert leg is not None
         t1 = leg.direction
         n = np.array([-t1[1], t1[0]])
-        within = min(self.map.same_line, 0.5 * abs(turn))
+        within = min(self.map.same_line, 0.25 * abs(turn))
         for o in self._s.frame_obs:
             if o.direction is None or o.ambient or abs(float(o.direction @ t1)) < math.cos(within):
                 continue
@@ -875,7 +873,7 @@ class ContinuousController:
         nxt = self.map.next
         if nxt is not None and self.map.retraced(nxt, p.retrace_within, p.retrace_mm):
             return False  # the leg the robot came by, seen again the other way: no corner of the seam
-        seen = max(len(self.map.corner_seen), nxt.pictures if nxt is not None else 0)
+        seen = max(self.map.corner_pictures, nxt.pictures if nxt is not None else 0)
         return ahead > -p.corner_behind_mm and past_last < p.corner_past_last_mm and seen >= p.corner_min_pictures
 
     def _keep_next_leg_in_sight(self, pose: Pose2) -> None:

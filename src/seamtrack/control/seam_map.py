@@ -28,11 +28,6 @@ __all__ = ["LineObs", "Leg", "SeamMap", "Assigned", "Corner", "observations_of",
 
 Vec = NDArray[np.float64]  # a point or a direction in the odom frame (mm), shape (2,)
 
-#: How far (mm) either way along a leg already followed its line is fitted where another line
-#: lies, to tell whether that line runs back along it: the stretch the next leg's points span
-#: (its crossings under the stripes, 5 mm apart, and a few pictures' travel)
-_RETRACE_WINDOW_MM = 40.0
-
 #: A corner located on the map (odom frame): its point, the next leg's direction of travel, the turn (rad).
 Corner = tuple[Vec, Vec, float]
 
@@ -305,22 +300,19 @@ class Leg:
         ``point``.)"""
         return _pictures_beyond(self.seen_points, point, -travel, by_mm, within_mm) >= pictures
 
-    def runs_back_along(
-        self, other: Leg, within: float, within_mm: float, *, past_start_mm: float = 0.0, min_points: int = 2
-    ) -> bool:
+    def runs_back_along(self, other: Leg, within: float, within_mm: float, window_mm: float) -> bool:
         """Whether this leg runs back along ``other``, a leg already followed: its direction
-        of travel within ``within`` (rad) of the other's reversed, and its points (those more
-        than ``past_start_mm`` past the corner it began at, at least ``min_points``) within
-        ``within_mm`` of the other's line where the other was seen. A simple closed seam never
-        runs back over itself; a line that does is the leg the robot came by, found again by a
-        turn or a search that overshot."""
-        mine = np.asarray(self.points + self.unsteady, dtype=float).reshape(-1, 2)
-        if self.start is not None and past_start_mm > 0.0:
-            mine = mine[(mine - self.start) @ self.direction > past_start_mm]
-        if len(mine) < min_points or float(self.direction @ other.direction) > -math.cos(within):
+        of travel within ``within`` (rad) of the other's reversed, and every point seen of it
+        (at least two) within ``within_mm`` of the other's line as fitted within ``window_mm``
+        either way of them, where the other was seen (nowhere seen there: no overlap). A
+        simple closed seam never runs back over itself; a line that does is a leg the robot
+        came by, found again by a turn or a search that overshot."""
+        if float(self.direction @ other.direction) > -math.cos(within):
             return False
-        # the other's line where this one lies (None where it was not seen there: no overlap)
-        fit = other.local_fit(mine.mean(axis=0), _RETRACE_WINDOW_MM)
+        mine = np.asarray(self.points + self.unsteady, dtype=float).reshape(-1, 2)
+        if len(mine) < 2:
+            return False
+        fit = other.local_fit(mine.mean(axis=0), window_mm)
         if fit is None:
             return False
         p0, d, _, _ = fit
@@ -361,6 +353,7 @@ class SeamMap:
         next_fades: float = 25.0,
         stops_short_mm: float = 15.0,
         runs_past_mm: float = 10.0,
+        retrace_window_mm: float = 40.0,
     ) -> None:
         self.same_line = math.radians(same_line_deg)
         self.same_line_mm = same_line_mm
@@ -377,6 +370,10 @@ class SeamMap:
         # line crossing the seam under the stripes: an X, where a corner is an L, its next leg
         # starting at the vertex)
         self.runs_past_mm = runs_past_mm
+        # a leg already followed is fitted this far (mm) either way of where another line lies, to
+        # tell whether that line runs back along it: the stretch a next leg's points span (its
+        # crossings under the stripes, 5 mm apart, over a few pictures' travel)
+        self.retrace_window_mm = retrace_window_mm
         # a next leg not seen again for this long (the observations' clock) is forgotten: a
         # line glimpsed while turning at one corner is no guide to the next one
         self.next_fades = next_fades
@@ -384,6 +381,7 @@ class SeamMap:
         self.next: Leg | None = None
         self.done_legs: list[Leg] = []
         self.corner_seen: list[tuple[Vec, Vec]] = []  # (point, travel out), odom
+        self.corner_seen_at: list[float] = []  # ... each one's picture time (the observations' clock)
 
     def start(self, obs: LineObs, heading: Vec, *, steady: bool = True) -> None:
         d = obs.direction if obs.direction is not None else heading
@@ -396,17 +394,20 @@ class SeamMap:
         """Drop the next leg and the corners the vision located: the line taken for the next
         leg did not stay in sight where a leg of the seam must (the tracker's judgement)."""
         self.next = None
-        self.corner_seen = []
+        self.corner_seen, self.corner_seen_at = [], []
 
     def forget_seen_corners(self) -> None:
         """Drop the corners the vision located so far: a search starts afresh (what was seen
         before it, and not taken then, is no guide to what the search finds)."""
-        self.corner_seen = []
+        self.corner_seen, self.corner_seen_at = [], []
 
-    def retraced(self, leg: Leg, within: float, within_mm: float, *, past_start_mm: float = 0.0) -> bool:
+    def retraced(self, leg: Leg, within: float, within_mm: float, *, but_the_last: bool = False) -> bool:
         """Whether ``leg`` runs back along one of the legs already followed
-        (:meth:`Leg.runs_back_along`)."""
-        return any(leg.runs_back_along(done, within, within_mm, past_start_mm=past_start_mm) for done in self.done_legs)
+        (:meth:`Leg.runs_back_along`, their lines fitted over :attr:`retrace_window_mm`); with
+        ``but_the_last``, the leg just left aside (the current leg runs from its end: at a
+        sharp corner the two run side by side, parting slowly)."""
+        done = self.done_legs[:-1] if but_the_last else self.done_legs
+        return any(leg.runs_back_along(d, within, within_mm, self.retrace_window_mm) for d in done)
 
     def _on_leg(self, leg: Leg, obs: LineObs) -> bool:
         ang = _angle_between_lines(obs.direction, leg.direction) if obs.direction is not None else None
@@ -461,9 +462,15 @@ class SeamMap:
         leg.add(obs, True)
         return leg
 
-    def observe_corners(self, corners: Iterable[SeenCorner]) -> None:
-        """Corners the vision located: kept when they end the current leg and turn off it
-        (a next leg within the same-line angle of this one is this leg seen twice: no corner)."""
+    @property
+    def corner_pictures(self) -> int:
+        """How many pictures located the corners kept (:attr:`corner_seen`; two of one picture count once)."""
+        return len(set(self.corner_seen_at))
+
+    def observe_corners(self, corners: Iterable[SeenCorner], *, t_s: float) -> None:
+        """Corners the vision located in the picture taken at ``t_s`` (the observations'
+        clock): kept when they end the current leg and turn off it (a next leg within the
+        same-line angle of this one is this leg seen twice: no corner)."""
         if self.current is None:
             return
         for point, t_in, t_out in corners:
@@ -473,8 +480,10 @@ class SeamMap:
                 and _angle_between_lines(out, self.current.direction) > self.same_line
             ):
                 self.corner_seen.append((point, out))
+                self.corner_seen_at.append(t_s)
         if len(self.corner_seen) > 50:
             del self.corner_seen[:-50]
+            del self.corner_seen_at[:-50]
 
     def _turn_of(self, travel: Vec) -> float:
         assert self.current is not None
@@ -591,4 +600,4 @@ class SeamMap:
         leg.directions = [d if d @ leg.direction >= 0 else -d for d in leg.directions]
         self.current = leg
         self.next = None
-        self.corner_seen = []
+        self.corner_seen, self.corner_seen_at = [], []
