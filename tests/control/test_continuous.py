@@ -517,23 +517,29 @@ def _odom_line_seen(pose: Pose2, point, direction):
     return seam_line([(name, x, p0[1] + (x - p0[0]) / dl[0] * dl[1]) for name, x in (("a", 65.0), ("b", 70.0))])
 
 
+def _drive(c: ContinuousController, pose: Pose2, pictures: int, seen, until) -> list:
+    """Drive ``c`` from ``pose`` for up to ``pictures`` pictures (exact steps), showing it the lines
+    ``seen(k, pose)`` gives in picture k; stop once ``until(decisions)``. The decisions."""
+    decisions: list = []
+    for k in range(pictures):
+        decisions.append(c.decide(measurement(*seen(k, pose)), pose))
+        if until(decisions):
+            break
+        pose = _step(pose, drive_of(decisions[-1]), c.p.frame_period_s)
+    return decisions
+
+
 def _run_up(c: ContinuousController, pose: Pose2, corner_x: float, turn_deg: float, seen_in) -> list:
     """Follow the x axis towards a corner at (corner_x, 0) whose next leg leaves it turning by
     ``turn_deg``; the stripes see that leg in the pictures ``seen_in(k)`` says (k = 0, 1, ...).
     The decisions, up to the turn."""
     travel = np.array([math.cos(math.radians(turn_deg)), math.sin(math.radians(turn_deg))])
-    decisions = []
-    for k in range(80):
-        lines = [_x_axis_seam(pose)]
+
+    def seen(k: int, pose: Pose2) -> list:
         nxt = _odom_line_seen(pose, (corner_x, 0.0), travel)
-        if seen_in(k) and nxt is not None:
-            lines.append(nxt)
-        d = c.decide(measurement(*lines), pose)
-        decisions.append(d)
-        if c.mode is Mode.TURN:
-            break
-        pose = _step(pose, drive_of(d), c.p.frame_period_s)
-    return decisions
+        return [_x_axis_seam(pose)] + ([nxt] if seen_in(k) and nxt is not None else [])
+
+    return _drive(c, pose, 80, seen, until=lambda ds: c.mode is Mode.TURN)
 
 
 def test_a_corner_whose_next_leg_vanishes_from_under_the_stripes_is_dropped():
@@ -645,16 +651,14 @@ def _back_along_the_x_axis(offset_mm: float, angle_deg: float = 180.0, via_a_leg
         c.map.advance(end, np.array([0.0, -1.0]))
         c.map.current.points += [(float(end[0]), -y) for y in (5.0, 10.0, 15.0)]
     c.map.advance(through - 60.0 * travel if not via_a_leg_between else end, travel)
-    pose = Pose2(*(through - 67.5 * travel), a)
     c.mode = Mode.FOLLOW
-    decisions = []
-    for _ in range(40):
-        d = c.decide(measurement(_odom_line_seen(pose, through, travel)), pose)
-        decisions.append(d)
-        if d.lost or d.finished:
-            break
-        pose = _step(pose, drive_of(d), c.p.frame_period_s)
-    return decisions
+    return _drive(
+        c,
+        Pose2(*(through - 67.5 * travel), a),
+        40,
+        lambda k, pose: [_odom_line_seen(pose, through, travel)],
+        until=lambda ds: ds[-1].lost or ds[-1].finished,
+    )
 
 
 def test_a_leg_followed_back_along_one_already_followed_loses_the_run():
@@ -683,17 +687,13 @@ def _turn_with_the_leg_running_on(runs_on: bool) -> list:
     pose = _follow_x_axis(c, 30)
     corner = (pose.x + 67.5 + 3.0, 0.0)
     travel = (math.cos(math.radians(-46.0)), math.sin(math.radians(-46.0)))
-    decisions = []
-    for k in range(60):
-        seen = [_x_axis_seam(pose)] if c.mode is not Mode.TURN or runs_on else []
+
+    def seen(k: int, pose: Pose2) -> list:
+        lines = [_x_axis_seam(pose)] if c.mode is not Mode.TURN or runs_on else []
         nxt = _odom_line_seen(pose, corner, travel)
-        if k < 3 and nxt is not None:
-            seen.append(nxt)
-        decisions.append(c.decide(measurement(*seen), pose))
-        if len([d for d in decisions if "turning" in d.note]) >= 6:
-            break
-        pose = _step(pose, drive_of(decisions[-1]), c.p.frame_period_s)
-    return decisions
+        return lines + ([nxt] if k < 3 and nxt is not None else [])
+
+    return _drive(c, pose, 60, seen, until=lambda ds: sum("turning" in d.note for d in ds) >= 6)
 
 
 def test_a_turn_at_a_corner_the_current_leg_runs_on_past_is_given_up():
