@@ -410,6 +410,20 @@ def test_once_round_the_run_finishes_at_its_first_legs_end_though_the_next_leg_w
     assert c.decide(measurement(), pose).finished
 
 
+@pytest.mark.parametrize(("side_mm", "finished"), [(50.0, True), (-150.0, True), (300.0, False), (-1000.0, False)])
+def test_once_round_the_start_must_lie_on_the_leg_followed(side_mm, finished):
+    # turned once round and past the start along the heading, but with the start far to the side of
+    # the leg followed, the robot is on another leg or off the seam and spinning (realistic seed 4, a
+    # turn wrongly given up: odometry once round after 4 of 9 corners, the start 1 m to the side).
+    # A loop drifts odometry across the leg as along it (4-94 mm in 7 logged loops)
+    c = ContinuousController(ContinuousParams(speed=150.0, closed_seam=True))
+    pose = _follow_x_axis(c, 30)
+    c._s.start_xy = np.array([pose.x - 100.0, side_mm])
+    c._s.start_heading = np.array([1.0, 0.0])
+    c._s.turned = c._s.corners_turned = -2 * math.pi
+    assert c.decide(measurement(_x_axis_seam(pose)), pose).finished is finished
+
+
 def test_before_once_round_a_corner_is_turned_at():
     c, d = _once_round_at_a_corner(-math.pi)
     assert not d.finished and c.mode is Mode.TURN
@@ -707,6 +721,27 @@ def test_a_turn_at_a_corner_the_current_leg_runs_on_past_is_given_up():
     # at a true corner (an L) the stripes see nothing of the leg past it: the turn goes on
     assert not any("given up" in d.note for d in _turn_with_the_leg_running_on(runs_on=False))
     assert "turning" in _turn_with_the_leg_running_on(runs_on=False)[-1].note
+
+
+def test_the_leg_seen_past_the_corner_late_in_a_turn_does_not_give_it_up():
+    # later in a turn odometry's drift moves what the stripes see against the corner by millimetres,
+    # and past 90 deg stripe a sweeps the current leg's line past the corner where the next leg's
+    # first millimetres lie (realistic seed 4: a -130 deg turn given up at 120 deg, the seam lost).
+    # Only the turn's first half (and first 45 deg) is looked at: seen from 25 deg on, the turn goes on
+    c = ContinuousController(ContinuousParams(speed=150.0))
+    pose = _follow_x_axis(c, 30)
+    corner = (pose.x + 67.5 + 3.0, 0.0)
+    travel = (math.cos(math.radians(-46.0)), math.sin(math.radians(-46.0)))
+
+    def seen(k: int, pose: Pose2) -> list:
+        late = c.mode is Mode.TURN and abs(pose.yaw) > math.radians(25.0)
+        lines = [_x_axis_seam(pose)] if c.mode is not Mode.TURN or late else []
+        nxt = _odom_line_seen(pose, corner, travel)
+        return lines + ([nxt] if k < 3 and nxt is not None else [])
+
+    decisions = _drive(c, pose, 60, seen, until=lambda ds: "turning" not in ds[-1].note and len(ds) > 20)
+    assert sum("turning" in d.note for d in decisions) >= 8
+    assert not any("given up" in d.note for d in decisions)
 
 
 @pytest.mark.parametrize("turn_deg", [-12.0, -20.0, 20.0, 30.0])

@@ -243,6 +243,13 @@ class ContinuousParams:
     turn_runs_on_mm: float = 1.5
     turn_runs_on_within_mm: float = 2.0
     turn_runs_on_pictures: int = 3
+    # ... looked for only in the turn's first half, and its first 45 deg: an X shows from the turn's first
+    # pictures, while later odometry's drift in the turn (2.5 % at 90 deg: 3-4 mm at the stripes after
+    # 120 deg) moves what they see against the corner by more than the millimetres above, and a turn past
+    # 90 deg sweeps stripe a across the current leg's line past the corner, where the next leg's first
+    # millimetres lie (`realistic` seed 4: a -130 deg turn given up at 120 deg, a crossing of the next
+    # leg paired into the last leg's line; the robot then left the seam)
+    turn_runs_on_until: float = _deg(45.0)
     turn_done: float = _deg(0.5)  # heading error on the next leg at which the turn is over
     turn_min_rate: float = 0.02  # rad/s: the slowest turn near its end, so that it never stalls short of it
     # --- the leg's end (TO_END) ---
@@ -262,6 +269,12 @@ class ContinuousParams:
     closed_seam: bool = True
     close_turn_tol: float = _deg(30.0)  # back at the start: turned once round within this, heading within this
     close_overrun_mm: float = 60.0  # ... and past the start by more than odometry drifts in a loop
+    # ... and the start within this of the leg followed, across it: the start lies on the first leg, and a
+    # loop drifts odometry across it as along it (7 logged loops of the reference piece under `realistic`,
+    # `harsh` and `randomized`: 4-94 mm). A robot further off is on another leg, or off the seam and
+    # spinning (`realistic` seed 4, a turn given up wrongly: odometry's heading once round, 4 of 9 corners
+    # turned, the start 1 m to the side; `randomized` seed 5 before the retrace rule: 280 mm)
+    close_lateral_mm: float = 200.0
 
     def __post_init__(self) -> None:
         if not (self.speed > 0 and self.accel > 0 and self.omega_max > 0):
@@ -381,6 +394,7 @@ class _State:
     pivot_body: Vec | None = None  # where the corner is held in the body frame while turning
     # the next leg's travel (odom) as the map planned it when the turn began, at that corner
     turn_plan: tuple[Vec, Vec] | None = None
+    turn_start_yaw: float = 0.0  # odometry's heading when the turn began
     frame_obs: list[LineObs] = field(default_factory=list)
     last_omega: float = 0.0
     pictures: int = 0  # the controller's clock: pictures seen
@@ -547,8 +561,10 @@ class ContinuousController:
         if s.turn_plan is None or not np.array_equal(s.turn_plan[0], c):
             s.turn_plan = (np.array(c, float), np.array(travel, float))  # the turn begins: its plan
             s.runs_on = 0
+            s.turn_start_yaw = pose.yaw
         planned = s.turn_plan[1]
-        s.runs_on = s.runs_on + 1 if self._leg_runs_on_past(c, turn) else 0
+        early = abs(float(wrap_angle(pose.yaw - s.turn_start_yaw))) <= min(0.5 * abs(turn), p.turn_runs_on_until)
+        s.runs_on = s.runs_on + 1 if early and self._leg_runs_on_past(c, turn) else 0
         if s.runs_on >= p.turn_runs_on_pictures:
             return self._give_up_turn(pose)
         target = math.atan2(travel[1], travel[0])
@@ -964,6 +980,11 @@ class ContinuousController:
         if float(pose.heading @ h) < math.cos(p.close_turn_tol):
             return False
         ahead = float((s.start_xy - pose.xy) @ h)
+        leg = self.map.current
+        assert leg is not None
+        d = leg.direction
+        if abs(float((s.start_xy - pose.xy) @ np.array([-d[1], d[0]]))) > p.close_lateral_mm:
+            return False  # the start lies far to the side of this leg: not the first leg
         if at_corner:
             return abs(s.corners_turned) >= 2 * math.pi - p.close_turn_tol and ahead <= p.close_overrun_mm
         # past the start by more than odometry drifts in a loop, so the readings close it
