@@ -376,7 +376,7 @@ def test_a_large_lateral_error_teaches_it_no_creep():
 
 
 def _once_round_at_a_corner(
-    turned_rad: float, start_ahead_mm: float = 40.0, corners_turned_rad: float | None = None
+    turned_rad: float, start_ahead_mm: float = 40.0, corners_turned_rad: float | None = None, side_mm: float = 0.0
 ) -> tuple[ContinuousController, object]:
     """A closed seam followed up to a corner whose next leg turns right, the stripes' centre over it;
     the robot has turned ``turned_rad`` since the start by odometry (the corners' planned turns add up
@@ -384,7 +384,7 @@ def _once_round_at_a_corner(
     line (odometry drifted along the loop by more than it was past the start when the leg ended)."""
     c = ContinuousController(ContinuousParams(speed=150.0, closed_seam=True))
     pose = _up_to_a_corner(c)
-    c._s.start_xy = np.array([pose.x + start_ahead_mm, 0.0])
+    c._s.start_xy = np.array([pose.x + start_ahead_mm, side_mm])
     c._s.start_heading = np.array([1.0, 0.0])
     c._s.turned = turned_rad
     c._s.corners_turned = turned_rad if corners_turned_rad is None else corners_turned_rad
@@ -422,6 +422,12 @@ def test_once_round_the_start_must_lie_on_the_leg_followed(side_mm, finished):
     c._s.start_heading = np.array([1.0, 0.0])
     c._s.turned = c._s.corners_turned = -2 * math.pi
     assert c.decide(measurement(_x_axis_seam(pose)), pose).finished is finished
+
+
+def test_once_round_at_a_corner_with_the_start_far_to_the_side_the_corner_is_turned_at():
+    # the first leg's end finishes the run only if the start lies beside the leg (close_lateral_mm)
+    c, d = _once_round_at_a_corner(-2 * math.pi, side_mm=300.0)
+    assert not d.finished and c.mode is Mode.TURN
 
 
 def test_before_once_round_a_corner_is_turned_at():
@@ -651,20 +657,23 @@ def test_a_next_leg_seen_as_two_lines_in_one_picture_is_one_sighting_not_a_corne
 
 
 def _back_along_the_x_axis(offset_mm: float, angle_deg: float = 180.0, via_a_leg_between: bool = True) -> list:
-    """Follow the x axis 180 mm, then (a turn that overshot at its end, and a search that took a line)
-    a leg that runs back at ``angle_deg`` to it, through the point ``offset_mm`` to the side of
-    the axis below its end: the decisions on that leg. ``via_a_leg_between``: a short leg between
-    the two (randomized seed 5's), else straight from the axis's end (a sharp corner)."""
+    """Follow the x axis 180 mm to its end, then a leg that runs back at ``angle_deg`` to it: the
+    decisions on that leg. ``via_a_leg_between``: after a short leg down from the end (a turn that
+    overshot, then a search that took a line; randomized seed 5's), the leg runs through the point
+    ``offset_mm`` to the side of the axis 60 mm short of its end; else it leaves the axis's end
+    itself (a sharp corner), the stripes 60 mm along it."""
     c = ContinuousController(ContinuousParams(speed=150.0))
     pose = _follow_x_axis(c, 30)
     end = np.array([pose.x + 67.5, 0.0])
     a = math.radians(angle_deg)
     travel = np.array([math.cos(a), math.sin(a)])
-    through = end + np.array([-60.0, offset_mm])
     if via_a_leg_between:  # as a turn that ended on odometry would leave it
         c.map.advance(end, np.array([0.0, -1.0]))
         c.map.current.points += [(float(end[0]), -y) for y in (5.0, 10.0, 15.0)]
-    c.map.advance(through - 60.0 * travel if not via_a_leg_between else end, travel)
+        through = end + np.array([-60.0, offset_mm])
+    else:
+        through = end + 60.0 * travel
+    c.map.advance(end, travel)
     c.mode = Mode.FOLLOW
     return _drive(
         c,
@@ -689,7 +698,7 @@ def test_a_sharp_corners_next_leg_beside_the_leg_just_left_is_followed_on():
     # a 158 deg corner read at 164 deg (4 deg of odometry's drift in the turn): its leg runs back
     # beside the leg just left, within the retrace angle and 30 mm of it for a hundred mm; that
     # leg is its neighbour at a corner, not a leg found again
-    decisions = _back_along_the_x_axis(offset_mm=-5.0, angle_deg=180.0 - 16.0, via_a_leg_between=False)
+    decisions = _back_along_the_x_axis(offset_mm=0.0, angle_deg=-(180.0 - 16.0), via_a_leg_between=False)
     assert len(decisions) == 40 and not any(d.lost for d in decisions)
 
 
@@ -723,23 +732,27 @@ def test_a_turn_at_a_corner_the_current_leg_runs_on_past_is_given_up():
     assert "turning" in _turn_with_the_leg_running_on(runs_on=False)[-1].note
 
 
-def test_the_leg_seen_past_the_corner_late_in_a_turn_does_not_give_it_up():
+@pytest.mark.parametrize(("turn_deg", "from_deg"), [(-46.0, 25.0)])
+def test_the_leg_seen_past_the_corner_late_in_a_turn_does_not_give_it_up(turn_deg, from_deg):
     # later in a turn odometry's drift moves what the stripes see against the corner by millimetres,
     # and past 90 deg stripe a sweeps the current leg's line past the corner where the next leg's
     # first millimetres lie (realistic seed 4: a -130 deg turn given up at 120 deg, the seam lost).
-    # Only the turn's first half (and first 45 deg) is looked at: seen from 25 deg on, the turn goes on
+    # Only the turn's first half and first 45 deg are looked at: seen from past either, the turn goes on
     c = ContinuousController(ContinuousParams(speed=150.0))
     pose = _follow_x_axis(c, 30)
     corner = (pose.x + 67.5 + 3.0, 0.0)
-    travel = (math.cos(math.radians(-46.0)), math.sin(math.radians(-46.0)))
+    travel = (math.cos(math.radians(turn_deg)), math.sin(math.radians(turn_deg)))
 
     def seen(k: int, pose: Pose2) -> list:
-        late = c.mode is Mode.TURN and abs(pose.yaw) > math.radians(25.0)
+        late = c.mode is Mode.TURN and abs(pose.yaw) > math.radians(from_deg)
         lines = [_x_axis_seam(pose)] if c.mode is not Mode.TURN or late else []
         nxt = _odom_line_seen(pose, corner, travel)
         return lines + ([nxt] if k < 3 and nxt is not None else [])
 
-    decisions = _drive(c, pose, 60, seen, until=lambda ds: "turning" not in ds[-1].note and len(ds) > 20)
+    def turned(ds: list) -> bool:
+        return any("turning" in d.note for d in ds) and "turning" not in ds[-1].note
+
+    decisions = _drive(c, pose, 120, seen, until=turned)
     assert sum("turning" in d.note for d in decisions) >= 8
     assert not any("given up" in d.note for d in decisions)
 
@@ -792,3 +805,20 @@ def test_a_search_that_finds_a_leg_already_followed_the_other_way_takes_no_corne
 
     assert plausible(followed_before=False)
     assert not plausible(followed_before=True)
+
+
+@pytest.mark.parametrize(("earlier", "plausible"), [(None, False), ((-150.0, 40.0), False), ((3.0, 1.0), True)])
+def test_corners_the_vision_located_count_by_the_pictures_that_located_this_one(earlier, plausible):
+    # two corners located in one picture are one sighting, whatever else was glimpsed on the leg: a
+    # corner located 150 mm back and 40 mm to the side in an earlier picture says nothing of this
+    # one; the same corner located again in an earlier picture is a second sighting
+    east, down = np.array([1.0, 0.0]), np.array([0.0, -1.0])
+    c = ContinuousController(ContinuousParams(speed=150.0))
+    pose = _follow_x_axis(c, 30)
+    cx = pose.x + 90.0
+    if earlier is not None:
+        c.map.observe_corners([(np.array([cx + earlier[0], earlier[1]]), east, down)], t_s=0.5)
+    c.map.observe_corners([(np.array([cx, 0.0]), east, down)] * 2, t_s=1.2)
+    corner = c.map.corner()
+    assert corner is not None and math.dist(corner[0], (cx, 0.0)) < 5.0
+    assert c._plausible(corner, pose) is plausible

@@ -273,7 +273,9 @@ class ContinuousParams:
     # loop drifts odometry across it as along it (7 logged loops of the reference piece under `realistic`,
     # `harsh` and `randomized`: 4-94 mm). A robot further off is on another leg, or off the seam and
     # spinning (`realistic` seed 4, a turn given up wrongly: odometry's heading once round, 4 of 9 corners
-    # turned, the start 1 m to the side; `randomized` seed 5 before the retrace rule: 280 mm)
+    # turned, the start 1 m to the side; `harsh` seed 5: odometry's heading 20 deg adrift read once round on
+    # the left side, 7 of 9 corners turned, the start 370 mm to the side; `randomized` seed 5 before the
+    # retrace rule: 280 mm)
     close_lateral_mm: float = 200.0
 
     def __post_init__(self) -> None:
@@ -889,7 +891,7 @@ class ContinuousController:
         nxt = self.map.next
         if nxt is not None and self.map.retraced(nxt, p.retrace_within, p.retrace_mm):
             return False  # the leg the robot came by, seen again the other way: no corner of the seam
-        seen = max(self.map.corner_pictures, nxt.pictures if nxt is not None else 0)
+        seen = max(self.map.corner_pictures(c), nxt.pictures if nxt is not None else 0)
         return ahead > -p.corner_behind_mm and past_last < p.corner_past_last_mm and seen >= p.corner_min_pictures
 
     def _keep_next_leg_in_sight(self, pose: Pose2) -> None:

@@ -462,10 +462,16 @@ class SeamMap:
         leg.add(obs, True)
         return leg
 
-    @property
-    def corner_pictures(self) -> int:
-        """How many pictures located the corners kept (:attr:`corner_seen`; two of one picture count once)."""
-        return len(set(self.corner_seen_at))
+    def corner_pictures(self, point: Vec, agree_mm: float = 15.0) -> int:
+        """How many pictures located a corner within ``agree_mm`` of ``point``, among the last
+        ten corners kept (those :meth:`corner` reads; two of one picture count once)."""
+        return len(
+            {
+                t
+                for (p, _), t in zip(self.corner_seen[-10:], self.corner_seen_at[-10:], strict=True)
+                if math.dist(p, point) <= agree_mm
+            }
+        )
 
     def observe_corners(self, corners: Iterable[SeenCorner], *, t_s: float) -> None:
         """Corners the vision located in the picture taken at ``t_s`` (the observations'
