@@ -518,11 +518,10 @@ class ContinuousController:
         if s.corner is not None and self._at(s.corner[0], pose):
             if self._back_at_start(pose, at_corner=True):
                 return Decision((Drive(),), finished=True, note="back at the start after once round (its leg ends)")
-        if s.corner is not None and self._at(s.corner[0], pose) and s.corner_unseen >= p.corner_unseen_at_turn:
+            if s.corner_unseen < p.corner_unseen_at_turn:
+                self.mode = Mode.TURN
+                return self._on_turn(pose)
             self._drop_corner()  # its next leg, due, went unseen up to the turn: no leg of the seam
-        if s.corner is not None and self._at(s.corner[0], pose):
-            self.mode = Mode.TURN
-            return self._on_turn(pose)
         st = self._steering(pose)
         self._learn_creep(pose, st)
         speed, note = p.speed, "follow"
@@ -640,7 +639,7 @@ class ContinuousController:
         """The current leg runs on past the corner being turned at: no corner. Back to following
         it, the line taken for the next leg forgotten."""
         s = self._s
-        s.corner, s.pivot_body, s.turn_plan, s.runs_on = None, None, None, 0
+        s.pivot_body, s.turn_plan, s.runs_on = None, None, 0
         self._drop_corner()
         self.mode = Mode.FOLLOW
         d = self._on_follow(pose)
