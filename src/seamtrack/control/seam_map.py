@@ -163,7 +163,6 @@ class Leg:
     # ... each one's stated uncertainty (rad; NaN: none stated, or seen while turning fast)
     direction_us: list[float] = field(default_factory=list)
     start: Vec | None = None  # the corner it was entered at (None: the first leg)
-    last_seen: float = -math.inf  # time (the observations' clock) it was last seen
     ends_seen: list[tuple[float, float]] = field(default_factory=list)  # where the ambient image showed it end (odom)
     stops: list[tuple[Vec, Vec]] = field(default_factory=list)  # visible ends, both ways ((point, outward), odom)
     # (x, y, picture time) of the stripes' crossings of lines seen running the leg's way, driving steadily,
@@ -176,6 +175,11 @@ class Leg:
     seen_at: list[float] = field(default_factory=list)
 
     @property
+    def last_seen(self) -> float:
+        """When it was last seen (the observations' clock; -inf: never)."""
+        return max(self.seen_at, default=-math.inf)
+
+    @property
     def pictures(self) -> int:
         """How many pictures saw it (two lines of one picture on it count once: the
         vision split one line, or paired two breaks of one frame; no second sighting)."""
@@ -184,7 +188,6 @@ class Leg:
     def add(self, obs: LineObs, steady: bool = True) -> None:
         """Add a picture's line. Points seen while turning fast go apart: odometry
         lags the camera then, and they would bend the map."""
-        self.last_seen = max(self.last_seen, obs.t_s)
         if obs.t_s not in self.seen_at:
             self.seen_at.append(obs.t_s)
             del self.seen_at[:-200]
@@ -380,8 +383,8 @@ class SeamMap:
         self.current: Leg | None = None
         self.next: Leg | None = None
         self.done_legs: list[Leg] = []
-        self.corner_seen: list[tuple[Vec, Vec]] = []  # (point, travel out), odom
-        self.corner_seen_at: list[float] = []  # ... each one's picture time (the observations' clock)
+        # (point, travel out, the picture's time on the observations' clock), odom
+        self.corner_seen: list[tuple[Vec, Vec, float]] = []
 
     def start(self, obs: LineObs, heading: Vec, *, steady: bool = True) -> None:
         d = obs.direction if obs.direction is not None else heading
@@ -394,12 +397,12 @@ class SeamMap:
         """Drop the next leg and the corners the vision located: the line taken for the next
         leg did not stay in sight where a leg of the seam must (the tracker's judgement)."""
         self.next = None
-        self.corner_seen, self.corner_seen_at = [], []
+        self.corner_seen = []
 
     def forget_seen_corners(self) -> None:
         """Drop the corners the vision located so far: a search starts afresh (what was seen
         before it, and not taken then, is no guide to what the search finds)."""
-        self.corner_seen, self.corner_seen_at = [], []
+        self.corner_seen = []
 
     def retraced(self, leg: Leg, within: float, within_mm: float, *, but_the_last: bool = False) -> bool:
         """Whether ``leg`` runs back along one of the legs already followed
@@ -465,13 +468,7 @@ class SeamMap:
     def corner_pictures(self, point: Vec, agree_mm: float = 15.0) -> int:
         """How many pictures located a corner within ``agree_mm`` of ``point``, among the last
         ten corners kept (those :meth:`corner` reads; two of one picture count once)."""
-        return len(
-            {
-                t
-                for (p, _), t in zip(self.corner_seen[-10:], self.corner_seen_at[-10:], strict=True)
-                if math.dist(p, point) <= agree_mm
-            }
-        )
+        return len({t for p, _, t in self.corner_seen[-10:] if math.dist(p, point) <= agree_mm})
 
     def observe_corners(self, corners: Iterable[SeenCorner], *, t_s: float) -> None:
         """Corners the vision located in the picture taken at ``t_s`` (the observations'
@@ -485,11 +482,9 @@ class SeamMap:
                 float(t_in @ self.current.direction) > math.cos(self.same_line)
                 and _angle_between_lines(out, self.current.direction) > self.same_line
             ):
-                self.corner_seen.append((point, out))
-                self.corner_seen_at.append(t_s)
+                self.corner_seen.append((point, out, t_s))
         if len(self.corner_seen) > 50:
             del self.corner_seen[:-50]
-            del self.corner_seen_at[:-50]
 
     def _turn_of(self, travel: Vec) -> float:
         assert self.current is not None
@@ -558,7 +553,7 @@ class SeamMap:
         ix = self._intersection()
         if ix is not None and near is not None and math.dist(ix[0], near) > reach_mm:
             ix = None
-        seen = [(p, t) for p, t in self.corner_seen[-10:] if near is None or math.dist(p, near) <= reach_mm]
+        seen = [(p, t) for p, t, _ in self.corner_seen[-10:] if near is None or math.dist(p, near) <= reach_mm]
         if seen:
             pts = np.array([p for p, _ in seen])
             centre = ix[0] if ix is not None else np.median(pts, axis=0)
@@ -606,4 +601,4 @@ class SeamMap:
         leg.directions = [d if d @ leg.direction >= 0 else -d for d in leg.directions]
         self.current = leg
         self.next = None
-        self.corner_seen, self.corner_seen_at = [], []
+        self.corner_seen = []
