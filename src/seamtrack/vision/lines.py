@@ -5,7 +5,8 @@ Crossings on neighbouring stripes are paired into one line when the line
 between them is plausible (no flatter than :data:`_MIN_PAIR_THETA` against the
 stripes, and at a shallow angle borne out by the breaks' lengths) and, where
 there is ambient light, when the dark line traced from one passes through the
-other. A crossing left alone gets its own dark line by a fan search, and picks
+other; where no dark line confirms a pair, its two breaks must be one groove
+crossed at the pair's angle (:func:`_breaks_match`). A crossing left alone gets its own dark line by a fan search, and picks
 up the crossings of other stripes that lie on it. A line's direction comes
 from its traced dark line where that covers enough of the seam
 (:data:`_MIN_AMBIENT_LENGTH_MM`), else from its crossings; its offsets, gaps
@@ -55,6 +56,7 @@ from seamtrack.vision.crossings import CrossingQuality, StripeCrossing, gap_acro
 from seamtrack.vision.edge_break import SHARP, EdgeBreak
 from seamtrack.vision.numeric import median
 from seamtrack.vision.profile import Profile
+from seamtrack.vision.seam_turns import GAP_CHANGE_MM
 
 __all__ = [
     "seam_lines",
@@ -77,6 +79,16 @@ _MIN_PAIR_THETA = math.radians(6.0)
 # gap of g crosses a stripe over g / sin(theta) (g from 0.2 to 3 mm, generously).
 _SHALLOW_PAIR_THETA = math.radians(15.0)
 _PAIR_GAP_MM = (0.2, 3.0)
+# Where no dark line confirms a pair (the stripes alone), its two breaks must also be
+# one groove crossed at the pair's angle (:func:`_breaks_match`): each break's width
+# along its stripe times sin(theta) is a gap no narrower than _PAIR_GAP_MM's least, and
+# the two widths agree within this many combined standard uncertainties of their edges
+# plus the gap's own change over the stripes' spacing, spread along the stripe by
+# 1 / sin(theta). A gross-error bound, not a 95 % one: the edges' stated uncertainties
+# under speckle run a little short (true pairs on randomized stripes-alone frames: the
+# widths' z p99 2.9, max 3.6 over 707 pairs), a speckle dropout's break against a
+# groove's lies far beyond (z up to 8 and more).
+_WIDTHS_AGREE_SIGMAS = 4.0
 # An ambient line belongs to a crossing if it passes this close to it (mm):
 # a few times the scatter of gap centres, well under any gap's width.
 _ON_LINE_MM = 0.35
@@ -282,6 +294,24 @@ def _pair_score(c1: StripeCrossing, c2: StripeCrossing) -> float | None:
     return abs(dy) + 5.0 * wdiff
 
 
+def _breaks_match(c1: StripeCrossing, c2: StripeCrossing) -> bool:
+    """Whether two breaks on neighbouring stripes can be one groove crossed at the
+    angle of the line between them, where no dark line confirms it (the stripes alone):
+    a groove of gap g crosses a stripe at theta over g / sin(theta), the same on both
+    stripes 5 mm apart (:data:`_WIDTHS_AGREE_SIGMAS`). A speckle dropout paired with a
+    groove's break, or with another dropout, seldom is: its break is a few tenths of a
+    mm long whatever the angle, and the pair's angle is where the two happen to lie."""
+    dx, dy = c2.x_mm - c1.x_mm, c2.y_mm - c1.y_mm
+    sin_pair = abs(dx) / math.hypot(dx, dy)
+    w1, w2 = c1.width_along_mm, c2.width_along_mm
+    if min(w1, w2) * sin_pair < _PAIR_GAP_MM[0]:
+        return False
+    u = math.hypot(math.hypot(*c1.quality.edge_u_mm), math.hypot(*c2.quality.edge_u_mm))
+    if not math.isfinite(u):
+        return True  # the edges' scatter not known: the widths cannot be weighed
+    return abs(w1 - w2) <= _WIDTHS_AGREE_SIGMAS * u + GAP_CHANGE_MM / sin_pair
+
+
 def _paired(
     crossings: dict[str, list[StripeCrossing]], order: list[str], tracer: _Tracer | None
 ) -> tuple[list[_Group], list[_Candidate]]:
@@ -295,7 +325,7 @@ def _paired(
         for i, c1 in enumerate(crossings[s1]):
             for j, c2 in enumerate(crossings[s2]):
                 score = _pair_score(c1, c2)
-                if score is not None:
+                if score is not None and (tracer is not None or _breaks_match(c1, c2)):
                     dim = _DIM_BREAK_MM * sum(not _groove_like(c) for c in (c1, c2))
                     cands.append((score, (score + dim, (s1, i), (s2, j))))
     if tracer is None:
@@ -311,7 +341,8 @@ def _paired(
         c1, c2 = crossings[k1[0]][k1[1]], crossings[k2[0]][k2[1]]
         line = tracer.along(c1, c2.pixel - c1.pixel)
         if line is None or not (_on_line(line, c1) and _on_line(line, c2)):
-            deferred.append(cand)
+            if _breaks_match(c1, c2):
+                deferred.append(cand)  # the stripes alone may pair it, if nothing else takes them
             continue  # not confirmed: left to the per-crossing search
         used.update((k1, k2))
         groups.append(([k1, k2], line))

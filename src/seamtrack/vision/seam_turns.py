@@ -54,6 +54,7 @@ __all__ = [
     "meets_another_line",
     "stops_at_the_stripe",
     "breaks_disagree",
+    "GAP_CHANGE_MM",
 ]
 
 #: ``Crossing.gap_source`` of a crossing whose gap is withheld: the seam turns or
@@ -90,7 +91,8 @@ _LOOK_MAX_PX = 60.0
 # standard uncertainties of their edges, plus the seam's own change over the
 # stripes' 5 mm (by design a few thousandths of a mm per mm: `straight` 0.005).
 _AGREE_SIGMAS = 3.0
-_GAP_CHANGE_MM = 0.025
+#: the seam's own change of gap over the stripes' 5 mm spacing (mm)
+GAP_CHANGE_MM = 0.025
 # Fewest samples a side for a verdict; fewer (the image's edge, the other stripe's
 # rows) and the side is not judged.
 _MIN_SAMPLES = 6
@@ -137,7 +139,7 @@ def breaks_disagree(line: SeamLine) -> bool:
     """Whether a line the stripes alone made (its direction through its two
     crossings, no dark line traced) holds two gaps further apart than their edges'
     uncertainties and the seam's own change over the stripes' spacing allow
-    (:data:`_AGREE_SIGMAS`, :data:`_GAP_CHANGE_MM`): one break holds more than one
+    (:data:`_AGREE_SIGMAS`, :data:`GAP_CHANGE_MM`): one break holds more than one
     groove (a corner's vertex in it, on the stripes alone, where neither sign of
     :func:`meets_another_line` or :func:`stops_at_the_stripe` is there to see), or a
     dropout's break was paired with a groove's. The direction rests on both
@@ -150,7 +152,7 @@ def breaks_disagree(line: SeamLine) -> bool:
     if not all(math.isfinite(x) for x in u):
         return False
     g1, g2 = (float(c.gap_mm) for c in cs if c.gap_mm is not None)
-    return abs(g1 - g2) > _AGREE_SIGMAS * math.hypot(*u) + _GAP_CHANGE_MM
+    return abs(g1 - g2) > _AGREE_SIGMAS * math.hypot(*u) + GAP_CHANGE_MM
 
 
 def _withheld(c: Crossing, why: str = AT_A_TURN) -> Crossing:
