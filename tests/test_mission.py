@@ -57,7 +57,7 @@ from click.testing import CliRunner
 from seamtrack.assembly import make_controller
 from seamtrack.camera import Camera, CameraError
 from seamtrack.cli import main
-from seamtrack.messages import Decision, Drive, Move
+from seamtrack.messages import Decision, Drive, Move, SeamAhead
 from seamtrack.mission import MissionParams, run_mission
 from seamtrack.robot.config import load_robot_config
 from seamtrack.robot.motion import MoveTuning
@@ -311,3 +311,43 @@ def test_a_run_that_never_sees_a_seam_ends_lost_saying_so_not_finished(controlle
     assert r.reason.startswith(f"no seam seen in any of the {len(r.records)} images")
     if controller == "continuous":  # its wait ends at the first frame past the timeout (simulated clock)
         assert params.no_seam_timeout_s < r.records[-1].t_s <= params.no_seam_timeout_s + params.frame_period_s + 1e-6
+
+
+class ExpectsTheSeam:
+    """A continuous controller that drives ahead and says where it expects the seam: a
+    line along odom x at y = 0 (the mission must hand it to the next picture's vision)."""
+
+    name = "expects-the-seam"
+    continuous = True
+
+    def decide(self, m, pose) -> Decision:
+        return Decision((Drive(60.0, 0.0, 0.0),), note="ahead", seam_ahead=SeamAhead(70.0, 0.0, 0.0, 0.001))
+
+
+def test_the_seam_a_controller_expects_reaches_the_next_pictures_vision_placed_by_odometry():
+    from seamtrack.vision import measure
+
+    calls = []
+
+    def spy(image, head, **kw):
+        calls.append(kw.get("seam_hint"))
+        return measure(image, head, **kw)
+
+    with build_sim_rig(WORLD, HEAD, ROBOT, noise="ideal", seed=1) as rig:
+        result = run_mission(
+            rig.camera,
+            rig.base,
+            ExpectsTheSeam(),
+            HEAD,
+            observer=rig.observer,
+            params=MissionParams(max_images=4),
+            measure_fn=spy,
+        )
+    assert len(result.records) == 4
+    # the first picture comes before any decision: no hint; each later one has the last
+    # decision's line, in the base frame of the odometry pose it was taken at
+    assert calls[0] is None and all(h is not None for h in calls[1:])
+    for rec, hint in zip(result.records[1:], calls[1:], strict=True):
+        expected = SeamAhead(70.0, 0.0, 0.0, 0.001).hint_at(rec.odometry.pose)
+        assert hint == expected
+        assert rec.measurement.seam_hint == expected  # recorded with the picture, for its replay

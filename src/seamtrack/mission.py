@@ -31,7 +31,7 @@ import numpy as np
 
 from seamtrack.camera import Camera, CameraError
 from seamtrack.control.controller import Controller
-from seamtrack.messages import Decision, Measurement, Move, Truth, Twist
+from seamtrack.messages import Decision, Measurement, Move, SeamAhead, Truth, Twist
 from seamtrack.robot.base import Base, LinkError, Odometry
 from seamtrack.sensor.model import SensorHead
 from seamtrack.stopping import StopSwitch
@@ -186,6 +186,7 @@ def run_mission(
     t_wall = time.perf_counter()
     t0 = base.now_s()
     seen_seam = False  # has any image shown a seam? a run that never saw one did not finish anything
+    ahead: SeamAhead | None = None  # where the last decision expects the seam in the next picture
 
     def stopping() -> bool:
         if stop is not None and stop.requested:
@@ -209,10 +210,16 @@ def run_mission(
             truth = observer() if observer is not None else None
             odom = base.odometry()
             tv = time.perf_counter()
-            m = measure_fn(frame.image, head)
+            # where the controller's map expects the seam, placed in this picture by odometry
+            # (a lone crossing on it has its gap read across the map's direction)
+            if ahead is not None:
+                m = measure_fn(frame.image, head, seam_hint=ahead.hint_at(odom.pose))
+            else:
+                m = measure_fn(frame.image, head)
             _control_exposure(camera, m, head, frame.image)
             tc = time.perf_counter()
             decision = controller.decide(m, odom.pose)
+            ahead = decision.seam_ahead
             te = time.perf_counter()
             rec = ImageRecord(
                 len(result.records), base.now_s() - t0, m, odom, decision, truth, (tc - tv) * 1000.0, (te - tc) * 1000.0

@@ -822,3 +822,37 @@ def test_corners_the_vision_located_count_by_the_pictures_that_located_this_one(
     corner = c.map.corner()
     assert corner is not None and math.dist(corner[0], (cx, 0.0)) < 5.0
     assert c._plausible(corner, pose) is plausible
+
+
+def test_following_a_leg_it_says_where_it_expects_the_seam_under_the_stripes():
+    c = ContinuousController(ContinuousParams(speed=150.0))
+    pose = _follow_x_axis(c, 30)
+    assert c.mode is Mode.FOLLOW
+    d = c.decide(measurement(_x_axis_seam(pose)), pose)
+    a = d.seam_ahead
+    assert a is not None
+    # on the seam's line (odom y = 0) round the stripes, heading along it, its direction's
+    # uncertainty no less than the odometry's heading wander over the window
+    assert abs(a.y_mm) < 0.05 and abs(a.heading) < math.radians(0.05)
+    assert a.heading_u >= c.p.ahead_heading_u_min
+    # in the next picture's base frame: the stripes' crossings of the seam lie on it
+    hint = a.hint_at(pose)
+    for x in (65.0, 70.0):
+        y = -(pose.y + x * math.sin(pose.yaw)) / math.cos(pose.yaw)
+        assert hint.distance_mm(x, y) < 0.05
+
+
+def test_searching_or_near_a_corner_it_expects_no_seam():
+    c = ContinuousController(ContinuousParams(speed=150.0))
+    _ended_leg(c)
+    assert c.mode is Mode.SEARCH
+    assert c.decide(measurement(), Pose2()).seam_ahead is None
+    # a corner located ahead: the seam is expected under the stripes up to ahead_corner_clear_mm short
+    # of it (there a break may hold the next leg's groove too), not nearer
+    for clear_mm, expected in ((c.p.ahead_corner_clear_mm + 10.0, True), (c.p.ahead_corner_clear_mm - 5.0, False)):
+        c = ContinuousController(ContinuousParams(speed=150.0))
+        at = _up_to_a_corner(c)
+        pose = Pose2(at.x - clear_mm, at.y, 0.0)
+        d = c.decide(measurement(line(pose.y)), pose)
+        assert c.mode is Mode.FOLLOW and c._s.corner is not None
+        assert (d.seam_ahead is not None) is expected

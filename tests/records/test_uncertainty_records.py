@@ -43,7 +43,7 @@ def test_a_version_2_database_gains_the_uncertainty_columns(short_run, tmp_path)
     old = tmp_path / "v2.db"
     c = sqlite3.connect(old)
     c.executescript("PRAGMA application_id = 1398033201;")
-    from seamtrack.records.store import MIGRATIONS, _statements
+    from seamtrack.records.store import MIGRATIONS, SCHEMA_VERSION, _statements
 
     for v in (1, 2):
         for stmt in _statements(MIGRATIONS[v]):
@@ -52,7 +52,7 @@ def test_a_version_2_database_gains_the_uncertainty_columns(short_run, tmp_path)
     c.commit()
     c.close()
     with Store(old) as st:
-        assert st.schema_version == 3
+        assert st.schema_version == SCHEMA_VERSION  # migrated on to the newest
         cols = {r[1] for r in st.conn.execute("PRAGMA table_info(readings)")}
     assert {"gap_u_mm", "gap_U95_mm", "flush_u_mm", "flush_U95_mm", "gap_k", "flush_u_sys_mm"} <= cols
 

@@ -57,7 +57,7 @@ import numpy as np
 
 from seamtrack.control.seam_map import Corner, LineObs, SeamMap, Vec, corners_of, observations_of
 from seamtrack.geometry import Pose2, fit_line, wrap_angle
-from seamtrack.messages import Decision, Drive, Measurement
+from seamtrack.messages import Decision, Drive, Measurement, SeamAhead
 from seamtrack.robot.mecanum import MotionLimits
 from seamtrack.robot.odometry import OdometryNoise
 from seamtrack.sensor.model import SensorHead
@@ -129,6 +129,16 @@ class ContinuousParams:
     creep_max: float = 0.03  # more creep than 3 % of the travel is a wheel fault, not the rollers' play
     # --- the map ---
     window_mm: float = 35.0  # half-length of the map window fitted round O: a few stripe spacings, short of a bend
+    # Where the map expects the seam under the stripes in the next picture (Decision.seam_ahead: the
+    # vision reads a lone crossing's gap across that direction) it says so only following a leg with no
+    # corner known within this far (mm, along the leg) of the stripes: a crossing near a vertex may hold
+    # the next leg's groove, whose direction the map does not give. A stripe's break is at most a few mm
+    # long along the leg, the stripes 5 mm apart.
+    ahead_corner_clear_mm: float = 20.0
+    # ... and its direction's standard uncertainty is at least this (rad): the map's points are odometry's,
+    # whose heading wanders by about a tenth of a degree over the window fitted (the heading loop holds the
+    # yaw drift under 0.02 deg per mm, above); near square across, the gap does not feel it at all
+    ahead_heading_u_min: float = _deg(0.1)
     # stripes alone, the direction steered on straight ahead is the mean of this many pictures' (0.4 s at
     # 25 Hz): a picture's, through two crossings 5 mm apart, is a few tenths of a degree off; ten of them
     # a third of that, and a straight leg's direction does not change in 0.4 s
@@ -435,7 +445,28 @@ class ContinuousController:
         drive = d.drive
         self._s.last_omega = drive.omega if drive is not None else 0.0
         self._s.last_xy = pose.xy
-        return d
+        ahead = self._seam_ahead(pose, d)
+        return dataclasses.replace(d, seam_ahead=ahead) if ahead is not None else d
+
+    def _seam_ahead(self, pose: Pose2, d: Decision) -> SeamAhead | None:
+        """Where the map expects the seam under the stripes in the next picture: the current
+        leg's line fitted round the stripes, while following it with no corner known near them
+        (:attr:`ContinuousParams.ahead_corner_clear_mm`); else None."""
+        p, s = self.p, self._s
+        leg = self.map.current
+        if d.finished or d.lost or d.search or self.mode not in (Mode.FOLLOW, Mode.TO_END) or leg is None:
+            return None
+        stripes = pose.xy + p.stripe_x_mm * pose.heading
+        if s.corner is not None and abs(float((s.corner[0] - stripes) @ leg.direction)) <= p.ahead_corner_clear_mm:
+            return None
+        fit = leg.local_fit(stripes, p.window_mm)
+        if fit is None:
+            return None
+        point, direction, rms, n = fit
+        # the fit's direction over points spread about evenly along twice the window
+        u = rms * math.sqrt(12.0 / n) / (2.0 * p.window_mm)
+        heading = math.atan2(float(direction[1]), float(direction[0]))
+        return SeamAhead(float(point[0]), float(point[1]), heading, max(u, p.ahead_heading_u_min))
 
     def _decide(self, m: Measurement, pose: Pose2) -> Decision:
         p, s = self.p, self._s

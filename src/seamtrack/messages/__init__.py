@@ -15,7 +15,7 @@ these types' fields.
   one capture (the true pose, the true case, the seams each stripe crosses).
 """
 
-from seamtrack.messages.commands import Action, Decision, Drive, Move, Twist
+from seamtrack.messages.commands import Action, Decision, Drive, Move, SeamAhead, Twist
 from seamtrack.messages.measurement import (
     CASES,
     Case,
@@ -23,6 +23,7 @@ from seamtrack.messages.measurement import (
     Crossing,
     CrossingQuality,
     Measurement,
+    SeamHint,
     SeamLine,
     StripeLog,
     Timing,
@@ -33,6 +34,7 @@ from seamtrack.messages.truth import Truth, TruthCrossing, TruthSeam
 __all__ = [
     "Measurement",
     "SeamLine",
+    "SeamHint",
     "Crossing",
     "CrossingQuality",
     "Corner",
@@ -42,6 +44,7 @@ __all__ = [
     "CASES",
     "Case",
     "Decision",
+    "SeamAhead",
     "Move",
     "Twist",
     "Drive",

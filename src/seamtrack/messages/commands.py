@@ -8,7 +8,10 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["Twist", "Drive", "Move", "Action", "Decision"]
+from seamtrack.geometry import Pose2
+from seamtrack.messages.measurement import SeamHint
+
+__all__ = ["Twist", "Drive", "Move", "Action", "SeamAhead", "Decision"]
 
 
 @dataclass(frozen=True)
@@ -76,6 +79,33 @@ Action = Move | Twist
 
 
 @dataclass(frozen=True)
+class SeamAhead:
+    """Where a controller's map expects the seam under the stripes in the next picture
+    (odom frame, mm and rad): a point on the seam's line, its direction of travel
+    ``heading`` (from the odom x axis, counter-clockwise) and that direction's standard
+    uncertainty ``heading_u``. The mission hands it to the vision in the next picture's
+    base frame (:class:`seamtrack.messages.SeamHint`)."""
+
+    x_mm: float
+    y_mm: float
+    heading: float
+    heading_u: float
+
+    def __post_init__(self) -> None:
+        if not all(math.isfinite(v) for v in (self.x_mm, self.y_mm, self.heading)) or not self.heading_u >= 0:
+            raise ValueError(f"a seam ahead needs a finite point and heading and an uncertainty >= 0: {self!r}")
+
+    def hint_at(self, pose: Pose2) -> SeamHint:
+        """The expected seam in the base frame of a picture taken at odometry ``pose``."""
+        x, y = (float(v) for v in pose.inverse().apply(np.array([self.x_mm, self.y_mm])))
+        psi = self.heading - pose.yaw
+        dx, dy = math.cos(psi), math.sin(psi)
+        if dx < 0:  # the SeamLine convention: the direction pointing forward
+            dx, dy = -dx, -dy
+        return SeamHint((x, y), math.atan2(dx, dy), self.heading_u)
+
+
+@dataclass(frozen=True)
 class Decision:
     """A controller's answer to one picture.
 
@@ -83,7 +113,9 @@ class Decision:
     rotation (the no-seam case). ``finished`` ends the run as planned (back
     at the start of a closed seam, or at the end of an open one); ``lost``
     ends it because the seam could not be found again. ``info`` holds the
-    controller's own figures for the record (named, mm and rad).
+    controller's own figures for the record (named, mm and rad). ``seam_ahead``
+    is where its map expects the seam in the next picture (None: it keeps no map,
+    or does not know: searching, turning, a corner near the stripes).
     """
 
     actions: tuple[Action, ...] = ()
@@ -92,6 +124,7 @@ class Decision:
     search: bool = False
     note: str = ""
     info: dict[str, float] = field(default_factory=dict)
+    seam_ahead: SeamAhead | None = None
 
     @property
     def drive(self) -> Twist | None:

@@ -21,6 +21,7 @@ __all__ = [
     "Case",
     "CrossingQuality",
     "Crossing",
+    "SeamHint",
     "TracedLine",
     "SeamLine",
     "Corner",
@@ -178,6 +179,11 @@ class SeamLine:
         :attr:`Measurement.corners` then gives the two legs' intersection, or
         the seam's end), else None (it runs out of sight: the frame's edge, a
         stripe, no ambient light).
+    gap_theta, gap_theta_u : float or None, float
+        Where ``theta`` is None but the crossing's gap was read across the seam's
+        direction as the robot's map expects it (:class:`SeamHint`): that
+        direction (rad, the same convention) and its standard uncertainty; else
+        None and NaN. Not a direction the picture showed: ``theta`` stays None.
     """
 
     theta: float | None
@@ -191,6 +197,8 @@ class SeamLine:
     ambient: TracedLine | None = field(default=None, repr=False)
     ends: tuple[tuple[float, float] | None, tuple[float, float] | None] = (None, None)
     theta_u: float = field(default=math.nan, compare=False)
+    gap_theta: float | None = None
+    gap_theta_u: float = field(default=math.nan, compare=False)
 
     @property
     def end_point(self) -> tuple[float, float] | None:
@@ -263,6 +271,54 @@ class SeamLine:
                 "ambient_length_mm": _r(self.ambient.length_mm, 1) if self.ambient else None,
             },
         }
+
+
+@dataclass(frozen=True)
+class SeamHint:
+    """Where the robot's own map expects the seam in a picture (base frame of that
+    picture, mm and rad): a point on the seam's line, its direction ``theta`` (the
+    :class:`SeamLine` convention) and that direction's standard uncertainty.
+
+    A controller that keeps a map of the seam says where it expects the next picture
+    to show it (:attr:`seamtrack.messages.Decision.seam_ahead`, odom frame); the
+    mission places that in the picture's base frame through odometry and hands it to
+    the vision (``measure(..., seam_hint=)``). The vision reads the gap of a lone
+    crossing (one stripe crosses the seam, no dark line shows its direction) across
+    it where the crossing lies on the expected line; it never takes it for a
+    direction the picture showed (docs/readings.md).
+    """
+
+    point_mm: tuple[float, float]
+    theta: float
+    theta_u: float
+
+    def __post_init__(self) -> None:
+        if not all(math.isfinite(float(v)) for v in (*self.point_mm, self.theta)) or not self.theta_u >= 0:
+            raise ValueError(f"a seam hint needs a finite point and direction and an uncertainty >= 0: {self!r}")
+
+    @property
+    def direction(self) -> np.ndarray:
+        """Unit direction (x, y) of the expected line, base frame."""
+        return np.array([math.sin(self.theta), math.cos(self.theta)])
+
+    def distance_mm(self, x_mm: float, y_mm: float) -> float:
+        """How far the base-frame point (x, y) lies from the expected line (mm)."""
+        d = self.direction
+        return abs(float((x_mm - self.point_mm[0]) * d[1] - (y_mm - self.point_mm[1]) * d[0]))
+
+    def to_json(self) -> dict[str, Any]:
+        """Unrounded: a replay of the log hands the vision the very hint the run did."""
+        return {
+            "point_mm": [float(v) for v in self.point_mm],
+            "theta_rad": float(self.theta),
+            "theta_u_rad": float(self.theta_u),
+        }
+
+    @classmethod
+    def from_json(cls, d: dict[str, Any]) -> SeamHint:
+        """The hint a log recorded (:meth:`to_json`)."""
+        x, y = d["point_mm"]
+        return cls((float(x), float(y)), float(d["theta_rad"]), float(d["theta_u_rad"]))
 
 
 @dataclass(frozen=True)
@@ -364,6 +420,9 @@ class Measurement:
     refused : tuple of (Crossing, str)
         Crossings the vision's stages found that its crossing gate refused,
         with why (``seamtrack.vision.gate``): counted nowhere, kept for the log.
+    seam_hint : SeamHint or None
+        Where the robot's map expected the seam when the picture was measured
+        (None: no map, or none given); kept so that a replay measures as the run did.
     """
 
     case: Case
@@ -374,6 +433,7 @@ class Measurement:
     ambient_level: float = 0.0
     corners: tuple[Corner, ...] = ()
     refused: tuple[tuple[Crossing, str], ...] = ()
+    seam_hint: SeamHint | None = None
 
     def __bool__(self) -> bool:
         return self.case != "none"
@@ -396,6 +456,8 @@ class Measurement:
             out["reason"] = self.reason
         if self.refused:
             out["refused"] = [dict(c.to_json(), why=why) for c, why in self.refused]
+        if self.seam_hint is not None:
+            out["seam_hint"] = self.seam_hint.to_json()
         out["timing_ms"] = self.timing.to_json()
         return out
 

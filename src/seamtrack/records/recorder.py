@@ -239,6 +239,7 @@ class Recorder:
                     "odom_x_mm": ox,
                     "odom_y_mm": oy,
                     "gap_mm": c.gap_mm,
+                    "gap_source": c.gap_source,
                     # relative to the seam's direction of travel (records.travel)
                     "flush_mm": sign * c.flush_mm,
                     "width_along_mm": c.width_along_mm,

@@ -23,6 +23,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from seamtrack.messages.measurement import SeamHint
 from seamtrack.records.mcap_log import LOG_SCHEMA
 
 if TYPE_CHECKING:  # the reader imports mcap, an optional part: at run time only where used
@@ -167,7 +168,9 @@ def replay(
         if limit is not None and n >= limit:
             stopped_early = True
             break
-        m = measure_fn(image, head, **extra)
+        # the run's own hint of where its map expected the seam (docs/readings.md), if it had one
+        hint = logged.get("seam_hint") if isinstance(logged, dict) else None
+        m = measure_fn(image, head, **extra, **({"seam_hint": SeamHint.from_json(hint)} if hint else {}))
         now = m.to_json()
         now.pop("timing_ms", None)
         diffs = diff_json(logged, now)

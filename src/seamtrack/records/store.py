@@ -28,7 +28,7 @@ __all__ = ["Store", "StoreError", "UnknownRun", "SCHEMA_VERSION", "APPLICATION_I
 
 #: 'STK1' — identifies a seamtrack results database among SQLite files.
 APPLICATION_ID = 0x53544B31
-SCHEMA_VERSION = 3
+SCHEMA_VERSION = 4
 DEFAULT_DB = "seamtrack.db"
 
 
@@ -199,9 +199,13 @@ TRACE_COLUMNS = (
     "calibration_expired",
 )
 
+# version 4: which evidence read each reading's gap (Crossing.gap_source: ``stripe``,
+# ``ambient``, ``stripe+ambient``, ``stripe, across the map's direction``, or why none)
+_V4 = "ALTER TABLE readings ADD COLUMN gap_source TEXT;"
+
 # version -> SQL that brings a database from version-1 to version. Never edit a
 # released step: add the next one (and say what it changes in docs/records.md).
-MIGRATIONS: dict[int, str] = {1: _V1, 2: _V2, 3: _V3}
+MIGRATIONS: dict[int, str] = {1: _V1, 2: _V2, 3: _V3, 4: _V4}
 
 
 def _utc_now() -> str:
@@ -297,6 +301,7 @@ _READING_COLUMNS = (
     "leg",
     "leg_source",
     "gap_mm",
+    "gap_source",
     "flush_mm",
     "width_along_mm",
     "quality",

@@ -57,6 +57,7 @@ __all__ = [
     "GAP_MODEL",
     "GAP_MODEL_U_MM",
     "TEXTURE",
+    "MAP_DIRECTION",
 ]
 
 #: Degrees of freedom of one edge's Type A scatter: taken over 9 panel columns.
@@ -104,19 +105,35 @@ TEXTURE = "ambient_texture"
 #: from the seam inside the fit, 0.0042; the reference piece 0.0033). Below the speckle's
 #: scatter under ``harsh`` (~0.02 mm), a third of it on ``realistic`` (~0.010 mm).
 PANEL_MODEL_U_MM = 0.0032
+#: The Type B component of a lone crossing's gap read across the direction the robot's
+#: map expects (:class:`seamtrack.messages.SeamHint`, ``SeamLine.gap_theta``), not one
+#: the picture showed: the break's length along the stripe times cos(theta) times that
+#: direction's standard uncertainty. The map's direction belongs to the stretch the
+#: robot follows, the same in its frames: it does not average down. Near square across
+#: (following, theta ~90 deg) it is nought whatever the map's uncertainty.
+MAP_DIRECTION = "map_direction"
 #: Readings a stretch needs for its observed spread to overrule the model's Type A
 #: (the fusion's own threshold for rejecting outliers by the spread: fewer say too little).
 MIN_OBSERVED = 6
 
 
 def crossing_uncertainty(
-    crossing: Any, theta: float | None, sens: CalibrationSensitivity, *, edge_break_mm: float = 0.0
+    crossing: Any,
+    theta: float | None,
+    sens: CalibrationSensitivity,
+    *,
+    edge_break_mm: float = 0.0,
+    theta_u: float = 0.0,
 ) -> tuple[ReadingUncertainty | None, ReadingUncertainty]:
     """(gap, flush) uncertainty of one :class:`~seamtrack.messages.Crossing` of a line at ``theta``.
 
     ``edge_break_mm`` is the half-width of the declared edge break's tolerance on the
     gap (both edges: :attr:`seamtrack.vision.EdgeBreak.gap_tolerance_mm`). The gap's is
-    None where the crossing has no gap (its direction unknown).
+    None where the crossing has no gap (its direction unknown). ``theta_u``: the standard
+    uncertainty of a direction the gap was read across that is not the picture's own
+    (the robot's map's, :attr:`seamtrack.messages.SeamLine.gap_theta`): the gap, the
+    break's length times sin(theta), moves by the length times cos(theta) per radian
+    (:data:`MAP_DIRECTION`).
     """
     q = crossing.quality
     gap_along = crossing.width_along_mm if crossing.gap_mm is not None else None
@@ -154,6 +171,8 @@ def crossing_uncertainty(
     ]
     if math.isfinite(q.gap_phase_u_mm):
         comps.append(Component(PIXEL_PHASE, "B", q.gap_phase_u_mm))
+    if theta_u > 0:
+        comps.append(Component(MAP_DIRECTION, "B", crossing.width_along_mm * abs(math.cos(theta)) * theta_u))
     gap = combine(comps)
     return gap, flush
 
@@ -173,8 +192,13 @@ def attach_uncertainty(measurement: Measurement, head: SensorHead, *, edge_break
             seams.append(line)
             continue
         cs = []
+        # a lone crossing's gap read across the map's direction (SeamLine.gap_theta) is
+        # propagated across that direction, with its uncertainty
+        theta = line.theta if line.theta is not None else line.gap_theta
         for c in line.crossings:
-            g, f = crossing_uncertainty(c, line.theta, sens, edge_break_mm=edge_break_mm)
+            g, f = crossing_uncertainty(
+                c, theta, sens, edge_break_mm=edge_break_mm, theta_u=line.gap_theta_u if line.theta is None else 0.0
+            )
             cs.append(replace(c, gap_u=g, flush_u=f))
         seams.append(replace(line, crossings=tuple(cs)))
     return replace(measurement, seams=tuple(seams))

@@ -6,8 +6,9 @@ between them is plausible (no flatter than :data:`_MIN_PAIR_THETA` against the
 stripes, and at a shallow angle borne out by the breaks' lengths) and, where
 there is ambient light, when the dark line traced from one passes through the
 other; where no dark line confirms a pair, its two breaks must be one groove
-crossed at the pair's angle (:func:`_breaks_match`). A crossing left alone gets its own dark line by a fan search, and picks
-up the crossings of other stripes that lie on it. A line's direction comes
+crossed at the pair's angle (:func:`_breaks_match`). A crossing left alone
+gets its own dark line by a fan search, and picks up the crossings of other
+stripes that lie on it. A line's direction comes
 from its traced dark line where that covers enough of the seam
 (:data:`_MIN_AMBIENT_LENGTH_MM`), else from its crossings; its offsets, gaps
 (from the direction and the declared edge break) and crossings' quality
@@ -40,7 +41,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from seamtrack.messages.measurement import Crossing, SeamLine
+from seamtrack.messages.measurement import Crossing, SeamHint, SeamLine
 from seamtrack.sensor.model import SensorHead
 from seamtrack.vision.ambient_detect import find_dark_lines
 from seamtrack.vision.ambient_trace import (
@@ -167,6 +168,15 @@ SHALLOW_NO_GAP = "none: a shallow crossing with no dark line near it"
 #: ... and of one on a line whose direction is not known (one stripe crosses it and the
 #: ambient image does not show it): the gap across the seam needs the direction.
 NO_DIRECTION_NO_GAP = "none: the seam's direction is not known"
+#: ``Crossing.gap_source`` of a lone crossing whose gap the stripe's edges read across the
+#: seam's direction as the robot's map expects it (:class:`~seamtrack.messages.SeamHint`).
+MAP_DIRECTION_GAP = "stripe, across the map's direction"
+# A lone crossing is the expected seam's if it lies this close (mm) to the line the map
+# expects, across it: the map's line near the stripes is fitted to the crossings of
+# the last few tens of mm (their centres scatter a few tenths of a mm) and placed by
+# odometry over one frame (far under a millimetre); a speckle dropout or a mark further
+# off is another break, and no gap is read for it.
+_HINT_MM = 1.5
 
 #: A seam line and the stripe crossings it was made of.
 LineCrossings = tuple[SeamLine, list[StripeCrossing]]
@@ -254,10 +264,12 @@ def seam_lines(
     level: float,
     mm_per_px: float,
     edge_break: EdgeBreak = SHARP,
+    seam_hint: SeamHint | None = None,
 ) -> list[LineCrossings]:
     """Join crossings of the stripes into seam lines, with directions from the ambient
     image (``image32``, float32; None: the stripes alone). Returns each line with the
-    crossings it was made of."""
+    crossings it was made of. ``seam_hint``: where the robot's map expects the seam
+    (a lone crossing on it has its gap read across the map's direction)."""
     order = sorted(crossings, key=lambda n: head.laser(n).x_mm)
     tracer = (
         _Tracer(image32, head, stripe_rows(profiles), level, mm_per_px)
@@ -273,7 +285,7 @@ def seam_lines(
     out = []
     for members, line in groups:
         cs = [crossings[n][i] for n, i in sorted(members, key=lambda k: head.laser(k[0]).x_mm)]
-        out.append((_line_of(cs, line, b_x, b_name, edge_break), cs))
+        out.append((_line_of(cs, line, b_x, b_name, edge_break, seam_hint), cs))
     return out
 
 
@@ -419,9 +431,16 @@ def _offsets(point: np.ndarray, direction: np.ndarray, b_x: float) -> tuple[floa
 
 
 def _line_of(
-    cs: list[StripeCrossing], line: AmbientLine | None, b_x: float, b_name: str, edge_break: EdgeBreak = SHARP
+    cs: list[StripeCrossing],
+    line: AmbientLine | None,
+    b_x: float,
+    b_name: str,
+    edge_break: EdgeBreak = SHARP,
+    seam_hint: SeamHint | None = None,
 ) -> SeamLine:
-    """One SeamLine from its crossings (in stripe order) and its traced dark line, if any."""
+    """One SeamLine from its crossings (in stripe order) and its traced dark line, if any.
+    A lone crossing with no direction of its own that lies on the line ``seam_hint``
+    expects has its gap read across the hint's direction (:func:`_hinted`)."""
     pts = np.array([c.point[:2] for c in cs])
     direction = None
     theta_src = "none"
@@ -453,12 +472,16 @@ def _line_of(
         if on_b:
             centre = on_b[0].point[:2]
     flushes, flush_u, flush_tu = _line_flushes(cs)
+    hint = _hinted(cs, seam_hint) if direction is None else None
     gaps = [
         _combined_gap(c, direction, line if theta_src == "ambient" else None, edge_break)
         if direction is not None
+        else _map_direction_gap(c, hint, edge_break)
+        if hint is not None
         else (None, math.nan, math.nan, NO_DIRECTION_NO_GAP)
         for c in cs
     ]
+    used = hint is not None and any(src == MAP_DIRECTION_GAP for *_, src in gaps)
     crossing_out = tuple(
         Crossing(
             stripe=c.stripe,
@@ -492,7 +515,27 @@ def _line_of(
         line,
         _ends(line) if theta_src == "ambient" else (None, None),
         theta_u,
+        hint.theta if used and hint is not None else None,
+        hint.theta_u if used and hint is not None else math.nan,
     )
+
+
+def _hinted(cs: list[StripeCrossing], seam_hint: SeamHint | None) -> SeamHint | None:
+    """The hint, where a line with no direction of its own is one crossing that lies on
+    the line the map expects (within :data:`_HINT_MM` across it); else None."""
+    if seam_hint is None or len(cs) != 1:
+        return None
+    return seam_hint if seam_hint.distance_mm(cs[0].x_mm, cs[0].y_mm) <= _HINT_MM else None
+
+
+def _map_direction_gap(
+    c: StripeCrossing, hint: SeamHint, edge_break: EdgeBreak
+) -> tuple[float | None, float, float, str]:
+    """A lone crossing's gap from its stripe's edges across the direction the map expects
+    (the stripe's reading of :func:`_combined_gap`, no dark line): as a line's own
+    direction would give it, withheld likewise at a shallow crossing."""
+    g, gu, gp, src = _combined_gap(c, hint.direction, None, edge_break)
+    return (g, gu, gp, MAP_DIRECTION_GAP) if g is not None and src == "stripe" else (g, gu, gp, src)
 
 
 def _stripes_theta_u(first: StripeCrossing, last: StripeCrossing, direction: np.ndarray) -> float:
@@ -656,6 +699,7 @@ def ambient_only_lines(
     made: list[LineCrossings],
     level: float,
     edge_break: EdgeBreak = SHARP,
+    seam_hint: SeamHint | None = None,
 ) -> tuple[list[LineCrossings], list[SeamLine]]:
     """The dark lines of the ambient image not yet traced from a crossing.
 
@@ -682,7 +726,7 @@ def ambient_only_lines(
         )
         if k is not None and not stops_at_both_ends(_ambient_only_line(line, b_x)):
             cs = made[k][1]
-            made[k] = (_line_of(cs, line, b_x, b_name, edge_break), cs)
+            made[k] = (_line_of(cs, line, b_x, b_name, edge_break, seam_hint), cs)
             continue
         if _runs_through_a_stripe(line, head, z):
             continue  # seen on both sides of a lit stripe that shows no break: a mark, not a gap

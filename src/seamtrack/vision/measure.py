@@ -62,7 +62,17 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from seamtrack.messages.measurement import CASES, Case, Corner, Crossing, Measurement, SeamLine, StripeLog, Timing
+from seamtrack.messages.measurement import (
+    CASES,
+    Case,
+    Corner,
+    Crossing,
+    Measurement,
+    SeamHint,
+    SeamLine,
+    StripeLog,
+    Timing,
+)
 from seamtrack.sensor.model import SensorHead
 from seamtrack.uncertainty import attach_uncertainty
 from seamtrack.vision.ambient_trace import MIN_LEVEL_DN, ambient_level, ambient_usable
@@ -110,6 +120,7 @@ def measure(
     z_max_mm: float = 2.5,
     min_gap_mm: float = 0.15,
     edge_break: EdgeBreak | str = SHARP,
+    seam_hint: SeamHint | None = None,
 ) -> Measurement:
     """Measure the seams one camera image shows.
 
@@ -138,6 +149,12 @@ def measure(
         gauge does (see :class:`~seamtrack.vision.edge_break.EdgeBreak`). Default
         sharp: no correction, the gap between the edges as the light shows them
         (a broken edge reads about 0.2 x its size wider on each side).
+    seam_hint : SeamHint, optional
+        Where the robot's own map expects the seam in this picture (base frame):
+        a lone crossing (one stripe crosses the seam, no dark line gives its
+        direction) that lies on that line has its gap read across the map's
+        direction (``gap_source`` ``"stripe, across the map's direction"``); the
+        picture's own lines, case and directions are as without it.
 
     Returns
     -------
@@ -170,7 +187,7 @@ def measure(
     if all(p.n_lit == 0 for p in profiles):
         seen = _Seen("none", reason=why_no_laser(image, max_value))
     else:
-        seen = _read_seams(image, head, profiles, crossings, geo.mm_per_px, use_ambient, edge_break)
+        seen = _read_seams(image, head, profiles, crossings, geo.mm_per_px, use_ambient, edge_break, seam_hint)
     m = Measurement(
         seen.case,
         tuple(seen.seams),
@@ -180,6 +197,7 @@ def measure(
         seen.level,
         tuple(seen.corners),
         refused=tuple(seen.refused),
+        seam_hint=seam_hint,
     )
     # the last stage: only crossings a laser falling into a real gap can give are kept
     m = apply_gate(m, image, head, CrossingGate(float(z_min_mm), float(z_max_mm)), lit_floor=seen.lit_floor)
@@ -234,11 +252,14 @@ def _read_seams(
     mm_per_px: float,
     use_ambient: bool,
     edge_break: EdgeBreak,
+    seam_hint: SeamHint | None = None,
 ) -> _Seen:
     """The seam lines, case and corners of a frame whose stripes were found."""
     image32, level = _ambient_image(image) if use_ambient else (None, 0.0)
     made = (
-        seam_lines(image32, head, profiles, crossings, level, mm_per_px, edge_break) if any(crossings.values()) else []
+        seam_lines(image32, head, profiles, crossings, level, mm_per_px, edge_break, seam_hint)
+        if any(crossings.values())
+        else []
     )
     # breaks no dark line of their own confirms (a lone break, or a pair the stripes
     # alone join) are no crossing unless one shows a groove: as dark as only a
@@ -269,7 +290,7 @@ def _read_seams(
     case = case_of([sl for sl, _ in made])
     ambient_only: list[SeamLine] = []
     if image32 is not None and level >= MIN_LEVEL_DN:
-        made, ambient_only = ambient_only_lines(image32, head, profiles, made, level, edge_break)
+        made, ambient_only = ambient_only_lines(image32, head, profiles, made, level, edge_break, seam_hint)
     crossed = in_case_order([sl for sl, _ in made], case)
     seams, corners = find_corners(crossed + ambient_only)
     if image32 is not None:
