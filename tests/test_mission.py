@@ -345,7 +345,8 @@ def test_the_seam_a_controller_expects_reaches_the_next_pictures_vision_placed_b
         )
     assert len(result.records) == 4
     # the first picture comes before any decision: no hint; each later one has the last
-    # decision's line, in the base frame of the odometry pose it was taken at
+    # decision's line in the base frame of the odometry pose that picture was taken at (not the
+    # pose the decision was made at: the robot drove between)
     assert calls[0] is None and all(h is not None for h in calls[1:])
     for rec, hint in zip(result.records[1:], calls[1:], strict=True):
         expected = SeamAhead(70.0, 0.0, 0.0, 0.001).hint_at(rec.odometry.pose)

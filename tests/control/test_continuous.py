@@ -835,11 +835,36 @@ def test_following_a_leg_it_says_where_it_expects_the_seam_under_the_stripes():
     # uncertainty no less than the odometry's heading wander over the window
     assert abs(a.y_mm) < 0.05 and abs(a.heading) < math.radians(0.05)
     assert a.heading_u >= c.p.ahead_heading_u_min
-    # in the next picture's base frame: the stripes' crossings of the seam lie on it
-    hint = a.hint_at(pose)
+    # placed in the next picture's base frame (after this decision's drive), the stripes' crossings of
+    # the seam there lie on it
+    nxt = _step(pose, drive_of(d), c.p.frame_period_s)
+    hint = a.hint_at(nxt)
     for x in (65.0, 70.0):
-        y = -(pose.y + x * math.sin(pose.yaw)) / math.cos(pose.yaw)
+        y = -(nxt.y + x * math.sin(nxt.yaw)) / math.cos(nxt.yaw)
         assert hint.distance_mm(x, y) < 0.05
+
+
+def test_just_after_a_turn_it_expects_no_seam_until_the_stripes_are_clear_of_the_corner():
+    c = settled_controller()
+    pose = _up_to_a_corner(c)
+    assert c._s.corner is not None
+    corner, travel = c._s.corner[0].copy(), c._s.corner[1].copy()
+    for _ in range(400):  # the turn, by odometry alone
+        d = c.decide(measurement(), pose)
+        if c.mode is not Mode.TURN:
+            break
+        pose = _step(pose, drive_of(d), c.p.frame_period_s)
+    assert c.mode is Mode.FOLLOW
+    # then along the next leg, as the stripes see it: no hint while they lie within
+    # ahead_corner_clear_mm of the corner turned at, hints once they are past it
+    seen = []
+    for _ in range(60):
+        d = c.decide(measurement(_odom_line_seen(pose, corner, travel)), pose)
+        stripes = pose.xy + c.p.stripe_x_mm * pose.heading
+        seen.append((float((stripes - corner) @ travel), d.seam_ahead is not None))
+        pose = _step(pose, drive_of(d), c.p.frame_period_s)
+    assert not any(hinted for along, hinted in seen if along <= c.p.ahead_corner_clear_mm)
+    assert any(hinted for along, hinted in seen if along > c.p.ahead_corner_clear_mm)
 
 
 def test_searching_or_near_a_corner_it_expects_no_seam():

@@ -49,7 +49,8 @@ def test_a_groove_and_a_dropout_at_the_pairs_angle_do_not():
     groove, dropout = _break("a", 0.0, 1.0), _break("b", _along(25.0), 0.4)
     assert not _breaks_match(groove, dropout)
     assert _pairs([groove], [dropout]) == []
-    # ... while the groove's own break on b, square across, still pairs with it
+    # ... while the groove's own break on b, square across, still pairs with it (the rule
+    # takes nothing from a true pair: this passes with or without it)
     assert _pairs([groove], [dropout, _break("b", 0.1, 1.05)]) == [[("a", 0), ("b", 1)]]
 
 

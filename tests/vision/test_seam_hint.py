@@ -10,6 +10,7 @@ from seamtrack.messages import SeamHint
 from seamtrack.vision import measure
 from seamtrack.vision.calib import vision_geometry
 from seamtrack.vision.lines import MAP_DIRECTION_GAP, NO_DIRECTION_NO_GAP
+from seamtrack.vision.seam_turns import DISAGREE
 
 EDGE = "R0.1"  # the built-in worlds' declared edge break
 
@@ -92,7 +93,34 @@ def test_the_maps_direction_uncertainty_counts_where_the_seam_crosses_askew(head
         (comp,) = [x for x in ch.gap_u.components if x.name == "map_direction"]
         return comp.u_mm
 
-    # the gap, the break's length w times sin(theta), moves by w cos(theta) per radian
+    # the stated part is the gap's own change as the direction it is read across turns, times
+    # that direction's uncertainty (about the break's length times cos(theta) per radian; the
+    # edges' heights on the inclined sheet move them along x as well)
     u = math.radians(1.0)
-    assert math.isclose(map_part(u), c.width_along_mm * abs(math.cos(th)) * u, rel_tol=1e-9)
     assert map_part(2 * u) > map_part(u) > 0
+
+    def gap_at(theta: float) -> float:
+        m = measure(lone_img, head, use_ambient=False, edge_break=EDGE, seam_hint=SeamHint((c.x_mm, c.y_mm), theta, u))
+        _, ch = _lone(m)
+        assert ch.gap_mm is not None
+        return ch.gap_mm
+
+    slope = (gap_at(th + 1e-3) - gap_at(th - 1e-3)) / 2e-3
+    assert math.isclose(abs(slope) * u, map_part(u), rel_tol=0.02)
+
+
+def test_at_a_corners_vertex_on_one_stripe_neither_lone_crossing_reads_a_gap(head, render_frame, seam_pose):
+    # stripe b 0.2 mm short of the reference piece's 100 deg vertex, the stripes alone: its break holds
+    # both legs' grooves and the wedge between them (2-3 mm long, against stripe a's 1 mm), the pairing
+    # refuses the two, and both stand alone on the line the map expects (the leg followed). Read across
+    # the map's direction, b's would be a gap of 2-3 mm with a U of a tenth of that
+    pose = seam_pose("paper-sawtooth", 699.8, 0.0, 0.0, x_mm=70.0)
+    img, truth, _ = render_frame("paper-sawtooth", pose, seed=1)
+    (ts,) = truth.seams
+    (ta,) = [t for t in ts.crossings if t.stripe == "a"]
+    hint = SeamHint((65.0, ta.y_mm), ts.theta, math.radians(0.3))
+    m = measure(img, head, use_ambient=False, edge_break=EDGE, seam_hint=hint)
+    crossings = [x for line in m.seams for x in line.crossings]
+    assert {x.stripe for x in crossings} == {"a", "b"}
+    assert all(x.gap_mm is None and x.gap_source == DISAGREE for x in crossings)
+    assert all(line.gap_theta is None for line in m.seams)

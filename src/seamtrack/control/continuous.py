@@ -131,14 +131,14 @@ class ContinuousParams:
     window_mm: float = 35.0  # half-length of the map window fitted round O: a few stripe spacings, short of a bend
     # Where the map expects the seam under the stripes in the next picture (Decision.seam_ahead: the
     # vision reads a lone crossing's gap across that direction) it says so only following a leg with no
-    # corner known within this far (mm, along the leg) of the stripes: a crossing near a vertex may hold
-    # the next leg's groove, whose direction the map does not give. A stripe's break is at most a few mm
-    # long along the leg, the stripes 5 mm apart.
+    # corner within this far (mm, along the leg) of the stripes, ahead (known) or behind (just turned at):
+    # a crossing near a vertex may hold the next leg's groove, whose direction the map does not give. A
+    # stripe's break is at most a few mm long along the leg, the stripes 5 mm apart.
     ahead_corner_clear_mm: float = 20.0
-    # ... and its direction's standard uncertainty is at least this (rad): the map's points are odometry's,
-    # whose heading wanders by about a tenth of a degree over the window fitted (the heading loop holds the
-    # yaw drift under 0.02 deg per mm, above); near square across, the gap does not feel it at all
-    ahead_heading_u_min: float = _deg(0.1)
+    # ... and its direction's standard uncertainty is at least this (rad): the map's points carry the base's
+    # sideways creep, which odometry does not see (realistic 0.5 %, 1 sigma: 0.29 deg), less what the
+    # tracker learned of it; the floor takes it whole. Near square across, the gap does not feel it at all
+    ahead_heading_u_min: float = _deg(0.3)
     # stripes alone, the direction steered on straight ahead is the mean of this many pictures' (0.4 s at
     # 25 Hz): a picture's, through two crossings 5 mm apart, is a few tenths of a degree off; ten of them
     # a third of that, and a straight leg's direction does not change in 0.4 s
@@ -454,19 +454,30 @@ class ContinuousController:
         (:attr:`ContinuousParams.ahead_corner_clear_mm`); else None."""
         p, s = self.p, self._s
         leg = self.map.current
-        if d.finished or d.lost or d.search or self.mode not in (Mode.FOLLOW, Mode.TO_END) or leg is None:
+        if d.finished or d.lost or d.search or self.mode is not Mode.FOLLOW or leg is None:
             return None
         stripes = pose.xy + p.stripe_x_mm * pose.heading
-        if s.corner is not None and abs(float((s.corner[0] - stripes) @ leg.direction)) <= p.ahead_corner_clear_mm:
+        near = [c for c in (s.corner[0] if s.corner is not None else None, leg.start) if c is not None]
+        if any(abs(float((c - stripes) @ leg.direction)) <= p.ahead_corner_clear_mm for c in near):
             return None
-        fit = leg.local_fit(stripes, p.window_mm)
-        if fit is None:
+        pts = np.asarray(leg.points, dtype=float).reshape(-1, 2)
+        pts = pts[np.abs((pts - stripes) @ leg.direction) <= p.window_mm]
+        fit = fit_line(pts) if len(pts) >= 6 else None
+        if not fit:
             return None
-        point, direction, rms, n = fit
-        # the fit's direction over points spread about evenly along twice the window
-        u = rms * math.sqrt(12.0 / n) / (2.0 * p.window_mm)
+        direction = fit.direction if fit.direction @ leg.direction >= 0 else -fit.direction
+        along = (pts - fit.point) @ direction
+        spread = float(np.std(along))
+        if not spread > 0:
+            return None
+        # the fit's own (its residuals over the points' spread along it), the map's bend between the
+        # points and the stripes (a curve's tangent turns by the curvature times that distance), and the
+        # floor (the creep the points carry)
+        u_fit = fit.rms / (math.sqrt(len(pts)) * spread)
+        u_bend = abs(self._curvature(pose, direction)) * abs(float((stripes - fit.point) @ direction))
+        u = math.hypot(u_fit, u_bend, p.ahead_heading_u_min)
         heading = math.atan2(float(direction[1]), float(direction[0]))
-        return SeamAhead(float(point[0]), float(point[1]), heading, max(u, p.ahead_heading_u_min))
+        return SeamAhead(float(fit.point[0]), float(fit.point[1]), heading, u)
 
     def _decide(self, m: Measurement, pose: Pose2) -> Decision:
         p, s = self.p, self._s

@@ -74,7 +74,10 @@ class CrossingQuality:
     the flush's standard uncertainty from the ambient light's texture under
     the stripe, which moves its centres and which the fit's residuals do not
     show (:mod:`seamtrack.vision.background_texture`; a Type A term read from
-    the rows beside the stripe; NaN: not known).
+    the rows beside the stripe; NaN: not known). ``gap_per_rad_mm`` is how far the
+    stripe's gap moves per radian of the direction it was read across (its edges'
+    vector along that direction: the edges need not lie square along the stripe), for
+    the direction's part of its uncertainty (NaN: not read across a direction alone).
     """
 
     contrast: float
@@ -87,6 +90,7 @@ class CrossingQuality:
     gap_u_mm: float = math.nan
     gap_phase_u_mm: float = math.nan
     flush_texture_u_mm: float = math.nan
+    gap_per_rad_mm: float = math.nan
 
 
 @dataclass(frozen=True)
@@ -256,6 +260,12 @@ class SeamLine:
         return self.point[1] + (x_mm - self.point[0]) * math.cos(self.theta) / s
 
     def to_json(self) -> dict[str, Any]:
+        out = self._json()
+        if self.gap_theta is not None:
+            out["gap_theta_deg"] = _r(math.degrees(self.gap_theta), 3)  # the map's direction its gaps were read across
+        return out
+
+    def _json(self) -> dict[str, Any]:
         return {
             "theta_deg": _r(self.theta_deg, 3),
             "offset_mm": _r(self.offset_mm),

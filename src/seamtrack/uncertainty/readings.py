@@ -58,6 +58,7 @@ __all__ = [
     "GAP_MODEL_U_MM",
     "TEXTURE",
     "MAP_DIRECTION",
+    "STRIPES_DIRECTION",
 ]
 
 #: Degrees of freedom of one edge's Type A scatter: taken over 9 panel columns.
@@ -107,11 +108,18 @@ TEXTURE = "ambient_texture"
 PANEL_MODEL_U_MM = 0.0032
 #: The Type B component of a lone crossing's gap read across the direction the robot's
 #: map expects (:class:`seamtrack.messages.SeamHint`, ``SeamLine.gap_theta``), not one
-#: the picture showed: the break's length along the stripe times cos(theta) times that
-#: direction's standard uncertainty. The map's direction belongs to the stretch the
-#: robot follows, the same in its frames: it does not average down. Near square across
-#: (following, theta ~90 deg) it is nought whatever the map's uncertainty.
+#: the picture showed: the gap's change per radian (``CrossingQuality.gap_per_rad_mm``,
+#: about the break's length along the stripe times cos(theta)) times that direction's
+#: standard uncertainty. The map's direction belongs to the stretch the robot follows,
+#: the same in its frames: it does not average down. Near square across (following,
+#: theta ~90 deg) it is a few ten-thousandths of a mm.
 MAP_DIRECTION = "map_direction"
+#: The Type A component of a gap read across a direction through the two stripes'
+#: crossings (``SeamLine.theta_u``, their break centres' scatter over the stripes' 5 mm):
+#: the same sensitivity, ``CrossingQuality.gap_per_rad_mm``. A centre is the mean of a break's
+#: two edges, its length their difference: for independent edges the two errors are
+#: uncorrelated, so this adds to the edges' own term. It changes with the frame.
+STRIPES_DIRECTION = "stripes_direction"
 #: Readings a stretch needs for its observed spread to overrule the model's Type A
 #: (the fusion's own threshold for rejecting outliers by the spread: fewer say too little).
 MIN_OBSERVED = 6
@@ -124,16 +132,19 @@ def crossing_uncertainty(
     *,
     edge_break_mm: float = 0.0,
     theta_u: float = 0.0,
+    theta_from_map: bool = False,
 ) -> tuple[ReadingUncertainty | None, ReadingUncertainty]:
     """(gap, flush) uncertainty of one :class:`~seamtrack.messages.Crossing` of a line at ``theta``.
 
     ``edge_break_mm`` is the half-width of the declared edge break's tolerance on the
     gap (both edges: :attr:`seamtrack.vision.EdgeBreak.gap_tolerance_mm`). The gap's is
     None where the crossing has no gap (its direction unknown). ``theta_u``: the standard
-    uncertainty of a direction the gap was read across that is not the picture's own
-    (the robot's map's, :attr:`seamtrack.messages.SeamLine.gap_theta`): the gap, the
-    break's length times sin(theta), moves by the length times cos(theta) per radian
-    (:data:`MAP_DIRECTION`).
+    uncertainty of the direction the gap was read across, which moves a stripe's gap by
+    ``CrossingQuality.gap_per_rad_mm`` per radian (about the break's length times
+    cos(theta)). The picture's own
+    (two stripes' crossings, :attr:`seamtrack.messages.SeamLine.theta_u`:
+    :data:`STRIPES_DIRECTION`, Type A) or, with ``theta_from_map``, the robot's map's
+    (:attr:`seamtrack.messages.SeamLine.gap_theta`: :data:`MAP_DIRECTION`, Type B).
     """
     q = crossing.quality
     gap_along = crossing.width_along_mm if crossing.gap_mm is not None else None
@@ -171,8 +182,10 @@ def crossing_uncertainty(
     ]
     if math.isfinite(q.gap_phase_u_mm):
         comps.append(Component(PIXEL_PHASE, "B", q.gap_phase_u_mm))
-    if theta_u > 0:
-        comps.append(Component(MAP_DIRECTION, "B", crossing.width_along_mm * abs(math.cos(theta)) * theta_u))
+    if theta_u > 0 and math.isfinite(q.gap_per_rad_mm):
+        u_dir = q.gap_per_rad_mm * theta_u
+        name, kind = (MAP_DIRECTION, "B") if theta_from_map else (STRIPES_DIRECTION, "A")
+        comps.append(Component(name, kind, u_dir))
     gap = combine(comps)
     return gap, flush
 
@@ -192,12 +205,21 @@ def attach_uncertainty(measurement: Measurement, head: SensorHead, *, edge_break
             seams.append(line)
             continue
         cs = []
-        # a lone crossing's gap read across the map's direction (SeamLine.gap_theta) is
-        # propagated across that direction, with its uncertainty
-        theta = line.theta if line.theta is not None else line.gap_theta
+        # the gap is read across the line's own direction, or a lone crossing's across the map's
+        # (SeamLine.gap_theta): propagated across that direction, with its uncertainty where stated
+        # (the two stripes' crossings' for a line they made, the map's; an ambient line's tangent
+        # over tens of mm is far surer than either and states none)
+        own = line.theta is not None
+        theta = line.theta if own else line.gap_theta
+        theta_u = line.theta_u if own else line.gap_theta_u
         for c in line.crossings:
             g, f = crossing_uncertainty(
-                c, theta, sens, edge_break_mm=edge_break_mm, theta_u=line.gap_theta_u if line.theta is None else 0.0
+                c,
+                theta,
+                sens,
+                edge_break_mm=edge_break_mm,
+                theta_u=theta_u if math.isfinite(theta_u) else 0.0,
+                theta_from_map=not own,
             )
             cs.append(replace(c, gap_u=g, flush_u=f))
         seams.append(replace(line, crossings=tuple(cs)))

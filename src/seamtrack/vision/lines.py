@@ -57,7 +57,7 @@ from seamtrack.vision.crossings import CrossingQuality, StripeCrossing, gap_acro
 from seamtrack.vision.edge_break import SHARP, EdgeBreak
 from seamtrack.vision.numeric import median
 from seamtrack.vision.profile import Profile
-from seamtrack.vision.seam_turns import GAP_CHANGE_MM
+from seamtrack.vision.seam_turns import DISAGREE, GAP_CHANGE_MM, withheld_gap
 
 __all__ = [
     "seam_lines",
@@ -286,6 +286,28 @@ def seam_lines(
     for members, line in groups:
         cs = [crossings[n][i] for n, i in sorted(members, key=lambda k: head.laser(k[0]).x_mm)]
         out.append((_line_of(cs, line, b_x, b_name, edge_break, seam_hint), cs))
+    return _hinted_breaks_agree(out) if seam_hint is not None else out
+
+
+def _hinted_breaks_agree(made: list[LineCrossings]) -> list[LineCrossings]:
+    """Lone crossings of two stripes that both read their gaps across the map's direction
+    are the one seam seen by each stripe. Where their two breaks cannot be one groove
+    crossed at that angle (:func:`_breaks_match`: the pairing refused them) one of them
+    holds more than the seam's groove (a corner's vertex on its stripe, with both legs'
+    grooves and the wedge between them; the seam's end) or is a dropout's, and both gaps
+    are withheld (:data:`~seamtrack.vision.seam_turns.DISAGREE`), as on a line the stripes
+    alone made."""
+    hinted = [k for k, (sl, cs) in enumerate(made) if sl.gap_theta is not None and len(cs) == 1]
+    bad: set[int] = set()
+    for i, j in itertools.combinations(hinted, 2):
+        ci, cj = made[i][1][0], made[j][1][0]
+        if ci.stripe != cj.stripe and not _breaks_match(ci, cj):
+            bad.update((i, j))
+    out = list(made)
+    for k in bad:
+        sl, cs = out[k]
+        withheld = tuple(withheld_gap(c, DISAGREE) if c.gap_mm is not None else c for c in sl.crossings)
+        out[k] = (replace(sl, crossings=withheld, gap_theta=None, gap_theta_u=math.nan), cs)
     return out
 
 
@@ -482,6 +504,8 @@ def _line_of(
         for c in cs
     ]
     used = hint is not None and any(src == MAP_DIRECTION_GAP for *_, src in gaps)
+    # the direction a stripe-only gap was read across (the line's own, or the map's)
+    across = direction if direction is not None else (hint.direction if used and hint is not None else None)
     crossing_out = tuple(
         Crossing(
             stripe=c.stripe,
@@ -495,6 +519,7 @@ def _line_of(
                 _shallow_quality(c.quality, direction),
                 gap_u_mm=gu,
                 gap_phase_u_mm=gp,
+                gap_per_rad_mm=_gap_per_rad(c, across) if g is not None and src in _STRIPE_ONLY else math.nan,
                 flush_u_mm=c.quality.flush_u_mm if math.isnan(flush_u) else flush_u,
                 flush_texture_u_mm=c.quality.flush_texture_u_mm if math.isnan(flush_u) else flush_tu,
             ),
@@ -518,6 +543,23 @@ def _line_of(
         hint.theta if used and hint is not None else None,
         hint.theta_u if used and hint is not None else math.nan,
     )
+
+
+# the gap sources read from the stripe's edges alone, across a direction
+_STRIPE_ONLY = ("stripe", MAP_DIRECTION_GAP)
+
+
+def _gap_per_rad(c: StripeCrossing, direction: np.ndarray | None) -> float:
+    """How far (mm) the stripe's gap across ``direction`` moves per radian that direction
+    turns: the gap is the edges' vector on the seam's normal, which turns with the
+    direction, so it moves by that vector's component along the direction (the stripe's
+    length times cos(theta) where the edges lie square along it; their heights on the
+    inclined sheet shift them along x too). NaN without a direction."""
+    if direction is None:
+        return math.nan
+    d = np.asarray(direction, dtype=float)
+    d = d / float(np.linalg.norm(d))
+    return abs(float((c.edge_left[:2] - c.edge_right[:2]) @ d))
 
 
 def _hinted(cs: list[StripeCrossing], seam_hint: SeamHint | None) -> SeamHint | None:

@@ -54,6 +54,7 @@ __all__ = [
     "meets_another_line",
     "stops_at_the_stripe",
     "breaks_disagree",
+    "withheld_gap",
     "GAP_CHANGE_MM",
 ]
 
@@ -120,7 +121,7 @@ def without_gaps_at_turns(
     for k, line in enumerate(seams):
         others = [s for j, s in enumerate(seams) if j != k]
         cs = tuple(
-            _withheld(c)
+            withheld_gap(c)
             if c.gap_mm is not None
             and (
                 meets_another_line(c, line, others)
@@ -130,7 +131,7 @@ def without_gaps_at_turns(
             for c in line.crossings
         )
         if breaks_disagree(line):
-            cs = tuple(_withheld(c, DISAGREE) if c.gap_mm is not None else c for c in cs)
+            cs = tuple(withheld_gap(c, DISAGREE) if c.gap_mm is not None else c for c in cs)
         out.append(line if cs == line.crossings else replace(line, crossings=cs))
     return out
 
@@ -155,7 +156,7 @@ def breaks_disagree(line: SeamLine) -> bool:
     return abs(g1 - g2) > _AGREE_SIGMAS * math.hypot(*u) + GAP_CHANGE_MM
 
 
-def _withheld(c: Crossing, why: str = AT_A_TURN) -> Crossing:
+def withheld_gap(c: Crossing, why: str = AT_A_TURN) -> Crossing:
     """The crossing with its gap withheld (``why``: its ``gap_source``): no gap, no
     gap uncertainty."""
     q = replace(c.quality, gap_u_mm=math.nan, gap_phase_u_mm=math.nan)
