@@ -881,3 +881,23 @@ def test_searching_or_near_a_corner_it_expects_no_seam():
         d = c.decide(measurement(line(pose.y)), pose)
         assert c.mode is Mode.FOLLOW and c._s.corner is not None
         assert (d.seam_ahead is not None) is expected
+
+
+def test_its_decisions_carry_the_directions_of_travel_of_the_legs_it_knows():
+    c = settled_controller()
+    (h,) = c.decide(measurement(line(0.0)), Pose2()).travel_headings
+    assert abs(h) < math.radians(0.5)  # along the leg followed, +x
+    pose = _up_to_a_corner(c)
+    corner_travel = c._s.corner[1]
+    d = c.decide(measurement(), pose)
+    assert c.mode is Mode.TURN
+    # mid-turn: the leg come by and the next one, from the corner
+    assert len(d.travel_headings) == 2
+    assert abs(d.travel_headings[1] - math.atan2(corner_travel[1], corner_travel[0])) < 1e-9
+    for _ in range(400):
+        pose = _step(pose, drive_of(d), c.p.frame_period_s)
+        d = c.decide(measurement(), pose)
+        if c.mode is not Mode.TURN:
+            break
+    # turned: the new leg followed, and the one just left
+    assert len(d.travel_headings) == 2 and abs(d.travel_headings[1]) < math.radians(0.5)

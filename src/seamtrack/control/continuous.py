@@ -445,8 +445,20 @@ class ContinuousController:
         drive = d.drive
         self._s.last_omega = drive.omega if drive is not None else 0.0
         self._s.last_xy = pose.xy
-        ahead = self._seam_ahead(pose, d)
-        return dataclasses.replace(d, seam_ahead=ahead) if ahead is not None else d
+        return dataclasses.replace(d, seam_ahead=self._seam_ahead(pose, d), travel_headings=self._travel_headings())
+
+    def _travel_headings(self) -> tuple[float, ...]:
+        """The directions of travel (odom, rad) of the legs the map knows near the stripes:
+        the one followed (turning at a corner, still the leg come by), the next one where a
+        corner is located, and the one just left."""
+        legs: list[Vec] = []
+        if self.map.current is not None:
+            legs.append(self.map.current.direction)
+        if self._s.corner is not None:
+            legs.append(self._s.corner[1])
+        if self.map.done_legs:
+            legs.append(self.map.done_legs[-1].direction)
+        return tuple(math.atan2(float(t[1]), float(t[0])) for t in legs)
 
     def _seam_ahead(self, pose: Pose2, d: Decision) -> SeamAhead | None:
         """Where the map expects the seam under the stripes in the next picture: the current

@@ -116,6 +116,10 @@ class Decision:
     controller's own figures for the record (named, mm and rad). ``seam_ahead``
     is where its map expects the seam in the next picture (None: it keeps no map,
     or does not know: searching, turning, a corner near the stripes).
+    ``travel_headings`` are the directions of travel (odom frame, rad) of the legs
+    its map knows near the stripes — the leg followed, the next one at a corner
+    located, the one just left — for the sign of each line's flush in the records
+    (:func:`seamtrack.records.travel.travel_signs`); empty where it keeps no map.
     """
 
     actions: tuple[Action, ...] = ()
@@ -125,6 +129,7 @@ class Decision:
     note: str = ""
     info: dict[str, float] = field(default_factory=dict)
     seam_ahead: SeamAhead | None = None
+    travel_headings: tuple[float, ...] = ()
 
     @property
     def drive(self) -> Twist | None:

@@ -9,17 +9,25 @@ flush read that way has the wrong sign. A seam's flush is stored relative to
 its own direction of travel (right of travel minus left), so it does not flip
 over the few centimetres where the stripes cross the other leg of a corner.
 
-The direction of travel comes from the picture, as the tracker's map finds it:
-the line followed (the one nearest the robot's heading) is travelled forward;
-another line meets it at the corner X, and the robot leaves X along the next
-leg (travel from X towards that line's crossings) where the followed line's
-crossings lie before X, or came along the last leg to X (travel from its
-crossings towards X) where they lie beyond it. Pure geometry, no truth.
+The direction of travel comes first from the tracker's own map, where the
+controller keeps one: the directions of travel of the legs it knows near the
+stripes (``Decision.travel_headings``: the leg followed, the next one at a
+corner located, the one just left), each line of the picture travelled the way
+of the known leg it runs along (within 20°). Turning at a corner the stripes
+cross both legs near the vertex, the leg left on either side of it, and only
+the map knows which leg is which. Otherwise, and for a line no known leg runs
+along, from the picture: the line followed (the one nearest the robot's
+heading) is travelled forward; another line meets it at the corner X, and the
+robot leaves X along the next leg (travel from X towards that line's
+crossings) where the followed line's crossings lie before X, or came along the
+last leg to X (travel from its crossings towards X) where they lie beyond it.
+No truth either way.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -36,6 +44,15 @@ def _direction(line: Any) -> np.ndarray | None:
     return np.array([math.sin(line.theta), math.cos(line.theta)])
 
 
+def _read_across(line: Any) -> np.ndarray | None:
+    """The direction a line's flush and gap were read across: its own, or the map's for a
+    lone crossing (``SeamLine.gap_theta``); None where neither is known."""
+    d = _direction(line)
+    if d is None and getattr(line, "gap_theta", None) is not None:
+        d = np.array([math.sin(line.gap_theta), math.cos(line.gap_theta)])
+    return d
+
+
 def _crossing_centre(line: Any) -> np.ndarray | None:
     if not line.crossings:
         return None
@@ -43,10 +60,29 @@ def _crossing_centre(line: Any) -> np.ndarray | None:
     return centre
 
 
-def travel_signs(measurement: Any) -> list[int]:
+def travel_signs(measurement: Any, travel_headings: Sequence[float] = ()) -> list[int]:
     """Per seam line of ``measurement``: +1 where the robot travels it forward (its flush
     as the vision reads it is right-of-travel minus left), -1 where it travels it the
-    other way (the flush's sign is to be turned)."""
+    other way (the flush's sign is to be turned). ``travel_headings``: the directions of
+    travel (rad, the picture's base frame) of the legs the tracker's map knows near the
+    stripes; a line running along one of them (within 20°) is travelled its way, the
+    others as the picture's geometry says (module notes)."""
+    out = _from_the_picture(measurement)
+    known = [np.array([math.cos(h), math.sin(h)]) for h in travel_headings]
+    if not known:
+        return out
+    for k, line in enumerate(measurement.seams):
+        d = _read_across(line)
+        if d is None or not line.crossings:
+            continue
+        t = max(known, key=lambda t: abs(float(t @ d)))
+        if abs(float(t @ d)) >= math.cos(_SAME_LINE_RAD):
+            out[k] = 1 if float(t @ d) >= 0 else -1
+    return out
+
+
+def _from_the_picture(measurement: Any) -> list[int]:
+    """:func:`travel_signs` from the picture's own geometry (the module notes' second way)."""
     seams = measurement.seams
     out = [1] * len(seams)
     crossed = [k for k, s in enumerate(seams) if s.crossings and s.theta is not None]
