@@ -48,7 +48,7 @@ def _read_across(line: Any) -> np.ndarray | None:
     """The direction a line's flush and gap were read across: its own, or the map's for a
     lone crossing (``SeamLine.gap_theta``); None where neither is known."""
     d = _direction(line)
-    if d is None and getattr(line, "gap_theta", None) is not None:
+    if d is None and line.gap_theta is not None:
         d = np.array([math.sin(line.gap_theta), math.cos(line.gap_theta)])
     return d
 
