@@ -884,20 +884,32 @@ def test_searching_or_near_a_corner_it_expects_no_seam():
 
 
 def test_its_decisions_carry_the_directions_of_travel_of_the_legs_it_knows():
+    from seamtrack.control.seam_map import Leg
+
     c = settled_controller()
     (h,) = c.decide(measurement(line(0.0)), Pose2()).travel_headings
     assert abs(h) < math.radians(0.5)  # along the leg followed, +x
     pose = _up_to_a_corner(c)
-    corner_travel = c._s.corner[1]
+    corner, travel = c._s.corner[0].copy(), c._s.corner[1].copy()
+    # a leg left two corners back, running against the next one (a U): it must sign nothing now
+    c.map.done_legs.append(Leg(-travel))
     d = c.decide(measurement(), pose)
     assert c.mode is Mode.TURN
-    # mid-turn: the leg come by and the next one, from the corner
+    # mid-turn: the leg come by and the next one, from the corner; not the one two corners back
     assert len(d.travel_headings) == 2
-    assert abs(d.travel_headings[1] - math.atan2(corner_travel[1], corner_travel[0])) < 1e-9
+    assert abs(d.travel_headings[1] - math.atan2(travel[1], travel[0])) < 1e-9
     for _ in range(400):
         pose = _step(pose, drive_of(d), c.p.frame_period_s)
         d = c.decide(measurement(), pose)
         if c.mode is not Mode.TURN:
             break
-    # turned: the new leg followed, and the one just left
+    # turned: the new leg followed, and the one just left while the stripes are near the corner ...
     assert len(d.travel_headings) == 2 and abs(d.travel_headings[1]) < math.radians(0.5)
+    # ... and beyond the map's window past it, the new leg alone
+    for _ in range(80):
+        pose = _step(pose, drive_of(d), c.p.frame_period_s)
+        d = c.decide(measurement(_odom_line_seen(pose, corner, travel)), pose)
+    stripes = pose.xy + c.p.stripe_x_mm * pose.heading
+    assert float((stripes - corner) @ travel) > c.p.window_mm
+    (h,) = d.travel_headings
+    assert abs(h - math.atan2(travel[1], travel[0])) < math.radians(1.0)

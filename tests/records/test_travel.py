@@ -33,14 +33,18 @@ def test_the_maps_legs_say_which_way_each_is_travelled():
     # the map: the leg followed (still the one come by, mid-turn) and the next one, from the corner
     assert travel_signs(measurement(OLD, NEW), [math.radians(-26.5), math.radians(53.5)]) == [1, 1]
     # an acute corner's next leg, seen ahead running back past the stripes (at 130 deg: its
-    # direction as the vision gives it, forward-pointing, is against its travel)
+    # direction as the vision gives it, forward-pointing, is against its travel), its corner
+    # beyond the stripes: the picture alone says so too; the map says the same
     back = _line_through(90.0, 0.0, 130.0)
     ahead = _line_through(90.0, 0.0, 0.0)
+    assert travel_signs(measurement(ahead, back)) == [1, -1]
     assert travel_signs(measurement(ahead, back), [0.0, math.radians(130.0)]) == [1, -1]
+    # ... and where the map says the other way, the map is taken: it knows the seam's course
+    assert travel_signs(measurement(ahead, back), [0.0, math.radians(-50.0)]) == [1, 1]
 
 
 def test_a_line_along_no_leg_the_map_knows_is_judged_from_the_picture():
-    # a line 40 deg from either known leg (a mark the map never took for a leg): the picture's sign
+    # a line 46.5 and 80 deg off the known legs (a mark the map never took for a leg): the picture's sign
     mark = _line_through(63.0, 20.0, 53.5)
     by_picture = travel_signs(measurement(OLD, mark))
     assert travel_signs(measurement(OLD, mark), [math.radians(-26.5), math.radians(-80.0)])[1] == by_picture[1]

@@ -124,3 +124,18 @@ def test_at_a_corners_vertex_on_one_stripe_neither_lone_crossing_reads_a_gap(hea
     assert {x.stripe for x in crossings} == {"a", "b"}
     assert all(x.gap_mm is None and x.gap_source == DISAGREE for x in crossings)
     assert all(line.gap_theta is None for line in m.seams)
+
+
+def test_a_stripes_only_lines_own_direction_counts_in_its_gaps_u(head, render_frame, seam_pose):
+    # both stripes cross the seam, no ambient image: the line's direction rests on the two break
+    # centres (SeamLine.theta_u), and each gap read across it carries that direction's part, Type A
+    pose = seam_pose("straight", 300.0, 8.0, 0.0)
+    img, _, _ = render_frame("straight", pose)
+    m = measure(img, head, use_ambient=False, edge_break=EDGE)
+    (line,) = [s for s in m.seams if s.crossings]
+    assert line.theta_source == "stripes" and line.theta_u > 0
+    for c in line.crossings:
+        assert c.gap_u is not None
+        (comp,) = [x for x in c.gap_u.components if x.name == "stripes_direction"]
+        assert comp.kind == "A"
+        assert math.isclose(comp.u_mm, c.quality.gap_per_rad_mm * line.theta_u, rel_tol=1e-12)

@@ -445,19 +445,25 @@ class ContinuousController:
         drive = d.drive
         self._s.last_omega = drive.omega if drive is not None else 0.0
         self._s.last_xy = pose.xy
-        return dataclasses.replace(d, seam_ahead=self._seam_ahead(pose, d), travel_headings=self._travel_headings())
+        return dataclasses.replace(d, seam_ahead=self._seam_ahead(pose, d), travel_headings=self._travel_headings(pose))
 
-    def _travel_headings(self) -> tuple[float, ...]:
+    def _travel_headings(self, pose: Pose2) -> tuple[float, ...]:
         """The directions of travel (odom, rad) of the legs the map knows near the stripes:
         the one followed (turning at a corner, still the leg come by), the next one where a
-        corner is located, and the one just left."""
+        corner is located, and the one just left while the stripes are within
+        :attr:`ContinuousParams.window_mm` of the corner turned at (beyond, it is out of their
+        reach; and a leg left two corners back may run against the next one, a U's or a
+        rectangle's: it must not sign that one's flush)."""
         legs: list[Vec] = []
-        if self.map.current is not None:
-            legs.append(self.map.current.direction)
+        cur = self.map.current
+        if cur is not None:
+            legs.append(cur.direction)
         if self._s.corner is not None:
             legs.append(self._s.corner[1])
-        if self.map.done_legs:
-            legs.append(self.map.done_legs[-1].direction)
+        elif cur is not None and cur.start is not None and self.map.done_legs and self.mode is not Mode.TURN:
+            stripes = pose.xy + self.p.stripe_x_mm * pose.heading
+            if abs(float((stripes - cur.start) @ cur.direction)) <= self.p.window_mm:
+                legs.append(self.map.done_legs[-1].direction)
         return tuple(math.atan2(float(t[1]), float(t[0])) for t in legs)
 
     def _seam_ahead(self, pose: Pose2, d: Decision) -> SeamAhead | None:

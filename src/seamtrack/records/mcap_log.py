@@ -599,6 +599,8 @@ class RunLog:
                 "search": d.search,
                 "finished": d.finished,
                 "lost": d.lost,
+                # the legs' directions of travel the map knew (odom, rad): the flush's stored sign
+                "travel_headings_rad": list(d.travel_headings),
             },
             t_ns,
         )
