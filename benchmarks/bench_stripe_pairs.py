@@ -3,12 +3,13 @@ are a true seam's and how many are not, on randomized frames with the ambient li
 
 Usage::
 
-    python benchmarks/bench_stripe_pairs.py [--seed S] [--per-world N] [--out FILE.json]
+    python benchmarks/bench_stripe_pairs.py [--seed S] [--per-world N] [--noise P] [--out FILE.json]
 
 The frames are bench_vision's accuracy frames (``make_jobs``: single-seam poses on the four
 worlds with seams and double-case poses at the acute corners; the seamless ones left out),
-each its own draw of the ``randomized`` family with its ambient light set to nought: a
-shrouded head under speckle of contrast 0.2-1.0, stripes 0.2-0.7 mm wide. Every measured
+each its own draw of the ``randomized`` family (or the profile ``--noise`` names) with its
+ambient light set to nought: a shrouded head under speckle of contrast 0.2-1.0, stripes
+0.2-0.7 mm wide (on ``realistic``: the simulator's own speckle, a tenth of that). Every measured
 line with its direction from its two stripes' crossings is counted: true where each of its
 crossings lies within 1.5 mm (along its stripe) of a crossing of one and the same true seam,
 false otherwise (a speckle dropout paired with a groove's break, or with another dropout).
@@ -46,14 +47,14 @@ def _on(c, true_seam) -> bool:
     return any(t.stripe == c.stripe and abs(t.y_mm - c.y_mm) < MATCH_MM for t in true_seam.crossings)
 
 
-def stripe_lines(seed: int, per_world: int) -> dict:
+def stripe_lines(seed: int, per_world: int, noise: str = "randomized") -> dict:
     head = reference_head()
     jobs = [j for j in make_jobs(head, np.random.default_rng(seed + 11), per_world) if j[1] != "seamless"]
     worlds = {n: load_world(n) for n in {j[0] for j in jobs}}
     rows = []
     for k, (wname, kind, pose) in enumerate(jobs):
         world = worlds[wname]
-        prof = replace(realize("randomized", seed * 1000 + k), ambient=0.0)
+        prof = replace(realize(noise, seed * 1000 + k), ambient=0.0)
         r = Renderer(world, head, prof, seed=seed * 1000 + k)
         img = r.render(pose)
         tr = truth_at(world, r.true_head, pose)
@@ -84,10 +85,11 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--seed", type=int, default=7)
     ap.add_argument("--per-world", type=int, default=100, help="single-seam poses per world (bench_vision's)")
+    ap.add_argument("--noise", default="randomized", help="the noise profile (a family draws per frame)")
     ap.add_argument("--out", help="also write the JSON here")
     args = ap.parse_args(argv)
-    out = {"benchmark": "stripe-pairs", "seed": args.seed, "per_world": args.per_world}
-    out |= stripe_lines(args.seed, args.per_world)
+    out = {"benchmark": "stripe-pairs", "seed": args.seed, "per_world": args.per_world, "noise": args.noise}
+    out |= stripe_lines(args.seed, args.per_world, args.noise)
     text = json.dumps(out, indent=1)
     if args.out:
         with open(args.out, "w") as f:

@@ -70,3 +70,16 @@ def test_widths_weighed_by_their_edges_uncertainty():
     assert _breaks_match(_break("a", 0.0, 1.0, 0.1), _break("b", 0.0, 1.5, 0.1))
     # edges of unknown scatter: the widths cannot be weighed, only the gap's least
     assert _breaks_match(_break("a", 0.0, 1.0, math.nan), _break("b", 0.0, 1.5, math.nan))
+
+
+def test_just_before_a_corner_whose_next_leg_runs_along_the_stripes_the_vertex_pairs_with_it():
+    # an 80 deg corner's vertex on stripe a (its break square across the leg come by, 1.3 mm), the
+    # next leg crossing stripe b at 12 deg (a 1 mm gap over 4.8 mm of stripe), 23.5 mm along it: the
+    # line through the two is the next leg's (the vertex lies on it). Flatter than 15 deg the pair is
+    # judged by its breaks' lengths alone, not by their agreement
+    w_next = 1.0 / math.sin(math.radians(12.0))
+    vertex, nxt = _break("a", 0.0, 1.3), _break("b", -_along(12.0), w_next)
+    assert _breaks_match(vertex, nxt)
+    assert _pairs([vertex], [nxt]) == [[("a", 0), ("b", 0)]]
+    # the same two lengths at 25 deg are no one groove
+    assert not _breaks_match(vertex, _break("b", -_along(25.0), w_next))

@@ -84,11 +84,17 @@ _PAIR_GAP_MM = (0.2, 3.0)
 # one groove crossed at the pair's angle (:func:`_breaks_match`): each break's width
 # along its stripe times sin(theta) is a gap no narrower than _PAIR_GAP_MM's least, and
 # the two widths agree within this many combined standard uncertainties of their edges
-# plus the gap's own change over the stripes' spacing, spread along the stripe by
-# 1 / sin(theta). A gross-error bound, not a 95 % one: the edges' stated uncertainties
-# under speckle run a little short (true pairs on randomized stripes-alone frames: the
-# widths' z p99 2.9, max 3.6 over 707 pairs), a speckle dropout's break against a
-# groove's lies far beyond (z up to 8 and more).
+# plus the gap's own change between the two crossings (5 mm / sin(theta) of seam apart),
+# spread along the stripe by 1 / sin(theta) again. A gross-error bound, not a 95 % one:
+# the edges' stated uncertainties under speckle run a little short (true pairs on
+# randomized stripes-alone frames: the widths' z p99 2.9, max 3.6 over 707 pairs), a
+# speckle dropout's break against a groove's lies far beyond (z up to 8 and more).
+# Flatter than _SHALLOW_PAIR_THETA the pair is judged by its breaks' lengths as before
+# (_PAIR_GAP_MM) and not by their agreement: the crossings lie 19 mm and more apart along
+# the seam, and just before a corner whose next leg runs along the stripes one of them is
+# the vertex's break, square across the leg come by, the other the next leg's, long: the
+# line through them is the next leg's (the vertex lies on it), and the tracker needs it
+# (without it, on the stripes alone, a search at each 80-degree corner).
 _WIDTHS_AGREE_SIGMAS = 4.0
 # An ambient line belongs to a crossing if it passes this close to it (mm):
 # a few times the scatter of gap centres, well under any gap's width.
@@ -337,13 +343,17 @@ def _breaks_match(c1: StripeCrossing, c2: StripeCrossing) -> bool:
     mm long whatever the angle, and the pair's angle is where the two happen to lie."""
     dx, dy = c2.x_mm - c1.x_mm, c2.y_mm - c1.y_mm
     sin_pair = abs(dx) / math.hypot(dx, dy)
+    if sin_pair < math.sin(_SHALLOW_PAIR_THETA):
+        return True  # a shallow pair: its breaks' lengths were judged by _pair_score
     w1, w2 = c1.width_along_mm, c2.width_along_mm
     if min(w1, w2) * sin_pair < _PAIR_GAP_MM[0]:
         return False
     u = math.hypot(math.hypot(*c1.quality.edge_u_mm), math.hypot(*c2.quality.edge_u_mm))
     if not math.isfinite(u):
         return True  # the edges' scatter not known: the widths cannot be weighed
-    return abs(w1 - w2) <= _WIDTHS_AGREE_SIGMAS * u + GAP_CHANGE_MM / sin_pair
+    # GAP_CHANGE_MM is the gap's change over 5 mm of seam; the two crossings lie
+    # 5 / sin(theta) apart along it, and a gap's change shows along the stripe / sin(theta)
+    return abs(w1 - w2) <= _WIDTHS_AGREE_SIGMAS * u + GAP_CHANGE_MM / sin_pair**2
 
 
 def _paired(
