@@ -468,8 +468,8 @@ class ContinuousController:
 
     def _seam_ahead(self, pose: Pose2, d: Decision) -> SeamAhead | None:
         """Where the map expects the seam under the stripes in the next picture: the current
-        leg's line fitted round the stripes, while following it with no corner known near them
-        (:attr:`ContinuousParams.ahead_corner_clear_mm`); else None."""
+        leg's line fitted round the stripes, while following it with no corner near them, ahead
+        or just turned at (:attr:`ContinuousParams.ahead_corner_clear_mm`); else None."""
         p, s = self.p, self._s
         leg = self.map.current
         if d.finished or d.lost or d.search or self.mode is not Mode.FOLLOW or leg is None:
@@ -478,8 +478,7 @@ class ContinuousController:
         near = [c for c in (s.corner[0] if s.corner is not None else None, leg.start) if c is not None]
         if any(abs(float((c - stripes) @ leg.direction)) <= p.ahead_corner_clear_mm for c in near):
             return None
-        pts = np.asarray(leg.points, dtype=float).reshape(-1, 2)
-        pts = pts[np.abs((pts - stripes) @ leg.direction) <= p.window_mm]
+        pts = leg.window_points(stripes, p.window_mm)
         fit = fit_line(pts) if len(pts) >= 6 else None
         if not fit:
             return None

@@ -227,21 +227,26 @@ class Leg:
     def along(self, p: Vec, origin: Vec) -> float:
         return float((p - origin) @ self.direction)
 
+    def window_points(self, centre: Vec, half_window_mm: float) -> NDArray[np.float64]:
+        """The points seen within ``half_window_mm`` (along the leg) of ``centre``'s
+        projection, shape (N, 2)."""
+        pts: NDArray[np.float64] = np.asarray(self.points, dtype=float).reshape(-1, 2)
+        near: NDArray[np.float64] = pts[np.abs((pts - centre) @ self.direction) <= half_window_mm]
+        return near
+
     def local_fit(self, centre: Vec, half_window_mm: float, min_points: int = 6) -> tuple[Vec, Vec, float, int] | None:
         """Line through the points within ``half_window_mm`` (along the leg) of
         ``centre``'s projection: (point, direction) or None."""
         if len(self.points) < min_points:
             return None
-        pts = np.asarray(self.points)
-        s = (pts - centre) @ self.direction
-        sel = np.abs(s) <= half_window_mm
-        if sel.sum() < min_points:
+        pts = self.window_points(centre, half_window_mm)
+        if len(pts) < min_points:
             return None
-        fit = fit_line(pts[sel])
+        fit = fit_line(pts)
         if not fit:
             return None
         d = fit.direction if fit.direction @ self.direction >= 0 else -fit.direction
-        return fit.point, d, fit.rms, int(sel.sum())
+        return fit.point, d, fit.rms, len(pts)
 
     def recent_weighted_direction(self, n: int) -> Vec | None:
         """The mean of the last ``n`` directions seen, weighed by the inverse of their stated
