@@ -89,7 +89,7 @@ def raw_readings(result: RunResult) -> list:
     out = []
     for r in result.records:
         pose = r.odometry.pose
-        signs = travel_signs(r.measurement, [h - pose.yaw for h in r.decision.travel_headings])
+        signs = travel_signs(r.measurement, r.decision.travel_headings_at(pose))
         for line, sign in zip(r.measurement.seams, signs, strict=True):
             d = None if line.theta is None else math.atan2(math.cos(line.theta), math.sin(line.theta)) + pose.yaw
             for c in line.crossings:

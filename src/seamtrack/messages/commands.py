@@ -131,6 +131,10 @@ class Decision:
     seam_ahead: SeamAhead | None = None
     travel_headings: tuple[float, ...] = ()
 
+    def travel_headings_at(self, pose: Pose2) -> list[float]:
+        """:attr:`travel_headings` in the base frame of a picture taken at odometry ``pose``."""
+        return [h - pose.yaw for h in self.travel_headings]
+
     @property
     def drive(self) -> Twist | None:
         """The last velocity command among the actions, or None."""

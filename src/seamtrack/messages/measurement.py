@@ -260,13 +260,7 @@ class SeamLine:
         return self.point[1] + (x_mm - self.point[0]) * math.cos(self.theta) / s
 
     def to_json(self) -> dict[str, Any]:
-        out = self._json()
-        if self.gap_theta is not None:
-            out["gap_theta_deg"] = _r(math.degrees(self.gap_theta), 3)  # the map's direction its gaps were read across
-        return out
-
-    def _json(self) -> dict[str, Any]:
-        return {
+        out: dict[str, Any] = {
             "theta_deg": _r(self.theta_deg, 3),
             "offset_mm": _r(self.offset_mm),
             "offset_at_o_mm": _r(self.offset_at_o_mm),
@@ -281,6 +275,9 @@ class SeamLine:
                 "ambient_length_mm": _r(self.ambient.length_mm, 1) if self.ambient else None,
             },
         }
+        if self.gap_theta is not None:
+            out["gap_theta_deg"] = _r(math.degrees(self.gap_theta), 3)  # the map's direction its gaps were read across
+        return out
 
 
 @dataclass(frozen=True)

@@ -221,7 +221,7 @@ class Recorder:
         truth = rec.truth
         true_pose = truth.pose if truth is not None else None
         odom_legs = self._odom_legs(rec, seams) if self.locate is None or true_pose is None else None
-        signs = travel_signs(rec.measurement, [h - pose.yaw for h in rec.decision.travel_headings])
+        signs = travel_signs(rec.measurement, rec.decision.travel_headings_at(pose))
         out = []
         truth_s: list[float | None] = []
         for k, line in enumerate(seams):

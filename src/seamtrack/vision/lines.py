@@ -513,9 +513,10 @@ def _line_of(
         else (None, math.nan, math.nan, NO_DIRECTION_NO_GAP)
         for c in cs
     ]
-    used = hint is not None and any(src == MAP_DIRECTION_GAP for *_, src in gaps)
-    # the direction a stripe-only gap was read across (the line's own, or the map's)
-    across = direction if direction is not None else (hint.direction if used and hint is not None else None)
+    # the hint where a gap was read across it, and the direction a stripe-only gap was read
+    # across (the line's own, or the map's)
+    read_on = hint if hint is not None and any(src == MAP_DIRECTION_GAP for *_, src in gaps) else None
+    across = direction if direction is not None else (read_on.direction if read_on is not None else None)
     crossing_out = tuple(
         Crossing(
             stripe=c.stripe,
@@ -550,8 +551,8 @@ def _line_of(
         line,
         _ends(line) if theta_src == "ambient" else (None, None),
         theta_u,
-        hint.theta if used and hint is not None else None,
-        hint.theta_u if used and hint is not None else math.nan,
+        read_on.theta if read_on is not None else None,
+        read_on.theta_u if read_on is not None else math.nan,
     )
 
 
