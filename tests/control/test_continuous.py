@@ -154,6 +154,42 @@ def _ended_leg(c: ContinuousController) -> Pose2:
     return pose
 
 
+def _search_starts_at_x(dropouts_at: tuple[int, ...]) -> float:
+    """Where O stands when the search starts after the leg along the x axis ended: as in
+    :func:`_ended_leg`, but for the pictures ``dropouts_at`` (counted from the first one in
+    which the leg is judged ended) showing a lone crossing on the leg's line under stripe a
+    (no direction, no second stripe: a speckle dropout that lies there)."""
+    c = ContinuousController(ContinuousParams(speed=150.0))
+    pose = _follow_x_axis(c, 30)
+    ended = 0
+    for _ in range(200):
+        m = measurement()
+        if c.mode is Mode.TO_END:
+            if ended in dropouts_at:
+                m = measurement(seam_line([("a", 65.0, -(pose.y + 65.0 * math.sin(pose.yaw)) / math.cos(pose.yaw))]))
+            ended += 1
+        d = c.decide(m, pose)
+        if c.mode is Mode.SEARCH or d.finished or d.lost:
+            break
+        pose = _step(pose, drive_of(d), c.p.frame_period_s)
+    assert c.mode is Mode.SEARCH
+    return pose.x
+
+
+def test_one_lone_crossing_past_where_the_leg_ended_does_not_move_the_search_on():
+    # the randomized seed 5 case: a dropout on the leg's line tens of mm past its end, seen in one
+    # picture; the robot searches where the leg ended (O at its last point), not past the dropout
+    plain = _search_starts_at_x(())
+    assert _search_starts_at_x((4,)) == pytest.approx(plain, abs=1.0)
+
+
+def test_the_leg_seen_past_its_end_in_two_pictures_runs_on():
+    # the seam running on past a stretch the vision read nothing of: two pictures show it, and the
+    # robot follows it on (the search starts past the later crossing, 65 mm behind the stripes)
+    plain = _search_starts_at_x(())
+    assert _search_starts_at_x((4, 5)) > plain + 20.0
+
+
 def test_a_corner_the_search_finds_behind_o_is_not_turned_to():
     # the leg along +x ended with nothing in sight; searching, the stripes see a line that meets the
     # leg 60 mm behind O (a mark across the skin, the leg's own rivet row): a corner there lies on

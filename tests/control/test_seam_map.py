@@ -340,3 +340,51 @@ def test_a_leg_counts_the_pictures_that_saw_it_not_its_lines():
     assert m.next is not None and len(m.next.directions) == 2 and m.next.pictures == 1
     m.add([_line_at(30.04, -100.0, 64.0, up)])
     assert m.next.pictures == 2
+
+
+def _leg_seen_to_x0() -> SeamMap:
+    """Along +x, the last crossing seen at (0, 0)."""
+    m = SeamMap()
+    m.start(LineObs(np.array([1.0, 0.0]), np.array([[-60.0, 0.0], [-55.0, 0.0]]), 0.0), np.array([1.0, 0.0]))
+    for i, x in enumerate(np.arange(-50.0, 1.0, 5.0)):
+        m.add([LineObs(np.array([1.0, 0.0]), np.array([[x, 0.0]]), 0.1 * i)])
+    return m
+
+
+def _lone(x_mm: float, t_s: float) -> LineObs:
+    return LineObs(None, np.array([[x_mm, 1.0]]), t_s)
+
+
+def test_one_pictures_crossing_past_where_the_leg_was_seen_to_end_is_held():
+    # a speckle dropout lying on the leg's line 50 mm past its end: the leg's end stays put
+    m = _leg_seen_to_x0()
+    a = m.add([_lone(50.0, 3.0)], held_past=8.0)
+    assert a["held"] == 1 and a["on_current"] == []
+    assert m.current is not None and float(m.current.last_point()[0]) == pytest.approx(0.0)
+
+
+def test_a_second_picture_past_the_end_makes_the_leg_run_on_with_both():
+    m = _leg_seen_to_x0()
+    m.add([_lone(50.0, 3.0)], held_past=8.0)
+    a = m.add([_lone(56.0, 3.1)], held_past=8.0)
+    assert a["held"] == 0 and len(a["on_current"]) == 1
+    assert m.current is not None and float(m.current.last_point()[0]) == pytest.approx(56.0)
+    assert 3.0 in m.current.seen_at and 3.1 in m.current.seen_at
+
+
+def test_two_lines_of_one_picture_past_the_end_are_not_a_second_sighting():
+    m = _leg_seen_to_x0()
+    a = m.add([_lone(50.0, 3.0), _lone(55.0, 3.0)], held_past=8.0)
+    assert a["held"] == 2
+    assert m.current is not None and float(m.current.last_point()[0]) == pytest.approx(0.0)
+
+
+def test_crossings_within_the_margin_of_the_end_and_a_leg_not_seen_to_end_are_added_at_once():
+    m = _leg_seen_to_x0()
+    assert m.add([_lone(6.0, 3.0)], held_past=8.0)["held"] == 0  # within the margin: the leg's own end
+    m2 = _leg_seen_to_x0()
+    m2.add([_lone(50.0, 3.0)], held_past=8.0)
+    a = m2.add([_lone(60.0, 3.1)])  # the tracker no longer judges the leg ended: nothing held, added
+    assert a["held"] == 0 and m2.held == []
+    assert m2.current is not None and float(m2.current.last_point()[0]) == pytest.approx(60.0)
+    assert 3.0 not in m2.current.seen_at  # what was held was dropped, not added late

@@ -511,7 +511,9 @@ class ContinuousController:
         steady = self.mode in (Mode.FOLLOW, Mode.TO_END) or (
             self.mode is not Mode.ACQUIRE and abs(s.last_omega) < p.steady_turn_rate
         )
-        assigned = self.map.add(obs, steady=steady, now=self.t_s)
+        # once the leg was seen to end, one picture's line past its end does not make it run on
+        held_past = p.end_margin_mm if self.mode is Mode.TO_END else None
+        assigned = self.map.add(obs, steady=steady, now=self.t_s, held_past=held_past)
         if self.mode is not Mode.TURN:
             self.map.observe_corners(corners_of(m, pose), t_s=self.t_s)
         s.unseen = 0 if any(not o.ambient for o in assigned["on_current"]) else s.unseen + 1

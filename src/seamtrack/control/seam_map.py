@@ -144,6 +144,8 @@ class Assigned(TypedDict):
     next: int
     other: int
     on_current: list[LineObs]
+    #: lines on the current leg past where it was seen to end, held for a second picture
+    held: int
 
 
 def _angle_between_lines(a: Vec, b: Vec) -> float:
@@ -390,6 +392,9 @@ class SeamMap:
         self.done_legs: list[Leg] = []
         # (point, travel out, the picture's time on the observations' clock), odom
         self.corner_seen: list[tuple[Vec, Vec, float]] = []
+        # lines on the current leg past where it was seen to end, with how steadily each was seen:
+        # held until a second picture shows the leg there too (:meth:`add`'s ``held_past``)
+        self.held: list[tuple[LineObs, bool]] = []
 
     def start(self, obs: LineObs, heading: Vec, *, steady: bool = True) -> None:
         d = obs.direction if obs.direction is not None else heading
@@ -397,6 +402,7 @@ class SeamMap:
             d = -d
         self.current = Leg(d / float(np.linalg.norm(d)))
         self.current.add(obs, steady)
+        self.held = []
 
     def forget_next(self) -> None:
         """Drop the next leg and the corners the vision located: the line taken for the next
@@ -435,11 +441,31 @@ class SeamMap:
             n = np.array([-d[1], d[0]])
         return bool(np.all(np.abs((obs.points - ref) @ n) <= tol))
 
-    def add(self, observations: list[LineObs], *, steady: bool = True, now: float | None = None) -> Assigned:
+    def add(
+        self,
+        observations: list[LineObs],
+        *,
+        steady: bool = True,
+        now: float | None = None,
+        held_past: float | None = None,
+    ) -> Assigned:
         """Place a picture's lines; returns how many went where, and the
         picture's lines on the current leg (``"on_current"``). ``now`` is the
-        picture's time on the observations' clock (default: theirs)."""
-        assigned: Assigned = {"current": 0, "next": 0, "other": 0, "on_current": []}
+        picture's time on the observations' clock (default: theirs).
+
+        ``held_past`` (mm), where the tracker has seen the current leg end (its stripes went
+        past its last point and crossed nothing of it): a stripes' line on the leg's line more
+        than this past that point is held (``"held"``), not added, until a second picture shows
+        the leg past its end too; then both are added. A seam runs on under every picture the
+        stripes take of it, while a speckle dropout or a mark lying on the leg's line ahead is
+        one picture's: taken alone, it moved the leg's end 50 mm on past its corner (`randomized`
+        seed 5, where the robot then searched 118 mm past the corner and lost the seam). The
+        same two pictures a leg needs to be seen to run on past a corner
+        (:meth:`Leg.runs_on_past`). Without ``held_past`` what was held is dropped: the leg
+        runs on, or the tracker has left it."""
+        assigned: Assigned = {"current": 0, "next": 0, "other": 0, "on_current": [], "held": 0}
+        if held_past is None:
+            self.held = []
         if self.current is None:
             return assigned
         previous = self.done_legs[-1] if self.done_legs else None
@@ -447,8 +473,12 @@ class SeamMap:
             now = max((o.t_s for o in observations), default=None)
         if self.next is not None and now is not None and now - self.next.last_seen > self.next_fades:
             self.next = None
+        past_end: list[LineObs] = []
         for obs in observations:
             if self._on_leg(self.current, obs):
+                if held_past is not None and not obs.ambient and self._past_end(obs, held_past):
+                    past_end.append(obs)
+                    continue
                 self.current.add(obs, steady)
                 assigned["current"] += 1
                 assigned["on_current"].append(obs)
@@ -462,7 +492,26 @@ class SeamMap:
                 assigned["next"] += 1
             else:
                 assigned["other"] += 1
+        if past_end:
+            if any(h.t_s != obs.t_s for h, _ in self.held for obs in past_end):
+                # a second picture shows the leg on past its end: it runs on
+                for h, h_steady in self.held:
+                    self.current.add(h, h_steady)
+                self.held = []
+                for obs in past_end:
+                    self.current.add(obs, steady)
+                    assigned["current"] += 1
+                    assigned["on_current"].append(obs)
+            else:
+                self.held.extend((obs, steady) for obs in past_end)
+                assigned["held"] += len(past_end)
         return assigned
+
+    def _past_end(self, obs: LineObs, by_mm: float) -> bool:
+        """Whether a line on the current leg reaches more than ``by_mm`` past its last point."""
+        assert self.current is not None
+        last = self.current.last_point()
+        return last is not None and float(np.max((obs.points - last) @ self.current.direction)) > by_mm
 
     def _new_leg(self, obs: LineObs) -> Leg:
         assert obs.direction is not None  # only lines with a direction start a leg
@@ -607,3 +656,4 @@ class SeamMap:
         self.current = leg
         self.next = None
         self.corner_seen = []
+        self.held = []
