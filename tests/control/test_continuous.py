@@ -184,10 +184,25 @@ def test_one_lone_crossing_past_where_the_leg_ended_does_not_move_the_search_on(
 
 
 def test_the_leg_seen_past_its_end_in_two_pictures_runs_on():
-    # the seam running on past a stretch the vision read nothing of: two pictures show it, and the
-    # robot follows it on (the search starts past the later crossing, 65 mm behind the stripes)
+    # the seam running on past a stretch the vision read nothing of: two pictures show it where
+    # the stripes have come to, and the robot follows it on (the search starts further on)
     plain = _search_starts_at_x(())
     assert _search_starts_at_x((4, 5)) > plain + 20.0
+
+
+def test_a_leg_seen_to_run_on_past_where_it_seemed_to_end_is_followed_again():
+    # ten pictures read nothing, then the seam is there again under the stripes: back to FOLLOW
+    # (not left running up to an end that is no longer one)
+    c = ContinuousController(ContinuousParams(speed=150.0))
+    pose = _follow_x_axis(c, 30)
+    modes = []
+    for k in range(30):
+        m = measurement() if k < 10 else measurement(_x_axis_seam(pose))
+        d = c.decide(m, pose)
+        modes.append(c.mode)
+        pose = _step(pose, drive_of(d), c.p.frame_period_s)
+    assert Mode.TO_END in modes[:10]
+    assert modes[-1] is Mode.FOLLOW
 
 
 def test_a_corner_the_search_finds_behind_o_is_not_turned_to():

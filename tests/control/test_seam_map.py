@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from seamtrack.control.seam_map import Leg, LineObs, SeamMap
+from seamtrack.control.seam_map import Leg, LineObs, PastEnd, SeamMap
 
 DOWN = np.array([0.0, -1.0])
 
@@ -343,7 +343,7 @@ def test_a_leg_counts_the_pictures_that_saw_it_not_its_lines():
 
 
 def _leg_seen_to_x0() -> SeamMap:
-    """Along +x, the last crossing seen at (0, 0)."""
+    """Along +x, the last crossing seen at (0, 0) at t = 1.0 s."""
     m = SeamMap()
     m.start(LineObs(np.array([1.0, 0.0]), np.array([[-60.0, 0.0], [-55.0, 0.0]]), 0.0), np.array([1.0, 0.0]))
     for i, x in enumerate(np.arange(-50.0, 1.0, 5.0)):
@@ -351,40 +351,100 @@ def _leg_seen_to_x0() -> SeamMap:
     return m
 
 
+#: the leg judged ended: 8 mm of margin, stripes at most 150 mm/s along it, 5 mm apart
+ENDED = PastEnd(margin_mm=8.0, speed_mm_s=150.0, stripes_spread_mm=5.0)
+
+
 def _lone(x_mm: float, t_s: float) -> LineObs:
     return LineObs(None, np.array([[x_mm, 1.0]]), t_s)
+
+
+def _end_x(m: SeamMap) -> float:
+    assert m.current is not None
+    last = m.current.last_point()
+    assert last is not None
+    return float(last[0])
 
 
 def test_one_pictures_crossing_past_where_the_leg_was_seen_to_end_is_held():
     # a speckle dropout lying on the leg's line 50 mm past its end: the leg's end stays put
     m = _leg_seen_to_x0()
-    a = m.add([_lone(50.0, 3.0)], held_past=8.0)
+    a = m.add([_lone(50.0, 3.0)], past_end=ENDED)
     assert a["held"] == 1 and a["on_current"] == []
-    assert m.current is not None and float(m.current.last_point()[0]) == pytest.approx(0.0)
+    assert _end_x(m) == pytest.approx(0.0)
 
 
-def test_a_second_picture_past_the_end_makes_the_leg_run_on_with_both():
+def test_a_later_picture_further_on_makes_the_leg_run_on_through_both():
+    # the seam running on under the moving stripes: 6 mm on a picture (150 mm/s, 40 ms)
     m = _leg_seen_to_x0()
-    m.add([_lone(50.0, 3.0)], held_past=8.0)
-    a = m.add([_lone(56.0, 3.1)], held_past=8.0)
+    m.add([_lone(50.0, 3.0)], past_end=ENDED)
+    a = m.add([_lone(56.0, 3.04)], past_end=ENDED)
     assert a["held"] == 0 and len(a["on_current"]) == 1
-    assert m.current is not None and float(m.current.last_point()[0]) == pytest.approx(56.0)
-    assert 3.0 in m.current.seen_at and 3.1 in m.current.seen_at
+    assert _end_x(m) == pytest.approx(56.0)
+    assert m.current is not None and 3.0 in m.current.seen_at and 3.04 in m.current.seen_at
 
 
-def test_two_lines_of_one_picture_past_the_end_are_not_a_second_sighting():
+def test_a_mark_seen_at_one_place_in_two_pictures_is_held():
+    # stripe b, then stripe a a picture later, over one mark on the leg's line: one place
     m = _leg_seen_to_x0()
-    a = m.add([_lone(50.0, 3.0), _lone(55.0, 3.0)], held_past=8.0)
-    assert a["held"] == 2
-    assert m.current is not None and float(m.current.last_point()[0]) == pytest.approx(0.0)
+    m.add([_lone(50.0, 3.0)], past_end=ENDED)
+    a = m.add([_lone(50.4, 3.04)], past_end=ENDED)
+    assert a["held"] == 1 and _end_x(m) == pytest.approx(0.0)
 
 
-def test_crossings_within_the_margin_of_the_end_and_a_leg_not_seen_to_end_are_added_at_once():
+def test_a_later_line_short_of_a_held_one_or_out_of_the_stripes_reach_does_not_let_it_in():
+    # a dropout far on, then a crossing short of it: the far one is not on the way to it
     m = _leg_seen_to_x0()
-    assert m.add([_lone(6.0, 3.0)], held_past=8.0)["held"] == 0  # within the margin: the leg's own end
+    m.add([_lone(53.0, 3.0)], past_end=ENDED)
+    m.add([_lone(10.0, 3.04)], past_end=ENDED)
+    assert _end_x(m) == pytest.approx(0.0)
+    # a second dropout further on than the stripes can have come since (6 mm + 5 mm)
+    m.add([_lone(30.0, 3.08)], past_end=ENDED)
+    assert _end_x(m) == pytest.approx(0.0)
+    # the seam seen on from the crossing at 10 mm: it and the 10 mm one go in, the far ones stay held
+    m.add([_lone(16.0, 3.12)], past_end=ENDED)
+    assert _end_x(m) == pytest.approx(16.0)
+    assert sorted(round(float(h.tip[0])) for h in m.held) == [30, 53]
+
+
+def test_two_lines_of_one_picture_past_the_end_are_not_two_pictures_and_their_order_does_not_matter():
+    for xs in ((50.0, 56.0), (56.0, 50.0)):
+        m = _leg_seen_to_x0()
+        a = m.add([_lone(x, 3.0) for x in xs], past_end=ENDED)
+        assert a["held"] == 2 and _end_x(m) == pytest.approx(0.0)
+    for xs in ((6.0, 13.0), (13.0, 6.0)):  # the end this picture finds, not one its lines move
+        m = _leg_seen_to_x0()
+        a = m.add([_lone(x, 3.0) for x in xs], past_end=ENDED)
+        assert a["held"] == 1 and _end_x(m) == pytest.approx(6.0)
+
+
+def test_an_ambient_line_past_the_end_is_held_too():
+    # the ambient image's line along the leg's line, reaching 60 mm past the end (a mark)
+    m = _leg_seen_to_x0()
+    ambient = LineObs(np.array([1.0, 0.0]), np.array([[20.0, 0.5], [60.0, 0.5]]), 3.0, ambient=True)
+    assert m.add([ambient], past_end=ENDED)["held"] == 1
+    assert _end_x(m) == pytest.approx(0.0)
+
+
+def test_without_the_judgement_lines_are_added_at_once_and_what_was_held_is_dropped():
+    m = _leg_seen_to_x0()
+    assert m.add([_lone(6.0, 3.0)], past_end=ENDED)["held"] == 0  # within the margin: the leg's own end
     m2 = _leg_seen_to_x0()
-    m2.add([_lone(50.0, 3.0)], held_past=8.0)
-    a = m2.add([_lone(60.0, 3.1)])  # the tracker no longer judges the leg ended: nothing held, added
+    m2.add([_lone(50.0, 3.0)], past_end=ENDED)
+    a = m2.add([_lone(60.0, 3.04)])  # the tracker no longer judges the leg ended
     assert a["held"] == 0 and m2.held == []
-    assert m2.current is not None and float(m2.current.last_point()[0]) == pytest.approx(60.0)
-    assert 3.0 not in m2.current.seen_at  # what was held was dropped, not added late
+    assert _end_x(m2) == pytest.approx(60.0)
+    assert m2.current is not None and 3.0 not in m2.current.seen_at  # dropped, not added late
+
+
+def test_a_turn_onto_the_next_leg_and_a_fresh_start_drop_what_was_held():
+    m = _leg_seen_to_x0()
+    m.add([_lone(50.0, 3.0)], past_end=ENDED)
+    m.advance(np.array([0.0, 0.0]), np.array([0.0, 1.0]))
+    assert m.held == []
+    # the new leg up +y from the corner, seen to end there: a crossing 50 mm up it is held ...
+    m.add([LineObs(None, np.array([[1.0, 50.0]]), 3.1)], past_end=ENDED)
+    assert len(m.held) == 1
+    # ... and dropped when the map starts afresh
+    m.start(LineObs(np.array([1.0, 0.0]), np.array([[0.0, 0.0]]), 4.0), np.array([1.0, 0.0]))
+    assert m.held == []

@@ -55,7 +55,7 @@ from typing import Any
 
 import numpy as np
 
-from seamtrack.control.seam_map import Corner, LineObs, SeamMap, Vec, corners_of, observations_of
+from seamtrack.control.seam_map import Corner, LineObs, PastEnd, SeamMap, Vec, corners_of, observations_of
 from seamtrack.geometry import Pose2, fit_line, wrap_angle
 from seamtrack.messages import Decision, Drive, Measurement, SeamAhead
 from seamtrack.robot.mecanum import MotionLimits
@@ -310,6 +310,13 @@ class ContinuousParams:
         return 0.5 * (min(self.stripe_xs_mm) + max(self.stripe_xs_mm))
 
     @property
+    def past_end(self) -> PastEnd:
+        """How the map tells a line past a leg's seen end from the leg running on
+        (:meth:`SeamMap.add`): past :attr:`end_margin_mm`, at most :attr:`speed`, the stripes'
+        spread along the leg."""
+        return PastEnd(self.end_margin_mm, self.speed, max(self.stripe_xs_mm) - min(self.stripe_xs_mm))
+
+    @property
     def end_within_mm(self) -> float:
         """How near the leg's last crossing an end seen in the ambient image must lie to be
         the seam's end (:attr:`end_agree_mm` plus one picture's travel at full speed)."""
@@ -511,9 +518,10 @@ class ContinuousController:
         steady = self.mode in (Mode.FOLLOW, Mode.TO_END) or (
             self.mode is not Mode.ACQUIRE and abs(s.last_omega) < p.steady_turn_rate
         )
-        # once the leg was seen to end, one picture's line past its end does not make it run on
-        held_past = p.end_margin_mm if self.mode is Mode.TO_END else None
-        assigned = self.map.add(obs, steady=steady, now=self.t_s, held_past=held_past)
+        # once the leg was seen to end, a line past its end makes it run on only if a later
+        # picture shows the leg on where the stripes have come to
+        past_end = p.past_end if self.mode is Mode.TO_END else None
+        assigned = self.map.add(obs, steady=steady, now=self.t_s, past_end=past_end)
         if self.mode is not Mode.TURN:
             self.map.observe_corners(corners_of(m, pose), t_s=self.t_s)
         s.unseen = 0 if any(not o.ambient for o in assigned["on_current"]) else s.unseen + 1
@@ -603,14 +611,16 @@ class ContinuousController:
         return self._drive(st, speed, note)
 
     def _on_to_end(self, pose: Pose2) -> Decision:
-        """Up to the last point seen of a leg that ended with no next leg in sight."""
+        """Up to the last point seen of a leg that ended with no next leg in sight; back to
+        following it where the stripes see it run on."""
         st = self._steering(pose)
-        speed, note = self.p.speed, "follow"
-        ended = self._leg_end(pose, st, speed)
+        ended = self._leg_end(pose, st, self.p.speed)
         if isinstance(ended, Decision):
             return ended
-        if ended is not None:
-            speed, note = ended
+        if ended is None:
+            self.mode = Mode.FOLLOW  # seen again where the stripes are: the leg runs on
+            return self._on_follow(pose)
+        speed, note = ended
         return self._drive(st, speed, note)
 
     def _on_turn(self, pose: Pose2) -> Decision:

@@ -144,7 +144,7 @@ class Assigned(TypedDict):
     next: int
     other: int
     on_current: list[LineObs]
-    #: lines on the current leg past where it was seen to end, held for a second picture
+    #: lines on the current leg past where it was seen to end, held for a later picture
     held: int
 
 
@@ -352,6 +352,47 @@ def _pictures_beyond(
     return len(np.unique(pts[beyond, 2]))
 
 
+@dataclass(frozen=True)
+class PastEnd:
+    """The tracker's judgement that the current leg has ended (its stripes went past its
+    last point and crossed nothing of it), for :meth:`SeamMap.add`: how a line past that
+    end is told from the seam running on."""
+
+    #: a line reaching more than this (mm) past the leg's last point is held
+    margin_mm: float
+    #: the fastest the stripes move along the leg (mm/s): how far on a later picture's line
+    #: can lie and still be the seam they have followed on to
+    speed_mm_s: float
+    #: how far apart along the leg the stripes cross it (mm): a picture's line reaches up to
+    #: that much beyond where the stripes' centre has come to
+    stripes_spread_mm: float
+    #: a later picture's line less than this (mm) further on is the same place (a mark seen by
+    #: one stripe, then the other): a crossing's place along the leg scatters by tenths of a mm
+    same_place_mm: float = 2.0
+
+
+@dataclass(frozen=True)
+class HeldLine:
+    """A line on the current leg past where it was seen to end (:meth:`SeamMap.add`)."""
+
+    obs: LineObs
+    steady: bool
+    #: its point furthest along the leg (odom)
+    tip: Vec
+
+
+def _runs_on_to(held: HeldLine, obs: LineObs, tip: Vec, direction: Vec, past_end: PastEnd) -> bool:
+    """Whether the seam, seen at ``held``, may run on to ``obs`` (of a later picture, its point
+    furthest along the leg ``tip``, the leg running along ``direction``): further on than
+    ``held`` by more than one place, and no further than the stripes can have come since,
+    with their spread."""
+    dt = obs.t_s - held.obs.t_s
+    if dt <= 0.0:
+        return False
+    ahead = float((tip - held.tip) @ direction)
+    return past_end.same_place_mm < ahead <= past_end.speed_mm_s * dt + past_end.stripes_spread_mm
+
+
 class SeamMap:
     """The legs the robot has seen: the one it follows, and the next one ahead."""
 
@@ -392,9 +433,9 @@ class SeamMap:
         self.done_legs: list[Leg] = []
         # (point, travel out, the picture's time on the observations' clock), odom
         self.corner_seen: list[tuple[Vec, Vec, float]] = []
-        # lines on the current leg past where it was seen to end, with how steadily each was seen:
-        # held until a second picture shows the leg there too (:meth:`add`'s ``held_past``)
-        self.held: list[tuple[LineObs, bool]] = []
+        # lines on the current leg past where it was seen to end: held until a later picture
+        # shows the leg running on to them (:meth:`add`'s ``past_end``)
+        self.held: list[HeldLine] = []
 
     def start(self, obs: LineObs, heading: Vec, *, steady: bool = True) -> None:
         d = obs.direction if obs.direction is not None else heading
@@ -447,38 +488,44 @@ class SeamMap:
         *,
         steady: bool = True,
         now: float | None = None,
-        held_past: float | None = None,
+        past_end: PastEnd | None = None,
     ) -> Assigned:
         """Place a picture's lines; returns how many went where, and the
         picture's lines on the current leg (``"on_current"``). ``now`` is the
         picture's time on the observations' clock (default: theirs).
 
-        ``held_past`` (mm), where the tracker has seen the current leg end (its stripes went
-        past its last point and crossed nothing of it): a stripes' line on the leg's line more
-        than this past that point is held (``"held"``), not added, until a second picture shows
-        the leg past its end too; then both are added. A seam runs on under every picture the
-        stripes take of it, while a speckle dropout or a mark lying on the leg's line ahead is
-        one picture's: taken alone, it moved the leg's end 50 mm on past its corner (`randomized`
-        seed 5, where the robot then searched 118 mm past the corner and lost the seam). The
-        same two pictures a leg needs to be seen to run on past a corner
-        (:meth:`Leg.runs_on_past`). Without ``held_past`` what was held is dropped: the leg
-        runs on, or the tracker has left it."""
+        ``past_end``, where the tracker has seen the current leg end (its stripes went past
+        its last point and crossed nothing of it): a line on the leg's line reaching more than
+        ``past_end.margin_mm`` past that point is held (``"held"``), not added, until a later
+        picture's line on it lies further along (:meth:`_runs_on_to`): a seam runs on under the
+        moving stripes, so each picture sees it where the stripes have come to, while a speckle
+        dropout lying on the leg's line is one picture's, and a mark there stays where it is
+        (stripe b, then stripe a a picture later, see it at one place). Taken alone, one such
+        dropout moved the leg's end 50 mm on past its corner (`randomized` seed 5: the robot
+        then searched 118 mm past the corner and lost the seam). Then the held lines short of
+        that later line are added with it (the seam runs through them to it); the others stay
+        held. Without ``past_end`` what was held is dropped: the leg runs on, or the tracker
+        has left it."""
         assigned: Assigned = {"current": 0, "next": 0, "other": 0, "on_current": [], "held": 0}
-        if held_past is None:
+        if past_end is None:
             self.held = []
         if self.current is None:
             return assigned
+        # where the leg ends as this picture finds it (its lines do not move it for each other)
+        end = self.current.last_point() if past_end is not None else None
+        beyond: list[tuple[LineObs, Vec]] = []
         previous = self.done_legs[-1] if self.done_legs else None
         if now is None:
             now = max((o.t_s for o in observations), default=None)
         if self.next is not None and now is not None and now - self.next.last_seen > self.next_fades:
             self.next = None
-        past_end: list[LineObs] = []
         for obs in observations:
             if self._on_leg(self.current, obs):
-                if held_past is not None and not obs.ambient and self._past_end(obs, held_past):
-                    past_end.append(obs)
-                    continue
+                if past_end is not None and end is not None:
+                    tip = obs.points[int(np.argmax(obs.points @ self.current.direction))]
+                    if float((tip - end) @ self.current.direction) > past_end.margin_mm:
+                        beyond.append((obs, tip))
+                        continue
                 self.current.add(obs, steady)
                 assigned["current"] += 1
                 assigned["on_current"].append(obs)
@@ -492,26 +539,26 @@ class SeamMap:
                 assigned["next"] += 1
             else:
                 assigned["other"] += 1
-        if past_end:
-            if any(h.t_s != obs.t_s for h, _ in self.held for obs in past_end):
-                # a second picture shows the leg on past its end: it runs on
-                for h, h_steady in self.held:
-                    self.current.add(h, h_steady)
-                self.held = []
-                for obs in past_end:
-                    self.current.add(obs, steady)
+        if beyond:
+            assert past_end is not None
+            d = self.current.direction
+            runs_on = [(o, t) for o, t in beyond if any(_runs_on_to(h, o, t, d, past_end) for h in self.held)]
+            if runs_on:
+                to = max((t for _, t in runs_on), key=lambda t: float(t @ d))
+                # the held lines the seam ran through to this picture's, in the order they were seen
+                short = [float((h.tip - to) @ d) < 0.0 for h in self.held]
+                for h in sorted((h for h, sh in zip(self.held, short, strict=True) if sh), key=lambda h: h.obs.t_s):
+                    self.current.add(h.obs, h.steady)
+                self.held = [h for h, sh in zip(self.held, short, strict=True) if not sh]
+                for o, _ in runs_on:
+                    self.current.add(o, steady)
                     assigned["current"] += 1
-                    assigned["on_current"].append(obs)
-            else:
-                self.held.extend((obs, steady) for obs in past_end)
-                assigned["held"] += len(past_end)
+                    assigned["on_current"].append(o)
+            for o, r in beyond:
+                if not any(o is q for q, _ in runs_on):
+                    self.held.append(HeldLine(o, steady, r))
+                    assigned["held"] += 1
         return assigned
-
-    def _past_end(self, obs: LineObs, by_mm: float) -> bool:
-        """Whether a line on the current leg reaches more than ``by_mm`` past its last point."""
-        assert self.current is not None
-        last = self.current.last_point()
-        return last is not None and float(np.max((obs.points - last) @ self.current.direction)) > by_mm
 
     def _new_leg(self, obs: LineObs) -> Leg:
         assert obs.direction is not None  # only lines with a direction start a leg
