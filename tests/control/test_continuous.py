@@ -176,11 +176,13 @@ def _search_starts_at_x(dropouts_at: tuple[int, ...]) -> float:
     return pose.x
 
 
-def test_one_lone_crossing_past_where_the_leg_ended_does_not_move_the_search_on():
+@pytest.mark.parametrize("dropouts", [(4,), (4, 9), (2, 12)])
+def test_lone_crossings_past_where_the_leg_ended_do_not_move_the_search_on(dropouts):
     # the randomized seed 5 case: a dropout on the leg's line tens of mm past its end, seen in one
-    # picture; the robot searches where the leg ended (O at its last point), not past the dropout
+    # picture (or two, pictures apart: not the seam seen on where the stripes came to); the robot
+    # searches where the leg ended (O at its last point), not past the dropouts
     plain = _search_starts_at_x(())
-    assert _search_starts_at_x((4,)) == pytest.approx(plain, abs=1.0)
+    assert _search_starts_at_x(dropouts) == pytest.approx(plain, abs=1.0)
 
 
 def test_the_leg_seen_past_its_end_in_two_pictures_runs_on():

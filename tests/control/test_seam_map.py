@@ -352,7 +352,7 @@ def _leg_seen_to_x0() -> SeamMap:
 
 
 #: the leg judged ended: 8 mm of margin, stripes at most 150 mm/s along it, 5 mm apart
-ENDED = PastEnd(margin_mm=8.0, speed_mm_s=150.0, stripes_spread_mm=5.0)
+ENDED = PastEnd(margin_mm=8.0, speed_mm_s=150.0, stripes_spread_mm=5.0, frame_period_s=0.04)
 
 
 def _lone(x_mm: float, t_s: float) -> LineObs:
@@ -448,3 +448,45 @@ def test_a_turn_onto_the_next_leg_and_a_fresh_start_drop_what_was_held():
     # ... and dropped when the map starts afresh
     m.start(LineObs(np.array([1.0, 0.0]), np.array([[0.0, 0.0]]), 4.0), np.array([1.0, 0.0]))
     assert m.held == []
+
+
+def test_two_dropouts_pictures_apart_or_off_each_others_line_are_not_the_seam_run_on():
+    # 5 pictures apart (the held one expired after 3), then 1 picture apart but 4 mm apart across
+    m = _leg_seen_to_x0()
+    m.add([_lone(20.0, 3.0)], past_end=ENDED)
+    m.add([_lone(45.0, 3.2)], past_end=ENDED)
+    assert _end_x(m) == pytest.approx(0.0)
+    m2 = _leg_seen_to_x0()
+    m2.add([_lone(20.0, 3.0)], past_end=ENDED)
+    m2.add([LineObs(None, np.array([[26.0, 5.0]]), 3.04)], past_end=ENDED)
+    assert _end_x(m2) == pytest.approx(0.0)
+
+
+def test_stripe_a_then_b_at_full_speed_is_the_seam_run_on():
+    # one picture's travel at 150 mm/s (6 mm) plus the stripes' 5 mm, a little scatter on top
+    m = _leg_seen_to_x0()
+    m.add([_lone(20.0, 3.0)], past_end=ENDED)
+    m.add([_lone(31.3, 3.04)], past_end=ENDED)
+    assert _end_x(m) == pytest.approx(31.3)
+
+
+def test_ambient_lines_neither_confirm_nor_are_confirmed_but_are_mapped_once_the_seam_runs_past():
+    ambient = LineObs(np.array([1.0, 0.0]), np.array([[12.0, 0.5], [24.0, 0.5]]), 3.0, ambient=True)
+    m = _leg_seen_to_x0()
+    m.add([ambient], past_end=ENDED)
+    m.add([_lone(27.0, 3.04)], past_end=ENDED)  # 3 mm past the traced stretch's end: no confirmation
+    assert _end_x(m) == pytest.approx(0.0)
+    m.add([_lone(33.0, 3.08)], past_end=ENDED)  # the stripes' crossings run on: both mapped, the trace too
+    assert _end_x(m) == pytest.approx(33.0)
+    assert m.held == []
+    assert m.current is not None and 3.0 in m.current.seen_at
+
+
+def test_where_the_ambient_image_saw_a_held_line_stop_is_kept():
+    m = _leg_seen_to_x0()
+    stop = np.array([12.0, 0.0])
+    m.add(
+        [LineObs(np.array([1.0, 0.0]), np.array([[-10.0, 0.0], [12.0, 0.0]]), 3.0, ambient=True, end=stop)],
+        past_end=ENDED,
+    )
+    assert m.held and m.current is not None and m.current.end_seen_near(np.array([0.0, 0.0]), 15.0)

@@ -25,7 +25,9 @@ It is a state machine (:class:`Mode`), one handler per mode:
     Turn in place about the corner under the stripes' centre until the next
     leg lies square under the stripes → ``FOLLOW`` on the next leg.
 ``TO_END``
-    Run up to the last point seen of the leg; there → ``SEARCH``.
+    Run up to the last point seen of the leg; there → ``SEARCH``. The leg seen
+    again under the stripes, running on past that point (a line past it needs
+    a later picture's further on: :meth:`SeamMap.add`'s ``past_end``) → ``FOLLOW``.
 ``SEARCH``
     A bounded search round where the seam was last seen; a corner found
     (and plausible, as one ahead must be) → ``TURN``; nothing → the run ends
@@ -314,7 +316,9 @@ class ContinuousParams:
         """How the map tells a line past a leg's seen end from the leg running on
         (:meth:`SeamMap.add`): past :attr:`end_margin_mm`, at most :attr:`speed`, the stripes'
         spread along the leg."""
-        return PastEnd(self.end_margin_mm, self.speed, max(self.stripe_xs_mm) - min(self.stripe_xs_mm))
+        return PastEnd(
+            self.end_margin_mm, self.speed, max(self.stripe_xs_mm) - min(self.stripe_xs_mm), self.frame_period_s
+        )
 
     @property
     def end_within_mm(self) -> float:
@@ -617,10 +621,10 @@ class ContinuousController:
         ended = self._leg_end(pose, st, self.p.speed)
         if isinstance(ended, Decision):
             return ended
-        if ended is None:
+        if ended is None and self._s.unseen == 0:
             self.mode = Mode.FOLLOW  # seen again where the stripes are: the leg runs on
             return self._on_follow(pose)
-        speed, note = ended
+        speed, note = (self.p.speed, "follow") if ended is None else ended
         return self._drive(st, speed, note)
 
     def _on_turn(self, pose: Pose2) -> Decision:

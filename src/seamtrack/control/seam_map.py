@@ -366,8 +366,16 @@ class PastEnd:
     #: how far apart along the leg the stripes cross it (mm): a picture's line reaches up to
     #: that much beyond where the stripes' centre has come to
     stripes_spread_mm: float
-    #: a later picture's line less than this (mm) further on is the same place (a mark seen by
-    #: one stripe, then the other): a crossing's place along the leg scatters by tenths of a mm
+    #: the camera's frame period (s)
+    frame_period_s: float
+    #: a line held this many pictures with no later one on the way on from it is dropped: the
+    #: seam running on is seen again within a picture or two of the stripes' passing (the vision
+    #: misses a picture or two running under full speckle), two dropouts far apart in time are
+    #: not one seam
+    hold_pictures: int = 3
+    #: two places closer than this (mm) along the leg are one (a mark seen by one stripe, then the
+    #: other), and the seam run on lies within this of the held line across the leg (dropouts
+    #: spread over the map's +-6 mm band): a crossing's place scatters by tenths of a mm
     same_place_mm: float = 2.0
 
 
@@ -383,14 +391,20 @@ class HeldLine:
 
 def _runs_on_to(held: HeldLine, obs: LineObs, tip: Vec, direction: Vec, past_end: PastEnd) -> bool:
     """Whether the seam, seen at ``held``, may run on to ``obs`` (of a later picture, its point
-    furthest along the leg ``tip``, the leg running along ``direction``): further on than
-    ``held`` by more than one place, and no further than the stripes can have come since,
-    with their spread."""
+    furthest along the leg ``tip``, the leg running along ``direction``): both crossed by the
+    stripes, further on than ``held`` by more than one place and no further than the stripes
+    can have come since (with their spread, and one place for the crossings' scatter), on
+    ``held``'s line across the leg. An ambient line's points are its traced stretch's ends,
+    which move with the picture where the frame's edge cuts the line: they say nothing about
+    where the stripes have come to."""
     dt = obs.t_s - held.obs.t_s
-    if dt <= 0.0:
+    if dt <= 0.0 or held.obs.ambient or obs.ambient:
         return False
-    ahead = float((tip - held.tip) @ direction)
-    return past_end.same_place_mm < ahead <= past_end.speed_mm_s * dt + past_end.stripes_spread_mm
+    rel = tip - held.tip
+    ahead = float(rel @ direction)
+    across = abs(float(rel @ np.array([-direction[1], direction[0]])))
+    reach = past_end.speed_mm_s * dt + past_end.stripes_spread_mm + past_end.same_place_mm
+    return across <= past_end.same_place_mm and past_end.same_place_mm < ahead <= reach
 
 
 class SeamMap:
@@ -517,6 +531,9 @@ class SeamMap:
         previous = self.done_legs[-1] if self.done_legs else None
         if now is None:
             now = max((o.t_s for o in observations), default=None)
+        if past_end is not None and now is not None:
+            keep = (past_end.hold_pictures + 0.5) * past_end.frame_period_s
+            self.held = [h for h in self.held if now - h.obs.t_s <= keep]
         if self.next is not None and now is not None and now - self.next.last_seen > self.next_fades:
             self.next = None
         for obs in observations:
@@ -542,22 +559,28 @@ class SeamMap:
         if beyond:
             assert past_end is not None
             d = self.current.direction
-            runs_on = [(o, t) for o, t in beyond if any(_runs_on_to(h, o, t, d, past_end) for h in self.held)]
-            if runs_on:
-                to = max((t for _, t in runs_on), key=lambda t: float(t @ d))
+            runs_on = [t for o, t in beyond if any(_runs_on_to(h, o, t, d, past_end) for h in self.held)]
+            to = max(runs_on, key=lambda t: float(t @ d)) if runs_on else None
+            if to is not None:
                 # the held lines the seam ran through to this picture's, in the order they were seen
                 short = [float((h.tip - to) @ d) < 0.0 for h in self.held]
                 for h in sorted((h for h, sh in zip(self.held, short, strict=True) if sh), key=lambda h: h.obs.t_s):
                     self.current.add(h.obs, h.steady)
                 self.held = [h for h, sh in zip(self.held, short, strict=True) if not sh]
-                for o, _ in runs_on:
+            for o, t in beyond:
+                if to is not None and float((t - to) @ d) <= 0.0:
+                    # this picture's lines up to the furthest the seam was seen run on to
                     self.current.add(o, steady)
                     assigned["current"] += 1
                     assigned["on_current"].append(o)
-            for o, r in beyond:
-                if not any(o is q for q, _ in runs_on):
-                    self.held.append(HeldLine(o, steady, r))
-                    assigned["held"] += 1
+                    continue
+                self.held.append(HeldLine(o, steady, t))
+                assigned["held"] += 1
+                if o.end is not None:
+                    # where the ambient image showed the line stop is kept, held or not: the
+                    # seam's end (Leg.end_seen_near) may lie a little past its last crossing
+                    self.current.ends_seen.append((float(o.end[0]), float(o.end[1])))
+                    del self.current.ends_seen[:-20]
         return assigned
 
     def _new_leg(self, obs: LineObs) -> Leg:
