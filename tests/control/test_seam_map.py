@@ -490,3 +490,15 @@ def test_where_the_ambient_image_saw_a_held_line_stop_is_kept():
         past_end=ENDED,
     )
     assert m.held and m.current is not None and m.current.end_seen_near(np.array([0.0, 0.0]), 15.0)
+
+
+def test_a_line_through_both_stripes_past_the_end_shows_the_seam_by_itself():
+    # randomized seed 7: the seam seen again past the end, crossing both stripes at its angle; a lone
+    # crossing held a picture before on its way is mapped with it
+    m = _leg_seen_to_x0()
+    m.add([_lone(20.0, 3.0)], past_end=ENDED)
+    both = LineObs(np.array([1.0, 0.0]), np.array([[40.0, 0.3], [45.0, 0.3]]), 3.04)
+    a = m.add([both], past_end=ENDED)
+    assert a["held"] == 0 and a["on_current"] == [both]
+    assert _end_x(m) == pytest.approx(45.0)
+    assert m.held == [] and m.current is not None and 3.0 in m.current.seen_at

@@ -389,6 +389,15 @@ class HeldLine:
     tip: Vec
 
 
+def _shows_the_seam(obs: LineObs) -> bool:
+    """Whether a line past a leg's seen end shows the seam there by itself: a line the stripes
+    cross with a direction of its own (the two stripes' crossings 5 mm apart on one line, or
+    the ambient image's dark line traced through the crossing). A lone crossing, with no
+    direction, is one point where a speckle dropout or a mark makes one too; a line the
+    ambient image alone shows is held as well (a mark's dark line is as dark)."""
+    return not obs.ambient and obs.direction is not None
+
+
 def _runs_on_to(held: HeldLine, obs: LineObs, tip: Vec, direction: Vec, past_end: PastEnd) -> bool:
     """Whether the seam, seen at ``held``, may run on to ``obs`` (of a later picture, its point
     furthest along the leg ``tip``, the leg running along ``direction``): both crossed by the
@@ -510,8 +519,10 @@ class SeamMap:
 
         ``past_end``, where the tracker has seen the current leg end (its stripes went past
         its last point and crossed nothing of it): a line on the leg's line reaching more than
-        ``past_end.margin_mm`` past that point is held (``"held"``), not added, until a later
-        picture's line on it lies further along (:meth:`_runs_on_to`): a seam runs on under the
+        ``past_end.margin_mm`` past that point that does not show the seam by itself (a lone
+        crossing, or a line the ambient image alone shows: :func:`_shows_the_seam`) is held
+        (``"held"``), not added, until a later picture's line on it lies further along
+        (:func:`_runs_on_to`), or a line that does show it lies beyond it: a seam runs on under the
         moving stripes, so each picture sees it where the stripes have come to, while a speckle
         dropout lying on the leg's line is one picture's, and a mark there stays where it is
         (stripe b, then stripe a a picture later, see it at one place). Taken alone, one such
@@ -559,7 +570,9 @@ class SeamMap:
         if beyond:
             assert past_end is not None
             d = self.current.direction
-            runs_on = [t for o, t in beyond if any(_runs_on_to(h, o, t, d, past_end) for h in self.held)]
+            runs_on = [
+                t for o, t in beyond if _shows_the_seam(o) or any(_runs_on_to(h, o, t, d, past_end) for h in self.held)
+            ]
             to = max(runs_on, key=lambda t: float(t @ d)) if runs_on else None
             if to is not None:
                 # the held lines the seam ran through to this picture's, in the order they were seen
