@@ -315,7 +315,7 @@ class ContinuousParams:
     def past_end(self) -> PastEnd:
         """How the map tells a line past a leg's seen end from the leg running on
         (:meth:`SeamMap.add`): past :attr:`end_margin_mm`, at most :attr:`speed`, the stripes'
-        spread along the leg."""
+        spread along the leg, a picture every :attr:`frame_period_s`."""
         return PastEnd(
             self.end_margin_mm, self.speed, max(self.stripe_xs_mm) - min(self.stripe_xs_mm), self.frame_period_s
         )
@@ -522,8 +522,8 @@ class ContinuousController:
         steady = self.mode in (Mode.FOLLOW, Mode.TO_END) or (
             self.mode is not Mode.ACQUIRE and abs(s.last_omega) < p.steady_turn_rate
         )
-        # once the leg was seen to end, a line past its end makes it run on only if a later
-        # picture shows the leg on where the stripes have come to
+        # once the leg was seen to end, a lone crossing past its end makes it run on only where a
+        # later picture shows the leg on where the stripes have come to (SeamMap.add's past_end)
         past_end = p.past_end if self.mode is Mode.TO_END else None
         assigned = self.map.add(obs, steady=steady, now=self.t_s, past_end=past_end)
         if self.mode is not Mode.TURN:

@@ -204,8 +204,7 @@ class Leg:
                 self.run_points.extend((float(p[0]), float(p[1]), obs.t_s) for p in seen)
                 del self.run_points[:-400]
         if obs.end is not None:
-            self.ends_seen.append((float(obs.end[0]), float(obs.end[1])))
-            del self.ends_seen[:-20]
+            self.note_end(obs.end)
         if obs.stops:
             self.stops.extend(obs.stops)
             del self.stops[:-20]
@@ -225,6 +224,11 @@ class Leg:
                 self.direction = recent
         if len(self.points) > 4000:
             del self.points[:-4000]
+
+    def note_end(self, point: Vec) -> None:
+        """Keep where the ambient image showed this leg's line stop ahead (odom; the last 20)."""
+        self.ends_seen.append((float(point[0]), float(point[1])))
+        del self.ends_seen[:-20]
 
     def along(self, p: Vec, origin: Vec) -> float:
         return float((p - origin) @ self.direction)
@@ -592,8 +596,7 @@ class SeamMap:
                 if o.end is not None:
                     # where the ambient image showed the line stop is kept, held or not: the
                     # seam's end (Leg.end_seen_near) may lie a little past its last crossing
-                    self.current.ends_seen.append((float(o.end[0]), float(o.end[1])))
-                    del self.current.ends_seen[:-20]
+                    self.current.note_end(o.end)
         return assigned
 
     def _new_leg(self, obs: LineObs) -> Leg:
