@@ -472,10 +472,14 @@ class ContinuousController:
         if self._s.corner is not None:
             legs.append(self._s.corner[1])
         elif cur is not None and cur.start is not None and self.map.done_legs and self.mode is not Mode.TURN:
-            stripes = pose.xy + self.p.stripe_x_mm * pose.heading
-            if abs(float((stripes - cur.start) @ cur.direction)) <= self.p.window_mm:
+            if abs(float((self._stripes_at(pose) - cur.start) @ cur.direction)) <= self.p.window_mm:
                 legs.append(self.map.done_legs[-1].direction)
         return tuple(math.atan2(float(t[1]), float(t[0])) for t in legs)
+
+    def _stripes_at(self, pose: Pose2) -> Vec:
+        """Where the rear stripe lies on the robot's centre line at ``pose`` (odom)."""
+        at: Vec = pose.xy + self.p.stripe_x_mm * pose.heading
+        return at
 
     def _seam_ahead(self, pose: Pose2, d: Decision) -> SeamAhead | None:
         """Where the map expects the seam under the stripes in the next picture: the current
@@ -485,7 +489,7 @@ class ContinuousController:
         leg = self.map.current
         if d.finished or d.lost or d.search or self.mode is not Mode.FOLLOW or leg is None:
             return None
-        stripes = pose.xy + p.stripe_x_mm * pose.heading
+        stripes = self._stripes_at(pose)
         near = [c for c in (s.corner[0] if s.corner is not None else None, leg.start) if c is not None]
         if any(abs(float((c - stripes) @ leg.direction)) <= p.ahead_corner_clear_mm for c in near):
             return None
